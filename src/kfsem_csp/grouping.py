@@ -1,0 +1,107 @@
+"""Stage 4: group kept keyframes across demonstrations (Eq. 9), relative poses.
+
+Group ``c1`` is the first keyframe of every demonstration (the initial
+scene); ``c2``, ``c3``, ... are the kept keyframes in order. For each group
+the end-effector pose is expressed in its reference object's frame (or the
+base frame when no demonstration has one) and averaged: positions by their
+mean, orientations by Markley's method.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import InconsistentDemonstrationsError
+from .geometry import mean_pose, relative_pose
+from .records import DemonstrationSet
+from .reduction import KeptKeyframe
+
+__all__ = ["KeyframeGroup", "group_keyframes"]
+
+
+@dataclass(frozen=True)
+class KeyframeGroup:
+    """Kept keyframes that play the same role in every demonstration.
+
+    ``members[i]`` is demonstration i's keyframe; ``pose`` is the learned
+    end-effector pose (relative to the reference object, or absolute for a
+    base-frame group) with its spread; ``samples`` the per-demonstration poses
+    it was averaged from, as ``(position, orientation)`` lists.
+    """
+
+    name: str
+    action: str
+    gripper: str
+    members: tuple[KeptKeyframe, ...]
+    frame: str  # "object" or "base"
+    pose: dict | None
+    samples: tuple[tuple[list[float], list[float]], ...] = ()
+
+    @property
+    def references(self) -> tuple[str | None, ...]:
+        return tuple(member.reference for member in self.members)
+
+
+def _count_error(demos: DemonstrationSet, kept: list[tuple[KeptKeyframe, ...]]) -> str:
+    lines = ["The demonstrations keep different numbers of object-centric keyframes, "
+             "so they cannot be grouped (Eq. 9):"]
+    for demo, frames in zip(demos.demonstrations, kept):
+        lines.append(f"  demonstration '{demo.name}': {len(frames)} kept of "
+                     f"{demo.n_keyframes} recorded")
+        lines.extend(f"    {frame.describe()}" for frame in frames)
+    lines.append("Redo the demonstration whose actions differ from the others (each must "
+                 "grasp, change and release the same number of objects in the same order).")
+    return "\n".join(lines)
+
+
+def _check_roles(demos: DemonstrationSet, name: str, members: tuple[KeptKeyframe, ...]) -> None:
+    actions = {m.action for m in members}
+    frames = {m.reference is None for m in members}
+    grippers = {m.gripper for m in members}
+    if len(actions) == 1 and len(frames) == 1 and len(grippers) == 1:
+        return
+    detail = "; ".join(f"'{demos.demonstrations[m.demonstration].name}' {m.describe()} "
+                       f"(gripper {m.gripper})" for m in members)
+    raise InconsistentDemonstrationsError(
+        f"group {name} does not play one role in every demonstration: {detail}. "
+        "Each kept keyframe must do the same kind of thing (grasp, change or release, "
+        "onto an object or onto none) with the gripper in the same state; redo the "
+        "demonstration that differs."
+    )
+
+
+def _pose_samples(demos: DemonstrationSet, members: tuple[KeptKeyframe, ...]):
+    samples = []
+    for member in members:
+        demo = demos.demonstrations[member.demonstration]
+        k = member.keyframe
+        position, orientation = demo.ee_positions[k], demo.ee_orientations[k]
+        if member.reference is not None:
+            obj = demo.object_ids.index(member.reference)
+            position, orientation = relative_pose(demo.positions[k, obj],
+                                                  demo.orientations[k, obj],
+                                                  position, orientation)
+        samples.append((np.asarray(position).tolist(), np.asarray(orientation).tolist()))
+    return tuple(samples)
+
+
+def group_keyframes(demos: DemonstrationSet,
+                    kept: list[tuple[KeptKeyframe, ...]]) -> list[KeyframeGroup]:
+    """Group the kept keyframes by index; raise when the demonstrations disagree."""
+    if len({len(frames) for frames in kept}) != 1:
+        raise InconsistentDemonstrationsError(_count_error(demos, kept))
+    groups = []
+    for index, members in enumerate(zip(*kept), start=1):
+        name = f"c{index}"
+        if index == 1:
+            groups.append(KeyframeGroup(name, "initial", members[0].gripper, members, "base", None))
+            continue
+        _check_roles(demos, name, members)
+        samples = _pose_samples(demos, members)
+        pose = mean_pose(np.array([s[0] for s in samples]), np.array([s[1] for s in samples]))
+        frame = "base" if members[0].reference is None else "object"
+        groups.append(KeyframeGroup(name, members[0].action, members[0].gripper, members,
+                                    frame, pose, samples))
+    return groups

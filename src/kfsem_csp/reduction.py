@@ -1,0 +1,160 @@
+"""Stage 3: grasp state, keyframe reduction (Eq. 8) and reference objects (Alg. 1).
+
+A keyframe is kept when some object's grasp state or attributes change from
+the keyframe before it; poses never decide (motion capture jitters them and a
+held object moves with the hand). The first keyframe is always kept.
+
+The reference object of a kept keyframe is, in this order of priority:
+
+1. the object that became grasped (action ``grasp``);
+2. the object whose attributes changed (action ``change``);
+3. for an object released (action ``release``): the object it now rests on
+   or in, else the object it is next to, else none (the robot base frame).
+   When it rests on several, the one whose top is nearest its bottom wins;
+   when it is next to several, the one with the smallest gap wins.
+
+Ties between objects are broken by object id (natural order), never by the
+order of the file's list.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from .config import LearningConfig
+from .geometry import next_to_matrix, on_matrix, world_half_extents
+from .records import Demonstration
+
+__all__ = ["KeptKeyframe", "grasp_states", "reduce_demonstration"]
+
+Action = Literal["initial", "grasp", "change", "release"]
+Relation = Literal["grasped", "changed", "on", "next_to", "base"]
+
+
+@dataclass(frozen=True)
+class KeptKeyframe:
+    """A kept keyframe of one demonstration and the object it refers to.
+
+    ``keyframe`` is 0-based; ``actor`` is the object grasped, changed or
+    released; ``reference`` is the object whose frame the end-effector pose is
+    expressed in (``None``: the robot base frame).
+    """
+
+    demonstration: int
+    keyframe: int
+    action: Action
+    gripper: Literal["open", "closed"]
+    actor: str | None = None
+    reference: str | None = None
+    relation: Relation = "base"
+    changed_attributes: tuple[str, ...] = ()
+
+    def describe(self) -> str:
+        """What this keyframe changed, in words."""
+        where = f"keyframe {self.keyframe + 1}"
+        if self.action == "initial":
+            return f"{where}: the scene before the demonstration"
+        if self.action == "grasp":
+            return f"{where}: grasped {self.actor}"
+        if self.action == "change":
+            return f"{where}: {self.actor} changed {', '.join(self.changed_attributes)}"
+        target = {"on": f"on {self.reference}", "next_to": f"next to {self.reference}",
+                  "base": "away from every object"}[self.relation]
+        return f"{where}: released {self.actor} {target}"
+
+
+def grasp_states(demo: Demonstration, config: LearningConfig) -> np.ndarray:
+    """(m, n) boolean: which object the robot holds in each keyframe.
+
+    Taken from ``held`` when the demonstration gives it; otherwise derived
+    from the gripper: when it closes, the object nearest the end effector
+    within ``grasp_radius`` is held until the gripper opens. A gripper that is
+    already closed in the first keyframe holds nothing.
+    """
+    if demo.held is not None:
+        return demo.held
+    states = np.zeros((demo.n_keyframes, demo.n_objects), dtype=bool)
+    held = None
+    for k in range(1, demo.n_keyframes):
+        closed = demo.gripper_closed[k]
+        if closed and not demo.gripper_closed[k - 1] and demo.n_objects:
+            distances = np.linalg.norm(demo.positions[k] - demo.ee_positions[k], axis=1)
+            nearest = int(np.argmin(distances))
+            held = nearest if distances[nearest] <= config.grasp_radius else None
+        elif not closed:
+            held = None
+        if held is not None:
+            states[k, held] = True
+    return states
+
+
+def _attribute_changes(demo: Demonstration, config: LearningConfig) -> dict[str, np.ndarray]:
+    """Attribute name -> (m-1, n) boolean: changed from keyframe k to k+1."""
+    changes = {}
+    for name, values in demo.discrete.items():
+        changes[name] = np.asarray(values[1:] != values[:-1], dtype=bool)
+    for name, values in demo.continuous.items():
+        before, after = values[:-1], values[1:]
+        missing_changed = np.isnan(before) != np.isnan(after)
+        with np.errstate(invalid="ignore"):
+            moved = np.abs(after - before) > config.continuous_change_tolerance
+        changes[name] = missing_changed | moved
+    return changes
+
+
+def _release_reference(demo: Demonstration, k: int, actor: int,
+                       config: LearningConfig) -> tuple[str | None, Relation]:
+    positions, orientations, extents = demo.positions[k], demo.orientations[k], demo.extents[k]
+    others = np.array([i for i in range(demo.n_objects) if i != actor], dtype=int)
+    if others.size == 0:
+        return None, "base"
+    on = on_matrix(positions, orientations, extents, [actor], others,
+                   tolerance=config.on_top_tolerance)[0]
+    if on.any():
+        half = world_half_extents(orientations, extents)
+        bottom = positions[actor, 2] - half[actor, 2]
+        gap = np.abs(bottom - (positions[others, 2] + half[others, 2]))
+        candidates = others[on]
+        return demo.object_ids[int(candidates[np.argmin(gap[on])])], "on"
+    near = next_to_matrix(positions, orientations, extents, [actor], others,
+                          distance=config.next_to_distance, tolerance=config.on_top_tolerance)[0]
+    if near.any():
+        half = world_half_extents(orientations, extents)
+        delta = np.abs(positions[others, :2] - positions[actor, :2])
+        gaps = np.maximum(0.0, delta - (half[others, :2] + half[actor, :2]))
+        distance = np.hypot(gaps[:, 0], gaps[:, 1])
+        candidates = others[near]
+        return demo.object_ids[int(candidates[np.argmin(distance[near])])], "next_to"
+    return None, "base"
+
+
+def reduce_demonstration(demo: Demonstration, index: int,
+                         config: LearningConfig) -> tuple[KeptKeyframe, ...]:
+    """The kept keyframes of one demonstration with their reference objects."""
+    grasp = grasp_states(demo, config)
+    changes = _attribute_changes(demo, config)
+    gripper = ["closed" if c else "open" for c in demo.gripper_closed]
+    kept = [KeptKeyframe(index, 0, "initial", gripper[0])]
+    for k in range(1, demo.n_keyframes):
+        rose = np.flatnonzero(grasp[k] & ~grasp[k - 1])
+        fell = np.flatnonzero(~grasp[k] & grasp[k - 1])
+        changed = {name: np.flatnonzero(flags[k - 1]) for name, flags in changes.items()}
+        changed_objects = sorted({int(i) for ids in changed.values() for i in ids})
+        if rose.size:
+            actor = demo.object_ids[int(rose[0])]
+            kept.append(KeptKeyframe(index, k, "grasp", gripper[k], actor, actor, "grasped"))
+        elif changed_objects:
+            obj = changed_objects[0]
+            names = tuple(n for n, ids in changed.items() if obj in ids)
+            actor = demo.object_ids[obj]
+            kept.append(KeptKeyframe(index, k, "change", gripper[k], actor, actor,
+                                     "changed", names))
+        elif fell.size:
+            actor_index = int(fell[0])
+            reference, relation = _release_reference(demo, k, actor_index, config)
+            kept.append(KeptKeyframe(index, k, "release", gripper[k],
+                                     demo.object_ids[actor_index], reference, relation))
+    return tuple(kept)

@@ -1,0 +1,83 @@
+"""Stage 4: grouping kept keyframes (Eq. 9) and averaging relative poses."""
+
+import numpy as np
+import pytest
+from builders import demonstrations, keyframe, moved, pick_and_place, stacking_document, toy
+from scipy.spatial.transform import Rotation
+
+from kfsem_csp import InconsistentDemonstrationsError, LearningConfig, learn
+from kfsem_csp.grouping import group_keyframes
+from kfsem_csp.loading import demonstrations_from_dict
+from kfsem_csp.reduction import reduce_demonstration
+
+
+def grouped(document):
+    demos = demonstrations_from_dict(document)
+    kept = [reduce_demonstration(d, i, LearningConfig()) for i, d in enumerate(demos.demonstrations)]
+    return group_keyframes(demos, kept)
+
+
+def test_groups_by_kept_index_with_names_from_c1():
+    groups = grouped(stacking_document())
+    assert [g.name for g in groups] == ["c1", "c2", "c3"]
+    assert [g.action for g in groups] == ["initial", "grasp", "release"]
+    assert groups[2].references == ("B", "B", "B")
+    assert [m.keyframe for m in groups[2].members] == [2, 3, 4]
+
+
+def test_different_kept_counts_list_each_demonstration_and_what_it_did():
+    document = stacking_document()
+    objects = document["demonstrations"][0]["keyframes"][0]["objects"]
+    document["demonstrations"][1]["keyframes"] = [keyframe((0.3, 0, 0.4), "open", objects)]
+    with pytest.raises(InconsistentDemonstrationsError) as error:
+        grouped(document)
+    message = str(error.value)
+    assert "demonstration 'demo 1': 3 kept of 3 recorded" in message
+    assert "demonstration 'demo 2': 1 kept of 1 recorded" in message
+    assert "keyframe 2: grasped A" in message
+    assert "keyframe 3: released A on B" in message
+    assert "Redo the demonstration" in message
+
+
+def test_a_group_must_play_one_role():
+    document = stacking_document()
+    objects = document["demonstrations"][2]["keyframes"][0]["objects"]
+    # demonstration 3 releases the cube onto nothing instead of onto the cylinder
+    document["demonstrations"][2]["keyframes"][-1] = keyframe(
+        (0.0, 0.6, 0.03), "open", moved(objects, "A", 0.0, 0.6, 0.02))
+    with pytest.raises(InconsistentDemonstrationsError, match="group c3 does not play one role"):
+        grouped(document)
+
+
+def test_relative_pose_is_averaged_in_the_reference_frame():
+    demos = []
+    for i, yaw in enumerate([-6.0, 0.0, 6.0]):
+        objects = [toy("A", 0.3 + 0.1 * i, -0.2, color="red", shape="cube", size=0.04),
+                   toy("B", 0.5, 0.1 * i, color="red", shape="cylinder", size=0.03)]
+        frames = pick_and_place(objects, "A", "B")
+        hand = Rotation.from_euler("z", yaw, degrees=True) * Rotation.from_quat([1, 0, 0, 0])
+        frames[1]["end_effector"]["orientation"] = dict(zip("xyzw", hand.as_quat().tolist()))
+        frames[1]["end_effector"]["position"]["x"] += 0.002 * (i - 1)
+        demos.append(frames)
+    group = grouped(demonstrations(*demos))[1]
+    assert group.frame == "object"
+    assert group.pose["position"] == pytest.approx([0.0, 0.0, 0.01], abs=1e-12)
+    mean = Rotation.from_quat(group.pose["orientation"])
+    assert mean.approx_equal(Rotation.from_quat([1, 0, 0, 0]), atol=1e-9)
+    assert group.pose["angular_std_deg"] == pytest.approx(np.sqrt(72 / 3))
+    assert group.pose["position_std"][0] == pytest.approx(np.std([-0.002, 0, 0.002]))
+
+
+def test_base_frame_group_keeps_the_absolute_pose():
+    demos = []
+    for i in range(3):
+        objects = [toy("A", 0.4, -0.2 + 0.01 * i, color="red", shape="cube", size=0.04)]
+        frames = [keyframe((0.3, 0, 0.4), "open", objects),
+                  keyframe((0.4, -0.2 + 0.01 * i, 0.03), "closed", objects),
+                  keyframe((0.0, 0.6, 0.03), "open", moved(objects, "A", 0.0, 0.6, 0.02))]
+        demos.append(frames)
+    model = learn(demonstrations_from_dict(demonstrations(*demos)))
+    node = model.group("c3")
+    assert node["frame"] == "base"
+    assert node["pose"]["position"] == pytest.approx([0.0, 0.6, 0.03])
+    assert "c3" not in model.object_groups
