@@ -1,0 +1,99 @@
+"""Stage 5a: situational objects (section 3.5).
+
+A situational object is a non-reference object that stands in the same
+spatial relation to a group's reference object in the first keyframe of every
+demonstration. Relations, from the reference object R's side:
+
+* ``on``: R is on (or in) X;
+* ``next_to``: R is next to X;
+* ``has``: X is on (or in) R.
+
+Each relation found in every demonstration becomes a new group with no robot
+pose. When a relation matches several objects in one demonstration, the one
+whose centre is nearest R's centre is taken (ties by object id); the others
+are kept as evidence. A group whose reference is the same object as an
+earlier group's in every demonstration adds no situational groups of its own
+(its relations are that earlier group's).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from .config import LearningConfig
+from .geometry import next_to_matrix, on_matrix
+from .grouping import KeyframeGroup
+from .records import DemonstrationSet
+
+__all__ = ["SituationalGroup", "RELATIONS", "find_situational_groups"]
+
+SituationalRelation = Literal["on", "next_to", "has"]
+#: The order in which relations are looked for, and situational groups named.
+RELATIONS: tuple[SituationalRelation, ...] = ("on", "next_to", "has")
+
+
+@dataclass(frozen=True)
+class SituationalGroup:
+    """A group for an object related to ``anchor``'s reference object.
+
+    ``objects[i]`` is the object chosen in demonstration i, ``alternatives[i]``
+    the other objects that matched there.
+    """
+
+    name: str
+    anchor: str
+    relation: SituationalRelation
+    objects: tuple[str, ...]
+    alternatives: tuple[tuple[str, ...], ...]
+
+
+def _matches(demos: DemonstrationSet, i: int, reference: str, excluded: set[str],
+             relation: SituationalRelation, config: LearningConfig) -> list[str]:
+    demo = demos.demonstrations[i]
+    positions, orientations, extents = demo.positions[0], demo.orientations[0], demo.extents[0]
+    ref = demo.object_ids.index(reference)
+    others = np.array([k for k, oid in enumerate(demo.object_ids) if oid not in excluded], dtype=int)
+    if others.size == 0:
+        return []
+    if relation == "on":
+        hits = on_matrix(positions, orientations, extents, [ref], others,
+                         tolerance=config.on_top_tolerance)[0]
+    elif relation == "has":
+        hits = on_matrix(positions, orientations, extents, others, [ref],
+                         tolerance=config.on_top_tolerance)[:, 0]
+    else:
+        hits = next_to_matrix(positions, orientations, extents, [ref], others,
+                              distance=config.next_to_distance,
+                              tolerance=config.on_top_tolerance)[0]
+    found = others[hits]
+    distance = np.linalg.norm(positions[found] - positions[ref], axis=1)
+    order = sorted(range(found.size), key=lambda k: (distance[k], k))  # ids are sorted already
+    return [demo.object_ids[int(found[k])] for k in order]
+
+
+def find_situational_groups(demos: DemonstrationSet, groups: list[KeyframeGroup],
+                            config: LearningConfig) -> list[SituationalGroup]:
+    """Situational groups, named after the keyframe groups in anchor/relation order."""
+    object_groups = [g for g in groups if g.frame == "object"]
+    n = len(demos.demonstrations)
+    references = [{g.references[i] for g in object_groups} for i in range(n)]
+    found: list[SituationalGroup] = []
+    seen: list[tuple[str | None, ...]] = []
+    number = len(groups) + 1
+    for group in object_groups:
+        if group.references in seen:
+            continue
+        seen.append(group.references)
+        for relation in RELATIONS:
+            matches = [_matches(demos, i, group.references[i], references[i], relation, config)
+                       for i in range(n)]
+            if all(matches):
+                found.append(SituationalGroup(
+                    name=f"c{number}", anchor=group.name, relation=relation,
+                    objects=tuple(m[0] for m in matches),
+                    alternatives=tuple(tuple(m[1:]) for m in matches)))
+                number += 1
+    return found

@@ -1,0 +1,156 @@
+"""Stage 5b: unary, equality, linear and identity constraints on literal observations."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from kfsem_csp import KfsemError, LearningConfig
+from kfsem_csp.constraints import (
+    equality_constraints,
+    identity_constraints,
+    linear_constraints,
+    unary_constraints,
+)
+
+SCHEMA = {"color": "discrete", "shape": "discrete", "size": "continuous"}
+
+
+def obs(**groups):
+    """obs(c2=(colors, shapes, sizes), ...)"""
+    return {g: dict(zip(SCHEMA, columns)) for g, columns in groups.items()}
+
+
+def unary(observations, **config):
+    found = unary_constraints(observations, SCHEMA, LearningConfig(**config))
+    return {(c.group, c.attribute): c for c in found}
+
+
+def test_discrete_value_shared_by_every_demonstration_is_fixed():
+    found = unary(obs(c2=(("red", "blue", "red"), ("cube",) * 3, (0.04,) * 3)))
+    assert found[("c2", "shape")].value == "cube"
+    assert ("c2", "color") not in found
+
+
+def test_discrete_values_of_different_types_do_not_match():
+    found = unary(obs(c2=((1, "1", 1), ("cube",) * 3, (0.04,) * 3)))
+    assert ("c2", "color") not in found
+
+
+def test_missing_value_leaves_the_attribute_unconstrained():
+    found = unary(obs(c2=(("red", None, "red"), ("cube",) * 3, (0.04, None, 0.04))))
+    assert ("c2", "color") not in found and ("c2", "size") not in found
+
+
+def test_two_sigma_range_uses_the_sample_std():
+    found = unary(obs(c2=(("r",) * 3, ("s",) * 3, (0.05, 0.06, 0.07))))
+    size = found[("c2", "size")]
+    assert (size.low, size.high) == pytest.approx((0.04, 0.08))
+    assert size.std == pytest.approx(0.01)
+
+
+def test_min_max_range_and_the_floor():
+    found = unary(obs(c2=(("r",) * 3, ("s",) * 3, (0.02, 0.03, 0.04)),
+                      c3=(("r",) * 3, ("s",) * 3, (0.3, 0.3, 0.3))), range_rule="min_max")
+    assert (found[("c2", "size")].low, found[("c2", "size")].high) == pytest.approx((0.02, 0.04))
+    assert (found[("c3", "size")].low, found[("c3", "size")].high) == pytest.approx((0.295, 0.305))
+
+
+def test_std_at_or_above_w_max_is_unconstrained():
+    found = unary(obs(c2=(("r",) * 3, ("s",) * 3, (0.01, 0.05, 0.09))))
+    assert ("c2", "size") not in found
+
+
+def test_equality_within_demonstrations_merges_into_chains():
+    observations = obs(c2=(("r", "g", "b"), ("cube", "ball", "cube"), (0.1, 0.2, 0.3)),
+                       c3=(("x", "y", "z"), ("cube", "ball", "cube"), (0.1, 0.2, 0.3)),
+                       c4=(("r", "g", "b"), ("cube", "ball", "cube"), (0.3, 0.1, 0.2)),
+                       c5=(("r", "g", "b"), ("cone",) * 3, (0.3, 0.1, 0.2)))
+    found = equality_constraints(observations, SCHEMA,
+                                 unary_constraints(observations, SCHEMA, LearningConfig()),
+                                 identities=[])
+    pairs = {(c.groups, c.attribute): c.chain for c in found}
+    assert pairs == {(("c2", "c4"), "color"): ("c2", "c4", "c5"),
+                     (("c4", "c5"), "color"): ("c2", "c4", "c5"),
+                     (("c2", "c3"), "shape"): ("c2", "c3", "c4"),
+                     (("c3", "c4"), "shape"): ("c2", "c3", "c4")}
+
+
+def test_fixed_attributes_give_no_equality():
+    observations = obs(c2=(("r",) * 3, ("cube",) * 3, (0.1,) * 3),
+                       c3=(("r",) * 3, ("cube",) * 3, (0.1,) * 3))
+    unary_found = unary_constraints(observations, SCHEMA, LearningConfig())
+    assert equality_constraints(observations, SCHEMA, unary_found, []) == []
+
+
+def test_linear_chain_keeps_consecutive_pairs_only():
+    observations = obs(c2=(("a",) * 3, ("s",) * 3, (0.05, 0.06, 0.07)),
+                       c3=(("a",) * 3, ("s",) * 3, (0.3, 0.3, 0.3)),
+                       c4=(("a",) * 3, ("s",) * 3, (0.04, 0.05, 0.06)),
+                       c6=(("a",) * 3, ("s",) * 3, (0.03, 0.04, 0.05)))
+    found = linear_constraints(observations, SCHEMA, [], LearningConfig())
+    assert [(c.independent, c.dependent) for c in found] == [("c2", "c4"), ("c4", "c6")]
+    first = found[0]
+    assert (first.slope, first.intercept) == pytest.approx((1.0, -0.01))
+    assert first.correlation == pytest.approx(1.0)
+    assert first.tolerance == LearningConfig().linear_tolerance_floor
+
+
+def test_weak_correlation_and_zero_variance_give_no_relation():
+    observations = obs(c2=(("a",) * 4, ("s",) * 4, (0.01, 0.02, 0.03, 0.04)),
+                       c3=(("a",) * 4, ("s",) * 4, (0.02, 0.04, 0.04, 0.02)),
+                       c4=(("a",) * 4, ("s",) * 4, (0.3, 0.3, 0.3, 0.3)))
+    assert linear_constraints(observations, SCHEMA, [], LearningConfig()) == []
+
+
+def test_linear_tolerance_grows_with_the_residuals():
+    observations = obs(c2=(("a",) * 4, ("s",) * 4, (0.01, 0.02, 0.03, 0.04)),
+                       c3=(("a",) * 4, ("s",) * 4, (0.02, 0.045, 0.06, 0.085)))
+    (found,) = linear_constraints(observations, SCHEMA, [], LearningConfig())
+    b, a = np.array([0.01, 0.02, 0.03, 0.04]), np.array([0.02, 0.045, 0.06, 0.085])
+    slope, intercept = np.polyfit(b, a, 1)
+    residual_rms = np.sqrt(np.mean((a - slope * b - intercept) ** 2))
+    assert residual_rms > 0.0015  # so the tolerance is above the floor
+    assert (found.slope, found.intercept) == pytest.approx((slope, intercept))
+    assert found.tolerance == pytest.approx(max(0.003, 2 * residual_rms))
+
+
+def test_two_demonstrations_never_correlate():
+    observations = obs(c2=(("a",) * 2, ("s",) * 2, (0.01, 0.02)),
+                       c3=(("a",) * 2, ("s",) * 2, (0.02, 0.04)))
+    assert linear_constraints(observations, SCHEMA, [], LearningConfig()) == []
+
+
+def test_identity_same_always_distinct_always_or_nothing():
+    found = identity_constraints({"c2": ("A", "B", "C"), "c3": ("D", "D", "E"),
+                                  "c5": ("D", "D", "E"), "c6": ("A", "D", "F")})
+    kinds = {c.groups: c.same for c in found}
+    assert kinds == {("c2", "c3"): False, ("c2", "c5"): False, ("c3", "c5"): True}
+
+
+def test_no_attribute_constraints_between_one_object():
+    observations = obs(c3=(("r", "g", "b"), ("s",) * 3, (0.1, 0.2, 0.3)),
+                       c5=(("r", "g", "b"), ("s",) * 3, (0.1, 0.2, 0.3)))
+    identities = identity_constraints({"c3": ("A", "B", "C"), "c5": ("A", "B", "C")})
+    assert equality_constraints(observations, SCHEMA, [], identities) == []
+    assert linear_constraints(observations, SCHEMA, identities, LearningConfig()) == []
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"range_rule": "median"}, "range_rule"),
+    ({"w_max": -1.0}, "w_max"),
+    ({"std_ddof": 2}, "std_ddof"),
+    ({"min_correlation_samples": 2}, "min_correlation_samples"),
+])
+def test_bad_config_is_a_kfsem_error(change, message):
+    with pytest.raises(KfsemError, match=message):
+        LearningConfig(**change)
+
+
+def test_config_round_trips_and_rejects_unknown_keys():
+    config = LearningConfig(range_rule="min_max", w_max=0.03)
+    assert LearningConfig.from_dict(config.to_dict()) == config
+    with pytest.raises(KfsemError, match="unknown learning setting"):
+        LearningConfig.from_dict({**config.to_dict(), "wmax": 1})
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        config.w_max = 1.0
