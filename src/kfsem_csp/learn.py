@@ -1,0 +1,174 @@
+"""Learning, end to end: demonstrations -> reduced keyframes -> groups -> task model.
+
+This module only wires the stages together and writes their results into the
+task-model graph; each stage lives in its own module. It never imports ortools.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import networkx as nx
+import numpy as np
+
+from .config import LearningConfig
+from .constraints import (
+    Observations,
+    equality_constraints,
+    identity_constraints,
+    linear_constraints,
+    unary_constraints,
+)
+from .errors import KfsemError
+from .grouping import KeyframeGroup, group_keyframes
+from .records import DemonstrationSet
+from .reduction import reduce_demonstration
+from .situational import SituationalGroup, find_situational_groups
+from .taskmodel import TaskModel
+
+__all__ = ["learn"]
+
+_EFFECTS = {"grasp": "grasping", "release": "on the table"}
+
+
+def _plain(value: Any) -> Any:
+    """numpy scalars to Python ones, so the graph holds JSON types only."""
+    return value.item() if isinstance(value, np.generic) else value
+
+
+def _observations(demos: DemonstrationSet, objects: dict[str, tuple[str, ...]]) -> Observations:
+    table: dict[str, dict[str, tuple]] = {}
+    for group, ids in objects.items():
+        row = {}
+        for name in demos.attributes:
+            row[name] = tuple(
+                _plain(demo.attribute(name, 0, demo.object_ids.index(oid)))
+                for demo, oid in zip(demos.demonstrations, ids))
+        table[group] = row
+    return table
+
+
+def _pose_entry(pose: dict) -> dict:
+    return {"position": pose["position"].tolist(), "orientation": pose["orientation"].tolist(),
+            "position_std": pose["position_std"].tolist(),
+            "angular_std_deg": pose["angular_std_deg"]}
+
+
+def _keyframe_node(group: KeyframeGroup, order: int, names: list[str],
+                   observations: Observations) -> dict:
+    effect: dict[str, Any] = {}
+    if group.action in _EFFECTS:
+        effect["grasp"] = _EFFECTS[group.action]
+    if group.action == "change":
+        effect["changed"] = sorted({a for m in group.members for a in m.changed_attributes})
+    evidence = {
+        "demonstrations": names,
+        "keyframes": [m.keyframe + 1 for m in group.members],
+        "objects": list(group.references),
+        "relations": [m.relation for m in group.members],
+        "actors": [m.actor for m in group.members],
+        "poses": [{"position": p, "orientation": q} for p, q in group.samples],
+    }
+    if group.name in observations:
+        evidence["values"] = {k: list(v) for k, v in observations[group.name].items()}
+    return {"kind": "keyframe", "order": order, "action": group.action,
+            "gripper": group.gripper, "frame": group.frame, "pose": _pose_entry(group.pose),
+            "effect": effect, "unary": {}, "evidence": evidence}
+
+
+def _situational_node(group: SituationalGroup, order: int, observations: Observations) -> dict:
+    return {"kind": "situational", "order": order, "anchor": group.anchor,
+            "relation": group.relation, "unary": {},
+            "evidence": {"objects": list(group.objects),
+                         "alternatives": [list(a) for a in group.alternatives],
+                         "values": {k: list(v) for k, v in observations[group.name].items()}}}
+
+
+def _build_graph(demos: DemonstrationSet, config: LearningConfig, groups: list[KeyframeGroup],
+                 situational: list[SituationalGroup]) -> nx.MultiDiGraph:
+    names = [d.name for d in demos.demonstrations]
+    objects = {g.name: g.references for g in groups if g.frame == "object"}
+    objects.update({s.name: s.objects for s in situational})
+    observations = _observations(demos, objects)
+    graph = nx.MultiDiGraph(
+        format_version=1, frame=demos.frame, attributes=dict(demos.attributes),
+        config=config.to_dict(),
+        demonstrations=[{"name": d.name, "keyframes": d.n_keyframes,
+                         "kept": len(groups)} for d in demos.demonstrations])
+    initial = groups[0]
+    graph.add_node(initial.name, kind="initial", order=1, evidence={
+        "demonstrations": names,
+        "objects": [list(d.object_ids) for d in demos.demonstrations]})
+    for order, group in enumerate(groups[1:], start=2):
+        graph.add_node(group.name, **_keyframe_node(group, order, names, observations))
+    for order, group in enumerate(situational, start=len(groups) + 1):
+        graph.add_node(group.name, **_situational_node(group, order, observations))
+        graph.add_edge(group.anchor, group.name, key=f"relation:{group.anchor}-{group.relation}"
+                       f"-{group.name}", kind="relation", relation=group.relation,
+                       evidence={"objects": [[objects[group.anchor][i], o]
+                                             for i, o in enumerate(group.objects)]})
+    _add_constraints(graph, demos, config, objects, observations)
+    return graph
+
+
+def _add_constraints(graph: nx.MultiDiGraph, demos: DemonstrationSet, config: LearningConfig,
+                     objects: dict[str, tuple[str, ...]], observations: Observations) -> None:
+    unary = unary_constraints(observations, demos.attributes, config)
+    for c in unary:
+        entry: dict[str, Any] = {"kind": c.kind, "values": list(c.values)}
+        if c.kind == "discrete":
+            entry["value"] = c.value
+        else:
+            entry.update(low=c.low, high=c.high, mean=c.mean, std=c.std)
+        graph.nodes[c.group]["unary"][c.attribute] = entry
+    identities = identity_constraints(objects)
+    for c in equality_constraints(observations, demos.attributes, unary, identities):
+        a, b = c.groups
+        graph.add_edge(a, b, key=f"equal:{a}-{b}:{c.attribute}", kind="equal",
+                       attribute=c.attribute, chain=list(c.chain),
+                       evidence={"values": list(c.values)})
+    for c in linear_constraints(observations, demos.attributes, identities, config):
+        graph.add_edge(c.independent, c.dependent,
+                       key=f"linear:{c.independent}-{c.dependent}:{c.attribute}", kind="linear",
+                       attribute=c.attribute, slope=c.slope, intercept=c.intercept,
+                       tolerance=c.tolerance, correlation=c.correlation,
+                       evidence={"independent": list(c.values_independent),
+                                 "dependent": list(c.values_dependent)})
+    for c in identities:
+        a, b = c.groups
+        kind, prefix = ("same_object", "same") if c.same else ("distinct_object", "distinct")
+        graph.add_edge(a, b, key=f"{prefix}:{a}-{b}", kind=kind,
+                       evidence={"objects": [list(p) for p in c.objects]})
+
+
+def learn(demonstrations: DemonstrationSet, *, config: LearningConfig | None = None) -> TaskModel:
+    """Learn a task model from keyframe demonstrations (paper sections 3.1-3.5).
+
+    Parameters
+    ----------
+    demonstrations
+        As returned by :func:`~kfsem_csp.load_demonstrations`.
+    config
+        Thresholds; ``LearningConfig()`` (the paper's defaults) when omitted.
+
+    Returns
+    -------
+    TaskModel
+        The declarative task model; ``model.graph`` is its networkx graph.
+
+    Raises
+    ------
+    InconsistentDemonstrationsError
+        When the demonstrations keep different numbers of object-centric
+        keyframes, or a group does not play one role in every demonstration.
+    """
+    if not isinstance(demonstrations, DemonstrationSet):
+        raise KfsemError(
+            f"learn() takes a DemonstrationSet, got {type(demonstrations).__name__}; "
+            "read a file with kfsem_csp.load_demonstrations(path) first")
+    config = config or LearningConfig()
+    kept = [reduce_demonstration(demo, i, config)
+            for i, demo in enumerate(demonstrations.demonstrations)]
+    groups = group_keyframes(demonstrations, kept)
+    situational = find_situational_groups(demonstrations, groups, config)
+    return TaskModel(_build_graph(demonstrations, config, groups, situational))

@@ -1,0 +1,120 @@
+"""Stage 6: the declarative task model, a networkx graph.
+
+The graph is the contract between learning and reproduction: reproduction
+reads nothing else. Its schema is documented in ``docs/model-schema.md``.
+Nodes are keyframe groups (``c1``, ``c2``, ...) in order; every constraint is
+either a node's unary domain entry or an edge of a ``MultiDiGraph`` whose key
+is the constraint's id, so that every constraint has one name that an
+explanation can refer to. All attribute values are JSON types (lists, not
+tuples), so a saved model loads back equal.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass
+from typing import Any
+
+import networkx as nx
+
+from .config import LearningConfig
+
+__all__ = ["TaskModel", "Constraint", "MODEL_FORMAT"]
+
+MODEL_FORMAT = "kfsem.model/1"
+
+
+@dataclass(frozen=True)
+class Constraint:
+    """One learned constraint, as reproduction compiles and explains it.
+
+    ``id`` is unique in the model: ``unary:c2:shape``, ``equal:c2-c3:color``,
+    ``linear:c2-c4:size``, ``relation:c2-on-c4``, ``same:c3-c5``,
+    ``distinct:c2-c3``. ``kind`` is ``unary``, ``equal``, ``linear``,
+    ``relation``, ``same_object`` or ``distinct_object``. ``groups`` are the
+    groups it constrains (edge direction for edges); ``data`` the node entry
+    or edge attributes.
+    """
+
+    id: str
+    kind: str
+    groups: tuple[str, ...]
+    data: dict[str, Any]
+
+
+class TaskModel:
+    """A learned task: the graph plus convenient, read-only views of it.
+
+    Two models are equal when their graphs hold the same nodes, edges and
+    attributes (what :func:`~kfsem_csp.save_model` writes).
+    """
+
+    def __init__(self, graph: nx.MultiDiGraph) -> None:
+        self._graph = graph
+
+    @property
+    def graph(self) -> nx.MultiDiGraph:
+        """The networkx graph (nodes: groups, edges keyed by constraint id)."""
+        return self._graph
+
+    @property
+    def frame(self) -> str:
+        return self._graph.graph["frame"]
+
+    @property
+    def attributes(self) -> dict[str, str]:
+        """The attribute schema learned from: name -> "discrete" | "continuous"."""
+        return dict(self._graph.graph["attributes"])
+
+    @property
+    def config(self) -> LearningConfig:
+        return LearningConfig.from_dict(self._graph.graph["config"])
+
+    @property
+    def groups(self) -> list[str]:
+        """Every group name in order (c1 first)."""
+        return sorted(self._graph.nodes, key=lambda n: self._graph.nodes[n]["order"])
+
+    def group(self, name: str) -> dict[str, Any]:
+        return self._graph.nodes[name]
+
+    @property
+    def keyframe_groups(self) -> list[str]:
+        """Groups with a robot pose, in keyframe order (c1 excluded)."""
+        return [g for g in self.groups if self.group(g)["kind"] == "keyframe"]
+
+    @property
+    def object_groups(self) -> list[str]:
+        """Groups that select a scene object (one CP-SAT variable each)."""
+        return [g for g in self.groups if self.group(g).get("frame") == "object"
+                or self.group(g)["kind"] == "situational"]
+
+    def constraints(self) -> Iterator[Constraint]:
+        """Every constraint: unary ones in group order, then edges in file order."""
+        for name in self.groups:
+            for attribute, entry in self.group(name).get("unary", {}).items():
+                yield Constraint(f"unary:{name}:{attribute}", "unary", (name,),
+                                 {"attribute": attribute, **entry})
+        for u, v, key, data in self._graph.edges(keys=True, data=True):
+            yield Constraint(key, data["kind"], (u, v), dict(data))
+
+    def constraint(self, constraint_id: str) -> Constraint:
+        for constraint in self.constraints():
+            if constraint.id == constraint_id:
+                return constraint
+        raise KeyError(constraint_id)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON document :func:`~kfsem_csp.save_model` writes."""
+        data = nx.node_link_data(self._graph, edges="edges")
+        data["nodes"].sort(key=lambda node: node["order"])
+        return {"format": MODEL_FORMAT, **data}
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, TaskModel):
+            return NotImplemented
+        return self.to_dict() == other.to_dict()
+
+    def __repr__(self) -> str:
+        return (f"TaskModel(groups={self.groups}, "
+                f"constraints={sum(1 for _ in self.constraints())})")
