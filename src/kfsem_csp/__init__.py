@@ -2,6 +2,10 @@
 
 Learning (solver-free): :func:`load_demonstrations` -> :func:`learn` ->
 :class:`TaskModel` (a networkx graph) -> :func:`save_model` / :func:`load_model`.
+
+Reproduction (CP-SAT): :func:`load_scene`, then :func:`solve` for one grouping
+and its end-effector targets, :func:`enumerate_groupings` for all of them, and
+:func:`explain` for why there is none.
 """
 
 from .config import LearningConfig
@@ -12,16 +16,21 @@ from .errors import (
     ModelFileError,
     SceneError,
 )
+from .explain import Candidate, Explanation, explain
 from .learn import learn
 from .loading import load_demonstrations, load_scene
 from .modelfile import load_model, save_model
 from .records import Demonstration, DemonstrationSet, Scene
+from .solving import Groupings, Solution, SolveStatus, Target, enumerate_groupings, solve
 from .taskmodel import Constraint, TaskModel
 
 __all__ = [
+    "Candidate",
     "Constraint",
     "Demonstration",
     "DemonstrationSet",
+    "Explanation",
+    "Groupings",
     "InconsistentDemonstrationsError",
     "InputFormatError",
     "KfsemError",
@@ -29,12 +38,18 @@ __all__ = [
     "ModelFileError",
     "Scene",
     "SceneError",
+    "Solution",
+    "SolveStatus",
+    "Target",
     "TaskModel",
+    "enumerate_groupings",
+    "explain",
     "learn",
     "load_demonstrations",
     "load_model",
     "load_scene",
     "save_model",
+    "solve",
 ]
 
 __version__ = "0.1.0"

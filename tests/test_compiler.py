@@ -1,0 +1,112 @@
+"""Stage 7: what a model and a scene compile to."""
+
+import ast
+from pathlib import Path
+
+import numpy as np
+import pytest
+from builders import scene, stacking_document, toy
+
+from kfsem_csp import SceneError, learn
+from kfsem_csp.compiler import compile_problem, scene_columns
+from kfsem_csp.loading import demonstrations_from_dict, scene_from_dict
+
+SOURCE = Path(__file__).resolve().parent.parent / "src" / "kfsem_csp"
+LEARNING = ["config", "constraints", "describe", "errors", "geometry", "grouping", "learn",
+            "loading", "modelfile", "records", "reduction", "situational", "taskmodel"]
+
+
+@pytest.fixture(scope="module")
+def model():
+    return learn(demonstrations_from_dict(stacking_document()))
+
+
+def four_objects():
+    return scene_from_dict(scene([
+        toy("O1", 0.0, 0.0, color="yellow", shape="cube", size=0.04),
+        toy("O2", 0.3, 0.0, color="green", shape="cube", size=0.04),
+        toy("O3", 0.0, 0.3, color="yellow", shape="cylinder", size=0.03),
+        toy("O4", 0.3, 0.3, color="blue", shape="cylinder", size=0.03)]))
+
+
+def test_one_variable_per_object_group_and_one_literal_per_constraint(model):
+    problem = compile_problem(model, four_objects())
+    proto = problem.cp_model.proto
+    assert problem.groups == ("c2", "c3")
+    ids = [g.constraint.id for g in problem.guards]
+    assert ids == [c.id for c in model.constraints()]
+    # 2 group variables + one literal per constraint, nothing else
+    assert len(proto.variables) == 2 + len(ids)
+    # one CP-SAT constraint per learned constraint, each enforced by its own literal;
+    # a single distinct pair needs no redundant all-different
+    assert len(proto.constraints) == len(ids)
+    assert not any(c.has_all_diff() for c in proto.constraints)
+    literals = {g.literal.index for g in problem.guards}
+    assert [list(c.enforcement_literal) for c in proto.constraints] == [
+        [g.literal.index] for g in problem.guards]
+    assert len(literals) == len(ids)
+
+
+def test_solving_mode_cuts_domains_to_unary_candidates(model):
+    problem = compile_problem(model, four_objects())
+    assert problem.candidates["c2"].tolist() == [0, 1]
+    assert problem.candidates["c3"].tolist() == [2, 3]
+    equal = next(g for g in problem.guards if g.constraint.kind == "equal")
+    assert equal.mask.tolist() == [[True, False], [False, False]]  # only yellow-yellow
+
+
+def test_explaining_mode_covers_every_object(model):
+    problem = compile_problem(model, four_objects(), full=True)
+    assert all(c.size == 4 for c in problem.candidates.values())
+    equal = next(g for g in problem.guards if g.constraint.kind == "equal")
+    assert equal.mask.shape == (4, 4)
+    assert equal.mask[0, 2] and equal.mask[2, 0] and not equal.mask[0, 1]
+
+
+def test_cliques_of_distinct_groups_get_a_redundant_all_different():
+    from builders import demonstrations, pick_and_place
+    demos = []
+    for i, color in enumerate(["red", "blue", "green"]):
+        objects = [toy("A", 0.4, -0.2, color=color, shape="cube", size=0.04),
+                   toy("B", 0.6, 0.2, color=color, shape="cylinder", size=0.03),
+                   toy("C", 0.2, 0.3, color="white", shape="cone", size=0.04),
+                   toy("D", 0.0, -0.4, color="white", shape="disc", size=0.03)]
+        demos.append(pick_and_place(objects, "A", "B") + pick_and_place(objects, "C", "D")[1:])
+    model = learn(demonstrations_from_dict(demonstrations(*demos)))
+    problem = compile_problem(model, four_objects())
+    all_diffs = [c for c in problem.cp_model.proto.constraints if c.has_all_diff()]
+    assert len(all_diffs) == 1
+    (all_diff,) = all_diffs
+    distinct = [g.literal.index for g in problem.guards if g.constraint.kind == "distinct_object"]
+    assert sorted(all_diff.enforcement_literal) == sorted(distinct)
+
+
+def test_scene_attributes_are_typed_by_the_models_schema(model):
+    bad = scene([toy("O1", 0, 0, color="red", shape="cube", size=0.04)])
+    bad["objects"][0]["attributes"]["size"] = "big"
+    with pytest.raises(SceneError, match=r"object 'O1': attribute 'size' is 'big'"):
+        scene_columns(model, scene_from_dict(bad, source="s.json"))
+    columns = scene_columns(model, four_objects())
+    assert columns.codes["color"].tolist() == [0, 1, 0, 2]
+    assert np.allclose(columns.numbers["size"], [0.04, 0.04, 0.03, 0.03])
+
+
+def test_scene_in_another_frame_is_rejected(model):
+    other = scene([toy("O1", 0, 0, color="red", shape="cube", size=0.04)])
+    other["frame"] = "camera"
+    with pytest.raises(SceneError, match="frame 'camera'"):
+        compile_problem(model, scene_from_dict(other))
+
+
+@pytest.mark.parametrize("module", LEARNING)
+def test_learning_never_imports_ortools_or_the_solver_modules(module):
+    tree = ast.parse((SOURCE / f"{module}.py").read_text())
+    imported = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            imported |= {alias.name for alias in node.names}
+        elif isinstance(node, ast.ImportFrom):
+            imported.add(("." * node.level) + (node.module or ""))
+    forbidden = {"ortools", ".compiler", ".solving", ".explain"}
+    assert not {name for name in imported if name.split(".")[0] == "ortools"
+                or name in forbidden}
