@@ -8,11 +8,11 @@ import pytest
 from builders import scene, stacking_document, toy
 
 from kfsem_csp import SceneError, learn
-from kfsem_csp.compiler import compile_problem, scene_columns
+from kfsem_csp.compiler import MaskCache, compile_problem, scene_columns
 from kfsem_csp.loading import demonstrations_from_dict, scene_from_dict
 
 SOURCE = Path(__file__).resolve().parent.parent / "src" / "kfsem_csp"
-LEARNING = ["config", "constraints", "describe", "errors", "geometry", "grouping", "learn",
+LEARNING = ["config", "constraints", "describe", "errors", "geometry", "grouping", "learning",
             "loading", "modelfile", "records", "reduction", "situational", "taskmodel"]
 
 
@@ -35,8 +35,11 @@ def test_one_variable_per_object_group_and_one_literal_per_constraint(model):
     assert problem.groups == ("c2", "c3")
     ids = [g.constraint.id for g in problem.guards]
     assert ids == [c.id for c in model.constraints()]
-    # 2 group variables + one literal per constraint, nothing else
-    assert len(proto.variables) == 2 + len(ids)
+    # 2 group variables, one literal per constraint, and one auxiliary holding the
+    # allowed values of each unary or pairwise-mask constraint
+    masked = [g for g in problem.guards if g.mask is not None]
+    assert len(masked) == len(ids) - 1  # all but distinct:c2-c3
+    assert len(proto.variables) == 2 + len(ids) + len(masked)
     # one CP-SAT constraint per learned constraint, each enforced by its own literal;
     # a single distinct pair needs no redundant all-different
     assert len(proto.constraints) == len(ids)
@@ -47,6 +50,18 @@ def test_one_variable_per_object_group_and_one_literal_per_constraint(model):
     assert len(literals) == len(ids)
 
 
+def test_a_constraint_no_object_meets_can_only_be_switched_off(model):
+    problem = compile_problem(model, four_objects())
+    size = next(g for g in problem.guards if g.constraint.id == "unary:c2:size")
+    assert size.mask.tolist() == [True, True, False, False]
+    nothing = scene_from_dict(scene([toy("O1", 0, 0, color="red", shape="ball", size=0.5)]))
+    problem = compile_problem(model, nothing)
+    shape = next(g for g in problem.guards if g.constraint.id == "unary:c2:shape")
+    constraint = next(c for c in problem.cp_model.proto.constraints
+                      if c.has_bool_or() and list(c.bool_or.literals) == [-shape.literal.index - 1])
+    assert constraint is not None
+
+
 def test_solving_mode_cuts_domains_to_unary_candidates(model):
     problem = compile_problem(model, four_objects())
     assert problem.candidates["c2"].tolist() == [0, 1]
@@ -55,12 +70,22 @@ def test_solving_mode_cuts_domains_to_unary_candidates(model):
     assert equal.mask.tolist() == [[True, False], [False, False]]  # only yellow-yellow
 
 
-def test_explaining_mode_covers_every_object(model):
-    problem = compile_problem(model, four_objects(), full=True)
+def test_a_subset_of_constraints_widens_the_domains(model):
+    problem = compile_problem(model, four_objects(), only={"equal:c2-c3:color"})
+    assert [g.constraint.id for g in problem.guards] == ["equal:c2-c3:color"]
     assert all(c.size == 4 for c in problem.candidates.values())
-    equal = next(g for g in problem.guards if g.constraint.kind == "equal")
+    (equal,) = problem.guards
     assert equal.mask.shape == (4, 4)
     assert equal.mask[0, 2] and equal.mask[2, 0] and not equal.mask[0, 1]
+
+
+def test_cached_masks_are_sliced_to_the_same_masks(model):
+    cache = MaskCache(model, four_objects())
+    direct, cached = compile_problem(model, four_objects()), compile_problem(
+        model, four_objects(), masks=cache)
+    for a, b in zip(direct.guards, cached.guards):
+        assert a.constraint.id == b.constraint.id
+        assert (a.mask is None and b.mask is None) or np.array_equal(a.mask, b.mask)
 
 
 def test_cliques_of_distinct_groups_get_a_redundant_all_different():
@@ -107,6 +132,6 @@ def test_learning_never_imports_ortools_or_the_solver_modules(module):
             imported |= {alias.name for alias in node.names}
         elif isinstance(node, ast.ImportFrom):
             imported.add(("." * node.level) + (node.module or ""))
-    forbidden = {"ortools", ".compiler", ".solving", ".explain"}
+    forbidden = {"ortools", ".compiler", ".solving", ".explanation"}
     assert not {name for name in imported if name.split(".")[0] == "ortools"
                 or name in forbidden}

@@ -16,8 +16,8 @@ from .errors import (
     ModelFileError,
     SceneError,
 )
-from .explain import Candidate, Explanation, explain
-from .learn import learn
+from .explanation import Candidate, Explanation, explain
+from .learning import learn
 from .loading import load_demonstrations, load_scene
 from .modelfile import load_model, save_model
 from .records import Demonstration, DemonstrationSet, Scene

@@ -12,7 +12,7 @@ from pathlib import Path
 
 from .describe import model_summary
 from .errors import KfsemError
-from .learn import learn
+from .learning import learn
 from .loading import load_demonstrations
 from .modelfile import save_model
 

@@ -9,17 +9,20 @@ Real numbers never reach the solver. Every predicate (a unary range, a
 discrete equality, a linear relation within its tolerance, a spatial
 relation) is evaluated in floating point with numpy, as a mask over objects
 (unary) or over object pairs; CP-SAT receives only the allowed values
-(``x in D``) or allowed pairs, in the flat encoding ``N*x_a + x_b in D``
-(``docs/reproduction.md``; measured faster than tables or element
-constraints). Groups that must differ get guarded pairwise ``!=`` and, for
+or allowed pairs, each as an auxiliary whose domain is the allowed values,
+equal to ``x`` (unary) or to the flat pair index ``N*x_a + x_b`` (pairwise)
+(``docs/reproduction.md``; measured faster than tables, element constraints
+or domain constraints on the expression). Groups that must differ get guarded pairwise ``!=`` and, for
 propagation, a redundant all-different over each clique of them enforced by
 all of that clique's literals.
 
-Two modes. For solving (``full=False``) each variable's domain is already cut
-to the objects that pass its unary constraints and pair masks are computed
-only between such candidates, which is exact while every literal is true.
-For explaining (``full=True``) domains and masks cover every object, so any
-subset of constraints can be switched off soundly.
+Each variable's domain is cut to the objects that pass its unary
+constraints and pair masks are computed only between such candidates, which
+is exact while those constraints hold. To explain, a problem is compiled for
+a chosen subset of the constraints (``only``), so switching a unary
+constraint off widens its group's domain instead of leaving a stale cut; a
+:class:`MaskCache` then computes every mask once over all objects and
+slices it for each subset.
 """
 
 from __future__ import annotations
@@ -36,8 +39,8 @@ from .geometry import next_to_matrix, on_matrix
 from .records import Scene
 from .taskmodel import Constraint, TaskModel
 
-__all__ = ["Guard", "CompiledProblem", "SceneColumns", "scene_columns", "unary_mask",
-           "pair_mask", "compile_problem"]
+__all__ = ["Guard", "CompiledProblem", "MaskCache", "SceneColumns", "scene_columns",
+           "unary_mask", "pair_mask", "compile_problem", "selecting_constraints"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -127,7 +130,7 @@ class Guard:
 
     constraint: Constraint
     literal: cp_model.IntVar
-    mask: np.ndarray | None  # unary (N,), pairwise (rows, cols) over candidates
+    mask: np.ndarray | None  # unary (N,); pairwise (candidates of source, of target)
 
 
 @dataclass(frozen=True, eq=False)
@@ -140,7 +143,6 @@ class CompiledProblem:
     guards: tuple[Guard, ...]
     candidates: dict[str, np.ndarray]  # group -> object indices its domain allows
     columns: SceneColumns
-    full: bool
 
     @property
     def n_objects(self) -> int:
@@ -162,53 +164,108 @@ def _domain(values: np.ndarray) -> cp_model.Domain:
     return cp_model.Domain.from_flat_intervals(np.column_stack([starts, ends]).ravel().tolist())
 
 
-def _candidates(model: TaskModel, columns: SceneColumns, full: bool) -> dict[str, np.ndarray]:
-    n = columns.scene.n_objects
-    allowed = {g: np.ones(n, dtype=bool) for g in model.object_groups}
-    if not full:
-        for constraint in model.constraints():
-            if constraint.kind == "unary" and constraint.groups[0] in allowed:
-                allowed[constraint.groups[0]] &= unary_mask(columns, constraint)
+class MaskCache:
+    """Every constraint's mask over all scene objects, computed once on demand.
+
+    Unary masks are (N,), pairwise masks (N, N) with rows the constraint's
+    source group. Used to compile many constraint subsets of one scene.
+    """
+
+    def __init__(self, model: TaskModel, scene: Scene) -> None:
+        self.columns = scene_columns(model, scene)
+        self._config = model.config
+        self._masks: dict[str, np.ndarray] = {}
+
+    def mask(self, constraint: Constraint) -> np.ndarray:
+        if constraint.id not in self._masks:
+            if constraint.kind == "unary":
+                mask = unary_mask(self.columns, constraint)
+            else:
+                every = np.arange(self.columns.scene.n_objects)
+                mask = pair_mask(self.columns, constraint, self._config, every, every)
+            self._masks[constraint.id] = mask
+        return self._masks[constraint.id]
+
+
+def selecting_constraints(model: TaskModel) -> list[Constraint]:
+    """The constraints a scene is searched with: those on object-selecting groups."""
+    groups = set(model.object_groups)
+    return [c for c in model.constraints() if set(c.groups) <= groups]
+
+
+def _candidates(groups, constraints: list[Constraint], n: int, unary) -> dict[str, np.ndarray]:
+    allowed = {g: np.ones(n, dtype=bool) for g in groups}
+    for constraint in constraints:
+        if constraint.kind == "unary":
+            allowed[constraint.groups[0]] &= unary(constraint)
     return {g: np.flatnonzero(mask) for g, mask in allowed.items()}
+
+
+def _add_allowed(problem: cp_model.CpModel, expression, allowed: np.ndarray, name: str,
+                 literal) -> None:
+    """``literal => expression in allowed``, as ``aux == expression`` with aux over allowed.
+
+    The auxiliary is determined by the group variables whenever the literal is
+    true, so enumeration never repeats a grouping; a domain constraint on the
+    expression itself was measured 100 to 1,000 times slower on scattered
+    domains.
+    """
+    if allowed.size == 0:  # nothing allowed: the constraint can only be switched off
+        problem.add_bool_or([literal.Not()])
+        return
+    aux = problem.new_int_var_from_domain(_domain(allowed), f"allowed:{name}")
+    problem.add(aux == expression).only_enforce_if(literal)
 
 
 def _add_pairwise(problem: cp_model.CpModel, variables, constraint: Constraint, mask: np.ndarray,
                   rows: np.ndarray, cols: np.ndarray, n: int, literal) -> None:
+    """Allowed object pairs in the flat encoding ``N*a + b``."""
     a, b = (variables[g] for g in constraint.groups)
     ia, ib = np.nonzero(mask)
     allowed = np.sort(rows[ia].astype(np.int64) * n + cols[ib])
-    problem.add_linear_expression_in_domain(n * a + b, _domain(allowed)).only_enforce_if(literal)
+    _add_allowed(problem, n * a + b, allowed, constraint.id, literal)
 
 
-def compile_problem(model: TaskModel, scene: Scene, *, full: bool = False) -> CompiledProblem:
+def compile_problem(model: TaskModel, scene: Scene, *, only: set[str] | None = None,
+                    masks: MaskCache | None = None) -> CompiledProblem:
     """Build the CP-SAT model: variables, guarded constraints, redundant all-different.
 
     Parameters
     ----------
-    full
-        ``False`` to solve and enumerate (domains cut to unary candidates),
-        ``True`` to explain (every object in every domain and mask).
+    only
+        Compile just the constraints with these ids (default: all of them).
+    masks
+        Take masks from this cache (sliced to the candidates) instead of
+        computing them; its scene must be ``scene``.
     """
-    columns = scene_columns(model, scene)
+    columns = masks.columns if masks is not None else scene_columns(model, scene)
+    config = model.config
+    constraints = [c for c in selecting_constraints(model) if only is None or c.id in only]
     n = scene.n_objects
-    candidates = _candidates(model, columns, full)
-    problem = cp_model.CpModel()
     groups = tuple(model.object_groups)
+
+    def unary(constraint: Constraint) -> np.ndarray:
+        return masks.mask(constraint) if masks is not None else unary_mask(columns, constraint)
+
+    def pairwise(constraint: Constraint, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+        if masks is not None:
+            return masks.mask(constraint)[np.ix_(rows, cols)]
+        return pair_mask(columns, constraint, config, rows, cols)
+
+    candidates = _candidates(groups, constraints, n, unary)
+    problem = cp_model.CpModel()
     variables = {g: problem.new_int_var_from_domain(_domain(candidates[g]), g) for g in groups}
     guards = []
-    for constraint in model.constraints():
-        if not set(constraint.groups) <= set(groups):
-            continue  # a base-frame group selects no object
+    for constraint in constraints:
         literal = problem.new_bool_var(constraint.id)
         mask = None
         if constraint.kind == "unary":
-            mask = unary_mask(columns, constraint)
-            var = variables[constraint.groups[0]]
-            problem.add_linear_expression_in_domain(var, _domain(np.flatnonzero(mask))
-                                                    ).only_enforce_if(literal)
+            mask = unary(constraint)
+            _add_allowed(problem, variables[constraint.groups[0]], np.flatnonzero(mask),
+                         constraint.id, literal)
         elif constraint.kind in ("equal", "linear", "relation"):
             rows, cols = (candidates[g] for g in constraint.groups)
-            mask = pair_mask(columns, constraint, model.config, rows, cols)
+            mask = pairwise(constraint, rows, cols)
             _add_pairwise(problem, variables, constraint, mask, rows, cols, n, literal)
         elif constraint.kind == "same_object":
             a, b = (variables[g] for g in constraint.groups)
@@ -218,7 +275,7 @@ def compile_problem(model: TaskModel, scene: Scene, *, full: bool = False) -> Co
             problem.add(a != b).only_enforce_if(literal)
         guards.append(Guard(constraint, literal, mask))
     _add_all_different(problem, variables, guards)
-    return CompiledProblem(problem, groups, variables, tuple(guards), candidates, columns, full)
+    return CompiledProblem(problem, groups, variables, tuple(guards), candidates, columns)
 
 
 def _add_all_different(problem: cp_model.CpModel, variables, guards: list[Guard]) -> None:

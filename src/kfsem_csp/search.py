@@ -1,0 +1,97 @@
+"""Stage 8a: search a compiled problem for groupings, in one fixed order.
+
+Groups are decided in model order (c2, c3, ...), each trying scene objects in
+id order (natural: O2 before O10). With one worker, CP-SAT's fixed search and
+presolve off, solutions arrive in lexicographic order of their object
+indices; presolve was seen to hand back a solution of its own out of that
+order (and costs more than it saves on these models).
+
+Exactly one worker: with several, CP-SAT was measured to miss solutions while
+still reporting the enumeration complete (``CPSAT-NOTES``). Every auxiliary is
+determined by the group variables, so each grouping is reported once.
+"""
+
+from __future__ import annotations
+
+import enum
+
+import numpy as np
+from ortools.sat.python import cp_model
+
+from .compiler import CompiledProblem
+from .errors import KfsemError
+
+__all__ = ["SolveStatus", "search"]
+
+
+class SolveStatus(enum.Enum):
+    """How a search ended. ``UNKNOWN`` never claims infeasibility."""
+
+    FEASIBLE = "feasible"  #: a grouping was found (all of them, when enumerating)
+    INFEASIBLE = "infeasible"  #: proven: no grouping exists
+    UNKNOWN = "unknown"  #: the time limit was reached first
+
+
+class _Collector(cp_model.CpSolverSolutionCallback):
+    def __init__(self, indices: list[int], limit: int | None) -> None:
+        super().__init__()
+        self._indices = indices
+        self._limit = limit
+        self.rows: list[tuple[int, ...]] = []
+
+    def on_solution_callback(self) -> None:
+        value = self.SolutionIntegerValue
+        self.rows.append(tuple(value(i) for i in self._indices))
+        if self._limit is not None and len(self.rows) >= self._limit:
+            self.stop_search()
+
+
+def _check_limits(limit: int | None, time_limit: float | None) -> None:
+    if limit is not None and (isinstance(limit, bool) or not isinstance(limit, int) or limit < 1):
+        raise KfsemError(f"limit is {limit!r}; give a positive whole number or None")
+    if time_limit is not None and (isinstance(time_limit, bool)
+                                   or not isinstance(time_limit, (int, float))
+                                   or not time_limit > 0):
+        raise KfsemError(f"time_limit is {time_limit!r}; give a positive number of seconds")
+
+
+def search(problem: CompiledProblem, *, limit: int | None = None,
+           time_limit: float | None = None) -> tuple[np.ndarray, SolveStatus]:
+    """Groupings of a compiled problem as rows of object indices, with all literals true.
+
+    Rows follow ``problem.groups``. The status is ``INFEASIBLE`` when there
+    are none, ``UNKNOWN`` when the time limit cut the search short, else
+    ``FEASIBLE`` (every grouping, or the first ``limit``).
+    """
+    _check_limits(limit, time_limit)
+    width = len(problem.groups)
+    if width == 0:
+        return np.zeros((1, 0), dtype=np.int64), SolveStatus.FEASIBLE
+    if any(problem.candidates[g].size == 0 for g in problem.groups):
+        return np.zeros((0, width), dtype=np.int64), SolveStatus.INFEASIBLE
+    model = problem.cp_model
+    model.clear_assumptions()
+    for literal in problem.literals:
+        model.add(literal == 1)
+    variables = [problem.variables[g] for g in problem.groups]
+    model.add_decision_strategy(variables, cp_model.CHOOSE_FIRST, cp_model.SELECT_MIN_VALUE)
+    solver = cp_model.CpSolver()
+    parameters = solver.parameters
+    parameters.num_workers = 1
+    parameters.random_seed = 0
+    parameters.search_branching = cp_model.FIXED_SEARCH
+    parameters.enumerate_all_solutions = True
+    parameters.cp_model_presolve = False
+    if time_limit is not None:
+        parameters.max_time_in_seconds = float(time_limit)
+    collector = _Collector([v.index for v in variables], limit)
+    status = solver.solve(model, collector)
+    if status == cp_model.MODEL_INVALID:
+        raise RuntimeError(f"CP-SAT rejected the compiled model: {model.validate()}; "
+                           "please report this as a bug")
+    rows = np.array(collector.rows, dtype=np.int64).reshape(len(collector.rows), width)
+    complete = status in (cp_model.OPTIMAL, cp_model.INFEASIBLE) or (
+        status == cp_model.FEASIBLE and limit is not None and len(rows) >= limit)
+    if not complete:
+        return rows, SolveStatus.UNKNOWN
+    return rows, SolveStatus.FEASIBLE if len(rows) else SolveStatus.INFEASIBLE
