@@ -1,0 +1,149 @@
+"""Benchmark: reproduction with CP-SAT beside the paper's candidate matrix and python-constraint.
+
+Prints measured figures; asserts nothing. Targets on the 2-core reference machine:
+
+* paper-size scenes solved in <= 5 ms median, compilation included;
+* a 2,000-object scene solved in <= 200 ms;
+* a minimal explanation on 2,000 objects in <= 1 s;
+* enumeration of 10,000 groupings in <= 1 s.
+
+The peers get the same problem: the candidate-matrix reference of section 3.6
+(``kfsem_csp.reference``) and python-constraint (``pip install
+python-constraint``, optional), which is handed each group's unary candidates
+and each pairwise constraint as its set of allowed pairs (numpy masks, as
+CP-SAT gets them), so all three solve the same CSP.
+
+    python benchmarks/bench_reproduction.py [--repeat 20]
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+
+import kfsem_csp as kf
+from kfsem_csp.compiler import MaskCache, selecting_constraints
+from kfsem_csp.loading import scene_from_dict
+from kfsem_csp.reference import reference_groupings
+
+try:
+    import constraint as python_constraint
+except ImportError:  # an optional peer
+    python_constraint = None
+
+ROOT = Path(__file__).resolve().parent.parent
+COLORS = ["red", "green", "blue", "yellow", "purple", "orange", "pink", "white", "black", "grey"]
+
+
+def timed(function, repeat: int) -> tuple[float, object]:
+    """Median seconds of ``repeat`` calls, and the last result."""
+    times, result = [], None
+    for _ in range(repeat):
+        start = time.perf_counter()
+        result = function()
+        times.append(time.perf_counter() - start)
+    return statistics.median(times), result
+
+
+def toy(oid: str, x: float, y: float, color: str, shape: str, size: float) -> dict:
+    return {"id": oid, "pose": {"position": {"x": x, "y": y, "z": size / 2},
+                                "orientation": {"x": 0, "y": 0, "z": 0, "w": 1}},
+            "attributes": {"category": "toy", "instance": "geometric", "color": color,
+                           "shape": shape, "size": size}}
+
+
+def stacking_scene(n: int, cube_colors: list[str], cylinder_colors: list[str], seed: int = 0):
+    """n objects on a grid, alternately cubes and cylinders of random colours."""
+    rng = np.random.default_rng(seed)
+    objects = []
+    for i in range(n):
+        cube = i % 2 == 0
+        colors = cube_colors if cube else cylinder_colors
+        objects.append(toy(f"O{i + 1}", (i % 50) * 0.2, (i // 50) * 0.2,
+                           str(rng.choice(colors)), "cube" if cube else "cylinder",
+                           0.04 if cube else 0.03))
+    return scene_from_dict({"format": "kfsem.scene/1", "objects": objects})
+
+
+def python_constraint_solver(model, scene, *, every: bool):
+    """The same CSP for python-constraint: unary candidates, allowed pairs."""
+    masks = MaskCache(model, scene)
+    groups = model.object_groups
+    constraints = selecting_constraints(model)
+    candidates = {g: np.ones(scene.n_objects, dtype=bool) for g in groups}
+    for c in constraints:
+        if c.kind == "unary":
+            candidates[c.groups[0]] &= masks.mask(c)
+    problem = python_constraint.Problem()
+    for g in groups:
+        problem.addVariable(g, np.flatnonzero(candidates[g]).tolist())
+    for c in constraints:
+        if c.kind in ("equal", "linear", "relation"):
+            mask = masks.mask(c)
+            a, b = c.groups
+            sub = mask & candidates[a][:, None] & candidates[b][None, :]
+            allowed = set(zip(*(axis.tolist() for axis in np.nonzero(sub))))
+            problem.addConstraint(lambda x, y, ok=allowed: (x, y) in ok, list(c.groups))
+        elif c.kind == "same_object":
+            problem.addConstraint(lambda x, y: x == y, list(c.groups))
+        elif c.kind == "distinct_object":
+            problem.addConstraint(lambda x, y: x != y, list(c.groups))
+    return problem.getSolutions() if every else problem.getSolution()
+
+
+def peers(label: str, model, scene, repeat: int, *, every: bool) -> None:
+    reference_time, found = timed(lambda: reference_groupings(model, scene), repeat)
+    count = len(found)
+    print(f"    candidate matrix (reference): {reference_time * 1000:9.2f} ms ({count} groupings)")
+    if python_constraint is None:
+        print("    python-constraint: not installed (pip install python-constraint)")
+        return
+    pc_time, result = timed(lambda: python_constraint_solver(model, scene, every=every), repeat)
+    shown = f"{len(result)} groupings" if every else ("a grouping" if result else "none")
+    print(f"    python-constraint:            {pc_time * 1000:9.2f} ms ({shown})")
+
+
+def paper_scenes(repeat: int) -> None:
+    print("Paper-size scenes (bundled instances), solve() incl. compilation, median:")
+    for model_path in sorted((ROOT / "models").glob("*.json")):
+        model = kf.load_model(model_path)
+        for scene_path in sorted((ROOT / "instances" / model_path.stem / "scenes").glob("*.json")):
+            scene = kf.load_scene(scene_path)
+            seconds, solution = timed(lambda: kf.solve(model, scene), repeat)
+            extra = "" if solution.feasible else " (infeasible: includes the explanation)"
+            print(f"  {model_path.stem}/{scene_path.stem:16s} {seconds * 1000:7.2f} ms "
+                  f"{solution.status.value}{extra}")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=20, help="runs per small measurement")
+    args = parser.parse_args()
+    print(f"machine: {platform.machine()}, {platform.processor() or 'cpu'}, "
+          f"Python {platform.python_version()}, ortools {__import__('ortools').__version__}")
+    paper_scenes(args.repeat)
+    stacking = kf.load_model(ROOT / "models" / "stacking.json")
+    big = stacking_scene(2000, COLORS, COLORS)
+    seconds, solution = timed(lambda: kf.solve(stacking, big), 5)
+    print(f"2,000-object stacking scene, solve(): {seconds * 1000:.1f} ms median "
+          f"({solution.status.value}; target <= 200 ms)")
+    peers("solve", stacking, big, 1, every=False)
+    hopeless = stacking_scene(2000, COLORS[:3], COLORS[3:6])
+    seconds, explanation = timed(lambda: kf.explain(stacking, hopeless), 3)
+    print(f"2,000-object infeasible scene, explain(): {seconds * 1000:.1f} ms median, "
+          f"core {[c.id for c in explanation.core]} (target <= 1 s)")
+    peers("prove infeasible", stacking, hopeless, 1, every=False)
+    many = stacking_scene(200, ["red"], ["red"])
+    seconds, count = timed(lambda: sum(1 for _ in kf.enumerate_groupings(stacking, many)), 3)
+    print(f"enumerate_groupings() of {count} groupings (Solutions built): {seconds * 1000:.1f} ms "
+          f"median, {count / seconds:,.0f} groupings/s (target 10,000 in <= 1 s)")
+    peers("enumerate", stacking, many, 1, every=True)
+
+
+if __name__ == "__main__":
+    main()
