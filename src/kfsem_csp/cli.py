@@ -1,24 +1,33 @@
 """The ``kfsem`` command line.
 
-Exit codes: 0 success (a grouping exists), 1 no grouping exists (explained),
-2 bad input or usage, with a one-paragraph message and no traceback.
+Exit codes: 0 a grouping exists (or the command succeeded), 1 no grouping
+exists (and it was explained), 2 bad input or usage, with a one-paragraph
+message and no traceback, 3 the time limit was reached before an answer.
+Progress on long runs goes to standard error, and only on a terminal.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 
-from .describe import model_summary
+from .describe import describe_group, model_summary
 from .errors import KfsemError
+from .explanation import Explanation, explain
 from .learning import learn
-from .loading import load_demonstrations
-from .modelfile import save_model
+from .loading import load_demonstrations, load_scene
+from .modelfile import load_model, save_model
+from .records import Scene
+from .search import SolveStatus
+from .solving import Solution, enumerate_groupings, solve
+from .taskmodel import TaskModel
 
 __all__ = ["main", "bundled_instances"]
 
-EXIT_OK, EXIT_NO_GROUPING, EXIT_BAD_INPUT = 0, 1, 2
+EXIT_OK, EXIT_NO_GROUPING, EXIT_BAD_INPUT, EXIT_UNKNOWN = 0, 1, 2, 3
+_SITUATIONAL_ROLE = {"on": "holds {}", "next_to": "next to {}", "has": "on {}"}
 
 
 class _Parser(argparse.ArgumentParser):
@@ -27,8 +36,25 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_BAD_INPUT, f"kfsem: error: {message}\n")
 
 
+class _Progress:
+    """A one-line progress note on a terminal's standard error; silent when piped."""
+
+    def __init__(self) -> None:
+        self.enabled = sys.stderr.isatty()
+
+    def note(self, text: str) -> None:
+        if self.enabled:
+            sys.stderr.write(f"\r\x1b[K{text}")
+            sys.stderr.flush()
+
+    def done(self) -> None:
+        if self.enabled:
+            sys.stderr.write("\r\x1b[K")
+            sys.stderr.flush()
+
+
 def bundled_instances() -> Path:
-    """The ``instances/`` folder shipped beside the source tree, else ./instances."""
+    """The ``instances/`` folder beside the source tree, else ./instances."""
     beside_source = Path(__file__).resolve().parents[2] / "instances"
     return beside_source if beside_source.is_dir() else Path.cwd() / "instances"
 
@@ -41,19 +67,134 @@ def _tasks(root: Path) -> list[Path]:
     return tasks
 
 
+def _learned(path: str | Path, progress: _Progress) -> TaskModel:
+    demos = load_demonstrations(path)
+    progress.note(f"learning {len(demos.demonstrations)} demonstrations from {path} ...")
+    model = learn(demos)
+    progress.done()
+    return model
+
+
+def _format_value(value: object) -> str:
+    return f"{value:.4g}" if isinstance(value, float) else str(value)
+
+
+def _object_line(model: TaskModel, scene: Scene, object_id: str) -> str:
+    i = scene.index_of(object_id)
+    values = [f"{a}: {_format_value(scene.attributes[a][i])}" for a in model.attributes
+              if a in scene.attributes and scene.attributes[a][i] is not None]
+    return f"{object_id} {{{', '.join(values)}}}"
+
+
+def _print_solution(model: TaskModel, scene: Scene, solution: Solution) -> None:
+    for group, object_id in solution.assignment.items():
+        node = model.group(group)
+        role = node.get("action") or _SITUATIONAL_ROLE[node["relation"]].format(node["anchor"])
+        print(f"  {group} {role:24s} -> {_object_line(model, scene, object_id)}")
+    print(f"  targets ({model.frame} frame, gripper then position and quaternion x, y, z, w):")
+    for t in solution.targets:
+        position = ", ".join(f"{v:.4f}" for v in t.position)
+        orientation = ", ".join(f"{v:.4f}" for v in t.orientation)
+        command = "close" if t.gripper == "closed" else "open"
+        print(f"    {t.group}: {command:5s} at ({position})  q = ({orientation})")
+
+
+def _print_explanation(explanation: Explanation) -> None:
+    print("  no grouping exists:")
+    for reason in explanation.reasons:
+        print(f"    - {reason}")
+    if explanation.closest:
+        print("  closest candidates:")
+        for group, candidates in explanation.closest.items():
+            for c in candidates:
+                print(f"    {group}: {c.object_id} rejected because {c.reason}")
+
+
 def _learn(args: argparse.Namespace) -> int:
-    model = learn(load_demonstrations(args.demonstrations))
+    model = _learned(args.demonstrations, _Progress())
     save_model(model, args.output)
     print(f"learned {args.demonstrations} -> {args.output}")
     print(model_summary(model))
     return EXIT_OK
 
 
+def _solve(args: argparse.Namespace) -> int:
+    model, scene = load_model(args.model), load_scene(args.scene)
+    if args.all or args.limit is not None:
+        progress = _Progress()
+        progress.note("enumerating groupings ...")
+        groupings = enumerate_groupings(model, scene, limit=args.limit,
+                                        time_limit=args.time_limit)
+        progress.done()
+        solutions = list(groupings)
+        if args.json:
+            print(json.dumps([s.to_dict() for s in solutions], indent=1))
+        else:
+            print(f"{args.scene}: {len(solutions)} grouping(s)"
+                  f"{'' if groupings.status is not SolveStatus.UNKNOWN else ' (time limit reached: incomplete)'}")
+            for k, solution in enumerate(solutions, start=1):
+                print(f" grouping {k}:")
+                _print_solution(model, scene, solution)
+            if not solutions and groupings.status is SolveStatus.INFEASIBLE:
+                _print_explanation(explain(model, scene))
+        if groupings.status is SolveStatus.UNKNOWN and not solutions:
+            return EXIT_UNKNOWN
+        return EXIT_OK if solutions else EXIT_NO_GROUPING
+    solution = solve(model, scene, time_limit=args.time_limit)
+    if args.json:
+        print(json.dumps(solution.to_dict(), indent=1))
+    elif solution.feasible:
+        print(f"{args.scene}: a grouping")
+        _print_solution(model, scene, solution)
+    elif solution.status is SolveStatus.INFEASIBLE:
+        print(f"{args.scene}:")
+        _print_explanation(solution.explanation)
+    else:
+        print(f"{args.scene}: time limit reached before a grouping was found or ruled out")
+    return {SolveStatus.FEASIBLE: EXIT_OK, SolveStatus.INFEASIBLE: EXIT_NO_GROUPING,
+            SolveStatus.UNKNOWN: EXIT_UNKNOWN}[solution.status]
+
+
+def _explain(args: argparse.Namespace) -> int:
+    model, scene = load_model(args.model), load_scene(args.scene)
+    explanation = explain(model, scene)
+    if args.json:
+        print(json.dumps(explanation.to_dict(), indent=1))
+    elif explanation.empty:
+        print(f"{args.scene}: a grouping exists; nothing to explain (see `kfsem solve`)")
+    else:
+        print(f"{args.scene}:")
+        _print_explanation(explanation)
+    return EXIT_OK if explanation.empty else EXIT_NO_GROUPING
+
+
+def _show(args: argparse.Namespace) -> int:
+    from .plotting import draw  # matplotlib is an optional extra
+
+    model = load_model(args.model)
+    scene = load_scene(args.scene) if args.scene else None
+    draw(model, args.output, scene=scene)
+    print(f"wrote {args.output}")
+    return EXIT_OK
+
+
 def _demo(args: argparse.Namespace) -> int:
+    progress = _Progress()
     for task in _tasks(Path(args.instances)):
-        model = learn(load_demonstrations(task / "demonstrations.json"))
-        print(f"== {task.name}: {len(model.groups)} groups")
-        print(model_summary(model))
+        model = _learned(task / "demonstrations.json", progress)
+        print(f"== {task.name}: learned {len(model.groups)} groups from "
+              f"{len(model.graph.graph['demonstrations'])} demonstrations")
+        for line in model_summary(model).splitlines():
+            print(f"   {line}")
+        for scene_path in sorted((task / "scenes").glob("*.json")):
+            scene = load_scene(scene_path)
+            groupings = enumerate_groupings(model, scene, limit=args.limit)
+            count = f"{len(groupings)}{'+' if len(groupings) == args.limit else ''}"
+            print(f"-- {task.name}/{scene_path.stem}: {count} grouping(s)")
+            if len(groupings):
+                _print_solution(model, scene, next(groupings))
+            else:
+                _print_explanation(explain(model, scene))
     return EXIT_OK
 
 
@@ -65,9 +206,29 @@ def _parser() -> argparse.ArgumentParser:
     learn_cmd.add_argument("demonstrations", help="a kfsem.demonstrations/1 JSON file")
     learn_cmd.add_argument("-o", "--output", required=True, help="the model file to write")
     learn_cmd.set_defaults(run=_learn)
+    solve_cmd = commands.add_parser("solve", help="choose objects and targets in a scene")
+    solve_cmd.add_argument("model", help="a task model written by `kfsem learn`")
+    solve_cmd.add_argument("scene", help="a kfsem.scene/1 JSON file")
+    solve_cmd.add_argument("--all", action="store_true", help="every grouping, in order")
+    solve_cmd.add_argument("--limit", type=int, help="at most this many groupings (implies --all)")
+    solve_cmd.add_argument("--time-limit", type=float, help="seconds before giving up (exit 3)")
+    solve_cmd.add_argument("--json", action="store_true", help="print Solution.to_dict() JSON")
+    solve_cmd.set_defaults(run=_solve)
+    explain_cmd = commands.add_parser("explain", help="why a scene has no grouping")
+    explain_cmd.add_argument("model")
+    explain_cmd.add_argument("scene")
+    explain_cmd.add_argument("--json", action="store_true", help="print Explanation.to_dict()")
+    explain_cmd.set_defaults(run=_explain)
+    show = commands.add_parser("show", help="draw a task model (and a solved scene)")
+    show.add_argument("model")
+    show.add_argument("--scene", help="also draw this scene from above, solved or explained")
+    show.add_argument("-o", "--output", required=True, help="a .png or .svg file to write")
+    show.set_defaults(run=_show)
     demo = commands.add_parser("demo", help="learn and reproduce every bundled instance")
     demo.add_argument("--instances", default=str(bundled_instances()),
                       help="folder of task folders (default: the bundled instances/)")
+    demo.add_argument("--limit", type=int, default=10_000,
+                      help="count at most this many alternatives per scene")
     demo.set_defaults(run=_demo)
     return parser
 

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 from .taskmodel import Constraint, TaskModel
 
-__all__ = ["describe_constraint", "describe_domain", "describe_group", "model_summary"]
+__all__ = ["describe_constraint", "describe_domain", "describe_group", "model_summary", "number"]
 
 
-def _number(value: float) -> str:
+def number(value: float) -> str:
+    """A number for people: four significant digits."""
     return f"{round(value, 9) + 0.0:.4g}"  # no 1e-17 residue, no "-0"
 
 
@@ -15,7 +16,7 @@ def describe_domain(attribute: str, entry: dict) -> str:
     """``shape = cube`` or ``size in [0.035, 0.045]``."""
     if entry["kind"] == "discrete":
         return f"{attribute} = {entry['value']}"
-    return f"{attribute} in [{_number(entry['low'])}, {_number(entry['high'])}]"
+    return f"{attribute} in [{number(entry['low'])}, {number(entry['high'])}]"
 
 
 def describe_constraint(constraint: Constraint) -> str:
@@ -24,15 +25,15 @@ def describe_constraint(constraint: Constraint) -> str:
     if constraint.kind == "unary":
         if data["kind"] == "discrete":
             return f"{groups[0]} must have {data['attribute']} {data['value']!r}"
-        return (f"{groups[0]} must have {data['attribute']} between {_number(data['low'])} "
-                f"and {_number(data['high'])}")
+        return (f"{groups[0]} must have {data['attribute']} between {number(data['low'])} "
+                f"and {number(data['high'])}")
     a, b = groups
     if constraint.kind == "equal":
         return f"{a} and {b} must have the same {data['attribute']}"
     if constraint.kind == "linear":
         sign = "+" if data["intercept"] >= 0 else "-"
-        return (f"{b}'s {data['attribute']} must be {_number(data['slope'])} x {a}'s "
-                f"{sign} {_number(abs(data['intercept']))} (within {_number(data['tolerance'])})")
+        return (f"{b}'s {data['attribute']} must be {number(data['slope'])} x {a}'s "
+                f"{sign} {number(abs(data['intercept']))} (within {number(data['tolerance'])})")
     if constraint.kind == "relation":
         return {"on": f"{a} must be on or in {b}", "next_to": f"{a} must be next to {b}",
                 "has": f"{b} must be on or in {a}"}[data["relation"]]

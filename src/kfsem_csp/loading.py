@@ -186,11 +186,10 @@ def _frame(data: dict, where: _Where) -> str:
 
 
 def _check_format(data: Any, where: _Where, expected: str, keys: set[str]) -> dict:
-    data = _mapping(data, where, "the file", keys, {"format"})
-    if data["format"] != expected:
+    if isinstance(data, Mapping) and "format" in data and data["format"] != expected:
         raise where.fail(f"format is {data['format']!r}, expected {expected!r}",
-                         "This version of kfsem-csp reads only that format")
-    return data
+                         "This version of kfsem-csp reads only that format here")
+    return _mapping(data, where, "the file", keys, {"format"})
 
 
 def _schema(value: Any, where: _Where) -> dict[str, AttributeKind]:

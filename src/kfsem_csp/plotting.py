@@ -1,0 +1,204 @@
+"""Pictures of task models and scenes (``kfsem show``); needs the ``plot`` extra.
+
+The model is drawn as its graph: keyframe groups left to right in keyframe
+order with their domains, situational groups below their anchor, and every
+constraint but "different objects" as a labelled edge. A scene is drawn from
+above: every object's footprint, the chosen objects marked with their groups
+and the end-effector targets, or, for a scene with no grouping, the closest
+candidates and what rejected them.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from .describe import describe_domain
+from .describe import number as _number
+from .errors import KfsemError
+from .explanation import explain
+from .records import Scene
+from .solving import solve
+from .taskmodel import TaskModel
+
+__all__ = ["draw"]
+
+_EDGE_STYLE = {"relation": ("tab:green", "-"), "equal": ("tab:blue", "-"),
+               "linear": ("tab:orange", "-"), "same_object": ("tab:purple", "--")}
+
+
+def _pyplot():
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        raise KfsemError("drawing needs matplotlib, which is not installed; install the "
+                         "plot extra: pip install 'kfsem-csp[plot]'") from None
+    return plt
+
+
+def _layout(model: TaskModel) -> dict[str, tuple[float, float]]:
+    """Keyframe groups in a row; each anchor's situational groups side by side below it."""
+    positions: dict[str, tuple[float, float]] = {}
+    column = 0
+    for name in model.groups:
+        if model.group(name)["kind"] != "situational":
+            positions[name] = (3.2 * column, 0.0)
+            column += 1
+    by_anchor: dict[str, list[str]] = {}
+    for name in model.groups:
+        if model.group(name)["kind"] == "situational":
+            by_anchor.setdefault(model.group(name)["anchor"], []).append(name)
+    for anchor, names in by_anchor.items():
+        x, _ = positions[anchor]
+        for k, name in enumerate(names):
+            positions[name] = (x + 1.9 * (k - (len(names) - 1) / 2), -2.8)
+    return positions
+
+
+def _node_text(model: TaskModel, name: str) -> str:
+    node = model.group(name)
+    if node["kind"] == "initial":
+        return f"{name}\ninitial scene"
+    title = f"{name} {node.get('action') or 'situational'}"
+    if node["kind"] == "keyframe" and node["frame"] == "base":
+        title += " (base frame)"
+    lines = [describe_domain(a, e) for a, e in node.get("unary", {}).items()]
+    return "\n".join([title, *lines])
+
+
+def _edge_label(data: dict) -> str:
+    if data["kind"] == "relation":
+        return {"on": "on", "next_to": "next to", "has": "has"}[data["relation"]]
+    if data["kind"] == "equal":
+        return f"same {data['attribute']}"
+    if data["kind"] == "linear":
+        sign = "+" if data["intercept"] >= 0 else "-"
+        return (f"{data['attribute']} = {_number(data['slope'])} x {data['attribute']} "
+                f"{sign} {_number(abs(data['intercept']))}")
+    return "same object"
+
+
+def _edges(model: TaskModel) -> dict[tuple[str, str], list[dict]]:
+    """Drawn edges merged per pair of groups (several constraints, one arrow)."""
+    merged: dict[tuple[str, str], list[dict]] = {}
+    for u, v, _, data in model.graph.edges(keys=True, data=True):
+        if data["kind"] != "distinct_object":
+            merged.setdefault((u, v), []).append(data)
+    return merged
+
+
+def _curve(start: np.ndarray, end: np.ndarray, bend: float, points: int = 41) -> np.ndarray:
+    """A quadratic Bezier from start to end bulging sideways by ``bend`` x its length."""
+    delta = end - start
+    control = (start + end) / 2 + bend * np.array([delta[1], -delta[0]])
+    t = np.linspace(0.0, 1.0, points)[:, None]
+    return (1 - t) ** 2 * start + 2 * (1 - t) * t * control + t ** 2 * end
+
+
+def _draw_model(ax, model: TaskModel) -> None:
+    positions = _layout(model)
+    drawn = [np.array(list(positions.values()))]
+    for (u, v), constraints in _edges(model).items():
+        color, style = _EDGE_STYLE[constraints[0]["kind"]]
+        bend = 0.0 if constraints[0]["kind"] == "relation" else 0.25
+        curve = _curve(np.array(positions[u]), np.array(positions[v]), bend)
+        drawn.append(curve)
+        ax.plot(curve[6:-6, 0], curve[6:-6, 1], color=color, linestyle=style, linewidth=1)
+        ax.annotate("", xy=curve[-6], xytext=curve[-8],
+                    arrowprops={"arrowstyle": "->", "color": color})
+        ax.text(*curve[len(curve) // 2], "\n".join(_edge_label(d) for d in constraints),
+                color=color, fontsize=7, ha="center", va="center",
+                bbox={"boxstyle": "round,pad=0.1", "facecolor": "white", "edgecolor": "none"})
+    for name, (x, y) in positions.items():
+        kind = model.group(name)["kind"]
+        face = {"initial": "whitesmoke", "keyframe": "lightyellow", "situational": "honeydew"}[kind]
+        ax.text(x, y, _node_text(model, name), ha="center", va="center", fontsize=7,
+                bbox={"boxstyle": "round", "facecolor": face, "edgecolor": "grey"})
+    distinct = sum(1 for *_, d in model.graph.edges(keys=True, data=True)
+                   if d["kind"] == "distinct_object")
+    pairs = "1 pair" if distinct == 1 else f"{distinct} pairs"
+    ax.set_title(f"task model: {len(model.groups)} groups; "
+                 f"{pairs} of groups must be different objects (not drawn)", fontsize=9)
+    points = np.concatenate(drawn)
+    ax.set_xlim(points[:, 0].min() - 1.8, points[:, 0].max() + 1.8)
+    ax.set_ylim(points[:, 1].min() - 1.2, points[:, 1].max() + 1.5)
+    ax.axis("off")
+
+
+def _footprint(scene: Scene, i: int) -> np.ndarray:
+    hx, hy = scene.extents[i, :2] / 2
+    corners = np.array([[-hx, -hy, 0], [hx, -hy, 0], [hx, hy, 0], [-hx, hy, 0]])
+    return Rotation.from_quat(scene.orientations[i]).apply(corners)[:, :2] + scene.positions[i, :2]
+
+
+def _draw_scene(ax, model: TaskModel, scene: Scene) -> None:
+    from matplotlib.patches import Polygon
+
+    solution = solve(model, scene)
+    marks: dict[str, list[str]] = {}
+    notes: dict[str, str] = {}
+    if solution.feasible:
+        for group, object_id in solution.assignment.items():
+            marks.setdefault(object_id, []).append(group)
+        title = "scene from above: chosen objects (group names) and targets (x)"
+    else:
+        for group, candidates in explain(model, scene).closest.items():
+            for c in candidates[:1]:
+                notes.setdefault(c.object_id, f"{group}? {c.reason}")
+        title = "scene from above: no grouping; the closest candidate per group and why"
+    order = np.argsort(-scene.extents[:, 0] * scene.extents[:, 1], kind="stable")  # large first
+    for i in order:
+        object_id = scene.object_ids[i]
+        chosen = object_id in marks or object_id in notes
+        ax.add_patch(Polygon(_footprint(scene, i), closed=True, alpha=0.6 if chosen else 0.25,
+                             facecolor="tab:red" if object_id in marks else
+                             ("tab:orange" if object_id in notes else "lightgrey"),
+                             edgecolor="black", linewidth=0.6))
+        label = object_id + (f" [{', '.join(marks[object_id])}]" if object_id in marks else "")
+        if scene.extents[i, 0] * scene.extents[i, 1] > 0.01:  # a container: label its edge
+            corner = _footprint(scene, i)
+            ax.text(corner[:, 0].min(), corner[:, 1].max(), label, fontsize=6, va="bottom")
+        else:
+            ax.text(*scene.positions[i, :2], label, fontsize=5, ha="center", va="center")
+        if object_id in notes:
+            ax.text(scene.positions[i, 0], scene.positions[i, 1] - 0.03, notes[object_id][:70],
+                    fontsize=5, ha="center", va="top", color="tab:red")
+    for target in solution.targets:
+        ax.plot(target.position[0], target.position[1], "x", color="black", markersize=5)
+    ax.set_aspect("equal")
+    ax.autoscale_view()
+    ax.margins(0.1)
+    ax.set_xlabel(f"x (m, {scene.frame})")
+    ax.set_ylabel("y (m)")
+    ax.set_title(title, fontsize=9)
+
+
+def draw(model: TaskModel, output: str | Path, *, scene: Scene | None = None) -> None:
+    """Draw a task model (and, given a scene, the scene solved or explained) to a file.
+
+    The format follows the file name: ``.png`` or ``.svg``.
+    """
+    suffix = Path(output).suffix.lower()
+    if suffix not in (".png", ".svg"):
+        raise KfsemError(f"cannot draw to '{output}': give a file name ending in .png or .svg")
+    plt = _pyplot()
+    columns = 2 if scene is not None else 1
+    width = max(6.0, 2.2 * len([g for g in model.groups
+                                if model.group(g)["kind"] != "situational"]))
+    figure, axes = plt.subplots(1, columns, figsize=(width + 6.0 * (columns - 1), 5.5),
+                                squeeze=False)
+    _draw_model(axes[0][0], model)
+    if scene is not None:
+        _draw_scene(axes[0][1], model, scene)
+    figure.tight_layout()
+    try:
+        figure.savefig(output, dpi=130)
+    except OSError as error:
+        raise KfsemError(f"cannot write '{output}': {error}") from None
+    finally:
+        plt.close(figure)
