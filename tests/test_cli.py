@@ -128,3 +128,40 @@ def test_show_without_matplotlib_says_how_to_install_it(tmp_path):
     assert result.returncode == 2
     assert "pip install 'kfsem-csp[plot]'" in result.stderr
     assert "Traceback" not in result.stderr
+
+
+def test_progress_shows_on_a_terminal_only(tmp_path):
+    import pty
+
+    big = {"format": "kfsem.scene/1", "objects": []}
+    for i in range(60):
+        for k, (shape, size) in enumerate((("cube", 0.04), ("cylinder", 0.03))):
+            big["objects"].append({
+                "id": f"O{2 * i + k + 1}", "attributes": {
+                    "category": "toy", "instance": "geometric", "color": "red", "shape": shape,
+                    "size": size},
+                "pose": {"position": {"x": 0.2 * i, "y": 0.5 * k, "z": size / 2},
+                         "orientation": {"x": 0, "y": 0, "z": 0, "w": 1}}})
+    path = tmp_path / "big.json"
+    path.write_text(json.dumps(big))
+    command = [sys.executable, "-m", "kfsem_csp.cli", "solve", STACKING, str(path), "--all",
+               "--json"]
+    piped = subprocess.run(command, capture_output=True, text=True)
+    assert piped.returncode == 0 and piped.stderr == ""
+    assert len(json.loads(piped.stdout)) == 3600
+    leader, follower = pty.openpty()
+    with subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=follower) as process:
+        os.close(follower)
+        seen = b""
+        while True:
+            try:
+                chunk = os.read(leader, 4096)
+            except OSError:
+                break
+            if not chunk:
+                break
+            seen += chunk
+        process.wait()
+    os.close(leader)
+    assert process.returncode == 0
+    assert b"enumerating groupings: 1,000 found" in seen

@@ -123,8 +123,9 @@ def _solve(args: argparse.Namespace) -> int:
     if args.all or args.limit is not None:
         progress = _Progress()
         progress.note("enumerating groupings ...")
-        groupings = enumerate_groupings(model, scene, limit=args.limit,
-                                        time_limit=args.time_limit)
+        groupings = enumerate_groupings(
+            model, scene, limit=args.limit, time_limit=args.time_limit,
+            progress=lambda found: progress.note(f"enumerating groupings: {found:,} found"))
         progress.done()
         solutions = list(groupings)
         if args.json:

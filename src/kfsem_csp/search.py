@@ -14,6 +14,7 @@ determined by the group variables, so each grouping is reported once.
 from __future__ import annotations
 
 import enum
+from collections.abc import Callable
 
 import numpy as np
 from ortools.sat.python import cp_model
@@ -33,15 +34,18 @@ class SolveStatus(enum.Enum):
 
 
 class _Collector(cp_model.CpSolverSolutionCallback):
-    def __init__(self, indices: list[int], limit: int | None) -> None:
+    def __init__(self, indices: list[int], limit: int | None, progress) -> None:
         super().__init__()
         self._indices = indices
         self._limit = limit
+        self._progress = progress
         self.rows: list[tuple[int, ...]] = []
 
     def on_solution_callback(self) -> None:
         value = self.SolutionIntegerValue
         self.rows.append(tuple(value(i) for i in self._indices))
+        if self._progress is not None and len(self.rows) % 1000 == 0:
+            self._progress(len(self.rows))
         if self._limit is not None and len(self.rows) >= self._limit:
             self.stop_search()
 
@@ -56,8 +60,11 @@ def _check_limits(limit: int | None, time_limit: float | None) -> None:
 
 
 def search(problem: CompiledProblem, *, limit: int | None = None,
-           time_limit: float | None = None) -> tuple[np.ndarray, SolveStatus]:
+           time_limit: float | None = None,
+           progress: Callable[[int], None] | None = None) -> tuple[np.ndarray, SolveStatus]:
     """Groupings of a compiled problem as rows of object indices, with all literals true.
+
+    ``progress``, if given, is called with the number found after every 1,000.
 
     Rows follow ``problem.groups``. The status is ``INFEASIBLE`` when there
     are none, ``UNKNOWN`` when the time limit cut the search short, else
@@ -84,7 +91,7 @@ def search(problem: CompiledProblem, *, limit: int | None = None,
     parameters.cp_model_presolve = False
     if time_limit is not None:
         parameters.max_time_in_seconds = float(time_limit)
-    collector = _Collector([v.index for v in variables], limit)
+    collector = _Collector([v.index for v in variables], limit, progress)
     status = solver.solve(model, collector)
     if status == cp_model.MODEL_INVALID:
         raise RuntimeError(f"CP-SAT rejected the compiled model: {model.validate()}; "

@@ -8,7 +8,7 @@ order), and :func:`solve` returns the first grouping
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -130,9 +130,12 @@ def solve(model: TaskModel, scene: Scene, *, time_limit: float | None = None) ->
 
 
 def grouping_indices(model: TaskModel, scene: Scene, *, limit: int | None = None,
-                     time_limit: float | None = None) -> tuple[np.ndarray, SolveStatus]:
+                     time_limit: float | None = None,
+                     progress: Callable[[int], None] | None = None
+                     ) -> tuple[np.ndarray, SolveStatus]:
     """Every grouping as rows of object indices (``model.object_groups`` order)."""
-    return search(compile_problem(model, scene), limit=limit, time_limit=time_limit)
+    return search(compile_problem(model, scene), limit=limit, time_limit=time_limit,
+                  progress=progress)
 
 
 class Groupings(Iterator[Solution]):
@@ -162,7 +165,8 @@ class Groupings(Iterator[Solution]):
 
 
 def enumerate_groupings(model: TaskModel, scene: Scene, *, limit: int | None = None,
-                        time_limit: float | None = None) -> Groupings:
+                        time_limit: float | None = None,
+                        progress: Callable[[int], None] | None = None) -> Groupings:
     """Every valid grouping exactly once, in lexicographic order (see the module doc).
 
     Parameters
@@ -172,6 +176,8 @@ def enumerate_groupings(model: TaskModel, scene: Scene, *, limit: int | None = N
     time_limit
         Seconds for the whole enumeration; the groupings found until then are
         returned and the result's ``status`` is ``UNKNOWN``.
+    progress
+        Called with the number of groupings found so far, after every 1,000.
 
     Returns
     -------
@@ -180,5 +186,6 @@ def enumerate_groupings(model: TaskModel, scene: Scene, *, limit: int | None = N
         with their targets; empty when no grouping exists (:func:`explain`
         says why).
     """
-    rows, status = grouping_indices(model, scene, limit=limit, time_limit=time_limit)
+    rows, status = grouping_indices(model, scene, limit=limit, time_limit=time_limit,
+                                    progress=progress)
     return Groupings(model, scene, rows, status)
