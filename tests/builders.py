@@ -89,3 +89,18 @@ def stacking_document() -> dict:
                    toy("B", 0.5, 0.2, color=color, shape="cylinder", size=0.03)]
         demos.append(pick_and_place(objects, "A", "B", extra=i))
     return demonstrations(*demos)
+
+
+def scene_of(*objects: dict):
+    """A loaded scene of the given objects."""
+    from kfsem_csp.loading import scene_from_dict
+
+    return scene_from_dict(scene(list(objects)))
+
+
+def cube(oid: str, color: str, x: float = 0.4, y: float = -0.2, **extra: Any) -> dict:
+    return toy(oid, x, y, color=color, shape="cube", size=0.04, **extra)
+
+
+def cylinder(oid: str, color: str, x: float = 0.6, y: float = 0.2, **extra: Any) -> dict:
+    return toy(oid, x, y, color=color, shape="cylinder", size=0.03, **extra)

@@ -3,12 +3,13 @@
 import dataclasses
 
 import pytest
-from builders import SCHEMA, demonstrations, pick_and_place, scene, stacking_document, toy
+from builders import (SCHEMA, cube, cylinder, demonstrations, pick_and_place, scene_of,
+                      stacking_document, toy)
 from random_tasks import place_steps
 
 from kfsem_csp import KfsemError, learn
 from kfsem_csp.checker import is_valid, violations
-from kfsem_csp.loading import demonstrations_from_dict, scene_from_dict
+from kfsem_csp.loading import demonstrations_from_dict
 
 COLORS = ["red", "blue", "green"]
 
@@ -17,16 +18,7 @@ def learned(document):
     return learn(demonstrations_from_dict(document))
 
 
-def scene_of(*objects):
-    return scene_from_dict(scene(list(objects)))
 
-
-def cube(oid, color, x=0.4, y=-0.2, **extra):
-    return toy(oid, x, y, color=color, shape="cube", size=0.04, **extra)
-
-
-def cylinder(oid, color, x=0.6, y=0.2, **extra):
-    return toy(oid, x, y, color=color, shape="cylinder", size=0.03, **extra)
 
 
 def without(obj, attribute):

@@ -5,27 +5,18 @@ import itertools
 import networkx as nx
 import numpy as np
 import pytest
-from builders import demonstrations, scene, stacking_document, toy
+from builders import cube, cylinder, demonstrations, scene_of, stacking_document, toy
 from random_tasks import place_steps, random_case
 
 from kfsem_csp import KfsemError, TaskModel, learn
 from kfsem_csp.checker import is_valid, violations
-from kfsem_csp.loading import demonstrations_from_dict, scene_from_dict
+from kfsem_csp.loading import demonstrations_from_dict
 from kfsem_csp.reference import candidate_objects, reference_groupings, reference_matrix
 
 IDENTITY_KINDS = ("same_object", "distinct_object")
 
 
-def scene_of(*objects):
-    return scene_from_dict(scene(list(objects)))
 
-
-def cube(oid, color, x=0.4, y=-0.2, **extra):
-    return toy(oid, x, y, color=color, shape="cube", size=0.04, **extra)
-
-
-def cylinder(oid, color, x=0.6, y=0.2, **extra):
-    return toy(oid, x, y, color=color, shape="cylinder", size=0.03, **extra)
 
 
 def area(oid, y):

@@ -13,7 +13,7 @@ import json
 import sys
 from pathlib import Path
 
-from .describe import describe_group, model_summary
+from .describe import model_summary
 from .errors import KfsemError
 from .explanation import Explanation, explain
 from .learning import learn
