@@ -165,3 +165,21 @@ def test_progress_shows_on_a_terminal_only(tmp_path):
     os.close(leader)
     assert process.returncode == 0
     assert b"enumerating groupings: 1,000 found" in seen
+
+
+def test_a_time_limit_reached_first_exits_3_never_1(tmp_path):
+    big = {"format": "kfsem.scene/1", "objects": []}
+    for i in range(300):
+        for k, (shape, size) in enumerate((("cube", 0.04), ("cylinder", 0.03))):
+            big["objects"].append({
+                "id": f"O{2 * i + k + 1}", "attributes": {
+                    "category": "toy", "instance": "geometric", "color": "red", "shape": shape,
+                    "size": size},
+                "pose": {"position": {"x": 0.2 * i, "y": 0.5 * k, "z": size / 2},
+                         "orientation": {"x": 0, "y": 0, "z": 0, "w": 1}}})
+    path = tmp_path / "big.json"
+    path.write_text(json.dumps(big))
+    result = kfsem("solve", STACKING, path, "--time-limit", "0.000001", "--json")
+    assert result.returncode == 3
+    assert json.loads(result.stdout)["status"] == "unknown"
+    assert json.loads(result.stdout)["feasible"] is False
