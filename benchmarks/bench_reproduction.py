@@ -70,6 +70,50 @@ def stacking_scene(n: int, cube_colors: list[str], cylinder_colors: list[str], s
     return scene_from_dict({"format": "kfsem.scene/1", "objects": objects})
 
 
+def box(oid: str, x: float, y: float, z: float, attributes: dict, extent: tuple) -> dict:
+    return {"id": oid, "pose": {"position": {"x": x, "y": y, "z": z},
+                                "orientation": {"x": 0, "y": 0, "z": 0, "w": 1}},
+            "extent": dict(zip("xyz", extent)), "attributes": attributes}
+
+
+def sorting_scene(n: int, seed: int = 1):
+    """One red area and n toys of random shape and size (0.02 to 0.08 m)."""
+    rng = np.random.default_rng(seed)
+    objects = [box("O1", 12.0, 12.0, 0.0025, {"category": "furniture", "instance": "table",
+                                              "color": "red", "shape": "rectangle", "size": 0.3},
+                   (0.3, 0.12, 0.005))]
+    shapes = ["octagon", "rectangle prism", "cylinder", "cube", "cone"]
+    for i in range(n):
+        size = float(rng.choice([0.02, 0.03, 0.04, 0.05, 0.06, 0.07, 0.08]))
+        objects.append(box(f"O{i + 2}", (i % 50) * 0.2, (i // 50) * 0.2, size / 2,
+                           {"category": "toy", "instance": "geometric", "color": "blue",
+                            "shape": str(rng.choice(shapes)), "size": size}, (size,) * 3))
+    return scene_from_dict({"format": "kfsem.scene/1", "objects": objects})
+
+
+def serving_scene(boxes: int, fruits_per_box: int, plate_fruit: str, seed: int = 2):
+    """A plate with one fruit and many boxes of random spherical fruit."""
+    rng = np.random.default_rng(seed)
+    sphere = {"category": "fruit", "shape": "sphere", "size": 0.05}
+    objects = [box("O1", 0.5, 0.3, 0.01, {"category": "kitchen tool", "instance": "plate",
+                                          "color": "green", "shape": "rectangle", "size": 0.26},
+                   (0.26, 0.26, 0.02)),
+               box("O2", 0.5, 0.3, 0.045, {**sphere, "instance": plate_fruit,
+                                           "color": plate_fruit,
+                                           "shape": "crescent" if plate_fruit == "banana"
+                                           else "sphere"}, (0.05, 0.05, 0.05))]
+    for b in range(boxes):
+        x, y = (b % 10) * 1.0 + 2.0, (b // 10) * 1.0 + 2.0
+        objects.append(box(f"O{len(objects) + 1}", x, y, 0.04,
+                           {"category": "furniture", "instance": "box", "color": "light brown",
+                            "shape": "rectangle", "size": 0.21}, (0.21, 0.15, 0.08)))
+        for f in range(fruits_per_box):
+            kind = str(rng.choice(["lemon", "apple", "orange"]))
+            objects.append(box(f"O{len(objects) + 1}", x - 0.08 + 0.0085 * f, y, 0.035,
+                               {**sphere, "instance": kind, "color": kind}, (0.05, 0.05, 0.05)))
+    return scene_from_dict({"format": "kfsem.scene/1", "objects": objects})
+
+
 def python_constraint_solver(model, scene, *, every: bool):
     """The same CSP for python-constraint: unary candidates, allowed pairs."""
     masks = MaskCache(model, scene)
@@ -78,13 +122,13 @@ def python_constraint_solver(model, scene, *, every: bool):
     candidates = {g: np.ones(scene.n_objects, dtype=bool) for g in groups}
     for c in constraints:
         if c.kind == "unary":
-            candidates[c.groups[0]] &= masks.mask(c)
+            candidates[c.groups[0]] &= masks.unary(c)
     problem = python_constraint.Problem()
     for g in groups:
         problem.addVariable(g, np.flatnonzero(candidates[g]).tolist())
     for c in constraints:
         if c.kind in ("equal", "linear", "relation"):
-            mask = masks.mask(c)
+            mask = masks.pair(c, np.arange(scene.n_objects), np.arange(scene.n_objects))
             a, b = c.groups
             sub = mask & candidates[a][:, None] & candidates[b][None, :]
             allowed = set(zip(*(axis.tolist() for axis in np.nonzero(sub))))
@@ -97,9 +141,12 @@ def python_constraint_solver(model, scene, *, every: bool):
 
 
 def peers(label: str, model, scene, repeat: int, *, every: bool) -> None:
-    reference_time, found = timed(lambda: reference_groupings(model, scene), repeat)
-    count = len(found)
-    print(f"    candidate matrix (reference): {reference_time * 1000:9.2f} ms ({count} groupings)")
+    try:
+        reference_time, found = timed(lambda: reference_groupings(model, scene), repeat)
+        print(f"    candidate matrix (reference): {reference_time * 1000:9.2f} ms "
+              f"({len(found)} groupings)")
+    except kf.KfsemError as error:  # the matrix outgrew its row limit
+        print(f"    candidate matrix (reference): gave up: {str(error).split(';')[0]}")
     if python_constraint is None:
         print("    python-constraint: not installed (pip install python-constraint)")
         return
@@ -133,11 +180,24 @@ def main() -> None:
     print(f"2,000-object stacking scene, solve(): {seconds * 1000:.1f} ms median "
           f"({solution.status.value}; target <= 200 ms)")
     peers("solve", stacking, big, 1, every=False)
+    for name, model_name, scene in [("sorting", "sorting", sorting_scene(2000)),
+                                    ("serving", "serving", serving_scene(100, 19, "lemon"))]:
+        model = kf.load_model(ROOT / "models" / f"{model_name}.json")
+        seconds, solution = timed(lambda: kf.solve(model, scene), 5)
+        print(f"{scene.n_objects:,}-object {name} scene, solve(): {seconds * 1000:.1f} ms median "
+              f"({solution.status.value})")
+        peers("solve", model, scene, 1, every=False)
     hopeless = stacking_scene(2000, COLORS[:3], COLORS[3:6])
     seconds, explanation = timed(lambda: kf.explain(stacking, hopeless), 3)
     print(f"2,000-object infeasible scene, explain(): {seconds * 1000:.1f} ms median, "
           f"core {[c.id for c in explanation.core]} (target <= 1 s)")
     peers("prove infeasible", stacking, hopeless, 1, every=False)
+    serving = kf.load_model(ROOT / "models" / "serving.json")
+    no_sphere = serving_scene(100, 19, "banana")
+    no_sphere_objects = no_sphere.n_objects
+    seconds, explanation = timed(lambda: kf.explain(serving, no_sphere), 3)
+    print(f"{no_sphere_objects:,}-object serving scene, banana on the plate, explain(): "
+          f"{seconds * 1000:.1f} ms median, core {[c.id for c in explanation.core]}")
     many = stacking_scene(200, ["red"], ["red"])
     seconds, count = timed(lambda: sum(1 for _ in kf.enumerate_groupings(stacking, many)), 3)
     print(f"enumerate_groupings() of {count} groupings (Solutions built): {seconds * 1000:.1f} ms "

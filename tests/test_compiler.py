@@ -62,12 +62,29 @@ def test_a_constraint_no_object_meets_can_only_be_switched_off(model):
     assert constraint is not None
 
 
-def test_solving_mode_cuts_domains_to_unary_candidates(model):
-    problem = compile_problem(model, four_objects())
-    assert problem.candidates["c2"].tolist() == [0, 1]
-    assert problem.candidates["c3"].tolist() == [2, 3]
+def test_domains_are_cut_by_unary_constraints_then_arc_consistency(model):
+    masks = MaskCache(model, four_objects())
+    unary_only = {c.id for c in model.constraints() if c.kind == "unary"}
+    problem = compile_problem(model, four_objects(), only=unary_only, masks=masks)
+    assert problem.candidates["c2"].tolist() == [0, 1]  # the cubes
+    assert problem.candidates["c3"].tolist() == [2, 3]  # the cylinders
+    problem = compile_problem(model, four_objects(), masks=masks)
+    # colour equality leaves only the yellow cube and the yellow cylinder
+    assert problem.candidates["c2"].tolist() == [0]
+    assert problem.candidates["c3"].tolist() == [2]
     equal = next(g for g in problem.guards if g.constraint.kind == "equal")
-    assert equal.mask.tolist() == [[True, False], [False, False]]  # only yellow-yellow
+    assert equal.mask.tolist() == [[True]]
+
+
+def test_mask_cache_slices_within_and_recomputes_outside(model):
+    masks = MaskCache(model, four_objects())
+    equal = model.constraint("equal:c2-c3:color")
+    assert masks.pair(equal, [0, 1], [2, 3]).tolist() == [[True, False], [False, False]]
+    assert masks.pair(equal, [1], [3]).tolist() == [[False]]
+    everything = np.arange(4)
+    assert masks.pair(equal, everything, everything).tolist() == [
+        [True, False, True, False], [False, True, False, False],
+        [True, False, True, False], [False, False, False, True]]
 
 
 def test_a_subset_of_constraints_widens_the_domains(model):

@@ -85,3 +85,56 @@ def test_mean_pose_uses_markley_mean_and_reports_spread():
     assert pose["position"] == pytest.approx([0, 0, 0.01])
     assert pose["angular_std_deg"] == pytest.approx(np.sqrt(200 / 3))
     assert pose["position_std"][2] == pytest.approx(np.std([0, 0.01, 0.02]))
+
+
+def brute_force(positions, orientations, extents, tolerance, distance):
+    """The documented definitions, object pair by object pair."""
+    n = len(positions)
+    rotations = Rotation.from_quat(orientations)
+    half = np.abs(rotations.as_matrix()) @ (extents[..., None] / 2)
+    half = half[..., 0]
+    bottom, top = positions[:, 2] - half[:, 2], positions[:, 2] + half[:, 2]
+    on = np.zeros((n, n), dtype=bool)
+    for a in range(n):
+        for b in range(n):
+            local = rotations[b].inv().apply(positions[a] - positions[b])
+            inside = abs(local[0]) <= extents[b, 0] / 2 and abs(local[1]) <= extents[b, 1] / 2
+            resting = abs(bottom[a] - top[b]) <= tolerance
+            contained = (bottom[b] - tolerance <= bottom[a] < top[b]
+                         and extents[a, 0] * extents[a, 1] < extents[b, 0] * extents[b, 1])
+            on[a, b] = a != b and inside and (resting or contained)
+    near = np.zeros((n, n), dtype=bool)
+    for a in range(n):
+        for b in range(n):
+            gx = max(0.0, abs(positions[a, 0] - positions[b, 0]) - half[a, 0] - half[b, 0])
+            gy = max(0.0, abs(positions[a, 1] - positions[b, 1]) - half[a, 1] - half[b, 1])
+            near[a, b] = (a != b and np.hypot(gx, gy) <= distance and bottom[a] < top[b]
+                          and bottom[b] < top[a] and not on[a, b] and not on[b, a])
+    return on, near
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_relations_equal_the_definitions_on_random_boxes(seed):
+    rng = np.random.default_rng(seed)
+    n = 40
+    extents = rng.uniform(0.02, 0.25, (n, 3))
+    positions = np.column_stack([rng.uniform(0, 0.8, (n, 2)), extents[:, 2] / 2])
+    stacked = rng.random(n) < 0.3  # some objects stand on a random other one
+    for a in np.flatnonzero(stacked):
+        b = rng.integers(n)
+        positions[a, :2] = positions[b, :2] + rng.uniform(-0.03, 0.03, 2)
+        positions[a, 2] = positions[b, 2] + extents[b, 2] / 2 + extents[a, 2] / 2
+    yaw = rng.uniform(-180, 180, (n, 1))
+    tilt = np.where(rng.random((n, 1)) < 0.2, rng.uniform(-20, 20, (n, 1)), 0.0)
+    orientations = Rotation.from_euler("zx", np.hstack([yaw, tilt]), degrees=True).as_quat()
+    everything = np.arange(n)
+    on = on_matrix(positions, orientations, extents, everything, everything, tolerance=0.01)
+    near = next_to_matrix(positions, orientations, extents, everything, everything,
+                          distance=0.05, tolerance=0.01)
+    expected_on, expected_near = brute_force(positions, orientations, extents, 0.01, 0.05)
+    assert on.any() and near.any()
+    assert np.array_equal(on, expected_on)
+    assert np.array_equal(near, expected_near)
+    rows, cols = everything[::3], everything[1::2]  # sub-blocks agree too
+    assert np.array_equal(on_matrix(positions, orientations, extents, rows, cols, tolerance=0.01),
+                          expected_on[np.ix_(rows, cols)])

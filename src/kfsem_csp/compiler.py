@@ -17,12 +17,12 @@ propagation, a redundant all-different over each clique of them enforced by
 all of that clique's literals.
 
 Each variable's domain is cut to the objects that pass its unary
-constraints and pair masks are computed only between such candidates, which
-is exact while those constraints hold. To explain, a problem is compiled for
-a chosen subset of the constraints (``only``), so switching a unary
-constraint off widens its group's domain instead of leaving a stale cut; a
-:class:`MaskCache` then computes every mask once over all objects and
-slices it for each subset.
+constraints and survive arc consistency over the pairwise masks
+(:func:`propagate`), and pair masks are computed only between such
+candidates; this is exact while the compiled constraints hold. To explain, a
+problem is compiled for a chosen subset of the constraints (``only``), so
+switching a constraint off widens the domains instead of leaving a stale cut;
+a shared :class:`MaskCache` computes each mask once and slices it.
 """
 
 from __future__ import annotations
@@ -40,7 +40,7 @@ from .records import Scene
 from .taskmodel import Constraint, TaskModel
 
 __all__ = ["Guard", "CompiledProblem", "MaskCache", "SceneColumns", "scene_columns",
-           "unary_mask", "pair_mask", "compile_problem", "selecting_constraints"]
+           "unary_mask", "pair_mask", "propagate", "compile_problem", "selecting_constraints"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -165,26 +165,39 @@ def _domain(values: np.ndarray) -> cp_model.Domain:
 
 
 class MaskCache:
-    """Every constraint's mask over all scene objects, computed once on demand.
+    """Constraint masks for one scene, computed on demand and reused.
 
-    Unary masks are (N,), pairwise masks (N, N) with rows the constraint's
-    source group. Used to compile many constraint subsets of one scene.
+    A unary mask covers all N objects. A pairwise mask is computed for the
+    candidate rows and columns asked for and kept; a later request within
+    them is a slice, one outside them recomputes over the union. Compiling
+    many constraint subsets of one scene (explanations) shares one cache.
     """
 
     def __init__(self, model: TaskModel, scene: Scene) -> None:
         self.columns = scene_columns(model, scene)
         self._config = model.config
-        self._masks: dict[str, np.ndarray] = {}
+        self._unary: dict[str, np.ndarray] = {}
+        self._pairs: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
-    def mask(self, constraint: Constraint) -> np.ndarray:
-        if constraint.id not in self._masks:
-            if constraint.kind == "unary":
-                mask = unary_mask(self.columns, constraint)
+    def unary(self, constraint: Constraint) -> np.ndarray:
+        """(N,) boolean mask of a unary constraint."""
+        if constraint.id not in self._unary:
+            self._unary[constraint.id] = unary_mask(self.columns, constraint)
+        return self._unary[constraint.id]
+
+    def pair(self, constraint: Constraint, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+        """(len(rows), len(cols)) mask of a pairwise constraint; rows, cols sorted indices."""
+        rows, cols = np.asarray(rows, dtype=np.int64), np.asarray(cols, dtype=np.int64)
+        cached = self._pairs.get(constraint.id)
+        if cached is None or not (np.isin(rows, cached[0]).all() and np.isin(cols, cached[1]).all()):
+            if cached is not None:
+                rows_all, cols_all = np.union1d(rows, cached[0]), np.union1d(cols, cached[1])
             else:
-                every = np.arange(self.columns.scene.n_objects)
-                mask = pair_mask(self.columns, constraint, self._config, every, every)
-            self._masks[constraint.id] = mask
-        return self._masks[constraint.id]
+                rows_all, cols_all = rows, cols
+            mask = pair_mask(self.columns, constraint, self._config, rows_all, cols_all)
+            cached = self._pairs[constraint.id] = (rows_all, cols_all, mask)
+        all_rows, all_cols, mask = cached
+        return mask[np.ix_(np.searchsorted(all_rows, rows), np.searchsorted(all_cols, cols))]
 
 
 def selecting_constraints(model: TaskModel) -> list[Constraint]:
@@ -193,12 +206,41 @@ def selecting_constraints(model: TaskModel) -> list[Constraint]:
     return [c for c in model.constraints() if set(c.groups) <= groups]
 
 
-def _candidates(groups, constraints: list[Constraint], n: int, unary) -> dict[str, np.ndarray]:
-    allowed = {g: np.ones(n, dtype=bool) for g in groups}
-    for constraint in constraints:
-        if constraint.kind == "unary":
-            allowed[constraint.groups[0]] &= unary(constraint)
-    return {g: np.flatnonzero(mask) for g, mask in allowed.items()}
+def propagate(groups, constraints: list[Constraint], masks: MaskCache) -> dict[str, np.ndarray]:
+    """Candidate objects per group: unary filters, then arc consistency to a fixpoint.
+
+    An object is dropped from a group when some constraint leaves it no
+    partner among the other group's candidates, so the pair masks CP-SAT
+    receives stay small (a plate with one fruit on it makes that fruit the
+    only candidate for "the fruit on the plate" before any 2,000 x 2,000
+    mask is built). Sound: only objects no grouping can use are dropped.
+    """
+    n = masks.columns.scene.n_objects
+    alive = {g: np.ones(n, dtype=bool) for g in groups}
+    for c in constraints:
+        if c.kind == "unary":
+            alive[c.groups[0]] &= masks.unary(c)
+    candidates = {g: np.flatnonzero(mask) for g, mask in alive.items()}
+    pairs = [c for c in constraints if c.kind in ("equal", "linear", "relation")]
+    same = [c for c in constraints if c.kind == "same_object"]
+    changed = True
+    while changed and all(v.size for v in candidates.values()):
+        changed = False
+        for c in sorted(pairs, key=lambda c: candidates[c.groups[0]].size
+                        * candidates[c.groups[1]].size):
+            a, b = c.groups
+            mask = masks.pair(c, candidates[a], candidates[b])
+            keep_a, keep_b = mask.any(axis=1), mask.any(axis=0)
+            if not (keep_a.all() and keep_b.all()):
+                candidates[a], candidates[b] = candidates[a][keep_a], candidates[b][keep_b]
+                changed = True
+        for c in same:
+            a, b = c.groups
+            both = np.intersect1d(candidates[a], candidates[b])
+            if both.size < candidates[a].size or both.size < candidates[b].size:
+                candidates[a] = candidates[b] = both
+                changed = True
+    return candidates
 
 
 def _add_allowed(problem: cp_model.CpModel, expression, allowed: np.ndarray, name: str,
@@ -235,24 +277,13 @@ def compile_problem(model: TaskModel, scene: Scene, *, only: set[str] | None = N
     only
         Compile just the constraints with these ids (default: all of them).
     masks
-        Take masks from this cache (sliced to the candidates) instead of
-        computing them; its scene must be ``scene``.
+        Reuse this cache of masks (its scene must be ``scene``).
     """
-    columns = masks.columns if masks is not None else scene_columns(model, scene)
-    config = model.config
+    masks = masks or MaskCache(model, scene)
     constraints = [c for c in selecting_constraints(model) if only is None or c.id in only]
     n = scene.n_objects
     groups = tuple(model.object_groups)
-
-    def unary(constraint: Constraint) -> np.ndarray:
-        return masks.mask(constraint) if masks is not None else unary_mask(columns, constraint)
-
-    def pairwise(constraint: Constraint, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
-        if masks is not None:
-            return masks.mask(constraint)[np.ix_(rows, cols)]
-        return pair_mask(columns, constraint, config, rows, cols)
-
-    candidates = _candidates(groups, constraints, n, unary)
+    candidates = propagate(groups, constraints, masks)
     problem = cp_model.CpModel()
     variables = {g: problem.new_int_var_from_domain(_domain(candidates[g]), g) for g in groups}
     guards = []
@@ -260,12 +291,12 @@ def compile_problem(model: TaskModel, scene: Scene, *, only: set[str] | None = N
         literal = problem.new_bool_var(constraint.id)
         mask = None
         if constraint.kind == "unary":
-            mask = unary(constraint)
+            mask = masks.unary(constraint)
             _add_allowed(problem, variables[constraint.groups[0]], np.flatnonzero(mask),
                          constraint.id, literal)
         elif constraint.kind in ("equal", "linear", "relation"):
             rows, cols = (candidates[g] for g in constraint.groups)
-            mask = pairwise(constraint, rows, cols)
+            mask = masks.pair(constraint, rows, cols)
             _add_pairwise(problem, variables, constraint, mask, rows, cols, n, literal)
         elif constraint.kind == "same_object":
             a, b = (variables[g] for g in constraint.groups)
@@ -275,7 +306,7 @@ def compile_problem(model: TaskModel, scene: Scene, *, only: set[str] | None = N
             problem.add(a != b).only_enforce_if(literal)
         guards.append(Guard(constraint, literal, mask))
     _add_all_different(problem, variables, guards)
-    return CompiledProblem(problem, groups, variables, tuple(guards), candidates, columns)
+    return CompiledProblem(problem, groups, variables, tuple(guards), candidates, masks.columns)
 
 
 def _add_all_different(problem: cp_model.CpModel, variables, guards: list[Guard]) -> None:

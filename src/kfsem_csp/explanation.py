@@ -11,9 +11,9 @@
    only object on the plate is not a sphere" rather than "three groups cannot
    share two objects").
 3. Each subset QuickXplain asks about is checked by compiling just those
-   constraints (masks computed once, :class:`~kfsem_csp.compiler.MaskCache`)
-   after a cheap numpy propagation, and the final core is compiled and
-   solved once more to confirm it is infeasible (google/or-tools#2649: a
+   constraints (masks shared, :class:`~kfsem_csp.compiler.MaskCache`): the
+   compiler's arc consistency settles most subsets without a solve. The
+   final core is compiled and solved once more to confirm it is infeasible (google/or-tools#2649: a
    reported core has been satisfiable). Minimal: dropping any one member
    makes the scene feasible.
 """
@@ -95,29 +95,6 @@ def _first_core(problem: CompiledProblem) -> set[str] | None:
             if i in by_index}
 
 
-def _propagates_to_nothing(constraints: list[Constraint], groups, masks: MaskCache) -> bool:
-    """Numpy arc consistency: does some group run out of objects?"""
-    n = masks.columns.scene.n_objects
-    alive = {g: np.ones(n, dtype=bool) for g in groups}
-    for c in constraints:
-        if c.kind == "unary":
-            alive[c.groups[0]] &= masks.mask(c)
-    pairs = [c for c in constraints if c.kind in ("equal", "linear", "relation")]
-    changed = True
-    while changed:
-        if not all(mask.any() for mask in alive.values()):
-            return True
-        changed = False
-        for c in pairs:
-            a, b = c.groups
-            sub = masks.mask(c) & alive[a][:, None] & alive[b][None, :]
-            keep_a, keep_b = sub.any(axis=1), sub.any(axis=0)
-            if (keep_a != alive[a]).any() or (keep_b != alive[b]).any():
-                alive[a], alive[b] = keep_a, keep_b
-                changed = True
-    return not all(mask.any() for mask in alive.values())
-
-
 def _quickxplain(consistent, background: list[str], delta: list[str],
                  constraints: list[str]) -> list[str]:
     """Junker's QuickXplain: the minimal conflict preferring earlier ``constraints``."""
@@ -146,11 +123,8 @@ def minimal_core(model: TaskModel, scene: Scene, masks: MaskCache | None = None,
                       key=lambda i: (-_INFORMATIVE[by_id[i].kind], order.index(i)))
 
     def consistent(ids: list[str]) -> bool:
-        chosen = [by_id[i] for i in ids]
-        if _propagates_to_nothing(chosen, problem.groups, masks):
-            return False
         sub = compile_problem(model, scene, only=set(ids), masks=masks)
-        return search(sub, limit=1)[1] is not SolveStatus.INFEASIBLE
+        return search(sub, limit=1)[1] is not SolveStatus.INFEASIBLE  # empty domains: no solve
 
     if consistent(universe):  # the seed holds only identity constraints outside it
         universe = sorted(order, key=lambda i: (-_INFORMATIVE[by_id[i].kind], order.index(i)))
@@ -193,7 +167,7 @@ def _unary_by_group(constraints: list[Constraint], groups) -> dict[str, list[Con
 
 def _allowed(unary: dict[str, list[Constraint]], masks: MaskCache) -> dict[str, np.ndarray]:
     n = masks.columns.scene.n_objects
-    return {g: np.flatnonzero(np.logical_and.reduce([masks.mask(c) for c in cs]
+    return {g: np.flatnonzero(np.logical_and.reduce([masks.unary(c) for c in cs]
                                                     or [np.ones(n, dtype=bool)]))
             for g, cs in unary.items()}
 
@@ -206,7 +180,7 @@ def _sentences(core: list[Constraint], groups, masks: MaskCache) -> list[str]:
     for constraint in core:
         if constraint.kind == "unary":
             group = constraint.groups[0]
-            if not masks.mask(constraint).any():
+            if not masks.unary(constraint).any():
                 attribute = constraint.data["attribute"]
                 present = sorted({str(v) for v in columns.scene.attributes.get(attribute, ())
                                   if v is not None})
@@ -236,8 +210,9 @@ def _partners(constraint: Constraint, allowed: dict[str, np.ndarray], masks: Mas
     form = {"on": "{} is on or in {}", "next_to": "next to {}: {}", "has": "on or in {}: {}"}[
         constraint.data["relation"]]
     clauses = []
+    everything = np.arange(masks.columns.scene.n_objects)
     for obj in allowed[a][:3]:
-        partners = np.flatnonzero(masks.mask(constraint)[obj])
+        partners = everything[masks.pair(constraint, [obj], everything)[0]]
         listed = _listing(masks.columns, partners, shown[b]) if partners.size else "nothing"
         clauses.append(form.format(masks.columns.scene.object_ids[int(obj)], listed))
     return f" ({'; '.join(clauses)})" if clauses else ""
@@ -252,9 +227,9 @@ def _pair_rejects(constraint: Constraint, group: str, obj: int, allowed: dict[st
         return obj not in other
     if constraint.kind == "distinct_object":
         return other.size == 1 and other[0] == obj
-    mask = masks.mask(constraint)
-    row = mask[obj] if group == a else mask[:, obj]
-    return not row[other].any()
+    if group == a:
+        return not masks.pair(constraint, [obj], other).any()
+    return not masks.pair(constraint, other, [obj]).any()
 
 
 def _closest(constraints: list[Constraint], core: list[Constraint], groups, masks: MaskCache,
@@ -269,11 +244,11 @@ def _closest(constraints: list[Constraint], core: list[Constraint], groups, mask
     for group in groups:
         failures = np.zeros(n, dtype=np.int64)
         for c in unary[group]:
-            failures += ~masks.mask(c)
+            failures += ~masks.unary(c)
         candidates = []
         for obj in np.lexsort((np.arange(n), failures))[:per_group]:
             obj = int(obj)
-            failed = [c for c in unary[group] if not masks.mask(c)[obj]] or [
+            failed = [c for c in unary[group] if not masks.unary(c)[obj]] or [
                 c for c in pairwise if group in c.groups
                 and _pair_rejects(c, group, obj, allowed, masks)]
             if failed:

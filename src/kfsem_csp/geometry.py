@@ -22,6 +22,7 @@ bounds, so a tilted or yawed object is handled without special cases.
 from __future__ import annotations
 
 import numpy as np
+from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
 __all__ = [
@@ -40,14 +41,39 @@ def world_half_extents(orientations: np.ndarray, extents: np.ndarray) -> np.ndar
     return np.einsum("nij,nj->ni", np.abs(matrices), extents / 2.0)
 
 
-def _inside_footprint(points: np.ndarray, positions: np.ndarray, orientations: np.ndarray,
-                      extents: np.ndarray) -> np.ndarray:
-    """(k, l): does point k lie inside the footprint of box l (in l's frame)?"""
-    to_local = Rotation.from_quat(orientations).inv().as_matrix()  # (l, 3, 3)
-    offsets = points[:, None, :] - positions[None, :, :]  # (k, l, 3)
-    local = np.einsum("lij,klj->kli", to_local, offsets)
-    half = extents[None, :, :2] / 2.0
-    return np.all(np.abs(local[..., :2]) <= half, axis=-1)
+def _boxes(positions: np.ndarray, orientations: np.ndarray, extents: np.ndarray):
+    half = world_half_extents(orientations, extents)
+    return half, positions[:, 2] - half[:, 2], positions[:, 2] + half[:, 2]
+
+
+def _near_pairs(positions: np.ndarray, half: np.ndarray, rows: np.ndarray, cols: np.ndarray,
+                margin: float) -> tuple[np.ndarray, np.ndarray]:
+    """Index pairs (into rows, cols) whose footprints may be within ``margin``.
+
+    A k-d tree on the centres keeps relation masks of large scenes near
+    linear in the number of objects: only boxes whose bounding circles come
+    within the margin are examined exactly.
+    """
+    if rows.size == 0 or cols.size == 0:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    reach = np.hypot(half[:, 0], half[:, 1])
+    tree = cKDTree(positions[cols, :2])
+    found = tree.query_ball_point(positions[rows, :2], r=reach[rows] + reach[cols].max() + margin)
+    i = np.repeat(np.arange(rows.size), [len(hits) for hits in found])
+    j = np.fromiter((k for hits in found for k in hits), dtype=np.int64, count=i.size)
+    return i, j
+
+
+def _on_pairs(positions, orientations, extents, half, bottom, top, a: np.ndarray,
+              b: np.ndarray, tolerance: float) -> np.ndarray:
+    """For object pairs (a[k], b[k]): is a on or in b?"""
+    to_local = Rotation.from_quat(orientations[b]).inv()
+    local = to_local.apply(positions[a] - positions[b])
+    inside = np.all(np.abs(local[:, :2]) <= extents[b, :2] / 2.0, axis=1)
+    resting = np.abs(bottom[a] - top[b]) <= tolerance
+    area = extents[:, 0] * extents[:, 1]
+    contained = (bottom[a] >= bottom[b] - tolerance) & (bottom[a] < top[b]) & (area[a] < area[b])
+    return inside & (resting | contained) & (a != b)
 
 
 def on_matrix(positions: np.ndarray, orientations: np.ndarray, extents: np.ndarray,
@@ -56,34 +82,34 @@ def on_matrix(positions: np.ndarray, orientations: np.ndarray, extents: np.ndarr
 
     An object is never on itself.
     """
-    rows, cols = np.asarray(rows, dtype=int), np.asarray(cols, dtype=int)
-    half = world_half_extents(orientations, extents)
-    bottom = positions[:, 2] - half[:, 2]
-    top = positions[:, 2] + half[:, 2]
-    area = extents[:, 0] * extents[:, 1]
-    inside = _inside_footprint(positions[rows], positions[cols], orientations[cols], extents[cols])
-    b_a, t_b = bottom[rows][:, None], top[cols][None, :]
-    resting = np.abs(b_a - t_b) <= tolerance
-    contained = ((b_a >= bottom[cols][None, :] - tolerance) & (b_a < t_b)
-                 & (area[rows][:, None] < area[cols][None, :]))
-    return inside & (resting | contained) & (rows[:, None] != cols[None, :])
+    rows, cols = np.asarray(rows, dtype=np.int64), np.asarray(cols, dtype=np.int64)
+    half, bottom, top = _boxes(positions, orientations, extents)
+    mask = np.zeros((rows.size, cols.size), dtype=bool)
+    i, j = _near_pairs(positions, half, rows, cols, 0.0)
+    if i.size:
+        mask[i, j] = _on_pairs(positions, orientations, extents, half, bottom, top,
+                               rows[i], cols[j], tolerance)
+    return mask
 
 
 def next_to_matrix(positions: np.ndarray, orientations: np.ndarray, extents: np.ndarray,
                    rows: np.ndarray, cols: np.ndarray, *, distance: float,
                    tolerance: float) -> np.ndarray:
     """(len(rows), len(cols)) boolean: is object ``rows[k]`` next to ``cols[l]``?"""
-    rows, cols = np.asarray(rows, dtype=int), np.asarray(cols, dtype=int)
-    half = world_half_extents(orientations, extents)
-    bottom = positions[:, 2] - half[:, 2]
-    top = positions[:, 2] + half[:, 2]
-    delta = np.abs(positions[rows][:, None, :2] - positions[cols][None, :, :2])
-    gaps = np.maximum(0.0, delta - (half[rows][:, None, :2] + half[cols][None, :, :2]))
-    near = np.hypot(gaps[..., 0], gaps[..., 1]) <= distance
-    overlap = (bottom[rows][:, None] < top[cols][None, :]) & (bottom[cols][None, :] < top[rows][:, None])
-    stacked = (on_matrix(positions, orientations, extents, rows, cols, tolerance=tolerance)
-               | on_matrix(positions, orientations, extents, cols, rows, tolerance=tolerance).T)
-    return near & overlap & ~stacked & (rows[:, None] != cols[None, :])
+    rows, cols = np.asarray(rows, dtype=np.int64), np.asarray(cols, dtype=np.int64)
+    half, bottom, top = _boxes(positions, orientations, extents)
+    mask = np.zeros((rows.size, cols.size), dtype=bool)
+    i, j = _near_pairs(positions, half, rows, cols, distance)
+    if i.size == 0:
+        return mask
+    a, b = rows[i], cols[j]
+    gaps = np.maximum(0.0, np.abs(positions[a, :2] - positions[b, :2]) - (half[a, :2] + half[b, :2]))
+    near = np.hypot(gaps[:, 0], gaps[:, 1]) <= distance
+    overlap = (bottom[a] < top[b]) & (bottom[b] < top[a])
+    boxes = (positions, orientations, extents, half, bottom, top)
+    stacked = (_on_pairs(*boxes, a, b, tolerance) | _on_pairs(*boxes, b, a, tolerance))
+    mask[i, j] = near & overlap & ~stacked & (a != b)
+    return mask
 
 
 def relative_pose(frame_position: np.ndarray, frame_orientation: np.ndarray,
