@@ -183,3 +183,18 @@ def test_a_time_limit_reached_first_exits_3_never_1(tmp_path):
     assert result.returncode == 3
     assert json.loads(result.stdout)["status"] == "unknown"
     assert json.loads(result.stdout)["feasible"] is False
+
+
+def test_learn_takes_settings_from_a_json_file(tmp_path):
+    settings = tmp_path / "settings.json"
+    settings.write_text('{"range_rule": "min_max"}')
+    output = tmp_path / "figure2.json"
+    result = kfsem("learn", ROOT / "instances/figure2/demonstrations.json", "-o", output,
+                   "--config", settings)
+    assert result.returncode == 0, result.stderr
+    size = load_model(output).group("c2")["unary"]["size"]
+    assert (size["low"], size["high"]) == pytest.approx((0.02, 0.04))
+    settings.write_text('{"rangerule": "min_max"}')
+    bad = kfsem("learn", ROOT / "instances/figure2/demonstrations.json", "-o", output,
+                "--config", settings)
+    assert bad.returncode == 2 and "unknown learning setting(s) ['rangerule']" in bad.stderr

@@ -99,3 +99,11 @@ def test_feasible_scene_has_an_empty_explanation(model):
     explanation = explain(model, pairs_scene(1))
     assert explanation.empty and explanation.to_dict() == {"reasons": [], "core": [],
                                                            "closest": {}}
+
+
+@pytest.mark.parametrize("call", [solve, enumerate_groupings, explain])
+def test_wrong_argument_types_say_what_to_call(model, call):
+    with pytest.raises(KfsemError, match=r"load_scene\(path\)"):
+        call(model, "instances/stacking/scenes/case1.json")
+    with pytest.raises(KfsemError, match=r"load_model\(path\)"):
+        call("models/stacking.json", pairs_scene(1))

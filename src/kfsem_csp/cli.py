@@ -13,6 +13,7 @@ import json
 import sys
 from pathlib import Path
 
+from .config import LearningConfig
 from .describe import model_summary
 from .errors import KfsemError
 from .explanation import Explanation, explain
@@ -67,10 +68,28 @@ def _tasks(root: Path) -> list[Path]:
     return tasks
 
 
-def _learned(path: str | Path, progress: _Progress) -> TaskModel:
+def _config(path: str | None) -> LearningConfig | None:
+    """A LearningConfig from a JSON file of settings (unknown keys are an error)."""
+    if path is None:
+        return None
+    try:
+        settings = json.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
+        raise KfsemError(f"cannot read the learning settings '{path}': {error}") from None
+    if not isinstance(settings, dict):
+        raise KfsemError(f"learning settings '{path}' must be a JSON object of settings, "
+                         "e.g. {\"range_rule\": \"min_max\"}")
+    try:
+        return LearningConfig.from_dict(settings)
+    except TypeError as error:
+        raise KfsemError(f"learning settings '{path}': {error}") from None
+
+
+def _learned(path: str | Path, progress: _Progress, config: LearningConfig | None = None
+             ) -> TaskModel:
     demos = load_demonstrations(path)
     progress.note(f"learning {len(demos.demonstrations)} demonstrations from {path} ...")
-    model = learn(demos)
+    model = learn(demos, config=config)
     progress.done()
     return model
 
@@ -111,7 +130,7 @@ def _print_explanation(explanation: Explanation) -> None:
 
 
 def _learn(args: argparse.Namespace) -> int:
-    model = _learned(args.demonstrations, _Progress())
+    model = _learned(args.demonstrations, _Progress(), _config(args.config))
     save_model(model, args.output)
     print(f"learned {args.demonstrations} -> {args.output}")
     print(model_summary(model))
@@ -206,6 +225,8 @@ def _parser() -> argparse.ArgumentParser:
     learn_cmd = commands.add_parser("learn", help="learn a task model and save it")
     learn_cmd.add_argument("demonstrations", help="a kfsem.demonstrations/1 JSON file")
     learn_cmd.add_argument("-o", "--output", required=True, help="the model file to write")
+    learn_cmd.add_argument("--config", help="a JSON object of LearningConfig settings, e.g. "
+                           "{\"range_rule\": \"min_max\", \"w_max\": 0.03}")
     learn_cmd.set_defaults(run=_learn)
     solve_cmd = commands.add_parser("solve", help="choose objects and targets in a scene")
     solve_cmd.add_argument("model", help="a task model written by `kfsem learn`")

@@ -34,7 +34,7 @@ import networkx as nx
 import numpy as np
 from ortools.sat.python import cp_model
 
-from .errors import SceneError
+from .errors import KfsemError, SceneError
 from .geometry import next_to_matrix, on_matrix
 from .records import Scene
 from .taskmodel import Constraint, TaskModel
@@ -62,6 +62,12 @@ class SceneColumns:
 
 def scene_columns(model: TaskModel, scene: Scene) -> SceneColumns:
     """Type the scene's attributes by the model's schema; reject what cannot fit."""
+    if not isinstance(model, TaskModel):
+        raise KfsemError(f"expected a TaskModel, got {type(model).__name__}; learn one with "
+                         "kfsem_csp.learn or read a model file with kfsem_csp.load_model(path)")
+    if not isinstance(scene, Scene):
+        raise KfsemError(f"expected a Scene, got {type(scene).__name__}; read a scene file "
+                         "with kfsem_csp.load_scene(path)")
     if scene.frame != model.frame:
         raise SceneError(
             f"scene '{scene.source or '<memory>'}' is in frame '{scene.frame}' but the model "

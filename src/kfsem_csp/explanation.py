@@ -274,8 +274,8 @@ def explain(model: TaskModel, scene: Scene) -> Explanation:
         ``closest``: per group, the objects that came closest and the
         constraints that rejected each. Empty when a grouping exists.
     """
+    masks = MaskCache(model, scene)  # checks the arguments' types first
     groups = tuple(model.object_groups)
-    masks = MaskCache(model, scene)
     if not groups:
         return Explanation()
     if scene.n_objects == 0:
