@@ -7,6 +7,8 @@ import sys
 from pathlib import Path
 
 import pytest
+from builders import cube, cylinder
+from builders import scene as scene_document
 
 from kfsem_csp import enumerate_groupings, explain, load_model, load_scene, solve
 
@@ -16,6 +18,17 @@ STACKING = str(ROOT / "models" / "stacking.json")
 
 def scene(task, name):
     return str(ROOT / "instances" / task / "scenes" / f"{name}.json")
+
+
+def red_pairs_scene(folder, pairs):
+    """A scene file of ``pairs`` red cubes and red cylinders: pairs**2 groupings."""
+    objects = []
+    for i in range(pairs):
+        objects.append(cube(f"O{2 * i + 1}", "red", x=0.2 * i, y=0.0))
+        objects.append(cylinder(f"O{2 * i + 2}", "red", x=0.2 * i, y=0.5))
+    path = folder / "big.json"
+    path.write_text(json.dumps(scene_document(objects)))
+    return path
 
 
 def kfsem(*args, cwd=ROOT):
@@ -133,17 +146,7 @@ def test_show_without_matplotlib_says_how_to_install_it(tmp_path):
 def test_progress_shows_on_a_terminal_only(tmp_path):
     import pty
 
-    big = {"format": "kfsem.scene/1", "objects": []}
-    for i in range(60):
-        for k, (shape, size) in enumerate((("cube", 0.04), ("cylinder", 0.03))):
-            big["objects"].append({
-                "id": f"O{2 * i + k + 1}", "attributes": {
-                    "category": "toy", "instance": "geometric", "color": "red", "shape": shape,
-                    "size": size},
-                "pose": {"position": {"x": 0.2 * i, "y": 0.5 * k, "z": size / 2},
-                         "orientation": {"x": 0, "y": 0, "z": 0, "w": 1}}})
-    path = tmp_path / "big.json"
-    path.write_text(json.dumps(big))
+    path = red_pairs_scene(tmp_path, 60)
     command = [sys.executable, "-m", "kfsem_csp.cli", "solve", STACKING, str(path), "--all",
                "--json"]
     piped = subprocess.run(command, capture_output=True, text=True)
@@ -168,17 +171,7 @@ def test_progress_shows_on_a_terminal_only(tmp_path):
 
 
 def test_a_time_limit_reached_first_exits_3_never_1(tmp_path):
-    big = {"format": "kfsem.scene/1", "objects": []}
-    for i in range(300):
-        for k, (shape, size) in enumerate((("cube", 0.04), ("cylinder", 0.03))):
-            big["objects"].append({
-                "id": f"O{2 * i + k + 1}", "attributes": {
-                    "category": "toy", "instance": "geometric", "color": "red", "shape": shape,
-                    "size": size},
-                "pose": {"position": {"x": 0.2 * i, "y": 0.5 * k, "z": size / 2},
-                         "orientation": {"x": 0, "y": 0, "z": 0, "w": 1}}})
-    path = tmp_path / "big.json"
-    path.write_text(json.dumps(big))
+    path = red_pairs_scene(tmp_path, 300)
     result = kfsem("solve", STACKING, path, "--time-limit", "0.000001", "--json")
     assert result.returncode == 3
     assert json.loads(result.stdout)["status"] == "unknown"

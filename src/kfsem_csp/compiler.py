@@ -151,10 +151,6 @@ class CompiledProblem:
     columns: SceneColumns
 
     @property
-    def n_objects(self) -> int:
-        return self.columns.scene.n_objects
-
-    @property
     def literals(self) -> list[cp_model.IntVar]:
         return [guard.literal for guard in self.guards]
 

@@ -13,9 +13,9 @@
 3. Each subset QuickXplain asks about is checked by compiling just those
    constraints (masks shared, :class:`~kfsem_csp.compiler.MaskCache`): the
    compiler's arc consistency settles most subsets without a solve. The
-   final core is compiled and solved once more to confirm it is infeasible (google/or-tools#2649: a
-   reported core has been satisfiable). Minimal: dropping any one member
-   makes the scene feasible.
+   final core is compiled and solved once more to confirm it is infeasible
+   (google/or-tools#2649: a reported core has been satisfiable). Minimal:
+   dropping any one member makes the scene feasible.
 """
 
 from __future__ import annotations
@@ -77,7 +77,7 @@ class Explanation:
 def _first_core(problem: CompiledProblem) -> set[str] | None:
     """CP-SAT's core with every literal assumed; ``None`` when feasible."""
     if any(problem.candidates[g].size == 0 for g in problem.groups):
-        return set()  # a group's unary constraints exclude every object: no solve needed
+        return set()  # propagation left a group no object: no solve, no core to seed from
     solver = cp_model.CpSolver()
     solver.parameters.num_workers = 1
     solver.parameters.random_seed = 0
@@ -112,11 +112,11 @@ def _quickxplain(consistent, background: list[str], delta: list[str],
 def minimal_core(model: TaskModel, scene: Scene, masks: MaskCache | None = None,
                  ) -> list[Constraint] | None:
     """A minimal set of constraints no grouping meets, in model order; ``None`` if feasible."""
+    masks = masks or MaskCache(model, scene)
     problem = compile_problem(model, scene, masks=masks)
     seed = _first_core(problem)
     if seed is None:
         return None
-    masks = masks or MaskCache(model, scene)
     by_id = {g.constraint.id: g.constraint for g in problem.guards}
     order = list(by_id)
     universe = sorted((i for i in order if i in seed or by_id[i].kind in _SEARCHED),
@@ -137,9 +137,8 @@ def minimal_core(model: TaskModel, scene: Scene, masks: MaskCache | None = None,
 
 def _label(columns, index: int, attributes: list[str]) -> str:
     scene = columns.scene
-    values = [str(scene.attributes.get(a, (None,) * scene.n_objects)[index])
-              for a in attributes if scene.attributes.get(a, (None,) * scene.n_objects)[index]
-              is not None]
+    present = (scene.attributes[a][index] for a in attributes if a in scene.attributes)
+    values = [str(v) for v in present if v is not None]
     return f"{scene.object_ids[index]} ({', '.join(values)})" if values else scene.object_ids[index]
 
 
