@@ -110,3 +110,21 @@ def test_the_same_input_gives_the_same_output(seed):
     first = solve(model, scene).to_dict()
     assert solve(model, scene).to_dict() == first
     assert case(seed)[0] == model  # learning is deterministic too
+
+
+@pytest.mark.parametrize("seed", range(0, 60, 2))
+def test_the_first_core_keeps_assumption_literals_only(seed):
+    """google/or-tools#5141: with presolve on, a core may name literals never assumed."""
+    from kfsem_csp.compiler import compile_problem
+    from kfsem_csp.explanation import _first_core
+
+    model, scene = case(seed)
+    if has_non_number(model, scene):
+        return
+    problem = compile_problem(model, scene)
+    seed_core = _first_core(problem)
+    if reference_groupings(model, scene):
+        assert seed_core is None
+    else:
+        assert seed_core is not None
+        assert seed_core <= {g.constraint.id for g in problem.guards}
