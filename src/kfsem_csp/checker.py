@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from .errors import KfsemError, ModelFileError
-from .geometry import next_to_matrix, on_matrix
+from .geometry import relation_matrix
 from .records import Scene, natural_key
 from .taskmodel import Constraint, TaskModel
 
@@ -90,17 +90,8 @@ def _linear_holds(data: Mapping[str, Any], independent: Any, dependent: Any) -> 
 def _relation_holds(model: TaskModel, scene: Scene, relation: str, anchor: int,
                     other: int) -> bool:
     """``anchor`` is the edge's source object, ``other`` its target's."""
-    config = model.config
-    arrays = (scene.positions, scene.orientations, scene.extents)
-    if relation == "on":
-        return bool(on_matrix(*arrays, [anchor], [other], tolerance=config.on_top_tolerance)[0, 0])
-    if relation == "has":
-        return bool(on_matrix(*arrays, [other], [anchor], tolerance=config.on_top_tolerance)[0, 0])
-    if relation == "next_to":
-        return bool(next_to_matrix(*arrays, [anchor], [other], distance=config.next_to_distance,
-                                   tolerance=config.on_top_tolerance)[0, 0])
-    raise ModelFileError(f"unknown spatial relation {relation!r}; "
-                         "expected 'on', 'next_to' or 'has'")
+    return bool(relation_matrix(relation, scene.positions, scene.orientations, scene.extents,
+                                np.array([anchor]), np.array([other]), model.config)[0, 0])
 
 
 def _holds(model: TaskModel, scene: Scene, constraint: Constraint, chosen: tuple[int, ...]) -> bool:

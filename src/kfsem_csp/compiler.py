@@ -35,7 +35,7 @@ import numpy as np
 from ortools.sat.python import cp_model
 
 from .errors import KfsemError, SceneError
-from .geometry import next_to_matrix, on_matrix
+from .geometry import relation_matrix
 from .records import Scene
 from .taskmodel import Constraint, TaskModel
 
@@ -121,13 +121,8 @@ def pair_mask(columns: SceneColumns, constraint: Constraint, config, rows: np.nd
         b, a = values[rows][:, None], values[cols][None, :]
         with np.errstate(invalid="ignore"):
             return np.abs(a - (data["slope"] * b + data["intercept"])) <= data["tolerance"]
-    geometry = (scene.positions, scene.orientations, scene.extents)
-    if data["relation"] == "on":
-        return on_matrix(*geometry, rows, cols, tolerance=config.on_top_tolerance)
-    if data["relation"] == "has":
-        return on_matrix(*geometry, cols, rows, tolerance=config.on_top_tolerance).T
-    return next_to_matrix(*geometry, rows, cols, distance=config.next_to_distance,
-                          tolerance=config.on_top_tolerance)
+    return relation_matrix(data["relation"], scene.positions, scene.orientations, scene.extents,
+                           rows, cols, config)
 
 
 @dataclass(frozen=True, eq=False)

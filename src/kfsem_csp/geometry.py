@@ -25,10 +25,14 @@ import numpy as np
 from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
+from .errors import ModelFileError
+
 __all__ = [
     "world_half_extents",
+    "footprint_gaps",
     "on_matrix",
     "next_to_matrix",
+    "relation_matrix",
     "relative_pose",
     "compose_pose",
     "mean_pose",
@@ -62,6 +66,13 @@ def _near_pairs(positions: np.ndarray, half: np.ndarray, rows: np.ndarray, cols:
     i = np.repeat(np.arange(rows.size), [len(hits) for hits in found])
     j = np.fromiter((k for hits in found for k in hits), dtype=np.int64, count=i.size)
     return i, j
+
+
+def footprint_gaps(positions: np.ndarray, half: np.ndarray, a: np.ndarray,
+                   b: np.ndarray) -> np.ndarray:
+    """For object pairs (a[k], b[k]): the horizontal gap between their world rectangles."""
+    gaps = np.maximum(0.0, np.abs(positions[a, :2] - positions[b, :2]) - (half[a, :2] + half[b, :2]))
+    return np.hypot(gaps[:, 0], gaps[:, 1])
 
 
 def _on_pairs(positions, orientations, extents, half, bottom, top, a: np.ndarray,
@@ -103,13 +114,33 @@ def next_to_matrix(positions: np.ndarray, orientations: np.ndarray, extents: np.
     if i.size == 0:
         return mask
     a, b = rows[i], cols[j]
-    gaps = np.maximum(0.0, np.abs(positions[a, :2] - positions[b, :2]) - (half[a, :2] + half[b, :2]))
-    near = np.hypot(gaps[:, 0], gaps[:, 1]) <= distance
+    near = footprint_gaps(positions, half, a, b) <= distance
     overlap = (bottom[a] < top[b]) & (bottom[b] < top[a])
     boxes = (positions, orientations, extents, half, bottom, top)
     stacked = (_on_pairs(*boxes, a, b, tolerance) | _on_pairs(*boxes, b, a, tolerance))
     mask[i, j] = near & overlap & ~stacked & (a != b)
     return mask
+
+
+def relation_matrix(relation: str, positions: np.ndarray, orientations: np.ndarray,
+                    extents: np.ndarray, rows: np.ndarray, cols: np.ndarray,
+                    config) -> np.ndarray:
+    """(len(rows), len(cols)) boolean for a task model's relation, rows its source.
+
+    ``"on"``: ``rows[k]`` is on or in ``cols[l]``; ``"next_to"``: they are next
+    to each other; ``"has"``: ``cols[l]`` is on or in ``rows[k]``. Thresholds
+    come from ``config`` (a :class:`~kfsem_csp.LearningConfig`).
+    """
+    boxes = (positions, orientations, extents)
+    if relation == "on":
+        return on_matrix(*boxes, rows, cols, tolerance=config.on_top_tolerance)
+    if relation == "has":
+        return on_matrix(*boxes, cols, rows, tolerance=config.on_top_tolerance).T
+    if relation == "next_to":
+        return next_to_matrix(*boxes, rows, cols, distance=config.next_to_distance,
+                              tolerance=config.on_top_tolerance)
+    raise ModelFileError(f"unknown spatial relation {relation!r}; "
+                         "expected 'on', 'next_to' or 'has'")
 
 
 def relative_pose(frame_position: np.ndarray, frame_orientation: np.ndarray,

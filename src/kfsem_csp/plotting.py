@@ -18,7 +18,6 @@ from scipy.spatial.transform import Rotation
 from .describe import describe_domain
 from .describe import number as _number
 from .errors import KfsemError
-from .explanation import explain
 from .records import Scene
 from .solving import solve
 from .taskmodel import TaskModel
@@ -147,7 +146,7 @@ def _draw_scene(ax, model: TaskModel, scene: Scene) -> None:
             marks.setdefault(object_id, []).append(group)
         title = "scene from above: chosen objects (group names) and targets (x)"
     else:
-        for group, candidates in explain(model, scene).closest.items():
+        for group, candidates in solution.explanation.closest.items():
             for c in candidates[:1]:
                 notes.setdefault(c.object_id, f"{group}? {c.reason}")
         title = "scene from above: no grouping; the closest candidate per group and why"

@@ -25,7 +25,7 @@ from typing import Literal
 import numpy as np
 
 from .config import LearningConfig
-from .geometry import next_to_matrix, on_matrix, world_half_extents
+from .geometry import footprint_gaps, relation_matrix, world_half_extents
 from .records import Demonstration
 
 __all__ = ["KeptKeyframe", "grasp_states", "reduce_demonstration"]
@@ -111,23 +111,19 @@ def _release_reference(demo: Demonstration, k: int, actor: int,
     others = np.array([i for i in range(demo.n_objects) if i != actor], dtype=int)
     if others.size == 0:
         return None, "base"
-    on = on_matrix(positions, orientations, extents, [actor], others,
-                   tolerance=config.on_top_tolerance)[0]
+    boxes = (positions, orientations, extents)
+    half = world_half_extents(orientations, extents)
+    on = relation_matrix("on", *boxes, np.array([actor]), others, config)[0]
     if on.any():
-        half = world_half_extents(orientations, extents)
         bottom = positions[actor, 2] - half[actor, 2]
         gap = np.abs(bottom - (positions[others, 2] + half[others, 2]))
         candidates = others[on]
         return demo.object_ids[int(candidates[np.argmin(gap[on])])], "on"
-    near = next_to_matrix(positions, orientations, extents, [actor], others,
-                          distance=config.next_to_distance, tolerance=config.on_top_tolerance)[0]
+    near = relation_matrix("next_to", *boxes, np.array([actor]), others, config)[0]
     if near.any():
-        half = world_half_extents(orientations, extents)
-        delta = np.abs(positions[others, :2] - positions[actor, :2])
-        gaps = np.maximum(0.0, delta - (half[others, :2] + half[actor, :2]))
-        distance = np.hypot(gaps[:, 0], gaps[:, 1])
+        gaps = footprint_gaps(positions, half, np.full(others.size, actor), others)
         candidates = others[near]
-        return demo.object_ids[int(candidates[np.argmin(distance[near])])], "next_to"
+        return demo.object_ids[int(candidates[np.argmin(gaps[near])])], "next_to"
     return None, "base"
 
 

@@ -24,7 +24,7 @@ from typing import Literal
 import numpy as np
 
 from .config import LearningConfig
-from .geometry import next_to_matrix, on_matrix
+from .geometry import relation_matrix
 from .grouping import KeyframeGroup
 from .records import DemonstrationSet
 
@@ -58,16 +58,8 @@ def _matches(demos: DemonstrationSet, i: int, reference: str, excluded: set[str]
     others = np.array([k for k, oid in enumerate(demo.object_ids) if oid not in excluded], dtype=int)
     if others.size == 0:
         return []
-    if relation == "on":
-        hits = on_matrix(positions, orientations, extents, [ref], others,
-                         tolerance=config.on_top_tolerance)[0]
-    elif relation == "has":
-        hits = on_matrix(positions, orientations, extents, others, [ref],
-                         tolerance=config.on_top_tolerance)[:, 0]
-    else:
-        hits = next_to_matrix(positions, orientations, extents, [ref], others,
-                              distance=config.next_to_distance,
-                              tolerance=config.on_top_tolerance)[0]
+    hits = relation_matrix(relation, positions, orientations, extents, np.array([ref]), others,
+                           config)[0]
     found = others[hits]
     distance = np.linalg.norm(positions[found] - positions[ref], axis=1)
     order = sorted(range(found.size), key=lambda k: (distance[k], k))  # ids are sorted already
