@@ -36,6 +36,7 @@ from ortools.sat.python import cp_model
 
 from .errors import KfsemError, SceneError
 from .geometry import relation_matrix
+from .precision import at_most, within
 from .records import Scene
 from .taskmodel import Constraint, TaskModel
 
@@ -100,9 +101,7 @@ def unary_mask(columns: SceneColumns, constraint: Constraint) -> np.ndarray:
     data, name = constraint.data, constraint.data["attribute"]
     if data["kind"] == "discrete":
         return columns.codes[name] == columns.code_of(name, data["value"])
-    values = columns.numbers[name]
-    with np.errstate(invalid="ignore"):
-        return (values >= data["low"]) & (values <= data["high"])
+    return within(columns.numbers[name], data["low"], data["high"])
 
 
 def pair_mask(columns: SceneColumns, constraint: Constraint, config, rows: np.ndarray,
@@ -120,7 +119,8 @@ def pair_mask(columns: SceneColumns, constraint: Constraint, config, rows: np.nd
         values = columns.numbers[data["attribute"]]
         b, a = values[rows][:, None], values[cols][None, :]
         with np.errstate(invalid="ignore"):
-            return np.abs(a - (data["slope"] * b + data["intercept"])) <= data["tolerance"]
+            residual = np.abs(a - (data["slope"] * b + data["intercept"]))
+        return at_most(residual, data["tolerance"])
     return relation_matrix(data["relation"], scene.positions, scene.orientations, scene.extents,
                            rows, cols, config)
 
