@@ -34,14 +34,25 @@ import networkx as nx
 import numpy as np
 from ortools.sat.python import cp_model
 
-from .errors import KfsemError, SceneError
+from .deadline import Deadline
+from .errors import KfsemError, ProblemTooLargeError, SceneError
 from .geometry import relation_matrix
 from .precision import at_most, within
 from .records import Scene
 from .taskmodel import Constraint, TaskModel
 
 __all__ = ["Guard", "CompiledProblem", "MaskCache", "SceneColumns", "scene_columns",
-           "unary_mask", "pair_mask", "propagate", "compile_problem", "selecting_constraints"]
+           "unary_mask", "pair_mask", "propagate", "encode", "compile_problem", "selecting_constraints",
+           "MAX_MASK_CELLS", "MAX_ALLOWED_PAIRS"]
+
+#: Largest pairwise mask (object pairs) built at once; a larger one is refused, not tried.
+MAX_MASK_CELLS = 150_000_000
+#: Largest number of allowed pairs handed to CP-SAT for one constraint.
+MAX_ALLOWED_PAIRS = 30_000_000
+#: Peak bytes per mask cell: the boolean mask and its block's temporaries.
+_BYTES_PER_CELL = 2
+#: Pair cells evaluated per block, so float temporaries stay small whatever the mask's size.
+_BLOCK_CELLS = 4_000_000
 
 
 @dataclass(frozen=True, eq=False)
@@ -109,20 +120,33 @@ def pair_mask(columns: SceneColumns, constraint: Constraint, config, rows: np.nd
     """(len(rows), len(cols)) boolean: which object pairs satisfy a pairwise constraint.
 
     Rows are candidates of the constraint's source group, columns of its target.
+    Attribute masks are evaluated in blocks of rows, so their temporaries stay
+    a few megabytes whatever the scene's size.
     """
     data, scene = constraint.data, columns.scene
+    if constraint.kind == "relation":
+        return relation_matrix(data["relation"], scene.positions, scene.orientations,
+                               scene.extents, rows, cols, config)
+    mask = np.zeros((rows.size, cols.size), dtype=bool)
+    step = max(1, _BLOCK_CELLS // max(1, cols.size))
+    for start in range(0, rows.size, step):
+        block = rows[start:start + step]
+        mask[start:start + block.size] = _attribute_pairs(columns, constraint, block, cols)
+    return mask
+
+
+def _attribute_pairs(columns: SceneColumns, constraint: Constraint, rows: np.ndarray,
+                     cols: np.ndarray) -> np.ndarray:
+    data = constraint.data
     if constraint.kind == "equal":
         code = columns.codes[data["attribute"]]
         a, b = code[rows][:, None], code[cols][None, :]
         return (a == b) & (a >= 0)
-    if constraint.kind == "linear":
-        values = columns.numbers[data["attribute"]]
-        b, a = values[rows][:, None], values[cols][None, :]
-        with np.errstate(invalid="ignore"):
-            residual = np.abs(a - (data["slope"] * b + data["intercept"]))
-        return at_most(residual, data["tolerance"])
-    return relation_matrix(data["relation"], scene.positions, scene.orientations, scene.extents,
-                           rows, cols, config)
+    values = columns.numbers[data["attribute"]]
+    b, a = values[rows][:, None], values[cols][None, :]
+    with np.errstate(invalid="ignore", over="ignore"):
+        residual = np.abs(a - (data["slope"] * b + data["intercept"]))
+    return at_most(residual, data["tolerance"])
 
 
 @dataclass(frozen=True, eq=False)
@@ -144,6 +168,7 @@ class CompiledProblem:
     guards: tuple[Guard, ...]
     candidates: dict[str, np.ndarray]  # group -> object indices its domain allows
     columns: SceneColumns
+    pruned_by: frozenset[str] = frozenset()  # ids of the constraints that cut the domains
 
     @property
     def literals(self) -> list[cp_model.IntVar]:
@@ -183,18 +208,40 @@ class MaskCache:
         return self._unary[constraint.id]
 
     def pair(self, constraint: Constraint, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
-        """(len(rows), len(cols)) mask of a pairwise constraint; rows, cols sorted indices."""
+        """(len(rows), len(cols)) mask of a pairwise constraint; rows, cols sorted indices.
+
+        Raises
+        ------
+        ProblemTooLargeError
+            Before allocating, when the mask would exceed :data:`MAX_MASK_CELLS`.
+        """
         rows, cols = np.asarray(rows, dtype=np.int64), np.asarray(cols, dtype=np.int64)
+        if rows.size == 0 or cols.size == 0:
+            return np.zeros((rows.size, cols.size), dtype=bool)
         cached = self._pairs.get(constraint.id)
         if cached is None or not (np.isin(rows, cached[0]).all() and np.isin(cols, cached[1]).all()):
             if cached is not None:
                 rows_all, cols_all = np.union1d(rows, cached[0]), np.union1d(cols, cached[1])
             else:
                 rows_all, cols_all = rows, cols
+            _refuse_if_too_large(self.columns.scene, constraint, rows_all.size, cols_all.size)
             mask = pair_mask(self.columns, constraint, self._config, rows_all, cols_all)
             cached = self._pairs[constraint.id] = (rows_all, cols_all, mask)
         all_rows, all_cols, mask = cached
         return mask[np.ix_(np.searchsorted(all_rows, rows), np.searchsorted(all_cols, cols))]
+
+
+def _refuse_if_too_large(scene: Scene, constraint: Constraint, rows: int, cols: int) -> None:
+    """Predict a mask's memory from its pair count and refuse it before allocating."""
+    if rows * cols <= MAX_MASK_CELLS:
+        return
+    a, b = constraint.groups
+    raise ProblemTooLargeError(
+        f"scene '{scene.source or '<memory>'}' has {rows:,} candidate objects for {a} and "
+        f"{cols:,} for {b}, so constraint '{constraint.id}' would compare {rows * cols:,} "
+        f"object pairs (more than {MAX_MASK_CELLS:,}, about "
+        f"{rows * cols * _BYTES_PER_CELL / 2**30:.0f} GiB); crop the scene to the objects "
+        "the robot can reach, or remove objects that cannot be the task's")
 
 
 def selecting_constraints(model: TaskModel) -> list[Constraint]:
@@ -203,7 +250,9 @@ def selecting_constraints(model: TaskModel) -> list[Constraint]:
     return [c for c in model.constraints() if set(c.groups) <= groups]
 
 
-def propagate(groups, constraints: list[Constraint], masks: MaskCache) -> dict[str, np.ndarray]:
+def propagate(groups, constraints: list[Constraint], masks: MaskCache,
+              deadline: Deadline | None = None
+              ) -> tuple[dict[str, np.ndarray], frozenset[str]]:
     """Candidate objects per group: unary filters, then arc consistency to a fixpoint.
 
     An object is dropped from a group when some constraint leaves it no
@@ -211,12 +260,20 @@ def propagate(groups, constraints: list[Constraint], masks: MaskCache) -> dict[s
     receives stay small (a plate with one fruit on it makes that fruit the
     only candidate for "the fruit on the plate" before any 2,000 x 2,000
     mask is built). Sound: only objects no grouping can use are dropped.
+
+    Returns the candidates and the ids of the constraints that dropped any
+    object: those alone reach the same domains, so with them an explanation
+    needs none of the others to account for the pruning.
     """
     n = masks.columns.scene.n_objects
     alive = {g: np.ones(n, dtype=bool) for g in groups}
+    pruned_by: set[str] = set()
     for c in constraints:
         if c.kind == "unary":
-            alive[c.groups[0]] &= masks.unary(c)
+            mask = masks.unary(c)
+            if not mask[alive[c.groups[0]]].all():
+                pruned_by.add(c.id)
+            alive[c.groups[0]] &= mask
     candidates = {g: np.flatnonzero(mask) for g, mask in alive.items()}
     pairs = [c for c in constraints if c.kind in ("equal", "linear", "relation")]
     same = [c for c in constraints if c.kind == "same_object"]
@@ -225,19 +282,23 @@ def propagate(groups, constraints: list[Constraint], masks: MaskCache) -> dict[s
         changed = False
         for c in sorted(pairs, key=lambda c: candidates[c.groups[0]].size
                         * candidates[c.groups[1]].size):
+            if deadline is not None:
+                deadline.check()
             a, b = c.groups
             mask = masks.pair(c, candidates[a], candidates[b])
             keep_a, keep_b = mask.any(axis=1), mask.any(axis=0)
             if not (keep_a.all() and keep_b.all()):
                 candidates[a], candidates[b] = candidates[a][keep_a], candidates[b][keep_b]
+                pruned_by.add(c.id)
                 changed = True
         for c in same:
             a, b = c.groups
             both = np.intersect1d(candidates[a], candidates[b])
             if both.size < candidates[a].size or both.size < candidates[b].size:
                 candidates[a] = candidates[b] = both
+                pruned_by.add(c.id)
                 changed = True
-    return candidates
+    return candidates, frozenset(pruned_by)
 
 
 def _add_allowed(problem: cp_model.CpModel, expression, allowed: np.ndarray, name: str,
@@ -257,17 +318,31 @@ def _add_allowed(problem: cp_model.CpModel, expression, allowed: np.ndarray, nam
 
 
 def _add_pairwise(problem: cp_model.CpModel, variables, constraint: Constraint, mask: np.ndarray,
-                  rows: np.ndarray, cols: np.ndarray, n: int, literal) -> None:
+                  rows: np.ndarray, cols: np.ndarray, scene: Scene, literal) -> None:
     """Allowed object pairs in the flat encoding ``N*a + b``."""
+    n = scene.n_objects
     a, b = (variables[g] for g in constraint.groups)
+    count = int(np.count_nonzero(mask))
+    if count > MAX_ALLOWED_PAIRS:
+        raise ProblemTooLargeError(
+            f"scene '{scene.source or '<memory>'}': constraint '{constraint.id}' allows "
+            f"{count:,} object pairs (more than {MAX_ALLOWED_PAIRS:,}), too many to hand to "
+            "the solver; crop the scene to the objects the robot can reach, or remove "
+            "objects that cannot be the task's")
     ia, ib = np.nonzero(mask)
     allowed = np.sort(rows[ia].astype(np.int64) * n + cols[ib])
     _add_allowed(problem, n * a + b, allowed, constraint.id, literal)
 
 
 def compile_problem(model: TaskModel, scene: Scene, *, only: set[str] | None = None,
-                    masks: MaskCache | None = None) -> CompiledProblem:
+                    masks: MaskCache | None = None,
+                    deadline: Deadline | None = None) -> CompiledProblem:
     """Build the CP-SAT model: variables, guarded constraints, redundant all-different.
+
+    Domains are cut by arc consistency over the compiled constraints
+    (:func:`propagate`): exact while all of them hold, which is what search
+    needs; ``CompiledProblem.pruned_by`` names the constraints that cut them,
+    which an unsat core over the literals must be taken together with.
 
     Parameters
     ----------
@@ -275,16 +350,36 @@ def compile_problem(model: TaskModel, scene: Scene, *, only: set[str] | None = N
         Compile just the constraints with these ids (default: all of them).
     masks
         Reuse this cache of masks (its scene must be ``scene``).
+    deadline
+        Checked between masks; :class:`~kfsem_csp.deadline.TimeLimitReached`
+        when it passes.
     """
     masks = masks or MaskCache(model, scene)
+    if deadline is not None:
+        deadline.check()
     constraints = [c for c in selecting_constraints(model) if only is None or c.id in only]
-    n = scene.n_objects
     groups = tuple(model.object_groups)
-    candidates = propagate(groups, constraints, masks)
+    candidates, pruned_by = propagate(groups, constraints, masks, deadline)
+    return encode(groups, constraints, candidates, masks, deadline, pruned_by=pruned_by)
+
+
+def encode(groups: tuple[str, ...], constraints: list[Constraint],
+           candidates: dict[str, np.ndarray], masks: MaskCache,
+           deadline: Deadline | None = None, *,
+           pruned_by: frozenset[str] = frozenset()) -> CompiledProblem:
+    """The CP-SAT encoding of constraints over groups whose domains are ``candidates``.
+
+    The last pass of :func:`compile_problem`, for callers that pruned the
+    domains themselves; ``candidates`` must not drop an object any grouping
+    of ``constraints`` uses.
+    """
+    scene = masks.columns.scene
     problem = cp_model.CpModel()
     variables = {g: problem.new_int_var_from_domain(_domain(candidates[g]), g) for g in groups}
     guards = []
     for constraint in constraints:
+        if deadline is not None:
+            deadline.check()
         literal = problem.new_bool_var(constraint.id)
         mask = None
         if constraint.kind == "unary":
@@ -294,7 +389,7 @@ def compile_problem(model: TaskModel, scene: Scene, *, only: set[str] | None = N
         elif constraint.kind in ("equal", "linear", "relation"):
             rows, cols = (candidates[g] for g in constraint.groups)
             mask = masks.pair(constraint, rows, cols)
-            _add_pairwise(problem, variables, constraint, mask, rows, cols, n, literal)
+            _add_pairwise(problem, variables, constraint, mask, rows, cols, scene, literal)
         elif constraint.kind == "same_object":
             a, b = (variables[g] for g in constraint.groups)
             problem.add(a == b).only_enforce_if(literal)
@@ -303,7 +398,8 @@ def compile_problem(model: TaskModel, scene: Scene, *, only: set[str] | None = N
             problem.add(a != b).only_enforce_if(literal)
         guards.append(Guard(constraint, literal, mask))
     _add_all_different(problem, variables, guards)
-    return CompiledProblem(problem, groups, variables, tuple(guards), candidates, masks.columns)
+    return CompiledProblem(problem, groups, variables, tuple(guards), candidates, masks.columns,
+                           pruned_by)
 
 
 def _add_all_different(problem: cp_model.CpModel, variables, guards: list[Guard]) -> None:

@@ -8,6 +8,7 @@ __all__ = [
     "InconsistentDemonstrationsError",
     "ModelFileError",
     "SceneError",
+    "ProblemTooLargeError",
     "location",
 ]
 
@@ -17,7 +18,7 @@ class KfsemError(ValueError):
 
 
 class InputFormatError(KfsemError):
-    """A demonstrations or scene file does not follow ``FORMAT.md``."""
+    """A demonstrations or scene file does not follow ``docs/formats.md``."""
 
 
 class InconsistentDemonstrationsError(KfsemError):
@@ -30,6 +31,10 @@ class ModelFileError(KfsemError):
 
 class SceneError(KfsemError):
     """A scene does not fit the task model it is reproduced with."""
+
+
+class ProblemTooLargeError(KfsemError):
+    """A scene would need more memory than kfsem-csp allows itself; refused before trying."""
 
 
 def location(

@@ -1,8 +1,12 @@
 """Stage 8b: why no grouping exists, as a minimal core turned into sentences.
 
-1. The compiled problem is solved with every guard literal as an assumption;
-   CP-SAT's core (``sufficient_assumptions_for_infeasibility``) is kept to
-   assumption literals only (google/or-tools#5141: presolve may add others).
+1. The first core: the problem is compiled once, its domains cut by arc
+   consistency. When that leaves a group no object, the constraints that cut
+   the domains are the first core. Otherwise the problem is solved with every
+   guard literal as an assumption; CP-SAT's core
+   (``sufficient_assumptions_for_infeasibility``), kept to assumption
+   literals only (google/or-tools#5141: presolve may add others), together
+   with the constraints that cut the domains, is.
 2. That first core is shrunk to a minimal one by QuickXplain (Junker 2004)
    over the core plus every attribute and relation constraint, ordered most
    informative first (unary domains, relations, equalities, linear relations,
@@ -10,29 +14,43 @@
    explains the failure with attributes and relations wherever it can ("the
    only object on the plate is not a sphere" rather than "three groups cannot
    share two objects").
-3. Each subset QuickXplain asks about is checked by compiling just those
-   constraints (masks shared, :class:`~kfsem_csp.compiler.MaskCache`): the
-   compiler's arc consistency settles most subsets without a solve. The
-   final core is compiled and solved once more to confirm it is infeasible
+3. Each subset QuickXplain asks about is first checked by arc consistency
+   over just those constraints (masks shared,
+   :class:`~kfsem_csp.compiler.MaskCache`), which settles most subsets with no
+   CP-SAT model at all; only the others are compiled and solved. The final
+   core is compiled and solved once more to confirm it is infeasible
    (google/or-tools#2649: a reported core has been satisfiable). Minimal:
    dropping any one member makes the scene feasible.
+
+A time limit covers all of it. When it runs out after the first core, that
+core is returned marked ``minimal=False`` (it is a true reason, perhaps with
+members to spare); when it runs out before, the status is ``UNKNOWN``.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 from ortools.sat.python import cp_model
 
-from .compiler import CompiledProblem, MaskCache, compile_problem, selecting_constraints
+from .compiler import (
+    CompiledProblem,
+    MaskCache,
+    compile_problem,
+    encode,
+    propagate,
+    selecting_constraints,
+)
+from .deadline import Deadline, TimeLimitReached
 from .describe import describe_constraint
 from .records import Scene
 from .search import SolveStatus, search
 from .taskmodel import Constraint, TaskModel
 
-__all__ = ["Candidate", "Explanation", "explain", "minimal_core"]
+__all__ = ["Candidate", "Explanation", "explain", "explain_within", "minimal_core"]
 
 #: Cores prefer the more informative kinds of constraint (higher first).
 _INFORMATIVE = {"unary": 5, "relation": 4, "equal": 3, "linear": 2, "same_object": 1,
@@ -57,42 +75,65 @@ class Candidate:
 
 @dataclass(frozen=True)
 class Explanation:
-    """Why a scene has no grouping; empty (no reasons, no core) when one exists."""
+    """Why a scene has no grouping.
 
+    ``status`` is ``INFEASIBLE`` when it explains a failure, ``FEASIBLE`` when
+    a grouping exists (nothing to explain: no reasons, no core), ``UNKNOWN``
+    when the time limit came before any reason was found. ``minimal`` is
+    false when the time limit cut the shrinking of ``core`` short: every
+    reason is true, but some may be spare.
+    """
+
+    status: SolveStatus
     reasons: tuple[str, ...] = ()
     core: tuple[Constraint, ...] = ()
     closest: dict[str, tuple[Candidate, ...]] = field(default_factory=dict)
+    minimal: bool = True
 
     @property
     def empty(self) -> bool:
-        return not self.reasons and not self.core
+        return self.status is SolveStatus.FEASIBLE
 
     def to_dict(self) -> dict[str, Any]:
-        return {"reasons": list(self.reasons),
+        return {"status": self.status.value, "minimal": self.minimal,
+                "reasons": list(self.reasons),
                 "core": [{"id": c.id, "kind": c.kind, "groups": list(c.groups),
                           "sentence": describe_constraint(c)} for c in self.core],
                 "closest": {g: [c.to_dict() for c in cands] for g, cands in self.closest.items()}}
 
 
-def _first_core(problem: CompiledProblem) -> set[str] | None:
-    """CP-SAT's core with every literal assumed; ``None`` when feasible."""
+def _first_core(problem: CompiledProblem, deadline: Deadline) -> set[str] | None:
+    """A first infeasible set of constraint ids; ``None`` when the problem is feasible.
+
+    When arc consistency alone left a group no object, the constraints that
+    pruned are such a set. Otherwise CP-SAT solves the compiled problem with
+    every literal as an assumption; its core, with the constraints that cut
+    the domains it was solved over, is.
+    """
     if any(problem.candidates[g].size == 0 for g in problem.groups):
-        return set()  # propagation left a group no object: no solve, no core to seed from
+        return set(problem.pruned_by)
     solver = cp_model.CpSolver()
     solver.parameters.num_workers = 1
     solver.parameters.random_seed = 0
-    model = problem.cp_model
-    model.clear_assumptions()
-    model.add_assumptions(problem.literals)
-    status = solver.solve(model)
+    remaining = deadline.remaining()
+    if remaining is not None:
+        if remaining <= 0:
+            raise TimeLimitReached
+        solver.parameters.max_time_in_seconds = remaining
+    assumed = problem.cp_model.clone()  # the compiled problem stays as it was
+    assumed.add_assumptions(problem.literals)
+    status = solver.solve(assumed)
     if status in (cp_model.OPTIMAL, cp_model.FEASIBLE):
         return None
+    if status == cp_model.UNKNOWN:
+        raise TimeLimitReached
     if status != cp_model.INFEASIBLE:
         raise RuntimeError(f"CP-SAT ended with {solver.status_name(status)} while explaining; "
                            "please report this as a bug")
     by_index = {g.literal.index: g.constraint.id for g in problem.guards}
-    return {by_index[i] for i in solver.sufficient_assumptions_for_infeasibility()
+    core = {by_index[i] for i in solver.sufficient_assumptions_for_infeasibility()
             if i in by_index}
+    return core | problem.pruned_by
 
 
 def _quickxplain(consistent, background: list[str], delta: list[str],
@@ -109,30 +150,63 @@ def _quickxplain(consistent, background: list[str], delta: list[str],
     return earlier + later
 
 
+def _consistency(model: TaskModel, scene: Scene, masks: MaskCache,
+                 deadline: Deadline) -> Callable[[list[str]], bool]:
+    """Whether a subset of constraints admits a grouping: arc consistency, then CP-SAT."""
+    by_id = {c.id: c for c in selecting_constraints(model)}
+    groups = tuple(model.object_groups)
+
+    def consistent(ids: list[str]) -> bool:
+        subset = [by_id[i] for i in ids]
+        candidates, _ = propagate(groups, subset, masks, deadline)
+        if any(v.size == 0 for v in candidates.values()):
+            return False
+        problem = encode(groups, subset, candidates, masks, deadline)
+        status = search(problem, limit=1, deadline=deadline)[1]
+        if status is SolveStatus.UNKNOWN:
+            raise TimeLimitReached
+        return status is SolveStatus.FEASIBLE
+
+    return consistent
+
+
 def minimal_core(model: TaskModel, scene: Scene, masks: MaskCache | None = None,
-                 ) -> list[Constraint] | None:
-    """A minimal set of constraints no grouping meets, in model order; ``None`` if feasible."""
+                 deadline: Deadline | None = None, problem: CompiledProblem | None = None
+                 ) -> tuple[list[Constraint], bool] | None:
+    """A set of constraints no grouping meets, in model order, and whether it is minimal.
+
+    ``None`` when a grouping exists. The set is minimal (dropping any member
+    makes the scene feasible) unless the deadline passed while shrinking it.
+    ``problem``: the scene already compiled with every constraint (as
+    :func:`~kfsem_csp.solve` has it), so that it is not compiled twice.
+
+    Raises
+    ------
+    TimeLimitReached
+        When the deadline passes before any infeasible set is known.
+    """
     masks = masks or MaskCache(model, scene)
-    problem = compile_problem(model, scene, masks=masks)
-    seed = _first_core(problem)
+    deadline = deadline or Deadline()
+    problem = problem or compile_problem(model, scene, masks=masks, deadline=deadline)
+    seed = _first_core(problem, deadline)
     if seed is None:
         return None
-    by_id = {g.constraint.id: g.constraint for g in problem.guards}
+    by_id = {c.id: c for c in selecting_constraints(model)}
     order = list(by_id)
     universe = sorted((i for i in order if i in seed or by_id[i].kind in _SEARCHED),
                       key=lambda i: (-_INFORMATIVE[by_id[i].kind], order.index(i)))
-
-    def consistent(ids: list[str]) -> bool:
-        sub = compile_problem(model, scene, only=set(ids), masks=masks)
-        return search(sub, limit=1)[1] is not SolveStatus.INFEASIBLE  # empty domains: no solve
-
-    if consistent(universe):  # the seed holds only identity constraints outside it
-        universe = sorted(order, key=lambda i: (-_INFORMATIVE[by_id[i].kind], order.index(i)))
-    core = set(_quickxplain(consistent, [], [], universe))
-    confirm = compile_problem(model, scene, only=core)
-    if search(confirm, limit=1)[1] is not SolveStatus.INFEASIBLE:
-        raise RuntimeError("a minimal core did not re-solve as infeasible; please report this")
-    return [by_id[i] for i in order if i in core]
+    consistent = _consistency(model, scene, masks, deadline)
+    try:
+        if consistent(universe):  # the seed holds only identity constraints outside it
+            universe = sorted(order, key=lambda i: (-_INFORMATIVE[by_id[i].kind],
+                                                    order.index(i)))
+        core = set(_quickxplain(consistent, [], [], universe))
+        if consistent(sorted(core, key=order.index)):
+            raise RuntimeError("a minimal core did not re-solve as infeasible; "
+                               "please report this")
+    except TimeLimitReached:
+        return [by_id[i] for i in order if i in seed], False
+    return [by_id[i] for i in order if i in core], True
 
 
 def _label(columns, index: int, attributes: list[str]) -> str:
@@ -262,8 +336,15 @@ def _closest(constraints: list[Constraint], core: list[Constraint], groups, mask
     return closest
 
 
-def explain(model: TaskModel, scene: Scene) -> Explanation:
+def explain(model: TaskModel, scene: Scene, *, time_limit: float | None = None) -> Explanation:
     """Explain why ``scene`` has no grouping for ``model``.
+
+    Parameters
+    ----------
+    time_limit
+        Seconds for the whole call, set-up included. When it runs out, the
+        explanation found so far is returned: a true but perhaps not minimal
+        core (``minimal=False``), or status ``UNKNOWN`` when none was found yet.
 
     Returns
     -------
@@ -271,17 +352,43 @@ def explain(model: TaskModel, scene: Scene) -> Explanation:
         ``reasons``: sentences naming groups, attributes, relations and
         objects; ``core``: the minimal set of model constraints behind them;
         ``closest``: per group, the objects that came closest and the
-        constraints that rejected each. Empty when a grouping exists.
+        constraints that rejected each. Empty (status ``FEASIBLE``) when a
+        grouping exists.
     """
-    masks = MaskCache(model, scene)  # checks the arguments' types first
+    deadline = Deadline(time_limit)
+    try:
+        masks = MaskCache(model, scene)  # checks the arguments' types first
+    except TimeLimitReached:
+        return _UNEXPLAINED
+    return explain_within(model, scene, masks, deadline)
+
+
+_UNEXPLAINED = Explanation(SolveStatus.UNKNOWN, reasons=(
+    "The time limit was reached before the failure could be explained; explain it again "
+    "with a longer time limit.",))
+
+
+def explain_within(model: TaskModel, scene: Scene, masks: MaskCache, deadline: Deadline,
+                   problem: CompiledProblem | None = None) -> Explanation:
+    """:func:`explain` with masks already built for the scene and a running deadline.
+
+    ``problem``: the scene compiled with every constraint, when the caller has it.
+    """
     groups = tuple(model.object_groups)
     if not groups:
-        return Explanation()
+        return Explanation(SolveStatus.FEASIBLE)
     if scene.n_objects == 0:
-        return Explanation(reasons=(f"The scene has no objects, but the task needs one for each "
-                                    f"of {', '.join(groups)}.",))
-    core = minimal_core(model, scene, masks)
-    if core is None:
-        return Explanation()
-    return Explanation(reasons=tuple(_sentences(core, groups, masks)), core=tuple(core),
-                       closest=_closest(selecting_constraints(model), core, groups, masks))
+        return Explanation(SolveStatus.INFEASIBLE, reasons=(
+            f"The scene has no objects, but the task needs one for each of "
+            f"{', '.join(groups)}.",))
+    try:
+        found = minimal_core(model, scene, masks, deadline, problem)
+    except TimeLimitReached:
+        return _UNEXPLAINED
+    if found is None:
+        return Explanation(SolveStatus.FEASIBLE)
+    core, minimal = found
+    closest = {} if deadline.expired() else _closest(selecting_constraints(model), core,
+                                                     groups, masks)
+    return Explanation(SolveStatus.INFEASIBLE, reasons=tuple(_sentences(core, groups, masks)),
+                       core=tuple(core), closest=closest, minimal=minimal)

@@ -7,7 +7,7 @@ indices; presolve was seen to hand back a solution of its own out of that
 order (and costs more than it saves on these models).
 
 Exactly one worker: with several, CP-SAT was measured to miss solutions while
-still reporting the enumeration complete (``CPSAT-NOTES``). Every auxiliary is
+still reporting the enumeration complete. Every auxiliary is
 determined by the group variables, so each grouping is reported once.
 """
 
@@ -20,9 +20,10 @@ import numpy as np
 from ortools.sat.python import cp_model
 
 from .compiler import CompiledProblem
+from .deadline import Deadline
 from .errors import KfsemError
 
-__all__ = ["SolveStatus", "search"]
+__all__ = ["SolveStatus", "search", "check_limit"]
 
 
 class SolveStatus(enum.Enum):
@@ -50,38 +51,51 @@ class _Collector(cp_model.CpSolverSolutionCallback):
             self.stop_search()
 
 
-def _check_limits(limit: int | None, time_limit: float | None) -> None:
+def check_limit(limit: object) -> int | None:
+    """``limit`` as a positive int, or ``None``; a clear error for anything else."""
     if limit is not None and (isinstance(limit, bool) or not isinstance(limit, int) or limit < 1):
         raise KfsemError(f"limit is {limit!r}; give a positive whole number or None")
-    if time_limit is not None and (isinstance(time_limit, bool)
-                                   or not isinstance(time_limit, (int, float))
-                                   or not time_limit > 0):
-        raise KfsemError(f"time_limit is {time_limit!r}; give a positive number of seconds")
+    return limit
+
+
+def _prepared(problem: CompiledProblem) -> tuple[cp_model.CpModel, list[cp_model.IntVar]]:
+    """A copy of the compiled model with every guard fixed true and the search order set.
+
+    A copy, so that searching never changes the problem it was given (explanations
+    search subsets of one compiled problem's constraints, and callers may search twice).
+    """
+    model = problem.cp_model.clone()
+    for literal in problem.literals:
+        domain = model.proto.variables[literal.index].domain
+        domain[0] = domain[1] = 1
+    variables = [model.get_int_var_from_proto_index(problem.variables[g].index)
+                 for g in problem.groups]
+    model.add_decision_strategy(variables, cp_model.CHOOSE_FIRST, cp_model.SELECT_MIN_VALUE)
+    return model, variables
 
 
 def search(problem: CompiledProblem, *, limit: int | None = None,
-           time_limit: float | None = None,
+           deadline: Deadline | None = None,
            progress: Callable[[int], None] | None = None) -> tuple[np.ndarray, SolveStatus]:
     """Groupings of a compiled problem as rows of object indices, with all literals true.
 
     ``progress``, if given, is called with the number found after every 1,000.
+    The problem is not changed.
 
     Rows follow ``problem.groups``. The status is ``INFEASIBLE`` when there
-    are none, ``UNKNOWN`` when the time limit cut the search short, else
+    are none, ``UNKNOWN`` when the deadline cut the search short, else
     ``FEASIBLE`` (every grouping, or the first ``limit``).
     """
-    _check_limits(limit, time_limit)
+    check_limit(limit)
     width = len(problem.groups)
     if width == 0:
         return np.zeros((1, 0), dtype=np.int64), SolveStatus.FEASIBLE
     if any(problem.candidates[g].size == 0 for g in problem.groups):
         return np.zeros((0, width), dtype=np.int64), SolveStatus.INFEASIBLE
-    model = problem.cp_model
-    model.clear_assumptions()
-    for literal in problem.literals:
-        model.add(literal == 1)
-    variables = [problem.variables[g] for g in problem.groups]
-    model.add_decision_strategy(variables, cp_model.CHOOSE_FIRST, cp_model.SELECT_MIN_VALUE)
+    remaining = None if deadline is None else deadline.remaining()
+    if remaining is not None and remaining <= 0:
+        return np.zeros((0, width), dtype=np.int64), SolveStatus.UNKNOWN
+    model, variables = _prepared(problem)
     solver = cp_model.CpSolver()
     parameters = solver.parameters
     parameters.num_workers = 1
@@ -89,8 +103,8 @@ def search(problem: CompiledProblem, *, limit: int | None = None,
     parameters.search_branching = cp_model.FIXED_SEARCH
     parameters.enumerate_all_solutions = True
     parameters.cp_model_presolve = False
-    if time_limit is not None:
-        parameters.max_time_in_seconds = float(time_limit)
+    if remaining is not None:
+        parameters.max_time_in_seconds = remaining
     collector = _Collector([v.index for v in variables], limit, progress)
     status = solver.solve(model, collector)
     if status == cp_model.MODEL_INVALID:

@@ -14,11 +14,12 @@ from typing import Any
 
 import numpy as np
 
-from .compiler import compile_problem
-from .explanation import Explanation, explain
+from .compiler import MaskCache, compile_problem
+from .deadline import Deadline, TimeLimitReached
+from .explanation import Explanation, explain_within
 from .geometry import compose_pose
 from .records import Scene
-from .search import SolveStatus, search
+from .search import SolveStatus, check_limit, search
 from .taskmodel import TaskModel
 
 __all__ = ["SolveStatus", "Target", "Solution", "Groupings", "solve", "enumerate_groupings",
@@ -55,7 +56,7 @@ class Solution:
         return self.status is SolveStatus.FEASIBLE
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready, poses in FORMAT.md's layout."""
+        """JSON-ready, poses in the input files' layout (``docs/formats.md``)."""
         return {"feasible": self.feasible, "status": self.status.value,
                 "assignment": dict(self.assignment),
                 "targets": [t.to_dict() for t in self.targets],
@@ -113,7 +114,11 @@ def solve(model: TaskModel, scene: Scene, *, time_limit: float | None = None) ->
     Parameters
     ----------
     time_limit
-        Seconds; when reached first, the status is ``UNKNOWN`` (never "infeasible").
+        Seconds for the whole call: typing the scene, building its masks, the
+        search and, when there is no grouping, the explanation. When it runs
+        out before an answer, the status is ``UNKNOWN`` (never "infeasible");
+        when it runs out while explaining, the explanation says so (see
+        :func:`~kfsem_csp.explain`).
 
     Returns
     -------
@@ -121,37 +126,59 @@ def solve(model: TaskModel, scene: Scene, *, time_limit: float | None = None) ->
         Feasible with ``assignment`` and ``targets``; or infeasible with an
         ``explanation`` (a minimal set of constraints no grouping can meet).
     """
-    rows, status = grouping_indices(model, scene, limit=1, time_limit=time_limit)
+    deadline = Deadline(time_limit)
+    try:
+        masks = MaskCache(model, scene)
+        problem = compile_problem(model, scene, masks=masks, deadline=deadline)
+        rows, status = search(problem, limit=1, deadline=deadline)
+    except TimeLimitReached:
+        return Solution(SolveStatus.UNKNOWN)
     if status is SolveStatus.FEASIBLE:
         return _TargetMaker(model, scene).solution(rows[0])
     if status is SolveStatus.INFEASIBLE:
-        return Solution(SolveStatus.INFEASIBLE, explanation=explain(model, scene))
+        return Solution(SolveStatus.INFEASIBLE,
+                        explanation=explain_within(model, scene, masks, deadline, problem))
     return Solution(SolveStatus.UNKNOWN)
 
 
 def grouping_indices(model: TaskModel, scene: Scene, *, limit: int | None = None,
                      time_limit: float | None = None,
                      progress: Callable[[int], None] | None = None
-                     ) -> tuple[np.ndarray, SolveStatus]:
-    """Every grouping as rows of object indices (``model.object_groups`` order)."""
-    return search(compile_problem(model, scene), limit=limit, time_limit=time_limit,
-                  progress=progress)
+                     ) -> tuple[np.ndarray, SolveStatus, bool]:
+    """Groupings as rows of object indices (``model.object_groups`` order).
+
+    Returns the rows, the status and whether they are every grouping (a
+    search for one more than ``limit`` tells whether the limit cut the list).
+    """
+    check_limit(limit)
+    deadline = Deadline(time_limit)
+    try:
+        problem = compile_problem(model, scene, deadline=deadline)
+    except TimeLimitReached:
+        return np.zeros((0, len(model.object_groups)), dtype=np.int64), SolveStatus.UNKNOWN, False
+    rows, status = search(problem, limit=None if limit is None else limit + 1,
+                          deadline=deadline, progress=progress)
+    if limit is not None and len(rows) > limit:
+        return rows[:limit], SolveStatus.FEASIBLE, False
+    return rows, status, status is not SolveStatus.UNKNOWN
 
 
 class Groupings(Iterator[Solution]):
     """The groupings of one enumeration, as an iterator of :class:`Solution`.
 
-    ``status`` says whether the list is complete: ``FEASIBLE`` (every grouping,
-    or the first ``limit``), ``INFEASIBLE`` (there is none) or ``UNKNOWN``
-    (the time limit cut it short). ``len()`` is the number found.
+    ``status`` says how the search ended: ``FEASIBLE`` (groupings were found),
+    ``INFEASIBLE`` (there is none) or ``UNKNOWN`` (the time limit came first).
+    ``complete`` says whether they are all of them: false when ``limit`` or
+    the time limit cut the list short. ``len()`` is the number found.
     """
 
     def __init__(self, model: TaskModel, scene: Scene, rows: np.ndarray,
-                 status: SolveStatus) -> None:
+                 status: SolveStatus, complete: bool) -> None:
         self._rows = rows
         self._maker = _TargetMaker(model, scene)
         self._next = 0
         self.status = status
+        self.complete = complete
 
     def __len__(self) -> int:
         return len(self._rows)
@@ -163,6 +190,12 @@ class Groupings(Iterator[Solution]):
         self._next += 1
         return self._maker.solution(row)
 
+    def to_dict(self) -> dict[str, Any]:
+        """Every grouping found, JSON-ready, with how complete the list is."""
+        return {"status": self.status.value, "complete": self.complete,
+                "count": len(self._rows),
+                "groupings": [self._maker.solution(row).to_dict() for row in self._rows]}
+
 
 def enumerate_groupings(model: TaskModel, scene: Scene, *, limit: int | None = None,
                         time_limit: float | None = None,
@@ -172,10 +205,10 @@ def enumerate_groupings(model: TaskModel, scene: Scene, *, limit: int | None = N
     Parameters
     ----------
     limit
-        Stop after this many groupings.
+        Stop after this many groupings (``complete`` tells whether there are more).
     time_limit
-        Seconds for the whole enumeration; the groupings found until then are
-        returned and the result's ``status`` is ``UNKNOWN``.
+        Seconds for the whole call, set-up included; the groupings found
+        until then are returned and the result's ``status`` is ``UNKNOWN``.
     progress
         Called with the number of groupings found so far, after every 1,000.
 
@@ -186,6 +219,6 @@ def enumerate_groupings(model: TaskModel, scene: Scene, *, limit: int | None = N
         with their targets; empty when no grouping exists (:func:`explain`
         says why).
     """
-    rows, status = grouping_indices(model, scene, limit=limit, time_limit=time_limit,
-                                    progress=progress)
-    return Groupings(model, scene, rows, status)
+    rows, status, complete = grouping_indices(model, scene, limit=limit,
+                                              time_limit=time_limit, progress=progress)
+    return Groupings(model, scene, rows, status, complete)
