@@ -10,6 +10,7 @@ from random_tasks import place_steps
 from kfsem_csp import KfsemError, learn
 from kfsem_csp.checker import is_valid, violations
 from kfsem_csp.loading import demonstrations_from_dict
+from kfsem_csp.precision import slack
 
 COLORS = ["red", "blue", "green"]
 
@@ -187,3 +188,12 @@ def test_a_malformed_assignment_is_an_error(stacking, assignment, message):
         violations(stacking, case1, assignment)
     with pytest.raises(KfsemError, match=message):
         is_valid(stacking, case1, assignment)
+
+
+@pytest.mark.parametrize("slacks, broken", [(0.0, []), (0.5, []), (3.0, ["unary:c2:size"])])
+def test_a_range_end_is_inclusive_with_the_one_slack(stacking, slacks, broken):
+    high = stacking.group("c2")["unary"]["size"]["high"]
+    pair = scene_of(cube("O1", "red"), cylinder("O2", "red"))
+    size = float(high + slacks * slack(high))
+    pair = dataclasses.replace(pair, attributes={**pair.attributes, "size": (size, 0.03)})
+    assert violations(stacking, pair, {"c2": "O1", "c3": "O2"}) == broken

@@ -56,6 +56,39 @@ def test_min_max_range_and_the_floor():
     assert (found[("c3", "size")].low, found[("c3", "size")].high) == pytest.approx((0.295, 0.305))
 
 
+@pytest.mark.parametrize("sizes", [(0.02, 0.03, 0.04), (0.04, 0.05, 0.06), (0.03, 0.035, 0.04),
+                                   (0.05, 0.03, 0.04)])
+def test_min_max_ends_are_the_observed_floats(sizes):
+    # Rebuilt as centre +- half-width, 0.04..0.06 would become 0.04000000000000001..0.06.
+    found = unary(obs(c2=(("r",) * 3, ("s",) * 3, sizes)), range_rule="min_max")
+    size = found[("c2", "size")]
+    assert (size.low, size.high) == (min(sizes), max(sizes))
+
+
+def test_two_sigma_ends_are_mean_minus_and_plus_k_sigma():
+    sizes = np.array([0.04, 0.05, 0.07])
+    found = unary(obs(c2=(("r",) * 3, ("s",) * 3, tuple(sizes))))
+    mean, std = sizes.mean(), sizes.std(ddof=1)
+    assert (found[("c2", "size")].low, found[("c2", "size")].high) == (mean - 2 * std,
+                                                                       mean + 2 * std)
+
+
+@pytest.mark.parametrize("rule", ["two_sigma", "min_max"])
+def test_the_floor_widens_only_a_narrower_range(rule):
+    narrow = (0.3, 0.302, 0.301)  # half-width 0.001 (min-max) or ~0.002 (two sigma) < 0.005
+    found = unary(obs(c2=(("r",) * 3, ("s",) * 3, narrow)), range_rule=rule)
+    size = found[("c2", "size")]
+    assert size.high - size.low == pytest.approx(2 * 0.005)
+    assert size.low < min(narrow) and size.high > max(narrow)
+    wide = (0.3, 0.32, 0.31)  # half-width 0.01 (min-max) or 0.02 (two sigma) > 0.005
+    found = unary(obs(c2=(("r",) * 3, ("s",) * 3, wide)), range_rule=rule)
+    size = found[("c2", "size")]
+    if rule == "min_max":
+        assert (size.low, size.high) == (0.3, 0.32)
+    else:
+        assert (size.high - size.low) / 2 > 0.005
+
+
 def test_std_at_or_above_w_max_is_unconstrained():
     found = unary(obs(c2=(("r",) * 3, ("s",) * 3, (0.01, 0.05, 0.09))))
     assert ("c2", "size") not in found

@@ -1,17 +1,22 @@
 """Stage 2: spatial relations and pose algebra."""
 
+import itertools
+
 import numpy as np
 import pytest
+from scipy.spatial import ConvexHull
 from scipy.spatial.transform import Rotation
 
 from kfsem_csp.geometry import (
     compose_pose,
+    footprint_contains,
     mean_pose,
     next_to_matrix,
     on_matrix,
     relative_pose,
     world_half_extents,
 )
+from kfsem_csp.precision import slack
 
 UP = [0.0, 0.0, 0.0, 1.0]
 
@@ -87,18 +92,29 @@ def test_mean_pose_uses_markley_mean_and_reports_spread():
     assert pose["position_std"][2] == pytest.approx(np.std([0, 0.01, 0.02]))
 
 
+def footprint_polygon(position, rotation, extent):
+    """The box's shadow on the table, as the convex hull of its eight corners (x, y)."""
+    signs = np.array(list(itertools.product((-0.5, 0.5), repeat=3)))
+    corners = position + rotation.apply(signs * extent)
+    return ConvexHull(corners[:, :2])
+
+
+def in_polygon(hull, point, eps=1e-9):
+    return bool(np.all(hull.equations[:, :2] @ point[:2] + hull.equations[:, 2] <= eps))
+
+
 def brute_force(positions, orientations, extents, tolerance, distance):
-    """The documented definitions, object pair by object pair."""
+    """The documented definitions, object pair by object pair (footprints as polygons)."""
     n = len(positions)
     rotations = Rotation.from_quat(orientations)
     half = np.abs(rotations.as_matrix()) @ (extents[..., None] / 2)
     half = half[..., 0]
     bottom, top = positions[:, 2] - half[:, 2], positions[:, 2] + half[:, 2]
+    hulls = [footprint_polygon(positions[b], rotations[b], extents[b]) for b in range(n)]
     on = np.zeros((n, n), dtype=bool)
     for a in range(n):
         for b in range(n):
-            local = rotations[b].inv().apply(positions[a] - positions[b])
-            inside = abs(local[0]) <= extents[b, 0] / 2 and abs(local[1]) <= extents[b, 1] / 2
+            inside = in_polygon(hulls[b], positions[a])
             resting = abs(bottom[a] - top[b]) <= tolerance
             contained = (bottom[b] - tolerance <= bottom[a] < top[b]
                          and extents[a, 0] * extents[a, 1] < extents[b, 0] * extents[b, 1])
@@ -138,3 +154,123 @@ def test_relations_equal_the_definitions_on_random_boxes(seed):
     rows, cols = everything[::3], everything[1::2]  # sub-blocks agree too
     assert np.array_equal(on_matrix(positions, orientations, extents, rows, cols, tolerance=0.01),
                           expected_on[np.ix_(rows, cols)])
+
+
+def on_edge(x, y, z, ex, ey, ez):
+    """A box turned 90 degrees about world x: its y extent stands vertical, z lies along y."""
+    return (x, y, z), Rotation.from_euler("x", 90, degrees=True).as_quat(), (ex, ey, ez)
+
+
+def arrays(*objects):
+    positions, orientations, extents = zip(*objects)
+    return np.array(positions, float), np.array(orientations, float), np.array(extents, float)
+
+
+def upright(x, y, z, ex, ey, ez):
+    return (x, y, z), UP, (ex, ey, ez)
+
+
+def test_a_box_on_its_edge_does_not_hold_a_cube_far_beside_it():
+    # B is 0.3 wide, 0.2 tall and 0.02 thick; A stands on the table half a metre away along
+    # B's thin (horizontal) axis, C is a big far-away plate that only widens the search.
+    p, q, e = arrays(on_edge(0, 0, 0.1, 0.3, 0.2, 0.02), upright(0.05, 0.5, 0.02, 0.04, 0.04, 0.04),
+                     upright(5, 5, 0.01, 1.0, 1.0, 0.02))
+    alone = on_matrix(p, q, e, [1], [0], tolerance=0.01)
+    with_far_plate = on_matrix(p, q, e, [1], [0, 2], tolerance=0.01)
+    assert not alone[0, 0] and not with_far_plate[0, 0]
+
+
+def test_a_cube_on_a_box_on_its_edge_is_on_it_within_its_thickness():
+    base = on_edge(0, 0, 0.1, 0.3, 0.2, 0.02)  # top at 0.2, footprint |x| <= 0.15, |y| <= 0.01
+
+    def on(y):
+        p, q, e = arrays(base, upright(0.05, y, 0.22, 0.04, 0.04, 0.04))
+        return bool(on_matrix(p, q, e, [1], [0], tolerance=0.01)[0, 0])
+
+    assert on(0.0) and on(0.01) and on(-0.01)
+    assert not on(0.01 + 3 * slack(0.01)) and not on(-0.01 - 3 * slack(0.01))
+
+
+def test_footprint_of_a_tilted_box_is_its_shadow():
+    # A 0.2 x 0.2 x 0.02 slab tilted 45 degrees about x casts a shadow of half-width
+    # (0.1 + 0.01) * cos 45 along y.
+    rotation = Rotation.from_euler("x", 45, degrees=True)
+    shadow = (0.1 + 0.01) * np.cos(np.pi / 4)
+    points = np.array([[0.0, shadow - 1e-6, 0.0], [0.0, shadow + 1e-6, 0.0],
+                       [0.1, -shadow + 1e-6, 0.0], [0.1 + 1e-6, 0.0, 0.0]])
+    inside = footprint_contains(points, np.zeros((4, 3)), np.tile(rotation.as_quat(), (4, 1)),
+                                np.tile([0.2, 0.2, 0.02], (4, 1)))
+    assert inside.tolist() == [True, False, True, False]
+
+
+@pytest.mark.parametrize("yaw", [0.0, 30.0, 90.0])
+def test_footprint_edges_are_inclusive_with_the_one_slack(yaw):
+    rotation = Rotation.from_euler("z", yaw, degrees=True)
+    half = np.array([0.15, 0.025, 0.0025])
+    edge = np.array([0.15, 0.0, 0.0])  # on the +x edge, in the box's own axes
+    outside = np.array([0.15 + 3 * slack(0.15), 0.0, 0.0])
+    points = rotation.apply([edge, outside, -edge, [0.0, 0.025, 0.0]])
+    if yaw:  # a rotated point is on the edge only to the last bit: no "exactly" to test
+        points[:, :2] = np.round(points[:, :2], 15)
+    inside = footprint_contains(points, np.zeros((4, 3)), np.tile(rotation.as_quat(), (4, 1)),
+                                np.tile(2 * half, (4, 1)))
+    assert inside.tolist() == [True, False, True, True]
+
+
+def test_resting_and_next_to_bounds_are_inclusive():
+    tolerance, distance = 0.01, 0.05
+    for gap, holds in [(tolerance, True), (tolerance + 3 * slack(tolerance), False)]:
+        p, q, e = arrays(upright(0, 0, 0.02, 0.04, 0.04, 0.04),
+                         upright(0, 0, 0.04 + gap + 0.02, 0.04, 0.04, 0.04))
+        assert on_matrix(p, q, e, [1], [0], tolerance=tolerance)[0, 0] == holds
+    for gap, holds in [(distance, True), (distance + 3 * slack(distance), False)]:
+        p, q, e = arrays(upright(0, 0, 0.02, 0.04, 0.04, 0.04),
+                         upright(0.04 + gap, 0, 0.02, 0.04, 0.04, 0.04))
+        assert next_to_matrix(p, q, e, [0], [1], distance=distance,
+                              tolerance=tolerance)[0, 0] == holds
+
+
+def random_tilted_scene(rng, n):
+    """Boxes of any orientation (some stood exactly on an edge), some resting on others."""
+    extents = rng.uniform(0.01, 0.3, (n, 3))
+    rotations = Rotation.random(n, random_state=int(rng.integers(2**31)))
+    edge = rng.random(n) < 0.3
+    quarter = Rotation.from_euler("zx", np.column_stack([rng.uniform(-180, 180, n),
+                                                         np.full(n, 90.0)]), degrees=True)
+    quats = np.where(edge[:, None], quarter.as_quat(), rotations.as_quat())
+    half = world_half_extents(quats, extents)
+    positions = np.column_stack([rng.uniform(0, 0.6, (n, 2)), half[:, 2]])
+    for a in np.flatnonzero(rng.random(n) < 0.4):
+        b = int(rng.integers(n))
+        if a == b:
+            continue
+        positions[a, :2] = positions[b, :2] + rng.uniform(-0.05, 0.05, 2)
+        positions[a, 2] = positions[b, 2] + half[b, 2] + half[a, 2] + rng.uniform(-0.005, 0.005)
+    return positions, quats, extents
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_relations_do_not_depend_on_the_other_objects(seed):
+    rng = np.random.default_rng(100 + seed)
+    n = 24
+    p, q, e = random_tilted_scene(rng, n)
+    every = np.arange(n)
+    on = on_matrix(p, q, e, every, every, tolerance=0.01)
+    near = next_to_matrix(p, q, e, every, every, distance=0.05, tolerance=0.01)
+    expected_on, expected_near = brute_force(p, q, e, 0.01, 0.05)
+    assert on.any() and near.any()
+    assert np.array_equal(on, expected_on) and np.array_equal(near, expected_near)
+    for a, b in itertools.product(range(n), repeat=2):  # each pair on its own
+        assert on_matrix(p, q, e, [a], [b], tolerance=0.01)[0, 0] == on[a, b]
+        assert next_to_matrix(p, q, e, [a], [b], distance=0.05,
+                              tolerance=0.01)[0, 0] == near[a, b]
+    # Far-away giants in the rows and columns widen every search radius; nothing changes.
+    far = rng.uniform(20, 40, (4, 2))
+    giants = np.column_stack([far, np.full(4, 1.0)])
+    p2 = np.vstack([p, giants])
+    q2 = np.vstack([q, Rotation.random(4, random_state=seed).as_quat()])
+    e2 = np.vstack([e, np.full((4, 3), 2.0)])
+    more = np.arange(n + 4)
+    assert np.array_equal(on_matrix(p2, q2, e2, more, more, tolerance=0.01)[:n, :n], on)
+    assert np.array_equal(next_to_matrix(p2, q2, e2, more, more, distance=0.05,
+                                         tolerance=0.01)[:n, :n], near)

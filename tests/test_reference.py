@@ -7,11 +7,18 @@ import numpy as np
 import pytest
 from builders import cube, cylinder, demonstrations, scene_of, stacking_document, toy
 from random_tasks import place_steps, random_case
+from scipy.spatial.transform import Rotation
 
-from kfsem_csp import KfsemError, TaskModel, learn
+from kfsem_csp import KfsemError, ModelFileError, TaskModel, enumerate_groupings, learn
 from kfsem_csp.checker import is_valid, violations
+from kfsem_csp.geometry import relation_matrix
 from kfsem_csp.loading import demonstrations_from_dict
-from kfsem_csp.reference import candidate_objects, reference_groupings, reference_matrix
+from kfsem_csp.reference import (
+    _relation_table,
+    candidate_objects,
+    reference_groupings,
+    reference_matrix,
+)
 
 IDENTITY_KINDS = ("same_object", "distinct_object")
 
@@ -130,3 +137,50 @@ def test_reference_equals_brute_force_on_random_tasks(seed):
     published = reference_groupings(model, room, identity=False)
     assert published == brute_force(without_identities(model), room)
     assert all(g in published for g in groupings)
+
+
+@pytest.fixture(scope="module")
+def on_box():
+    """Pick the cube standing on a white box (relation:c2-on-c4)."""
+    demos = []
+    for color in ["red", "blue", "green"]:
+        objects = [cube("A", color, z=0.12), cylinder("T", color),
+                   toy("S", 0.4, -0.2, color="white", shape="box", size=0.1)]
+        demos.append(place_steps(objects, [("A", "T", 0.0)]))
+    return learn(demonstrations_from_dict(demonstrations(*demos)))
+
+
+def box_on_its_edge(cube_at):
+    """A white box stood on its edge (0.1 tall, 0.02 thick along y), a cube, a far plate."""
+    box = toy("O3", 0.4, -0.2, color="white", shape="box", size=0.1, extent=(0.1, 0.1, 0.02))
+    box["pose"]["orientation"] = dict(zip("xyzw", Rotation.from_euler(
+        "x", 90, degrees=True).as_quat().tolist()))
+    plate = toy("O4", 5.0, 5.0, color="white", shape="plate", size=1.0, z=0.01,
+                extent=(1.0, 1.0, 0.02))
+    return scene_of(cube("O1", "blue", *cube_at[:2], z=cube_at[2]), cylinder("O2", "blue"), box,
+                    plate)
+
+
+@pytest.mark.parametrize("cube_at, expected", [
+    ((0.4, 0.3, 0.02), []),  # on the table half a metre beside the box: not on it
+    ((0.4, -0.2, 0.12), [{"c2": "O1", "c3": "O2", "c4": "O3"}]),  # on its upper edge
+    ((0.4, -0.19, 0.12), [{"c2": "O1", "c3": "O2", "c4": "O3"}]),  # on the edge's rim
+    ((0.4, -0.18, 0.12), []),  # beyond its 0.02 thickness
+])
+def test_on_a_box_stood_on_its_edge_uses_its_shadow(on_box, cube_at, expected):
+    room = box_on_its_edge(cube_at)
+    assert reference_groupings(on_box, room) == expected
+    assert [s.assignment for s in enumerate_groupings(on_box, room)] == expected
+    triple = {"c2": "O1", "c3": "O2", "c4": "O3"}
+    assert violations(on_box, room, triple) == ([] if expected else ["relation:c2-on-c4"])
+
+
+def test_relation_tables_are_geometrys_relation_matrix(on_box):
+    room = box_on_its_edge((0.4, -0.2, 0.12))
+    every = np.arange(room.n_objects)
+    for relation in ("on", "has", "next_to"):
+        expected = relation_matrix(relation, room.positions, room.orientations, room.extents,
+                                   every, every, on_box.config)
+        assert np.array_equal(_relation_table(on_box, room, relation), expected)
+    with pytest.raises(ModelFileError, match="unknown spatial relation"):
+        _relation_table(on_box, room, "under")

@@ -4,13 +4,15 @@ Written straight from ``docs/model-schema.md``, apart from the CP-SAT compiler
 and the reference enumerator, so that it can judge both: it looks at one
 assignment and one constraint at a time, in plain Python, and shares nothing
 with them but the spatial relations of :mod:`kfsem_csp.geometry` (which the
-schema names as the definition of ``on``, ``next_to`` and ``has``).
+schema names as the definition of ``on``, ``next_to`` and ``has``) and the
+bound rule of :mod:`kfsem_csp.precision`.
 
 Values are compared exactly as the schema says: a discrete value (a string or
 an integer) matches only a value of the same Python type (``"1"`` is not
 ``1``, ``True`` is not ``1``); a continuous value must be a real number (not a
 string, not a bool); an object without the attribute satisfies no constraint
-on it.
+on it. Every bound (a range end, a linear tolerance) is inclusive with that
+one slack, the rule the compiler uses too.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ import numpy as np
 
 from .errors import KfsemError, ModelFileError
 from .geometry import relation_matrix
+from .precision import at_most, within
 from .records import Scene, natural_key
 from .taskmodel import Constraint, TaskModel
 
@@ -75,7 +78,7 @@ def _unary_holds(data: Mapping[str, Any], value: Any) -> bool:
         return _same_value(value, data["value"])
     if data["kind"] == "continuous":
         number = _real(value)
-        return number is not None and data["low"] <= number <= data["high"]
+        return number is not None and bool(within(number, data["low"], data["high"]))
     raise ModelFileError(f"unary constraint on '{data['attribute']}' has kind "
                          f"{data['kind']!r}; expected 'discrete' or 'continuous'")
 
@@ -84,7 +87,7 @@ def _linear_holds(data: Mapping[str, Any], independent: Any, dependent: Any) -> 
     b, a = _real(independent), _real(dependent)
     if a is None or b is None:
         return False
-    return abs(a - (data["slope"] * b + data["intercept"])) <= data["tolerance"]
+    return bool(at_most(abs(a - (data["slope"] * b + data["intercept"])), data["tolerance"]))
 
 
 def _relation_holds(model: TaskModel, scene: Scene, relation: str, anchor: int,

@@ -103,20 +103,33 @@ def _std(values: np.ndarray, config: LearningConfig) -> float:
     return float(values.std(ddof=config.std_ddof)) if values.size > config.std_ddof else 0.0
 
 
+def _range(array: np.ndarray, mean: float, std: float,
+           config: LearningConfig) -> tuple[float, float]:
+    """The admitted range by the configured rule, widened to the floor only when narrower.
+
+    The ends are computed directly (not rebuilt as centre +- half-width) so
+    that an observed minimum or maximum is stored as the very float observed:
+    a value lying exactly on it then passes the inclusive bound.
+    """
+    if config.range_rule == "two_sigma":
+        low, high = mean - config.range_sigmas * std, mean + config.range_sigmas * std
+    else:
+        low, high = float(array.min()), float(array.max())
+    if (high - low) / 2.0 < config.range_floor:
+        centre = (low + high) / 2.0
+        low, high = centre - config.range_floor, centre + config.range_floor
+    return low, high
+
+
 def _continuous_unary(group: str, name: str, values: tuple,
                       config: LearningConfig) -> UnaryConstraint | None:
     array = np.asarray(values, dtype=float)
     mean, std = float(array.mean()), _std(array, config)
     if not std < config.w_max:
         return None
-    if config.range_rule == "two_sigma":
-        low, high = mean - config.range_sigmas * std, mean + config.range_sigmas * std
-    else:
-        low, high = float(array.min()), float(array.max())
-    centre = (low + high) / 2.0
-    half = max((high - low) / 2.0, config.range_floor)
-    return UnaryConstraint(group, name, "continuous", values, low=centre - half,
-                           high=centre + half, mean=mean, std=std)
+    low, high = _range(array, mean, std, config)
+    return UnaryConstraint(group, name, "continuous", values, low=low, high=high,
+                           mean=mean, std=std)
 
 
 def unary_constraints(observations: Observations, schema: Mapping[str, str],

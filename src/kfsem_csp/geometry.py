@@ -2,15 +2,23 @@
 
 Objects are oriented boxes: a centre, a rotation and a full extent along the
 object's own axes. Relations are computed for whole arrays of objects at once
-(rows against columns), so learning and reproduction share one definition.
+(rows against columns), so learning and reproduction share one definition,
+and a pair's relation never depends on which other objects are in the arrays.
 
-Definitions (thresholds from :class:`~kfsem_csp.LearningConfig`):
+Definitions (thresholds from :class:`~kfsem_csp.LearningConfig`; every
+threshold is an inclusive bound with the one slack of
+:mod:`kfsem_csp.precision`):
 
-* **A on B** (on top of, or in): A's centre, seen in B's frame, lies inside
-  B's footprint (its x and y half-extents), and either A's bottom is within
-  ``on_top_tolerance`` of B's top, or A's bottom lies between B's bottom
-  (less the tolerance) and B's top while A's footprint is smaller than B's
-  (A is inside B, like a fruit in a box).
+* **B's footprint** is B's oriented box projected onto the world x-y plane:
+  the points (x, y) for which some height t puts (x, y, t) inside the box.
+  For an upright (possibly yawed) box this is its x-y rectangle; for a
+  tilted one (a box stood on its edge) it is the shadow it casts straight
+  down.
+* **A on B** (on top of, or in): A's centre (x, y) lies inside B's
+  footprint, and either A's bottom is within ``on_top_tolerance`` of B's
+  top, or A's bottom lies between B's bottom (less the tolerance) and B's
+  top while A's base (extent x times extent y, in its own axes) is smaller
+  than B's (A is inside B, like a fruit in a box).
 * **A next to B**: neither is on the other, their vertical ranges overlap,
   and the horizontal gap between their world-aligned bounding rectangles is
   at most ``next_to_distance``.
@@ -21,15 +29,19 @@ bounds, so a tilted or yawed object is handled without special cases.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
 from .errors import ModelFileError
+from .precision import at_most, slack
 
 __all__ = [
     "world_half_extents",
     "footprint_gaps",
+    "footprint_contains",
     "on_matrix",
     "next_to_matrix",
     "relation_matrix",
@@ -41,13 +53,50 @@ __all__ = [
 
 def world_half_extents(orientations: np.ndarray, extents: np.ndarray) -> np.ndarray:
     """Half-extents (n, 3) of the world-axis-aligned boxes around oriented boxes."""
-    matrices = Rotation.from_quat(orientations).as_matrix()  # (n, 3, 3)
+    return _aligned_half(_rotation_matrices(orientations), extents)
+
+
+def _aligned_half(matrices: np.ndarray, extents: np.ndarray) -> np.ndarray:
+    """World-axis-aligned half-extents from rotation matrices (n, 3, 3)."""
     return np.einsum("nij,nj->ni", np.abs(matrices), extents / 2.0)
 
 
-def _boxes(positions: np.ndarray, orientations: np.ndarray, extents: np.ndarray):
-    half = world_half_extents(orientations, extents)
-    return half, positions[:, 2] - half[:, 2], positions[:, 2] + half[:, 2]
+class _Boxes(NamedTuple):
+    """Every object's box, with what the relations need computed once per call."""
+
+    positions: np.ndarray
+    axes: np.ndarray  # (n, 3, 3), row i: local axis u_i in world coordinates
+    extents: np.ndarray
+    half: np.ndarray  # world-axis-aligned half-extents
+    bottom: np.ndarray
+    top: np.ndarray
+
+
+def _rotation_matrices(orientations: np.ndarray) -> np.ndarray:
+    """(n, 3, 3) rotation matrices; scipy refuses an empty read-only array, so none is asked."""
+    if len(orientations) == 0:
+        return np.zeros((0, 3, 3))
+    return Rotation.from_quat(orientations).as_matrix()
+
+
+def _boxes(positions: np.ndarray, orientations: np.ndarray, extents: np.ndarray) -> _Boxes:
+    matrices = _rotation_matrices(orientations)
+    half = _aligned_half(matrices, extents)
+    return _Boxes(positions, matrices.transpose(0, 2, 1), extents, half,
+                  positions[:, 2] - half[:, 2], positions[:, 2] + half[:, 2])
+
+
+def _search_radius(reach: np.ndarray, widest: float, margin: float) -> np.ndarray:
+    """A radius no related pair's centres are farther apart than (a true upper bound).
+
+    A footprint lies inside the world rectangle of half-diagonal ``reach``, so
+    two centres whose objects are on each other, or within ``margin`` of each
+    other, are at most ``reach_a + reach_b + margin`` apart. The pad covers
+    what the exact tests admit beyond that: the slack of the margin and of the
+    footprint edges (a few 1e-9 per metre) and the tree's own rounding.
+    """
+    radius = reach + widest + margin + slack(margin)
+    return radius + 1e-6 * (1.0 + radius)
 
 
 def _near_pairs(positions: np.ndarray, half: np.ndarray, rows: np.ndarray, cols: np.ndarray,
@@ -56,13 +105,15 @@ def _near_pairs(positions: np.ndarray, half: np.ndarray, rows: np.ndarray, cols:
 
     A k-d tree on the centres keeps relation masks of large scenes near
     linear in the number of objects: only boxes whose bounding circles come
-    within the margin are examined exactly.
+    within the margin are examined exactly. Every pair that can be related is
+    among those returned, whatever else ``rows`` and ``cols`` hold.
     """
     if rows.size == 0 or cols.size == 0:
         return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
     reach = np.hypot(half[:, 0], half[:, 1])
     tree = cKDTree(positions[cols, :2])
-    found = tree.query_ball_point(positions[rows, :2], r=reach[rows] + reach[cols].max() + margin)
+    radius = _search_radius(reach[rows], float(reach[cols].max()), margin)
+    found = tree.query_ball_point(positions[rows, :2], r=radius)
     i = np.repeat(np.arange(rows.size), [len(hits) for hits in found])
     j = np.fromiter((k for hits in found for k in hits), dtype=np.int64, count=i.size)
     return i, j
@@ -75,15 +126,52 @@ def footprint_gaps(positions: np.ndarray, half: np.ndarray, a: np.ndarray,
     return np.hypot(gaps[:, 0], gaps[:, 1])
 
 
-def _on_pairs(positions, orientations, extents, half, bottom, top, a: np.ndarray,
-              b: np.ndarray, tolerance: float) -> np.ndarray:
+def footprint_contains(points: np.ndarray, centres: np.ndarray, orientations: np.ndarray,
+                       extents: np.ndarray) -> np.ndarray:
+    """For k pairs: is ``points[k]`` (x, y; z ignored) inside box k's footprint?
+
+    The footprint is the box projected onto the world x-y plane: the point is
+    inside when some height t puts (x, y, t) in the box, i.e. for every local
+    axis u_i (half extent e_i) ``|u_i . d + t * u_i,z| <= e_i`` with d the
+    horizontal offset from the centre. Each axis bounds t to an interval (all
+    t, or none, for an axis with no vertical component); the point is inside
+    when the three intervals meet. The edges are inclusive with the slack of
+    :mod:`kfsem_csp.precision`.
+    """
+    axes = _rotation_matrices(orientations).transpose(0, 2, 1)
+    return _in_shadow(np.asarray(points, dtype=float), np.asarray(centres, dtype=float), axes,
+                      np.asarray(extents, dtype=float))
+
+
+def _in_shadow(points: np.ndarray, centres: np.ndarray, axes: np.ndarray,
+               extents: np.ndarray) -> np.ndarray:
+    """:func:`footprint_contains` with the boxes' local axes (rows of ``axes``) given."""
+    offset = points[:, :3] - centres
+    offset[:, 2] = 0.0
+    along = np.einsum("kij,kj->ki", axes, offset)  # u_i . d
+    rise = axes[:, :, 2]  # u_i,z: how far the axis climbs per unit of t
+    # An axis pointing down bounds t like the same axis pointing up: flip it.
+    along = np.where(rise < 0.0, -along, along)
+    rise = np.abs(rise)
+    half = extents / 2.0
+    reach = half + slack(half)
+    level = rise == 0.0
+    safe = np.where(level, 1.0, rise)
+    # A level axis admits every t when the point is within its extent, else none.
+    flat_ok = at_most(np.abs(along), half)
+    lowest = np.where(level, np.where(flat_ok, -np.inf, np.inf), (-reach - along) / safe)
+    highest = np.where(level, np.where(flat_ok, np.inf, -np.inf), (reach - along) / safe)
+    return lowest.max(axis=1) <= highest.min(axis=1)
+
+
+def _on_pairs(boxes: _Boxes, a: np.ndarray, b: np.ndarray, tolerance: float) -> np.ndarray:
     """For object pairs (a[k], b[k]): is a on or in b?"""
-    to_local = Rotation.from_quat(orientations[b]).inv()
-    local = to_local.apply(positions[a] - positions[b])
-    inside = np.all(np.abs(local[:, :2]) <= extents[b, :2] / 2.0, axis=1)
-    resting = np.abs(bottom[a] - top[b]) <= tolerance
+    positions, extents, bottom, top = boxes.positions, boxes.extents, boxes.bottom, boxes.top
+    inside = _in_shadow(positions[a], positions[b], boxes.axes[b], extents[b])
+    resting = at_most(np.abs(bottom[a] - top[b]), tolerance)
     area = extents[:, 0] * extents[:, 1]
-    contained = (bottom[a] >= bottom[b] - tolerance) & (bottom[a] < top[b]) & (area[a] < area[b])
+    contained = (at_most(bottom[b] - bottom[a], tolerance) & (bottom[a] < top[b])
+                 & (area[a] < area[b]))
     return inside & (resting | contained) & (a != b)
 
 
@@ -94,12 +182,11 @@ def on_matrix(positions: np.ndarray, orientations: np.ndarray, extents: np.ndarr
     An object is never on itself.
     """
     rows, cols = np.asarray(rows, dtype=np.int64), np.asarray(cols, dtype=np.int64)
-    half, bottom, top = _boxes(positions, orientations, extents)
+    boxes = _boxes(positions, orientations, extents)
     mask = np.zeros((rows.size, cols.size), dtype=bool)
-    i, j = _near_pairs(positions, half, rows, cols, 0.0)
+    i, j = _near_pairs(positions, boxes.half, rows, cols, 0.0)
     if i.size:
-        mask[i, j] = _on_pairs(positions, orientations, extents, half, bottom, top,
-                               rows[i], cols[j], tolerance)
+        mask[i, j] = _on_pairs(boxes, rows[i], cols[j], tolerance)
     return mask
 
 
@@ -108,17 +195,17 @@ def next_to_matrix(positions: np.ndarray, orientations: np.ndarray, extents: np.
                    tolerance: float) -> np.ndarray:
     """(len(rows), len(cols)) boolean: is object ``rows[k]`` next to ``cols[l]``?"""
     rows, cols = np.asarray(rows, dtype=np.int64), np.asarray(cols, dtype=np.int64)
-    half, bottom, top = _boxes(positions, orientations, extents)
+    boxes = _boxes(positions, orientations, extents)
+    half, bottom, top = boxes.half, boxes.bottom, boxes.top
     mask = np.zeros((rows.size, cols.size), dtype=bool)
     i, j = _near_pairs(positions, half, rows, cols, distance)
-    if i.size == 0:
-        return mask
     a, b = rows[i], cols[j]
-    near = footprint_gaps(positions, half, a, b) <= distance
-    overlap = (bottom[a] < top[b]) & (bottom[b] < top[a])
-    boxes = (positions, orientations, extents, half, bottom, top)
-    stacked = (_on_pairs(*boxes, a, b, tolerance) | _on_pairs(*boxes, b, a, tolerance))
-    mask[i, j] = near & overlap & ~stacked & (a != b)
+    close = (at_most(footprint_gaps(positions, half, a, b), distance)
+             & (bottom[a] < top[b]) & (bottom[b] < top[a]) & (a != b))
+    i, j, a, b = i[close], j[close], a[close], b[close]  # only these can be next to
+    if i.size:
+        stacked = _on_pairs(boxes, a, b, tolerance) | _on_pairs(boxes, b, a, tolerance)
+        mask[i[~stacked], j[~stacked]] = True
     return mask
 
 

@@ -14,7 +14,10 @@ objects, and a constraint filters the matrix by indexing its table with two
 columns at once. The matrix is built group by group and each constraint is
 applied as soon as both of its groups have a column (relations, equalities,
 linear relations, identities, in that order at each step), so intermediate
-matrices stay small; the result does not depend on that order.
+matrices stay small; the result does not depend on that order. Bounds are
+inclusive with the one slack of :mod:`kfsem_csp.precision`, and the spatial
+relations are :func:`kfsem_csp.geometry.relation_matrix`, as in the compiler
+and the checker.
 
 Difference from the published method
 ------------------------------------
@@ -37,7 +40,8 @@ from typing import Any
 import numpy as np
 
 from .errors import KfsemError, ModelFileError
-from .geometry import next_to_matrix, on_matrix
+from .geometry import relation_matrix
+from .precision import at_most, within
 from .records import Scene
 from .taskmodel import Constraint, TaskModel
 
@@ -83,7 +87,7 @@ def _unary_mask(scene: Scene, data: dict[str, Any]) -> np.ndarray:
         return codes[1:] == codes[0]
     if data["kind"] == "continuous":
         x = _numbers(values)
-        return (x >= data["low"]) & (x <= data["high"])
+        return within(x, data["low"], data["high"])
     raise ModelFileError(f"unary constraint on '{data['attribute']}' has kind {data['kind']!r}")
 
 
@@ -102,16 +106,10 @@ def candidate_objects(model: TaskModel, scene: Scene) -> dict[str, np.ndarray]:
 
 
 def _relation_table(model: TaskModel, scene: Scene, relation: str) -> np.ndarray:
-    config = model.config
-    arrays = (scene.positions, scene.orientations, scene.extents)
+    """(n, n) boolean over every object pair, from geometry's one relation dispatch."""
     every = np.arange(scene.n_objects)
-    if relation in ("on", "has"):
-        on = on_matrix(*arrays, every, every, tolerance=config.on_top_tolerance)
-        return on if relation == "on" else on.T
-    if relation == "next_to":
-        return next_to_matrix(*arrays, every, every, distance=config.next_to_distance,
-                              tolerance=config.on_top_tolerance)
-    raise ModelFileError(f"unknown spatial relation {relation!r}")
+    return relation_matrix(relation, scene.positions, scene.orientations, scene.extents,
+                           every, every, model.config)
 
 
 def _pair_table(model: TaskModel, scene: Scene, constraint: Constraint) -> np.ndarray:
@@ -125,7 +123,9 @@ def _pair_table(model: TaskModel, scene: Scene, constraint: Constraint) -> np.nd
     if kind == "linear":
         x = _numbers(_raw(scene, data["attribute"]))
         b, a = x[:, None], x[None, :]  # source: independent b, target: dependent a
-        return np.abs(a - (data["slope"] * b + data["intercept"])) <= data["tolerance"]
+        with np.errstate(invalid="ignore"):  # a missing value (NaN) passes nothing
+            residual = np.abs(a - (data["slope"] * b + data["intercept"]))
+        return at_most(residual, data["tolerance"])
     same = np.eye(scene.n_objects, dtype=bool)
     if kind in _IDENTITY:
         return same if kind == "same_object" else ~same

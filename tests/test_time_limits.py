@@ -1,0 +1,113 @@
+"""Time limits bound whole calls; an infeasible solve compiles its problem once.
+
+Timing is not asserted here (see benchmarks/bench_time_limits.py for wall-clock
+figures): a fake clock that advances by a fixed step on every reading makes the
+deadline run out at every point of a call in turn, and each answer must stay
+truthful wherever that happens.
+"""
+
+import itertools
+import math
+from pathlib import Path
+
+import pytest
+
+from kfsem_csp import SolveStatus, enumerate_groupings, explain, load_model, load_scene, solve
+from kfsem_csp import compiler, deadline, explanation, solving
+from kfsem_csp.checker import violations
+from kfsem_csp.reference import reference_groupings
+
+ROOT = Path(__file__).resolve().parent.parent
+STEP = 1e-3  # seconds the fake clock advances per reading
+
+
+def _case(task: str, scene: str):
+    return (load_model(ROOT / "models" / f"{task}.json"),
+            load_scene(ROOT / "instances" / task / "scenes" / f"{scene}.json"))
+
+
+@pytest.fixture
+def fake_clock(monkeypatch):
+    ticks = itertools.count()
+    monkeypatch.setattr(deadline.time, "monotonic", lambda: next(ticks) * STEP)
+
+
+def _core_is_a_true_reason(model, scene, core_ids):
+    from test_properties import restricted
+
+    return reference_groupings(restricted(model, set(core_ids)), scene) == []
+
+
+@pytest.mark.parametrize("readings", range(0, 40, 3))
+@pytest.mark.parametrize("task, name", [("stacking", "case1"), ("serving", "banana_on_plate"),
+                                        ("stacking", "two_pairs")])
+def test_every_answer_is_truthful_wherever_the_time_runs_out(fake_clock, task, name, readings):
+    model, scene = _case(task, name)
+    feasible = bool(reference_groupings(model, scene))
+    solution = solve(model, scene, time_limit=readings * STEP + STEP / 2)
+    if solution.status is SolveStatus.FEASIBLE:
+        assert feasible and violations(model, scene, solution.assignment) == []
+    elif solution.status is SolveStatus.INFEASIBLE:
+        assert not feasible
+        why = solution.explanation
+        if why.status is SolveStatus.INFEASIBLE:
+            assert _core_is_a_true_reason(model, scene, [c.id for c in why.core])
+        else:
+            assert why.status is SolveStatus.UNKNOWN and not why.core and why.reasons
+    else:
+        assert solution.status is SolveStatus.UNKNOWN and solution.explanation is None
+    why = explain(model, scene, time_limit=readings * STEP + STEP / 2)
+    if feasible:
+        assert why.status in (SolveStatus.FEASIBLE, SolveStatus.UNKNOWN) and not why.core
+    elif why.status is SolveStatus.INFEASIBLE:
+        assert _core_is_a_true_reason(model, scene, [c.id for c in why.core])
+    groupings = enumerate_groupings(model, scene, time_limit=readings * STEP + STEP / 2)
+    for found in groupings:
+        assert violations(model, scene, found.assignment) == []
+    assert groupings.complete == (groupings.status is not SolveStatus.UNKNOWN)
+
+
+def test_a_time_limit_reached_in_set_up_gives_unknown(fake_clock):
+    model, scene = _case("serving", "scene2")
+    assert solve(model, scene, time_limit=STEP / 2).status is SolveStatus.UNKNOWN
+    groupings = enumerate_groupings(model, scene, time_limit=STEP / 2)
+    assert groupings.status is SolveStatus.UNKNOWN and not groupings.complete
+    assert explain(model, scene, time_limit=STEP / 2).status is SolveStatus.UNKNOWN
+
+
+def test_a_core_cut_short_is_marked_not_minimal(fake_clock):
+    """Enough time for the first core, not for shrinking it: a true core, minimal=False."""
+    model, scene = _case("serving", "banana_on_plate")
+    answers = [explain(model, scene, time_limit=k * STEP + STEP / 2) for k in range(80)]
+    cut = [a for a in answers if a.status is SolveStatus.INFEASIBLE and not a.minimal]
+    assert cut, "no time limit fell between the first core and the minimal one"
+    full = explain(model, scene)
+    assert full.minimal and len(full.core) < len(cut[0].core)
+    assert cut[0].to_dict()["minimal"] is False
+
+
+@pytest.mark.parametrize("task, name", [("stacking", "case1"), ("serving", "banana_on_plate")])
+def test_an_infeasible_solve_compiles_once_and_checks_a_bounded_number_of_subsets(
+        monkeypatch, task, name):
+    model, scene = _case(task, name)
+    counts = {"compile": 0, "encode": 0, "masks": 0}
+
+    def counting(key, function):
+        def wrapper(*args, **kwargs):
+            counts[key] += 1
+            return function(*args, **kwargs)
+        return wrapper
+
+    monkeypatch.setattr(solving, "compile_problem", counting("compile", solving.compile_problem))
+    monkeypatch.setattr(explanation, "compile_problem",
+                        counting("compile", explanation.compile_problem))
+    monkeypatch.setattr(compiler, "encode", counting("encode", compiler.encode))
+    monkeypatch.setattr(explanation, "encode", counting("encode", explanation.encode))
+    monkeypatch.setattr(solving, "MaskCache", counting("masks", solving.MaskCache))
+    solution = solve(model, scene)
+    assert solution.status is SolveStatus.INFEASIBLE and solution.explanation.minimal
+    universe = len(compiler.selecting_constraints(model))
+    core = len(solution.explanation.core)
+    quickxplain = 2 * core * math.ceil(math.log2(max(2, universe))) + 2 * core
+    assert counts["compile"] == 1 and counts["masks"] == 1
+    assert 1 <= counts["encode"] <= 1 + quickxplain + 2
