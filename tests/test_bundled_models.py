@@ -1,12 +1,21 @@
-"""models/ stays in step with instances/: each saved model is what learning gives now."""
+"""models/ stays in step with instances/: each saved model is what learning gives now.
+
+Models are compared field by field, floats within the tolerance of tests/model_compare.py,
+so that another CPU's BLAS kernels cannot fail the suite.
+"""
 
 import importlib.util
+import json
+import math
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
+from model_compare import REL_TOL, differences
 
 from kfsem_csp import learn, load_demonstrations, load_model
+from kfsem_csp.loading import demonstrations_from_dict
 
 ROOT = Path(__file__).resolve().parent.parent
 TASKS = sorted(p.parent.name for p in (ROOT / "instances").glob("*/demonstrations.json"))
@@ -21,8 +30,41 @@ def test_every_instance_has_a_model():
 def test_model_equals_a_fresh_learning(task):
     fresh = learn(load_demonstrations(ROOT / "instances" / task / "demonstrations.json"))
     saved = load_model(ROOT / "models" / f"{task}.json")
-    assert saved == fresh, (f"models/{task}.json is stale; regenerate it as models/README.md "
-                            "says")
+    found = differences(saved.to_dict(), fresh.to_dict())
+    assert not found, (f"models/{task}.json differs from a fresh learning (floats compared "
+                       f"within a relative {REL_TOL}) at:\n  " + "\n  ".join(found[:20])
+                       + "\nIf learning or the instance changed on purpose, regenerate the "
+                       "models as models/README.md says.")
+
+
+def _one_ulp_away(value):
+    """Every float of a JSON tree moved by one unit in the last place, alternately up and down."""
+    if isinstance(value, float):
+        direction = math.inf if hash(value) % 2 else -math.inf
+        return float(np.nextafter(value, direction))
+    if isinstance(value, dict):
+        return {k: _one_ulp_away(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_one_ulp_away(v) for v in value]
+    return value
+
+
+@pytest.mark.parametrize("task", TASKS)
+def test_inputs_one_ulp_away_learn_the_same_model(task):
+    """What a CPU's last bit can change never changes the model beyond the tolerance."""
+    path = ROOT / "instances" / task / "demonstrations.json"
+    nudged = _one_ulp_away(json.loads(path.read_text(encoding="utf-8")))
+    fresh = learn(demonstrations_from_dict(nudged))
+    assert differences(load_model(ROOT / "models" / f"{task}.json").to_dict(),
+                       fresh.to_dict()) == []
+
+
+def test_the_comparison_names_the_field_and_the_difference():
+    saved = load_model(ROOT / "models" / "stacking.json").to_dict()
+    edited = json.loads(json.dumps(saved))
+    edited["nodes"][1]["pose"]["position"][0] += 1e-6
+    [found] = differences(saved, edited)
+    assert found.startswith("model.nodes[1].pose.position[0]: ") and "differ by 1e-06" in found
 
 
 def _generator():

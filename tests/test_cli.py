@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from model_compare import differences
 from builders import cube, cylinder
 from builders import scene as scene_document
 
@@ -48,7 +49,7 @@ def test_learn_writes_the_model_and_a_summary(tmp_path):
     result = kfsem("learn", ROOT / "instances/stacking/demonstrations.json", "-o", output)
     assert result.returncode == 0, result.stderr
     assert "c2 and c3 must have the same color" in result.stdout
-    assert load_model(output) == load_model(STACKING)
+    assert differences(load_model(output).to_dict(), load_model(STACKING).to_dict()) == []
     assert result.stderr == ""  # piped: no progress noise
 
 

@@ -159,8 +159,9 @@ def _in_shadow(points: np.ndarray, centres: np.ndarray, axes: np.ndarray,
     safe = np.where(level, 1.0, rise)
     # A level axis admits every t when the point is within its extent, else none.
     flat_ok = at_most(np.abs(along), half)
-    lowest = np.where(level, np.where(flat_ok, -np.inf, np.inf), (-reach - along) / safe)
-    highest = np.where(level, np.where(flat_ok, np.inf, -np.inf), (reach - along) / safe)
+    with np.errstate(over="ignore"):  # a nearly level axis bounds t very loosely: inf is right
+        lowest = np.where(level, np.where(flat_ok, -np.inf, np.inf), (-reach - along) / safe)
+        highest = np.where(level, np.where(flat_ok, np.inf, -np.inf), (reach - along) / safe)
     return lowest.max(axis=1) <= highest.min(axis=1)
 
 

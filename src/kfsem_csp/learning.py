@@ -19,8 +19,9 @@ from .constraints import (
     linear_constraints,
     unary_constraints,
 )
-from .errors import KfsemError
+from .errors import InconsistentDemonstrationsError, KfsemError
 from .grouping import KeyframeGroup, group_keyframes
+from .precision import rounded_tree
 from .records import DemonstrationSet
 from .reduction import reduce_demonstration
 from .situational import SituationalGroup, find_situational_groups
@@ -84,6 +85,17 @@ def _situational_node(group: SituationalGroup, order: int, observations: Observa
                          "values": {k: list(v) for k, v in observations[group.name].items()}}}
 
 
+def _rounded(graph: nx.MultiDiGraph) -> nx.MultiDiGraph:
+    """Every float of the graph to the stored precision, so that a CPU's last-bit
+    differences in the linear algebra never reach the model (``precision``)."""
+    graph.graph.update(rounded_tree(graph.graph))
+    for _, data in graph.nodes(data=True):
+        data.update(rounded_tree(data))
+    for _, _, data in graph.edges(data=True):
+        data.update(rounded_tree(data))
+    return graph
+
+
 def _build_graph(demos: DemonstrationSet, config: LearningConfig, groups: list[KeyframeGroup],
                  situational: list[SituationalGroup]) -> nx.MultiDiGraph:
     names = [d.name for d in demos.demonstrations]
@@ -108,7 +120,7 @@ def _build_graph(demos: DemonstrationSet, config: LearningConfig, groups: list[K
                        evidence={"objects": [[objects[group.anchor][i], o]
                                              for i, o in enumerate(group.objects)]})
     _add_constraints(graph, demos, config, objects, observations)
-    return graph
+    return _rounded(graph)
 
 
 def _add_constraints(graph: nx.MultiDiGraph, demos: DemonstrationSet, config: LearningConfig,
@@ -160,7 +172,8 @@ def learn(demonstrations: DemonstrationSet, *, config: LearningConfig | None = N
     ------
     InconsistentDemonstrationsError
         When the demonstrations keep different numbers of object-centric
-        keyframes, or a group does not play one role in every demonstration.
+        keyframes, a group does not play one role in every demonstration, or
+        no demonstration has any object-centric keyframe.
     """
     if not isinstance(demonstrations, DemonstrationSet):
         raise KfsemError(
@@ -169,6 +182,12 @@ def learn(demonstrations: DemonstrationSet, *, config: LearningConfig | None = N
     config = config or LearningConfig()
     kept = [reduce_demonstration(demo, i, config)
             for i, demo in enumerate(demonstrations.demonstrations)]
+    if all(len(frames) == 1 for frames in kept):
+        raise InconsistentDemonstrationsError(
+            "no demonstration changes anything: in every one, each keyframe after the first "
+            "grasps, releases and changes no object, so there is no task to learn. Record "
+            "the keyframes where the robot grasps or releases an object (gripper closed or "
+            "open, or objects marked held) or where an attribute changes.")
     groups = group_keyframes(demonstrations, kept)
     situational = find_situational_groups(demonstrations, groups, config)
     return TaskModel(_build_graph(demonstrations, config, groups, situational))
