@@ -2,15 +2,23 @@
 
 Exit codes: 0 a grouping exists (or the command succeeded), 1 no grouping
 exists (and it was explained), 2 bad input or usage, with a one-paragraph
-message and no traceback, 3 the time limit was reached before an answer.
-Progress on long runs goes to standard error, and only on a terminal.
+message and no traceback, 3 the time limit was reached before an answer,
+4 an unexpected internal error (a one-line message asking for a report).
+Progress on long runs goes to standard error, and only on a terminal. A
+reader that closes standard output early (``kfsem demo | head``) ends the
+output quietly. Outputs are written to a temporary file and renamed, are
+never one of the command's inputs, and replace an existing file only with
+``--force``.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import os
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 
 from .config import LearningConfig
@@ -18,16 +26,18 @@ from .describe import model_summary
 from .errors import KfsemError
 from .explanation import Explanation, explain
 from .learning import learn
-from .loading import load_demonstrations, load_scene
+from .loading import SCENE_FORMAT, load_demonstrations, load_scene
 from .modelfile import load_model, save_model
 from .records import Scene
 from .search import SolveStatus
-from .solving import Solution, enumerate_groupings, solve
-from .taskmodel import TaskModel
+from .solving import Groupings, Solution, enumerate_groupings, solve
+from .taskmodel import MODEL_FORMAT, TaskModel
 
 __all__ = ["main", "bundled_instances"]
 
-EXIT_OK, EXIT_NO_GROUPING, EXIT_BAD_INPUT, EXIT_UNKNOWN = 0, 1, 2, 3
+EXIT_OK, EXIT_NO_GROUPING, EXIT_BAD_INPUT, EXIT_UNKNOWN, EXIT_INTERNAL = 0, 1, 2, 3, 4
+_EXIT_OF = {SolveStatus.FEASIBLE: EXIT_OK, SolveStatus.INFEASIBLE: EXIT_NO_GROUPING,
+            SolveStatus.UNKNOWN: EXIT_UNKNOWN}
 _SITUATIONAL_ROLE = {"on": "holds {}", "next_to": "next to {}", "has": "on {}"}
 
 
@@ -55,9 +65,11 @@ class _Progress:
 
 
 def bundled_instances() -> Path:
-    """The ``instances/`` folder beside the source tree, else ./instances."""
-    beside_source = Path(__file__).resolve().parents[2] / "instances"
-    return beside_source if beside_source.is_dir() else Path.cwd() / "instances"
+    """The bundled instances: shipped inside the package, or ``instances/`` of a checkout."""
+    packaged = Path(__file__).resolve().parent / "instances"  # an installed wheel
+    if packaged.is_dir():
+        return packaged
+    return Path(__file__).resolve().parents[2] / "instances"  # a source or editable install
 
 
 def _tasks(root: Path) -> list[Path]:
@@ -68,21 +80,77 @@ def _tasks(root: Path) -> list[Path]:
     return tasks
 
 
-def _config(path: str | None) -> LearningConfig | None:
-    """A LearningConfig from a JSON file of settings (unknown keys are an error)."""
-    if path is None:
+def _config(setting: str | None) -> LearningConfig | None:
+    """A LearningConfig from a JSON object given inline or in a file (unknown keys: error)."""
+    if setting is None:
         return None
+    inline = setting.lstrip().startswith("{")
+    where = "the learning settings given to --config" if inline else f"learning settings '{setting}'"
     try:
-        settings = json.loads(Path(path).read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
-        raise KfsemError(f"cannot read the learning settings '{path}': {error}") from None
+        text = setting if inline else Path(setting).read_text(encoding="utf-8")
+        settings = json.loads(text)
+    except (OSError, UnicodeDecodeError, ValueError, RecursionError) as error:
+        raise KfsemError(f"cannot read {where}: {error}; give a JSON object such as "
+                         "'{\"range_rule\": \"min_max\"}' or the path of a file holding one"
+                         ) from None
     if not isinstance(settings, dict):
-        raise KfsemError(f"learning settings '{path}' must be a JSON object of settings, "
+        raise KfsemError(f"{where} must be a JSON object of settings, "
                          "e.g. {\"range_rule\": \"min_max\"}")
     try:
         return LearningConfig.from_dict(settings)
     except TypeError as error:
-        raise KfsemError(f"learning settings '{path}': {error}") from None
+        raise KfsemError(f"{where}: {error}") from None
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a positive whole number")
+    return value
+
+
+def _positive_seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = 0.0
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a positive number of seconds")
+    return value
+
+
+@contextlib.contextmanager
+def _reader_may_close() -> Iterator[None]:
+    """Stop printing quietly when the reader of standard output goes away (``| head``)."""
+    try:
+        yield
+        sys.stdout.flush()
+    except BrokenPipeError:
+        # Point stdout at /dev/null so that the interpreter's final flush cannot fail too.
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+
+
+def _same_file(a: str | Path, b: str | Path) -> bool:
+    try:
+        return Path(a).resolve() == Path(b).resolve() or os.path.samefile(a, b)
+    except OSError:
+        return False
+
+
+def _check_output(output: str, inputs: list[str | None], force: bool) -> None:
+    """Refuse to overwrite an input, or an existing file without ``--force``."""
+    for given in inputs:
+        if given is not None and given != "-" and _same_file(output, given):
+            raise KfsemError(f"the output '{output}' is also an input of this command; "
+                             "write the output to another file")
+    if Path(output).exists() and not force:
+        raise KfsemError(f"'{output}' exists already; pass --force to replace it, or choose "
+                         "another output file")
 
 
 def _learned(path: str | Path, progress: _Progress, config: LearningConfig | None = None
@@ -119,7 +187,13 @@ def _print_solution(model: TaskModel, scene: Scene, solution: Solution) -> None:
 
 
 def _print_explanation(explanation: Explanation) -> None:
-    print("  no grouping exists:")
+    if explanation.status is SolveStatus.UNKNOWN:
+        print("  no grouping exists, but the time limit came before an explanation:")
+    elif not explanation.minimal:
+        print("  no grouping exists (the time limit came before these reasons were made "
+              "minimal; some may be spare):")
+    else:
+        print("  no grouping exists:")
     for reason in explanation.reasons:
         print(f"    - {reason}")
     if explanation.closest:
@@ -130,138 +204,200 @@ def _print_explanation(explanation: Explanation) -> None:
 
 
 def _learn(args: argparse.Namespace) -> int:
+    _check_output(args.output, [args.demonstrations, args.config], args.force)
     model = _learned(args.demonstrations, _Progress(), _config(args.config))
     save_model(model, args.output)
-    print(f"learned {args.demonstrations} -> {args.output}")
-    print(model_summary(model))
+    with _reader_may_close():
+        print(f"learned {args.demonstrations} -> {args.output}")
+        print(model_summary(model))
     return EXIT_OK
 
 
-def _solve(args: argparse.Namespace) -> int:
-    model, scene = load_model(args.model), load_scene(args.scene)
-    if args.all or args.limit is not None:
-        progress = _Progress()
-        progress.note("enumerating groupings ...")
-        groupings = enumerate_groupings(
-            model, scene, limit=args.limit, time_limit=args.time_limit,
-            progress=lambda found: progress.note(f"enumerating groupings: {found:,} found"))
-        progress.done()
-        solutions = list(groupings)
+def _model_and_scene(args: argparse.Namespace) -> tuple[TaskModel, Scene]:
+    try:
+        model = load_model(args.model)
+    except KfsemError:
+        if _format_of(args.model) == SCENE_FORMAT and _format_of(args.scene) == MODEL_FORMAT:
+            raise KfsemError(f"'{args.model}' is a scene and '{args.scene}' a task model: the "
+                             f"model comes first, kfsem {args.command} MODEL SCENE") from None
+        raise
+    return model, load_scene(args.scene)
+
+
+def _format_of(path: str) -> object:
+    """The ``format`` field of a JSON file, or None when there is none to read."""
+    try:
+        return json.loads(Path(path).read_text(encoding="utf-8")).get("format")
+    except (OSError, UnicodeDecodeError, ValueError, RecursionError, AttributeError):
+        return None
+
+
+def _count_line(groupings: Groupings) -> str:
+    found = len(groupings)
+    if groupings.complete:
+        return f"{found} grouping(s)"
+    if groupings.status is SolveStatus.UNKNOWN:
+        return f"{found} grouping(s) found before the time limit (there may be more)"
+    return f"the first {found} grouping(s); more exist"
+
+
+def _enumerate(args: argparse.Namespace, model: TaskModel, scene: Scene) -> int:
+    progress = _Progress()
+    progress.note("enumerating groupings ...")
+    groupings = enumerate_groupings(
+        model, scene, limit=args.limit, time_limit=args.time_limit,
+        progress=lambda found: progress.note(f"enumerating groupings: {found:,} found"))
+    progress.done()
+    explanation = (explain(model, scene, time_limit=args.time_limit)
+                   if groupings.status is SolveStatus.INFEASIBLE else None)
+    code = EXIT_UNKNOWN if groupings.status is SolveStatus.UNKNOWN and not len(groupings) \
+        else _EXIT_OF[groupings.status]
+    with _reader_may_close():
         if args.json:
-            print(json.dumps([s.to_dict() for s in solutions], indent=1))
-        else:
-            print(f"{args.scene}: {len(solutions)} grouping(s)"
-                  f"{'' if groupings.status is not SolveStatus.UNKNOWN else ' (time limit reached: incomplete)'}")
-            for k, solution in enumerate(solutions, start=1):
-                print(f" grouping {k}:")
-                _print_solution(model, scene, solution)
-            if not solutions and groupings.status is SolveStatus.INFEASIBLE:
-                _print_explanation(explain(model, scene))
-        if groupings.status is SolveStatus.UNKNOWN and not solutions:
-            return EXIT_UNKNOWN
-        return EXIT_OK if solutions else EXIT_NO_GROUPING
+            document = groupings.to_dict()
+            document["explanation"] = None if explanation is None else explanation.to_dict()
+            print(json.dumps(document, indent=1))
+            return code
+        print(f"{args.scene}: {_count_line(groupings)}")
+        for k, solution in enumerate(groupings, start=1):
+            print(f" grouping {k}:")
+            _print_solution(model, scene, solution)
+        if explanation is not None:
+            _print_explanation(explanation)
+    return code
+
+
+def _solve(args: argparse.Namespace) -> int:
+    model, scene = _model_and_scene(args)
+    if args.all or args.limit is not None:
+        return _enumerate(args, model, scene)
     solution = solve(model, scene, time_limit=args.time_limit)
-    if args.json:
-        print(json.dumps(solution.to_dict(), indent=1))
-    elif solution.feasible:
-        print(f"{args.scene}: a grouping")
-        _print_solution(model, scene, solution)
-    elif solution.status is SolveStatus.INFEASIBLE:
-        print(f"{args.scene}:")
-        _print_explanation(solution.explanation)
-    else:
-        print(f"{args.scene}: time limit reached before a grouping was found or ruled out")
-    return {SolveStatus.FEASIBLE: EXIT_OK, SolveStatus.INFEASIBLE: EXIT_NO_GROUPING,
-            SolveStatus.UNKNOWN: EXIT_UNKNOWN}[solution.status]
+    with _reader_may_close():
+        if args.json:
+            print(json.dumps(solution.to_dict(), indent=1))
+        elif solution.feasible:
+            print(f"{args.scene}: a grouping")
+            _print_solution(model, scene, solution)
+        elif solution.status is SolveStatus.INFEASIBLE and solution.explanation is not None:
+            print(f"{args.scene}:")
+            _print_explanation(solution.explanation)
+        else:
+            print(f"{args.scene}: time limit reached before a grouping was found or ruled out")
+    return _EXIT_OF[solution.status]
 
 
 def _explain(args: argparse.Namespace) -> int:
-    model, scene = load_model(args.model), load_scene(args.scene)
-    explanation = explain(model, scene)
-    if args.json:
-        print(json.dumps(explanation.to_dict(), indent=1))
-    elif explanation.empty:
-        print(f"{args.scene}: a grouping exists; nothing to explain (see `kfsem solve`)")
-    else:
-        print(f"{args.scene}:")
-        _print_explanation(explanation)
-    return EXIT_OK if explanation.empty else EXIT_NO_GROUPING
+    model, scene = _model_and_scene(args)
+    explanation = explain(model, scene, time_limit=args.time_limit)
+    with _reader_may_close():
+        if args.json:
+            print(json.dumps(explanation.to_dict(), indent=1))
+        elif explanation.status is SolveStatus.FEASIBLE:
+            print(f"{args.scene}: a grouping exists; nothing to explain (see `kfsem solve`)")
+        else:
+            print(f"{args.scene}:")
+            _print_explanation(explanation)
+    return _EXIT_OF[explanation.status]
 
 
 def _show(args: argparse.Namespace) -> int:
     from .plotting import draw  # matplotlib is an optional extra
 
+    _check_output(args.output, [args.model, args.scene], args.force)
     model = load_model(args.model)
     scene = load_scene(args.scene) if args.scene else None
     draw(model, args.output, scene=scene)
-    print(f"wrote {args.output}")
+    with _reader_may_close():
+        print(f"wrote {args.output}")
     return EXIT_OK
 
 
 def _demo(args: argparse.Namespace) -> int:
     progress = _Progress()
-    for task in _tasks(Path(args.instances)):
-        model = _learned(task / "demonstrations.json", progress)
-        print(f"== {task.name}: learned {len(model.groups)} groups from "
-              f"{len(model.graph.graph['demonstrations'])} demonstrations")
-        for line in model_summary(model).splitlines():
-            print(f"   {line}")
-        for scene_path in sorted((task / "scenes").glob("*.json")):
-            scene = load_scene(scene_path)
-            groupings = enumerate_groupings(model, scene, limit=args.limit)
-            count = f"{len(groupings)}{'+' if len(groupings) == args.limit else ''}"
-            print(f"-- {task.name}/{scene_path.stem}: {count} grouping(s)")
-            if len(groupings):
-                _print_solution(model, scene, next(groupings))
-            else:
-                _print_explanation(explain(model, scene))
+    with _reader_may_close():
+        for task in _tasks(Path(args.instances) if args.instances else bundled_instances()):
+            model = _learned(task / "demonstrations.json", progress)
+            print(f"== {task.name}: learned {len(model.groups)} groups from "
+                  f"{len(model.demonstration_names)} demonstrations")
+            for line in model_summary(model).splitlines():
+                print(f"   {line}")
+            for scene_path in sorted((task / "scenes").glob("*.json")):
+                scene = load_scene(scene_path)
+                groupings = enumerate_groupings(model, scene, limit=args.limit)
+                count = f"{len(groupings)}{'' if groupings.complete else '+'}"
+                print(f"-- {task.name}/{scene_path.stem}: {count} grouping(s)")
+                if len(groupings):
+                    _print_solution(model, scene, next(groupings))
+                else:
+                    _print_explanation(explain(model, scene))
     return EXIT_OK
 
 
 def _parser() -> argparse.ArgumentParser:
+    from . import __version__
+
     parser = _Parser(prog="kfsem", description="Learn tasks from keyframe demonstrations "
                      "and reproduce them in new scenes.")
+    parser.add_argument("--version", action="version", version=f"kfsem {__version__}")
     commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     learn_cmd = commands.add_parser("learn", help="learn a task model and save it")
     learn_cmd.add_argument("demonstrations", help="a kfsem.demonstrations/1 JSON file")
     learn_cmd.add_argument("-o", "--output", required=True, help="the model file to write")
-    learn_cmd.add_argument("--config", help="a JSON object of LearningConfig settings, e.g. "
-                           "{\"range_rule\": \"min_max\", \"w_max\": 0.03}")
+    learn_cmd.add_argument("--config", help="LearningConfig settings: a JSON object such as "
+                           "'{\"range_rule\": \"min_max\", \"w_max\": 0.03}', or the path of "
+                           "a file holding one")
+    learn_cmd.add_argument("--force", action="store_true", help="replace an existing output")
     learn_cmd.set_defaults(run=_learn)
+    time_limit = {"type": _positive_seconds, "metavar": "SECONDS",
+                  "help": "seconds for the whole command, set-up included (exit 3 when reached "
+                          "before an answer)"}
     solve_cmd = commands.add_parser("solve", help="choose objects and targets in a scene")
     solve_cmd.add_argument("model", help="a task model written by `kfsem learn`")
     solve_cmd.add_argument("scene", help="a kfsem.scene/1 JSON file")
     solve_cmd.add_argument("--all", action="store_true", help="every grouping, in order")
-    solve_cmd.add_argument("--limit", type=int, help="at most this many groupings (implies --all)")
-    solve_cmd.add_argument("--time-limit", type=float, help="seconds before giving up (exit 3)")
-    solve_cmd.add_argument("--json", action="store_true", help="print Solution.to_dict() JSON")
+    solve_cmd.add_argument("--limit", type=_positive_int,
+                           help="at most this many groupings (implies --all)")
+    solve_cmd.add_argument("--time-limit", **time_limit)
+    solve_cmd.add_argument("--json", action="store_true",
+                           help="print JSON: Solution.to_dict(), or with --all an object with "
+                                "status, complete, count, groupings and explanation")
     solve_cmd.set_defaults(run=_solve)
     explain_cmd = commands.add_parser("explain", help="why a scene has no grouping")
     explain_cmd.add_argument("model")
     explain_cmd.add_argument("scene")
+    explain_cmd.add_argument("--time-limit", **time_limit)
     explain_cmd.add_argument("--json", action="store_true", help="print Explanation.to_dict()")
     explain_cmd.set_defaults(run=_explain)
     show = commands.add_parser("show", help="draw a task model (and a solved scene)")
     show.add_argument("model")
     show.add_argument("--scene", help="also draw this scene from above, solved or explained")
     show.add_argument("-o", "--output", required=True, help="a .png or .svg file to write")
+    show.add_argument("--force", action="store_true", help="replace an existing output")
     show.set_defaults(run=_show)
     demo = commands.add_parser("demo", help="learn and reproduce every bundled instance")
-    demo.add_argument("--instances", default=str(bundled_instances()),
-                      help="folder of task folders (default: the bundled instances/)")
-    demo.add_argument("--limit", type=int, default=10_000,
+    demo.add_argument("--instances", default=None,
+                      help="folder of task folders (default: the bundled instances)")
+    demo.add_argument("--limit", type=_positive_int, default=10_000,
                       help="count at most this many alternatives per scene")
     demo.set_defaults(run=_demo)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run ``kfsem`` with ``argv`` (default: the process's arguments); return the exit code."""
     args = _parser().parse_args(argv)
     try:
-        return args.run(args)
+        return int(args.run(args))
     except KfsemError as error:
         print(f"kfsem: {error}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("kfsem: interrupted", file=sys.stderr)
+        return 130
+    except Exception as error:  # a bug: say so in one line, never as exit 1 ("no grouping")
+        print(f"kfsem: internal error ({type(error).__name__}: {error}); please report it "
+              "with the command and its input files", file=sys.stderr)
+        return EXIT_INTERNAL
 
 
 if __name__ == "__main__":

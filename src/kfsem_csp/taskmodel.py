@@ -67,6 +67,11 @@ class TaskModel:
         return dict(self._graph.graph["attributes"])
 
     @property
+    def demonstration_names(self) -> list[str]:
+        """The names of the demonstrations the model was learned from, in file order."""
+        return [d["name"] for d in self._graph.graph.get("demonstrations", [])]
+
+    @property
     def config(self) -> LearningConfig:
         return LearningConfig.from_dict(self._graph.graph["config"])
 
