@@ -1,7 +1,7 @@
 """Write the demonstration and scene files of the paper's four worked examples.
 
 This script reconstructs, as ``kfsem.demonstrations/1`` and ``kfsem.scene/1`` JSON files (the
-input format contract, FORMAT.md), the examples of Sen et al. (2024), "Semantic learning from
+input formats of docs/formats.md), the examples of Sen et al. (2024), "Semantic learning from
 keyframe demonstration using object attribute constraints":
 
 * ``stacking/`` (section 5.1): pick a cube, place it on a cylinder of the same colour;
