@@ -321,3 +321,18 @@ def test_show_draws_the_model_and_a_scene(capsys, tmp_path, suffix, magic):
     assert code == 2 and "--force" in err
     code, _, err = run(capsys, "show", STACKING, "-o", STACKING, "--force")
     assert code == 2 and "is also an input" in err
+
+
+def test_a_dash_reads_the_scene_or_the_model_from_standard_input(capsys, monkeypatch):
+    import io
+
+    monkeypatch.setattr("sys.stdin", io.StringIO(Path(scene("stacking", "case2")).read_text()))
+    code, out, _ = run(capsys, "solve", STACKING, "-", "--json")
+    assert code == 0 and json.loads(out)["assignment"] == {"c2": "O1", "c3": "O4"}
+    monkeypatch.setattr("sys.stdin", io.StringIO(Path(STACKING).read_text()))
+    assert run(capsys, "solve", "-", scene("stacking", "case2"))[0] == 0
+    monkeypatch.setattr("sys.stdin", io.StringIO("{not json"))
+    code, _, err = run(capsys, "solve", STACKING, "-")
+    assert code == 2 and "standard input is not a readable JSON document" in err
+    code, _, err = run(capsys, "solve", "-", "-")
+    assert code == 2 and "only one of MODEL and SCENE" in err

@@ -18,16 +18,23 @@ import contextlib
 import json
 import os
 import sys
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
+from typing import Any, TypeVar
 
 from .config import LearningConfig
 from .describe import model_summary
 from .errors import KfsemError
 from .explanation import Explanation, explain
 from .learning import learn
-from .loading import SCENE_FORMAT, load_demonstrations, load_scene
-from .modelfile import load_model, save_model
+from .loading import (
+    SCENE_FORMAT,
+    demonstrations_from_dict,
+    load_demonstrations,
+    load_scene,
+    scene_from_dict,
+)
+from .modelfile import load_model, model_from_dict, save_model
 from .records import Scene
 from .search import SolveStatus
 from .solving import Groupings, Solution, enumerate_groupings, solve
@@ -36,6 +43,7 @@ from .taskmodel import MODEL_FORMAT, TaskModel
 __all__ = ["main", "bundled_instances"]
 
 EXIT_OK, EXIT_NO_GROUPING, EXIT_BAD_INPUT, EXIT_UNKNOWN, EXIT_INTERNAL = 0, 1, 2, 3, 4
+T = TypeVar("T")
 _EXIT_OF = {SolveStatus.FEASIBLE: EXIT_OK, SolveStatus.INFEASIBLE: EXIT_NO_GROUPING,
             SolveStatus.UNKNOWN: EXIT_UNKNOWN}
 _SITUATIONAL_ROLE = {"on": "holds {}", "next_to": "next to {}", "has": "on {}"}
@@ -155,7 +163,7 @@ def _check_output(output: str, inputs: list[str | None], force: bool) -> None:
 
 def _learned(path: str | Path, progress: _Progress, config: LearningConfig | None = None
              ) -> TaskModel:
-    demos = load_demonstrations(path)
+    demos = _read(str(path), load_demonstrations, demonstrations_from_dict)
     progress.note(f"learning {len(demos.demonstrations)} demonstrations from {path} ...")
     model = learn(demos, config=config)
     progress.done()
@@ -213,19 +221,39 @@ def _learn(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _model_and_scene(args: argparse.Namespace) -> tuple[TaskModel, Scene]:
+def _stdin_document() -> Any:
+    """The JSON document on standard input (a path given as ``-``)."""
     try:
-        model = load_model(args.model)
+        return json.loads(sys.stdin.read())
+    except (ValueError, RecursionError, UnicodeDecodeError) as error:
+        raise KfsemError(f"standard input is not a readable JSON document ({error}); "
+                         "pipe in a kfsem JSON file") from None
+
+
+def _read(path: str, from_path: Callable[[str], T], from_dict: Callable[..., T]) -> T:
+    """Load ``path`` with a loader, or standard input when the path is ``-``."""
+    if path == "-":
+        return from_dict(_stdin_document(), source="<stdin>")
+    return from_path(path)
+
+
+def _model_and_scene(args: argparse.Namespace) -> tuple[TaskModel, Scene]:
+    if args.model == "-" and args.scene == "-":
+        raise KfsemError("only one of MODEL and SCENE can be read from standard input ('-')")
+    try:
+        model = _read(args.model, load_model, model_from_dict)
     except KfsemError:
         if _format_of(args.model) == SCENE_FORMAT and _format_of(args.scene) == MODEL_FORMAT:
             raise KfsemError(f"'{args.model}' is a scene and '{args.scene}' a task model: the "
                              f"model comes first, kfsem {args.command} MODEL SCENE") from None
         raise
-    return model, load_scene(args.scene)
+    return model, _read(args.scene, load_scene, scene_from_dict)
 
 
 def _format_of(path: str) -> object:
     """The ``format`` field of a JSON file, or None when there is none to read."""
+    if path == "-":
+        return None
     try:
         return json.loads(Path(path).read_text(encoding="utf-8")).get("format")
     except (OSError, UnicodeDecodeError, ValueError, RecursionError, AttributeError):
@@ -341,7 +369,8 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"kfsem {__version__}")
     commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     learn_cmd = commands.add_parser("learn", help="learn a task model and save it")
-    learn_cmd.add_argument("demonstrations", help="a kfsem.demonstrations/1 JSON file")
+    learn_cmd.add_argument("demonstrations", help="a kfsem.demonstrations/1 JSON file (- for "
+                           "standard input)")
     learn_cmd.add_argument("-o", "--output", required=True, help="the model file to write")
     learn_cmd.add_argument("--config", help="LearningConfig settings: a JSON object such as "
                            "'{\"range_rule\": \"min_max\", \"w_max\": 0.03}', or the path of "
@@ -352,8 +381,9 @@ def _parser() -> argparse.ArgumentParser:
                   "help": "seconds for the whole command, set-up included (exit 3 when reached "
                           "before an answer)"}
     solve_cmd = commands.add_parser("solve", help="choose objects and targets in a scene")
-    solve_cmd.add_argument("model", help="a task model written by `kfsem learn`")
-    solve_cmd.add_argument("scene", help="a kfsem.scene/1 JSON file")
+    solve_cmd.add_argument("model", help="a task model written by `kfsem learn` (- for "
+                           "standard input)")
+    solve_cmd.add_argument("scene", help="a kfsem.scene/1 JSON file (- for standard input)")
     solve_cmd.add_argument("--all", action="store_true", help="every grouping, in order")
     solve_cmd.add_argument("--limit", type=_positive_int,
                            help="at most this many groupings (implies --all)")
