@@ -181,7 +181,7 @@ def scene_json(bodies: list[Body], rng) -> dict:
             "objects": [object_json(body, rng) for body in bodies]}
 
 
-def demonstrations_json(demos: list["Demo"]) -> dict:
+def demonstrations_json(demos: list[Demo]) -> dict:
     return {"format": DEMONSTRATIONS_FORMAT, "frame": "world", "attributes": dict(SCHEMA),
             "demonstrations": [{"name": demo.name, "keyframes": demo.keyframes} for demo in demos]}
 
@@ -339,7 +339,7 @@ def slot(area: Body, toy_body: Body, index: int) -> np.ndarray:
     return on_table(xy[0], xy[1], toy_body.dims, base=top(area))
 
 
-def sort_demo(name, area, toys, others, order, rng, plan, hand_at) -> "Demo":
+def sort_demo(name, area, toys, others, order, rng, plan, hand_at) -> Demo:
     """`toys` largest first; `plan` lists, per toy, extra hover keyframes before its grasp
     ("pre"), between grasp and release ("carry") and after its release ("post")."""
     bodies = {body.id: body for body in [area, *toys, *others]}
@@ -485,7 +485,7 @@ def beside_on_plate(dish: Body, neighbour: Body, item: Body) -> np.ndarray:
 
 
 def serve_demo(name, dish, container, on_dish, other, picked, extras, order, rng, *,
-               hand_at, grip_yaw_deg=0.0, carry=()) -> "Demo":
+               hand_at, grip_yaw_deg=0.0, carry=()) -> Demo:
     """Initial scene, grasp `picked` in the box, optional carry keyframes, release it on the
     plate next to the fruit already there."""
     put_on_plate(dish, on_dish)

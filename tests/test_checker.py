@@ -3,8 +3,16 @@
 import dataclasses
 
 import pytest
-from builders import (SCHEMA, cube, cylinder, demonstrations, pick_and_place, scene_of,
-                      stacking_document, toy)
+from builders import (
+    SCHEMA,
+    cube,
+    cylinder,
+    demonstrations,
+    pick_and_place,
+    scene_of,
+    stacking_document,
+    toy,
+)
 from random_tasks import place_steps
 
 from kfsem_csp import KfsemError, learn

@@ -15,8 +15,7 @@ from builders import cube, cylinder
 from builders import scene as scene_document
 from model_compare import differences
 
-from kfsem_csp import enumerate_groupings, explain, load_model, load_scene, solve
-from kfsem_csp import cli
+from kfsem_csp import cli, enumerate_groupings, explain, load_model, load_scene, solve
 from kfsem_csp.cli import main
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -108,7 +108,7 @@ def test_cached_masks_are_sliced_to_the_same_masks(model):
 def test_cliques_of_distinct_groups_get_a_redundant_all_different():
     from builders import demonstrations, pick_and_place
     demos = []
-    for i, color in enumerate(["red", "blue", "green"]):
+    for color in ["red", "blue", "green"]:
         objects = [toy("A", 0.4, -0.2, color=color, shape="cube", size=0.04),
                    toy("B", 0.6, 0.2, color=color, shape="cylinder", size=0.03),
                    toy("C", 0.2, 0.3, color="white", shape="cone", size=0.04),

@@ -10,9 +10,8 @@ import copy
 
 import numpy as np
 import pytest
-from random_tasks import random_case
-
 from ortools.sat.python import cp_model
+from random_tasks import random_case
 
 from kfsem_csp import SceneError, SolveStatus, TaskModel, enumerate_groupings, explain, solve
 from kfsem_csp.checker import violations

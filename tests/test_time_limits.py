@@ -12,8 +12,18 @@ from pathlib import Path
 
 import pytest
 
-from kfsem_csp import SolveStatus, enumerate_groupings, explain, load_model, load_scene, solve
-from kfsem_csp import compiler, deadline, explanation, solving
+from kfsem_csp import (
+    SolveStatus,
+    compiler,
+    deadline,
+    enumerate_groupings,
+    explain,
+    explanation,
+    load_model,
+    load_scene,
+    solve,
+    solving,
+)
 from kfsem_csp.checker import violations
 from kfsem_csp.reference import reference_groupings
 

@@ -20,7 +20,7 @@ import os
 import sys
 from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, NoReturn, TypeVar
 
 from .config import LearningConfig
 from .describe import model_summary
@@ -50,7 +50,7 @@ _SITUATIONAL_ROLE = {"on": "holds {}", "next_to": "next to {}", "has": "on {}"}
 
 
 class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # usage errors exit 2 without a traceback
+    def error(self, message: str) -> NoReturn:  # usage errors exit 2 without a traceback
         self.print_usage(sys.stderr)
         self.exit(EXIT_BAD_INPUT, f"kfsem: error: {message}\n")
 
@@ -361,6 +361,12 @@ def _demo(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _add_time_limit(command: argparse.ArgumentParser) -> None:
+    command.add_argument("--time-limit", type=_positive_seconds, metavar="SECONDS",
+                         help="seconds for the whole command, set-up included (exit 3 when "
+                              "reached before an answer)")
+
+
 def _parser() -> argparse.ArgumentParser:
     from . import __version__
 
@@ -377,9 +383,6 @@ def _parser() -> argparse.ArgumentParser:
                            "a file holding one")
     learn_cmd.add_argument("--force", action="store_true", help="replace an existing output")
     learn_cmd.set_defaults(run=_learn)
-    time_limit = {"type": _positive_seconds, "metavar": "SECONDS",
-                  "help": "seconds for the whole command, set-up included (exit 3 when reached "
-                          "before an answer)"}
     solve_cmd = commands.add_parser("solve", help="choose objects and targets in a scene")
     solve_cmd.add_argument("model", help="a task model written by `kfsem learn` (- for "
                            "standard input)")
@@ -387,7 +390,7 @@ def _parser() -> argparse.ArgumentParser:
     solve_cmd.add_argument("--all", action="store_true", help="every grouping, in order")
     solve_cmd.add_argument("--limit", type=_positive_int,
                            help="at most this many groupings (implies --all)")
-    solve_cmd.add_argument("--time-limit", **time_limit)
+    _add_time_limit(solve_cmd)
     solve_cmd.add_argument("--json", action="store_true",
                            help="print JSON: Solution.to_dict(), or with --all an object with "
                                 "status, complete, count, groupings and explanation")
@@ -395,7 +398,7 @@ def _parser() -> argparse.ArgumentParser:
     explain_cmd = commands.add_parser("explain", help="why a scene has no grouping")
     explain_cmd.add_argument("model")
     explain_cmd.add_argument("scene")
-    explain_cmd.add_argument("--time-limit", **time_limit)
+    _add_time_limit(explain_cmd)
     explain_cmd.add_argument("--json", action="store_true", help="print Explanation.to_dict()")
     explain_cmd.set_defaults(run=_explain)
     show = commands.add_parser("show", help="draw a task model (and a solved scene)")

@@ -33,6 +33,7 @@ from itertools import combinations
 import networkx as nx
 import numpy as np
 from ortools.sat.python import cp_model
+from ortools.sat.python.cp_model_helper import IntVar
 
 from .deadline import Deadline
 from .errors import KfsemError, ProblemTooLargeError, SceneError
@@ -154,7 +155,7 @@ class Guard:
     """A compiled constraint: the model element, its literal and its mask."""
 
     constraint: Constraint
-    literal: cp_model.IntVar
+    literal: IntVar
     mask: np.ndarray | None  # unary (N,); pairwise (candidates of source, of target)
 
 
@@ -164,14 +165,14 @@ class CompiledProblem:
 
     cp_model: cp_model.CpModel
     groups: tuple[str, ...]
-    variables: dict[str, cp_model.IntVar]
+    variables: dict[str, IntVar]
     guards: tuple[Guard, ...]
     candidates: dict[str, np.ndarray]  # group -> object indices its domain allows
     columns: SceneColumns
     pruned_by: frozenset[str] = frozenset()  # ids of the constraints that cut the domains
 
     @property
-    def literals(self) -> list[cp_model.IntVar]:
+    def literals(self) -> list[IntVar]:
         return [guard.literal for guard in self.guards]
 
 

@@ -102,7 +102,7 @@ class LearningConfig:
         return dataclasses.asdict(self)
 
     @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> "LearningConfig":
+    def from_dict(cls, data: dict[str, Any]) -> LearningConfig:
         """Rebuild a configuration; unknown keys are an error, not ignored."""
         known = {field.name for field in dataclasses.fields(cls)}
         unknown = sorted(set(data) - known)

@@ -285,7 +285,7 @@ def _partners(constraint: Constraint, allowed: dict[str, np.ndarray], masks: Mas
     clauses = []
     everything = np.arange(masks.columns.scene.n_objects)
     for obj in allowed[a][:3]:
-        partners = everything[masks.pair(constraint, [obj], everything)[0]]
+        partners = everything[masks.pair(constraint, np.array([obj]), everything)[0]]
         listed = _listing(masks.columns, partners, shown[b]) if partners.size else "nothing"
         clauses.append(form.format(masks.columns.scene.object_ids[int(obj)], listed))
     return f" ({'; '.join(clauses)})" if clauses else ""
@@ -301,8 +301,8 @@ def _pair_rejects(constraint: Constraint, group: str, obj: int, allowed: dict[st
     if constraint.kind == "distinct_object":
         return other.size == 1 and other[0] == obj
     if group == a:
-        return not masks.pair(constraint, [obj], other).any()
-    return not masks.pair(constraint, other, [obj]).any()
+        return not masks.pair(constraint, np.array([obj]), other).any()
+    return not masks.pair(constraint, other, np.array([obj])).any()
 
 
 def _closest(constraints: list[Constraint], core: list[Constraint], groups, masks: MaskCache,

@@ -6,7 +6,7 @@ task-model graph; each stage lives in its own module. It never imports ortools.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, cast
 
 import networkx as nx
 import numpy as np
@@ -72,6 +72,7 @@ def _keyframe_node(group: KeyframeGroup, order: int, names: list[str],
     }
     if group.name in observations:
         evidence["values"] = {k: list(v) for k, v in observations[group.name].items()}
+    assert group.pose is not None  # only the initial group has no pose
     return {"kind": "keyframe", "order": order, "action": group.action,
             "gripper": group.gripper, "frame": group.frame, "pose": _pose_entry(group.pose),
             "effect": effect, "unary": {}, "evidence": evidence}
@@ -99,7 +100,8 @@ def _rounded(graph: nx.MultiDiGraph) -> nx.MultiDiGraph:
 def _build_graph(demos: DemonstrationSet, config: LearningConfig, groups: list[KeyframeGroup],
                  situational: list[SituationalGroup]) -> nx.MultiDiGraph:
     names = [d.name for d in demos.demonstrations]
-    objects = {g.name: g.references for g in groups if g.frame == "object"}
+    # An object-frame group has a reference object in every demonstration (grouping checks it).
+    objects = {g.name: cast(tuple[str, ...], g.references) for g in groups if g.frame == "object"}
     objects.update({s.name: s.objects for s in situational})
     observations = _observations(demos, objects)
     graph = nx.MultiDiGraph(
@@ -113,12 +115,12 @@ def _build_graph(demos: DemonstrationSet, config: LearningConfig, groups: list[K
         "objects": [list(d.object_ids) for d in demos.demonstrations]})
     for order, group in enumerate(groups[1:], start=2):
         graph.add_node(group.name, **_keyframe_node(group, order, names, observations))
-    for order, group in enumerate(situational, start=len(groups) + 1):
-        graph.add_node(group.name, **_situational_node(group, order, observations))
-        graph.add_edge(group.anchor, group.name, key=f"relation:{group.anchor}-{group.relation}"
-                       f"-{group.name}", kind="relation", relation=group.relation,
-                       evidence={"objects": [[objects[group.anchor][i], o]
-                                             for i, o in enumerate(group.objects)]})
+    for order, found in enumerate(situational, start=len(groups) + 1):
+        graph.add_node(found.name, **_situational_node(found, order, observations))
+        graph.add_edge(found.anchor, found.name, key=f"relation:{found.anchor}-{found.relation}"
+                       f"-{found.name}", kind="relation", relation=found.relation,
+                       evidence={"objects": [[objects[found.anchor][i], o]
+                                             for i, o in enumerate(found.objects)]})
     _add_constraints(graph, demos, config, objects, observations)
     return _rounded(graph)
 
@@ -126,31 +128,32 @@ def _build_graph(demos: DemonstrationSet, config: LearningConfig, groups: list[K
 def _add_constraints(graph: nx.MultiDiGraph, demos: DemonstrationSet, config: LearningConfig,
                      objects: dict[str, tuple[str, ...]], observations: Observations) -> None:
     unary = unary_constraints(observations, demos.attributes, config)
-    for c in unary:
-        entry: dict[str, Any] = {"kind": c.kind, "values": list(c.values)}
-        if c.kind == "discrete":
-            entry["value"] = c.value
+    for u in unary:
+        entry: dict[str, Any] = {"kind": u.kind, "values": list(u.values)}
+        if u.kind == "discrete":
+            entry["value"] = u.value
         else:
-            entry.update(low=c.low, high=c.high, mean=c.mean, std=c.std)
-        graph.nodes[c.group]["unary"][c.attribute] = entry
+            entry.update(low=u.low, high=u.high, mean=u.mean, std=u.std)
+        graph.nodes[u.group]["unary"][u.attribute] = entry
     identities = identity_constraints(objects)
-    for c in equality_constraints(observations, demos.attributes, unary, identities):
-        a, b = c.groups
-        graph.add_edge(a, b, key=f"equal:{a}-{b}:{c.attribute}", kind="equal",
-                       attribute=c.attribute, chain=list(c.chain),
-                       evidence={"values": list(c.values)})
-    for c in linear_constraints(observations, demos.attributes, identities, config):
-        graph.add_edge(c.independent, c.dependent,
-                       key=f"linear:{c.independent}-{c.dependent}:{c.attribute}", kind="linear",
-                       attribute=c.attribute, slope=c.slope, intercept=c.intercept,
-                       tolerance=c.tolerance, correlation=c.correlation,
-                       evidence={"independent": list(c.values_independent),
-                                 "dependent": list(c.values_dependent)})
-    for c in identities:
-        a, b = c.groups
-        kind, prefix = ("same_object", "same") if c.same else ("distinct_object", "distinct")
+    for e in equality_constraints(observations, demos.attributes, unary, identities):
+        a, b = e.groups
+        graph.add_edge(a, b, key=f"equal:{a}-{b}:{e.attribute}", kind="equal",
+                       attribute=e.attribute, chain=list(e.chain),
+                       evidence={"values": list(e.values)})
+    for line in linear_constraints(observations, demos.attributes, identities, config):
+        graph.add_edge(line.independent, line.dependent,
+                       key=f"linear:{line.independent}-{line.dependent}:{line.attribute}",
+                       kind="linear", attribute=line.attribute, slope=line.slope,
+                       intercept=line.intercept, tolerance=line.tolerance,
+                       correlation=line.correlation,
+                       evidence={"independent": list(line.values_independent),
+                                 "dependent": list(line.values_dependent)})
+    for same in identities:
+        a, b = same.groups
+        kind, prefix = ("same_object", "same") if same.same else ("distinct_object", "distinct")
         graph.add_edge(a, b, key=f"{prefix}:{a}-{b}", kind=kind,
-                       evidence={"objects": [list(p) for p in c.objects]})
+                       evidence={"objects": [list(p) for p in same.objects]})
 
 
 def learn(demonstrations: DemonstrationSet, *, config: LearningConfig | None = None) -> TaskModel:

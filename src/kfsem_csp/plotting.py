@@ -145,7 +145,7 @@ def _draw_scene(ax, model: TaskModel, scene: Scene) -> None:
         for group, object_id in solution.assignment.items():
             marks.setdefault(object_id, []).append(group)
         title = "scene from above: chosen objects (group names) and targets (x)"
-    else:
+    elif solution.explanation is not None:
         for group, candidates in solution.explanation.closest.items():
             for c in candidates[:1]:
                 notes.setdefault(c.object_id, f"{group}? {c.reason}")

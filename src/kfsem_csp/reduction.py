@@ -132,7 +132,8 @@ def reduce_demonstration(demo: Demonstration, index: int,
     """The kept keyframes of one demonstration with their reference objects."""
     grasp = grasp_states(demo, config)
     changes = _attribute_changes(demo, config)
-    gripper = ["closed" if c else "open" for c in demo.gripper_closed]
+    gripper: list[Literal["open", "closed"]] = ["closed" if c else "open"
+                                                for c in demo.gripper_closed]
     kept = [KeptKeyframe(index, 0, "initial", gripper[0])]
     for k in range(1, demo.n_keyframes):
         rose = np.flatnonzero(grasp[k] & ~grasp[k - 1])

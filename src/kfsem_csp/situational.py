@@ -19,7 +19,7 @@ earlier group's in every demonstration adds no situational groups of its own
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, cast
 
 import numpy as np
 
@@ -80,7 +80,8 @@ def find_situational_groups(demos: DemonstrationSet, groups: list[KeyframeGroup]
             continue
         seen.append(group.references)
         for relation in RELATIONS:
-            matches = [_matches(demos, i, group.references[i], references[i], relation, config)
+            matches = [_matches(demos, i, cast(str, group.references[i]),
+                                cast(set[str], references[i]), relation, config)
                        for i in range(n)]
             if all(matches):
                 found.append(SituationalGroup(
