@@ -464,9 +464,16 @@ def untouched(path: Path, before: bytes) -> None:
     assert sorted(p.name for p in path.parent.iterdir()) == [path.name]  # no temporary left
 
 
+def edited(model: TaskModel, change) -> TaskModel:
+    """A new model from a changed copy of ``model``'s graph (models themselves are immutable)."""
+    graph = model.graph
+    change(graph)
+    return TaskModel(graph)
+
+
 def test_nan_is_refused_before_any_file_is_touched(model, saved):
     path, before = saved
-    model.graph.nodes["c2"]["unary"]["size"]["high"] = float("nan")
+    model = edited(model, lambda g: g.nodes["c2"]["unary"]["size"].update(high=float("nan")))
     with pytest.raises(ModelFileError, match="cannot be saved to .*group 'c2': "
                                              "'unary.size.high' is nan.*Nothing was written"):
         save_model(model, path)
@@ -475,21 +482,21 @@ def test_nan_is_refused_before_any_file_is_touched(model, saved):
 
 def test_a_lone_surrogate_is_refused_before_any_file_is_touched(model, saved):
     path, before = saved
-    model.graph.nodes["c2"]["evidence"]["demonstrations"][0] = "demo \udc80"
+    renamed = edited(model, lambda g: g.nodes["c2"]["evidence"]["demonstrations"]
+                     .__setitem__(0, "demo \udc80"))
     with pytest.raises(ModelFileError, match="lone surrogate"):
-        save_model(model, path)
-    model.graph.nodes["c2"]["evidence"]["demonstrations"][0] = "demo"
-    model.graph.graph["attributes"]["\ud800"] = "discrete"
+        save_model(renamed, path)
+    declared = edited(model, lambda g: g.graph["attributes"].update({"\ud800": "discrete"}))
     with pytest.raises(ModelFileError, match="lone surrogate"):
-        save_model(model, path)
+        save_model(declared, path)
     untouched(path, before)
 
 
 def test_an_invalid_model_is_refused(model, saved):
     path, before = saved
-    model.graph.nodes["c2"]["gripper"] = "half"
+    half = edited(model, lambda g: g.nodes["c2"].update(gripper="half"))
     with pytest.raises(ModelFileError, match="group 'c2': 'gripper' is 'half'"):
-        save_model(model, path)
+        save_model(half, path)
     untouched(path, before)
     with pytest.raises(ModelFileError, match="save_model takes a TaskModel, got dict"):
         save_model(model.to_dict(), path)
@@ -508,7 +515,8 @@ def test_a_failure_in_the_middle_of_writing_leaves_the_old_file(model, saved, mo
             raise OSError(28, "No space left on device")
         return real_write(fd, data)
 
-    model.graph.nodes["c2"]["evidence"]["demonstrations"][0] = "renamed"
+    model = edited(model, lambda g: g.nodes["c2"]["evidence"]["demonstrations"]
+                   .__setitem__(0, "renamed"))
     monkeypatch.setattr(os, "write", write_half_then_fail)
     with pytest.raises(ModelFileError, match="cannot write .*No space left on device"):
         save_model(model, path)
@@ -533,7 +541,8 @@ def test_a_failing_fsync_or_rename_leaves_the_old_file(model, saved, monkeypatch
 def test_a_save_replaces_the_file_and_keeps_its_permissions(model, saved):
     path, _ = saved
     path.chmod(0o640)
-    model.graph.nodes["c2"]["evidence"]["demonstrations"][0] = "renamed"
+    model = edited(model, lambda g: g.nodes["c2"]["evidence"]["demonstrations"]
+                   .__setitem__(0, "renamed"))
     save_model(model, path)
     assert load_model(path) == model
     assert stat.S_IMODE(path.stat().st_mode) == 0o640

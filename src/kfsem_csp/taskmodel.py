@@ -11,8 +11,11 @@ tuples), so a saved model loads back equal.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+import copy
+import functools
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
+from types import MappingProxyType
 from typing import Any
 
 import networkx as nx
@@ -33,29 +36,46 @@ class Constraint:
     ``distinct:c2-c3``. ``kind`` is ``unary``, ``equal``, ``linear``,
     ``relation``, ``same_object`` or ``distinct_object``. ``groups`` are the
     groups it constrains (edge direction for edges); ``data`` the node entry
-    or edge attributes.
+    or edge attributes, read-only.
     """
 
     id: str
     kind: str
     groups: tuple[str, ...]
-    data: dict[str, Any]
+    data: Mapping[str, Any]
+
+
+def _frozen(value: Any) -> Any:
+    """A read-only deep copy of a JSON-like tree: mapping proxies and tuples."""
+    if isinstance(value, dict):
+        return MappingProxyType({key: _frozen(item) for key, item in value.items()})
+    if isinstance(value, list):
+        return tuple(_frozen(item) for item in value)
+    return value
 
 
 class TaskModel:
-    """A learned task: the graph plus convenient, read-only views of it.
+    """A learned task: the graph plus read-only views of it.
 
-    Two models are equal when their graphs hold the same nodes, edges and
-    attributes (what :func:`~kfsem_csp.save_model` writes).
+    The model is immutable: it keeps its own copy of the graph it is given,
+    and every accessor returns a copy or a read-only view, so that changing
+    what a caller got never changes the model. Two models are equal when
+    their graphs hold the same nodes, edges and attributes (what
+    :func:`~kfsem_csp.save_model` writes). Build one from a file or a dict with
+    :func:`~kfsem_csp.load_model` / :func:`~kfsem_csp.model_from_dict`, which
+    validate it completely.
     """
 
     def __init__(self, graph: nx.MultiDiGraph) -> None:
-        self._graph = graph
+        self._graph = copy.deepcopy(graph)
+        self._groups = {name: _frozen(data) for name, data in self._graph.nodes(data=True)}
+        # A hand-built graph is checked only when saved or validated: do not fail here.
+        self._order = sorted(self._graph.nodes, key=lambda n: self._graph.nodes[n].get("order", 0))
 
     @property
     def graph(self) -> nx.MultiDiGraph:
-        """The networkx graph (nodes: groups, edges keyed by constraint id)."""
-        return self._graph
+        """A copy of the networkx graph (nodes: groups, edges keyed by constraint id)."""
+        return copy.deepcopy(self._graph)
 
     @property
     def frame(self) -> str:
@@ -78,33 +98,41 @@ class TaskModel:
     @property
     def groups(self) -> list[str]:
         """Every group name in order (c1 first)."""
-        return sorted(self._graph.nodes, key=lambda n: self._graph.nodes[n]["order"])
+        return list(self._order)
 
-    def group(self, name: str) -> dict[str, Any]:
-        return self._graph.nodes[name]
+    def group(self, name: str) -> Mapping[str, Any]:
+        """A group's node attributes, read-only (``KeyError`` for an unknown group)."""
+        return self._groups[name]
 
     @property
     def keyframe_groups(self) -> list[str]:
         """Groups with a robot pose, in keyframe order (c1 excluded)."""
-        return [g for g in self.groups if self.group(g)["kind"] == "keyframe"]
+        return [g for g in self._order if self._groups[g]["kind"] == "keyframe"]
 
     @property
     def object_groups(self) -> list[str]:
         """Groups that select a scene object (one CP-SAT variable each)."""
-        return [g for g in self.groups if self.group(g).get("frame") == "object"
-                or self.group(g)["kind"] == "situational"]
+        return [g for g in self._order if self._groups[g].get("frame") == "object"
+                or self._groups[g]["kind"] == "situational"]
+
+    @functools.cached_property
+    def _constraints(self) -> tuple[Constraint, ...]:
+        return tuple(self._all_constraints())
+
+    def _all_constraints(self) -> Iterator[Constraint]:
+        for name in self._order:
+            for attribute, entry in self._groups[name].get("unary", {}).items():
+                yield Constraint(f"unary:{name}:{attribute}", "unary", (name,),
+                                 MappingProxyType({"attribute": attribute, **entry}))
+        for u, v, key, data in self._graph.edges(keys=True, data=True):
+            yield Constraint(key, data["kind"], (u, v), _frozen(data))
 
     def constraints(self) -> Iterator[Constraint]:
         """Every constraint: unary ones in group order, then edges in file order."""
-        for name in self.groups:
-            for attribute, entry in self.group(name).get("unary", {}).items():
-                yield Constraint(f"unary:{name}:{attribute}", "unary", (name,),
-                                 {"attribute": attribute, **entry})
-        for u, v, key, data in self._graph.edges(keys=True, data=True):
-            yield Constraint(key, data["kind"], (u, v), dict(data))
+        return iter(self._constraints)
 
     def constraint(self, constraint_id: str) -> Constraint:
-        for constraint in self.constraints():
+        for constraint in self._constraints:
             if constraint.id == constraint_id:
                 return constraint
         raise KeyError(constraint_id)

@@ -1,0 +1,46 @@
+"""The task model is read-only to its users: what they get never changes the model."""
+
+from pathlib import Path
+
+import pytest
+
+from kfsem_csp import TaskModel, load_model
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.fixture
+def model():
+    return load_model(ROOT / "models" / "serving.json")
+
+
+def test_a_group_is_a_read_only_view(model):
+    node = model.group("c2")
+    with pytest.raises((TypeError, AttributeError)):  # a mapping proxy has no pop
+        node["unary"].pop("size")
+    with pytest.raises(TypeError):
+        node["kind"] = "situational"
+    assert "size" in model.group("c2")["unary"]
+
+
+def test_changing_the_graph_a_caller_got_never_changes_the_model(model):
+    before = model.to_dict()
+    graph = model.graph
+    graph.nodes["c2"]["unary"].clear()
+    graph.remove_edges_from(list(graph.edges(keys=True)))
+    assert model.to_dict() == before
+    assert any(c.kind == "relation" for c in model.constraints())
+
+
+def test_a_model_keeps_its_own_copy_of_the_graph_it_was_built_from(model):
+    graph = model.graph
+    built = TaskModel(graph)
+    graph.nodes["c2"]["gripper"] = "open"
+    assert built.group("c2")["gripper"] == "closed" and built == model
+
+
+def test_constraint_data_is_read_only(model):
+    constraint = model.constraint("equal:c5-c6:color")
+    with pytest.raises(TypeError):
+        constraint.data["attribute"] = "shape"
+    assert model.constraint("equal:c5-c6:color").data["attribute"] == "color"
