@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import math
 import numbers
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -79,7 +79,7 @@ def _numbers(values: Sequence[Any]) -> np.ndarray:
                      for v in values], dtype=float)
 
 
-def _unary_mask(scene: Scene, data: dict[str, Any]) -> np.ndarray:
+def _unary_mask(scene: Scene, data: Mapping[str, Any]) -> np.ndarray:
     """(n,) boolean: which scene objects satisfy one unary constraint."""
     values = _raw(scene, data["attribute"])
     if data["kind"] == "discrete":
