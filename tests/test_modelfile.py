@@ -161,7 +161,7 @@ def test_one_check_per_kind():
 
 # -------------------------------------------------------------- every validation rule
 
-S, O, F, B = "serving", "sorting", "figure2", "base"
+S, O, F, B = "serving", "sorting", "figure2", "base"  # noqa: E741 (short task names in the table)
 C2, C4 = (lambda d: node(d, "c2")), (lambda d: node(d, "c4"))
 SIZE2 = lambda d: node(d, "c2")["unary"]["size"]  # serving: continuous
 CAT2 = lambda d: node(d, "c2")["unary"]["category"]  # serving: discrete
