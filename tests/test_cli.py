@@ -335,3 +335,18 @@ def test_a_dash_reads_the_scene_or_the_model_from_standard_input(capsys, monkeyp
     assert code == 2 and "standard input is not a readable JSON document" in err
     code, _, err = run(capsys, "solve", "-", "-")
     assert code == 2 and "only one of MODEL and SCENE" in err
+
+
+def test_a_picture_that_cannot_be_written_leaves_the_old_file(capsys, tmp_path, monkeypatch):
+    pytest.importorskip("matplotlib")
+    output = tmp_path / "picture.png"
+    output.write_bytes(b"old picture")
+
+    def failing_replace(source, target):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(os, "replace", failing_replace)
+    code, _, err = run(capsys, "show", STACKING, "-o", output, "--force")
+    assert code == 2 and "No space left on device" in err
+    assert output.read_bytes() == b"old picture"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["picture.png"]

@@ -19,8 +19,8 @@ from kfsem_csp.modelfile import (
     NODE_CHECKS,
     UNARY_CHECKS,
     model_from_dict,
-    write_text_atomically,
 )
+from kfsem_csp.outputs import write_text_atomically
 
 ROOT = Path(__file__).resolve().parent.parent
 TASKS = ("figure2", "serving", "sorting", "stacking")

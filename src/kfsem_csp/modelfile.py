@@ -31,9 +31,6 @@ import copy
 import dataclasses
 import json
 import math
-import os
-import stat
-import uuid
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from itertools import pairwise
@@ -45,6 +42,7 @@ import networkx as nx
 from .config import LearningConfig
 from .errors import KfsemError, ModelFileError
 from .loading import DEMONSTRATIONS_FORMAT, QUATERNION_TOLERANCE, SCENE_FORMAT
+from .outputs import write_text_atomically
 from .taskmodel import MODEL_FORMAT, TaskModel
 
 __all__ = [
@@ -56,7 +54,6 @@ __all__ = [
     "load_model",
     "model_from_dict",
     "save_model",
-    "write_text_atomically",
 ]
 
 #: Deepest nesting of JSON arrays and objects accepted (a learned model needs 8).
@@ -857,76 +854,6 @@ def dumps(value: Any, indent: str = "") -> str:
         inner = indent + " "
         return "[\n" + ",\n".join(inner + dumps(v, inner) for v in value) + "\n" + indent + "]"
     return json.dumps(value, ensure_ascii=False, allow_nan=False)
-
-
-def _temporary_beside(target: Path) -> tuple[Path, int]:
-    """A new, empty file in ``target``'s directory (mode from the umask, like open())."""
-    for _ in range(100):
-        temporary = target.with_name(f".{target.name}.{uuid.uuid4().hex[:12]}.tmp")
-        try:
-            return temporary, os.open(temporary, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
-        except FileExistsError:
-            continue
-    raise FileExistsError(f"no free temporary name beside '{target}'")
-
-
-def _sync_directory(directory: Path) -> None:
-    """Make the rename itself durable where the platform allows (best effort)."""
-    try:
-        fd = os.open(directory, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
-
-
-def write_text_atomically(path: str | Path, text: str) -> None:
-    """Write ``text`` as UTF-8 so that ``path`` holds the old content or the new, never a part.
-
-    The text is encoded first (a lone surrogate fails before any file is
-    touched), written to a new temporary file beside ``path``, flushed to disk
-    (``fsync``) and renamed over ``path`` (``os.replace``). On any failure the
-    existing file is untouched and the temporary file is removed. A symbolic
-    link is written through; an existing file keeps its permissions.
-
-    Raises
-    ------
-    KfsemError
-        When the text cannot be encoded or the file cannot be written.
-    """
-    try:
-        data = text.encode("utf-8")
-    except UnicodeEncodeError as error:
-        raise KfsemError(f"cannot write '{path}': the text holds a character UTF-8 cannot "
-                         f"store ({error.reason} at position {error.start})") from None
-    target = Path(os.path.realpath(path))
-    temporary: Path | None = None
-    try:
-        temporary, fd = _temporary_beside(target)
-        try:
-            view = memoryview(data)
-            while view:  # os.write may write less than asked
-                view = view[os.write(fd, view):]
-            os.fsync(fd)
-        finally:
-            os.close(fd)
-        if target.exists():
-            os.chmod(temporary, stat.S_IMODE(target.stat().st_mode))
-        os.replace(temporary, target)
-        temporary = None
-    except OSError as error:
-        raise KfsemError(f"cannot write '{path}': {error.strerror or error}") from None
-    finally:
-        if temporary is not None:
-            try:
-                os.unlink(temporary)
-            except OSError:
-                pass
-    _sync_directory(target.parent)
 
 
 def save_model(model: TaskModel, path: str | Path) -> None:

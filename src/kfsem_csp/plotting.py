@@ -10,6 +10,7 @@ candidates and what rejected them.
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +19,7 @@ from scipy.spatial.transform import Rotation
 from .describe import describe_domain
 from .describe import number as _number
 from .errors import KfsemError
+from .outputs import write_bytes_atomically
 from .records import Scene
 from .solving import solve
 from .taskmodel import TaskModel
@@ -195,9 +197,9 @@ def draw(model: TaskModel, output: str | Path, *, scene: Scene | None = None) ->
     if scene is not None:
         _draw_scene(axes[0][1], model, scene)
     figure.tight_layout()
+    picture = io.BytesIO()  # drawn in memory, then written whole: never half a file
     try:
-        figure.savefig(output, dpi=130)
-    except OSError as error:
-        raise KfsemError(f"cannot write '{output}': {error}") from None
+        figure.savefig(picture, format=suffix[1:], dpi=130)
     finally:
         plt.close(figure)
+    write_bytes_atomically(output, picture.getvalue())
