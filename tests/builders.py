@@ -104,3 +104,11 @@ def cube(oid: str, color: str, x: float = 0.4, y: float = -0.2, **extra: Any) ->
 
 def cylinder(oid: str, color: str, x: float = 0.6, y: float = 0.2, **extra: Any) -> dict:
     return toy(oid, x, y, color=color, shape="cylinder", size=0.03, **extra)
+
+
+def nested(depth: int) -> list:
+    """``depth`` lists inside each other: JSON nested that deep."""
+    value: list = []
+    for _ in range(depth):
+        value = [value]
+    return value

@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from builders import nested
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
@@ -61,13 +62,6 @@ PLACE = re.compile(r"file '(?P<file>[^']*)'(?::|, (?:demonstration|keyframe|obje
 
 
 # --------------------------------------------------------------------------- values
-
-
-def nested(depth: int) -> list:
-    value: list = []
-    for _ in range(depth):
-        value = [value]
-    return value
 
 
 VOCABULARY = [

@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from builders import nested
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
@@ -52,13 +53,6 @@ PROFILE = settings.get_profile(
 PLACE = re.compile(r"(?:(?:group|constraint) '[^']*'|(?:node|edge) #\d+ of '(?:nodes|edges)'"
                    r"|the graph attributes|the groups are not numbered|it has |this is a "
                    r"|'[^']+' )")
-
-
-def nested(depth: int) -> list:
-    value: list = []
-    for _ in range(depth):
-        value = [value]
-    return value
 
 
 VOCABULARY = [

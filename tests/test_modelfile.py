@@ -9,7 +9,7 @@ from pathlib import Path
 import networkx as nx
 import numpy as np
 import pytest
-from builders import demonstrations, keyframe, moved, stacking_document, toy
+from builders import demonstrations, keyframe, moved, nested, stacking_document, toy
 from random_tasks import random_case
 
 from kfsem_csp import KfsemError, ModelFileError, TaskModel, learn, load_model, save_model
@@ -62,13 +62,6 @@ def put(container, key, value) -> None:
 
 def drop(container, key) -> None:
     del container[key]
-
-
-def nested(depth: int) -> list:
-    value: list = []
-    for _ in range(depth):
-        value = [value]
-    return value
 
 
 # ------------------------------------------------------------------------ round trips

@@ -42,6 +42,7 @@ from .records import (
     DemonstrationSet,
     Scene,
     _first_repeat,
+    is_utf8,
     natural_key,
     quaternion_norms,
 )
@@ -105,14 +106,6 @@ class _Where:
 
     def fail(self, problem: str, fix: str) -> InputFormatError:
         return InputFormatError(f"{location(file=self.file, **self.parts)}: {problem}. {fix}")
-
-
-def _is_utf8(text: str) -> bool:
-    try:
-        text.encode("utf-8")
-    except UnicodeEncodeError:  # a lone surrogate such as "\ud800"
-        return False
-    return True
 
 
 # --------------------------------------------------------------------------- reading
@@ -230,7 +223,7 @@ def _text(value: Any, where: _Where, what: str, *, allow_int: bool = False,
     if not isinstance(value, str) or not (value or allow_empty):
         kind = "string or integer" if allow_int else "string"
         raise where.fail(f"{what} is {_show(value)}", f"Write a non-empty {kind}")
-    if not _is_utf8(value):
+    if not is_utf8(value):
         raise where.fail(f"{what} {_show(value)} contains a lone surrogate",
                          "Write it as valid Unicode text (no unpaired \\ud800-\\udfff escapes)")
     return str(value)
@@ -446,7 +439,7 @@ def _bulk_objects(value: Any, schema: Mapping[str, AttributeKind] | None) -> _Co
     except (KeyError, TypeError):
         return None
     if not set(map(type, ids)) <= {str} or len(set(ids)) != len(ids) or "" in ids \
-            or not _is_utf8("".join(ids)):
+            or not is_utf8("".join(ids)):
         return None  # integer ids are read one by one; bad ones are named there
     position_array, quaternion_array = _bulk_array(xyz, 3), _bulk_array(xyzw, 4)
     box_array = _bulk_array(box_xyz, 3)

@@ -85,10 +85,11 @@ def _fail(record: str, field: str, problem: str, fix: str) -> InputFormatError:
     return InputFormatError(f"{record}, field '{field}': {problem}. {fix}")
 
 
-def _is_utf8(text: str) -> bool:
+def is_utf8(text: str) -> bool:
+    """Whether ``text`` can be written as UTF-8 (no lone surrogate such as '\\ud800')."""
     try:
         text.encode("utf-8")
-    except UnicodeEncodeError:  # a lone surrogate such as '\ud800'
+    except UnicodeEncodeError:
         return False
     return True
 
@@ -106,7 +107,7 @@ def _first_repeat(items: Iterable[Any]) -> Any:
 def _text(value: Any, record: str, field: str) -> str:
     if type(value) is not str or not value:
         raise _fail(record, field, f"is {value!r}", "Expected a non-empty string")
-    if not _is_utf8(value):
+    if not is_utf8(value):
         raise _fail(record, field, f"{value!r} contains a lone surrogate",
                     "Write the string as valid Unicode text")
     return value
@@ -121,8 +122,8 @@ def _object_ids(value: Any, record: str) -> tuple[str, ...]:
         bad = next(i for i in ids if type(i) is not str or not i)
         raise _fail(record, "object_ids", f"contains {bad!r}",
                     "Expected a sequence of distinct non-empty strings")
-    if not _is_utf8("".join(ids)):
-        bad = next(i for i in ids if not _is_utf8(i))
+    if not is_utf8("".join(ids)):
+        bad = next(i for i in ids if not is_utf8(i))
         raise _fail(record, "object_ids", f"{bad!r} contains a lone surrogate",
                     "Write ids as valid Unicode text")
     if len(set(ids)) != len(ids):
@@ -282,14 +283,14 @@ def _check_values(values: Sequence[Any], allowed: set[type], record: str, field:
                     f"{where(k)}", f"An integer must be within +-{DISCRETE_INTEGER_LIMIT}")
     if str in types:
         texts = [v for v in values if type(v) is str]
-        if not _is_utf8("".join(texts)):
-            k = next(k for k, v in enumerate(values) if type(v) is str and not _is_utf8(v))
+        if not is_utf8("".join(texts)):
+            k = next(k for k, v in enumerate(values) if type(v) is str and not is_utf8(v))
             raise _fail(record, field, f"{values[k]!r} contains a lone surrogate{where(k)}",
                         "Write values as valid Unicode text")
 
 
 def _attribute_name(name: Any, record: str, field: str) -> str:
-    if type(name) is not str or not name or not _is_utf8(name):
+    if type(name) is not str or not name or not is_utf8(name):
         raise _fail(record, field, f"has the attribute name {name!r}",
                     "Name attributes with non-empty valid Unicode strings")
     return name
