@@ -332,7 +332,10 @@ def test_a_dash_reads_the_scene_or_the_model_from_standard_input(capsys, monkeyp
     assert run(capsys, "solve", "-", scene("stacking", "case2"))[0] == 0
     monkeypatch.setattr("sys.stdin", io.StringIO("{not json"))
     code, _, err = run(capsys, "solve", STACKING, "-")
-    assert code == 2 and "standard input is not a readable JSON document" in err
+    assert code == 2 and "file '<stdin>' is not valid JSON" in err
+    monkeypatch.setattr("sys.stdin", io.StringIO('{"format": "kfsem.scene/1", "format": 1}'))
+    code, _, err = run(capsys, "solve", STACKING, "-")
+    assert code == 2 and "has the key 'format' twice" in err  # as strict as a file
     code, _, err = run(capsys, "solve", "-", "-")
     assert code == 2 and "only one of MODEL and SCENE" in err
 

@@ -20,7 +20,7 @@ import os
 import sys
 from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import Any, NoReturn, TypeVar
+from typing import NoReturn, TypeVar
 
 from .config import LearningConfig
 from .describe import model_summary
@@ -32,10 +32,11 @@ from .loading import (
     demonstrations_from_dict,
     load_demonstrations,
     load_scene,
+    parse_document,
     scene_from_dict,
 )
-from .modelfile import load_model, model_from_dict, save_model
-from .records import Scene
+from .modelfile import load_model, model_from_text, save_model
+from .records import DemonstrationSet, Scene
 from .search import SolveStatus
 from .solving import Groupings, Solution, enumerate_groupings, solve
 from .taskmodel import MODEL_FORMAT, TaskModel
@@ -163,7 +164,7 @@ def _check_output(output: str, inputs: list[str | None], force: bool) -> None:
 
 def _learned(path: str | Path, progress: _Progress, config: LearningConfig | None = None
              ) -> TaskModel:
-    demos = _read(str(path), load_demonstrations, demonstrations_from_dict)
+    demos = _read(str(path), load_demonstrations, _demonstrations_text)
     progress.note(f"learning {len(demos.demonstrations)} demonstrations from {path} ...")
     model = learn(demos, config=config)
     progress.done()
@@ -221,33 +222,48 @@ def _learn(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _stdin_document() -> Any:
-    """The JSON document on standard input (a path given as ``-``)."""
-    try:
-        return json.loads(sys.stdin.read())
-    except (ValueError, RecursionError, UnicodeDecodeError) as error:
-        raise KfsemError(f"standard input is not a readable JSON document ({error}); "
-                         "pipe in a kfsem JSON file") from None
+_STDIN = "<stdin>"
 
 
-def _read(path: str, from_path: Callable[[str], T], from_dict: Callable[..., T]) -> T:
-    """Load ``path`` with a loader, or standard input when the path is ``-``."""
+def _read(path: str, from_path: Callable[[str], T], from_text: Callable[[str], T]) -> T:
+    """Load ``path`` with a loader, or standard input when the path is ``-``.
+
+    Standard input is parsed by the same readers as files, so it is held to the
+    same rules (a key written twice, deep nesting, over-long numbers).
+    """
     if path == "-":
-        return from_dict(_stdin_document(), source="<stdin>")
+        try:
+            text = sys.stdin.read()
+        except UnicodeDecodeError as error:
+            raise KfsemError(f"standard input is not UTF-8 text ({error}); pipe in a kfsem "
+                             "JSON file") from None
+        return from_text(text)
     return from_path(path)
+
+
+def _scene_text(text: str) -> Scene:
+    return scene_from_dict(parse_document(text, _STDIN), source=_STDIN)
+
+
+def _demonstrations_text(text: str) -> DemonstrationSet:
+    return demonstrations_from_dict(parse_document(text, _STDIN), source=_STDIN)
+
+
+def _model_text(text: str) -> TaskModel:
+    return model_from_text(text, source=_STDIN)
 
 
 def _model_and_scene(args: argparse.Namespace) -> tuple[TaskModel, Scene]:
     if args.model == "-" and args.scene == "-":
         raise KfsemError("only one of MODEL and SCENE can be read from standard input ('-')")
     try:
-        model = _read(args.model, load_model, model_from_dict)
+        model = _read(args.model, load_model, _model_text)
     except KfsemError:
         if _format_of(args.model) == SCENE_FORMAT and _format_of(args.scene) == MODEL_FORMAT:
             raise KfsemError(f"'{args.model}' is a scene and '{args.scene}' a task model: the "
                              f"model comes first, kfsem {args.command} MODEL SCENE") from None
         raise
-    return model, _read(args.scene, load_scene, scene_from_dict)
+    return model, _read(args.scene, load_scene, _scene_text)
 
 
 def _format_of(path: str) -> object:

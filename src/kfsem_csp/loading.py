@@ -58,6 +58,7 @@ __all__ = [
     "load_demonstrations",
     "load_scene",
     "demonstrations_from_dict",
+    "parse_document",
     "scene_from_dict",
 ]
 
@@ -130,7 +131,8 @@ def _unique_keys(pairs: list[tuple[str, Any]]) -> dict:
     return result
 
 
-def _parse(text: str, source: str) -> Any:
+def parse_document(text: str, source: str) -> Any:
+    """The JSON of a demonstrations or scene file's text; every problem an InputFormatError."""
     try:
         return json.loads(text, object_pairs_hook=_unique_keys)
     except _RepeatedKey as repeated:
@@ -180,7 +182,7 @@ def _read_json(path: str | os.PathLike) -> tuple[Any, str]:
         raise InputFormatError(
             f"file '{shown}' is not UTF-8 text: byte 0x{raw[error.start]:02x} at line {line}, "
             f"column {column} cannot be decoded. Save the file as UTF-8") from None
-    return _parse(text, shown), source
+    return parse_document(text, shown), source
 
 
 # --------------------------------------------------------------------------- values

@@ -53,6 +53,7 @@ __all__ = [
     "UNARY_CHECKS",
     "load_model",
     "model_from_dict",
+    "model_from_text",
     "save_model",
 ]
 
@@ -822,13 +823,17 @@ def load_model(path: str | Path) -> TaskModel:
     except OSError as error:
         raise ModelFileError(f"cannot read model file '{source}': "
                              f"{error.strerror or error}") from None
-    place = _loading(source)
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as error:
-        raise place.fail(f"it is not UTF-8 text (byte {error.start} cannot be decoded)"
-                         ) from None
-    return model_from_dict(_parse(text, place), source=source)
+        raise _loading(source).fail(f"it is not UTF-8 text (byte {error.start} cannot be "
+                                    "decoded)") from None
+    return model_from_text(text, source=source)
+
+
+def model_from_text(text: str, *, source: str = "<memory>") -> TaskModel:
+    """Rebuild a task model from the JSON text :func:`save_model` writes (validated)."""
+    return model_from_dict(_parse(text, _loading(source)), source=source)
 
 
 # ------------------------------------------------------------------------- writing
