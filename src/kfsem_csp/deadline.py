@@ -25,7 +25,7 @@ def check_time_limit(time_limit: object) -> float | None:
     if time_limit is None:
         return None
     if (isinstance(time_limit, bool) or not isinstance(time_limit, (int, float))
-            or not time_limit > 0 or time_limit != time_limit):
+            or not time_limit > 0):  # NaN is not > 0 either
         raise KfsemError(f"time_limit is {time_limit!r}; give a positive number of seconds "
                          "or None")
     return float(time_limit)

@@ -18,7 +18,7 @@
    over just those constraints (masks shared,
    :class:`~kfsem_csp.compiler.MaskCache`), which settles most subsets with no
    CP-SAT model at all; only the others are compiled and solved. The final
-   core is compiled and solved once more to confirm it is infeasible
+   core is checked once more the same way to confirm it is infeasible
    (google/or-tools#2649: a reported core has been satisfiable). Minimal:
    dropping any one member makes the scene feasible.
 
@@ -356,10 +356,7 @@ def explain(model: TaskModel, scene: Scene, *, time_limit: float | None = None) 
         grouping exists.
     """
     deadline = Deadline(time_limit)
-    try:
-        masks = MaskCache(model, scene)  # checks the arguments' types first
-    except TimeLimitReached:
-        return _UNEXPLAINED
+    masks = MaskCache(model, scene)  # checks the arguments' types first
     return explain_within(model, scene, masks, deadline)
 
 
