@@ -17,7 +17,7 @@ import time
 from pathlib import Path
 
 from kfsem_csp import load_scene
-from kfsem_csp.loading import scene_from_dict
+from kfsem_csp.io.inputs import scene_from_dict
 
 
 def _scene(n: int) -> dict:

@@ -8,7 +8,7 @@ Prints measured figures; asserts nothing. Targets on the 2-core reference machin
 * enumeration of 10,000 groupings in <= 1 s.
 
 The peers get the same problem: the candidate-matrix reference of section 3.6
-(``kfsem_csp.reference``) and python-constraint (``pip install
+(``kfsem_csp.verify.candidate_matrix``) and python-constraint (``pip install
 python-constraint``, optional), which is handed each group's unary candidates
 and each pairwise constraint as its set of allowed pairs (numpy masks, as
 CP-SAT gets them), so all three solve the same CSP.
@@ -27,9 +27,9 @@ from pathlib import Path
 import numpy as np
 
 import kfsem_csp as kf
-from kfsem_csp.compiler import MaskCache, selecting_constraints
-from kfsem_csp.loading import scene_from_dict
-from kfsem_csp.reference import reference_groupings
+from kfsem_csp.io.inputs import scene_from_dict
+from kfsem_csp.reproduce.compiler import MaskCache, selecting_constraints
+from kfsem_csp.verify.candidate_matrix import reference_groupings
 
 try:
     import constraint as python_constraint

@@ -93,7 +93,7 @@ def stacking_document() -> dict:
 
 def scene_of(*objects: dict):
     """A loaded scene of the given objects."""
-    from kfsem_csp.loading import scene_from_dict
+    from kfsem_csp.io.inputs import scene_from_dict
 
     return scene_from_dict(scene(list(objects)))
 

@@ -32,7 +32,7 @@ from builders import SCHEMA as BASE_SCHEMA
 from builders import demonstrations, keyframe, moved, toy
 
 from kfsem_csp import Scene, TaskModel, learn
-from kfsem_csp.loading import demonstrations_from_dict, scene_from_dict
+from kfsem_csp.io.inputs import demonstrations_from_dict, scene_from_dict
 
 __all__ = ["random_case", "random_document", "place_steps", "SCHEMA", "BRUTE_FORCE_LIMIT"]
 

@@ -26,10 +26,10 @@ from builders import (
 from random_tasks import place_steps
 
 from kfsem_csp import LearningConfig, learn, load_demonstrations, load_scene, solve
-from kfsem_csp.checker import violations
-from kfsem_csp.loading import demonstrations_from_dict, scene_from_dict
+from kfsem_csp.io.inputs import demonstrations_from_dict, scene_from_dict
 from kfsem_csp.precision import slack
-from kfsem_csp.reference import reference_groupings
+from kfsem_csp.verify.candidate_matrix import reference_groupings
+from kfsem_csp.verify.checker import violations
 
 ROOT = Path(__file__).resolve().parent.parent
 COLORS = ("red", "blue", "green")

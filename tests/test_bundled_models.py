@@ -15,7 +15,7 @@ import pytest
 from model_compare import REL_TOL, differences
 
 from kfsem_csp import learn, load_demonstrations, load_model
-from kfsem_csp.loading import demonstrations_from_dict
+from kfsem_csp.io.inputs import demonstrations_from_dict
 
 ROOT = Path(__file__).resolve().parent.parent
 TASKS = sorted(p.parent.name for p in (ROOT / "instances").glob("*/demonstrations.json"))

@@ -16,9 +16,9 @@ from builders import (
 from random_tasks import place_steps
 
 from kfsem_csp import KfsemError, learn
-from kfsem_csp.checker import is_valid, violations
-from kfsem_csp.loading import demonstrations_from_dict
+from kfsem_csp.io.inputs import demonstrations_from_dict
 from kfsem_csp.precision import slack
+from kfsem_csp.verify.checker import is_valid, violations
 
 COLORS = ["red", "blue", "green"]
 

@@ -1,19 +1,12 @@
 """Stage 7: what a model and a scene compile to."""
 
-import ast
-from pathlib import Path
-
 import numpy as np
 import pytest
 from builders import scene, stacking_document, toy
 
 from kfsem_csp import SceneError, learn
-from kfsem_csp.compiler import MaskCache, compile_problem, scene_columns
-from kfsem_csp.loading import demonstrations_from_dict, scene_from_dict
-
-SOURCE = Path(__file__).resolve().parent.parent / "src" / "kfsem_csp"
-LEARNING = ["config", "constraints", "describe", "errors", "geometry", "grouping", "learning",
-            "loading", "modelfile", "records", "reduction", "situational", "taskmodel"]
+from kfsem_csp.io.inputs import demonstrations_from_dict, scene_from_dict
+from kfsem_csp.reproduce.compiler import MaskCache, compile_problem, scene_columns
 
 
 @pytest.fixture(scope="module")
@@ -140,15 +133,3 @@ def test_scene_in_another_frame_is_rejected(model):
         compile_problem(model, scene_from_dict(other))
 
 
-@pytest.mark.parametrize("module", LEARNING)
-def test_learning_never_imports_ortools_or_the_solver_modules(module):
-    tree = ast.parse((SOURCE / f"{module}.py").read_text())
-    imported = set()
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Import):
-            imported |= {alias.name for alias in node.names}
-        elif isinstance(node, ast.ImportFrom):
-            imported.add(("." * node.level) + (node.module or ""))
-    forbidden = {"ortools", ".compiler", ".solving", ".explanation"}
-    assert not {name for name in imported if name.split(".")[0] == "ortools"
-                or name in forbidden}

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from kfsem_csp import KfsemError, LearningConfig
-from kfsem_csp.constraints import (
+from kfsem_csp.learn.attribute_rules import (
     equality_constraints,
     identity_constraints,
     linear_constraints,

@@ -34,8 +34,9 @@ from builders import nested
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
-from kfsem_csp import KfsemError, learn, load_demonstrations, load_scene, loading
-from kfsem_csp.loading import demonstrations_from_dict, scene_from_dict
+from kfsem_csp import KfsemError, learn, load_demonstrations, load_scene
+from kfsem_csp.io import inputs
+from kfsem_csp.io.inputs import demonstrations_from_dict, scene_from_dict
 
 ROOT = Path(__file__).resolve().parent.parent
 # As text: json.loads gives a fresh copy faster than copy.deepcopy.
@@ -284,12 +285,12 @@ def assert_names_a_place(error: KfsemError, source: str) -> None:
 @contextlib.contextmanager
 def object_by_object() -> Iterator[None]:
     """Force the per-object reading (the reference) instead of the bulk one."""
-    bulk = loading._bulk_objects
-    loading._bulk_objects = lambda value, schema: None
+    bulk = inputs._bulk_objects
+    inputs._bulk_objects = lambda value, schema: None
     try:
         yield
     finally:
-        loading._bulk_objects = bulk
+        inputs._bulk_objects = bulk
 
 
 def outcome(read: Callable[[Any], Any], document: Any) -> Any:

@@ -29,8 +29,8 @@ from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 from kfsem_csp import KfsemError, ModelFileError, load_model, load_scene, save_model, solve
-from kfsem_csp.describe import model_summary
-from kfsem_csp.modelfile import model_from_dict
+from kfsem_csp.io.model_file import model_from_dict
+from kfsem_csp.model.describe import model_summary
 
 ROOT = Path(__file__).resolve().parent.parent
 TASKS = ("figure2", "serving", "sorting", "stacking")

@@ -6,9 +6,9 @@ from builders import demonstrations, keyframe, moved, pick_and_place, stacking_d
 from scipy.spatial.transform import Rotation
 
 from kfsem_csp import InconsistentDemonstrationsError, LearningConfig, learn
-from kfsem_csp.grouping import group_keyframes
-from kfsem_csp.loading import demonstrations_from_dict
-from kfsem_csp.reduction import reduce_demonstration
+from kfsem_csp.io.inputs import demonstrations_from_dict
+from kfsem_csp.learn.grouping import group_keyframes
+from kfsem_csp.learn.reduction import reduce_demonstration
 
 
 def grouped(document):

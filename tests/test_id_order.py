@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from kfsem_csp import enumerate_groupings, explain, learn
-from kfsem_csp.loading import demonstrations_from_dict, scene_from_dict
+from kfsem_csp.io.inputs import demonstrations_from_dict, scene_from_dict
 
 ROOT = Path(__file__).resolve().parent.parent
 LOOKALIKES = ["O1", "O01", "A1", "A01", "O001", "A001", "O10", "O010"]

@@ -7,7 +7,7 @@ import pytest
 from builders import cube, cylinder, demonstrations, keyframe
 
 from kfsem_csp import InconsistentDemonstrationsError, learn, load_demonstrations
-from kfsem_csp.loading import demonstrations_from_dict
+from kfsem_csp.io.inputs import demonstrations_from_dict
 from kfsem_csp.precision import SIGNIFICANT_DIGITS
 
 ROOT = Path(__file__).resolve().parent.parent

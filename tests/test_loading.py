@@ -12,8 +12,9 @@ import pytest
 from builders import SCHEMA, demonstrations, keyframe, scene, stacking_document, toy
 
 import kfsem_csp
-from kfsem_csp import InputFormatError, KfsemError, load_demonstrations, load_scene, loading
-from kfsem_csp.loading import (
+from kfsem_csp import InputFormatError, KfsemError, load_demonstrations, load_scene
+from kfsem_csp.io import inputs
+from kfsem_csp.io.inputs import (
     CONTINUOUS_LIMIT,
     COORDINATE_LIMIT,
     DEFAULT_EXTENT,
@@ -426,7 +427,7 @@ def test_a_file_of_the_other_kind_says_what_it_is():
 def test_bundled_files_load_and_are_never_modified(path):
     before = (hashlib.sha256(path.read_bytes()).hexdigest(), path.stat().st_mtime_ns)
     kind = json.loads(path.read_text(encoding="utf-8"))["format"]
-    (load_demonstrations if kind == loading.DEMONSTRATIONS_FORMAT else load_scene)(path)
+    (load_demonstrations if kind == inputs.DEMONSTRATIONS_FORMAT else load_scene)(path)
     assert (hashlib.sha256(path.read_bytes()).hexdigest(), path.stat().st_mtime_ns) == before
 
 
@@ -472,9 +473,9 @@ def test_bulk_and_object_by_object_readings_agree():
     document["objects"][5]["extent"] = {"x": 0.1, "y": 0.2, "z": 0.3}
     document["objects"][7]["attributes"].pop("size")
     document["objects"][9]["attributes"]["count"] = 3
-    where = loading._Where("<memory>")
-    bulk = loading._bulk_objects(document["objects"], None)
-    checked = loading._checked_objects(document["objects"], where, None)
+    where = inputs._Where("<memory>")
+    bulk = inputs._bulk_objects(document["objects"], None)
+    checked = inputs._checked_objects(document["objects"], where, None)
     assert bulk is not None
     assert bulk.ids == checked.ids and bulk.held == checked.held
     assert bulk.attributes == checked.attributes
@@ -510,8 +511,8 @@ class loading_object_by_object:
     """Force the per-object reading, as the fuzz tests do."""
 
     def __enter__(self):
-        self.bulk = loading._bulk_objects
-        loading._bulk_objects = lambda value, schema: None
+        self.bulk = inputs._bulk_objects
+        inputs._bulk_objects = lambda value, schema: None
 
     def __exit__(self, *exc):
-        loading._bulk_objects = self.bulk
+        inputs._bulk_objects = self.bulk

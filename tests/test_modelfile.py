@@ -13,14 +13,14 @@ from builders import demonstrations, keyframe, moved, nested, stacking_document,
 from random_tasks import random_case
 
 from kfsem_csp import KfsemError, ModelFileError, TaskModel, learn, load_model, save_model
-from kfsem_csp.loading import demonstrations_from_dict
-from kfsem_csp.modelfile import (
+from kfsem_csp.io.inputs import demonstrations_from_dict
+from kfsem_csp.io.model_file import (
     EDGE_CHECKS,
     NODE_CHECKS,
     UNARY_CHECKS,
     model_from_dict,
 )
-from kfsem_csp.outputs import write_text_atomically
+from kfsem_csp.io.outputs import write_text_atomically
 
 ROOT = Path(__file__).resolve().parent.parent
 TASKS = ("figure2", "serving", "sorting", "stacking")

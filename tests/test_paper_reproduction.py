@@ -6,8 +6,8 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from kfsem_csp import SolveStatus, enumerate_groupings, explain, load_model, load_scene, solve
-from kfsem_csp.checker import violations
 from kfsem_csp.geometry import on_matrix
+from kfsem_csp.verify.checker import violations
 
 ROOT = Path(__file__).resolve().parent.parent
 

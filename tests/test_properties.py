@@ -1,7 +1,7 @@
 """Invariants of reproduction on seeded random tasks (tests/random_tasks.py).
 
 CP-SAT's groupings equal the paper's candidate-matrix reference (with the
-identity relations, see kfsem_csp.reference); every grouping passes an
+identity relations, see kfsem_csp.verify.candidate_matrix); every grouping passes an
 independent checker; every core is infeasible and minimal by brute force of
 the reference; object order and repetition never change a result.
 """
@@ -14,12 +14,12 @@ from ortools.sat.python import cp_model
 from random_tasks import random_case
 
 from kfsem_csp import SceneError, SolveStatus, TaskModel, enumerate_groupings, explain, solve
-from kfsem_csp.checker import violations
-from kfsem_csp.compiler import compile_problem, selecting_constraints
 from kfsem_csp.deadline import Deadline
-from kfsem_csp.explanation import _first_core
-from kfsem_csp.loading import scene_from_dict
-from kfsem_csp.reference import reference_groupings
+from kfsem_csp.io.inputs import scene_from_dict
+from kfsem_csp.reproduce.compiler import compile_problem, selecting_constraints
+from kfsem_csp.reproduce.explanation import _first_core
+from kfsem_csp.verify.candidate_matrix import reference_groupings
+from kfsem_csp.verify.checker import violations
 
 SEEDS = range(60)
 

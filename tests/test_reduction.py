@@ -6,8 +6,8 @@ import numpy as np
 from builders import demonstrations, keyframe, moved, pick_and_place, toy
 
 from kfsem_csp import LearningConfig
-from kfsem_csp.loading import demonstrations_from_dict
-from kfsem_csp.reduction import grasp_states, reduce_demonstration
+from kfsem_csp.io.inputs import demonstrations_from_dict
+from kfsem_csp.learn.reduction import grasp_states, reduce_demonstration
 
 CONFIG = LearningConfig()
 

@@ -10,15 +10,15 @@ from random_tasks import place_steps, random_case
 from scipy.spatial.transform import Rotation
 
 from kfsem_csp import KfsemError, ModelFileError, TaskModel, enumerate_groupings, learn
-from kfsem_csp.checker import is_valid, violations
 from kfsem_csp.geometry import relation_matrix
-from kfsem_csp.loading import demonstrations_from_dict
-from kfsem_csp.reference import (
+from kfsem_csp.io.inputs import demonstrations_from_dict
+from kfsem_csp.verify.candidate_matrix import (
     _relation_table,
     candidate_objects,
     reference_groupings,
     reference_matrix,
 )
+from kfsem_csp.verify.checker import is_valid, violations
 
 IDENTITY_KINDS = ("same_object", "distinct_object")
 

@@ -5,8 +5,8 @@ from pathlib import Path
 import numpy as np
 
 from kfsem_csp import load_model, load_scene
-from kfsem_csp.compiler import compile_problem
-from kfsem_csp.search import SolveStatus, search
+from kfsem_csp.reproduce.compiler import compile_problem
+from kfsem_csp.reproduce.search import SolveStatus, search
 
 ROOT = Path(__file__).resolve().parent.parent
 

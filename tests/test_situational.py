@@ -3,7 +3,7 @@
 from builders import demonstrations, pick_and_place, toy
 
 from kfsem_csp import learn
-from kfsem_csp.loading import demonstrations_from_dict
+from kfsem_csp.io.inputs import demonstrations_from_dict
 
 
 def demo(i, with_marker=True, marker_gap=0.015, second_marker=False, color="red"):

@@ -13,8 +13,8 @@ from kfsem_csp import (
     learn,
     solve,
 )
-from kfsem_csp.checker import violations
-from kfsem_csp.loading import demonstrations_from_dict, scene_from_dict
+from kfsem_csp.io.inputs import demonstrations_from_dict, scene_from_dict
+from kfsem_csp.verify.checker import violations
 
 
 @pytest.fixture(scope="module")

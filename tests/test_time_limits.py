@@ -12,20 +12,10 @@ from pathlib import Path
 
 import pytest
 
-from kfsem_csp import (
-    SolveStatus,
-    compiler,
-    deadline,
-    enumerate_groupings,
-    explain,
-    explanation,
-    load_model,
-    load_scene,
-    solve,
-    solving,
-)
-from kfsem_csp.checker import violations
-from kfsem_csp.reference import reference_groupings
+from kfsem_csp import SolveStatus, deadline, enumerate_groupings, explain, load_model, load_scene, solve
+from kfsem_csp.reproduce import compiler, explanation, solving
+from kfsem_csp.verify.candidate_matrix import reference_groupings
+from kfsem_csp.verify.checker import violations
 
 ROOT = Path(__file__).resolve().parent.parent
 STEP = 1e-3  # seconds the fake clock advances per reading

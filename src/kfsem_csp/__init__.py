@@ -16,13 +16,13 @@ from .errors import (
     ModelFileError,
     SceneError,
 )
-from .explanation import Candidate, Explanation, explain
-from .learning import learn
-from .loading import load_demonstrations, load_scene
-from .modelfile import load_model, save_model
+from .io.inputs import load_demonstrations, load_scene
+from .io.model_file import load_model, save_model
+from .learn.learner import learn
+from .model.task_model import Constraint, TaskModel
 from .records import Demonstration, DemonstrationSet, Scene
-from .solving import Groupings, Solution, SolveStatus, Target, enumerate_groupings, solve
-from .taskmodel import Constraint, TaskModel
+from .reproduce.explanation import Candidate, Explanation, explain
+from .reproduce.solving import Groupings, Solution, SolveStatus, Target, enumerate_groupings, solve
 
 __all__ = [
     "Candidate",

@@ -23,11 +23,8 @@ from pathlib import Path
 from typing import NoReturn, TypeVar
 
 from .config import LearningConfig
-from .describe import model_summary
 from .errors import KfsemError
-from .explanation import Explanation, explain
-from .learning import learn
-from .loading import (
+from .io.inputs import (
     SCENE_FORMAT,
     demonstrations_from_dict,
     load_demonstrations,
@@ -35,11 +32,14 @@ from .loading import (
     parse_document,
     scene_from_dict,
 )
-from .modelfile import load_model, model_from_text, save_model
+from .io.model_file import load_model, model_from_text, save_model
+from .learn.learner import learn
+from .model.describe import model_summary
+from .model.task_model import MODEL_FORMAT, TaskModel
 from .records import DemonstrationSet, Scene
-from .search import SolveStatus
-from .solving import Groupings, Solution, enumerate_groupings, solve
-from .taskmodel import MODEL_FORMAT, TaskModel
+from .reproduce.explanation import Explanation, explain
+from .reproduce.search import SolveStatus
+from .reproduce.solving import Groupings, Solution, enumerate_groupings, solve
 
 __all__ = ["main", "bundled_instances"]
 
@@ -345,7 +345,7 @@ def _explain(args: argparse.Namespace) -> int:
 
 
 def _show(args: argparse.Namespace) -> int:
-    from .plotting import draw  # matplotlib is an optional extra
+    from .plot import draw  # matplotlib is an optional extra
 
     _check_output(args.output, [args.model, args.scene], args.force)
     model = load_model(args.model)

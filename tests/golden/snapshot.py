@@ -37,10 +37,10 @@ from kfsem_csp import (
     load_scene,
     solve,
 )
-from kfsem_csp.checker import violations
 from kfsem_csp.cli import main
-from kfsem_csp.describe import model_summary
-from kfsem_csp.reference import reference_groupings
+from kfsem_csp.model.describe import model_summary
+from kfsem_csp.verify.candidate_matrix import reference_groupings
+from kfsem_csp.verify.checker import violations
 
 ROOT = HERE.parent.parent
 OUTPUTS = HERE / "outputs.json"

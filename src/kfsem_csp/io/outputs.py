@@ -11,7 +11,7 @@ import stat
 import uuid
 from pathlib import Path
 
-from .errors import KfsemError
+from ..errors import KfsemError
 
 __all__ = ["write_bytes_atomically", "write_text_atomically"]
 

@@ -20,7 +20,7 @@ from typing import Any
 
 import networkx as nx
 
-from .config import LearningConfig
+from ..config import LearningConfig
 
 __all__ = ["TaskModel", "Constraint", "MODEL_FORMAT"]
 

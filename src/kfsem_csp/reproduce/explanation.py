@@ -16,7 +16,7 @@
    share two objects").
 3. Each subset QuickXplain asks about is first checked by arc consistency
    over just those constraints (masks shared,
-   :class:`~kfsem_csp.compiler.MaskCache`), which settles most subsets with no
+   :class:`~kfsem_csp.reproduce.compiler.MaskCache`), which settles most subsets with no
    CP-SAT model at all; only the others are compiled and solved. The final
    core is checked once more the same way to confirm it is infeasible
    (google/or-tools#2649: a reported core has been satisfiable). Minimal:
@@ -36,7 +36,11 @@ from typing import Any
 import numpy as np
 from ortools.sat.python import cp_model
 
-from .compiler import (
+from ..deadline import Deadline, TimeLimitReached
+from ..model.describe import describe_constraint
+from ..model.task_model import Constraint, TaskModel
+from ..records import Scene
+from ..reproduce.compiler import (
     CompiledProblem,
     MaskCache,
     compile_problem,
@@ -44,11 +48,7 @@ from .compiler import (
     propagate,
     selecting_constraints,
 )
-from .deadline import Deadline, TimeLimitReached
-from .describe import describe_constraint
-from .records import Scene
-from .search import SolveStatus, search
-from .taskmodel import Constraint, TaskModel
+from ..reproduce.search import SolveStatus, search
 
 __all__ = ["Candidate", "Explanation", "explain", "explain_within", "minimal_core"]
 

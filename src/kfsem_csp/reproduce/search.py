@@ -19,9 +19,9 @@ from collections.abc import Callable
 import numpy as np
 from ortools.sat.python import cp_model
 
-from .compiler import CompiledProblem
-from .deadline import Deadline
-from .errors import KfsemError
+from ..deadline import Deadline
+from ..errors import KfsemError
+from ..reproduce.compiler import CompiledProblem
 
 __all__ = ["SolveStatus", "search", "check_limit"]
 

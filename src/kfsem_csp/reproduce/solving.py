@@ -1,6 +1,6 @@
 """Stage 8c: the reproduction API: solve for one grouping, or enumerate them all.
 
-Both use :func:`~kfsem_csp.search.search`, so the order is the same:
+Both use :func:`~kfsem_csp.reproduce.search.search`, so the order is the same:
 lexicographic in the object indices (groups in model order, objects in id
 order), and :func:`solve` returns the first grouping
 :func:`enumerate_groupings` yields, on every run.
@@ -14,13 +14,13 @@ from typing import Any
 
 import numpy as np
 
-from .compiler import MaskCache, compile_problem
-from .deadline import Deadline, TimeLimitReached
-from .explanation import Explanation, explain_within
-from .geometry import compose_pose
-from .records import Scene
-from .search import SolveStatus, check_limit, search
-from .taskmodel import TaskModel
+from ..deadline import Deadline, TimeLimitReached
+from ..geometry import compose_pose
+from ..model.task_model import TaskModel
+from ..records import Scene
+from ..reproduce.compiler import MaskCache, compile_problem
+from ..reproduce.explanation import Explanation, explain_within
+from ..reproduce.search import SolveStatus, check_limit, search
 
 __all__ = ["SolveStatus", "Target", "Solution", "Groupings", "solve", "enumerate_groupings",
            "grouping_indices"]

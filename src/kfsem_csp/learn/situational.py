@@ -23,10 +23,10 @@ from typing import Literal, cast
 
 import numpy as np
 
-from .config import LearningConfig
-from .geometry import relation_matrix
-from .grouping import KeyframeGroup
-from .records import DemonstrationSet
+from ..config import LearningConfig
+from ..geometry import relation_matrix
+from ..learn.grouping import KeyframeGroup
+from ..records import DemonstrationSet
 
 __all__ = ["SituationalGroup", "RELATIONS", "find_situational_groups"]
 

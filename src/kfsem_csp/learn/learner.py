@@ -11,21 +11,21 @@ from typing import Any, cast
 import networkx as nx
 import numpy as np
 
-from .config import LearningConfig
-from .constraints import (
+from ..config import LearningConfig
+from ..errors import InconsistentDemonstrationsError, KfsemError
+from ..learn.attribute_rules import (
     Observations,
     equality_constraints,
     identity_constraints,
     linear_constraints,
     unary_constraints,
 )
-from .errors import InconsistentDemonstrationsError, KfsemError
-from .grouping import KeyframeGroup, group_keyframes
-from .precision import rounded_tree
-from .records import DemonstrationSet
-from .reduction import reduce_demonstration
-from .situational import SituationalGroup, find_situational_groups
-from .taskmodel import TaskModel
+from ..learn.grouping import KeyframeGroup, group_keyframes
+from ..learn.reduction import reduce_demonstration
+from ..learn.situational import SituationalGroup, find_situational_groups
+from ..model.task_model import TaskModel
+from ..precision import rounded_tree
+from ..records import DemonstrationSet
 
 __all__ = ["learn"]
 

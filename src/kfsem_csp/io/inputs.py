@@ -31,8 +31,8 @@ from typing import Any
 
 import numpy as np
 
-from .errors import InputFormatError, location
-from .records import (
+from ..errors import InputFormatError, location
+from ..records import (
     CONTINUOUS_LIMIT,
     COORDINATE_LIMIT,
     DISCRETE_INTEGER_LIMIT,

@@ -39,11 +39,11 @@ from typing import Any
 
 import networkx as nx
 
-from .config import LearningConfig
-from .errors import KfsemError, ModelFileError
-from .loading import DEMONSTRATIONS_FORMAT, QUATERNION_TOLERANCE, SCENE_FORMAT
-from .outputs import write_text_atomically
-from .taskmodel import MODEL_FORMAT, TaskModel
+from ..config import LearningConfig
+from ..errors import KfsemError, ModelFileError
+from ..io.inputs import DEMONSTRATIONS_FORMAT, QUATERNION_TOLERANCE, SCENE_FORMAT
+from ..io.outputs import write_text_atomically
+from ..model.task_model import MODEL_FORMAT, TaskModel
 
 __all__ = [
     "EDGE_CHECKS",

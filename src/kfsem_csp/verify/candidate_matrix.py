@@ -39,11 +39,11 @@ from typing import Any
 
 import numpy as np
 
-from .errors import KfsemError, ModelFileError
-from .geometry import relation_matrix
-from .precision import at_most, within
-from .records import Scene
-from .taskmodel import Constraint, TaskModel
+from ..errors import KfsemError, ModelFileError
+from ..geometry import relation_matrix
+from ..model.task_model import Constraint, TaskModel
+from ..precision import at_most, within
+from ..records import Scene
 
 __all__ = [
     "DEFAULT_MAX_ROWS",

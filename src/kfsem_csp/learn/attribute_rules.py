@@ -34,7 +34,7 @@ from itertools import combinations
 import networkx as nx
 import numpy as np
 
-from .config import LearningConfig
+from ..config import LearningConfig
 
 __all__ = [
     "UnaryConstraint",

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from .taskmodel import Constraint, TaskModel
+from ..model.task_model import Constraint, TaskModel
 
 __all__ = ["describe_constraint", "describe_domain", "describe_group", "model_summary", "number"]
 

@@ -16,13 +16,13 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from .describe import describe_domain
-from .describe import number as _number
 from .errors import KfsemError
-from .outputs import write_bytes_atomically
+from .io.outputs import write_bytes_atomically
+from .model.describe import describe_domain
+from .model.describe import number as _number
+from .model.task_model import TaskModel
 from .records import Scene
-from .solving import solve
-from .taskmodel import TaskModel
+from .reproduce.solving import solve
 
 __all__ = ["draw"]
 

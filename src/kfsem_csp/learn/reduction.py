@@ -24,9 +24,9 @@ from typing import Literal
 
 import numpy as np
 
-from .config import LearningConfig
-from .geometry import footprint_gaps, relation_matrix, world_half_extents
-from .records import Demonstration
+from ..config import LearningConfig
+from ..geometry import footprint_gaps, relation_matrix, world_half_extents
+from ..records import Demonstration
 
 __all__ = ["KeptKeyframe", "grasp_states", "reduce_demonstration"]
 

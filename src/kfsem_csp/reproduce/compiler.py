@@ -35,12 +35,12 @@ import numpy as np
 from ortools.sat.python import cp_model
 from ortools.sat.python.cp_model_helper import IntVar
 
-from .deadline import Deadline
-from .errors import KfsemError, ProblemTooLargeError, SceneError
-from .geometry import relation_matrix
-from .precision import at_most, within
-from .records import Scene
-from .taskmodel import Constraint, TaskModel
+from ..deadline import Deadline
+from ..errors import KfsemError, ProblemTooLargeError, SceneError
+from ..geometry import relation_matrix
+from ..model.task_model import Constraint, TaskModel
+from ..precision import at_most, within
+from ..records import Scene
 
 __all__ = ["Guard", "CompiledProblem", "MaskCache", "SceneColumns", "scene_columns",
            "unary_mask", "pair_mask", "propagate", "encode", "compile_problem", "selecting_constraints",

@@ -13,10 +13,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import InconsistentDemonstrationsError
-from .geometry import mean_pose, relative_pose
-from .records import DemonstrationSet
-from .reduction import KeptKeyframe
+from ..errors import InconsistentDemonstrationsError
+from ..geometry import mean_pose, relative_pose
+from ..learn.reduction import KeptKeyframe
+from ..records import DemonstrationSet
 
 __all__ = ["KeyframeGroup", "group_keyframes"]
 
