@@ -28,7 +28,9 @@ import numpy as np
 
 import kfsem_csp as kf
 from kfsem_csp.io.inputs import scene_from_dict
-from kfsem_csp.reproduce.compiler import MaskCache, selecting_constraints
+from kfsem_csp.model.constraints import DistinctObject, ObjectConstraint, PairConstraint, SameObject
+from kfsem_csp.reproduce.compiler import selecting_constraints
+from kfsem_csp.reproduce.masks import MaskCache
 from kfsem_csp.verify.candidate_matrix import reference_groupings
 
 try:
@@ -121,22 +123,22 @@ def python_constraint_solver(model, scene, *, every: bool):
     constraints = selecting_constraints(model)
     candidates = {g: np.ones(scene.n_objects, dtype=bool) for g in groups}
     for c in constraints:
-        if c.kind == "unary":
-            candidates[c.groups[0]] &= masks.unary(c)
+        if isinstance(c, ObjectConstraint):
+            candidates[c.group] &= masks.unary(c)
     problem = python_constraint.Problem()
     for g in groups:
         problem.addVariable(g, np.flatnonzero(candidates[g]).tolist())
     for c in constraints:
-        if c.kind in ("equal", "linear", "relation"):
+        if isinstance(c, SameObject):  # python-constraint's own comparisons, not pair sets
+            problem.addConstraint(lambda x, y: x == y, list(c.groups))
+        elif isinstance(c, DistinctObject):
+            problem.addConstraint(lambda x, y: x != y, list(c.groups))
+        elif isinstance(c, PairConstraint):
             mask = masks.pair(c, np.arange(scene.n_objects), np.arange(scene.n_objects))
             a, b = c.groups
             sub = mask & candidates[a][:, None] & candidates[b][None, :]
             allowed = set(zip(*(axis.tolist() for axis in np.nonzero(sub))))
             problem.addConstraint(lambda x, y, ok=allowed: (x, y) in ok, list(c.groups))
-        elif c.kind == "same_object":
-            problem.addConstraint(lambda x, y: x == y, list(c.groups))
-        elif c.kind == "distinct_object":
-            problem.addConstraint(lambda x, y: x != y, list(c.groups))
     return problem.getSolutions() if every else problem.getSolution()
 
 

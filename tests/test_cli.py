@@ -17,6 +17,7 @@ from model_compare import differences
 
 from kfsem_csp import cli, enumerate_groupings, explain, load_model, load_scene, solve
 from kfsem_csp.cli import main
+from kfsem_csp.reproduce import solving
 
 ROOT = Path(__file__).resolve().parent.parent
 STACKING = str(ROOT / "models" / "stacking.json")
@@ -278,7 +279,7 @@ def test_an_internal_error_exits_4_in_one_line(capsys, monkeypatch):
     def broken(*args, **kwargs):
         raise TypeError("something deep")
 
-    monkeypatch.setattr(cli, "solve", broken)
+    monkeypatch.setattr(solving, "solve", broken)
     code, out, err = run(capsys, "solve", STACKING, scene("stacking", "case2"))
     assert code == 4 and out == ""
     assert err.count("\n") == 1 and "internal error (TypeError: something deep)" in err

@@ -6,7 +6,9 @@ from builders import scene, stacking_document, toy
 
 from kfsem_csp import SceneError, learn
 from kfsem_csp.io.inputs import demonstrations_from_dict, scene_from_dict
-from kfsem_csp.reproduce.compiler import MaskCache, compile_problem, scene_columns
+from kfsem_csp.reproduce.compiler import compile_problem
+from kfsem_csp.reproduce.masks import MaskCache
+from kfsem_csp.reproduce.scene_typing import scene_columns
 
 
 @pytest.fixture(scope="module")

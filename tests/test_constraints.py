@@ -1,4 +1,4 @@
-"""Stage 5b: unary, equality, linear and identity constraints on literal observations."""
+"""Learning rules: unary, equality, linear and identity constraints on literal observations."""
 
 import dataclasses
 
@@ -12,6 +12,7 @@ from kfsem_csp.learn.attribute_rules import (
     linear_constraints,
     unary_constraints,
 )
+from kfsem_csp.model.constraints import SameObject
 
 SCHEMA = {"color": "discrete", "shape": "discrete", "size": "continuous"}
 
@@ -122,7 +123,7 @@ def test_linear_chain_keeps_consecutive_pairs_only():
                        c4=(("a",) * 3, ("s",) * 3, (0.04, 0.05, 0.06)),
                        c6=(("a",) * 3, ("s",) * 3, (0.03, 0.04, 0.05)))
     found = linear_constraints(observations, SCHEMA, [], LearningConfig())
-    assert [(c.independent, c.dependent) for c in found] == [("c2", "c4"), ("c4", "c6")]
+    assert [c.groups for c in found] == [("c2", "c4"), ("c4", "c6")]
     first = found[0]
     assert (first.slope, first.intercept) == pytest.approx((1.0, -0.01))
     assert first.correlation == pytest.approx(1.0)
@@ -157,7 +158,7 @@ def test_two_demonstrations_never_correlate():
 def test_identity_same_always_distinct_always_or_nothing():
     found = identity_constraints({"c2": ("A", "B", "C"), "c3": ("D", "D", "E"),
                                   "c5": ("D", "D", "E"), "c6": ("A", "D", "F")})
-    kinds = {c.groups: c.same for c in found}
+    kinds = {c.groups: isinstance(c, SameObject) for c in found}
     assert kinds == {("c2", "c3"): False, ("c2", "c5"): False, ("c3", "c5"): True}
 
 

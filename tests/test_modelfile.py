@@ -15,12 +15,11 @@ from random_tasks import random_case
 from kfsem_csp import KfsemError, ModelFileError, TaskModel, learn, load_model, save_model
 from kfsem_csp.io.inputs import demonstrations_from_dict
 from kfsem_csp.io.model_file import (
-    EDGE_CHECKS,
     NODE_CHECKS,
-    UNARY_CHECKS,
     model_from_dict,
 )
 from kfsem_csp.io.outputs import write_text_atomically
+from kfsem_csp.model.constraints import domain_kinds, edge_kinds
 
 ROOT = Path(__file__).resolve().parent.parent
 TASKS = ("figure2", "serving", "sorting", "stacking")
@@ -148,8 +147,8 @@ def test_graph_schema(model):
 
 def test_one_check_per_kind():
     assert set(NODE_CHECKS) == {"initial", "keyframe", "situational"}
-    assert set(EDGE_CHECKS) == {"relation", "equal", "linear", "same_object", "distinct_object"}
-    assert set(UNARY_CHECKS) == {"discrete", "continuous"}
+    assert set(edge_kinds()) == {"relation", "equal", "linear", "same_object", "distinct_object"}
+    assert set(domain_kinds()) == {"discrete", "continuous"}
 
 
 # -------------------------------------------------------------- every validation rule

@@ -12,8 +12,9 @@ from scipy.spatial.transform import Rotation
 from kfsem_csp import KfsemError, ModelFileError, TaskModel, enumerate_groupings, learn
 from kfsem_csp.geometry import relation_matrix
 from kfsem_csp.io.inputs import demonstrations_from_dict
+from kfsem_csp.model.constraints import SpatialRelation
+from kfsem_csp.reproduce.scene_typing import scene_columns
 from kfsem_csp.verify.candidate_matrix import (
-    _relation_table,
     candidate_objects,
     reference_groupings,
     reference_matrix,
@@ -178,9 +179,12 @@ def test_on_a_box_stood_on_its_edge_uses_its_shadow(on_box, cube_at, expected):
 def test_relation_tables_are_geometrys_relation_matrix(on_box):
     room = box_on_its_edge((0.4, -0.2, 0.12))
     every = np.arange(room.n_objects)
+    columns = scene_columns(on_box, room)
     for relation in ("on", "has", "next_to"):
         expected = relation_matrix(relation, room.positions, room.orientations, room.extents,
                                    every, every, on_box.config)
-        assert np.array_equal(_relation_table(on_box, room, relation), expected)
+        table = SpatialRelation(groups=("c2", "c4"), relation=relation)
+        assert np.array_equal(table.pair_mask(columns, every, every, on_box.config), expected)
     with pytest.raises(ModelFileError, match="unknown spatial relation"):
-        _relation_table(on_box, room, "under")
+        SpatialRelation(groups=("c2", "c4"), relation="under").pair_mask(
+            columns, every, every, on_box.config)

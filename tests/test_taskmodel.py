@@ -1,5 +1,6 @@
 """The task model is read-only to its users: what they get never changes the model."""
 
+import dataclasses
 from pathlib import Path
 
 import pytest
@@ -39,8 +40,12 @@ def test_a_model_keeps_its_own_copy_of_the_graph_it_was_built_from(model):
     assert built.group("c2")["gripper"] == "closed" and built == model
 
 
-def test_constraint_data_is_read_only(model):
+def test_constraints_are_read_only(model):
     constraint = model.constraint("equal:c5-c6:color")
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        constraint.attribute = "shape"  # type: ignore[misc]
     with pytest.raises(TypeError):
-        constraint.data["attribute"] = "shape"
-    assert model.constraint("equal:c5-c6:color").data["attribute"] == "color"
+        constraint.evidence["values"] = []  # type: ignore[index]
+    assert model.constraint("equal:c5-c6:color").attribute == "color"
+    assert model.constraint("equal:c5-c6:color").to_json()["evidence"] == dict(
+        constraint.to_json()["evidence"])

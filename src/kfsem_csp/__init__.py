@@ -5,8 +5,14 @@ Learning (solver-free): :func:`load_demonstrations` -> :func:`learn` ->
 
 Reproduction (CP-SAT): :func:`load_scene`, then :func:`solve` for one grouping
 and its end-effector targets, :func:`enumerate_groupings` for all of them, and
-:func:`explain` for why there is none.
+:func:`explain` for why there is none. ortools is imported the first time one of
+these three is looked up, so that a program that only learns never loads it.
 """
+
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
 
 from .config import LearningConfig
 from .errors import (
@@ -14,15 +20,33 @@ from .errors import (
     InputFormatError,
     KfsemError,
     ModelFileError,
+    ProblemTooLargeError,
     SceneError,
 )
-from .io.inputs import load_demonstrations, load_scene
-from .io.model_file import load_model, save_model
+from .io.inputs import demonstrations_from_dict, load_demonstrations, load_scene, scene_from_dict
+from .io.model_file import load_model, model_from_dict, save_model
 from .learn.learner import learn
-from .model.task_model import Constraint, TaskModel
+from .model.constraints import Constraint
+from .model.task_model import TaskModel
 from .records import Demonstration, DemonstrationSet, Scene
-from .reproduce.explanation import Candidate, Explanation, explain
-from .reproduce.solving import Groupings, Solution, SolveStatus, Target, enumerate_groupings, solve
+from .reproduce.results import (
+    Candidate,
+    Explanation,
+    Groupings,
+    Reason,
+    Solution,
+    SolveStatus,
+    Target,
+)
+from .verify.checker import is_valid, violations
+
+if TYPE_CHECKING:
+    from .reproduce.explanation import explain
+    from .reproduce.solving import enumerate_groupings, solve
+
+#: Public functions that need ortools, and the modules they are imported from when used.
+_SOLVING = {"solve": ".reproduce.solving", "enumerate_groupings": ".reproduce.solving",
+            "explain": ".reproduce.explanation"}
 
 __all__ = [
     "Candidate",
@@ -36,20 +60,39 @@ __all__ = [
     "KfsemError",
     "LearningConfig",
     "ModelFileError",
+    "ProblemTooLargeError",
+    "Reason",
     "Scene",
     "SceneError",
     "Solution",
     "SolveStatus",
     "Target",
     "TaskModel",
+    "demonstrations_from_dict",
     "enumerate_groupings",
     "explain",
+    "is_valid",
     "learn",
     "load_demonstrations",
     "load_model",
     "load_scene",
+    "model_from_dict",
     "save_model",
+    "scene_from_dict",
     "solve",
+    "violations",
 ]
 
 __version__ = "0.1.0"
+
+
+def __getattr__(name: str) -> Any:
+    if name in _SOLVING:
+        value = getattr(importlib.import_module(_SOLVING[name], __name__), name)
+        globals()[name] = value  # looked up once
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

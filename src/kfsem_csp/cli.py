@@ -37,9 +37,7 @@ from .learn.learner import learn
 from .model.describe import model_summary
 from .model.task_model import MODEL_FORMAT, TaskModel
 from .records import DemonstrationSet, Scene
-from .reproduce.explanation import Explanation, explain
-from .reproduce.search import SolveStatus
-from .reproduce.solving import Groupings, Solution, enumerate_groupings, solve
+from .reproduce.results import Explanation, Groupings, Solution, SolveStatus
 
 __all__ = ["main", "bundled_instances"]
 
@@ -286,6 +284,8 @@ def _count_line(groupings: Groupings) -> str:
 
 
 def _enumerate(args: argparse.Namespace, model: TaskModel, scene: Scene) -> int:
+    from .reproduce.explanation import explain
+    from .reproduce.solving import enumerate_groupings
     progress = _Progress()
     progress.note("enumerating groupings ...")
     groupings = enumerate_groupings(
@@ -312,6 +312,7 @@ def _enumerate(args: argparse.Namespace, model: TaskModel, scene: Scene) -> int:
 
 
 def _solve(args: argparse.Namespace) -> int:
+    from .reproduce.solving import solve
     model, scene = _model_and_scene(args)
     if args.all or args.limit is not None:
         return _enumerate(args, model, scene)
@@ -331,6 +332,7 @@ def _solve(args: argparse.Namespace) -> int:
 
 
 def _explain(args: argparse.Namespace) -> int:
+    from .reproduce.explanation import explain
     model, scene = _model_and_scene(args)
     explanation = explain(model, scene, time_limit=args.time_limit)
     with _reader_may_close():
@@ -357,6 +359,8 @@ def _show(args: argparse.Namespace) -> int:
 
 
 def _demo(args: argparse.Namespace) -> int:
+    from .reproduce.explanation import explain
+    from .reproduce.solving import enumerate_groupings
     progress = _Progress()
     with _reader_may_close():
         for task in _tasks(Path(args.instances) if args.instances else bundled_instances()):

@@ -29,7 +29,7 @@ bounds, so a tilted or yawed object is handled without special cases.
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Literal, NamedTuple
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -39,6 +39,8 @@ from .errors import ModelFileError
 from .precision import at_most, slack
 
 __all__ = [
+    "RELATIONS",
+    "SpatialRelationName",
     "world_half_extents",
     "footprint_gaps",
     "footprint_contains",
@@ -49,6 +51,11 @@ __all__ = [
     "compose_pose",
     "mean_pose",
 ]
+
+
+SpatialRelationName = Literal["on", "next_to", "has"]
+#: The spatial relations, in the order learning looks for them and names situational groups.
+RELATIONS: tuple[SpatialRelationName, ...] = ("on", "next_to", "has")
 
 
 def world_half_extents(orientations: np.ndarray, extents: np.ndarray) -> np.ndarray:

@@ -2,7 +2,8 @@
 
 The model is drawn as its graph: keyframe groups left to right in keyframe
 order with their domains, situational groups below their anchor, and every
-constraint but "different objects" as a labelled edge. A scene is drawn from
+constraint whose kind has an ``edge_style`` as a labelled edge (the others,
+such as "different objects", are counted in the title). A scene is drawn from
 above: every object's footprint, the chosen objects marked with their groups
 and the end-effector targets, or, for a scene with no grouping, the closest
 candidates and what rejected them.
@@ -18,16 +19,12 @@ from scipy.spatial.transform import Rotation
 
 from .errors import KfsemError
 from .io.outputs import write_bytes_atomically
-from .model.describe import describe_domain
-from .model.describe import number as _number
+from .model.constraints import ObjectConstraint, PairConstraint
 from .model.task_model import TaskModel
 from .records import Scene
-from .reproduce.solving import solve
 
 __all__ = ["draw"]
 
-_EDGE_STYLE = {"relation": ("tab:green", "-"), "equal": ("tab:blue", "-"),
-               "linear": ("tab:orange", "-"), "same_object": ("tab:purple", "--")}
 
 
 def _pyplot():
@@ -68,29 +65,27 @@ def _node_text(model: TaskModel, name: str) -> str:
     title = f"{name} {node.get('action') or 'situational'}"
     if node["kind"] == "keyframe" and node["frame"] == "base":
         title += " (base frame)"
-    lines = [describe_domain(a, e) for a, e in node.get("unary", {}).items()]
+    lines = [c.label() for c in model.constraints()
+             if isinstance(c, ObjectConstraint) and c.group == name]
     return "\n".join([title, *lines])
 
 
-def _edge_label(data: dict) -> str:
-    if data["kind"] == "relation":
-        return {"on": "on", "next_to": "next to", "has": "has"}[data["relation"]]
-    if data["kind"] == "equal":
-        return f"same {data['attribute']}"
-    if data["kind"] == "linear":
-        sign = "+" if data["intercept"] >= 0 else "-"
-        return (f"{data['attribute']} = {_number(data['slope'])} x {data['attribute']} "
-                f"{sign} {_number(abs(data['intercept']))}")
-    return "same object"
-
-
-def _edges(model: TaskModel) -> dict[tuple[str, str], list[dict]]:
+def _edges(model: TaskModel) -> dict[tuple[str, str], list[PairConstraint]]:
     """Drawn edges merged per pair of groups (several constraints, one arrow)."""
-    merged: dict[tuple[str, str], list[dict]] = {}
-    for u, v, _, data in model.graph.edges(keys=True, data=True):
-        if data["kind"] != "distinct_object":
-            merged.setdefault((u, v), []).append(data)
+    merged: dict[tuple[str, str], list[PairConstraint]] = {}
+    for c in model.constraints():
+        if isinstance(c, PairConstraint) and c.edge_style is not None:
+            merged.setdefault((c.source, c.target), []).append(c)
     return merged
+
+
+def _undrawn(model: TaskModel) -> list[str]:
+    """One line per kind of constraint the picture leaves out, with how many there are."""
+    counted: dict[type[PairConstraint], int] = {}
+    for c in model.constraints():
+        if isinstance(c, PairConstraint) and c.edge_style is None:
+            counted[type(c)] = counted.get(type(c), 0) + 1
+    return [f"{kind.count_line(count)} (not drawn)" for kind, count in counted.items()]
 
 
 def _curve(start: np.ndarray, end: np.ndarray, bend: float, points: int = 41) -> np.ndarray:
@@ -105,14 +100,13 @@ def _draw_model(ax, model: TaskModel) -> None:
     positions = _layout(model)
     drawn = [np.array(list(positions.values()))]
     for (u, v), constraints in _edges(model).items():
-        color, style = _EDGE_STYLE[constraints[0]["kind"]]
-        bend = 0.0 if constraints[0]["kind"] == "relation" else 0.25
-        curve = _curve(np.array(positions[u]), np.array(positions[v]), bend)
+        color, style = constraints[0].edge_style or ("black", "-")
+        curve = _curve(np.array(positions[u]), np.array(positions[v]), constraints[0].edge_bend)
         drawn.append(curve)
         ax.plot(curve[6:-6, 0], curve[6:-6, 1], color=color, linestyle=style, linewidth=1)
         ax.annotate("", xy=curve[-6], xytext=curve[-8],
                     arrowprops={"arrowstyle": "->", "color": color})
-        ax.text(*curve[len(curve) // 2], "\n".join(_edge_label(d) for d in constraints),
+        ax.text(*curve[len(curve) // 2], "\n".join(c.label() for c in constraints),
                 color=color, fontsize=7, ha="center", va="center",
                 bbox={"boxstyle": "round,pad=0.1", "facecolor": "white", "edgecolor": "none"})
     for name, (x, y) in positions.items():
@@ -120,11 +114,8 @@ def _draw_model(ax, model: TaskModel) -> None:
         face = {"initial": "whitesmoke", "keyframe": "lightyellow", "situational": "honeydew"}[kind]
         ax.text(x, y, _node_text(model, name), ha="center", va="center", fontsize=7,
                 bbox={"boxstyle": "round", "facecolor": face, "edgecolor": "grey"})
-    distinct = sum(1 for *_, d in model.graph.edges(keys=True, data=True)
-                   if d["kind"] == "distinct_object")
-    pairs = "1 pair" if distinct == 1 else f"{distinct} pairs"
-    ax.set_title(f"task model: {len(model.groups)} groups; "
-                 f"{pairs} of groups must be different objects (not drawn)", fontsize=9)
+    ax.set_title("; ".join([f"task model: {len(model.groups)} groups", *_undrawn(model)]),
+                 fontsize=9)
     points = np.concatenate(drawn)
     ax.set_xlim(points[:, 0].min() - 1.8, points[:, 0].max() + 1.8)
     ax.set_ylim(points[:, 1].min() - 1.2, points[:, 1].max() + 1.5)
@@ -139,6 +130,8 @@ def _footprint(scene: Scene, i: int) -> np.ndarray:
 
 def _draw_scene(ax, model: TaskModel, scene: Scene) -> None:
     from matplotlib.patches import Polygon
+
+    from .reproduce.solving import solve  # the solver loads only when a scene is drawn
 
     solution = solve(model, scene)
     marks: dict[str, list[str]] = {}

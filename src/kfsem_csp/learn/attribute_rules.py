@@ -1,4 +1,4 @@
-"""Stage 5b: attribute constraints per group and between groups (section 3.5).
+"""Attribute constraints per group and between groups (section 3.5).
 
 Values are read in the first keyframe of each demonstration: that is the
 scene a robot will see when it reproduces the task, so it is what selection
@@ -28,19 +28,24 @@ Any missing value leaves the attribute unconstrained for that group.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 from itertools import combinations
 
 import networkx as nx
 import numpy as np
 
 from ..config import LearningConfig
+from ..model.constraints import (
+    DistinctObject,
+    EqualityChain,
+    LinearRelation,
+    ObjectConstraint,
+    PairConstraint,
+    RangeDomain,
+    SameObject,
+    ValueDomain,
+)
 
 __all__ = [
-    "UnaryConstraint",
-    "EqualityConstraint",
-    "LinearConstraint",
-    "IdentityConstraint",
     "Observations",
     "unary_constraints",
     "identity_constraints",
@@ -50,49 +55,6 @@ __all__ = [
 
 #: group -> attribute -> one value per demonstration (None when missing)
 Observations = Mapping[str, Mapping[str, tuple]]
-
-
-@dataclass(frozen=True)
-class UnaryConstraint:
-    group: str
-    attribute: str
-    kind: str  # "discrete" or "continuous"
-    values: tuple
-    value: object = None
-    low: float | None = None
-    high: float | None = None
-    mean: float | None = None
-    std: float | None = None
-
-
-@dataclass(frozen=True)
-class EqualityConstraint:
-    groups: tuple[str, str]
-    attribute: str
-    chain: tuple[str, ...]
-    values: tuple
-
-
-@dataclass(frozen=True)
-class LinearConstraint:
-    """``dependent = slope * independent + intercept`` within ``tolerance``."""
-
-    independent: str
-    dependent: str
-    attribute: str
-    slope: float
-    intercept: float
-    tolerance: float
-    correlation: float
-    values_independent: tuple[float, ...]
-    values_dependent: tuple[float, ...]
-
-
-@dataclass(frozen=True)
-class IdentityConstraint:
-    groups: tuple[str, str]
-    same: bool
-    objects: tuple[tuple[str, str], ...]
 
 
 def _complete(values: tuple) -> bool:
@@ -122,20 +84,20 @@ def _range(array: np.ndarray, mean: float, std: float,
 
 
 def _continuous_unary(group: str, name: str, values: tuple,
-                      config: LearningConfig) -> UnaryConstraint | None:
+                      config: LearningConfig) -> RangeDomain | None:
     array = np.asarray(values, dtype=float)
     mean, std = float(array.mean()), _std(array, config)
     if not std < config.w_max:
         return None
     low, high = _range(array, mean, std, config)
-    return UnaryConstraint(group, name, "continuous", values, low=low, high=high,
-                           mean=mean, std=std)
+    return RangeDomain(groups=(group,), attribute=name, low=low, high=high, mean=mean,
+                       std=std, values=values)
 
 
 def unary_constraints(observations: Observations, schema: Mapping[str, str],
-                      config: LearningConfig) -> list[UnaryConstraint]:
+                      config: LearningConfig) -> list[ObjectConstraint]:
     """Per-group attribute domains, in group and schema order."""
-    found = []
+    found: list[ObjectConstraint] = []
     for group, table in observations.items():
         for name, kind in schema.items():
             values = table[name]
@@ -143,7 +105,8 @@ def unary_constraints(observations: Observations, schema: Mapping[str, str],
                 continue
             if kind == "discrete":
                 if len(set(values)) == 1 and len({type(v) for v in values}) == 1:
-                    found.append(UnaryConstraint(group, name, "discrete", values, value=values[0]))
+                    found.append(ValueDomain(groups=(group,), attribute=name, value=values[0],
+                                             values=values))
             else:
                 constraint = _continuous_unary(group, name, values, config)
                 if constraint is not None:
@@ -151,26 +114,29 @@ def unary_constraints(observations: Observations, schema: Mapping[str, str],
     return found
 
 
-def identity_constraints(objects: Mapping[str, tuple[str, ...]]) -> list[IdentityConstraint]:
+def identity_constraints(objects: Mapping[str, tuple[str, ...]]) -> list[PairConstraint]:
     """Same-object and distinct-object relations between every two groups."""
-    found = []
+    found: list[PairConstraint] = []
     for a, b in combinations(objects, 2):
         pairs = tuple(zip(objects[a], objects[b]))
         same = [x == y for x, y in pairs]
-        if all(same) or not any(same):
-            found.append(IdentityConstraint((a, b), all(same), pairs))
+        evidence = {"objects": [list(p) for p in pairs]}
+        if all(same):
+            found.append(SameObject(groups=(a, b), evidence=evidence))
+        elif not any(same):
+            found.append(DistinctObject(groups=(a, b), evidence=evidence))
     return found
 
 
-def _one_object(identities: Sequence[IdentityConstraint]) -> set[frozenset[str]]:
-    return {frozenset(c.groups) for c in identities if c.same}
+def _one_object(identities: Sequence[PairConstraint]) -> set[frozenset[str]]:
+    return {frozenset(c.groups) for c in identities if isinstance(c, SameObject)}
 
 
 def equality_constraints(observations: Observations, schema: Mapping[str, str],
-                         unary: Sequence[UnaryConstraint],
-                         identities: Sequence[IdentityConstraint]) -> list[EqualityConstraint]:
+                         unary: Sequence[ObjectConstraint],
+                         identities: Sequence[PairConstraint]) -> list[EqualityChain]:
     """Discrete equalities between groups, merged into chains per attribute."""
-    fixed = {(c.group, c.attribute) for c in unary if c.kind == "discrete"}
+    fixed = {(c.group, c.attribute) for c in unary if isinstance(c, ValueDomain)}
     one_object = _one_object(identities)
     order = list(observations)
     found = []
@@ -186,7 +152,8 @@ def equality_constraints(observations: Observations, schema: Mapping[str, str],
         for component in sorted(nx.connected_components(graph), key=lambda c: min(map(order.index, c))):
             chain = tuple(sorted(component, key=order.index))
             for a, b in zip(chain, chain[1:]):
-                found.append(EqualityConstraint((a, b), name, chain, observations[a][name]))
+                found.append(EqualityChain(groups=(a, b), attribute=name, chain=chain,
+                                           evidence={"values": list(observations[a][name])}))
     return found
 
 
@@ -195,19 +162,20 @@ def _varies(values: np.ndarray, config: LearningConfig) -> bool:
 
 
 def _fit(name: str, b: str, a: str, vb: np.ndarray, va: np.ndarray, r: float,
-         config: LearningConfig) -> LinearConstraint:
+         config: LearningConfig) -> LinearRelation:
     design = np.column_stack([vb, np.ones_like(vb)])
     (slope, intercept), *_ = np.linalg.lstsq(design, va, rcond=None)
     residuals = va - (slope * vb + intercept)
     rms = float(np.sqrt(np.mean(residuals ** 2)))
     tolerance = max(config.linear_tolerance_floor, config.linear_tolerance_sigmas * rms)
-    return LinearConstraint(b, a, name, float(slope), float(intercept), tolerance, r,
-                            tuple(vb.tolist()), tuple(va.tolist()))
+    return LinearRelation(groups=(b, a), attribute=name, slope=float(slope),
+                          intercept=float(intercept), tolerance=tolerance, correlation=r,
+                          evidence={"independent": vb.tolist(), "dependent": va.tolist()})
 
 
 def linear_constraints(observations: Observations, schema: Mapping[str, str],
-                       identities: Sequence[IdentityConstraint],
-                       config: LearningConfig) -> list[LinearConstraint]:
+                       identities: Sequence[PairConstraint],
+                       config: LearningConfig) -> list[LinearRelation]:
     """Linear relations of continuous attributes between groups (Eq. 14)."""
     one_object = _one_object(identities)
     order = list(observations)

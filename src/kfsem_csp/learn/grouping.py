@@ -15,8 +15,8 @@ import numpy as np
 
 from ..errors import InconsistentDemonstrationsError
 from ..geometry import mean_pose, relative_pose
-from ..learn.reduction import KeptKeyframe
 from ..records import DemonstrationSet
+from .reduction import KeptKeyframe
 
 __all__ = ["KeyframeGroup", "group_keyframes"]
 

@@ -13,19 +13,20 @@ import numpy as np
 
 from ..config import LearningConfig
 from ..errors import InconsistentDemonstrationsError, KfsemError
-from ..learn.attribute_rules import (
+from ..model.constraints import PairConstraint, SpatialRelation
+from ..model.task_model import TaskModel
+from ..precision import rounded_tree
+from ..records import DemonstrationSet
+from .attribute_rules import (
     Observations,
     equality_constraints,
     identity_constraints,
     linear_constraints,
     unary_constraints,
 )
-from ..learn.grouping import KeyframeGroup, group_keyframes
-from ..learn.reduction import reduce_demonstration
-from ..learn.situational import SituationalGroup, find_situational_groups
-from ..model.task_model import TaskModel
-from ..precision import rounded_tree
-from ..records import DemonstrationSet
+from .grouping import KeyframeGroup, group_keyframes
+from .reduction import reduce_demonstration
+from .situational import SituationalGroup, find_situational_groups
 
 __all__ = ["learn"]
 
@@ -117,10 +118,10 @@ def _build_graph(demos: DemonstrationSet, config: LearningConfig, groups: list[K
         graph.add_node(group.name, **_keyframe_node(group, order, names, observations))
     for order, found in enumerate(situational, start=len(groups) + 1):
         graph.add_node(found.name, **_situational_node(found, order, observations))
-        graph.add_edge(found.anchor, found.name, key=f"relation:{found.anchor}-{found.relation}"
-                       f"-{found.name}", kind="relation", relation=found.relation,
-                       evidence={"objects": [[objects[found.anchor][i], o]
-                                             for i, o in enumerate(found.objects)]})
+        _add_edge(graph, SpatialRelation(
+            groups=(found.anchor, found.name), relation=found.relation,
+            evidence={"objects": [[objects[found.anchor][i], o]
+                                  for i, o in enumerate(found.objects)]}))
     _add_constraints(graph, demos, config, objects, observations)
     return _rounded(graph)
 
@@ -128,32 +129,19 @@ def _build_graph(demos: DemonstrationSet, config: LearningConfig, groups: list[K
 def _add_constraints(graph: nx.MultiDiGraph, demos: DemonstrationSet, config: LearningConfig,
                      objects: dict[str, tuple[str, ...]], observations: Observations) -> None:
     unary = unary_constraints(observations, demos.attributes, config)
-    for u in unary:
-        entry: dict[str, Any] = {"kind": u.kind, "values": list(u.values)}
-        if u.kind == "discrete":
-            entry["value"] = u.value
-        else:
-            entry.update(low=u.low, high=u.high, mean=u.mean, std=u.std)
-        graph.nodes[u.group]["unary"][u.attribute] = entry
+    for domain in unary:
+        graph.nodes[domain.group]["unary"][domain.attribute] = domain.to_json()
     identities = identity_constraints(objects)
-    for e in equality_constraints(observations, demos.attributes, unary, identities):
-        a, b = e.groups
-        graph.add_edge(a, b, key=f"equal:{a}-{b}:{e.attribute}", kind="equal",
-                       attribute=e.attribute, chain=list(e.chain),
-                       evidence={"values": list(e.values)})
-    for line in linear_constraints(observations, demos.attributes, identities, config):
-        graph.add_edge(line.independent, line.dependent,
-                       key=f"linear:{line.independent}-{line.dependent}:{line.attribute}",
-                       kind="linear", attribute=line.attribute, slope=line.slope,
-                       intercept=line.intercept, tolerance=line.tolerance,
-                       correlation=line.correlation,
-                       evidence={"independent": list(line.values_independent),
-                                 "dependent": list(line.values_dependent)})
-    for same in identities:
-        a, b = same.groups
-        kind, prefix = ("same_object", "same") if same.same else ("distinct_object", "distinct")
-        graph.add_edge(a, b, key=f"{prefix}:{a}-{b}", kind=kind,
-                       evidence={"objects": [list(p) for p in same.objects]})
+    pairs = [*equality_constraints(observations, demos.attributes, unary, identities),
+             *linear_constraints(observations, demos.attributes, identities, config),
+             *identities]
+    for pair in pairs:
+        _add_edge(graph, pair)
+
+
+def _add_edge(graph: nx.MultiDiGraph, constraint: PairConstraint) -> None:
+    graph.add_edge(constraint.source, constraint.target, key=constraint.id,
+                   **constraint.to_json())
 
 
 def learn(demonstrations: DemonstrationSet, *, config: LearningConfig | None = None) -> TaskModel:

@@ -19,20 +19,17 @@ earlier group's in every demonstration adds no situational groups of its own
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal, cast
+from typing import cast
 
 import numpy as np
 
 from ..config import LearningConfig
-from ..geometry import relation_matrix
-from ..learn.grouping import KeyframeGroup
+from ..geometry import RELATIONS, SpatialRelationName, relation_matrix
 from ..records import DemonstrationSet
+from .grouping import KeyframeGroup
 
 __all__ = ["SituationalGroup", "RELATIONS", "find_situational_groups"]
 
-SituationalRelation = Literal["on", "next_to", "has"]
-#: The order in which relations are looked for, and situational groups named.
-RELATIONS: tuple[SituationalRelation, ...] = ("on", "next_to", "has")
 
 
 @dataclass(frozen=True)
@@ -45,13 +42,13 @@ class SituationalGroup:
 
     name: str
     anchor: str
-    relation: SituationalRelation
+    relation: SpatialRelationName
     objects: tuple[str, ...]
     alternatives: tuple[tuple[str, ...], ...]
 
 
 def _matches(demos: DemonstrationSet, i: int, reference: str, excluded: set[str],
-             relation: SituationalRelation, config: LearningConfig) -> list[str]:
+             relation: SpatialRelationName, config: LearningConfig) -> list[str]:
     demo = demos.demonstrations[i]
     positions, orientations, extents = demo.positions[0], demo.orientations[0], demo.extents[0]
     ref = demo.object_ids.index(reference)

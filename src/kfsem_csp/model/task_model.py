@@ -13,45 +13,21 @@ from __future__ import annotations
 
 import copy
 import functools
-from collections.abc import Iterator, Mapping
-from dataclasses import dataclass
-from types import MappingProxyType
-from typing import Any
+from collections.abc import Callable, Iterator, Mapping
+from typing import Any, TypeVar
 
 import networkx as nx
 
 from ..config import LearningConfig
+from ..errors import ModelFileError
+from .constraints import Constraint, domain_kind, edge_kind
+from .constraints.base import frozen
 
-__all__ = ["TaskModel", "Constraint", "MODEL_FORMAT"]
+__all__ = ["TaskModel", "MODEL_FORMAT"]
+
+K = TypeVar("K", bound=Constraint)
 
 MODEL_FORMAT = "kfsem.model/1"
-
-
-@dataclass(frozen=True)
-class Constraint:
-    """One learned constraint, as reproduction compiles and explains it.
-
-    ``id`` is unique in the model: ``unary:c2:shape``, ``equal:c2-c3:color``,
-    ``linear:c2-c4:size``, ``relation:c2-on-c4``, ``same:c3-c5``,
-    ``distinct:c2-c3``. ``kind`` is ``unary``, ``equal``, ``linear``,
-    ``relation``, ``same_object`` or ``distinct_object``. ``groups`` are the
-    groups it constrains (edge direction for edges); ``data`` the node entry
-    or edge attributes, read-only.
-    """
-
-    id: str
-    kind: str
-    groups: tuple[str, ...]
-    data: Mapping[str, Any]
-
-
-def _frozen(value: Any) -> Any:
-    """A read-only deep copy of a JSON-like tree: mapping proxies and tuples."""
-    if isinstance(value, dict):
-        return MappingProxyType({key: _frozen(item) for key, item in value.items()})
-    if isinstance(value, list):
-        return tuple(_frozen(item) for item in value)
-    return value
 
 
 class TaskModel:
@@ -68,7 +44,7 @@ class TaskModel:
 
     def __init__(self, graph: nx.MultiDiGraph) -> None:
         self._graph = copy.deepcopy(graph)
-        self._groups = {name: _frozen(data) for name, data in self._graph.nodes(data=True)}
+        self._groups = {name: frozen(data) for name, data in self._graph.nodes(data=True)}
         # A hand-built graph is checked only when saved or validated: do not fail here.
         self._order = sorted(self._graph.nodes, key=lambda n: self._graph.nodes[n].get("order", 0))
 
@@ -122,10 +98,20 @@ class TaskModel:
     def _all_constraints(self) -> Iterator[Constraint]:
         for name in self._order:
             for attribute, entry in self._groups[name].get("unary", {}).items():
-                yield Constraint(f"unary:{name}:{attribute}", "unary", (name,),
-                                 MappingProxyType({"attribute": attribute, **entry}))
+                kind = self._kind(domain_kind, entry.get("kind"), f"unary:{name}:{attribute}")
+                yield kind.from_json((name,), {"attribute": attribute, **entry})
         for u, v, key, data in self._graph.edges(keys=True, data=True):
-            yield Constraint(key, data["kind"], (u, v), _frozen(data))
+            yield self._kind(edge_kind, data.get("kind"), key).from_json((u, v), data)
+
+    @staticmethod
+    def _kind(find: Callable[[str], type[K]], tag: Any, where: str) -> type[K]:
+        try:
+            return find(tag)
+        except (KeyError, TypeError):
+            raise ModelFileError(
+                f"constraint '{where}' has kind {tag!r}, which no registered constraint kind "
+                "has; register the kind (kfsem_csp.model.constraints.register) or fix the "
+                "model") from None
 
     def constraints(self) -> Iterator[Constraint]:
         """Every constraint: unary ones in group order, then edges in file order."""

@@ -1,4 +1,4 @@
-"""Stage 8b: why no grouping exists, as a minimal core turned into sentences.
+"""Why no grouping exists: a minimal core, given as structured reasons.
 
 1. The first core: the problem is compiled once, its domains cut by arc
    consistency. When that leaves a group no object, the constraints that cut
@@ -9,14 +9,14 @@
    with the constraints that cut the domains, is.
 2. That first core is shrunk to a minimal one by QuickXplain (Junker 2004)
    over the core plus every attribute and relation constraint, ordered most
-   informative first (unary domains, relations, equalities, linear relations,
-   identity). A scene can have many minimal cores; this finds the one that
+   informative first (each kind's ``informative`` rank: domains, relations,
+   equalities, linear relations, identities). A scene can have many minimal cores; this finds the one that
    explains the failure with attributes and relations wherever it can ("the
    only object on the plate is not a sphere" rather than "three groups cannot
    share two objects").
 3. Each subset QuickXplain asks about is first checked by arc consistency
    over just those constraints (masks shared,
-   :class:`~kfsem_csp.reproduce.compiler.MaskCache`), which settles most subsets with no
+   :class:`~kfsem_csp.reproduce.masks.MaskCache`), which settles most subsets with no
    CP-SAT model at all; only the others are compiled and solved. The final
    core is checked once more the same way to confirm it is infeasible
    (google/or-tools#2649: a reported core has been satisfiable). Minimal:
@@ -29,77 +29,34 @@ members to spare); when it runs out before, the status is ``UNKNOWN``.
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass, field
-from typing import Any
+from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 from ortools.sat.python import cp_model
 
 from ..deadline import Deadline, TimeLimitReached
-from ..model.describe import describe_constraint
-from ..model.task_model import Constraint, TaskModel
+from ..model.constraints import Constraint, ObjectConstraint, PairConstraint
+from ..model.task_model import TaskModel
 from ..records import Scene
-from ..reproduce.compiler import (
-    CompiledProblem,
-    MaskCache,
-    compile_problem,
-    encode,
-    propagate,
-    selecting_constraints,
+from .compiler import compile_problem, selecting_constraints
+from .encoding import CompiledProblem, encode
+from .masks import MaskCache
+from .pruning import propagate
+from .results import (
+    SHOWN_OBJECTS,
+    Candidate,
+    Explanation,
+    GroupOptions,
+    ObjectLabel,
+    Partners,
+    Reason,
+    SolveStatus,
 )
-from ..reproduce.search import SolveStatus, search
+from .search import search
 
-__all__ = ["Candidate", "Explanation", "explain", "explain_within", "minimal_core"]
+__all__ = ["explain", "explain_within", "minimal_core"]
 
-#: Cores prefer the more informative kinds of constraint (higher first).
-_INFORMATIVE = {"unary": 5, "relation": 4, "equal": 3, "linear": 2, "same_object": 1,
-                "distinct_object": 0}
-#: Kinds QuickXplain always considers; identity constraints only when CP-SAT's core has them.
-_SEARCHED = {"unary", "relation", "equal", "linear"}
-_SHOWN = 6  # objects listed per group in a sentence
-
-
-@dataclass(frozen=True)
-class Candidate:
-    """An object that came close to being chosen for a group, and what rejected it."""
-
-    object_id: str
-    rejected_by: tuple[str, ...]  # constraint ids
-    reason: str
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"object": self.object_id, "rejected_by": list(self.rejected_by),
-                "reason": self.reason}
-
-
-@dataclass(frozen=True)
-class Explanation:
-    """Why a scene has no grouping.
-
-    ``status`` is ``INFEASIBLE`` when it explains a failure, ``FEASIBLE`` when
-    a grouping exists (nothing to explain: no reasons, no core), ``UNKNOWN``
-    when the time limit came before any reason was found. ``minimal`` is
-    false when the time limit cut the shrinking of ``core`` short: every
-    reason is true, but some may be spare.
-    """
-
-    status: SolveStatus
-    reasons: tuple[str, ...] = ()
-    core: tuple[Constraint, ...] = ()
-    closest: dict[str, tuple[Candidate, ...]] = field(default_factory=dict)
-    minimal: bool = True
-
-    @property
-    def empty(self) -> bool:
-        return self.status is SolveStatus.FEASIBLE
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"status": self.status.value, "minimal": self.minimal,
-                "reasons": list(self.reasons),
-                "core": [{"id": c.id, "kind": c.kind, "groups": list(c.groups),
-                          "sentence": describe_constraint(c)} for c in self.core],
-                "closest": {g: [c.to_dict() for c in cands] for g, cands in self.closest.items()}}
+_PARTNERS_SHOWN = 3  # objects of a relation's first group whose partners a reason lists
 
 
 def _first_core(problem: CompiledProblem, deadline: Deadline) -> set[str] | None:
@@ -193,13 +150,16 @@ def minimal_core(model: TaskModel, scene: Scene, masks: MaskCache | None = None,
         return None
     by_id = {c.id: c for c in selecting_constraints(model)}
     order = list(by_id)
-    universe = sorted((i for i in order if i in seed or by_id[i].kind in _SEARCHED),
-                      key=lambda i: (-_INFORMATIVE[by_id[i].kind], order.index(i)))
+
+    def most_informative_first(i: str) -> tuple[int, int]:
+        return -by_id[i].informative, order.index(i)
+
+    universe = sorted((i for i in order if i in seed or by_id[i].searched_for_cores),
+                      key=most_informative_first)
     consistent = _consistency(model, scene, masks, deadline)
     try:
         if consistent(universe):  # the seed holds only identity constraints outside it
-            universe = sorted(order, key=lambda i: (-_INFORMATIVE[by_id[i].kind],
-                                                    order.index(i)))
+            universe = sorted(order, key=most_informative_first)
         core = set(_quickxplain(consistent, [], [], universe))
         if consistent(sorted(core, key=order.index)):
             raise RuntimeError("a minimal core did not re-solve as infeasible; "
@@ -209,127 +169,117 @@ def minimal_core(model: TaskModel, scene: Scene, masks: MaskCache | None = None,
     return [by_id[i] for i in order if i in core], True
 
 
-def _label(columns, index: int, attributes: list[str]) -> str:
-    scene = columns.scene
+def _label(scene: Scene, index: int, attributes: Sequence[str]) -> ObjectLabel:
     present = (scene.attributes[a][index] for a in attributes if a in scene.attributes)
-    values = [str(v) for v in present if v is not None]
-    return f"{scene.object_ids[index]} ({', '.join(values)})" if values else scene.object_ids[index]
+    return ObjectLabel(scene.object_ids[index], tuple(str(v) for v in present if v is not None))
 
 
-def _listing(columns, indices: np.ndarray, attributes: list[str]) -> str:
-    labels = [_label(columns, int(i), attributes) for i in indices[:_SHOWN]]
-    if indices.size > _SHOWN:
-        labels.append(f"{indices.size - _SHOWN} more")
-    return ", ".join(labels)
+def _labels(scene: Scene, indices: np.ndarray, attributes: Sequence[str]) -> tuple[ObjectLabel, ...]:
+    return tuple(_label(scene, int(i), attributes) for i in indices[:SHOWN_OBJECTS])
 
 
-def _group_phrase(group: str, unary: list[Constraint], indices: np.ndarray, columns,
-                  attributes: list[str]) -> str:
-    condition = " and ".join(describe_constraint(c).split(" must have ", 1)[1] for c in unary)
-    who = f"{group} (with {condition})" if condition else group
-    if indices.size == 0:
-        return f"no object can be {who}"
-    if indices.size == 1:
-        return f"the only object that can be {who} is {_listing(columns, indices, attributes)}"
-    return f"{who} can be {_listing(columns, indices, attributes)}"
+def _domains_by_group(constraints: Sequence[Constraint], groups: Sequence[str]
+                      ) -> dict[str, list[ObjectConstraint]]:
+    return {g: [c for c in constraints if isinstance(c, ObjectConstraint) and c.group == g]
+            for g in groups}
 
 
-def _unary_by_group(constraints: list[Constraint], groups) -> dict[str, list[Constraint]]:
-    return {g: [c for c in constraints if c.kind == "unary" and c.groups[0] == g] for g in groups}
-
-
-def _allowed(unary: dict[str, list[Constraint]], masks: MaskCache) -> dict[str, np.ndarray]:
+def _allowed(domains: dict[str, list[ObjectConstraint]], masks: MaskCache) -> dict[str, np.ndarray]:
     n = masks.columns.scene.n_objects
     return {g: np.flatnonzero(np.logical_and.reduce([masks.unary(c) for c in cs]
                                                     or [np.ones(n, dtype=bool)]))
-            for g, cs in unary.items()}
+            for g, cs in domains.items()}
 
 
-def _sentences(core: list[Constraint], groups, masks: MaskCache) -> list[str]:
-    columns = masks.columns
-    unary = _unary_by_group(core, groups)
-    allowed = _allowed(unary, masks)
-    sentences = []
-    for constraint in core:
-        if constraint.kind == "unary":
-            group = constraint.groups[0]
-            if not masks.unary(constraint).any():
-                attribute = constraint.data["attribute"]
-                present = sorted({str(v) for v in columns.scene.attributes.get(attribute, ())
-                                  if v is not None})
-                seen = f" (the scene has {', '.join(present)})" if present else ""
-                sentences.append(f"{describe_constraint(constraint)}, and no object in the "
-                                 f"scene does{seen}.")
-            elif len(unary[group]) == len(core):  # only unary constraints on one group
-                sentences.append(f"{describe_constraint(constraint)}.")
-            continue
-        if "attribute" in constraint.data:
-            shown = {g: [constraint.data["attribute"]] for g in constraint.groups}
-        else:
-            shown = {g: [c.data["attribute"] for c in unary[g]] for g in constraint.groups}
-        parts = [_group_phrase(g, unary[g], allowed[g], columns, shown[g])
-                 for g in constraint.groups]
-        sentence = f"{describe_constraint(constraint)}; {parts[0]}, and {parts[1]}"
-        if constraint.kind == "relation":
-            sentence += _partners(constraint, allowed, masks, shown)
-        sentences.append(sentence + ".")
-    return sentences or [f"{describe_constraint(c)}." for c in core]
+def _options(group: str, domains: list[ObjectConstraint], indices: np.ndarray, scene: Scene,
+             attributes: Sequence[str]) -> GroupOptions:
+    condition = " and ".join(c.condition() for c in domains)
+    return GroupOptions(group, condition, _labels(scene, indices, attributes), int(indices.size))
 
 
-def _partners(constraint: Constraint, allowed: dict[str, np.ndarray], masks: MaskCache,
-              shown: dict[str, list[str]]) -> str:
+def _partners(constraint: PairConstraint, allowed: dict[str, np.ndarray], masks: MaskCache,
+              shown: Mapping[str, Sequence[str]]) -> tuple[Partners, ...]:
     """What actually stands in the relation to the first group's possible objects."""
-    a, b = constraint.groups
-    form = {"on": "{} is on or in {}", "next_to": "next to {}: {}", "has": "on or in {}: {}"}[
-        constraint.data["relation"]]
-    clauses = []
-    everything = np.arange(masks.columns.scene.n_objects)
-    for obj in allowed[a][:3]:
+    form = constraint.partner_form()
+    if form is None:
+        return ()
+    scene = masks.columns.scene
+    everything = np.arange(scene.n_objects)
+    found = []
+    for obj in allowed[constraint.source][:_PARTNERS_SHOWN]:
         partners = everything[masks.pair(constraint, np.array([obj]), everything)[0]]
-        listed = _listing(masks.columns, partners, shown[b]) if partners.size else "nothing"
-        clauses.append(form.format(masks.columns.scene.object_ids[int(obj)], listed))
-    return f" ({'; '.join(clauses)})" if clauses else ""
+        found.append(Partners(scene.object_ids[int(obj)],
+                              _labels(scene, partners, shown[constraint.target]),
+                              int(partners.size), form))
+    return tuple(found)
 
 
-def _pair_rejects(constraint: Constraint, group: str, obj: int, allowed: dict[str, np.ndarray],
-                  masks: MaskCache) -> bool:
-    """Does a pairwise constraint leave ``obj`` in ``group`` no partner at all?"""
-    a, b = constraint.groups
-    other = allowed[b if group == a else a]
-    if constraint.kind == "same_object":
-        return obj not in other
-    if constraint.kind == "distinct_object":
-        return other.size == 1 and other[0] == obj
-    if group == a:
-        return not masks.pair(constraint, np.array([obj]), other).any()
-    return not masks.pair(constraint, other, np.array([obj])).any()
+def _domain_reason(constraint: ObjectConstraint, alone: bool, masks: MaskCache) -> Reason | None:
+    """A domain no object meets; or, when the core is one group's domains, each of them."""
+    if not masks.unary(constraint).any():
+        present = sorted({str(v) for v in masks.columns.scene.attributes.get(constraint.attribute, ())
+                          if v is not None})
+        return Reason(constraint.sentence(), constraint.id, scene_values=tuple(present))
+    if alone:
+        return Reason(constraint.sentence(), constraint.id)
+    return None  # it shows as a condition in the reasons of the pair constraints
 
 
-def _closest(constraints: list[Constraint], core: list[Constraint], groups, masks: MaskCache,
-             per_group: int = 3) -> dict[str, tuple[Candidate, ...]]:
+def _reasons(core: list[Constraint], groups: Sequence[str], masks: MaskCache) -> tuple[Reason, ...]:
+    scene = masks.columns.scene
+    domains = _domains_by_group(core, groups)
+    allowed = _allowed(domains, masks)
+    reasons = []
+    for constraint in core:
+        if isinstance(constraint, ObjectConstraint):
+            reason = _domain_reason(constraint, len(domains[constraint.group]) == len(core), masks)
+            if reason is not None:
+                reasons.append(reason)
+            continue
+        assert isinstance(constraint, PairConstraint)
+        attributes = constraint.shown_attributes()
+        shown = {g: attributes or tuple(c.attribute for c in domains[g])
+                 for g in constraint.groups}
+        options = tuple(_options(g, domains[g], allowed[g], scene, shown[g])
+                        for g in constraint.groups)
+        reasons.append(Reason(constraint.sentence(), constraint.id, options=options,
+                              partners=_partners(constraint, allowed, masks, shown)))
+    return tuple(reasons) or tuple(Reason(c.sentence(), c.id) for c in core)
+
+
+def _pair_rejects(constraint: PairConstraint, group: str, obj: int,
+                  allowed: dict[str, np.ndarray], masks: MaskCache) -> bool:
+    """Does a pair constraint leave ``obj`` in ``group`` no partner at all?"""
+    as_source = group == constraint.source
+    partners = allowed[constraint.target if as_source else constraint.source]
+    return constraint.rejects(obj, as_source, partners, masks)
+
+
+def _closest(constraints: list[Constraint], core: list[Constraint], groups: Sequence[str],
+             masks: MaskCache, per_group: int = 3) -> dict[str, tuple[Candidate, ...]]:
     """Per group, the objects failing fewest unary constraints, and what rejects each."""
-    n = masks.columns.scene.n_objects
-    unary = _unary_by_group(constraints, groups)
-    allowed = _allowed(unary, masks)
-    pairwise = [c for c in constraints if c.kind != "unary"]
+    scene = masks.columns.scene
+    n = scene.n_objects
+    domains = _domains_by_group(constraints, groups)
+    allowed = _allowed(domains, masks)
+    pairs = [c for c in constraints if isinstance(c, PairConstraint)]
     core_ids = tuple(c.id for c in core)
     closest = {}
     for group in groups:
         failures = np.zeros(n, dtype=np.int64)
-        for c in unary[group]:
+        for c in domains[group]:
             failures += ~masks.unary(c)
         candidates = []
         for obj in np.lexsort((np.arange(n), failures))[:per_group]:
             obj = int(obj)
-            failed = [c for c in unary[group] if not masks.unary(c)[obj]] or [
-                c for c in pairwise if group in c.groups
-                and _pair_rejects(c, group, obj, allowed, masks)]
+            failed: list[Constraint] = [c for c in domains[group] if not masks.unary(c)[obj]]
+            failed = failed or [c for c in pairs if group in c.groups
+                                and _pair_rejects(c, group, obj, allowed, masks)]
             if failed:
-                candidates.append(Candidate(masks.columns.scene.object_ids[obj],
-                                            tuple(c.id for c in failed),
-                                            "; ".join(describe_constraint(c) for c in failed)))
+                candidates.append(Candidate(scene.object_ids[obj], tuple(c.id for c in failed),
+                                            "; ".join(c.sentence() for c in failed)))
             else:
-                candidates.append(Candidate(masks.columns.scene.object_ids[obj], core_ids,
+                candidates.append(Candidate(scene.object_ids[obj], core_ids,
                                             "it fits every constraint alone, but no complete "
                                             "grouping uses it"))
         closest[group] = tuple(candidates)
@@ -349,20 +299,20 @@ def explain(model: TaskModel, scene: Scene, *, time_limit: float | None = None) 
     Returns
     -------
     Explanation
-        ``reasons``: sentences naming groups, attributes, relations and
-        objects; ``core``: the minimal set of model constraints behind them;
-        ``closest``: per group, the objects that came closest and the
-        constraints that rejected each. Empty (status ``FEASIBLE``) when a
-        grouping exists.
+        ``why``: structured reasons naming groups, attributes, relations and
+        objects, and ``reasons`` their sentences; ``core``: the minimal set of
+        model constraints behind them; ``closest``: per group, the objects that
+        came closest and the constraints that rejected each. Empty (status
+        ``FEASIBLE``) when a grouping exists.
     """
     deadline = Deadline(time_limit)
     masks = MaskCache(model, scene)  # checks the arguments' types first
     return explain_within(model, scene, masks, deadline)
 
 
-_UNEXPLAINED = Explanation(SolveStatus.UNKNOWN, reasons=(
+_UNEXPLAINED = Explanation(SolveStatus.UNKNOWN, why=(Reason(
     "The time limit was reached before the failure could be explained; explain it again "
-    "with a longer time limit.",))
+    "with a longer time limit"),))
 
 
 def explain_within(model: TaskModel, scene: Scene, masks: MaskCache, deadline: Deadline,
@@ -375,9 +325,9 @@ def explain_within(model: TaskModel, scene: Scene, masks: MaskCache, deadline: D
     if not groups:
         return Explanation(SolveStatus.FEASIBLE)
     if scene.n_objects == 0:
-        return Explanation(SolveStatus.INFEASIBLE, reasons=(
+        return Explanation(SolveStatus.INFEASIBLE, why=(Reason(
             f"The scene has no objects, but the task needs one for each of "
-            f"{', '.join(groups)}.",))
+            f"{', '.join(groups)}"),))
     try:
         found = minimal_core(model, scene, masks, deadline, problem)
     except TimeLimitReached:
@@ -387,5 +337,5 @@ def explain_within(model: TaskModel, scene: Scene, masks: MaskCache, deadline: D
     core, minimal = found
     closest = {} if deadline.expired() else _closest(selecting_constraints(model), core,
                                                      groups, masks)
-    return Explanation(SolveStatus.INFEASIBLE, reasons=tuple(_sentences(core, groups, masks)),
+    return Explanation(SolveStatus.INFEASIBLE, why=_reasons(core, groups, masks),
                        core=tuple(core), closest=closest, minimal=minimal)

@@ -13,7 +13,6 @@ determined by the group variables, so each grouping is reported once.
 
 from __future__ import annotations
 
-import enum
 from collections.abc import Callable
 
 import numpy as np
@@ -21,17 +20,10 @@ from ortools.sat.python import cp_model
 
 from ..deadline import Deadline
 from ..errors import KfsemError
-from ..reproduce.compiler import CompiledProblem
+from .encoding import CompiledProblem
+from .results import SolveStatus
 
 __all__ = ["SolveStatus", "search", "check_limit"]
-
-
-class SolveStatus(enum.Enum):
-    """How a search ended. ``UNKNOWN`` never claims infeasibility."""
-
-    FEASIBLE = "feasible"  #: a grouping was found (all of them, when enumerating)
-    INFEASIBLE = "infeasible"  #: proven: no grouping exists
-    UNKNOWN = "unknown"  #: the time limit was reached first
 
 
 class _Collector(cp_model.CpSolverSolutionCallback):

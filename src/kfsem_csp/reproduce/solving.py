@@ -8,101 +8,20 @@ order), and :func:`solve` returns the first grouping
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
-from dataclasses import dataclass, field
-from typing import Any
+from collections.abc import Callable
 
 import numpy as np
 
 from ..deadline import Deadline, TimeLimitReached
-from ..geometry import compose_pose
 from ..model.task_model import TaskModel
 from ..records import Scene
-from ..reproduce.compiler import MaskCache, compile_problem
-from ..reproduce.explanation import Explanation, explain_within
-from ..reproduce.search import SolveStatus, check_limit, search
+from .compiler import compile_problem
+from .explanation import explain_within
+from .masks import MaskCache
+from .results import Groupings, Solution, SolveStatus, TargetMaker
+from .search import check_limit, search
 
-__all__ = ["SolveStatus", "Target", "Solution", "Groupings", "solve", "enumerate_groupings",
-           "grouping_indices"]
-
-
-@dataclass(frozen=True)
-class Target:
-    """Where the end effector must go for one keyframe group, in the world frame."""
-
-    group: str
-    gripper: str  # "open" or "closed"
-    position: tuple[float, float, float]
-    orientation: tuple[float, float, float, float]  # x, y, z, w
-    reference: str | None  # the scene object the pose is relative to (None: base frame)
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"group": self.group, "gripper": self.gripper, "reference": self.reference,
-                "pose": {"position": dict(zip("xyz", self.position)),
-                         "orientation": dict(zip("xyzw", self.orientation))}}
-
-
-@dataclass(frozen=True)
-class Solution:
-    """The outcome of reproduction: a grouping and its targets, or why there is none."""
-
-    status: SolveStatus
-    assignment: dict[str, str] = field(default_factory=dict)
-    targets: tuple[Target, ...] = ()
-    explanation: Explanation | None = None
-
-    @property
-    def feasible(self) -> bool:
-        return self.status is SolveStatus.FEASIBLE
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready, poses in the input files' layout (``docs/formats.md``)."""
-        return {"feasible": self.feasible, "status": self.status.value,
-                "assignment": dict(self.assignment),
-                "targets": [t.to_dict() for t in self.targets],
-                "explanation": None if self.explanation is None else self.explanation.to_dict()}
-
-
-class _TargetMaker:
-    """Targets for groupings of one model and scene, composing each pose once.
-
-    Many groupings share objects (enumerating 100 cubes x 100 cylinders has
-    10,000 groupings but 200 distinct targets), and composing poses is what
-    building a :class:`Solution` costs.
-    """
-
-    def __init__(self, model: TaskModel, scene: Scene) -> None:
-        self._model, self._scene = model, scene
-        self._column = {g: k for k, g in enumerate(model.object_groups)}
-        self._cache: dict[tuple[str, int], Target] = {}
-
-    def _target(self, name: str, index: int | None) -> Target:
-        key = (name, -1 if index is None else index)
-        if key not in self._cache:
-            node = self._model.group(name)
-            pose = node["pose"]
-            if index is None:
-                position, orientation, reference = pose["position"], pose["orientation"], None
-            else:
-                reference = self._scene.object_ids[index]
-                position, orientation = compose_pose(
-                    self._scene.positions[index], self._scene.orientations[index],
-                    pose["position"], pose["orientation"])
-                position, orientation = position.tolist(), orientation.tolist()
-                if orientation[3] < 0:
-                    orientation = [-q for q in orientation]
-            self._cache[key] = Target(name, node["gripper"], tuple(position),
-                                      tuple(orientation), reference)
-        return self._cache[key]
-
-    def solution(self, indices) -> Solution:
-        """The :class:`Solution` for object indices in ``model.object_groups`` order."""
-        ids = self._scene.object_ids
-        assignment = {g: ids[int(i)] for g, i in zip(self._column, indices)}
-        targets = tuple(self._target(name, int(indices[self._column[name]])
-                                     if name in self._column else None)
-                        for name in self._model.keyframe_groups)
-        return Solution(SolveStatus.FEASIBLE, assignment, targets)
+__all__ = ["solve", "enumerate_groupings", "grouping_indices"]
 
 
 def solve(model: TaskModel, scene: Scene, *, time_limit: float | None = None) -> Solution:
@@ -134,7 +53,7 @@ def solve(model: TaskModel, scene: Scene, *, time_limit: float | None = None) ->
     except TimeLimitReached:
         return Solution(SolveStatus.UNKNOWN)
     if status is SolveStatus.FEASIBLE:
-        return _TargetMaker(model, scene).solution(rows[0])
+        return TargetMaker(model, scene).solution(rows[0])
     if status is SolveStatus.INFEASIBLE:
         return Solution(SolveStatus.INFEASIBLE,
                         explanation=explain_within(model, scene, masks, deadline, problem))
@@ -161,40 +80,6 @@ def grouping_indices(model: TaskModel, scene: Scene, *, limit: int | None = None
     if limit is not None and len(rows) > limit:
         return rows[:limit], SolveStatus.FEASIBLE, False
     return rows, status, status is not SolveStatus.UNKNOWN
-
-
-class Groupings(Iterator[Solution]):
-    """The groupings of one enumeration, as an iterator of :class:`Solution`.
-
-    ``status`` says how the search ended: ``FEASIBLE`` (groupings were found),
-    ``INFEASIBLE`` (there is none) or ``UNKNOWN`` (the time limit came first).
-    ``complete`` says whether they are all of them: false when ``limit`` or
-    the time limit cut the list short. ``len()`` is the number found.
-    """
-
-    def __init__(self, model: TaskModel, scene: Scene, rows: np.ndarray,
-                 status: SolveStatus, complete: bool) -> None:
-        self._rows = rows
-        self._maker = _TargetMaker(model, scene)
-        self._next = 0
-        self.status = status
-        self.complete = complete
-
-    def __len__(self) -> int:
-        return len(self._rows)
-
-    def __next__(self) -> Solution:
-        if self._next >= len(self._rows):
-            raise StopIteration
-        row = self._rows[self._next]
-        self._next += 1
-        return self._maker.solution(row)
-
-    def to_dict(self) -> dict[str, Any]:
-        """Every grouping found, JSON-ready, with how complete the list is."""
-        return {"status": self.status.value, "complete": self.complete,
-                "count": len(self._rows),
-                "groupings": [self._maker.solution(row).to_dict() for row in self._rows]}
 
 
 def enumerate_groupings(model: TaskModel, scene: Scene, *, limit: int | None = None,

@@ -8,42 +8,38 @@ then removed by the spatial relations between reference and situational
 objects, then by the discrete equalities, then by the linear relations of
 continuous attributes. The rows left are the groupings.
 
-This module is a reference for tests, written apart from the CP-SAT
-compiler: every pairwise constraint becomes an (n, n) table over scene
-objects, and a constraint filters the matrix by indexing its table with two
-columns at once. The matrix is built group by group and each constraint is
-applied as soon as both of its groups have a column (relations, equalities,
-linear relations, identities, in that order at each step), so intermediate
-matrices stay small; the result does not depend on that order. Bounds are
-inclusive with the one slack of :mod:`kfsem_csp.precision`, and the spatial
-relations are :func:`kfsem_csp.geometry.relation_matrix`, as in the compiler
-and the checker.
+This module is a reference for tests, written apart from the CP-SAT search:
+every pair constraint becomes an (n, n) table over scene objects (its kind's
+mask over every object pair), and a constraint filters the matrix by indexing
+its table with two columns at once. The matrix is built group by group and each
+constraint is applied as soon as both of its groups have a column (in the order
+of its kind's ``matrix_stage`` at each step: relations, equalities, linear
+relations, identities), so intermediate matrices stay small; the result does
+not depend on that order. Unlike the solver, it reads a continuous attribute
+that is not a number as missing (the object is no candidate) rather than
+refusing the scene, as the paper's filter would.
 
 Difference from the published method
 ------------------------------------
 The paper has no identity relations. With ``identity=False`` this is the
-method as published: a grouping may use one scene object for two groups
-(pick a cube and place it on itself, when the attributes allow it), or give
-two groups that were one object in every demonstration different objects
-(place two pieces on two different "red areas"). With ``identity=True`` (the
-default) the model's ``same_object`` and ``distinct_object`` edges filter the
-matrix too, so the result is exactly the groupings of ``docs/model-schema.md``.
+method as published: kinds the paper does not have (``in_paper`` false, the
+``same_object`` and ``distinct_object`` edges) are left out, so a grouping may
+use one scene object for two groups (pick a cube and place it on itself, when
+the attributes allow it), or give two groups that were one object in every
+demonstration different objects (place two pieces on two different "red
+areas"). With ``identity=True`` (the default) every constraint filters the
+matrix, so the result is exactly the groupings of ``docs/model-schema.md``.
 """
 
 from __future__ import annotations
 
-import math
-import numbers
-from collections.abc import Mapping, Sequence
-from typing import Any
-
 import numpy as np
 
 from ..errors import KfsemError, ModelFileError
-from ..geometry import relation_matrix
-from ..model.task_model import Constraint, TaskModel
-from ..precision import at_most, within
+from ..model.constraints import ObjectConstraint, PairConstraint
+from ..model.task_model import TaskModel
 from ..records import Scene
+from ..reproduce.scene_typing import SceneColumns, scene_columns
 
 __all__ = [
     "DEFAULT_MAX_ROWS",
@@ -55,97 +51,38 @@ __all__ = [
 #: Largest candidate matrix (rows) built before giving up.
 DEFAULT_MAX_ROWS = 2_000_000
 
-#: The order in which pairwise constraints filter the matrix at each step (paper: relations,
-#: discrete, continuous; the identities the paper does not have come last).
-_STAGES = ("relation", "equal", "linear", "same_object", "distinct_object")
-_IDENTITY = ("same_object", "distinct_object")
+
+def _outside(model: TaskModel, groups: tuple[str, ...], constraint_id: str) -> None:
+    outside = [g for g in groups if g not in model.object_groups]
+    if outside:
+        raise ModelFileError(f"constraint '{constraint_id}' constrains {outside}, "
+                             "which select no scene object")
 
 
-def _raw(scene: Scene, attribute: str) -> tuple:
-    return scene.attributes.get(attribute, (None,) * scene.n_objects)
-
-
-def _codes(values: Sequence[Any]) -> np.ndarray:
-    """One integer per distinct (type, value), -1 for a missing value (or a NaN)."""
-    table: dict[tuple[type, Any], int] = {}
-    return np.array([-1 if v is None or v != v else table.setdefault((type(v), v), len(table))
-                     for v in values], dtype=np.int64)
-
-
-def _numbers(values: Sequence[Any]) -> np.ndarray:
-    """Real numbers as floats; NaN for a missing value, a bool or a non-number."""
-    return np.array([float(v) if isinstance(v, numbers.Real)
-                     and not isinstance(v, (bool, np.bool_)) else math.nan
-                     for v in values], dtype=float)
-
-
-def _unary_mask(scene: Scene, data: Mapping[str, Any]) -> np.ndarray:
-    """(n,) boolean: which scene objects satisfy one unary constraint."""
-    values = _raw(scene, data["attribute"])
-    if data["kind"] == "discrete":
-        codes = _codes([data["value"], *values])
-        return codes[1:] == codes[0]
-    if data["kind"] == "continuous":
-        x = _numbers(values)
-        return within(x, data["low"], data["high"])
-    raise ModelFileError(f"unary constraint on '{data['attribute']}' has kind {data['kind']!r}")
+def _candidates(model: TaskModel, columns: SceneColumns) -> dict[str, np.ndarray]:
+    masks = {g: np.ones(columns.scene.n_objects, dtype=bool) for g in model.object_groups}
+    for constraint in model.constraints():
+        if isinstance(constraint, ObjectConstraint):
+            _outside(model, constraint.groups, constraint.id)
+            masks[constraint.group] &= constraint.object_mask(columns)
+    return {g: np.flatnonzero(mask) for g, mask in masks.items()}
 
 
 def candidate_objects(model: TaskModel, scene: Scene) -> dict[str, np.ndarray]:
     """Per object group, the indices of the scene objects meeting its unary constraints."""
-    masks = {g: np.ones(scene.n_objects, dtype=bool) for g in model.object_groups}
-    for constraint in model.constraints():
-        if constraint.kind != "unary":
-            continue
-        group = constraint.groups[0]
-        if group not in masks:
-            raise ModelFileError(f"constraint '{constraint.id}' constrains '{group}', "
-                                 "which selects no scene object")
-        masks[group] &= _unary_mask(scene, constraint.data)
-    return {g: np.flatnonzero(mask) for g, mask in masks.items()}
+    return _candidates(model, scene_columns(model, scene, strict=False))
 
 
-def _relation_table(model: TaskModel, scene: Scene, relation: str) -> np.ndarray:
-    """(n, n) boolean over every object pair, from geometry's one relation dispatch."""
-    every = np.arange(scene.n_objects)
-    return relation_matrix(relation, scene.positions, scene.orientations, scene.extents,
-                           every, every, model.config)
-
-
-def _pair_table(model: TaskModel, scene: Scene, constraint: Constraint) -> np.ndarray:
-    """(n, n) boolean: does the constraint hold with its source on object i, target on j?"""
-    kind, data = constraint.kind, constraint.data
-    if kind == "relation":
-        return _relation_table(model, scene, data["relation"])
-    if kind == "equal":
-        codes = _codes(_raw(scene, data["attribute"]))
-        return (codes[:, None] == codes[None, :]) & (codes >= 0)[:, None]
-    if kind == "linear":
-        x = _numbers(_raw(scene, data["attribute"]))
-        b, a = x[:, None], x[None, :]  # source: independent b, target: dependent a
-        with np.errstate(invalid="ignore"):  # a missing value (NaN) passes nothing
-            residual = np.abs(a - (data["slope"] * b + data["intercept"]))
-        return at_most(residual, data["tolerance"])
-    same = np.eye(scene.n_objects, dtype=bool)
-    if kind in _IDENTITY:
-        return same if kind == "same_object" else ~same
-    raise ModelFileError(f"constraint '{constraint.id}' has unknown kind {kind!r}")
-
-
-def _schedule(model: TaskModel, *, identity: bool) -> list[list[Constraint]]:
-    """Pairwise constraints per step: applied once both of their groups have a column."""
+def _schedule(model: TaskModel, *, identity: bool) -> list[list[PairConstraint]]:
+    """Pair constraints per step: applied once both of their groups have a column."""
     columns = {g: k for k, g in enumerate(model.object_groups)}
-    steps: list[list[Constraint]] = [[] for _ in columns]
+    steps: list[list[PairConstraint]] = [[] for _ in columns]
     for constraint in model.constraints():
-        if constraint.kind == "unary" or (not identity and constraint.kind in _IDENTITY):
+        if not isinstance(constraint, PairConstraint) or not (identity or constraint.in_paper):
             continue
-        outside = [g for g in constraint.groups if g not in columns]
-        if outside:
-            raise ModelFileError(f"constraint '{constraint.id}' constrains {outside}, "
-                                 "which select no scene object")
+        _outside(model, constraint.groups, constraint.id)
         steps[max(columns[g] for g in constraint.groups)].append(constraint)
-    rank = {kind: k for k, kind in enumerate(_STAGES)}
-    return [sorted(step, key=lambda c: rank.get(c.kind, len(rank))) for step in steps]
+    return [sorted(step, key=lambda c: c.matrix_stage) for step in steps]
 
 
 def _extend(rows: np.ndarray, candidates: np.ndarray, group: str, max_rows: int) -> np.ndarray:
@@ -168,14 +105,16 @@ def reference_matrix(model: TaskModel, scene: Scene, *, identity: bool = True,
     Columns follow ``model.object_groups``; rows are sorted lexicographically.
     See :func:`reference_groupings` for the parameters.
     """
+    typed = scene_columns(model, scene, strict=False)
     columns = {g: k for k, g in enumerate(model.object_groups)}
-    candidates = candidate_objects(model, scene)
+    candidates = _candidates(model, typed)
+    every = np.arange(scene.n_objects)
     rows = np.zeros((1, 0), dtype=np.int64)
     for group, step in zip(columns, _schedule(model, identity=identity)):
         rows = _extend(rows, candidates[group], group, max_rows)
         for constraint in step:
             source, target = (columns[g] for g in constraint.groups)
-            table = _pair_table(model, scene, constraint)
+            table = constraint.pair_mask(typed, every, every, model.config)
             rows = rows[table[rows[:, source], rows[:, target]]]
         if rows.shape[0] == 0:
             return np.zeros((0, len(columns)), dtype=np.int64)
@@ -194,9 +133,9 @@ def reference_groupings(model: TaskModel, scene: Scene, *, identity: bool = True
     scene
         The scene to reproduce the task in.
     identity
-        Also apply the ``same_object`` / ``distinct_object`` edges (default).
-        ``False`` gives the method as published, which has no identity
-        relations (see the module docstring).
+        Also apply the kinds the paper does not have (the ``same_object`` /
+        ``distinct_object`` edges; default). ``False`` gives the method as
+        published (see the module docstring).
     max_rows
         Largest candidate matrix built at any step before giving up.
 

@@ -1,0 +1,271 @@
+"""The constraint-kind protocol: what every kind of learned constraint knows about itself.
+
+A kind is a frozen dataclass, a subclass of :class:`ObjectConstraint` (a domain: which
+objects one group may select, judged one object at a time) or of :class:`PairConstraint`
+(which object pairs two groups may select). In its one file a kind says
+
+* which groups it binds (``groups``) and its id (``id``, unique in a model);
+* its versioned JSON form: :meth:`~Constraint.check_json` (every field of a document,
+  raising :class:`~kfsem_csp.ModelFileError` with the place), :meth:`~Constraint.from_json`
+  and :meth:`~Constraint.to_json`;
+* its sentence (:meth:`~Constraint.sentence`) and the parts of a structured reason
+  (:meth:`ObjectConstraint.condition`, :meth:`~Constraint.shown_attributes`,
+  :meth:`PairConstraint.partner_form`);
+* its evaluation on a typed scene as a mask over objects or object pairs, with the shared
+  bound tolerance of :mod:`kfsem_csp.precision`;
+* its independent check of one assignment (:meth:`~Constraint.holds`), in plain Python on
+  the scene's raw values, which the checker uses to judge the masks;
+* how the CP-SAT encoder and domain pruning treat it (:meth:`PairConstraint.encode`,
+  :meth:`PairConstraint.narrow`), through small interfaces that keep ortools out of here.
+
+The compiler, the checker, the candidate matrix, explanations, plotting, the CLI and the
+model file iterate over kinds (:mod:`.registry`) and never switch on a kind's name.
+"""
+
+from __future__ import annotations
+
+import numbers
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import TYPE_CHECKING, Any, ClassVar, Protocol
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from ...config import LearningConfig
+    from ...io.document_checks import ModelIndex, Place
+    from ...records import Scene
+    from ...reproduce.scene_typing import SceneColumns
+
+__all__ = [
+    "Constraint",
+    "ObjectConstraint",
+    "PairConstraint",
+    "PairEncoder",
+    "PairMasks",
+    "frozen",
+    "thawed",
+    "number",
+    "same_value",
+    "real_number",
+]
+
+
+def number(value: float) -> str:
+    """A number for people: four significant digits."""
+    return f"{round(value, 9) + 0.0:.4g}"  # no 1e-17 residue, no "-0"
+
+
+def frozen(value: Any) -> Any:
+    """A read-only deep copy of a JSON-like tree: mapping proxies and tuples."""
+    if isinstance(value, Mapping):
+        return MappingProxyType({key: frozen(item) for key, item in value.items()})
+    if isinstance(value, (list, tuple)):
+        return tuple(frozen(item) for item in value)
+    return value
+
+
+def thawed(value: Any) -> Any:
+    """The JSON form of a :func:`frozen` tree: dicts and lists."""
+    if isinstance(value, Mapping):
+        return {key: thawed(item) for key, item in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [thawed(item) for item in value]
+    return value
+
+
+def same_value(a: Any, b: Any) -> bool:
+    """Discrete equality: both present, of the same Python type, and equal."""
+    return a is not None and b is not None and type(a) is type(b) and a == b
+
+
+def real_number(value: Any) -> float | None:
+    """The value as a float when it is a real number (bools and strings are not)."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+        return None
+    return float(value)
+
+
+def raw_value(scene: Scene, attribute: str, obj: int) -> Any:
+    """An object's value of an attribute as the scene holds it (None: missing)."""
+    values = scene.attributes.get(attribute)
+    return None if values is None else values[obj]
+
+
+@dataclass(frozen=True, kw_only=True)
+class Constraint:
+    """One learned constraint over one or two groups.
+
+    Subclasses set the class attributes below and implement the methods; a kind
+    is made known to models and files by :func:`~.registry.register`.
+    """
+
+    groups: tuple[str, ...]
+    evidence: Mapping[str, Any] = field(default_factory=dict, compare=False, repr=False)
+
+    #: The kind's family as ids and reports name it: ``"unary"``, ``"equal"``, ...
+    kind: ClassVar[str]
+    #: The ``kind`` field of its JSON form (a domain entry's or an edge's).
+    tag: ClassVar[str]
+    #: Explanations prefer cores of more informative constraints (higher first).
+    informative: ClassVar[int] = 0
+    #: Whether a core is searched among these even when CP-SAT's first core has none.
+    searched_for_cores: ClassVar[bool] = True
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "groups", tuple(self.groups))
+        object.__setattr__(self, "evidence", frozen(self.evidence))
+
+    @property
+    def id(self) -> str:
+        """The constraint's id, unique in its model (it names kind, groups and subject)."""
+        raise NotImplementedError
+
+    # ------------------------------------------------------------------ JSON form
+    @classmethod
+    def check_json(cls, entry: Mapping[str, Any], place: Place, index: ModelIndex) -> None:
+        """Raise :class:`~kfsem_csp.ModelFileError` at ``place`` for anything wrong."""
+        raise NotImplementedError
+
+    @classmethod
+    def from_json(cls, groups: tuple[str, ...], entry: Mapping[str, Any]) -> Constraint:
+        """The constraint of a checked JSON entry (a domain's entry carries ``attribute``)."""
+        raise NotImplementedError
+
+    def to_json(self) -> dict[str, Any]:
+        """The JSON form: a domain's entry under its group's ``unary``, or an edge's fields."""
+        raise NotImplementedError
+
+    # ------------------------------------------------------------------ words
+    def sentence(self) -> str:
+        """What the constraint demands of a scene, in one sentence without a full stop."""
+        raise NotImplementedError
+
+    def label(self) -> str:
+        """A few words for a picture of the model."""
+        return self.sentence()
+
+    def shown_attributes(self) -> tuple[str, ...]:
+        """Attributes worth showing beside the objects an explanation lists."""
+        return ()
+
+    # ------------------------------------------------------------------ judging
+    def holds(self, scene: Scene, objects: tuple[int, ...], config: LearningConfig) -> bool:
+        """Whether scene objects (one per group, in ``groups`` order) satisfy it."""
+        raise NotImplementedError
+
+
+@dataclass(frozen=True, kw_only=True)
+class ObjectConstraint(Constraint):
+    """A domain: which objects one group may select, judged one object at a time."""
+
+    attribute: str
+    #: The declared kind of attribute it constrains: ``"discrete"`` or ``"continuous"``.
+    attribute_kind: ClassVar[str]
+    kind: ClassVar[str] = "unary"
+    informative: ClassVar[int] = 5
+
+    @property
+    def group(self) -> str:
+        return self.groups[0]
+
+    @property
+    def id(self) -> str:
+        return f"unary:{self.group}:{self.attribute}"
+
+    def condition(self) -> str:
+        """What an object must have: ``shape 'cube'``, ``size between 0.035 and 0.045``."""
+        raise NotImplementedError
+
+    def domain_text(self) -> str:
+        """The domain as a group's line shows it: ``shape = cube``."""
+        raise NotImplementedError
+
+    def sentence(self) -> str:
+        return f"{self.group} must have {self.condition()}"
+
+    def label(self) -> str:
+        return self.domain_text()
+
+    def object_mask(self, columns: SceneColumns) -> np.ndarray:
+        """(N,) boolean over the scene's objects: which satisfy it."""
+        raise NotImplementedError
+
+
+class PairMasks(Protocol):
+    """What :meth:`PairConstraint.narrow` may ask: a pair mask over candidate objects."""
+
+    def pair(self, constraint: PairConstraint, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+        ...  # pragma: no cover
+
+
+class PairEncoder(Protocol):
+    """The CP-SAT encoding a pair constraint chooses (:mod:`kfsem_csp.reproduce.encoding`)."""
+
+    def allow_pairs(self, constraint: PairConstraint, literal: Any) -> None:
+        ...  # pragma: no cover
+
+    def same_object(self, constraint: PairConstraint, literal: Any) -> None:
+        ...  # pragma: no cover
+
+    def different_objects(self, constraint: PairConstraint, literal: Any) -> None:
+        ...  # pragma: no cover
+
+
+@dataclass(frozen=True, kw_only=True)
+class PairConstraint(Constraint):
+    """Which object pairs two groups may select; ``groups`` is (source, target)."""
+
+    #: Pruning runs passes in this order to a fixpoint (mask kinds 0, identities 1).
+    pruning_pass: ClassVar[int] = 0
+    #: The paper's candidate-matrix filter order (relations, discrete, continuous, ...).
+    matrix_stage: ClassVar[int] = 0
+    #: Whether the paper's method has it (the candidate matrix can leave it out).
+    in_paper: ClassVar[bool] = True
+    #: Whether a model's summary counts these in one line instead of listing each.
+    summarized_as_count: ClassVar[bool] = False
+    #: Colour and line style of its edge in a picture; None: not drawn.
+    edge_style: ClassVar[tuple[str, str] | None] = ("tab:grey", "-")
+    #: How far its drawn edge bulges sideways (0: straight).
+    edge_bend: ClassVar[float] = 0.25
+
+    @property
+    def source(self) -> str:
+        return self.groups[0]
+
+    @property
+    def target(self) -> str:
+        return self.groups[1]
+
+    def pair_mask(self, columns: SceneColumns, rows: np.ndarray, cols: np.ndarray,
+                  config: LearningConfig) -> np.ndarray:
+        """(len(rows), len(cols)) boolean: source on object ``rows[k]``, target on ``cols[l]``."""
+        raise NotImplementedError
+
+    def narrow(self, rows: np.ndarray, cols: np.ndarray,
+               masks: PairMasks) -> tuple[np.ndarray, np.ndarray]:
+        """The candidates of source and target that keep a partner under this constraint."""
+        mask = masks.pair(self, rows, cols)
+        return rows[mask.any(axis=1)], cols[mask.any(axis=0)]
+
+    def rejects(self, obj: int, as_source: bool, partners: np.ndarray, masks: PairMasks) -> bool:
+        """Whether it leaves object ``obj`` (the source's when ``as_source``, else the
+        target's) no partner among ``partners``, the other group's candidates."""
+        one = np.array([obj])
+        mask = masks.pair(self, one, partners) if as_source else masks.pair(self, partners, one)
+        return not mask.any()
+
+    def encode(self, encoder: PairEncoder, literal: Any) -> None:
+        """Add ``literal => constraint`` to the CP-SAT model being built."""
+        encoder.allow_pairs(self, literal)
+
+    def partner_form(self) -> str | None:
+        """How an explanation lists what stands in this relation to an object: a format
+        string for (object, partners), or None when it lists no partners."""
+        return None
+
+    @classmethod
+    def count_line(cls, count: int) -> str:
+        """A summary's one line for ``count`` of these (``summarized_as_count`` kinds)."""
+        return f"{count} constraints of kind {cls.kind}"

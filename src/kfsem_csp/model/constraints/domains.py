@@ -1,0 +1,131 @@
+"""Unary domains: a fixed discrete value, or a range of a continuous attribute (Eq. 11).
+
+JSON form, under the group's ``unary`` keyed by attribute::
+
+    "shape": {"kind": "discrete", "values": ["cube", "cube"], "value": "cube"}
+    "size": {"kind": "continuous", "values": [...], "low": 0.035, "high": 0.045,
+             "mean": 0.04, "std": 0.002}
+
+``values`` are the demonstrations' values, ``mean`` and ``std`` their statistics.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, ClassVar
+
+import numpy as np
+
+from ...io.document_checks import (
+    Place,
+    check_keys,
+    is_discrete_value,
+    list_field,
+    number_field,
+    numbers_field,
+    show,
+    wrong,
+)
+from ...precision import within
+from .base import ObjectConstraint, number, raw_value, real_number, same_value, thawed
+from .registry import register
+
+if TYPE_CHECKING:
+    from ...config import LearningConfig
+    from ...io.document_checks import ModelIndex
+    from ...records import Scene
+    from ...reproduce.scene_typing import SceneColumns
+
+__all__ = ["ValueDomain", "RangeDomain"]
+
+
+@register
+@dataclass(frozen=True, kw_only=True)
+class ValueDomain(ObjectConstraint):
+    """The group's object has this discrete value (a string or a whole number)."""
+
+    value: str | int
+    values: tuple[Any, ...] = ()
+
+    tag: ClassVar[str] = "discrete"
+    attribute_kind: ClassVar[str] = "discrete"
+
+    @classmethod
+    def check_json(cls, entry: Mapping[str, Any], place: Place, index: ModelIndex) -> None:
+        check_keys(entry, place, ("kind", "value", "values"))
+        if not is_discrete_value(entry["value"]):
+            raise wrong(place, "value", entry["value"], "a string or a whole number")
+        for i, value in enumerate(list_field(entry, "values", place, nonempty=True)):
+            if not is_discrete_value(value):
+                raise wrong(place, f"values[{i}]", value, "a string or a whole number")
+
+    @classmethod
+    def from_json(cls, groups: tuple[str, ...], entry: Mapping[str, Any]) -> ValueDomain:
+        return cls(groups=groups, attribute=entry["attribute"], value=entry["value"],
+                   values=tuple(entry["values"]))
+
+    def to_json(self) -> dict[str, Any]:
+        return {"kind": self.tag, "values": thawed(self.values), "value": self.value}
+
+    def condition(self) -> str:
+        return f"{self.attribute} {self.value!r}"
+
+    def domain_text(self) -> str:
+        return f"{self.attribute} = {self.value}"
+
+    def object_mask(self, columns: SceneColumns) -> np.ndarray:
+        return columns.codes[self.attribute] == columns.code_of(self.attribute, self.value)
+
+    def holds(self, scene: Scene, objects: tuple[int, ...], config: LearningConfig) -> bool:
+        return same_value(raw_value(scene, self.attribute, objects[0]), self.value)
+
+
+@register
+@dataclass(frozen=True, kw_only=True)
+class RangeDomain(ObjectConstraint):
+    """The group's object has a continuous value in ``[low, high]`` (inclusive bounds)."""
+
+    low: float
+    high: float
+    mean: float
+    std: float
+    values: tuple[float, ...] = ()
+
+    tag: ClassVar[str] = "continuous"
+    attribute_kind: ClassVar[str] = "continuous"
+
+    @classmethod
+    def check_json(cls, entry: Mapping[str, Any], place: Place, index: ModelIndex) -> None:
+        check_keys(entry, place, ("kind", "low", "high", "mean", "std", "values"))
+        low, high = number_field(entry, "low", place), number_field(entry, "high", place)
+        if low > high:
+            raise place.fail(f"'low' is {show(low)} but 'high' is {show(high)}; a range needs "
+                             "low <= high")
+        number_field(entry, "mean", place)
+        number_field(entry, "std", place, low=0.0)
+        values = list_field(entry, "values", place, nonempty=True)
+        numbers_field(entry, "values", place, len(values))
+
+    @classmethod
+    def from_json(cls, groups: tuple[str, ...], entry: Mapping[str, Any]) -> RangeDomain:
+        return cls(groups=groups, attribute=entry["attribute"], low=entry["low"],
+                   high=entry["high"], mean=entry["mean"], std=entry["std"],
+                   values=tuple(entry["values"]))
+
+    def to_json(self) -> dict[str, Any]:
+        return {"kind": self.tag, "values": thawed(self.values), "low": self.low,
+                "high": self.high, "mean": self.mean, "std": self.std}
+
+    def condition(self) -> str:
+        return f"{self.attribute} between {number(self.low)} and {number(self.high)}"
+
+    def domain_text(self) -> str:
+        return f"{self.attribute} in [{number(self.low)}, {number(self.high)}]"
+
+    def object_mask(self, columns: SceneColumns) -> np.ndarray:
+        return within(columns.numbers[self.attribute], self.low, self.high)
+
+    def holds(self, scene: Scene, objects: tuple[int, ...], config: LearningConfig) -> bool:
+        value = real_number(raw_value(scene, self.attribute, objects[0]))
+        return value is not None and bool(within(value, self.low, self.high))

@@ -1,0 +1,128 @@
+"""Equal discrete values between groups (Eq. 12-13), one edge per link of a chain.
+
+JSON form (an edge from the earlier group)::
+
+    {"kind": "equal", "attribute": "color", "chain": ["c2", "c4", "c6"],
+     "evidence": {"values": [...]}}
+
+A chain c2-c4-c6 is stored as the edges c2-c4 and c4-c6, each listing the whole chain.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from itertools import pairwise
+from typing import TYPE_CHECKING, Any, ClassVar
+
+import numpy as np
+
+from ...io.document_checks import (
+    Place,
+    attribute_field,
+    check_between_objects,
+    check_keys,
+    evidence_field,
+    list_field,
+    show,
+    wrong,
+)
+from .base import PairConstraint, raw_value, same_value, thawed
+from .registry import register
+
+if TYPE_CHECKING:
+    from ...config import LearningConfig
+    from ...io.document_checks import ModelIndex
+    from ...records import Scene
+    from ...reproduce.scene_typing import SceneColumns
+
+__all__ = ["EqualityChain"]
+
+
+def _key(source: str, target: str, attribute: str) -> str:
+    return f"equal:{source}-{target}:{attribute}"
+
+
+@register
+@dataclass(frozen=True, kw_only=True)
+class EqualityChain(PairConstraint):
+    """Source and target objects have the same value of a discrete attribute."""
+
+    attribute: str
+    chain: tuple[str, ...]
+
+    kind: ClassVar[str] = "equal"
+    tag: ClassVar[str] = "equal"
+    informative: ClassVar[int] = 3
+    matrix_stage: ClassVar[int] = 1
+    edge_style: ClassVar[tuple[str, str] | None] = ("tab:blue", "-")
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        object.__setattr__(self, "chain", tuple(self.chain))
+
+    @property
+    def id(self) -> str:
+        return _key(self.source, self.target, self.attribute)
+
+    @classmethod
+    def check_json(cls, entry: Mapping[str, Any], place: Place, index: ModelIndex) -> None:
+        check_keys(entry, place, ("source", "target", "key", "kind", "attribute", "chain",
+                                  "evidence"))
+        u, v = entry["source"], entry["target"]
+        attribute = attribute_field(entry, place, index, "discrete")
+        check_between_objects(entry, place, index, _key(u, v, attribute))
+        chain = list_field(entry, "chain", place)
+        for i, name in enumerate(chain):
+            if not isinstance(name, str) or name not in index.nodes or not index.selects_object(name):
+                raise wrong(place, f"chain[{i}]", name, "an object-selecting group's id")
+        if any(index.order(a) >= index.order(b) for a, b in pairwise(chain)):
+            raise wrong(place, "chain", chain, "groups in order, each once")
+        if not any((a, b) == (u, v) for a, b in pairwise(chain)):
+            raise wrong(place, "chain", chain, f"a chain holding {u!r} and {v!r} side by side")
+        for a, b in pairwise(chain):
+            key = _key(a, b, attribute)
+            if not any(e["key"] == key and e.get("chain") == chain for e in index.edges):
+                raise place.fail(f"its chain needs the constraint {key!r} with the same chain")
+        members = set(chain)
+        for other in index.edges:
+            if (other["kind"] == cls.tag and other.get("attribute") == attribute
+                    and members & {other["source"], other["target"]}
+                    and other.get("chain") != chain):
+                raise place.fail(f"constraint {show(other['key'])} shares a group with its "
+                                 "chain but lists another chain; a chain must list all of its "
+                                 "groups")
+        evidence_field(entry, place)
+
+    @classmethod
+    def from_json(cls, groups: tuple[str, ...], entry: Mapping[str, Any]) -> EqualityChain:
+        return cls(groups=groups, attribute=entry["attribute"], chain=tuple(entry["chain"]),
+                   evidence=entry.get("evidence", {}))
+
+    def to_json(self) -> dict[str, Any]:
+        return {"kind": self.tag, "attribute": self.attribute, "chain": list(self.chain),
+                "evidence": thawed(self.evidence)}
+
+    def sentence(self) -> str:
+        return f"{self.source} and {self.target} must have the same {self.attribute}"
+
+    def label(self) -> str:
+        return f"same {self.attribute}"
+
+    def shown_attributes(self) -> tuple[str, ...]:
+        return (self.attribute,)
+
+    def pair_mask(self, columns: SceneColumns, rows: np.ndarray, cols: np.ndarray,
+                  config: LearningConfig) -> np.ndarray:
+        code = columns.codes[self.attribute]
+
+        def block(part: np.ndarray) -> np.ndarray:
+            a, b = code[part][:, None], code[cols][None, :]
+            return (a == b) & (a >= 0)
+
+        return columns.in_blocks(rows, cols, block)
+
+    def holds(self, scene: Scene, objects: tuple[int, ...], config: LearningConfig) -> bool:
+        source, target = objects
+        return same_value(raw_value(scene, self.attribute, source),
+                          raw_value(scene, self.attribute, target))

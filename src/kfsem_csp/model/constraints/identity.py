@@ -1,0 +1,138 @@
+"""Identity: two groups select one object, or two different objects.
+
+JSON form (an edge from the earlier group)::
+
+    {"kind": "same_object", "evidence": {"objects": [["O1", "O1"], ...]}}
+    {"kind": "distinct_object", "evidence": {"objects": [["O1", "O2"], ...]}}
+
+The paper has neither; the candidate matrix can leave them out (``in_paper``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, ClassVar
+
+import numpy as np
+
+from ...io.document_checks import Place, check_between_objects, check_keys, evidence_field, show
+from .base import PairConstraint, PairEncoder, PairMasks, thawed
+from .registry import register
+
+if TYPE_CHECKING:
+    from ...config import LearningConfig
+    from ...io.document_checks import ModelIndex
+    from ...records import Scene
+    from ...reproduce.scene_typing import SceneColumns
+
+__all__ = ["SameObject", "DistinctObject"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class _Identity(PairConstraint):
+    prefix: ClassVar[str]
+    opposite: ClassVar[str]  # the tag of the kind a pair cannot also have
+    searched_for_cores: ClassVar[bool] = False
+    in_paper: ClassVar[bool] = False
+    pruning_pass: ClassVar[int] = 1
+
+    @property
+    def id(self) -> str:
+        return f"{self.prefix}:{self.source}-{self.target}"
+
+    @classmethod
+    def check_json(cls, entry: Mapping[str, Any], place: Place, index: ModelIndex) -> None:
+        check_keys(entry, place, ("source", "target", "key", "kind", "evidence"))
+        u, v = entry["source"], entry["target"]
+        check_between_objects(entry, place, index, f"{cls.prefix}:{u}-{v}")
+        if any(e["kind"] == cls.opposite and (e["source"], e["target"]) == (u, v)
+               for e in index.edges):
+            raise place.fail(f"groups {show(u)} and {show(v)} cannot also be {cls.opposite}")
+        evidence_field(entry, place)
+
+    @classmethod
+    def from_json(cls, groups: tuple[str, ...], entry: Mapping[str, Any]) -> _Identity:
+        return cls(groups=groups, evidence=entry.get("evidence", {}))
+
+    def to_json(self) -> dict[str, Any]:
+        return {"kind": self.tag, "evidence": thawed(self.evidence)}
+
+
+@register
+@dataclass(frozen=True, kw_only=True)
+class SameObject(_Identity):
+    """Both groups select the same object (it was one object in every demonstration)."""
+
+    kind: ClassVar[str] = "same_object"
+    tag: ClassVar[str] = "same_object"
+    prefix: ClassVar[str] = "same"
+    opposite: ClassVar[str] = "distinct_object"
+    informative: ClassVar[int] = 1
+    matrix_stage: ClassVar[int] = 3
+    edge_style: ClassVar[tuple[str, str] | None] = ("tab:purple", "--")
+
+    def sentence(self) -> str:
+        return f"{self.source} and {self.target} must be the same object"
+
+    def label(self) -> str:
+        return "same object"
+
+    def pair_mask(self, columns: SceneColumns, rows: np.ndarray, cols: np.ndarray,
+                  config: LearningConfig) -> np.ndarray:
+        return rows[:, None] == cols[None, :]
+
+    def narrow(self, rows: np.ndarray, cols: np.ndarray,
+               masks: PairMasks) -> tuple[np.ndarray, np.ndarray]:
+        both = np.intersect1d(rows, cols)
+        return both, both
+
+    def encode(self, encoder: PairEncoder, literal: Any) -> None:
+        encoder.same_object(self, literal)
+
+    def holds(self, scene: Scene, objects: tuple[int, ...], config: LearningConfig) -> bool:
+        return objects[0] == objects[1]
+
+
+@register
+@dataclass(frozen=True, kw_only=True)
+class DistinctObject(_Identity):
+    """The groups select different objects (they differed in every demonstration)."""
+
+    kind: ClassVar[str] = "distinct_object"
+    tag: ClassVar[str] = "distinct_object"
+    prefix: ClassVar[str] = "distinct"
+    opposite: ClassVar[str] = "same_object"
+    informative: ClassVar[int] = 0
+    matrix_stage: ClassVar[int] = 4
+    summarized_as_count: ClassVar[bool] = True
+    edge_style: ClassVar[tuple[str, str] | None] = None
+
+    def sentence(self) -> str:
+        return f"{self.source} and {self.target} must be different objects"
+
+    def label(self) -> str:
+        return "different objects"
+
+    @classmethod
+    def count_line(cls, count: int) -> str:
+        return f"{count} pairs of groups must be different objects"
+
+    def pair_mask(self, columns: SceneColumns, rows: np.ndarray, cols: np.ndarray,
+                  config: LearningConfig) -> np.ndarray:
+        return rows[:, None] != cols[None, :]
+
+    def narrow(self, rows: np.ndarray, cols: np.ndarray,
+               masks: PairMasks) -> tuple[np.ndarray, np.ndarray]:
+        return rows, cols  # all-different propagation is CP-SAT's job
+
+    def rejects(self, obj: int, as_source: bool, partners: np.ndarray, masks: PairMasks) -> bool:
+        # Only when obj is the other group's one candidate; with none at all, the other
+        # group's domain is the reason, not this constraint.
+        return bool(partners.size == 1 and partners[0] == obj)
+
+    def encode(self, encoder: PairEncoder, literal: Any) -> None:
+        encoder.different_objects(self, literal)
+
+    def holds(self, scene: Scene, objects: tuple[int, ...], config: LearningConfig) -> bool:
+        return objects[0] != objects[1]

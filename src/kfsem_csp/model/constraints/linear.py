@@ -1,0 +1,122 @@
+"""A linear relation of a continuous attribute between two groups (Eq. 14).
+
+JSON form (an edge from the earlier, independent group)::
+
+    {"kind": "linear", "attribute": "size", "slope": 1.0, "intercept": 0.08,
+     "tolerance": 0.005, "correlation": 0.99,
+     "evidence": {"independent": [...], "dependent": [...]}}
+
+The target's value ``a`` and the source's ``b`` satisfy ``|a - (slope b + intercept)|
+<= tolerance``, the bound inclusive with the shared slack.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, ClassVar
+
+import numpy as np
+
+from ...io.document_checks import (
+    Place,
+    attribute_field,
+    check_between_objects,
+    check_keys,
+    evidence_field,
+    number_field,
+)
+from ...precision import at_most
+from .base import PairConstraint, number, raw_value, real_number, thawed
+from .registry import register
+
+if TYPE_CHECKING:
+    from ...config import LearningConfig
+    from ...io.document_checks import ModelIndex
+    from ...records import Scene
+    from ...reproduce.scene_typing import SceneColumns
+
+__all__ = ["LinearRelation"]
+
+
+def _key(source: str, target: str, attribute: str) -> str:
+    return f"linear:{source}-{target}:{attribute}"
+
+
+@register
+@dataclass(frozen=True, kw_only=True)
+class LinearRelation(PairConstraint):
+    """``target = slope * source + intercept`` within ``tolerance``, on one attribute."""
+
+    attribute: str
+    slope: float
+    intercept: float
+    tolerance: float
+    correlation: float
+
+    kind: ClassVar[str] = "linear"
+    tag: ClassVar[str] = "linear"
+    informative: ClassVar[int] = 2
+    matrix_stage: ClassVar[int] = 2
+    edge_style: ClassVar[tuple[str, str] | None] = ("tab:orange", "-")
+
+    @property
+    def id(self) -> str:
+        return _key(self.source, self.target, self.attribute)
+
+    @classmethod
+    def check_json(cls, entry: Mapping[str, Any], place: Place, index: ModelIndex) -> None:
+        check_keys(entry, place, ("source", "target", "key", "kind", "attribute", "slope",
+                                  "intercept", "tolerance", "correlation", "evidence"))
+        attribute = attribute_field(entry, place, index, "continuous")
+        check_between_objects(entry, place, index,
+                              _key(entry["source"], entry["target"], attribute))
+        number_field(entry, "slope", place)
+        number_field(entry, "intercept", place)
+        number_field(entry, "tolerance", place, low=0.0)
+        number_field(entry, "correlation", place, low=-1.0, high=1.0)
+        evidence_field(entry, place)
+
+    @classmethod
+    def from_json(cls, groups: tuple[str, ...], entry: Mapping[str, Any]) -> LinearRelation:
+        return cls(groups=groups, attribute=entry["attribute"], slope=entry["slope"],
+                   intercept=entry["intercept"], tolerance=entry["tolerance"],
+                   correlation=entry["correlation"], evidence=entry.get("evidence", {}))
+
+    def to_json(self) -> dict[str, Any]:
+        return {"kind": self.tag, "attribute": self.attribute, "slope": self.slope,
+                "intercept": self.intercept, "tolerance": self.tolerance,
+                "correlation": self.correlation, "evidence": thawed(self.evidence)}
+
+    def _formula(self) -> str:
+        sign = "+" if self.intercept >= 0 else "-"
+        return f"{number(self.slope)} x {{}} {sign} {number(abs(self.intercept))}"
+
+    def sentence(self) -> str:
+        return (f"{self.target}'s {self.attribute} must be "
+                f"{self._formula().format(self.source + chr(39) + 's')} "
+                f"(within {number(self.tolerance)})")
+
+    def label(self) -> str:
+        return f"{self.attribute} = {self._formula().format(self.attribute)}"
+
+    def shown_attributes(self) -> tuple[str, ...]:
+        return (self.attribute,)
+
+    def pair_mask(self, columns: SceneColumns, rows: np.ndarray, cols: np.ndarray,
+                  config: LearningConfig) -> np.ndarray:
+        values = columns.numbers[self.attribute]
+
+        def block(part: np.ndarray) -> np.ndarray:
+            b, a = values[part][:, None], values[cols][None, :]
+            with np.errstate(invalid="ignore", over="ignore"):  # a missing value passes nothing
+                residual = np.abs(a - (self.slope * b + self.intercept))
+            return at_most(residual, self.tolerance)
+
+        return columns.in_blocks(rows, cols, block)
+
+    def holds(self, scene: Scene, objects: tuple[int, ...], config: LearningConfig) -> bool:
+        b, a = (real_number(raw_value(scene, self.attribute, o)) for o in objects)
+        if a is None or b is None:
+            return False
+        return bool(at_most(abs(a - (self.slope * b + self.intercept)), self.tolerance))

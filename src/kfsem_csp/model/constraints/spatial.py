@@ -1,0 +1,109 @@
+"""A spatial relation between a keyframe group's object and a situational group's.
+
+JSON form (an edge from the anchor to the situational group)::
+
+    {"kind": "relation", "relation": "on", "evidence": {"objects": [[...], ...]}}
+
+``on``: the source's object is on or in the target's; ``has``: the target's is on or in
+the source's; ``next_to``: they stand side by side (:mod:`kfsem_csp.geometry`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, ClassVar
+
+import numpy as np
+
+from ...geometry import RELATIONS, relation_matrix
+from ...io.document_checks import (
+    Place,
+    check_between_objects,
+    check_keys,
+    choice_field,
+    evidence_field,
+    show,
+)
+from .base import PairConstraint, thawed
+from .registry import register
+
+if TYPE_CHECKING:
+    from ...config import LearningConfig
+    from ...io.document_checks import ModelIndex
+    from ...records import Scene
+    from ...reproduce.scene_typing import SceneColumns
+
+__all__ = ["SpatialRelation"]
+
+_SENTENCES = {"on": "{a} must be on or in {b}", "next_to": "{a} must be next to {b}",
+              "has": "{b} must be on or in {a}"}
+_LABELS = {"on": "on", "next_to": "next to", "has": "has"}
+_PARTNERS = {"on": "{} is on or in {}", "next_to": "next to {}: {}", "has": "on or in {}: {}"}
+
+
+@register
+@dataclass(frozen=True, kw_only=True)
+class SpatialRelation(PairConstraint):
+    """The source's object stands in ``relation`` to the target's."""
+
+    relation: str
+
+    kind: ClassVar[str] = "relation"
+    tag: ClassVar[str] = "relation"
+    informative: ClassVar[int] = 4
+    matrix_stage: ClassVar[int] = 0
+    edge_style: ClassVar[tuple[str, str] | None] = ("tab:green", "-")
+    edge_bend: ClassVar[float] = 0.0
+
+    @staticmethod
+    def key(source: str, relation: str, target: str) -> str:
+        """The id of the relation ``source -relation-> target``."""
+        return f"relation:{source}-{relation}-{target}"
+
+    @property
+    def id(self) -> str:
+        return self.key(self.source, self.relation, self.target)
+
+    @classmethod
+    def check_json(cls, entry: Mapping[str, Any], place: Place, index: ModelIndex) -> None:
+        check_keys(entry, place, ("source", "target", "key", "kind", "relation", "evidence"))
+        relation = choice_field(entry, "relation", place, RELATIONS)
+        u, v = entry["source"], entry["target"]
+        target = index.nodes[v]
+        if target["kind"] != "situational":
+            raise place.fail(f"its target {show(v)} is not a situational group")
+        if target["anchor"] != u or target["relation"] != relation:
+            raise place.fail(f"group {show(v)} has anchor {show(target['anchor'])} and "
+                             f"relation {target['relation']!r}, but this constraint runs from "
+                             f"{show(u)} with relation {relation!r}")
+        check_between_objects(entry, place, index, cls.key(u, relation, v))
+        evidence_field(entry, place)
+
+    @classmethod
+    def from_json(cls, groups: tuple[str, ...], entry: Mapping[str, Any]) -> SpatialRelation:
+        return cls(groups=groups, relation=entry["relation"], evidence=entry.get("evidence", {}))
+
+    def to_json(self) -> dict[str, Any]:
+        return {"kind": self.tag, "relation": self.relation, "evidence": thawed(self.evidence)}
+
+    def sentence(self) -> str:
+        return _SENTENCES[self.relation].format(a=self.source, b=self.target)
+
+    def label(self) -> str:
+        return _LABELS[self.relation]
+
+    def partner_form(self) -> str | None:
+        return _PARTNERS[self.relation]
+
+    def pair_mask(self, columns: SceneColumns, rows: np.ndarray, cols: np.ndarray,
+                  config: LearningConfig) -> np.ndarray:
+        scene = columns.scene
+        return relation_matrix(self.relation, scene.positions, scene.orientations,
+                               scene.extents, rows, cols, config)
+
+    def holds(self, scene: Scene, objects: tuple[int, ...], config: LearningConfig) -> bool:
+        source, target = objects
+        return bool(relation_matrix(self.relation, scene.positions, scene.orientations,
+                                    scene.extents, np.array([source]), np.array([target]),
+                                    config)[0, 0])

@@ -1,0 +1,173 @@
+"""Compilation pass 4: the CP-SAT model, one guarded constraint per learned constraint.
+
+One integer variable per object-selecting group, over scene-object indices (objects
+sorted by id), its domain the candidates pruning left. Every learned constraint becomes
+one CP-SAT constraint enforced by its own literal, so that a core of literals maps
+straight back to the model's constraints. Real numbers never reach the solver: a
+domain or pair constraint hands over only the objects or object pairs its mask allows,
+each as an auxiliary whose domain is the allowed values, equal to ``x`` (a domain) or to
+the flat pair index ``N*x_a + x_b`` (``docs/reproduction.md``; measured faster than
+tables, element constraints or domain constraints on the expression). Groups that must
+differ get guarded ``!=`` and, for propagation, a redundant all-different over each
+clique of them, enforced by all of that clique's literals.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from itertools import combinations
+
+import networkx as nx
+import numpy as np
+from ortools.sat.python import cp_model
+from ortools.sat.python.cp_model_helper import IntVar
+
+from ..deadline import Deadline
+from ..errors import ProblemTooLargeError
+from ..model.constraints import Constraint, ObjectConstraint, PairConstraint
+from .masks import MaskCache
+from .scene_typing import SceneColumns
+
+__all__ = ["Guard", "CompiledProblem", "encode", "MAX_ALLOWED_PAIRS"]
+
+#: Largest number of allowed pairs handed to CP-SAT for one constraint.
+MAX_ALLOWED_PAIRS = 30_000_000
+
+
+@dataclass(frozen=True, eq=False)
+class Guard:
+    """A compiled constraint: the model's constraint, its literal and its mask."""
+
+    constraint: Constraint
+    literal: IntVar
+    mask: np.ndarray | None  # unary (N,); pairwise (candidates of source, of target)
+
+
+@dataclass(frozen=True, eq=False)
+class CompiledProblem:
+    """A CP-SAT model for one task model and scene."""
+
+    cp_model: cp_model.CpModel
+    groups: tuple[str, ...]
+    variables: dict[str, IntVar]
+    guards: tuple[Guard, ...]
+    candidates: dict[str, np.ndarray]  # group -> object indices its domain allows
+    columns: SceneColumns
+    pruned_by: frozenset[str] = frozenset()  # ids of the constraints that cut the domains
+
+    @property
+    def literals(self) -> list[IntVar]:
+        return [guard.literal for guard in self.guards]
+
+
+def _domain(values: np.ndarray) -> cp_model.Domain:
+    """A CP-SAT domain from sorted integers, as runs of consecutive values."""
+    values = np.asarray(values, dtype=np.int64)
+    if values.size == 0:
+        return cp_model.Domain.from_values([])
+    breaks = np.flatnonzero(np.diff(values) != 1)
+    starts = np.concatenate([[values[0]], values[breaks + 1]])
+    ends = np.concatenate([values[breaks], [values[-1]]])
+    return cp_model.Domain.from_flat_intervals(np.column_stack([starts, ends]).ravel().tolist())
+
+
+class _Encoder:
+    """Builds one CP-SAT model; pair constraints choose their encoding through it."""
+
+    def __init__(self, groups: tuple[str, ...], candidates: dict[str, np.ndarray],
+                 masks: MaskCache) -> None:
+        self.problem = cp_model.CpModel()
+        self.variables = {g: self.problem.new_int_var_from_domain(_domain(candidates[g]), g)
+                          for g in groups}
+        self._candidates, self._masks = candidates, masks
+        self._distinct = nx.Graph()
+        self._distinct_literals: dict[frozenset[str], IntVar] = {}
+        self.mask: np.ndarray | None = None  # the last constraint's mask, for its guard
+
+    def allow_objects(self, constraint: ObjectConstraint, literal: IntVar) -> None:
+        self.mask = self._masks.unary(constraint)
+        self._allowed(self.variables[constraint.group], np.flatnonzero(self.mask),
+                      constraint.id, literal)
+
+    def allow_pairs(self, constraint: PairConstraint, literal: IntVar) -> None:
+        """Allowed object pairs in the flat encoding ``N*a + b``."""
+        rows, cols = (self._candidates[g] for g in constraint.groups)
+        self.mask = mask = self._masks.pair(constraint, rows, cols)
+        scene = self._masks.columns.scene
+        count = int(np.count_nonzero(mask))
+        if count > MAX_ALLOWED_PAIRS:
+            raise ProblemTooLargeError(
+                f"scene '{scene.source or '<memory>'}': constraint '{constraint.id}' allows "
+                f"{count:,} object pairs (more than {MAX_ALLOWED_PAIRS:,}), too many to hand "
+                "to the solver; crop the scene to the objects the robot can reach, or remove "
+                "objects that cannot be the task's")
+        n = scene.n_objects
+        ia, ib = np.nonzero(mask)
+        allowed = np.sort(rows[ia].astype(np.int64) * n + cols[ib])
+        a, b = (self.variables[g] for g in constraint.groups)
+        self._allowed(n * a + b, allowed, constraint.id, literal)
+
+    def same_object(self, constraint: PairConstraint, literal: IntVar) -> None:
+        a, b = (self.variables[g] for g in constraint.groups)
+        self.problem.add(a == b).only_enforce_if(literal)
+
+    def different_objects(self, constraint: PairConstraint, literal: IntVar) -> None:
+        a, b = constraint.groups
+        self.problem.add(self.variables[a] != self.variables[b]).only_enforce_if(literal)
+        self._distinct.add_edge(a, b)
+        self._distinct_literals[frozenset((a, b))] = literal
+
+    def _allowed(self, expression, allowed: np.ndarray, name: str, literal: IntVar) -> None:
+        """``literal => expression in allowed``, as ``aux == expression`` with aux over allowed.
+
+        The auxiliary is determined by the group variables whenever the literal is
+        true, so enumeration never repeats a grouping; a domain constraint on the
+        expression itself was measured 100 to 1,000 times slower on scattered domains.
+        """
+        if allowed.size == 0:  # nothing allowed: the constraint can only be switched off
+            self.problem.add_bool_or([literal.Not()])
+            return
+        aux = self.problem.new_int_var_from_domain(_domain(allowed), f"allowed:{name}")
+        self.problem.add(aux == expression).only_enforce_if(literal)
+
+    def add_all_different(self) -> None:
+        """A redundant all-different over each clique of 3+ groups that must differ."""
+        order = list(self.variables)
+        cliques = sorted((sorted(c, key=order.index) for c in nx.find_cliques(self._distinct)),
+                         key=lambda c: [order.index(g) for g in c])
+        for members in cliques:
+            if len(members) < 3:
+                continue  # a pair is its own != already
+            literals = [self._distinct_literals[frozenset(p)] for p in combinations(members, 2)]
+            self.problem.add_all_different([self.variables[g] for g in members]
+                                           ).only_enforce_if(literals)
+
+
+def encode(groups: tuple[str, ...], constraints: Sequence[Constraint],
+           candidates: dict[str, np.ndarray], masks: MaskCache,
+           deadline: Deadline | None = None, *,
+           pruned_by: frozenset[str] = frozenset()) -> CompiledProblem:
+    """The CP-SAT encoding of constraints over groups whose domains are ``candidates``.
+
+    ``candidates`` must not drop an object any grouping of ``constraints`` uses
+    (:func:`~kfsem_csp.reproduce.pruning.propagate` gives such domains).
+    """
+    encoder = _Encoder(groups, candidates, masks)
+    guards = []
+    for constraint in constraints:
+        if deadline is not None:
+            deadline.check()
+        literal = encoder.problem.new_bool_var(constraint.id)
+        encoder.mask = None
+        if isinstance(constraint, ObjectConstraint):
+            encoder.allow_objects(constraint, literal)
+        elif isinstance(constraint, PairConstraint):
+            constraint.encode(encoder, literal)
+        else:
+            raise TypeError(f"constraint '{constraint.id}' is neither an ObjectConstraint nor "
+                            "a PairConstraint")
+        guards.append(Guard(constraint, literal, encoder.mask))
+    encoder.add_all_different()
+    return CompiledProblem(encoder.problem, groups, encoder.variables, tuple(guards),
+                           candidates, masks.columns, pruned_by)

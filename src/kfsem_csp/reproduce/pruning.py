@@ -1,0 +1,62 @@
+"""Compilation pass 3: cut each group's domain to the objects some grouping may use.
+
+Domains first keep the objects that pass their group's unary constraints; then every
+pair constraint narrows both of its groups' candidates (:meth:`PairConstraint.narrow`)
+until nothing changes (arc consistency). A plate with one fruit on it makes that fruit
+the only candidate for "the fruit on the plate" before any 2,000 x 2,000 mask is built.
+Sound: only objects no grouping of these constraints can use are dropped.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from ..deadline import Deadline
+from ..model.constraints import Constraint, ObjectConstraint, PairConstraint
+from .masks import MaskCache
+
+__all__ = ["propagate"]
+
+
+def propagate(groups: Sequence[str], constraints: Sequence[Constraint], masks: MaskCache,
+              deadline: Deadline | None = None
+              ) -> tuple[dict[str, np.ndarray], frozenset[str]]:
+    """Candidate objects per group: unary filters, then arc consistency to a fixpoint.
+
+    Pair constraints narrow in passes (``pruning_pass``: the mask kinds, then the
+    identities; in each, the smallest domains first), repeated while any of them drops an object.
+
+    Returns the candidates and the ids of the constraints that dropped any
+    object: those alone reach the same domains, so with them an explanation
+    needs none of the others to account for the pruning.
+    """
+    n = masks.columns.scene.n_objects
+    alive = {g: np.ones(n, dtype=bool) for g in groups}
+    pruned_by: set[str] = set()
+    for c in constraints:
+        if isinstance(c, ObjectConstraint):
+            mask = masks.unary(c)
+            if not mask[alive[c.group]].all():
+                pruned_by.add(c.id)
+            alive[c.group] &= mask
+    candidates = {g: np.flatnonzero(mask) for g, mask in alive.items()}
+    pairs = [c for c in constraints if isinstance(c, PairConstraint)]
+    passes = sorted({c.pruning_pass for c in pairs})
+    changed = True
+    while changed and all(v.size for v in candidates.values()):
+        changed = False
+        for number in passes:
+            members = [c for c in pairs if c.pruning_pass == number]
+            members.sort(key=lambda c: candidates[c.source].size * candidates[c.target].size)
+            for c in members:
+                if deadline is not None:
+                    deadline.check()
+                a, b = c.groups
+                kept_a, kept_b = c.narrow(candidates[a], candidates[b], masks)
+                if kept_a.size < candidates[a].size or kept_b.size < candidates[b].size:
+                    candidates[a], candidates[b] = kept_a, kept_b
+                    pruned_by.add(c.id)
+                    changed = True
+    return candidates, frozenset(pruned_by)

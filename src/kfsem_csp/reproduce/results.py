@@ -1,0 +1,306 @@
+"""What reproduction answers: statuses, solutions, groupings and explanations.
+
+Plain frozen records with no solver in them, so that a program can import, build and
+read them without loading ortools. Sentences are rendered from the structured reasons
+here, at the edge, never parsed back.
+"""
+
+from __future__ import annotations
+
+import enum
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..geometry import compose_pose
+from ..model.constraints import Constraint
+from ..model.task_model import TaskModel
+from ..records import Scene
+
+__all__ = [
+    "SolveStatus",
+    "Target",
+    "Solution",
+    "Groupings",
+    "ObjectLabel",
+    "GroupOptions",
+    "Partners",
+    "Reason",
+    "Candidate",
+    "Explanation",
+    "SHOWN_OBJECTS",
+]
+
+#: Objects listed by name in one part of a sentence; the rest are counted.
+SHOWN_OBJECTS = 6
+
+
+class SolveStatus(enum.Enum):
+    """How a search ended. ``UNKNOWN`` never claims infeasibility."""
+
+    FEASIBLE = "feasible"  #: a grouping was found (all of them, when enumerating)
+    INFEASIBLE = "infeasible"  #: proven: no grouping exists
+    UNKNOWN = "unknown"  #: the time limit was reached first
+
+
+# ---------------------------------------------------------------------- solutions
+
+
+@dataclass(frozen=True)
+class Target:
+    """Where the end effector must go for one keyframe group, in the world frame."""
+
+    group: str
+    gripper: str  # "open" or "closed"
+    position: tuple[float, float, float]
+    orientation: tuple[float, float, float, float]  # x, y, z, w
+    reference: str | None  # the scene object the pose is relative to (None: base frame)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"group": self.group, "gripper": self.gripper, "reference": self.reference,
+                "pose": {"position": dict(zip("xyz", self.position)),
+                         "orientation": dict(zip("xyzw", self.orientation))}}
+
+
+@dataclass(frozen=True)
+class Solution:
+    """The outcome of reproduction: a grouping and its targets, or why there is none."""
+
+    status: SolveStatus
+    assignment: dict[str, str] = field(default_factory=dict)
+    targets: tuple[Target, ...] = ()
+    explanation: Explanation | None = None
+
+    @property
+    def feasible(self) -> bool:
+        return self.status is SolveStatus.FEASIBLE
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready, poses in the input files' layout (``docs/formats.md``)."""
+        return {"feasible": self.feasible, "status": self.status.value,
+                "assignment": dict(self.assignment),
+                "targets": [t.to_dict() for t in self.targets],
+                "explanation": None if self.explanation is None else self.explanation.to_dict()}
+
+
+class TargetMaker:
+    """Solutions for groupings of one model and scene, composing each pose once.
+
+    Many groupings share objects (enumerating 100 cubes x 100 cylinders has
+    10,000 groupings but 200 distinct targets), and composing poses is what
+    building a :class:`Solution` costs.
+    """
+
+    def __init__(self, model: TaskModel, scene: Scene) -> None:
+        self._model, self._scene = model, scene
+        self._column = {g: k for k, g in enumerate(model.object_groups)}
+        self._cache: dict[tuple[str, int], Target] = {}
+
+    def _target(self, name: str, index: int | None) -> Target:
+        key = (name, -1 if index is None else index)
+        if key not in self._cache:
+            node = self._model.group(name)
+            pose = node["pose"]
+            if index is None:
+                position, orientation, reference = pose["position"], pose["orientation"], None
+            else:
+                reference = self._scene.object_ids[index]
+                position, orientation = compose_pose(
+                    self._scene.positions[index], self._scene.orientations[index],
+                    pose["position"], pose["orientation"])
+                position, orientation = position.tolist(), orientation.tolist()
+                if orientation[3] < 0:
+                    orientation = [-q for q in orientation]
+            self._cache[key] = Target(name, node["gripper"], tuple(position),
+                                      tuple(orientation), reference)
+        return self._cache[key]
+
+    def solution(self, indices: Sequence[int]) -> Solution:
+        """The :class:`Solution` for object indices in ``model.object_groups`` order."""
+        ids = self._scene.object_ids
+        assignment = {g: ids[int(i)] for g, i in zip(self._column, indices)}
+        targets = tuple(self._target(name, int(indices[self._column[name]])
+                                     if name in self._column else None)
+                        for name in self._model.keyframe_groups)
+        return Solution(SolveStatus.FEASIBLE, assignment, targets)
+
+
+class Groupings(Iterator[Solution]):
+    """The groupings of one enumeration, as an iterator of :class:`Solution`.
+
+    ``status`` says how the search ended: ``FEASIBLE`` (groupings were found),
+    ``INFEASIBLE`` (there is none) or ``UNKNOWN`` (the time limit came first).
+    ``complete`` says whether they are all of them: false when ``limit`` or
+    the time limit cut the list short. ``len()`` is the number found.
+    """
+
+    def __init__(self, model: TaskModel, scene: Scene, rows: np.ndarray,
+                 status: SolveStatus, complete: bool) -> None:
+        self._rows = rows
+        self._maker = TargetMaker(model, scene)
+        self._next = 0
+        self.status = status
+        self.complete = complete
+
+    def __len__(self) -> int:
+        return len(self._rows)
+
+    def __next__(self) -> Solution:
+        if self._next >= len(self._rows):
+            raise StopIteration
+        row = self._rows[self._next]
+        self._next += 1
+        return self._maker.solution(row)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Every grouping found, JSON-ready, with how complete the list is."""
+        return {"status": self.status.value, "complete": self.complete,
+                "count": len(self._rows),
+                "groupings": [self._maker.solution(row).to_dict() for row in self._rows]}
+
+
+# ------------------------------------------------------------------- explanations
+
+
+@dataclass(frozen=True)
+class ObjectLabel:
+    """A scene object as a sentence names it: its id and the attribute values shown."""
+
+    id: str
+    values: tuple[str, ...] = ()
+
+    def text(self) -> str:
+        return f"{self.id} ({', '.join(self.values)})" if self.values else self.id
+
+
+def _listing(labels: tuple[ObjectLabel, ...], count: int) -> str:
+    texts = [label.text() for label in labels]
+    if count > len(labels):
+        texts.append(f"{count - len(labels)} more")
+    return ", ".join(texts)
+
+
+@dataclass(frozen=True)
+class GroupOptions:
+    """The objects a group's domain leaves it (the first ``SHOWN_OBJECTS``, and how many)."""
+
+    group: str
+    condition: str  # what its domain demands ("shape 'cube' and size ..."); "" for none
+    objects: tuple[ObjectLabel, ...]
+    count: int
+
+    def phrase(self) -> str:
+        who = f"{self.group} (with {self.condition})" if self.condition else self.group
+        if self.count == 0:
+            return f"no object can be {who}"
+        listed = _listing(self.objects, self.count)
+        if self.count == 1:
+            return f"the only object that can be {who} is {listed}"
+        return f"{who} can be {listed}"
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"group": self.group, "condition": self.condition, "count": self.count,
+                "objects": [label.text() for label in self.objects]}
+
+
+@dataclass(frozen=True)
+class Partners:
+    """What stands in a relation to one object a group could be."""
+
+    object: str
+    partners: tuple[ObjectLabel, ...]
+    count: int
+    form: str  # a format string for (object, listed partners), from the constraint's kind
+
+    def clause(self) -> str:
+        listed = _listing(self.partners, self.count) if self.count else "nothing"
+        return self.form.format(self.object, listed)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"object": self.object, "count": self.count,
+                "partners": [label.text() for label in self.partners]}
+
+
+@dataclass(frozen=True)
+class Reason:
+    """One reason a scene has no grouping, structured; :meth:`sentence` words it.
+
+    ``demand`` is what the constraint demands (its kind's sentence). ``scene_values``
+    is set when no object in the scene meets it: the values the scene has instead.
+    ``options`` lists, per group of the constraint, the objects its domain leaves it;
+    ``partners`` what stands in the relation to the first group's objects.
+    """
+
+    demand: str
+    constraint: str | None = None  # the constraint's id; None for a reason about the scene
+    scene_values: tuple[str, ...] | None = None
+    options: tuple[GroupOptions, ...] = ()
+    partners: tuple[Partners, ...] = ()
+
+    def sentence(self) -> str:
+        if self.scene_values is not None:
+            seen = f" (the scene has {', '.join(self.scene_values)})" if self.scene_values else ""
+            return f"{self.demand}, and no object in the scene does{seen}."
+        text = self.demand
+        if self.options:
+            text += "; " + ", and ".join(option.phrase() for option in self.options)
+        if self.partners:
+            text += f" ({'; '.join(p.clause() for p in self.partners)})"
+        return text + "."
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"constraint": self.constraint, "demand": self.demand,
+                "sentence": self.sentence(),
+                "scene_values": None if self.scene_values is None else list(self.scene_values),
+                "options": [o.to_dict() for o in self.options],
+                "partners": [p.to_dict() for p in self.partners]}
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """An object that came close to being chosen for a group, and what rejected it."""
+
+    object_id: str
+    rejected_by: tuple[str, ...]  # constraint ids
+    reason: str
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"object": self.object_id, "rejected_by": list(self.rejected_by),
+                "reason": self.reason}
+
+
+@dataclass(frozen=True)
+class Explanation:
+    """Why a scene has no grouping.
+
+    ``status`` is ``INFEASIBLE`` when it explains a failure, ``FEASIBLE`` when
+    a grouping exists (nothing to explain: no reasons, no core), ``UNKNOWN``
+    when the time limit came before any reason was found. ``minimal`` is
+    false when the time limit cut the shrinking of ``core`` short: every
+    reason is true, but some may be spare. ``why`` holds the structured
+    reasons; ``reasons`` their sentences.
+    """
+
+    status: SolveStatus
+    why: tuple[Reason, ...] = ()
+    core: tuple[Constraint, ...] = ()
+    closest: dict[str, tuple[Candidate, ...]] = field(default_factory=dict)
+    minimal: bool = True
+
+    @property
+    def reasons(self) -> tuple[str, ...]:
+        """The reasons as sentences for an operator."""
+        return tuple(reason.sentence() for reason in self.why)
+
+    @property
+    def empty(self) -> bool:
+        return self.status is SolveStatus.FEASIBLE
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"status": self.status.value, "minimal": self.minimal,
+                "reasons": list(self.reasons),
+                "core": [{"id": c.id, "kind": c.kind, "groups": list(c.groups),
+                          "sentence": c.sentence()} for c in self.core],
+                "closest": {g: [c.to_dict() for c in cands] for g, cands in self.closest.items()}}
