@@ -209,6 +209,6 @@ def random_case(rng: np.random.Generator) -> tuple[TaskModel, Scene]:
     k = max(1, len(model.object_groups))
     largest = max(3, min(9, math.floor(BRUTE_FORCE_LIMIT ** (1 / k) + 1e-9)))
     n = int(rng.integers(3, largest + 1))
-    used = {model.group(g)["evidence"]["objects"][0] for g in model.object_groups}
+    used = {model.group(g).evidence["objects"][0] for g in model.object_groups}
     planted = used if rng.random() < 0.5 and len(used) <= largest else set()
     return model, scene_from_dict(_scene(rng, max(n, len(planted)), document, planted))

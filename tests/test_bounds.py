@@ -62,7 +62,7 @@ def beyond(value: float, bound: float, direction: float = 1.0) -> float:
 
 
 def unary_bound(model, group: str, attribute: str, end: str) -> float:
-    return model.group(group)["unary"][attribute][end]
+    return getattr(model.group(group).domain(attribute), end)
 
 
 # --- unary continuous range, both ends, both range rules --------------------------------------
@@ -113,7 +113,7 @@ def marked():
 
 @pytest.mark.parametrize("other", [8, "7"])
 def test_a_discrete_value_is_matched_exactly(marked, other):
-    value = marked.group("c2")["unary"]["mark"]["value"]
+    value = marked.group("c2").domain("mark").value
     assert value == 7
     pair = {"c2": "O1", "c3": "O2"}
     assert_accepted(marked, scene_of(cube("O1", "red", mark=value), cylinder("O2", "red", x=0.5)),

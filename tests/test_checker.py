@@ -113,7 +113,7 @@ def test_a_string_size_from_a_scene_file_is_a_violation_not_an_error(stacking):
 @pytest.mark.parametrize("mark, broken", [(1, []), ("1", ["unary:c2:mark"]),
                                           (True, ["unary:c2:mark"]), (2, ["unary:c2:mark"])])
 def test_discrete_values_match_only_with_the_same_type(marked, mark, broken):
-    assert marked.group("c2")["unary"]["mark"]["value"] == 1
+    assert marked.group("c2").domain("mark").value == 1
     pair = scene_of(cube("O1", "red", mark=1), cylinder("O2", "red", mark=1))
     pair = dataclasses.replace(pair, attributes={**pair.attributes, "mark": (mark, 1)})
     assert violations(marked, pair, {"c2": "O1", "c3": "O2"}) == broken
@@ -200,7 +200,7 @@ def test_a_malformed_assignment_is_an_error(stacking, assignment, message):
 
 @pytest.mark.parametrize("slacks, broken", [(0.0, []), (0.5, []), (3.0, ["unary:c2:size"])])
 def test_a_range_end_is_inclusive_with_the_one_slack(stacking, slacks, broken):
-    high = stacking.group("c2")["unary"]["size"]["high"]
+    high = stacking.group("c2").domain("size").high
     pair = scene_of(cube("O1", "red"), cylinder("O2", "red"))
     size = float(high + slacks * slack(high))
     pair = dataclasses.replace(pair, attributes={**pair.attributes, "size": (size, 0.03)})

@@ -155,8 +155,8 @@ def test_learn_takes_settings_inline_or_from_a_file(capsys, tmp_path):
     inline = tmp_path / "inline.json"
     assert run(capsys, "learn", figure2, "-o", inline, "--config",
                '{"range_rule": "min_max"}')[0] == 0
-    size = load_model(inline).group("c2")["unary"]["size"]
-    assert (size["low"], size["high"]) == pytest.approx((0.02, 0.04))
+    size = load_model(inline).group("c2").domain("size")
+    assert (size.low, size.high) == pytest.approx((0.02, 0.04))
     settings = tmp_path / "settings.json"
     settings.write_text('{"range_rule": "min_max"}')
     from_file = tmp_path / "from_file.json"

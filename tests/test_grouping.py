@@ -78,6 +78,6 @@ def test_base_frame_group_keeps_the_absolute_pose():
         demos.append(frames)
     model = learn(demonstrations_from_dict(demonstrations(*demos)))
     node = model.group("c3")
-    assert node["frame"] == "base"
-    assert node["pose"]["position"] == pytest.approx([0.0, 0.6, 0.03])
+    assert node.frame == "base"
+    assert node.pose.position == pytest.approx([0.0, 0.6, 0.03])
     assert "c3" not in model.object_groups

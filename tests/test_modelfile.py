@@ -96,7 +96,7 @@ def test_random_learned_models_round_trip(seed, tmp_path):
 
 def test_a_base_frame_model_round_trips(tmp_path):
     learned = model_from_dict(base_frame_document())
-    assert learned.group("c3")["frame"] == "base" and learned.object_groups == ["c2"]
+    assert learned.group("c3").frame == "base" and learned.object_groups == ["c2"]
     save_model(learned, tmp_path / "m.json")
     assert load_model(tmp_path / "m.json") == learned
 
@@ -115,7 +115,7 @@ def test_the_model_shares_nothing_with_its_document():
     loaded = model_from_dict(document)
     node(document, "c2")["unary"]["size"]["low"] = 99.0
     document["graph"]["attributes"]["size"] = "discrete"
-    assert loaded.group("c2")["unary"]["size"]["low"] == 0.03
+    assert loaded.group("c2").domain("size").low == 0.03
     assert loaded.attributes["size"] == "continuous"
 
 

@@ -5,6 +5,7 @@ from pathlib import Path
 import pytest
 
 from kfsem_csp import LearningConfig, learn, load_demonstrations
+from kfsem_csp.model.constraints import ValueDomain
 
 INSTANCES = Path(__file__).resolve().parent.parent / "instances"
 
@@ -16,11 +17,11 @@ def model_of(task, **config):
 
 def unary(model, group):
     result = {}
-    for attribute, entry in model.group(group)["unary"].items():
-        if entry["kind"] == "discrete":
-            result[attribute] = entry["value"]
+    for domain in model.group(group).domains:
+        if isinstance(domain, ValueDomain):
+            result[domain.attribute] = domain.value
         else:
-            result[attribute] = pytest.approx((entry["low"], entry["high"]), abs=1e-9)
+            result[domain.attribute] = pytest.approx((domain.low, domain.high), abs=1e-9)
     return result
 
 
@@ -49,8 +50,8 @@ def test_stacking_section_5_1():
     assert edges(model, "equal") == {"equal:c2-c3:color"}
     assert edges(model, "linear") == set()  # sizes never vary: no correlation
     assert edges(model, "relation") == set()
-    assert model.group("c2")["effect"] == {"grasp": "grasping"}
-    assert model.group("c3")["effect"] == {"grasp": "on the table"}
+    assert model.group("c2").effect == {"grasp": "grasping"}
+    assert model.group("c3").effect == {"grasp": "on the table"}
 
 
 def test_sorting_section_5_2():
@@ -90,7 +91,7 @@ def test_serving_section_5_3():
                                   "size": (0.205, 0.215)}
     fruit = {"category": "fruit", "shape": "sphere", "size": (0.04, 0.07)}
     assert unary(model, "c5") == fruit and unary(model, "c6") == fruit
-    situational = {g: (model.group(g)["anchor"], model.group(g)["relation"])
+    situational = {g: (model.group(g).anchor, model.group(g).relation)
                    for g in ("c4", "c5", "c6")}
     assert situational == {"c4": ("c2", "on"), "c5": ("c2", "next_to"), "c6": ("c3", "has")}
     assert edges(model, "relation") == {"relation:c2-on-c4", "relation:c2-next_to-c5",
@@ -104,14 +105,14 @@ def test_figure_2_running_example():
     model = model_of("figure2")
     assert recorded_and_kept(model) == [(4, 3), (3, 3), (3, 3)]
     assert model.groups == ["c1", "c2", "c3", "c4"]
-    assert (model.group("c4")["anchor"], model.group("c4")["relation"]) == ("c2", "next_to")
-    assert model.group("c4")["unary"]["shape"]["value"] == "triangle"
+    assert (model.group("c4").anchor, model.group("c4").relation) == ("c2", "next_to")
+    assert model.group("c4").domain("shape").value == "triangle"
     assert edges(model, "relation") == {"relation:c2-next_to-c4"}
     assert edges(model, "equal") == {"equal:c3-c4:color"}
     assert edges(model, "linear") == {"linear:c2-c3:size"}
     assert linear(model, "linear:c2-c3:size") == (1.0, 0.02)
     # The circle next to the larger rectangle in one demonstration only is an "other" object.
-    assert all(model.group(g)["kind"] != "situational" or model.group(g)["anchor"] != "c3"
+    assert all(model.group(g).kind != "situational" or model.group(g).anchor != "c3"
                for g in model.groups)
 
 

@@ -119,9 +119,9 @@ def test_targets_compose_the_object_pose_with_the_learned_relative_pose():
     assert [t.gripper for t in solution.targets] == ["closed", "open"]
     grasp = solution.targets[0]
     cube = scene.index_of(solution.assignment["c2"])
-    relative = model.group("c2")["pose"]
+    relative = model.group("c2").pose
     expected = scene.positions[cube] + Rotation.from_quat(scene.orientations[cube]).apply(
-        relative["position"])
+        relative.position)
     assert grasp.position == pytest.approx(tuple(expected))
     assert grasp.reference == solution.assignment["c2"]
     # the hand points down onto a cube a centimetre above its centre

@@ -25,10 +25,10 @@ def test_an_object_next_to_the_reference_in_every_demonstration_becomes_a_group(
     model = learned(demo(0), demo(1), demo(2))
     assert model.groups == ["c1", "c2", "c3", "c4"]
     node = model.group("c4")
-    assert (node["kind"], node["anchor"], node["relation"]) == ("situational", "c2", "next_to")
-    assert node["evidence"]["objects"] == ("M", "M", "M")
-    assert node["unary"]["shape"]["value"] == "triangle"
-    assert "pose" not in node
+    assert (node.kind, node.anchor, node.relation) == ("situational", "c2", "next_to")
+    assert node.evidence["objects"] == ("M", "M", "M")
+    assert node.domain("shape").value == "triangle"
+    assert node.pose is None
     assert ("c2", "c4", "relation:c2-next_to-c4") in model.graph.edges(keys=True)
 
 
@@ -41,8 +41,8 @@ def test_several_matches_take_the_nearest_and_keep_the_others_as_evidence():
     model = learned(demo(0, second_marker=True), demo(1), demo(2))
     node = model.group("c4")
     # N is 0.005 m away, M 0.015 m: N is nearer in demonstration 1.
-    assert node["evidence"]["objects"] == ("N", "M", "M")
-    assert node["evidence"]["alternatives"] == (("M",), (), ())
+    assert node.evidence["objects"] == ("N", "M", "M")
+    assert node.evidence["alternatives"] == (("M",), (), ())
 
 
 def test_has_relation_for_an_object_on_the_reference():
@@ -57,6 +57,6 @@ def test_has_relation_for_an_object_on_the_reference():
         frames = pick_and_place(objects, "P", "PL")
         demos.append(frames)
     model = learn(demonstrations_from_dict(demonstrations(*demos)))
-    relations = {(model.group(g)["anchor"], model.group(g)["relation"]) for g in model.groups
-                 if model.group(g)["kind"] == "situational"}
+    relations = {(model.group(g).anchor, model.group(g).relation) for g in model.groups
+                 if model.group(g).kind == "situational"}
     assert relations == {("c3", "has")}

@@ -15,13 +15,14 @@ def model():
     return load_model(ROOT / "models" / "serving.json")
 
 
-def test_a_group_is_a_read_only_view(model):
-    node = model.group("c2")
-    with pytest.raises((TypeError, AttributeError)):  # a mapping proxy has no pop
-        node["unary"].pop("size")
+def test_a_group_is_a_read_only_record(model):
+    group = model.group("c2")
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        group.kind = "situational"  # type: ignore[misc]
     with pytest.raises(TypeError):
-        node["kind"] = "situational"
-    assert "size" in model.group("c2")["unary"]
+        group.evidence["objects"] = ()  # type: ignore[index]
+    assert model.group("c2").kind == "keyframe" and model.group("c2").domain("size").attribute == "size"
+    assert [d.attribute for d in group.domains] == [d.attribute for d in model.group("c2").domains]
 
 
 def test_changing_the_graph_a_caller_got_never_changes_the_model(model):
@@ -37,7 +38,7 @@ def test_a_model_keeps_its_own_copy_of_the_graph_it_was_built_from(model):
     graph = model.graph
     built = TaskModel(graph)
     graph.nodes["c2"]["gripper"] = "open"
-    assert built.group("c2")["gripper"] == "closed" and built == model
+    assert built.group("c2").gripper == "closed" and built == model
 
 
 def test_constraints_are_read_only(model):

@@ -183,7 +183,7 @@ def _object_line(model: TaskModel, scene: Scene, object_id: str) -> str:
 def _print_solution(model: TaskModel, scene: Scene, solution: Solution) -> None:
     for group, object_id in solution.assignment.items():
         node = model.group(group)
-        role = node.get("action") or _SITUATIONAL_ROLE[node["relation"]].format(node["anchor"])
+        role = node.action or _SITUATIONAL_ROLE[node.relation or ""].format(node.anchor)
         print(f"  {group} {role:24s} -> {_object_line(model, scene, object_id)}")
     print(f"  targets ({model.frame} frame, gripper then position and quaternion x, y, z, w):")
     for t in solution.targets:

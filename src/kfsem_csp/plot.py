@@ -19,7 +19,7 @@ from scipy.spatial.transform import Rotation
 
 from .errors import KfsemError
 from .io.outputs import write_bytes_atomically
-from .model.constraints import ObjectConstraint, PairConstraint
+from .model.constraints import PairConstraint
 from .model.task_model import TaskModel
 from .records import Scene
 
@@ -44,13 +44,14 @@ def _layout(model: TaskModel) -> dict[str, tuple[float, float]]:
     positions: dict[str, tuple[float, float]] = {}
     column = 0
     for name in model.groups:
-        if model.group(name)["kind"] != "situational":
+        if model.group(name).kind != "situational":
             positions[name] = (3.2 * column, 0.0)
             column += 1
     by_anchor: dict[str, list[str]] = {}
     for name in model.groups:
-        if model.group(name)["kind"] == "situational":
-            by_anchor.setdefault(model.group(name)["anchor"], []).append(name)
+        group = model.group(name)
+        if group.kind == "situational" and group.anchor is not None:
+            by_anchor.setdefault(group.anchor, []).append(name)
     for anchor, names in by_anchor.items():
         x, _ = positions[anchor]
         for k, name in enumerate(names):
@@ -59,15 +60,13 @@ def _layout(model: TaskModel) -> dict[str, tuple[float, float]]:
 
 
 def _node_text(model: TaskModel, name: str) -> str:
-    node = model.group(name)
-    if node["kind"] == "initial":
+    group = model.group(name)
+    if group.kind == "initial":
         return f"{name}\ninitial scene"
-    title = f"{name} {node.get('action') or 'situational'}"
-    if node["kind"] == "keyframe" and node["frame"] == "base":
+    title = f"{name} {group.action or 'situational'}"
+    if group.kind == "keyframe" and group.frame == "base":
         title += " (base frame)"
-    lines = [c.label() for c in model.constraints()
-             if isinstance(c, ObjectConstraint) and c.group == name]
-    return "\n".join([title, *lines])
+    return "\n".join([title, *(c.label() for c in group.domains)])
 
 
 def _edges(model: TaskModel) -> dict[tuple[str, str], list[PairConstraint]]:
@@ -110,7 +109,7 @@ def _draw_model(ax, model: TaskModel) -> None:
                 color=color, fontsize=7, ha="center", va="center",
                 bbox={"boxstyle": "round,pad=0.1", "facecolor": "white", "edgecolor": "none"})
     for name, (x, y) in positions.items():
-        kind = model.group(name)["kind"]
+        kind = model.group(name).kind
         face = {"initial": "whitesmoke", "keyframe": "lightyellow", "situational": "honeydew"}[kind]
         ax.text(x, y, _node_text(model, name), ha="center", va="center", fontsize=7,
                 bbox={"boxstyle": "round", "facecolor": face, "edgecolor": "grey"})
@@ -183,7 +182,7 @@ def draw(model: TaskModel, output: str | Path, *, scene: Scene | None = None) ->
     plt = _pyplot()
     columns = 2 if scene is not None else 1
     width = max(6.0, 2.2 * len([g for g in model.groups
-                                if model.group(g)["kind"] != "situational"]))
+                                if model.group(g).kind != "situational"]))
     figure, axes = plt.subplots(1, columns, figsize=(width + 6.0 * (columns - 1), 5.5),
                                 squeeze=False)
     _draw_model(axes[0][0], model)

@@ -2,31 +2,26 @@
 
 from __future__ import annotations
 
-from .constraints import ObjectConstraint, PairConstraint
+from .constraints import PairConstraint
 from .task_model import TaskModel
 
 __all__ = ["describe_group", "model_summary"]
 
 
-def _domains(model: TaskModel, name: str) -> str:
-    return ", ".join(c.domain_text() for c in model.constraints()
-                     if isinstance(c, ObjectConstraint) and c.group == name)
-
-
 def describe_group(model: TaskModel, name: str) -> str:
     """A line naming what a group is and the domain it selects from."""
-    node = model.group(name)
-    if node["kind"] == "initial":
+    group = model.group(name)
+    if group.kind == "initial":
         return f"{name}: the scene before the demonstration"
-    domain = _domains(model, name)
-    if node["kind"] == "situational":
-        role = {"on": f"what {node['anchor']} stands on or in",
-                "next_to": f"what stands next to {node['anchor']}",
-                "has": f"what stands on or in {node['anchor']}"}[node["relation"]]
+    domain = ", ".join(c.domain_text() for c in group.domains)
+    if group.kind == "situational":
+        role = {"on": f"what {group.anchor} stands on or in",
+                "next_to": f"what stands next to {group.anchor}",
+                "has": f"what stands on or in {group.anchor}"}[group.relation or ""]
         return f"{name}: situational, {role} {{{domain}}}"
-    if node["frame"] == "base":
-        return f"{name}: {node['action']} in the robot base frame (gripper {node['gripper']})"
-    return f"{name}: {node['action']} (gripper {node['gripper']}) {{{domain or 'any object'}}}"
+    if group.frame == "base":
+        return f"{name}: {group.action} in the robot base frame (gripper {group.gripper})"
+    return f"{name}: {group.action} (gripper {group.gripper}) {{{domain or 'any object'}}}"
 
 
 def model_summary(model: TaskModel) -> str:

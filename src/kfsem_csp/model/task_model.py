@@ -13,15 +13,16 @@ from __future__ import annotations
 
 import copy
 import functools
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Iterator
 from typing import Any, TypeVar
 
 import networkx as nx
 
 from ..config import LearningConfig
 from ..errors import ModelFileError
-from .constraints import Constraint, domain_kind, edge_kind
+from .constraints import Constraint, ObjectConstraint, domain_kind, edge_kind
 from .constraints.base import frozen
+from .groups import Group
 
 __all__ = ["TaskModel", "MODEL_FORMAT"]
 
@@ -44,7 +45,7 @@ class TaskModel:
 
     def __init__(self, graph: nx.MultiDiGraph) -> None:
         self._graph = copy.deepcopy(graph)
-        self._groups = {name: frozen(data) for name, data in self._graph.nodes(data=True)}
+        self._nodes = {name: frozen(data) for name, data in self._graph.nodes(data=True)}
         # A hand-built graph is checked only when saved or validated: do not fail here.
         self._order = sorted(self._graph.nodes, key=lambda n: self._graph.nodes[n].get("order", 0))
 
@@ -76,20 +77,29 @@ class TaskModel:
         """Every group name in order (c1 first)."""
         return list(self._order)
 
-    def group(self, name: str) -> Mapping[str, Any]:
-        """A group's node attributes, read-only (``KeyError`` for an unknown group)."""
+    def group(self, name: str) -> Group:
+        """A group as a frozen record (``KeyError`` for an unknown group)."""
         return self._groups[name]
+
+    @functools.cached_property
+    def _groups(self) -> dict[str, Group]:
+        domains: dict[str, list[ObjectConstraint]] = {name: [] for name in self._order}
+        for constraint in self._constraints:
+            if isinstance(constraint, ObjectConstraint):
+                domains[constraint.group].append(constraint)
+        return {name: Group.from_node(name, self._nodes[name], tuple(domains[name]))
+                for name in self._order}
 
     @property
     def keyframe_groups(self) -> list[str]:
         """Groups with a robot pose, in keyframe order (c1 excluded)."""
-        return [g for g in self._order if self._groups[g]["kind"] == "keyframe"]
+        return [g for g in self._order if self._nodes[g]["kind"] == "keyframe"]
 
     @property
     def object_groups(self) -> list[str]:
         """Groups that select a scene object (one CP-SAT variable each)."""
-        return [g for g in self._order if self._groups[g].get("frame") == "object"
-                or self._groups[g]["kind"] == "situational"]
+        return [g for g in self._order if self._nodes[g].get("frame") == "object"
+                or self._nodes[g]["kind"] == "situational"]
 
     @functools.cached_property
     def _constraints(self) -> tuple[Constraint, ...]:
@@ -97,7 +107,7 @@ class TaskModel:
 
     def _all_constraints(self) -> Iterator[Constraint]:
         for name in self._order:
-            for attribute, entry in self._groups[name].get("unary", {}).items():
+            for attribute, entry in self._nodes[name].get("unary", {}).items():
                 kind = self._kind(domain_kind, entry.get("kind"), f"unary:{name}:{attribute}")
                 yield kind.from_json((name,), {"attribute": attribute, **entry})
         for u, v, key, data in self._graph.edges(keys=True, data=True):

@@ -101,20 +101,23 @@ class TargetMaker:
     def _target(self, name: str, index: int | None) -> Target:
         key = (name, -1 if index is None else index)
         if key not in self._cache:
-            node = self._model.group(name)
-            pose = node["pose"]
-            if index is None:
-                position, orientation, reference = pose["position"], pose["orientation"], None
-            else:
+            group = self._model.group(name)
+            pose = group.pose
+            assert pose is not None  # every keyframe group has one (the model file checks it)
+            position, orientation = list(pose.position), list(pose.orientation)
+            reference = None
+            if index is not None:
                 reference = self._scene.object_ids[index]
-                position, orientation = compose_pose(
+                world_position, world_orientation = compose_pose(
                     self._scene.positions[index], self._scene.orientations[index],
-                    pose["position"], pose["orientation"])
-                position, orientation = position.tolist(), orientation.tolist()
+                    np.asarray(position), np.asarray(orientation))
+                position, orientation = world_position.tolist(), world_orientation.tolist()
                 if orientation[3] < 0:
                     orientation = [-q for q in orientation]
-            self._cache[key] = Target(name, node["gripper"], tuple(position),
-                                      tuple(orientation), reference)
+            x, y, z = position
+            qx, qy, qz, qw = orientation
+            self._cache[key] = Target(name, group.gripper or "", (x, y, z), (qx, qy, qz, qw),
+                                      reference)
         return self._cache[key]
 
     def solution(self, indices: Sequence[int]) -> Solution:
