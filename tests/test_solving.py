@@ -98,7 +98,7 @@ def test_bad_limits_are_kfsem_errors(model, kwargs, message):
 def test_feasible_scene_has_an_empty_explanation(model):
     explanation = explain(model, pairs_scene(1))
     assert explanation.empty and explanation.to_dict() == {"status": "feasible", "minimal": True,
-                                                           "reasons": [], "core": [],
+                                                           "reasons": [], "why": [], "core": [],
                                                            "closest": {}}
 
 

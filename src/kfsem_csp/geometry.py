@@ -1,4 +1,4 @@
-"""Stage 2: poses and the spatial relations "on top of / in" and "next to".
+"""Poses and the spatial relations "on top of / in" and "next to".
 
 Objects are oriented boxes: a centre, a rotation and a full extent along the
 object's own axes. Relations are computed for whole arrays of objects at once

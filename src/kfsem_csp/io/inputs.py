@@ -1,4 +1,4 @@
-"""Stage 1: read and validate the canonical JSON input (``docs/formats.md``).
+"""Read and validate the canonical JSON input (``docs/formats.md``).
 
 Every check names where it failed (file, demonstration, keyframe, object),
 what it found and what it expected; nothing is guessed or silently changed,

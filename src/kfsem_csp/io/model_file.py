@@ -1,4 +1,4 @@
-"""Stage 6b: the task-model file: versioned, human-readable JSON, lossless, checked.
+"""The task-model file: versioned, human-readable JSON, lossless, checked.
 
 The document is networkx's node-link form of the graph with a ``format``
 field (``kfsem.model/1``) in front; ``docs/model-schema.md`` specifies every

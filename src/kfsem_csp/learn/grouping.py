@@ -1,4 +1,4 @@
-"""Stage 4: group kept keyframes across demonstrations (Eq. 9), relative poses.
+"""Group kept keyframes across demonstrations (Eq. 9), relative poses.
 
 Group ``c1`` is the first keyframe of every demonstration (the initial
 scene); ``c2``, ``c3``, ... are the kept keyframes in order. For each group
@@ -47,10 +47,10 @@ class KeyframeGroup:
 def _count_error(demos: DemonstrationSet, kept: list[tuple[KeptKeyframe, ...]]) -> str:
     lines = ["The demonstrations keep different numbers of object-centric keyframes, "
              "so they cannot be grouped (Eq. 9):"]
-    for demo, frames in zip(demos.demonstrations, kept):
-        lines.append(f"  demonstration '{demo.name}': {len(frames)} kept of "
+    for demo, keyframes in zip(demos.demonstrations, kept):
+        lines.append(f"  demonstration '{demo.name}': {len(keyframes)} kept of "
                      f"{demo.n_keyframes} recorded")
-        lines.extend(f"    {frame.describe()}" for frame in frames)
+        lines.extend(f"    {keyframe.describe()}" for keyframe in keyframes)
     lines.append("Redo the demonstration whose actions differ from the others (each must "
                  "grasp, change and release the same number of objects in the same order).")
     return "\n".join(lines)
@@ -58,9 +58,9 @@ def _count_error(demos: DemonstrationSet, kept: list[tuple[KeptKeyframe, ...]]) 
 
 def _check_roles(demos: DemonstrationSet, name: str, members: tuple[KeptKeyframe, ...]) -> None:
     actions = {m.action for m in members}
-    frames = {m.reference is None for m in members}
+    in_base_frame = {m.reference is None for m in members}
     grippers = {m.gripper for m in members}
-    if len(actions) == 1 and len(frames) == 1 and len(grippers) == 1:
+    if len(actions) == 1 and len(in_base_frame) == 1 and len(grippers) == 1:
         return
     detail = "; ".join(f"'{demos.demonstrations[m.demonstration].name}' {m.describe()} "
                        f"(gripper {m.gripper})" for m in members)
@@ -90,7 +90,7 @@ def _pose_samples(demos: DemonstrationSet, members: tuple[KeptKeyframe, ...]):
 def group_keyframes(demos: DemonstrationSet,
                     kept: list[tuple[KeptKeyframe, ...]]) -> list[KeyframeGroup]:
     """Group the kept keyframes by index; raise when the demonstrations disagree."""
-    if len({len(frames) for frames in kept}) != 1:
+    if len({len(keyframes) for keyframes in kept}) != 1:
         raise InconsistentDemonstrationsError(_count_error(demos, kept))
     groups = []
     for index, members in enumerate(zip(*kept), start=1):

@@ -1,4 +1,4 @@
-"""Stage 3: grasp state, keyframe reduction (Eq. 8) and reference objects (Alg. 1).
+"""Grasp state, keyframe reduction (Eq. 8) and reference objects (Alg. 1).
 
 A keyframe is kept when some object's grasp state or attributes change from
 the keyframe before it; poses never decide (motion capture jitters them and a

@@ -1,4 +1,4 @@
-"""Stage 5a: situational objects (section 3.5).
+"""Situational objects (section 3.5).
 
 A situational object is a non-reference object that stands in the same
 spatial relation to a group's reference object in the first keyframe of every

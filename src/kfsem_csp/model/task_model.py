@@ -1,4 +1,4 @@
-"""Stage 6: the declarative task model, a networkx graph.
+"""The declarative task model, a networkx graph.
 
 The graph is the contract between learning and reproduction: reproduction
 reads nothing else. Its schema is documented in ``docs/model-schema.md``.

@@ -304,6 +304,7 @@ class Explanation:
     def to_dict(self) -> dict[str, Any]:
         return {"status": self.status.value, "minimal": self.minimal,
                 "reasons": list(self.reasons),
+                "why": [reason.to_dict() for reason in self.why],
                 "core": [{"id": c.id, "kind": c.kind, "groups": list(c.groups),
                           "sentence": c.sentence()} for c in self.core],
                 "closest": {g: [c.to_dict() for c in cands] for g, cands in self.closest.items()}}

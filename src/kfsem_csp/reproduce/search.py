@@ -1,4 +1,4 @@
-"""Stage 8a: search a compiled problem for groupings, in one fixed order.
+"""Search a compiled problem for groupings, in one fixed order.
 
 Groups are decided in model order (c2, c3, ...), each trying scene objects in
 id order (natural: O2 before O10). With one worker, CP-SAT's fixed search and

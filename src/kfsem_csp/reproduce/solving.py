@@ -1,4 +1,4 @@
-"""Stage 8c: the reproduction API: solve for one grouping, or enumerate them all.
+"""The reproduction API: solve for one grouping, or enumerate them all.
 
 Both use :func:`~kfsem_csp.reproduce.search.search`, so the order is the same:
 lexicographic in the object indices (groups in model order, objects in id
