@@ -11,7 +11,9 @@ the recipe of ``docs/architecture.md`` ("how to add a constraint kind").
 from __future__ import annotations
 
 import itertools
+import re
 from dataclasses import dataclass
+from pathlib import Path
 from typing import ClassVar
 
 import numpy as np
@@ -25,13 +27,14 @@ from kfsem_csp import (
     learn,
     load_model,
     model_from_dict,
+    precision,
     save_model,
     scene_from_dict,
     solve,
     violations,
 )
 from kfsem_csp.io.document_checks import check_between_objects, check_keys, number_field
-from kfsem_csp.model.constraints import PairConstraint, register, unregister
+from kfsem_csp.model.constraints import ObjectConstraint, PairConstraint, register, unregister
 from kfsem_csp.model.describe import model_summary
 from kfsem_csp.precision import at_least
 from kfsem_csp.verify.candidate_matrix import reference_groupings
@@ -168,3 +171,28 @@ def test_its_own_field_checks_name_the_place(far_apart):
 def test_an_unregistered_kind_is_refused_by_name():
     with pytest.raises(ModelFileError, match="'kind' is 'far_apart', expected one of"):
         model_from_dict(with_far_apart(0.52))
+
+
+def recipe_names() -> set[str]:
+    """The plain names in backticks in the steps of docs/architecture.md's recipe."""
+    text = (Path(__file__).resolve().parent.parent / "docs" / "architecture.md").read_text()
+    steps = text.split("## How to add a constraint kind", 1)[1]
+    lines = [line for line in steps.splitlines() if re.match(r"\d+\. ", line)]
+    assert len(lines) == 10, "the recipe has ten steps"
+    return {name for line in lines for name in re.findall(r"`@?([A-Za-z_]+)`", line)}
+
+
+def known(name: str) -> bool:
+    from kfsem_csp.io import document_checks
+    from kfsem_csp.model import constraints
+
+    declared = {a for cls in (PairConstraint, ObjectConstraint) for c in cls.__mro__
+                for a in getattr(c, "__annotations__", {})}
+    return (name in declared or any(hasattr(owner, name) for owner in (
+        PairConstraint, ObjectConstraint, constraints, document_checks, precision)))
+
+
+def test_every_name_in_the_documented_recipe_exists():
+    names = recipe_names()
+    assert {"PairConstraint", "check_json", "pair_mask", "holds", "register"} <= names
+    assert [name for name in sorted(names) if not known(name)] == []
