@@ -16,12 +16,9 @@ checks this), so nothing is validated twice on the common path.
 
 from __future__ import annotations
 
-import json
 import math
 import os
-import re
 import reprlib
-import sys
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from itertools import chain
@@ -41,11 +38,11 @@ from ..records import (
     Demonstration,
     DemonstrationSet,
     Scene,
-    _first_repeat,
     is_utf8,
     natural_key,
     quaternion_norms,
 )
+from .json_text import JsonTextProblem, decode_utf8, parse_json
 
 __all__ = [
     "CONTINUOUS_LIMIT",
@@ -112,53 +109,30 @@ class _Where:
 # --------------------------------------------------------------------------- reading
 
 
-def _line_column(before: str) -> tuple[int, int]:
-    """Line and column (from 1) just after ``before``, the text that precedes a place."""
-    return before.count("\n") + 1, len(before) - (before.rfind("\n") + 1) + 1
-
-
-class _RepeatedKey(Exception):
-    def __init__(self, key: str, keys: list[str]) -> None:
-        super().__init__(key)
-        self.key, self.keys = key, keys
-
-
-def _unique_keys(pairs: list[tuple[str, Any]]) -> dict:
-    """A JSON object, refusing a key written twice (JSON readers differ on which wins)."""
-    result = dict(pairs)
-    if len(result) != len(pairs):
-        raise _RepeatedKey(_first_repeat(k for k, _ in pairs), list(result))
-    return result
-
-
 def parse_document(text: str, source: str) -> Any:
     """The JSON of a demonstrations or scene file's text; every problem an InputFormatError."""
     try:
-        return json.loads(text, object_pairs_hook=_unique_keys)
-    except _RepeatedKey as repeated:
-        raise InputFormatError(
-            f"file '{source}' has the key {_show(repeated.key)} twice in one JSON object "
-            f"(keys {_show(repeated.keys)}). Keep one of them") from None
-    except json.JSONDecodeError as error:
-        if error.msg.startswith("Unexpected UTF-8 BOM"):
-            raise InputFormatError(f"file '{source}' starts with a byte-order mark. "
-                                   "Save it as UTF-8 without BOM") from None
-        raise InputFormatError(
-            f"file '{source}' is not valid JSON: {error.msg} at line {error.lineno}, "
-            f"column {error.colno}. Fix the JSON syntax there."
-        ) from None
-    except RecursionError:
-        raise InputFormatError(
-            f"file '{source}' nests JSON arrays or objects too deeply to read. Demonstration "
-            "and scene files nest at most 9 levels; check the file's structure") from None
-    except ValueError as error:  # an integer literal beyond Python's digit limit
-        limit = sys.get_int_max_str_digits()
-        run = re.search(f"[0-9]{{{limit + 1},}}", text)
-        at = "" if run is None else \
-            " at line {}, column {}".format(*_line_column(text[:run.start()]))
-        raise InputFormatError(
-            f"file '{source}' has a number with too many digits{at} ({error}). "
-            "Write plausible numbers (see the format's limits)") from None
+        return parse_json(text)
+    except JsonTextProblem as problem:
+        raise _unreadable(problem, source) from None
+
+
+def _unreadable(problem: JsonTextProblem, source: str) -> InputFormatError:
+    """The error for a file whose text is not a JSON document."""
+    at = f" at line {problem.line}, column {problem.column}" if problem.line else ""
+    messages = {
+        "repeated_key": f"has the key {_show(problem.key)} twice in one JSON object (keys "
+                        f"{_show(list(problem.keys))}). Keep one of them",
+        "bom": "starts with a byte-order mark. Save it as UTF-8 without BOM",
+        "syntax": f"is not valid JSON: {problem.detail}{at}. Fix the JSON syntax there.",
+        "depth": "nests JSON arrays or objects too deeply to read. Demonstration and scene "
+                 "files nest at most 9 levels; check the file's structure",
+        "digits": f"has a number with too many digits{at} ({problem.detail}). Write "
+                  "plausible numbers (see the format's limits)",
+        "encoding": f"is not UTF-8 text: byte 0x{problem.byte:02x}{at} cannot be decoded. "
+                    "Save the file as UTF-8",
+    }
+    return InputFormatError(f"file '{source}' {messages[problem.kind]}")
 
 
 def _read_json(path: str | os.PathLike) -> tuple[Any, str]:
@@ -176,12 +150,9 @@ def _read_json(path: str | os.PathLike) -> tuple[Any, str]:
         raise InputFormatError(f"file '{shown}' cannot be read: {error}. Check the path "
                                "and its permissions.") from None
     try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as error:
-        line, column = _line_column(raw[:error.start].decode("utf-8"))  # valid up to there
-        raise InputFormatError(
-            f"file '{shown}' is not UTF-8 text: byte 0x{raw[error.start]:02x} at line {line}, "
-            f"column {column} cannot be decoded. Save the file as UTF-8") from None
+        text = decode_utf8(raw)
+    except JsonTextProblem as problem:
+        raise _unreadable(problem, shown) from None
     return parse_document(text, shown), source
 
 

@@ -61,6 +61,7 @@ from .document_checks import (
     wrong,
 )
 from .inputs import DEMONSTRATIONS_FORMAT, QUATERNION_TOLERANCE, SCENE_FORMAT
+from .json_text import JsonTextProblem, decode_utf8, parse_json
 from .outputs import write_text_atomically
 
 __all__ = [
@@ -487,33 +488,27 @@ def model_from_dict(data: Any, *, source: str = "<memory>") -> TaskModel:
 # ------------------------------------------------------------------------- reading
 
 
-class _RepeatedKey(Exception):
-    """A JSON object names one key twice (json keeps the last one silently)."""
-
-
-def _unique_pairs(pairs: list[tuple[str, Any]]) -> dict:
-    result: dict = {}
-    for key, value in pairs:
-        if key in result:
-            raise _RepeatedKey(key)
-        result[key] = value
-    return result
-
-
 def _parse(text: str, place: Place) -> Any:
     try:
-        return json.loads(text, object_pairs_hook=_unique_pairs)
-    except json.JSONDecodeError as error:
-        raise place.fail(f"it is not valid JSON ({error.msg} at line {error.lineno}, "
-                         f"column {error.colno})") from None
-    except RecursionError:
-        raise place.fail("it is not valid JSON here: its arrays or objects nest too deeply "
-                         f"(a task model nests at most {MAX_DEPTH} levels)") from None
-    except _RepeatedKey as error:
-        raise place.fail(f"one of its JSON objects has the key {show(error.args[0])} twice"
-                         ) from None
-    except ValueError as error:  # e.g. an integer of more digits than Python converts
-        raise place.fail(f"it is not valid JSON here ({error})") from None
+        return parse_json(text)
+    except JsonTextProblem as problem:
+        raise _unreadable(problem, place) from None
+
+
+def _unreadable(problem: JsonTextProblem, place: Place) -> ModelFileError:
+    """The error for a model file whose text is not a JSON document."""
+    messages = {
+        "syntax": f"it is not valid JSON ({problem.detail} at line {problem.line}, column "
+                  f"{problem.column})",
+        "bom": f"it is not valid JSON ({problem.detail} at line {problem.line}, column "
+               f"{problem.column}); save it as UTF-8 without a byte-order mark",
+        "depth": "it is not valid JSON here: its arrays or objects nest too deeply (a task "
+                 f"model nests at most {MAX_DEPTH} levels)",
+        "repeated_key": f"one of its JSON objects has the key {show(problem.key)} twice",
+        "digits": f"it is not valid JSON here ({problem.detail})",
+        "encoding": f"it is not UTF-8 text (byte {problem.offset} cannot be decoded)",
+    }
+    return place.fail(messages[problem.kind])
 
 
 def load_model(path: str | Path) -> TaskModel:
@@ -533,10 +528,9 @@ def load_model(path: str | Path) -> TaskModel:
         raise ModelFileError(f"cannot read model file '{source}': "
                              f"{error.strerror or error}") from None
     try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as error:
-        raise _loading(source).fail(f"it is not UTF-8 text (byte {error.start} cannot be "
-                                    "decoded)") from None
+        text = decode_utf8(raw)
+    except JsonTextProblem as problem:
+        raise _unreadable(problem, _loading(source)) from None
     return model_from_text(text, source=source)
 
 
