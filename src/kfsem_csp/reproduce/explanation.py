@@ -52,7 +52,7 @@ from .results import (
     Reason,
     SolveStatus,
 )
-from .search import search
+from .search import new_solver, search
 
 __all__ = ["explain", "explain_within", "minimal_core"]
 
@@ -69,14 +69,7 @@ def _first_core(problem: CompiledProblem, deadline: Deadline) -> set[str] | None
     """
     if any(problem.candidates[g].size == 0 for g in problem.groups):
         return set(problem.pruned_by)
-    solver = cp_model.CpSolver()
-    solver.parameters.num_workers = 1
-    solver.parameters.random_seed = 0
-    remaining = deadline.remaining()
-    if remaining is not None:
-        if remaining <= 0:
-            raise TimeLimitReached
-        solver.parameters.max_time_in_seconds = remaining
+    solver = new_solver(deadline)
     assumed = problem.cp_model.clone()  # the compiled problem stays as it was
     assumed.add_assumptions(problem.literals)
     status = solver.solve(assumed)

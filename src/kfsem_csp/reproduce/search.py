@@ -18,12 +18,12 @@ from collections.abc import Callable
 import numpy as np
 from ortools.sat.python import cp_model
 
-from ..deadline import Deadline
+from ..deadline import Deadline, TimeLimitReached
 from ..errors import KfsemError
 from .encoding import CompiledProblem
 from .results import SolveStatus
 
-__all__ = ["SolveStatus", "search", "check_limit"]
+__all__ = ["search", "new_solver", "check_limit"]
 
 
 class _Collector(cp_model.CpSolverSolutionCallback):
@@ -41,6 +41,25 @@ class _Collector(cp_model.CpSolverSolutionCallback):
             self._progress(len(self.rows))
         if self._limit is not None and len(self.rows) >= self._limit:
             self.stop_search()
+
+
+def new_solver(deadline: Deadline | None) -> cp_model.CpSolver:
+    """A CP-SAT solver with one worker, a fixed seed and the deadline's time left.
+
+    Raises
+    ------
+    TimeLimitReached
+        When the deadline has passed already.
+    """
+    solver = cp_model.CpSolver()
+    solver.parameters.num_workers = 1
+    solver.parameters.random_seed = 0
+    remaining = None if deadline is None else deadline.remaining()
+    if remaining is not None:
+        if remaining <= 0:
+            raise TimeLimitReached
+        solver.parameters.max_time_in_seconds = remaining
+    return solver
 
 
 def check_limit(limit: object) -> int | None:
@@ -84,19 +103,15 @@ def search(problem: CompiledProblem, *, limit: int | None = None,
         return np.zeros((1, 0), dtype=np.int64), SolveStatus.FEASIBLE
     if any(problem.candidates[g].size == 0 for g in problem.groups):
         return np.zeros((0, width), dtype=np.int64), SolveStatus.INFEASIBLE
-    remaining = None if deadline is None else deadline.remaining()
-    if remaining is not None and remaining <= 0:
+    try:
+        solver = new_solver(deadline)
+    except TimeLimitReached:
         return np.zeros((0, width), dtype=np.int64), SolveStatus.UNKNOWN
     model, variables = _prepared(problem)
-    solver = cp_model.CpSolver()
     parameters = solver.parameters
-    parameters.num_workers = 1
-    parameters.random_seed = 0
     parameters.search_branching = cp_model.FIXED_SEARCH
     parameters.enumerate_all_solutions = True
     parameters.cp_model_presolve = False
-    if remaining is not None:
-        parameters.max_time_in_seconds = remaining
     collector = _Collector([v.index for v in variables], limit, progress)
     status = solver.solve(model, collector)
     if status == cp_model.MODEL_INVALID:
