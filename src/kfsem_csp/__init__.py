@@ -27,6 +27,7 @@ from .io.inputs import demonstrations_from_dict, load_demonstrations, load_scene
 from .io.model_file import load_model, model_from_dict, save_model
 from .learn.learner import learn
 from .model.constraints import Constraint
+from .model.groups import Group, Pose
 from .model.task_model import TaskModel
 from .records import Demonstration, DemonstrationSet, Scene
 from .reproduce.results import (
@@ -54,12 +55,14 @@ __all__ = [
     "Demonstration",
     "DemonstrationSet",
     "Explanation",
+    "Group",
     "Groupings",
     "InconsistentDemonstrationsError",
     "InputFormatError",
     "KfsemError",
     "LearningConfig",
     "ModelFileError",
+    "Pose",
     "ProblemTooLargeError",
     "Reason",
     "Scene",
