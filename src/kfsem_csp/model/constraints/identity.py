@@ -116,7 +116,7 @@ class DistinctObject(_Identity):
 
     @classmethod
     def count_line(cls, count: int) -> str:
-        return f"{count} pairs of groups must be different objects"
+        return f"{count} pair{'' if count == 1 else 's'} of groups must be different objects"
 
     def pair_mask(self, columns: SceneColumns, rows: np.ndarray, cols: np.ndarray,
                   config: LearningConfig) -> np.ndarray:
