@@ -20,6 +20,7 @@ import math
 import re
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
+from types import MappingProxyType
 from typing import Any, Literal
 
 import numpy as np
@@ -407,7 +408,8 @@ class Demonstration:
             fields = _permuted(fields, order, axis=1)
         object.__setattr__(self, "object_ids", ids)
         for key, value in fields.items():
-            object.__setattr__(self, key, value)
+            frozen = MappingProxyType(value) if isinstance(value, dict) else value
+            object.__setattr__(self, key, frozen)
 
     def _discrete(self, record: str, ids: tuple[str, ...],
                   shape: tuple[int, int]) -> dict[str, np.ndarray]:
@@ -524,7 +526,7 @@ class DemonstrationSet:
             raise _fail(record, "source", f"is {type(self.source).__name__}",
                         "Expected a string (the file name) or None")
         object.__setattr__(self, "demonstrations", demos)
-        object.__setattr__(self, "attributes", schema)
+        object.__setattr__(self, "attributes", MappingProxyType(schema))
         object.__setattr__(self, "frame", _text(self.frame, record, "frame"))
 
     @property
@@ -602,7 +604,7 @@ class Scene:
         object.__setattr__(self, "object_ids", ids)
         for key, value in fields.items():
             object.__setattr__(self, key, value)
-        object.__setattr__(self, "attributes", columns)
+        object.__setattr__(self, "attributes", MappingProxyType(columns))
         object.__setattr__(self, "frame", _text(self.frame, record, "frame"))
 
     @property
