@@ -5,6 +5,8 @@ from __future__ import annotations
 import copy
 from typing import Any
 
+from kfsem_csp import Scene, scene_from_dict
+
 SCHEMA = {"category": "discrete", "instance": "discrete", "color": "discrete",
           "shape": "discrete", "size": "continuous"}
 DOWN = {"x": 1.0, "y": 0.0, "z": 0.0, "w": 0.0}
@@ -91,10 +93,8 @@ def stacking_document() -> dict:
     return demonstrations(*demos)
 
 
-def scene_of(*objects: dict):
+def scene_of(*objects: dict) -> Scene:
     """A loaded scene of the given objects."""
-    from kfsem_csp.io.inputs import scene_from_dict
-
     return scene_from_dict(scene(list(objects)))
 
 

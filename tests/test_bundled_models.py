@@ -14,8 +14,7 @@ import numpy as np
 import pytest
 from model_compare import REL_TOL, differences
 
-from kfsem_csp import learn, load_demonstrations, load_model
-from kfsem_csp.io.inputs import demonstrations_from_dict
+from kfsem_csp import demonstrations_from_dict, learn, load_demonstrations
 
 ROOT = Path(__file__).resolve().parent.parent
 TASKS = sorted(p.parent.name for p in (ROOT / "instances").glob("*/demonstrations.json"))
@@ -27,9 +26,9 @@ def test_every_instance_has_a_model():
 
 
 @pytest.mark.parametrize("task", TASKS)
-def test_model_equals_a_fresh_learning(task):
+def test_model_equals_a_fresh_learning(task, bundled_models):
     fresh = learn(load_demonstrations(ROOT / "instances" / task / "demonstrations.json"))
-    saved = load_model(ROOT / "models" / f"{task}.json")
+    saved = bundled_models[task]
     found = differences(saved.to_dict(), fresh.to_dict())
     assert not found, (f"models/{task}.json differs from a fresh learning (floats compared "
                        f"within a relative {REL_TOL}) at:\n  " + "\n  ".join(found[:20])
@@ -50,17 +49,16 @@ def _one_ulp_away(value):
 
 
 @pytest.mark.parametrize("task", TASKS)
-def test_inputs_one_ulp_away_learn_the_same_model(task):
+def test_inputs_one_ulp_away_learn_the_same_model(task, bundled_models):
     """What a CPU's last bit can change never changes the model beyond the tolerance."""
     path = ROOT / "instances" / task / "demonstrations.json"
     nudged = _one_ulp_away(json.loads(path.read_text(encoding="utf-8")))
     fresh = learn(demonstrations_from_dict(nudged))
-    assert differences(load_model(ROOT / "models" / f"{task}.json").to_dict(),
-                       fresh.to_dict()) == []
+    assert differences(bundled_models[task].to_dict(), fresh.to_dict()) == []
 
 
-def test_the_comparison_names_the_field_and_the_difference():
-    saved = load_model(ROOT / "models" / "stacking.json").to_dict()
+def test_the_comparison_names_the_field_and_the_difference(bundled_models):
+    saved = bundled_models["stacking"].to_dict()
     edited = json.loads(json.dumps(saved))
     edited["nodes"][1]["pose"]["position"][0] += 1e-6
     [found] = differences(saved, edited)

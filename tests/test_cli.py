@@ -1,11 +1,13 @@
 """The kfsem command line: in-process through main(argv), plus a few real subprocesses.
 
 The subprocess tests are the ones only a process can show: the installed console
-script, exit codes of a real run, closing a pipe early, progress on a terminal.
+script, exit codes of a real run, closing a pipe early, progress on a terminal. Most are
+started before the first test of the session (``start_early``, see conftest.Early), so
+that they run on the machine's other core while the in-process tests run.
 """
 
+import io
 import json
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -15,13 +17,13 @@ from builders import cube, cylinder
 from builders import scene as scene_document
 from model_compare import differences
 
-from kfsem_csp import cli, enumerate_groupings, explain, load_model, load_scene, solve
+from kfsem_csp import cli, enumerate_groupings, explain, load_model, solve
 from kfsem_csp.cli import main
-from kfsem_csp.reproduce import solving
 
 ROOT = Path(__file__).resolve().parent.parent
 STACKING = str(ROOT / "models" / "stacking.json")
 DEMOS = str(ROOT / "instances" / "stacking" / "demonstrations.json")
+KFSEM = [sys.executable, "-m", "kfsem_csp.cli"]
 
 
 def scene(task, name):
@@ -46,89 +48,23 @@ def run(capsys, *args):
     return code, captured.out, captured.err
 
 
-def kfsem(*args, cwd=ROOT):
-    return subprocess.run([sys.executable, "-m", "kfsem_csp.cli", *map(str, args)],
-                          capture_output=True, text=True, cwd=cwd, stdin=subprocess.DEVNULL)
-
-
-# ---- real processes -------------------------------------------------------------------------
-
-def test_console_script_is_installed_and_has_a_version():
-    script = Path(sys.executable).parent / "kfsem"
-    result = subprocess.run([str(script), "--help"], capture_output=True, text=True)
-    assert result.returncode == 0 and "learn" in result.stdout
-    version = subprocess.run([str(script), "--version"], capture_output=True, text=True)
-    assert version.returncode == 0 and version.stdout.startswith("kfsem 0.")
-
-
-@pytest.mark.parametrize("args, code", [
-    (("solve", STACKING, scene("stacking", "case2")), 0),
-    (("solve", STACKING, scene("stacking", "case1")), 1),
-    (("solve", STACKING, "missing.json"), 2),
-])
-def test_a_real_run_exits_with_the_documented_code(args, code):
-    result = kfsem(*args)
-    assert result.returncode == code and "Traceback" not in result.stderr
-
-
-@pytest.mark.parametrize("args", [("demo",), ("solve", STACKING, scene("stacking", "case1"))])
-def test_a_reader_closing_the_pipe_early_ends_the_output_quietly(args):
-    command = [sys.executable, "-m", "kfsem_csp.cli", *args]
-    with subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE) as process:
-        process.stdout.readline()
-        process.stdout.close()  # what `| head -1` does
-        stderr = process.stderr.read().decode()
-        process.wait()
-    assert "Traceback" not in stderr and "BrokenPipe" not in stderr, stderr
-    assert process.returncode in (0, 1)
-
-
-def test_progress_shows_on_a_terminal_only(tmp_path):
-    import pty
-
-    path = red_pairs_scene(tmp_path, 60)
-    command = [sys.executable, "-m", "kfsem_csp.cli", "solve", STACKING, str(path), "--all",
-               "--json"]
-    piped = subprocess.run(command, capture_output=True, text=True)
-    assert piped.returncode == 0 and piped.stderr == ""
-    assert json.loads(piped.stdout)["count"] == 3600
-    leader, follower = pty.openpty()
-    with subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=follower) as process:
-        os.close(follower)
-        seen = b""
-        while True:
-            try:
-                chunk = os.read(leader, 4096)
-            except OSError:
-                break
-            if not chunk:
-                break
-            seen += chunk
-        process.wait()
-    os.close(leader)
-    assert process.returncode == 0
-    assert b"enumerating groupings: 1,000 found" in seen
-
-
-def test_show_without_matplotlib_says_how_to_install_it(tmp_path):
-    code = ("import sys; sys.modules['matplotlib'] = None\n"
-            "from kfsem_csp.cli import main\n"
-            f"sys.exit(main(['show', {STACKING!r}, '-o', 'x.png']))")
-    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                            cwd=tmp_path, env={**os.environ})
-    assert result.returncode == 2
-    assert "pip install 'kfsem-csp[plot]'" in result.stderr
-    assert "Traceback" not in result.stderr
-
-
 # ---- learn ----------------------------------------------------------------------------------
 
-def test_learn_writes_the_model_and_a_summary(capsys, tmp_path):
+def test_help_lists_the_commands(capsys):
+    with pytest.raises(SystemExit) as stopped:
+        main(["--help"])
+    out = capsys.readouterr().out
+    assert stopped.value.code == 0
+    for command in ("learn", "solve", "explain", "show", "demo"):
+        assert command in out
+
+
+def test_learn_writes_the_model_and_a_summary(capsys, tmp_path, bundled_models):
     output = tmp_path / "stacking.json"
     code, out, err = run(capsys, "learn", DEMOS, "-o", output)
     assert code == 0, err
     assert "c2 and c3 must have the same color" in out
-    assert differences(load_model(output).to_dict(), load_model(STACKING).to_dict()) == []
+    assert differences(load_model(output).to_dict(), bundled_models["stacking"].to_dict()) == []
     assert err == ""  # not a terminal: no progress noise
 
 
@@ -162,27 +98,39 @@ def test_learn_takes_settings_inline_or_from_a_file(capsys, tmp_path):
     from_file = tmp_path / "from_file.json"
     assert run(capsys, "learn", figure2, "-o", from_file, "--config", settings)[0] == 0
     assert load_model(from_file) == load_model(inline)
-    code, _, err = run(capsys, "learn", figure2, "-o", tmp_path / "bad.json", "--config",
-                       '{"rangerule": "min_max"}')
-    assert code == 2 and "unknown learning setting(s) ['rangerule']" in err
-    code, _, err = run(capsys, "learn", figure2, "-o", tmp_path / "bad.json", "--config",
-                       '{"range_rule": ')
-    assert code == 2 and "give a JSON object" in err
+
+
+@pytest.mark.parametrize("setting, in_file, message", [
+    ('{"rangerule": "min_max"}', None, "unknown learning setting(s) ['rangerule']"),
+    ('{"range_rule": ', None, "give a JSON object"),
+    ('{"w_max": -1}', None, "LearningConfig.w_max is -1"),
+    ("settings.json", '["min_max"]', "learning settings 'settings.json' must be a JSON object"),
+    ("settings.json", "{", "cannot read learning settings 'settings.json'"),
+    ("missing.json", None, "cannot read learning settings 'missing.json'"),
+])
+def test_bad_learning_settings_exit_2(capsys, monkeypatch, tmp_path, setting, in_file, message):
+    monkeypatch.chdir(tmp_path)
+    if in_file is not None:
+        Path(setting).write_text(in_file)
+    code, _, err = run(capsys, "learn", DEMOS, "-o", "model.json", "--config", setting)
+    assert code == 2 and message in err, err
+    assert not (tmp_path / "model.json").exists()
 
 
 # ---- solve ----------------------------------------------------------------------------------
 
-def test_solve_json_matches_the_python_api(capsys):
+def test_solve_json_matches_the_python_api(capsys, bundled_models, bundled_scene):
     code, out, _ = run(capsys, "solve", STACKING, scene("stacking", "case2"), "--json")
     assert code == 0
-    expected = solve(load_model(STACKING), load_scene(scene("stacking", "case2"))).to_dict()
+    expected = solve(bundled_models["stacking"], bundled_scene("stacking", "case2")).to_dict()
     assert json.loads(out) == json.loads(json.dumps(expected))
 
 
-def test_solve_all_json_says_status_completeness_count_and_groupings(capsys):
+def test_solve_all_json_says_status_completeness_count_and_groupings(capsys, bundled_models,
+                                                                     bundled_scene):
     code, out, _ = run(capsys, "solve", STACKING, scene("stacking", "two_pairs"), "--all", "--json")
     document = json.loads(out)
-    groupings = enumerate_groupings(load_model(STACKING), load_scene(scene("stacking", "two_pairs")))
+    groupings = enumerate_groupings(bundled_models["stacking"], bundled_scene("stacking", "two_pairs"))
     assert code == 0
     assert document == json.loads(json.dumps({**groupings.to_dict(), "explanation": None}))
     assert (document["status"], document["complete"], document["count"]) == ("feasible", True, 2)
@@ -193,12 +141,13 @@ def test_solve_all_json_says_status_completeness_count_and_groupings(capsys):
     assert limited["groupings"] == document["groupings"][:1]
 
 
-def test_solve_all_json_on_an_infeasible_scene_carries_the_explanation(capsys):
+def test_solve_all_json_on_an_infeasible_scene_carries_the_explanation(capsys, bundled_models,
+                                                                       bundled_scene):
     code, out, _ = run(capsys, "solve", STACKING, scene("stacking", "case1"), "--all", "--json")
     document = json.loads(out)
     assert code == 1
     assert (document["status"], document["complete"], document["count"]) == ("infeasible", True, 0)
-    expected = explain(load_model(STACKING), load_scene(scene("stacking", "case1"))).to_dict()
+    expected = explain(bundled_models["stacking"], bundled_scene("stacking", "case1")).to_dict()
     assert document["explanation"] == json.loads(json.dumps(expected))
 
 
@@ -234,14 +183,21 @@ def test_a_time_limit_reached_first_exits_3_never_1(capsys, tmp_path):
 
 # ---- explain --------------------------------------------------------------------------------
 
-def test_explain_json_has_a_status_either_way(capsys):
+def test_explain_json_has_a_status_either_way(capsys, bundled_models, bundled_scene):
     code, out, _ = run(capsys, "explain", STACKING, scene("stacking", "case1"), "--json")
     assert code == 1
-    expected = explain(load_model(STACKING), load_scene(scene("stacking", "case1"))).to_dict()
+    expected = explain(bundled_models["stacking"], bundled_scene("stacking", "case1")).to_dict()
     assert json.loads(out) == json.loads(json.dumps(expected))
     assert json.loads(out)["status"] == "infeasible" and json.loads(out)["minimal"] is True
     code, out, _ = run(capsys, "explain", STACKING, scene("stacking", "case2"), "--json")
     assert code == 0 and json.loads(out)["status"] == "feasible"
+
+
+def test_explain_in_words(capsys):
+    code, out, _ = run(capsys, "explain", STACKING, scene("stacking", "case1"))
+    assert code == 1 and "c2 and c3 must have the same color" in out
+    code, out, _ = run(capsys, "explain", STACKING, scene("stacking", "case2"))
+    assert code == 0 and "a grouping exists; nothing to explain" in out
 
 
 # ---- bad input and usage --------------------------------------------------------------------
@@ -254,6 +210,7 @@ def test_explain_json_has_a_status_either_way(capsys):
     (("learn", ROOT / "instances/stacking/scenes/case1.json", "-o", "x.json"),
      "format is 'kfsem.scene/1'"),
     (("show", STACKING, "-o", "picture.gif"), "ending in .png or .svg"),
+    (("demo", "--instances", "."), "no task folders with a demonstrations.json"),
 ])
 def test_bad_input_exits_2_with_a_message(capsys, monkeypatch, tmp_path, args, message):
     monkeypatch.chdir(tmp_path)
@@ -266,6 +223,7 @@ def test_bad_input_exits_2_with_a_message(capsys, monkeypatch, tmp_path, args, m
     (("solve", STACKING, scene("stacking", "case1"), "--limit", "0"), "'0' is not a positive"),
     (("solve", STACKING, scene("stacking", "case1"), "--limit", "x"), "'x' is not a positive"),
     (("solve", STACKING, scene("stacking", "case1"), "--time-limit", "-1"), "positive number"),
+    (("solve", STACKING, scene("stacking", "case1"), "--time-limit", "inf"), "positive number"),
     (("solve", STACKING), "usage"),
     (("frobnicate",), "usage"),
 ])
@@ -279,11 +237,60 @@ def test_an_internal_error_exits_4_in_one_line(capsys, monkeypatch):
     def broken(*args, **kwargs):
         raise TypeError("something deep")
 
-    monkeypatch.setattr(solving, "solve", broken)
+    monkeypatch.setattr(cli, "load_scene", broken)
     code, out, err = run(capsys, "solve", STACKING, scene("stacking", "case2"))
     assert code == 4 and out == ""
     assert err.count("\n") == 1 and "internal error (TypeError: something deep)" in err
     assert "please report it" in err
+
+
+def test_an_interrupt_exits_130(capsys, monkeypatch):
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli, "load_scene", interrupted)
+    code, out, err = run(capsys, "solve", STACKING, scene("stacking", "case2"))
+    assert (code, out, err) == (130, "", "kfsem: interrupted\n")
+
+
+# ---- standard input -------------------------------------------------------------------------
+
+def test_a_dash_reads_the_scene_or_the_model_from_standard_input(capsys, monkeypatch):
+    monkeypatch.setattr("sys.stdin", io.StringIO(Path(scene("stacking", "case2")).read_text()))
+    code, out, _ = run(capsys, "solve", STACKING, "-", "--json")
+    assert code == 0 and json.loads(out)["assignment"] == {"c2": "O1", "c3": "O4"}
+    monkeypatch.setattr("sys.stdin", io.StringIO(Path(STACKING).read_text()))
+    assert run(capsys, "solve", "-", scene("stacking", "case2"))[0] == 0
+
+
+@pytest.mark.parametrize("text, message", [
+    ("{not json", "file '<stdin>' is not valid JSON"),
+    ('{"format": "kfsem.scene/1", "format": 1}', "has the key 'format' twice"),  # as strict as a file
+])
+def test_standard_input_is_held_to_the_file_rules(capsys, monkeypatch, text, message):
+    monkeypatch.setattr("sys.stdin", io.StringIO(text))
+    code, _, err = run(capsys, "solve", STACKING, "-")
+    assert code == 2 and message in err
+
+
+def test_only_one_input_can_come_from_standard_input(capsys):
+    code, _, err = run(capsys, "solve", "-", "-")
+    assert code == 2 and "only one of MODEL and SCENE" in err
+
+
+def test_learning_from_standard_input(capsys, monkeypatch, tmp_path, bundled_models):
+    monkeypatch.setattr("sys.stdin", io.StringIO(Path(DEMOS).read_text()))
+    output = tmp_path / "model.json"
+    code, out, err = run(capsys, "learn", "-", "-o", output)
+    assert code == 0, err
+    assert differences(load_model(output).to_dict(), bundled_models["stacking"].to_dict()) == []
+
+
+def test_standard_input_that_is_not_utf8_is_named(capsys, monkeypatch):
+    raw = io.TextIOWrapper(io.BytesIO(b'{"format": "\xff"}'), encoding="utf-8")
+    monkeypatch.setattr("sys.stdin", raw)
+    code, _, err = run(capsys, "solve", STACKING, "-")
+    assert code == 2 and "standard input is not UTF-8 text" in err
 
 
 # ---- demo and show --------------------------------------------------------------------------
@@ -310,47 +317,88 @@ def test_the_demo_finds_the_instances_shipped_in_an_installed_package(tmp_path, 
     assert cli.bundled_instances() == ROOT / "instances"
 
 
-@pytest.mark.parametrize("suffix, magic", [(".png", b"\x89PNG"), (".svg", b"<?xml")])
-def test_show_draws_the_model_and_a_scene(capsys, tmp_path, suffix, magic):
-    pytest.importorskip("matplotlib")
-    output = tmp_path / f"picture{suffix}"
-    code, _, err = run(capsys, "show", STACKING, "--scene", scene("stacking", "case1"), "-o", output)
-    assert code == 0, err
-    assert output.read_bytes().startswith(magic)
-    code, _, err = run(capsys, "show", STACKING, "-o", output)
-    assert code == 2 and "--force" in err
-    code, _, err = run(capsys, "show", STACKING, "-o", STACKING, "--force")
-    assert code == 2 and "is also an input" in err
-
-
-def test_a_dash_reads_the_scene_or_the_model_from_standard_input(capsys, monkeypatch):
-    import io
-
-    monkeypatch.setattr("sys.stdin", io.StringIO(Path(scene("stacking", "case2")).read_text()))
-    code, out, _ = run(capsys, "solve", STACKING, "-", "--json")
-    assert code == 0 and json.loads(out)["assignment"] == {"c2": "O1", "c3": "O4"}
-    monkeypatch.setattr("sys.stdin", io.StringIO(Path(STACKING).read_text()))
-    assert run(capsys, "solve", "-", scene("stacking", "case2"))[0] == 0
-    monkeypatch.setattr("sys.stdin", io.StringIO("{not json"))
-    code, _, err = run(capsys, "solve", STACKING, "-")
-    assert code == 2 and "file '<stdin>' is not valid JSON" in err
-    monkeypatch.setattr("sys.stdin", io.StringIO('{"format": "kfsem.scene/1", "format": 1}'))
-    code, _, err = run(capsys, "solve", STACKING, "-")
-    assert code == 2 and "has the key 'format' twice" in err  # as strict as a file
-    code, _, err = run(capsys, "solve", "-", "-")
-    assert code == 2 and "only one of MODEL and SCENE" in err
-
-
-def test_a_picture_that_cannot_be_written_leaves_the_old_file(capsys, tmp_path, monkeypatch):
+def test_show_writes_the_picture_and_guards_existing_files(capsys, tmp_path):
     pytest.importorskip("matplotlib")
     output = tmp_path / "picture.png"
-    output.write_bytes(b"old picture")
+    code, out, err = run(capsys, "show", STACKING, "--scene", scene("stacking", "case1"),
+                         "-o", output)
+    assert code == 0 and out == f"wrote {output}\n", err
+    assert output.read_bytes().startswith(b"\x89PNG")
+    before = output.read_bytes()
+    code, _, err = run(capsys, "show", STACKING, "-o", output)
+    assert code == 2 and "--force" in err and output.read_bytes() == before
+    code, _, err = run(capsys, "show", STACKING, "-o", STACKING, "--force")
+    assert code == 2 and "is also an input" in err
+    code, _, err = run(capsys, "show", STACKING, "--scene", output, "-o", output, "--force")
+    assert code == 2 and "is also an input" in err and output.read_bytes() == before
 
-    def failing_replace(source, target):
-        raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr(os, "replace", failing_replace)
-    code, _, err = run(capsys, "show", STACKING, "-o", output, "--force")
-    assert code == 2 and "No space left on device" in err
-    assert output.read_bytes() == b"old picture"
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["picture.png"]
+def test_show_without_matplotlib_says_how_to_install_it(capsys, monkeypatch, tmp_path):
+    for name in [m for m in sys.modules if m == "matplotlib" or m.startswith("matplotlib.")]:
+        monkeypatch.delitem(sys.modules, name)
+    monkeypatch.setitem(sys.modules, "matplotlib", None)  # `import matplotlib` fails
+    monkeypatch.chdir(tmp_path)
+    code, out, err = run(capsys, "show", STACKING, "-o", "x.png")
+    assert code == 2 and out == ""
+    assert "pip install 'kfsem-csp[plot]'" in err
+    assert "Traceback" not in err and not (tmp_path / "x.png").exists()
+
+
+# ---- real processes -------------------------------------------------------------------------
+
+REAL_RUNS = {"exit 0": ["solve", STACKING, scene("stacking", "case2")],
+             "exit 1": ["solve", STACKING, scene("stacking", "case1")],
+             "exit 2": ["solve", STACKING, "missing.json"]}
+
+
+def start_early(early):
+    """This module's real processes, started before the first test (conftest.Early)."""
+    early.run("version", [Path(sys.executable).parent / "kfsem", "--version"])
+    for name, args in REAL_RUNS.items():
+        early.run(name, [*KFSEM, *args], cwd=ROOT)
+    path = red_pairs_scene(early.folder, 33)  # 1,089 groupings: one progress note at 1,000
+    command = [*KFSEM, "solve", STACKING, path, "--all", "--json"]
+    early.run("progress piped", command)
+    early.run("progress on a terminal", command, terminal=True)
+
+
+def test_the_console_script_is_installed_and_has_a_version(early):
+    start_early(early)  # nothing new when they were started before the first test
+    version = early["version"].result()
+    assert version.returncode == 0 and version.stdout.startswith("kfsem 0."), version.stderr
+
+
+def test_real_runs_exit_with_the_documented_codes(early):
+    start_early(early)
+    results = [early[name].result() for name in REAL_RUNS]
+    assert [r.returncode for r in results] == [0, 1, 2], [r.stderr for r in results]
+    assert all("Traceback" not in r.stderr for r in results)
+    assert "a grouping" in results[0].stdout and "no grouping exists" in results[1].stdout
+    assert results[2].stdout == "" and "does not exist" in results[2].stderr
+
+
+def test_progress_shows_on_a_terminal_only(early):
+    start_early(early)
+    piped, on_terminal = early["progress piped"].result(), early["progress on a terminal"].result()
+    assert piped.returncode == 0 and piped.stderr == ""
+    assert json.loads(piped.stdout)["count"] == 33 ** 2
+    assert on_terminal.returncode == 0, on_terminal.stderr
+    assert json.loads(on_terminal.stdout)["count"] == 33 ** 2
+    assert "enumerating groupings: 1,000 found" in on_terminal.stderr
+
+
+def test_a_reader_closing_the_pipe_early_ends_the_output_quietly():
+    # demo writes about 14 kB: more than one buffer, so the pipe closes in the middle of it;
+    # the solve's reader goes away before a single byte is written.
+    demo = subprocess.Popen([*KFSEM, "demo"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    solve = subprocess.Popen([*KFSEM, "solve", STACKING, scene("stacking", "case1")],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    solve.stdout.close()  # what `| true` does
+    assert demo.stdout.readline().startswith(b"== ")
+    demo.stdout.close()  # what `| head -1` does
+    for process, code in ((demo, 0), (solve, 1)):
+        with process:
+            stderr = process.stderr.read().decode()
+            process.wait()
+        assert "Traceback" not in stderr and "BrokenPipe" not in stderr, stderr
+        assert process.returncode == code

@@ -2,8 +2,8 @@
 
 Whatever a file holds, ``kfsem`` ends with exit 0-3 and, for bad input, exit 2 with
 a one-paragraph message naming the file; never exit 4 (an internal error), never a
-traceback. The default profile is derandomised and bounded for CI; set
-``KFSEM_HYPOTHESIS_PROFILE=fuzz-long`` for a longer run (see docs/testing.md).
+traceback. The default profile is derandomised and small for CI (60 examples, 30 for
+``learn``); set ``KFSEM_HYPOTHESIS_PROFILE=fuzz-long`` for a longer run (see docs/testing.md).
 """
 
 from __future__ import annotations

@@ -12,8 +12,8 @@ object) give the same records or the same error. A demonstrations document
 that loads is learned from, which may only succeed or raise a KfsemError.
 
 Profiles (registered here, applied per test, not loaded globally): the
-default is derandomized and bounded; ``KFSEM_HYPOTHESIS_PROFILE=fuzz-long``
-runs 5,000 random examples per test.
+default is derandomized and small (60 examples per test, under a second each);
+``KFSEM_HYPOTHESIS_PROFILE=fuzz-long`` runs 5,000 random examples per test.
 """
 
 from __future__ import annotations
@@ -34,9 +34,15 @@ from builders import nested
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
-from kfsem_csp import KfsemError, learn, load_demonstrations, load_scene
-from kfsem_csp.io import inputs
-from kfsem_csp.io.inputs import demonstrations_from_dict, scene_from_dict
+from kfsem_csp import (
+    KfsemError,
+    demonstrations_from_dict,
+    learn,
+    load_demonstrations,
+    load_scene,
+    scene_from_dict,
+)
+from kfsem_csp.io import inputs  # its two readings of an object list, compared on purpose
 
 ROOT = Path(__file__).resolve().parent.parent
 # As text: json.loads gives a fresh copy faster than copy.deepcopy.
@@ -49,7 +55,7 @@ FILES = {str(p.relative_to(ROOT)): p.read_bytes()
          + sorted((ROOT / "instances").glob("*/scenes/*.json"))}
 
 _HEALTH = [HealthCheck.too_slow, HealthCheck.data_too_large, HealthCheck.filter_too_much]
-settings.register_profile("inputs-fuzz-default", derandomize=True, max_examples=150,
+settings.register_profile("inputs-fuzz-default", derandomize=True, max_examples=60,
                           deadline=None, database=None, suppress_health_check=_HEALTH)
 settings.register_profile("inputs-fuzz-long", derandomize=False, max_examples=5000,
                           deadline=None, database=None, suppress_health_check=_HEALTH)
@@ -115,11 +121,11 @@ def places(document: Any) -> list[tuple[tuple, Any]]:
         path, value = stack.pop()
         if len(path) >= 10:
             continue
-        children = (value.items() if isinstance(value, dict)
-                    else enumerate(value) if isinstance(value, list) else ())
-        for key, child in children:
-            found.append((path + (key,), child))
-            stack.append((path + (key,), child))
+        for key, child in (value.items() if isinstance(value, dict) else enumerate(value)):
+            entry = (path + (key,), child)
+            found.append(entry)
+            if isinstance(child, (dict, list)):  # only containers have children to visit
+                stack.append(entry)
     return found
 
 

@@ -9,8 +9,8 @@ stretched; the file's bytes damaged) either is rejected with a
 solved on every bundled scene of its task without any error but a
 :class:`KfsemError`, summarised, and saved and loaded back equal.
 
-Profiles: the default is derandomized and bounded (a few seconds);
-``KFSEM_HYPOTHESIS_PROFILE=fuzz-long`` runs many more random examples.
+Profiles: the default is derandomized and small (60 examples per test, about a
+second each); ``KFSEM_HYPOTHESIS_PROFILE=fuzz-long`` runs 4,000 random examples.
 """
 
 from __future__ import annotations
@@ -28,20 +28,19 @@ from builders import nested
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
-from kfsem_csp import KfsemError, ModelFileError, load_model, load_scene, save_model, solve
-from kfsem_csp.io.model_file import model_from_dict
-from kfsem_csp.model.describe import model_summary
+from kfsem_csp import KfsemError, ModelFileError, load_model, model_from_dict, save_model, solve
+from kfsem_csp.model.describe import model_summary  # what `kfsem learn` prints: on purpose
 
 ROOT = Path(__file__).resolve().parent.parent
 TASKS = ("figure2", "serving", "sorting", "stacking")
-DOCUMENTS = {t: json.loads((ROOT / "models" / f"{t}.json").read_text(encoding="utf-8"))
-             for t in TASKS}
 TEXTS = {t: (ROOT / "models" / f"{t}.json").read_bytes() for t in TASKS}
-SCENES = {t: [load_scene(p) for p in sorted((ROOT / "instances" / t / "scenes").glob("*.json"))]
+# json.loads of the text gives a fresh document to mutate, faster than copy.deepcopy.
+DOCUMENTS = {t: text.decode("utf-8") for t, text in TEXTS.items()}
+SCENES = {t: [p.stem for p in sorted((ROOT / "instances" / t / "scenes").glob("*.json"))]
           for t in TASKS}
 
 _HEALTH = [HealthCheck.too_slow, HealthCheck.data_too_large, HealthCheck.filter_too_much]
-settings.register_profile("fuzz-default", derandomize=True, max_examples=130, deadline=None,
+settings.register_profile("fuzz-default", derandomize=True, max_examples=60, deadline=None,
                           database=None, suppress_health_check=_HEALTH)
 settings.register_profile("fuzz-long", derandomize=False, max_examples=4000, deadline=None,
                           database=None, suppress_health_check=_HEALTH)
@@ -238,11 +237,11 @@ def assert_names_a_place(error: ModelFileError, source: str) -> None:
     message.encode("utf-8")  # printable: lone surrogates are escaped
 
 
-def assert_usable(task: str, model, folder: Path) -> None:
+def assert_usable(task: str, model, folder: Path, bundled_scene) -> None:
     """Solve every scene (only KfsemError may come out), summarise, round-trip the file."""
-    for scene in SCENES[task]:
+    for name in SCENES[task]:
         try:
-            solve(model, scene)
+            solve(model, bundled_scene(task, name))
         except KfsemError:
             pass
     model_summary(model)
@@ -253,8 +252,8 @@ def assert_usable(task: str, model, folder: Path) -> None:
 
 @PROFILE
 @given(task=st.sampled_from(TASKS), data=st.data())
-def test_mutated_models_are_rejected_with_a_place_or_work(task, data, folder):
-    document = copy.deepcopy(DOCUMENTS[task])
+def test_mutated_models_are_rejected_with_a_place_or_work(task, data, folder, bundled_scene):
+    document = json.loads(DOCUMENTS[task])
     for _ in range(data.draw(st.integers(1, 3), label="mutations")):
         mutation = data.draw(st.sampled_from(MUTATIONS), label="mutation")
         try:
@@ -268,7 +267,7 @@ def test_mutated_models_are_rejected_with_a_place_or_work(task, data, folder):
         event("rejected")
         return
     event("accepted")
-    assert_usable(task, model, folder)
+    assert_usable(task, model, folder, bundled_scene)
 
 
 def _damaged(data, text: bytes) -> bytes:
@@ -284,7 +283,7 @@ def _damaged(data, text: bytes) -> bytes:
 
 @PROFILE
 @given(task=st.sampled_from(TASKS), data=st.data())
-def test_damaged_files_are_rejected_with_a_place_or_work(task, data, folder):
+def test_damaged_files_are_rejected_with_a_place_or_work(task, data, folder, bundled_scene):
     text = TEXTS[task]
     for _ in range(data.draw(st.integers(1, 2), label="damages")):
         text = _damaged(data, text)
@@ -299,4 +298,4 @@ def test_damaged_files_are_rejected_with_a_place_or_work(task, data, folder):
         event("rejected")
         return
     event("accepted")
-    assert_usable(task, model, folder)
+    assert_usable(task, model, folder, bundled_scene)

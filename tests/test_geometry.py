@@ -1,4 +1,4 @@
-"""Stage 2: spatial relations and pose algebra."""
+"""kfsem_csp.geometry: spatial relations (on, next to, footprints) and pose algebra."""
 
 import itertools
 

@@ -1,12 +1,11 @@
-"""Stage 4: grouping kept keyframes (Eq. 9) and averaging relative poses."""
+"""kfsem_csp.learn.grouping: grouping kept keyframes (Eq. 9) and averaging their relative poses."""
 
 import numpy as np
 import pytest
 from builders import demonstrations, keyframe, moved, pick_and_place, stacking_document, toy
 from scipy.spatial.transform import Rotation
 
-from kfsem_csp import InconsistentDemonstrationsError, LearningConfig, learn
-from kfsem_csp.io.inputs import demonstrations_from_dict
+from kfsem_csp import InconsistentDemonstrationsError, LearningConfig, demonstrations_from_dict, learn
 from kfsem_csp.learn.grouping import group_keyframes
 from kfsem_csp.learn.reduction import reduce_demonstration
 

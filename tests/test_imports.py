@@ -1,36 +1,69 @@
-"""Learning runs without the solver: ortools is loaded only when something is solved."""
+"""The package's imports: learning runs without the solver; ortools loads only when solving is looked up.
 
-import subprocess
+One real subprocess (a fresh interpreter is the only place where sys.modules shows what
+an import loads) learns, saves and loads a model, then looks up ``kfsem_csp.solve``; it
+starts before the first test of the session (``start_early``, see conftest.Early).
+"""
+
 import sys
 from pathlib import Path
 
+import pytest
+
+import kfsem_csp
+
 ROOT = Path(__file__).resolve().parent.parent
 
-LEARN_ONLY = f"""
+PROGRAM = f"""
 import sys
 import kfsem_csp
 from kfsem_csp import learn, load_demonstrations, load_model, save_model
+
+def loaded():
+    return sorted(name for name in sys.modules if name.split(".")[0] == "ortools")
+
 model = learn(load_demonstrations({str(ROOT / "instances/stacking/demonstrations.json")!r}))
 save_model(model, sys.argv[1])
 assert load_model(sys.argv[1]) == model
-print(sorted(name for name in sys.modules if name.split(".")[0] == "ortools"))
+print("after learning:", loaded())
+solve = kfsem_csp.solve
+print("after looking up solve:", "ortools" in sys.modules, solve.__module__)
 """
 
 
-def _run(code: str, *args: str) -> str:
-    done = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True,
-                          timeout=120)
+def start_early(early):
+    """The program's run, started before the first test (conftest.Early)."""
+    early.run("imports", [sys.executable, "-c", PROGRAM, early.folder / "imports-model.json"])
+
+
+@pytest.fixture
+def lines(early):
+    """What the program printed, line by line."""
+    start_early(early)  # nothing new when it was started before the first test
+    done = early["imports"].result()
     assert done.returncode == 0, done.stderr
-    return done.stdout.strip()
+    return done.stdout.splitlines()
 
 
-def test_learning_and_the_model_file_leave_ortools_unloaded(tmp_path):
-    assert _run(LEARN_ONLY, str(tmp_path / "model.json")) == "[]"
+def test_learning_and_the_model_file_leave_ortools_unloaded(lines):
+    assert lines[0] == "after learning: []"
 
 
-def test_solving_loads_ortools_when_it_is_called():
-    code = ("import sys, kfsem_csp\n"
-            "before = 'ortools' in sys.modules\n"
-            "kfsem_csp.solve\n"
-            "print(before, 'ortools' in sys.modules)")
-    assert _run(code) == "False True"
+def test_looking_up_solve_loads_ortools(lines):
+    assert lines[1] == "after looking up solve: True kfsem_csp.reproduce.solving"
+
+
+def test_the_public_names_are_explicit():
+    for name in ["load_demonstrations", "learn", "LearningConfig", "TaskModel", "save_model",
+                 "load_model", "KfsemError", "load_scene", "solve", "enumerate_groupings",
+                 "explain", "demonstrations_from_dict", "scene_from_dict", "model_from_dict"]:
+        assert name in kfsem_csp.__all__
+    assert len(set(kfsem_csp.__all__)) == len(kfsem_csp.__all__)
+    for name in kfsem_csp.__all__:
+        assert getattr(kfsem_csp, name) is not None
+    assert set(kfsem_csp.__all__) <= set(dir(kfsem_csp))
+
+
+def test_an_unknown_name_is_an_attribute_error():
+    with pytest.raises(AttributeError, match="module 'kfsem_csp' has no attribute 'solver'"):
+        kfsem_csp.solver  # noqa: B018

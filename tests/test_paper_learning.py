@@ -5,7 +5,6 @@ from pathlib import Path
 import pytest
 
 from kfsem_csp import LearningConfig, learn, load_demonstrations
-from kfsem_csp.model.constraints import ValueDomain
 
 INSTANCES = Path(__file__).resolve().parent.parent / "instances"
 
@@ -18,7 +17,7 @@ def model_of(task, **config):
 def unary(model, group):
     result = {}
     for domain in model.group(group).domains:
-        if isinstance(domain, ValueDomain):
+        if domain.attribute_kind == "discrete":
             result[domain.attribute] = domain.value
         else:
             result[domain.attribute] = pytest.approx((domain.low, domain.high), abs=1e-9)

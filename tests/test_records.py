@@ -1,4 +1,4 @@
-"""Records built directly: validated, copied, read-only and in the total id order."""
+"""kfsem_csp.records: records built directly are validated, copied, read-only and in the total id order."""
 
 import itertools
 import random
@@ -318,3 +318,10 @@ def test_demonstration_set_rejects_repeated_names():
     one = Demonstration(**demo_fields(name="one"))
     reject(lambda: DemonstrationSet(demonstrations=(one, one), attributes=SCHEMA),
            match=r"repeats the name\(s\) \['one'\]")
+
+
+def test_attribute_tables_are_read_only(bundled_scene):
+    scene = bundled_scene("stacking", "case1")
+    with pytest.raises(TypeError):
+        scene.attributes["color"] = ()  # type: ignore[index]
+    assert "color" in scene.attributes

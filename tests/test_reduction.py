@@ -1,12 +1,11 @@
-"""Stage 3: grasp state, keyframe reduction (Eq. 8), reference objects (Algorithm 1)."""
+"""kfsem_csp.learn.reduction: grasp state, keyframe reduction (Eq. 8), reference objects (Algorithm 1)."""
 
 import copy
 
 import numpy as np
 from builders import demonstrations, keyframe, moved, pick_and_place, toy
 
-from kfsem_csp import LearningConfig
-from kfsem_csp.io.inputs import demonstrations_from_dict
+from kfsem_csp import LearningConfig, demonstrations_from_dict
 from kfsem_csp.learn.reduction import grasp_states, reduce_demonstration
 
 CONFIG = LearningConfig()

@@ -1,9 +1,8 @@
-"""Stage 5a: situational objects from the first keyframe (section 3.5)."""
+"""kfsem_csp.learn.situational: situational objects from the first keyframe (section 3.5)."""
 
 from builders import demonstrations, pick_and_place, toy
 
-from kfsem_csp import learn
-from kfsem_csp.io.inputs import demonstrations_from_dict
+from kfsem_csp import demonstrations_from_dict, learn
 
 
 def demo(i, with_marker=True, marker_gap=0.015, second_marker=False, color="red"):

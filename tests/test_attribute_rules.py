@@ -1,18 +1,15 @@
-"""Learning rules: unary, equality, linear and identity constraints on literal observations."""
-
-import dataclasses
+"""kfsem_csp.learn.attribute_rules: unary, equality, linear and identity constraints from observations."""
 
 import numpy as np
 import pytest
 
-from kfsem_csp import KfsemError, LearningConfig
+from kfsem_csp import LearningConfig
 from kfsem_csp.learn.attribute_rules import (
     equality_constraints,
     identity_constraints,
     linear_constraints,
     unary_constraints,
 )
-from kfsem_csp.model.constraints import SameObject
 
 SCHEMA = {"color": "discrete", "shape": "discrete", "size": "continuous"}
 
@@ -158,7 +155,8 @@ def test_two_demonstrations_never_correlate():
 def test_identity_same_always_distinct_always_or_nothing():
     found = identity_constraints({"c2": ("A", "B", "C"), "c3": ("D", "D", "E"),
                                   "c5": ("D", "D", "E"), "c6": ("A", "D", "F")})
-    kinds = {c.groups: isinstance(c, SameObject) for c in found}
+    kinds = {c.groups: c.kind == "same_object" for c in found}
+    assert {c.kind for c in found} == {"same_object", "distinct_object"}
     assert kinds == {("c2", "c3"): False, ("c2", "c5"): False, ("c3", "c5"): True}
 
 
@@ -168,23 +166,3 @@ def test_no_attribute_constraints_between_one_object():
     identities = identity_constraints({"c3": ("A", "B", "C"), "c5": ("A", "B", "C")})
     assert equality_constraints(observations, SCHEMA, [], identities) == []
     assert linear_constraints(observations, SCHEMA, identities, LearningConfig()) == []
-
-
-@pytest.mark.parametrize("change, message", [
-    ({"range_rule": "median"}, "range_rule"),
-    ({"w_max": -1.0}, "w_max"),
-    ({"std_ddof": 2}, "std_ddof"),
-    ({"min_correlation_samples": 2}, "min_correlation_samples"),
-])
-def test_bad_config_is_a_kfsem_error(change, message):
-    with pytest.raises(KfsemError, match=message):
-        LearningConfig(**change)
-
-
-def test_config_round_trips_and_rejects_unknown_keys():
-    config = LearningConfig(range_rule="min_max", w_max=0.03)
-    assert LearningConfig.from_dict(config.to_dict()) == config
-    with pytest.raises(KfsemError, match="unknown learning setting"):
-        LearningConfig.from_dict({**config.to_dict(), "wmax": 1})
-    with pytest.raises(dataclasses.FrozenInstanceError):
-        config.w_max = 1.0

@@ -1,24 +1,27 @@
-"""Stage 6: the task-model graph, its versioned file, complete validation and atomic saves."""
+"""kfsem_csp.io.model_file: the versioned task-model file, its complete validation, save and load."""
 
 import copy
+import functools
 import json
 import os
-import stat
 from pathlib import Path
 
 import networkx as nx
 import numpy as np
 import pytest
-from builders import demonstrations, keyframe, moved, nested, stacking_document, toy
-from random_tasks import random_case
+from builders import demonstrations, keyframe, moved, nested, toy
+from random_tasks import random_document
 
-from kfsem_csp import KfsemError, ModelFileError, TaskModel, learn, load_model, save_model
-from kfsem_csp.io.inputs import demonstrations_from_dict
-from kfsem_csp.io.model_file import (
-    NODE_CHECKS,
+from kfsem_csp import (
+    ModelFileError,
+    TaskModel,
+    demonstrations_from_dict,
+    learn,
+    load_model,
     model_from_dict,
+    save_model,
 )
-from kfsem_csp.io.outputs import write_text_atomically
+from kfsem_csp.io.model_file import NODE_CHECKS
 from kfsem_csp.model.constraints import domain_kinds, edge_kinds
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -26,8 +29,9 @@ TASKS = ("figure2", "serving", "sorting", "stacking")
 
 
 @pytest.fixture
-def model():
-    return learn(demonstrations_from_dict(stacking_document()))
+def model(stacking):
+    """The stacking model learned once for the session (a TaskModel is immutable)."""
+    return stacking
 
 
 def bundled(task: str) -> dict:
@@ -36,6 +40,12 @@ def bundled(task: str) -> dict:
 
 def base_frame_document() -> dict:
     """A learned model whose c3 releases the cube away from every object (frame "base")."""
+    return json.loads(_base_frame_text())
+
+
+@functools.lru_cache(maxsize=1)
+def _base_frame_text() -> str:
+    """Learned once; each test gets its own copy to change."""
     demos = []
     for d, (color, size) in enumerate([("red", 0.04), ("blue", 0.05), ("green", 0.045)]):
         objects = [toy("O1", 0.3, 0.1 * d, color=color, shape="cube", size=size),
@@ -44,7 +54,7 @@ def base_frame_document() -> dict:
                       keyframe((0.3, 0.1 * d, size / 2 + 0.01), "closed", objects),
                       keyframe((0.9, 0.5, size + 0.01), "open",
                                moved(objects, "O1", 0.9, 0.5, size / 2))])
-    return learn(demonstrations_from_dict(demonstrations(*demos))).to_dict()
+    return json.dumps(learn(demonstrations_from_dict(demonstrations(*demos))).to_dict())
 
 
 def node(document: dict, name: str) -> dict:
@@ -78,9 +88,9 @@ def test_round_trip_is_lossless(model, tmp_path):
 
 
 @pytest.mark.parametrize("task", TASKS)
-def test_bundled_models_round_trip_to_the_same_text(task, tmp_path):
+def test_bundled_models_round_trip_to_the_same_text(task, tmp_path, bundled_models):
     path = ROOT / "models" / f"{task}.json"
-    loaded = load_model(path)
+    loaded = bundled_models[task]
     save_model(loaded, tmp_path / "copy.json")
     assert load_model(tmp_path / "copy.json") == loaded
     assert (tmp_path / "copy.json").read_text(encoding="utf-8") == path.read_text(
@@ -89,7 +99,7 @@ def test_bundled_models_round_trip_to_the_same_text(task, tmp_path):
 
 @pytest.mark.parametrize("seed", range(30))
 def test_random_learned_models_round_trip(seed, tmp_path):
-    learned, _ = random_case(np.random.default_rng(seed))
+    learned = learn(demonstrations_from_dict(random_document(np.random.default_rng(seed))))
     save_model(learned, tmp_path / "m.json")
     assert load_model(tmp_path / "m.json") == learned
 
@@ -101,13 +111,13 @@ def test_a_base_frame_model_round_trips(tmp_path):
     assert load_model(tmp_path / "m.json") == learned
 
 
-def test_nodes_in_any_file_order_load_to_a_stable_model(tmp_path):
+def test_nodes_in_any_file_order_load_to_a_stable_model(tmp_path, bundled_models):
     document = bundled("serving")
     document["nodes"].reverse()
     loaded = model_from_dict(document)
     assert loaded.groups == ["c1", "c2", "c3", "c4", "c5", "c6"]
     save_model(loaded, tmp_path / "m.json")
-    assert load_model(tmp_path / "m.json") == loaded == load_model(ROOT / "models/serving.json")
+    assert load_model(tmp_path / "m.json") == loaded == bundled_models["serving"]
 
 
 def test_the_model_shares_nothing_with_its_document():
@@ -495,66 +505,21 @@ def test_an_invalid_model_is_refused(model, saved):
     untouched(path, before)
 
 
-def test_a_failure_in_the_middle_of_writing_leaves_the_old_file(model, saved, monkeypatch):
-    path, before = saved
-    real_write = os.write
-    calls = []
-
-    def write_half_then_fail(fd, data):
-        if not calls and bytes(data).startswith(b'{\n "format"'):
-            calls.append(fd)
-            real_write(fd, bytes(data[: len(data) // 2]))
-            raise OSError(28, "No space left on device")
-        return real_write(fd, data)
-
-    model = edited(model, lambda g: g.nodes["c2"]["evidence"]["demonstrations"]
-                   .__setitem__(0, "renamed"))
-    monkeypatch.setattr(os, "write", write_half_then_fail)
-    with pytest.raises(ModelFileError, match="cannot write .*No space left on device"):
-        save_model(model, path)
-    assert calls
-    untouched(path, before)
-
-
-@pytest.mark.parametrize("step", ["fsync", "replace"])
-def test_a_failing_fsync_or_rename_leaves_the_old_file(model, saved, monkeypatch, step):
+@pytest.mark.parametrize("step", ["write", "replace"])
+def test_a_failing_write_is_a_model_file_error_and_leaves_the_old_file(model, saved, monkeypatch,
+                                                                       step):
+    """save_model writes through kfsem_csp.io.outputs (tested in tests/test_outputs.py)."""
     path, before = saved
 
     def fail(*args):
-        raise OSError(5, "Input/output error")
+        raise OSError(28, "No space left on device")
 
+    changed = edited(model, lambda g: g.nodes["c2"]["evidence"]["demonstrations"]
+                     .__setitem__(0, "renamed"))
     monkeypatch.setattr(os, step, fail)
-    with pytest.raises(ModelFileError, match="Input/output error"):
-        save_model(model, path)
+    with pytest.raises(ModelFileError, match="cannot write .*No space left on device"):
+        save_model(changed, path)
     monkeypatch.undo()
     untouched(path, before)
-
-
-def test_a_save_replaces_the_file_and_keeps_its_permissions(model, saved):
-    path, _ = saved
-    path.chmod(0o640)
-    model = edited(model, lambda g: g.nodes["c2"]["evidence"]["demonstrations"]
-                   .__setitem__(0, "renamed"))
-    save_model(model, path)
-    assert load_model(path) == model
-    assert stat.S_IMODE(path.stat().st_mode) == 0o640
-    assert sorted(p.name for p in path.parent.iterdir()) == [path.name]
-
-
-def test_write_text_atomically(tmp_path):
-    target = tmp_path / "out.txt"
-    write_text_atomically(target, "héllo\n")
-    assert target.read_text(encoding="utf-8") == "héllo\n"
-    link = tmp_path / "link.txt"
-    link.symlink_to(target)
-    write_text_atomically(link, "again\n")
-    assert link.is_symlink() and target.read_text(encoding="utf-8") == "again\n"
-    with pytest.raises(KfsemError, match="cannot write .*UTF-8 cannot store"):
-        write_text_atomically(target, "bad \ud800")
-    assert target.read_text(encoding="utf-8") == "again\n"
-    with pytest.raises(KfsemError, match="cannot write"):
-        write_text_atomically(tmp_path / "no" / "such" / "dir.txt", "x")
-    (tmp_path / "folder").mkdir()
-    with pytest.raises(KfsemError, match="cannot write"):
-        write_text_atomically(tmp_path / "folder", "x")
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["folder", "link.txt", "out.txt"]
+    save_model(changed, path)  # the same save succeeds once the disk has room
+    assert load_model(path) == changed

@@ -1,16 +1,22 @@
-"""Learning end to end: what the wiring of the stages guarantees."""
+"""kfsem_csp.learn.learner: learning end to end, what the wiring of the stages guarantees."""
 
 import json
 from pathlib import Path
 
 import pytest
-from builders import cube, cylinder, demonstrations, keyframe
+from builders import cube, cylinder, demonstrations, keyframe, stacking_document
 
-from kfsem_csp import InconsistentDemonstrationsError, learn, load_demonstrations
-from kfsem_csp.io.inputs import demonstrations_from_dict
-from kfsem_csp.precision import SIGNIFICANT_DIGITS
+from kfsem_csp import (
+    InconsistentDemonstrationsError,
+    KfsemError,
+    LearningConfig,
+    demonstrations_from_dict,
+    learn,
+    load_demonstrations,
+)
 
 ROOT = Path(__file__).resolve().parent.parent
+SIGNIFICANT_DIGITS = 12  # docs/conventions.md, "Stored precision" (tests/test_precision.py)
 
 
 def _floats(value):
@@ -44,3 +50,18 @@ def test_demonstrations_that_change_nothing_are_refused():
                                keyframe((0.5, 0.0, 0.3), "open", still)])
     with pytest.raises(InconsistentDemonstrationsError, match="no demonstration changes anything"):
         learn(demonstrations_from_dict(json.loads(json.dumps(document))))
+
+
+def test_learn_takes_a_demonstration_set_and_says_how_to_get_one():
+    with pytest.raises(KfsemError, match=r"learn\(\) takes a DemonstrationSet, got dict; read a "
+                                         r"file with kfsem_csp.load_demonstrations"):
+        learn(stacking_document())
+
+
+def test_the_model_keeps_its_config_and_what_each_demonstration_gave(stacking):
+    assert stacking.config == LearningConfig()
+    assert stacking.demonstration_names == ["demo 1", "demo 2", "demo 3"]
+    assert [(d["keyframes"], d["kept"]) for d in stacking.graph.graph["demonstrations"]] == [
+        (3, 3), (4, 3), (5, 3)]  # demonstration k hovers k - 1 times: never kept
+    settings = LearningConfig(range_rule="min_max")
+    assert learn(demonstrations_from_dict(stacking_document()), config=settings).config == settings

@@ -1,4 +1,4 @@
-"""Stage 1: loading and validating the input formats of docs/formats.md."""
+"""kfsem_csp.io.inputs: loading and validating the demonstration and scene formats of docs/formats.md."""
 
 import copy
 import hashlib
@@ -11,16 +11,20 @@ import numpy as np
 import pytest
 from builders import SCHEMA, demonstrations, keyframe, scene, stacking_document, toy
 
-import kfsem_csp
-from kfsem_csp import InputFormatError, KfsemError, load_demonstrations, load_scene
+from kfsem_csp import (
+    InputFormatError,
+    demonstrations_from_dict,
+    load_demonstrations,
+    load_scene,
+    scene_from_dict,
+    solve,
+)
 from kfsem_csp.io import inputs
 from kfsem_csp.io.inputs import (
     CONTINUOUS_LIMIT,
     COORDINATE_LIMIT,
     DEFAULT_EXTENT,
     DISCRETE_INTEGER_LIMIT,
-    demonstrations_from_dict,
-    scene_from_dict,
 )
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -57,11 +61,6 @@ def test_loading_never_modifies_the_file(tmp_path):
     before = hashlib.sha256(path.read_bytes()).hexdigest()
     load_demonstrations(path)
     assert hashlib.sha256(path.read_bytes()).hexdigest() == before
-
-
-def test_errors_are_kfsem_and_value_errors():
-    assert issubclass(InputFormatError, KfsemError)
-    assert issubclass(KfsemError, ValueError)
 
 
 def _broken(mutate):
@@ -176,12 +175,6 @@ def test_bad_scene_input(mutate, expected):
     with pytest.raises(InputFormatError) as error:
         scene_from_dict(document, source="scene.json")
     assert expected in str(error.value) and "scene.json" in str(error.value)
-
-
-def test_public_api_is_explicit():
-    for name in ["load_demonstrations", "learn", "LearningConfig", "TaskModel", "save_model",
-                 "load_model", "KfsemError", "load_scene"]:
-        assert name in kfsem_csp.__all__
 
 
 # --------------------------------------------------------------------------- ids and order
@@ -442,9 +435,8 @@ def test_an_empty_scene_loads_with_read_only_float_arrays(tmp_path):
         assert array.flags.c_contiguous and not array.flags.writeable and array.flags.owndata
 
 
-def test_an_empty_scene_can_be_solved(tmp_path):
-    model = kfsem_csp.learn(demonstrations_from_dict(stacking_document()))
-    solution = kfsem_csp.solve(model, load_scene(write(tmp_path, scene([]))))
+def test_an_empty_scene_can_be_solved(tmp_path, stacking):
+    solution = solve(stacking, load_scene(write(tmp_path, scene([]))))
     assert not solution.feasible
 
 
@@ -485,8 +477,7 @@ def test_bulk_and_object_by_object_readings_agree():
 
 def test_a_big_scene_loads_sorted_and_whole():
     """Load time is measured by benchmarks/bench_loading.py, not asserted here."""
-    document = _big_scene(40_000)
-    loaded = scene_from_dict(json.loads(json.dumps(document)))
+    loaded = scene_from_dict(_big_scene(40_000))
     assert loaded.n_objects == 40_000 and loaded.object_ids[:3] == ("O0", "O1", "O2")
     assert loaded.positions.shape == (40_000, 3) and not loaded.positions.flags.writeable
 

@@ -1,0 +1,74 @@
+"""kfsem_csp.config: LearningConfig's defaults, validation and from_dict / to_dict."""
+
+import dataclasses
+import json
+import math
+
+import pytest
+
+from kfsem_csp import KfsemError, LearningConfig
+
+PAPER_DEFAULTS = {"w_max": 0.02, "correlation_threshold": 0.65, "range_rule": "two_sigma",
+                  "range_sigmas": 2.0, "std_ddof": 1}
+
+
+def test_the_defaults_are_the_papers():
+    settings = LearningConfig().to_dict()
+    assert {k: settings[k] for k in PAPER_DEFAULTS} == PAPER_DEFAULTS
+
+
+def test_to_dict_is_json_and_from_dict_gives_the_same_config():
+    config = LearningConfig(range_rule="min_max", w_max=0.03, std_ddof=0)
+    settings = json.loads(json.dumps(config.to_dict()))
+    assert settings == config.to_dict()
+    assert set(settings) == {f.name for f in dataclasses.fields(LearningConfig)}
+    assert LearningConfig.from_dict(settings) == config
+    assert LearningConfig.from_dict(settings) != LearningConfig()
+
+
+def test_from_dict_takes_some_settings_and_defaults_the_rest():
+    config = LearningConfig.from_dict({"next_to_distance": 0.1})
+    assert config.next_to_distance == 0.1
+    assert dataclasses.replace(config, next_to_distance=0.05) == LearningConfig()
+    assert LearningConfig.from_dict({}) == LearningConfig()
+
+
+def test_from_dict_names_unknown_settings_and_the_known_ones():
+    with pytest.raises(KfsemError, match=r"unknown learning setting\(s\) \['colour', 'wmax'\]; "
+                                         r"known ones are \['continuous_change_tolerance'"):
+        LearningConfig.from_dict({"wmax": 1, "w_max": 0.03, "colour": "red"})
+
+
+def test_settings_are_keywords_and_the_config_is_frozen():
+    with pytest.raises(TypeError):
+        LearningConfig(0.02)  # kw_only: a bare number could mean any setting
+    config = LearningConfig()
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        config.w_max = 1.0
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"range_rule": "median"}, r"range_rule is 'median'; use 'two_sigma' or 'min_max'"),
+    ({"range_rule": None}, r"range_rule is None"),
+    ({"std_ddof": 2}, r"std_ddof is 2; use 0 or 1"),
+    ({"min_correlation_samples": 2}, r"min_correlation_samples must be at least 3"),
+    ({"w_max": -1.0}, r"LearningConfig.w_max is -1.0; it must be a number of at least 0"),
+    ({"w_max": math.nan}, r"w_max is nan"),
+    ({"grasp_radius": "0.08"}, r"grasp_radius is '0.08'"),
+    ({"on_top_tolerance": True}, r"on_top_tolerance is True"),
+    ({"std_ddof": True}, r"std_ddof is True"),
+    ({"next_to_distance": None}, r"next_to_distance is None"),
+])
+def test_a_bad_setting_is_a_kfsem_error_naming_it(change, message):
+    with pytest.raises(KfsemError, match=message):
+        LearningConfig(**change)
+    with pytest.raises(KfsemError, match=message):
+        LearningConfig.from_dict(change)
+
+
+@pytest.mark.parametrize("change", [
+    {"w_max": 0.0}, {"range_floor": 0}, {"std_ddof": 0}, {"min_correlation_samples": 3},
+    {"range_rule": "min_max"}, {"correlation_threshold": 1.0}, {"continuous_change_tolerance": 0},
+])
+def test_the_edge_values_are_accepted(change):
+    assert LearningConfig(**change).to_dict().items() >= change.items()
