@@ -20,12 +20,18 @@ Variety covered:
 
 Scenes have fewer objects when the model has many object groups, so that
 ``n_objects ** n_groups`` stays near ``BRUTE_FORCE_LIMIT`` and brute force stays cheap.
+
+``seeded_case(seed, k)`` is the k-th case drawn from ``default_rng(seed)``, memoised for
+the session: models and scenes are immutable, so each seed's cases are learned once
+however many test modules read them.
 """
 
 from __future__ import annotations
 
 import copy
+import functools
 import math
+from dataclasses import dataclass, field
 
 import numpy as np
 from builders import SCHEMA as BASE_SCHEMA
@@ -34,7 +40,8 @@ from builders import demonstrations, keyframe, moved, toy
 from kfsem_csp import Scene, TaskModel, learn
 from kfsem_csp.io.inputs import demonstrations_from_dict, scene_from_dict
 
-__all__ = ["random_case", "random_document", "place_steps", "SCHEMA", "BRUTE_FORCE_LIMIT"]
+__all__ = ["random_case", "random_document", "random_scene", "seeded_case", "seeded_draw",
+           "Draw", "restricted", "place_steps", "SCHEMA", "BRUTE_FORCE_LIMIT"]
 
 SCHEMA = {**BASE_SCHEMA, "mark": "discrete"}
 COLORS = ("red", "blue", "green")
@@ -198,17 +205,67 @@ def _scene(rng: np.random.Generator, n: int, document: dict, planted: set[str]) 
     return {"format": "kfsem.scene/1", "frame": "world", "objects": objects}
 
 
-def random_case(rng: np.random.Generator) -> tuple[TaskModel, Scene]:
-    """A learned random task model and a random scene of 3-9 objects for it.
+def random_scene(rng: np.random.Generator, model: TaskModel, document: dict) -> Scene:
+    """A random scene of 3-9 objects for a model learned from ``document``.
 
     Half the scenes contain the objects the first demonstration used (which satisfy
     the model unless redrawn), so that groupings exist often but not always.
     """
-    document = random_document(rng)
-    model = learn(demonstrations_from_dict(document))
     k = max(1, len(model.object_groups))
     largest = max(3, min(9, math.floor(BRUTE_FORCE_LIMIT ** (1 / k) + 1e-9)))
     n = int(rng.integers(3, largest + 1))
     used = {model.group(g).evidence["objects"][0] for g in model.object_groups}
     planted = used if rng.random() < 0.5 and len(used) <= largest else set()
-    return model, scene_from_dict(_scene(rng, max(n, len(planted)), document, planted))
+    return scene_from_dict(_scene(rng, max(n, len(planted)), document, planted))
+
+
+def random_case(rng: np.random.Generator) -> tuple[TaskModel, Scene]:
+    """A learned random task model and a random scene of 3-9 objects for it."""
+    document = random_document(rng)
+    model = learn(demonstrations_from_dict(document))
+    return model, random_scene(rng, model, document)
+
+
+@dataclass(frozen=True)
+class Draw:
+    """One case of a seed's stream, with the demonstrations its model was learned from."""
+
+    document: dict = field(repr=False)
+    model: TaskModel
+    scene: Scene
+
+
+@functools.cache
+def _stream(seed: int) -> tuple[np.random.Generator, list[Draw]]:
+    return np.random.default_rng(seed), []
+
+
+def seeded_draw(seed: int, k: int = 0) -> Draw:
+    """The k-th case drawn from ``default_rng(seed)`` by :func:`random_case`, memoised.
+
+    ``seeded_draw(seed, 0)`` is ``random_case(np.random.default_rng(seed))``; the draws
+    of one seed are made in order, once per session. The document is shared: read it,
+    never change it.
+    """
+    rng, draws = _stream(seed)
+    while len(draws) <= k:
+        document = random_document(rng)
+        model = learn(demonstrations_from_dict(document))
+        draws.append(Draw(document, model, random_scene(rng, model, document)))
+    return draws[k]
+
+
+def seeded_case(seed: int, k: int = 0) -> tuple[TaskModel, Scene]:
+    """(model, scene) of :func:`seeded_draw`."""
+    draw = seeded_draw(seed, k)
+    return draw.model, draw.scene
+
+
+def restricted(model: TaskModel, keep: set[str]) -> TaskModel:
+    """The model with only the constraints named in ``keep`` (a subset's own model)."""
+    graph = model.graph  # a copy already
+    for name, node in graph.nodes(data=True):
+        if "unary" in node:
+            node["unary"] = {a: e for a, e in node["unary"].items() if f"unary:{name}:{a}" in keep}
+    graph.remove_edges_from([(u, v, k) for u, v, k in graph.edges(keys=True) if k not in keep])
+    return TaskModel(graph)

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import copy
 import json
-from pathlib import Path
 
 import pytest
 from builders import (
@@ -25,13 +24,18 @@ from builders import (
 )
 from random_tasks import place_steps
 
-from kfsem_csp import LearningConfig, learn, load_demonstrations, load_scene, solve
-from kfsem_csp.io.inputs import demonstrations_from_dict, scene_from_dict
+from kfsem_csp import (
+    LearningConfig,
+    demonstrations_from_dict,
+    learn,
+    load_demonstrations,
+    scene_from_dict,
+    solve,
+    violations,
+)
 from kfsem_csp.precision import slack
 from kfsem_csp.verify.candidate_matrix import reference_groupings
-from kfsem_csp.verify.checker import violations
 
-ROOT = Path(__file__).resolve().parent.parent
 COLORS = ("red", "blue", "green")
 RULES = ("two_sigma", "min_max")
 OUT = 3  # how many slacks outside a bound the rejected object lies
@@ -120,15 +124,6 @@ def test_a_discrete_value_is_matched_exactly(marked, other):
                     pair)
     assert_rejected(marked, scene_of(cube("O1", "red", mark=other), cylinder("O2", "red", x=0.5)),
                     pair, "unary:c2:mark")
-
-
-@pytest.fixture(scope="module")
-def stacking():
-    demos = []
-    for i, color in enumerate(COLORS):
-        objects = [cube("A", color, y=-0.2 + 0.05 * i), cylinder("B", color, x=0.5)]
-        demos.append(pick_and_place(objects, "A", "B"))
-    return learned(demonstrations(*demos))
 
 
 def test_an_equality_holds_for_equal_values_only(stacking):
@@ -262,20 +257,34 @@ def test_a_gap_of_the_next_to_distance_is_accepted_three_slacks_more_rejected(be
 
 # --- the paper's instances on their bounds --------------------------------------------------
 
-def instance_model(task: str, rule: str):
-    return learn(load_demonstrations(ROOT / "instances" / task / "demonstrations.json"),
-                 config=LearningConfig(range_rule=rule))
+@pytest.fixture(scope="module")
+def instance_model(root):
+    """``instance_model(task, rule)``: an instance's demonstrations learned under a range rule."""
+    learned_models = {}
+
+    def model(task: str, rule: str):
+        if (task, rule) not in learned_models:
+            learned_models[task, rule] = learn(
+                load_demonstrations(root / "instances" / task / "demonstrations.json"),
+                config=LearningConfig(range_rule=rule))
+        return learned_models[task, rule]
+
+    return model
 
 
-def test_figure_2_answer_under_min_max():
+def test_figure_2_answer_under_min_max(instance_model, bundled_scene):
     model = instance_model("figure2", "min_max")
-    assert_accepted(model, load_scene(ROOT / "instances" / "figure2" / "scenes" / "scene.json"),
-                    {"c2": "O2", "c3": "O3", "c4": "O1"})
+    assert_accepted(model, bundled_scene("figure2", "scene"), {"c2": "O2", "c3": "O3", "c4": "O1"})
 
 
-def sorting_scene(sizes: dict[str, float] | None = None):
-    """Sorting scene 1, with the given objects' sizes (and cube extents) changed."""
-    document = json.loads((ROOT / "instances" / "sorting" / "scenes" / "scene1.json").read_text())
+@pytest.fixture(scope="module")
+def sorting_scene(root):
+    """``sorting_scene(sizes)``: sorting scene 1, the given objects' sizes (and extents) changed."""
+    return lambda sizes=None: _sorting_scene(root, sizes)
+
+
+def _sorting_scene(root, sizes: dict[str, float] | None = None):
+    document = json.loads((root / "instances" / "sorting" / "scenes" / "scene1.json").read_text())
     document = copy.deepcopy(document)
     for obj in document["objects"]:
         if sizes and obj["id"] in sizes:
@@ -304,14 +313,14 @@ def red_area(scene) -> str:
     return area
 
 
-def test_sorting_scene_1_under_min_max_lies_on_the_lower_ends():
+def test_sorting_scene_1_under_min_max_lies_on_the_lower_ends(instance_model, sorting_scene):
     model = instance_model("sorting", "min_max")
     assert [unary_bound(model, g, "size", "low") for g in ("c2", "c4", "c6")] == [0.05, 0.04, 0.03]
     scene = sorting_scene()
     assert_accepted(model, scene, sorting_grouping(scene, (0.05, 0.04, 0.03), red_area(scene)))
 
 
-def test_sorting_on_the_upper_ends_under_min_max():
+def test_sorting_on_the_upper_ends_under_min_max(instance_model, sorting_scene):
     # Demonstration 3's sizes, 0.07 / 0.06 / 0.05, are min_max's upper ends.
     model = instance_model("sorting", "min_max")
     assert [unary_bound(model, g, "size", "high") for g in ("c2", "c4", "c6")] == [0.07, 0.06, 0.05]
@@ -322,7 +331,7 @@ def test_sorting_on_the_upper_ends_under_min_max():
     assert_accepted(model, scene, sorting_grouping(scene, (0.07, 0.06, 0.05), red_area(scene)))
 
 
-def test_sorting_of_0_08_0_07_0_06_is_accepted_under_two_sigma():
+def test_sorting_of_0_08_0_07_0_06_is_accepted_under_two_sigma(instance_model, sorting_scene):
     model = instance_model("sorting", "two_sigma")
     assert unary_bound(model, "c2", "size", "high") == 0.08  # 0.08 is on c2's upper end
     by_size = octagons(sorting_scene())

@@ -5,13 +5,21 @@ import itertools
 import networkx as nx
 import numpy as np
 import pytest
-from builders import cube, cylinder, demonstrations, scene_of, stacking_document, toy
-from random_tasks import place_steps, random_case
+from builders import cube, cylinder, demonstrations, scene_of, toy
+from random_tasks import place_steps, seeded_case
 from scipy.spatial.transform import Rotation
 
-from kfsem_csp import KfsemError, ModelFileError, TaskModel, enumerate_groupings, learn
+from kfsem_csp import (
+    KfsemError,
+    ModelFileError,
+    TaskModel,
+    demonstrations_from_dict,
+    enumerate_groupings,
+    is_valid,
+    learn,
+    violations,
+)
 from kfsem_csp.geometry import relation_matrix
-from kfsem_csp.io.inputs import demonstrations_from_dict
 from kfsem_csp.model.constraints import SpatialRelation
 from kfsem_csp.reproduce.scene_typing import scene_columns
 from kfsem_csp.verify.candidate_matrix import (
@@ -19,7 +27,6 @@ from kfsem_csp.verify.candidate_matrix import (
     reference_groupings,
     reference_matrix,
 )
-from kfsem_csp.verify.checker import is_valid, violations
 
 IDENTITY_KINDS = ("same_object", "distinct_object")
 
@@ -29,11 +36,6 @@ IDENTITY_KINDS = ("same_object", "distinct_object")
 
 def area(oid, y):
     return toy(oid, 0.7, y, color="red", shape="area", size=0.12)
-
-
-@pytest.fixture(scope="module")
-def stacking():
-    return learn(demonstrations_from_dict(stacking_document()))
 
 
 @pytest.fixture(scope="module")
@@ -123,15 +125,25 @@ def without_identities(model):
 
 
 def brute_force(model, room):
+    """Every assignment the checker's rules accept (each constraint's ``holds``, the one
+    ``is_valid`` applies), judged once per tuple of objects and then looked up."""
     groups = model.object_groups
-    assignments = (dict(zip(groups, objects))
-                   for objects in itertools.product(room.object_ids, repeat=len(groups)))
-    return [a for a in assignments if is_valid(model, room, a)]
+    column = {g: k for k, g in enumerate(groups)}
+    objects = range(room.n_objects)
+    tables = [([column[g] for g in c.groups],
+               {chosen: c.holds(room, chosen, model.config)
+                for chosen in itertools.product(objects, repeat=len(c.groups))})
+              for c in model.constraints()]
+    found = [dict(zip(groups, (room.object_ids[o] for o in row)))
+             for row in itertools.product(objects, repeat=len(groups))
+             if all(table[tuple(row[k] for k in columns)] for columns, table in tables)]
+    assert all(is_valid(model, room, a) for a in found)
+    return found
 
 
 @pytest.mark.parametrize("seed", range(40))
 def test_reference_equals_brute_force_on_random_tasks(seed):
-    model, room = random_case(np.random.default_rng(seed))
+    model, room = seeded_case(seed)
     groupings = reference_groupings(model, room)
     assert all(violations(model, room, g) == [] for g in groupings)
     assert groupings == brute_force(model, room)

@@ -10,15 +10,12 @@ from builders import (
     demonstrations,
     pick_and_place,
     scene_of,
-    stacking_document,
     toy,
 )
 from random_tasks import place_steps
 
-from kfsem_csp import KfsemError, learn
-from kfsem_csp.io.inputs import demonstrations_from_dict
+from kfsem_csp import KfsemError, demonstrations_from_dict, is_valid, learn, violations
 from kfsem_csp.precision import slack
-from kfsem_csp.verify.checker import is_valid, violations
 
 COLORS = ["red", "blue", "green"]
 
@@ -33,11 +30,6 @@ def learned(document):
 def without(obj, attribute):
     del obj["attributes"][attribute]
     return obj
-
-
-@pytest.fixture(scope="module")
-def stacking():
-    return learned(stacking_document())
 
 
 @pytest.fixture(scope="module")

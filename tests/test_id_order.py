@@ -3,14 +3,11 @@
 import copy
 import json
 import random
-from pathlib import Path
 
 import pytest
 
-from kfsem_csp import enumerate_groupings, explain, learn
-from kfsem_csp.io.inputs import demonstrations_from_dict, scene_from_dict
+from kfsem_csp import demonstrations_from_dict, enumerate_groupings, explain, learn, scene_from_dict
 
-ROOT = Path(__file__).resolve().parent.parent
 LOOKALIKES = ["O1", "O01", "A1", "A01", "O001", "A001", "O10", "O010"]
 
 
@@ -23,8 +20,8 @@ def _shuffled(objects: list[dict], seed: int) -> list[dict]:
     return random.Random(seed).sample(objects, len(objects))
 
 
-def _read(task: str, *parts: str) -> dict:
-    return json.loads((ROOT / "instances" / task).joinpath(*parts).read_text(encoding="utf-8"))
+def _read(root, task: str, *parts: str) -> dict:
+    return json.loads((root / "instances" / task).joinpath(*parts).read_text(encoding="utf-8"))
 
 
 def _lookalike_names(ids) -> dict[str, str]:
@@ -32,8 +29,8 @@ def _lookalike_names(ids) -> dict[str, str]:
 
 
 @pytest.mark.parametrize("seed", range(4))
-def test_shuffled_demonstrations_with_lookalike_ids_learn_the_same_model(seed):
-    document = _read("stacking", "demonstrations.json")
+def test_shuffled_demonstrations_with_lookalike_ids_learn_the_same_model(root, seed):
+    document = _read(root, "stacking", "demonstrations.json")
     for demo in document["demonstrations"]:
         names = _lookalike_names(o["id"] for o in demo["keyframes"][0]["objects"])
         for frame in demo["keyframes"]:
@@ -48,9 +45,9 @@ def test_shuffled_demonstrations_with_lookalike_ids_learn_the_same_model(seed):
 
 @pytest.mark.parametrize("seed", range(4))
 @pytest.mark.parametrize("name", ["two_pairs", "case1", "case2"])
-def test_shuffled_scenes_with_lookalike_ids_give_the_same_answer(seed, name):
-    model = learn(demonstrations_from_dict(_read("stacking", "demonstrations.json")))
-    document = _read("stacking", "scenes", f"{name}.json")
+def test_shuffled_scenes_with_lookalike_ids_give_the_same_answer(root, bundled_models, seed, name):
+    model = bundled_models["stacking"]  # what the stacking demonstrations learn
+    document = _read(root, "stacking", "scenes", f"{name}.json")
     _renamed(document["objects"], _lookalike_names(o["id"] for o in document["objects"]))
     scene = scene_from_dict(document)
     expected = [g.to_dict() for g in enumerate_groupings(model, scene)]

@@ -1,20 +1,16 @@
 """Reproducing the paper's scenes gives the outcomes the paper states."""
 
-from pathlib import Path
-
 import pytest
 from scipy.spatial.transform import Rotation
 
-from kfsem_csp import SolveStatus, enumerate_groupings, explain, load_model, load_scene, solve
+from kfsem_csp import SolveStatus, enumerate_groupings, explain, solve, violations
 from kfsem_csp.geometry import on_matrix
-from kfsem_csp.verify.checker import violations
-
-ROOT = Path(__file__).resolve().parent.parent
 
 
-def case(task, scene):
-    return load_model(ROOT / "models" / f"{task}.json"), load_scene(
-        ROOT / "instances" / task / "scenes" / f"{scene}.json")
+@pytest.fixture
+def case(bundled_models, bundled_scene):
+    """``case(task, scene)``: a bundled model and one of its instance's scenes."""
+    return lambda task, scene: (bundled_models[task], bundled_scene(task, scene))
 
 
 def describe(scene, object_id, *attributes):
@@ -22,7 +18,7 @@ def describe(scene, object_id, *attributes):
     return tuple(scene.attributes[a][i] for a in attributes)
 
 
-def groupings(task, scene_name, *attributes):
+def groupings(case, task, scene_name, *attributes):
     model, scene = case(task, scene_name)
     found = []
     for solution in enumerate_groupings(model, scene):
@@ -31,7 +27,7 @@ def groupings(task, scene_name, *attributes):
     return found
 
 
-def test_stacking_case_1_is_infeasible_because_the_colours_differ():
+def test_stacking_case_1_is_infeasible_because_the_colours_differ(case):
     model, scene = case("stacking", "case1")
     solution = solve(model, scene)
     assert solution.status is SolveStatus.INFEASIBLE and not solution.feasible
@@ -48,8 +44,8 @@ def test_stacking_case_1_is_infeasible_because_the_colours_differ():
     ("two_pairs", [{"c2": ("red", "cube"), "c3": ("red", "cylinder")},
                    {"c2": ("yellow", "cube"), "c3": ("yellow", "cylinder")}]),
 ])
-def test_stacking_figure_6_and_the_discussions_two_pairs(scene, expected):
-    assert groupings("stacking", scene, "color", "shape") == expected
+def test_stacking_figure_6_and_the_discussions_two_pairs(case, scene, expected):
+    assert groupings(case, "stacking", scene, "color", "shape") == expected
 
 
 @pytest.mark.parametrize("scene, shapes, sizes", [
@@ -57,13 +53,13 @@ def test_stacking_figure_6_and_the_discussions_two_pairs(scene, expected):
     ("scene2", "rectangle prism", (0.06, 0.05, 0.04)),
     ("scene3", "octagon", (0.06, 0.05, 0.04)),
 ])
-def test_sorting_figure_9(scene, shapes, sizes):
-    (found,) = groupings("sorting", scene, "shape", "size")
+def test_sorting_figure_9(case, scene, shapes, sizes):
+    (found,) = groupings(case, "sorting", scene, "shape", "size")
     assert [found[g] for g in ("c2", "c4", "c6")] == [(shapes, s) for s in sizes]
     assert found["c3"] == found["c5"] == found["c7"] == ("rectangle", 0.3)
 
 
-def test_sorting_uses_one_red_area_for_all_three_placements():
+def test_sorting_uses_one_red_area_for_all_three_placements(case):
     model, scene = case("sorting", "scene1")
     solution = solve(model, scene)
     assert solution.assignment["c3"] == solution.assignment["c5"] == solution.assignment["c7"]
@@ -76,16 +72,16 @@ def test_sorting_uses_one_red_area_for_all_three_placements():
     ("scene2", "apple", {"apple", "orange"}),
     ("scene3", "banana", {"banana", "orange"}),
 ])
-def test_serving_figure_12(scene, picked, box_fruits):
+def test_serving_figure_12(case, scene, picked, box_fruits):
     model, loaded = case("serving", scene)
-    (found,) = groupings("serving", scene, "instance")
+    (found,) = groupings(case, "serving", scene, "instance")
     assert found["c2"] == (picked,)
     assert found["c3"] == ("plate",) and found["c4"] == ("box",)
     assert found["c5"] == found["c6"]  # the same fruit as the one on the plate
     assert {found["c2"][0], found["c5"][0]} == box_fruits
 
 
-def test_serving_scene_2_picks_the_box_with_the_orange():
+def test_serving_scene_2_picks_the_box_with_the_orange(case):
     model, scene = case("serving", "scene2")
     solution = solve(model, scene)
     box, orange = (scene.index_of(solution.assignment[g]) for g in ("c4", "c5"))
@@ -96,7 +92,7 @@ def test_serving_scene_2_picks_the_box_with_the_orange():
     assert inside[0, 0]  # the chosen box is the one holding the orange
 
 
-def test_serving_fails_with_a_banana_on_the_plate_because_of_the_sphere_shape():
+def test_serving_fails_with_a_banana_on_the_plate_because_of_the_sphere_shape(case):
     model, scene = case("serving", "banana_on_plate")
     explanation = explain(model, scene)
     assert {c.id for c in explanation.core} >= {"unary:c6:shape", "relation:c3-has-c6"}
@@ -105,14 +101,14 @@ def test_serving_fails_with_a_banana_on_the_plate_because_of_the_sphere_shape():
     assert any("relation:c3-has-c6" in c.rejected_by for c in closest_on_plate)
 
 
-def test_figure_2_gives_o2_o3_o1():
+def test_figure_2_gives_o2_o3_o1(case):
     model, scene = case("figure2", "scene")
     solution = solve(model, scene)
     assert solution.assignment == {"c2": "O2", "c3": "O3", "c4": "O1"}
     assert len(enumerate_groupings(model, scene)) == 1
 
 
-def test_targets_compose_the_object_pose_with_the_learned_relative_pose():
+def test_targets_compose_the_object_pose_with_the_learned_relative_pose(case):
     model, scene = case("stacking", "case2")
     solution = solve(model, scene)
     assert [t.group for t in solution.targets] == ["c2", "c3"]

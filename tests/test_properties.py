@@ -2,46 +2,47 @@
 
 CP-SAT's groupings equal the paper's candidate-matrix reference (with the
 identity relations, see kfsem_csp.verify.candidate_matrix); every grouping passes an
-independent checker; every core is infeasible and minimal by brute force of
-the reference; object order and repetition never change a result.
+independent checker; every core is infeasible and minimal by the reference; object
+order and repetition never change a result.
+
+Cases are memoised (``random_tasks.seeded_draw``; models and scenes are immutable), and
+so is each infeasible case's explanation, with the number of CP-SAT core requests it
+made: the modules and tests that read one seed learn and explain it once.
 """
 
-import copy
+import functools
 
 import numpy as np
 import pytest
 from ortools.sat.python import cp_model
-from random_tasks import random_case
+from random_tasks import random_scene, restricted, seeded_case, seeded_draw
 
-from kfsem_csp import SceneError, SolveStatus, TaskModel, enumerate_groupings, explain, solve
+from kfsem_csp import (
+    Scene,
+    SceneError,
+    SolveStatus,
+    demonstrations_from_dict,
+    enumerate_groupings,
+    explain,
+    learn,
+    scene_from_dict,
+    solve,
+    violations,
+)
 from kfsem_csp.deadline import Deadline
-from kfsem_csp.io.inputs import scene_from_dict
 from kfsem_csp.reproduce.compiler import compile_problem, selecting_constraints
 from kfsem_csp.reproduce.explanation import _first_core
+from kfsem_csp.reproduce.masks import MaskCache
+from kfsem_csp.reproduce.pruning import propagate
 from kfsem_csp.verify.candidate_matrix import reference_groupings
-from kfsem_csp.verify.checker import violations
 
 SEEDS = range(60)
-
-
-def case(seed):
-    return random_case(np.random.default_rng(seed))
 
 
 def has_non_number(model, scene):
     return any(v is not None and (isinstance(v, bool) or not isinstance(v, (int, float)))
                for name, kind in model.attributes.items() if kind == "continuous"
                for v in scene.attributes.get(name, ()))
-
-
-def restricted(model: TaskModel, keep: set[str]) -> TaskModel:
-    """The model with only the constraints named in ``keep``."""
-    graph = copy.deepcopy(model.graph)
-    for name, node in graph.nodes(data=True):
-        if "unary" in node:
-            node["unary"] = {a: e for a, e in node["unary"].items() if f"unary:{name}:{a}" in keep}
-    graph.remove_edges_from([(u, v, k) for u, v, k in graph.edges(keys=True) if k not in keep])
-    return TaskModel(graph)
 
 
 def as_document(scene, order):
@@ -56,9 +57,109 @@ def as_document(scene, order):
     return {"format": "kfsem.scene/1", "frame": scene.frame, "objects": objects}
 
 
+def subset(scene: Scene, kept: list[int]) -> Scene:
+    """The scene with only the objects at the (sorted) indices ``kept``."""
+    return Scene(tuple(scene.object_ids[i] for i in kept), scene.positions[kept],
+                 scene.orientations[kept], scene.extents[kept],
+                 {a: tuple(values[i] for i in kept) for a, values in scene.attributes.items()},
+                 scene.frame)
+
+
+@functools.cache
+def infeasible_case(seed):
+    """The first case of ``seed``'s stream that has numbers only and no grouping."""
+    for k in range(1000):
+        model, scene = seeded_case(seed, k)
+        if (not has_non_number(model, scene) and scene.n_objects and model.object_groups
+                and not reference_groupings(model, scene)):
+            return model, scene
+    raise AssertionError(f"seed {seed} draws no infeasible case")  # pragma: no cover
+
+
+def clean_draw(seed):
+    """The first draw of ``seed``'s stream whose continuous values are numbers."""
+    for k in range(1000):
+        draw = seeded_draw(seed, k)
+        if not has_non_number(draw.model, draw.scene):
+            return draw
+    raise AssertionError(f"seed {seed} draws no clean case")  # pragma: no cover
+
+
+def clean_case(seed):
+    draw = clean_draw(seed)
+    return draw.model, draw.scene
+
+
+def arc_consistency_leaves_every_group_an_object(model, scene):
+    candidates, _ = propagate(tuple(model.object_groups), selecting_constraints(model),
+                              MaskCache(model, scene))
+    return all(v.size for v in candidates.values())
+
+
+SCENES_PER_MODEL = 5
+REMOVAL_ORDERS = 5
+
+
+@functools.cache
+def search_needed_case(seed):
+    """An infeasible case that arc consistency cannot decide, so only CP-SAT's core can.
+
+    Such scenes are rare among random ones (about 1 in 70), so they are made:
+    objects are taken away from a feasible scene, in a random order, until no
+    grouping is left; the case is kept when arc consistency still leaves every
+    group an object (typically two groups that must differ left one object).
+    Each model of the seed's stream with two or more object groups is tried on its
+    own scene and on a few more drawn for it, so fewer models need learning; every
+    seed still gives a case of its own model.
+    """
+    for k in range(1000):
+        draw = seeded_draw(seed, k)
+        model = draw.model
+        if len(model.object_groups) < 2:
+            continue
+        rng = np.random.default_rng((seed, k))
+        for j in range(SCENES_PER_MODEL):
+            scene = draw.scene if j == 0 else random_scene(rng, model, draw.document)
+            if has_non_number(model, scene) or not reference_groupings(model, scene):
+                continue
+            for _ in range(REMOVAL_ORDERS):
+                kept = list(rng.permutation(scene.n_objects))
+                while kept:
+                    kept.pop(0)
+                    smaller = subset(scene, sorted(kept))
+                    if not reference_groupings(model, smaller):
+                        if kept and arc_consistency_leaves_every_group_an_object(model, smaller):
+                            return model, smaller
+                        break
+    raise AssertionError(f"seed {seed} makes no case that needs a search")  # pragma: no cover
+
+
+CASES = {"infeasible": infeasible_case, "search": search_needed_case}
+
+
+@functools.cache
+def explained(kind, seed):
+    """``explain`` of a case (``CASES[kind](seed)``), and how many unsat cores it asked
+    CP-SAT for."""
+    calls = 0
+    original = cp_model.CpSolver.sufficient_assumptions_for_infeasibility
+
+    def counted(solver):
+        nonlocal calls
+        calls += 1
+        return original(solver)
+
+    cp_model.CpSolver.sufficient_assumptions_for_infeasibility = counted
+    try:
+        explanation = explain(*CASES[kind](seed))
+    finally:
+        cp_model.CpSolver.sufficient_assumptions_for_infeasibility = original
+    return explanation, calls
+
+
 @pytest.mark.parametrize("seed", SEEDS)
 def test_cp_sat_equals_the_reference_and_every_grouping_checks(seed):
-    model, scene = case(seed)
+    model, scene = seeded_case(seed)
     if has_non_number(model, scene):
         with pytest.raises(SceneError, match="continuous attribute"):
             solve(model, scene)
@@ -76,75 +177,12 @@ def test_cp_sat_equals_the_reference_and_every_grouping_checks(seed):
         assert solution.explanation is not None and solution.explanation.reasons
 
 
-def infeasible_case(seed):
-    """The first case drawn from ``seed``'s generator that has numbers only and no grouping."""
-    rng = np.random.default_rng(seed)
-    while True:
-        model, scene = random_case(rng)
-        if (not has_non_number(model, scene) and scene.n_objects and model.object_groups
-                and not reference_groupings(model, scene)):
-            return model, scene
-
-
-def search_needed_case(seed):
-    """An infeasible case that arc consistency cannot decide, so only CP-SAT's core can.
-
-    Such scenes are rare among random ones (about 1 in 70), so they are made:
-    objects are taken away from a feasible scene, in a random order, until no
-    grouping is left; the case is kept when arc consistency still leaves every
-    group an object (typically two groups that must differ left one object).
-    """
-    rng = np.random.default_rng(seed)
-    while True:
-        model, scene = random_case(rng)
-        if (has_non_number(model, scene) or len(model.object_groups) < 2
-                or not reference_groupings(model, scene)):
-            continue
-        for _ in range(20):
-            kept = list(rng.permutation(scene.n_objects))
-            while kept:
-                kept.pop(0)
-                smaller = scene_from_dict(as_document(scene, sorted(kept)))
-                if not reference_groupings(model, smaller):
-                    if kept and _propagation_leaves_every_group_an_object(model, smaller):
-                        return model, smaller
-                    break
-
-
-def clean_case(seed):
-    """The first case drawn from ``seed``'s generator whose continuous values are numbers."""
-    rng = np.random.default_rng(seed)
-    while True:
-        model, scene = random_case(rng)
-        if not has_non_number(model, scene):
-            return model, scene
-
-
-class _CoreSpy:
-    """Counts CP-SAT's unsat-core requests, to prove the first core comes from CP-SAT."""
-
-    def __init__(self, monkeypatch):
-        self.calls = 0
-        original = cp_model.CpSolver.sufficient_assumptions_for_infeasibility
-
-        def counted(solver):
-            self.calls += 1
-            return original(solver)
-
-        monkeypatch.setattr(cp_model.CpSolver, "sufficient_assumptions_for_infeasibility", counted)
-
-
-def _propagation_leaves_every_group_an_object(model, scene):
-    candidates = compile_problem(model, scene).candidates
-    return all(candidates[g].size for g in model.object_groups)
-
-
-def _assert_minimal_core_from_cp_sat(model, scene, monkeypatch):
-    spy = _CoreSpy(monkeypatch)
-    explanation = explain(model, scene)
+def _assert_minimal_core_from_cp_sat(kind, seed):
+    model, scene = CASES[kind](seed)
+    explanation, core_requests = explained(kind, seed)
     assert explanation.status is SolveStatus.INFEASIBLE and explanation.minimal
-    if _propagation_leaves_every_group_an_object(model, scene):
-        assert spy.calls >= 1  # the first core is CP-SAT's, not a guess
+    if arc_consistency_leaves_every_group_an_object(model, scene):
+        assert core_requests >= 1  # the first core is CP-SAT's, not a guess
     core = {c.id for c in explanation.core}
     assert core and explanation.reasons
     assert reference_groupings(restricted(model, core), scene) == []
@@ -154,23 +192,32 @@ def _assert_minimal_core_from_cp_sat(model, scene, monkeypatch):
 
 
 @pytest.mark.parametrize("seed", SEEDS)
-def test_every_core_is_infeasible_and_minimal(seed, monkeypatch):
-    _assert_minimal_core_from_cp_sat(*infeasible_case(seed), monkeypatch)
+def test_every_core_is_infeasible_and_minimal(seed):
+    _assert_minimal_core_from_cp_sat("infeasible", seed)
 
 
-SEARCH_SEEDS = range(20)
+#: Twelve distinct models whose cores only CP-SAT can find: each case costs a search for it
+#: (about 0.4 s); twelve give cores of three to seven members over domains, relations,
+#: linear relations and distinct objects.
+SEARCH_SEEDS = range(12)
 
 
 @pytest.mark.parametrize("seed", SEARCH_SEEDS)
-def test_cores_that_need_a_search_are_cp_sat_cores_made_minimal(seed, monkeypatch):
-    model, scene = search_needed_case(seed)
-    explanation = _assert_minimal_core_from_cp_sat(model, scene, monkeypatch)
+def test_cores_that_need_a_search_are_cp_sat_cores_made_minimal(seed):
+    explanation = _assert_minimal_core_from_cp_sat("search", seed)
     assert len(explanation.core) >= 2  # no single constraint can be the reason here
+
+
+def test_the_search_cases_are_undecided_by_arc_consistency_and_of_distinct_models():
+    cases = [search_needed_case(seed) for seed in SEARCH_SEEDS]
+    assert all(arc_consistency_leaves_every_group_an_object(*case) for case in cases)
+    models = [model.to_dict() for model, _ in cases]
+    assert all(models.count(m) == 1 for m in models)
 
 
 def test_the_core_tests_see_cores_of_several_constraints():
     """The random cases are not all trivial: many of their cores have two or more members."""
-    sizes = [len(explain(*infeasible_case(seed)).core) for seed in SEEDS]
+    sizes = [len(explained("infeasible", seed)[0].core) for seed in SEEDS]
     assert sum(size >= 2 for size in sizes) >= len(SEEDS) // 4, sizes
 
 
@@ -189,7 +236,8 @@ def test_the_same_input_gives_the_same_output(seed):
     model, scene = clean_case(seed)
     first = solve(model, scene).to_dict()
     assert solve(model, scene).to_dict() == first
-    assert clean_case(seed)[0] == model  # learning is deterministic too
+    relearned = learn(demonstrations_from_dict(clean_draw(seed).document))
+    assert relearned == model  # learning is deterministic too
 
 
 @pytest.mark.parametrize("seed", range(0, 60, 2))

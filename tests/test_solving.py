@@ -1,25 +1,24 @@
-"""Stage 8: the solve / enumerate API, statuses and JSON output."""
+"""The solve / enumerate API, statuses and JSON output (reproduce/solving.py)."""
 
 import json
 
 import pytest
-from builders import scene, stacking_document, toy
+from builders import scene, toy
 
 from kfsem_csp import (
     KfsemError,
     SolveStatus,
     enumerate_groupings,
     explain,
-    learn,
+    scene_from_dict,
     solve,
+    violations,
 )
-from kfsem_csp.io.inputs import demonstrations_from_dict, scene_from_dict
-from kfsem_csp.verify.checker import violations
 
 
 @pytest.fixture(scope="module")
-def model():
-    return learn(demonstrations_from_dict(stacking_document()))
+def model(stacking):
+    return stacking
 
 
 def pairs_scene(n, colors=("red",)):

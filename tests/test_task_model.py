@@ -1,18 +1,15 @@
 """The task model is read-only to its users: what they get never changes the model."""
 
 import dataclasses
-from pathlib import Path
 
 import pytest
 
-from kfsem_csp import TaskModel, load_model
-
-ROOT = Path(__file__).resolve().parent.parent
+from kfsem_csp import TaskModel
 
 
 @pytest.fixture
-def model():
-    return load_model(ROOT / "models" / "serving.json")
+def model(bundled_models):
+    return bundled_models["serving"]
 
 
 def test_a_group_is_a_read_only_record(model):

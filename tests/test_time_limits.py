@@ -8,22 +8,24 @@ truthful wherever that happens.
 
 import itertools
 import math
-from pathlib import Path
 
 import pytest
+from random_tasks import restricted
 
-from kfsem_csp import SolveStatus, deadline, enumerate_groupings, explain, load_model, load_scene, solve
+import kfsem_csp.deadline as deadline
+from kfsem_csp import SolveStatus, enumerate_groupings, explain, solve, violations
 from kfsem_csp.reproduce import compiler, explanation, solving
 from kfsem_csp.verify.candidate_matrix import reference_groupings
-from kfsem_csp.verify.checker import violations
 
-ROOT = Path(__file__).resolve().parent.parent
 STEP = 1e-3  # seconds the fake clock advances per reading
 
 
-def _case(task: str, scene: str):
-    return (load_model(ROOT / "models" / f"{task}.json"),
-            load_scene(ROOT / "instances" / task / "scenes" / f"{scene}.json"))
+@pytest.fixture
+def case(bundled_models, bundled_scene):
+    def read(task: str, name: str):
+        return bundled_models[task], bundled_scene(task, name)
+
+    return read
 
 
 @pytest.fixture
@@ -33,16 +35,14 @@ def fake_clock(monkeypatch):
 
 
 def _core_is_a_true_reason(model, scene, core_ids):
-    from test_properties import restricted
-
     return reference_groupings(restricted(model, set(core_ids)), scene) == []
 
 
 @pytest.mark.parametrize("readings", range(0, 40, 3))
 @pytest.mark.parametrize("task, name", [("stacking", "case1"), ("serving", "banana_on_plate"),
                                         ("stacking", "two_pairs")])
-def test_every_answer_is_truthful_wherever_the_time_runs_out(fake_clock, task, name, readings):
-    model, scene = _case(task, name)
+def test_every_answer_is_truthful_wherever_the_time_runs_out(case, fake_clock, task, name, readings):
+    model, scene = case(task, name)
     feasible = bool(reference_groupings(model, scene))
     solution = solve(model, scene, time_limit=readings * STEP + STEP / 2)
     if solution.status is SolveStatus.FEASIBLE:
@@ -67,17 +67,17 @@ def test_every_answer_is_truthful_wherever_the_time_runs_out(fake_clock, task, n
     assert groupings.complete == (groupings.status is not SolveStatus.UNKNOWN)
 
 
-def test_a_time_limit_reached_in_set_up_gives_unknown(fake_clock):
-    model, scene = _case("serving", "scene2")
+def test_a_time_limit_reached_in_set_up_gives_unknown(case, fake_clock):
+    model, scene = case("serving", "scene2")
     assert solve(model, scene, time_limit=STEP / 2).status is SolveStatus.UNKNOWN
     groupings = enumerate_groupings(model, scene, time_limit=STEP / 2)
     assert groupings.status is SolveStatus.UNKNOWN and not groupings.complete
     assert explain(model, scene, time_limit=STEP / 2).status is SolveStatus.UNKNOWN
 
 
-def test_a_core_cut_short_is_marked_not_minimal(fake_clock):
+def test_a_core_cut_short_is_marked_not_minimal(case, fake_clock):
     """Enough time for the first core, not for shrinking it: a true core, minimal=False."""
-    model, scene = _case("serving", "banana_on_plate")
+    model, scene = case("serving", "banana_on_plate")
     answers = [explain(model, scene, time_limit=k * STEP + STEP / 2) for k in range(80)]
     cut = [a for a in answers if a.status is SolveStatus.INFEASIBLE and not a.minimal]
     assert cut, "no time limit fell between the first core and the minimal one"
@@ -88,8 +88,8 @@ def test_a_core_cut_short_is_marked_not_minimal(fake_clock):
 
 @pytest.mark.parametrize("task, name", [("stacking", "case1"), ("serving", "banana_on_plate")])
 def test_an_infeasible_solve_compiles_once_and_checks_a_bounded_number_of_subsets(
-        monkeypatch, task, name):
-    model, scene = _case(task, name)
+        case, monkeypatch, task, name):
+    model, scene = case(task, name)
     counts = {"compile": 0, "encode": 0, "masks": 0}
 
     def counting(key, function):
