@@ -5,9 +5,11 @@ import pytest
 
 from kfsem_csp import LearningConfig
 from kfsem_csp.learn.attribute_rules import (
+    correlation_p_value,
     equality_constraints,
     identity_constraints,
     linear_constraints,
+    tolerance_factor,
     unary_constraints,
 )
 
@@ -20,7 +22,8 @@ def obs(**groups):
 
 
 def unary(observations, **config):
-    found = unary_constraints(observations, SCHEMA, LearningConfig(**config))
+    """The paper's rules (two sigma, absolute w_max) unless ``config`` says otherwise."""
+    found = unary_constraints(observations, SCHEMA, LearningConfig.paper(**config))
     return {(c.group, c.attribute): c for c in found}
 
 
@@ -166,3 +169,23 @@ def test_no_attribute_constraints_between_one_object():
     identities = identity_constraints({"c3": ("A", "B", "C"), "c5": ("A", "B", "C")})
     assert equality_constraints(observations, SCHEMA, [], identities) == []
     assert linear_constraints(observations, SCHEMA, identities, LearningConfig()) == []
+
+
+@pytest.mark.parametrize("n, expected", [(3, 6.9723), (8, 3.2677), (1000, 2.0192)])
+def test_the_tolerance_factor_is_howes_for_95_percent_at_90_percent_confidence(n, expected):
+    assert tolerance_factor(n, 0.95, 0.9) == pytest.approx(expected, abs=1e-4)
+
+
+def test_the_tolerance_range_widens_with_few_samples_and_keeps_the_floor():
+    three = unary(obs(c2=(("r",) * 3, ("s",) * 3, (0.07, 0.075, 0.08))), range_rule="tolerance")
+    k = tolerance_factor(3, LearningConfig().range_coverage, LearningConfig().range_confidence)
+    assert k == pytest.approx(3.5411, abs=1e-4)  # 90 % of values with 75 % confidence
+    assert three[("c2", "size")].low == pytest.approx(0.075 - k * 0.005, abs=1e-6)
+    same = unary(obs(c2=(("r",) * 3, ("s",) * 3, (0.04,) * 3)), range_rule="tolerance")
+    assert (same[("c2", "size")].low, same[("c2", "size")].high) == pytest.approx((0.035, 0.045))
+
+
+@pytest.mark.parametrize("r, n, expected", [(1.0, 3, 0.0), (0.99, 3, 0.0901), (0.65, 3, 0.5496),
+                                            (0.9, 8, 0.0023), (0.5, 2, 1.0)])
+def test_the_p_value_of_a_correlation_depends_on_the_number_of_samples(r, n, expected):
+    assert correlation_p_value(r, n) == pytest.approx(expected, abs=1e-4)

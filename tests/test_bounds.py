@@ -42,7 +42,7 @@ OUT = 3  # how many slacks outside a bound the rejected object lies
 
 
 def learned(document: dict, rule: str = "two_sigma"):
-    return learn(demonstrations_from_dict(document), config=LearningConfig(range_rule=rule))
+    return learn(demonstrations_from_dict(document), config=LearningConfig.paper(range_rule=rule))
 
 
 def assert_accepted(model, scene, expected: dict) -> None:
@@ -266,7 +266,7 @@ def instance_model(root):
         if (task, rule) not in learned_models:
             learned_models[task, rule] = learn(
                 load_demonstrations(root / "instances" / task / "demonstrations.json"),
-                config=LearningConfig(range_rule=rule))
+                config=LearningConfig.paper(range_rule=rule))
         return learned_models[task, rule]
 
     return model

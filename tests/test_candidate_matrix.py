@@ -11,6 +11,7 @@ from scipy.spatial.transform import Rotation
 
 from kfsem_csp import (
     KfsemError,
+    LearningConfig,
     ModelFileError,
     TaskModel,
     demonstrations_from_dict,
@@ -160,7 +161,8 @@ def on_box():
         objects = [cube("A", color, z=0.12), cylinder("T", color),
                    toy("S", 0.4, -0.2, color="white", shape="box", size=0.1)]
         demos.append(place_steps(objects, [("A", "T", 0.0)]))
-    return learn(demonstrations_from_dict(demonstrations(*demos)))
+    # exact geometry: no room for sensor noise, so the shadow's edge is the bound
+    return learn(demonstrations_from_dict(demonstrations(*demos)), config=LearningConfig.paper())
 
 
 def box_on_its_edge(cube_at):

@@ -64,6 +64,8 @@ def test_learn_writes_the_model_and_a_summary(capsys, tmp_path, bundled_models):
     code, out, err = run(capsys, "learn", DEMOS, "-o", output)
     assert code == 0, err
     assert "c2 and c3 must have the same color" in out
+    assert "every constraint is supported by 3 of 3 demonstrations" in out
+    assert "to check: c2 and c3 had the same color in every demonstration" in out
     assert differences(load_model(output).to_dict(), bundled_models["stacking"].to_dict()) == []
     assert err == ""  # not a terminal: no progress noise
 
@@ -89,12 +91,12 @@ def test_learn_refuses_to_write_over_its_input(capsys, tmp_path):
 def test_learn_takes_settings_inline_or_from_a_file(capsys, tmp_path):
     figure2 = ROOT / "instances/figure2/demonstrations.json"
     inline = tmp_path / "inline.json"
-    assert run(capsys, "learn", figure2, "-o", inline, "--config",
-               '{"range_rule": "min_max"}')[0] == 0
+    setting = '{"range_rule": "min_max", "relevance_ratio": null}'  # null: infinite, off
+    assert run(capsys, "learn", figure2, "-o", inline, "--config", setting)[0] == 0
     size = load_model(inline).group("c2").domain("size")
     assert (size.low, size.high) == pytest.approx((0.02, 0.04))
     settings = tmp_path / "settings.json"
-    settings.write_text('{"range_rule": "min_max"}')
+    settings.write_text(setting)
     from_file = tmp_path / "from_file.json"
     assert run(capsys, "learn", figure2, "-o", from_file, "--config", settings)[0] == 0
     assert load_model(from_file) == load_model(inline)

@@ -12,9 +12,31 @@ PAPER_DEFAULTS = {"w_max": 0.02, "correlation_threshold": 0.65, "range_rule": "t
                   "range_sigmas": 2.0, "std_ddof": 1}
 
 
-def test_the_defaults_are_the_papers():
-    settings = LearningConfig().to_dict()
+def test_paper_gives_the_papers_rules():
+    settings = LearningConfig.paper().to_dict()
     assert {k: settings[k] for k in PAPER_DEFAULTS} == PAPER_DEFAULTS
+    assert settings["sensor_noise"] == 0 and settings["correlation_p_value"] == 1
+    assert settings["order_margin"] is None and settings["relevance_ratio"] is None
+    assert not settings["regrasp"] and not settings["situational_evidence"]
+
+
+def test_the_defaults_differ_from_the_paper_only_in_the_noise_rules():
+    default, paper = LearningConfig().to_dict(), LearningConfig.paper().to_dict()
+    assert {k for k in default if default[k] != paper[k]} == {
+        "range_rule", "sensor_noise", "relevance_ratio", "correlation_p_value", "order_margin",
+        "situational_evidence", "regrasp"}
+
+
+def test_a_stored_config_lacking_new_settings_takes_the_papers():
+    old = {k: v for k, v in LearningConfig.paper().to_dict().items()
+           if k not in ("sensor_noise", "regrasp")}
+    assert LearningConfig.from_stored(old) == LearningConfig.paper()
+    assert LearningConfig.from_stored(LearningConfig().to_dict()) == LearningConfig()
+
+
+def test_a_switch_must_be_true_or_false():
+    with pytest.raises(KfsemError, match="regrasp is 1; it must be true or false"):
+        LearningConfig(regrasp=1)  # type: ignore[arg-type]
 
 
 def test_to_dict_is_json_and_from_dict_gives_the_same_config():
@@ -48,7 +70,7 @@ def test_settings_are_keywords_and_the_config_is_frozen():
 
 
 @pytest.mark.parametrize("change, message", [
-    ({"range_rule": "median"}, r"range_rule is 'median'; use 'two_sigma' or 'min_max'"),
+    ({"range_rule": "median"}, r"range_rule is 'median'; use one of 'tolerance', 'two_sigma', 'min_max'"),
     ({"range_rule": None}, r"range_rule is None"),
     ({"std_ddof": 2}, r"std_ddof is 2; use 0 or 1"),
     ({"min_correlation_samples": 2}, r"min_correlation_samples must be at least 3"),

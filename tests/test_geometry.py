@@ -7,12 +7,14 @@ import pytest
 from scipy.spatial import ConvexHull
 from scipy.spatial.transform import Rotation
 
+from kfsem_csp import LearningConfig
 from kfsem_csp.geometry import (
     compose_pose,
     footprint_contains,
     mean_pose,
     next_to_matrix,
     on_matrix,
+    relation_matrix,
     relative_pose,
     world_half_extents,
 )
@@ -274,3 +276,24 @@ def test_relations_do_not_depend_on_the_other_objects(seed):
     assert np.array_equal(on_matrix(p2, q2, e2, more, more, tolerance=0.01)[:n, :n], on)
     assert np.array_equal(next_to_matrix(p2, q2, e2, more, more, distance=0.05,
                                          tolerance=0.01)[:n, :n], near)
+
+
+def _pair(a_xyz, b_xyz=(0.0, 0.0, 0.05), a_extent=0.04, b_extent=0.1):
+    positions = np.array([a_xyz, b_xyz], dtype=float)
+    orientations = np.array([[0, 0, 0, 1.0]] * 2)
+    extents = np.array([[a_extent] * 3, [b_extent] * 3], dtype=float)
+    return positions, orientations, extents
+
+
+@pytest.mark.parametrize("noise", [0.0, 0.004])
+def test_the_noise_margin_moves_the_on_bounds_by_three_sigma(noise):
+    config = LearningConfig(sensor_noise=noise)
+    margin = 3 * noise
+    gap = config.on_top_tolerance + margin  # the bottom this far above the support's top
+    edge = 0.05 + margin  # the centre this far from the support's centre (its half width 0.05)
+    one, two = np.array([0]), np.array([1])
+    for xyz, held in [((0.0, 0.0, 0.12 + gap), True),
+                      ((0.0, 0.0, 0.12 + gap + 3 * slack(gap + 0.12)), False),
+                      ((edge, 0.0, 0.12), True), ((edge + 1e-6, 0.0, 0.12), False)]:
+        on = relation_matrix("on", *_pair(xyz), one, two, config)[0, 0]
+        assert on == held, (noise, xyz)

@@ -39,7 +39,8 @@ def test_every_learned_float_is_stored_to_twelve_significant_digits(task):
 
 def test_learned_bounds_are_the_values_a_person_reads():
     """Mean - 2 sigma of 0.05, 0.06, 0.07 is 0.04, not 0.039999999999999994."""
-    model = learn(load_demonstrations(ROOT / "instances" / "sorting" / "demonstrations.json"))
+    model = learn(load_demonstrations(ROOT / "instances" / "sorting" / "demonstrations.json"),
+                  config=LearningConfig.paper())
     assert model.to_dict()["nodes"][1]["unary"]["size"]["low"] == 0.04
 
 

@@ -122,10 +122,11 @@ def test_nodes_in_any_file_order_load_to_a_stable_model(tmp_path, bundled_models
 
 def test_the_model_shares_nothing_with_its_document():
     document = bundled("serving")
+    low = node(document, "c2")["unary"]["size"]["low"]
     loaded = model_from_dict(document)
     node(document, "c2")["unary"]["size"]["low"] = 99.0
     document["graph"]["attributes"]["size"] = "discrete"
-    assert loaded.group("c2").domain("size").low == 0.03
+    assert loaded.group("c2").domain("size").low == low != 99.0
     assert loaded.attributes["size"] == "continuous"
 
 
@@ -157,7 +158,8 @@ def test_graph_schema(model):
 
 def test_one_check_per_kind():
     assert set(NODE_CHECKS) == {"initial", "keyframe", "situational"}
-    assert set(edge_kinds()) == {"relation", "equal", "linear", "same_object", "distinct_object"}
+    assert set(edge_kinds()) == {"relation", "equal", "linear", "order", "same_object",
+                                 "distinct_object"}
     assert set(domain_kinds()) == {"discrete", "continuous"}
 
 
@@ -282,8 +284,8 @@ RULES = [
     # unary domains
     (S, lambda d: put(C4(d)["unary"]["size"], "high", "0.2"),
      ["model file 'm.json': group 'c4', unary 'size': 'high' is '0.2', expected a number"]),
-    (S, lambda d: put(SIZE2(d), "low", 0.1), ["unary 'size'", "'low' is 0.1 but 'high' is 0.09",
-                                              "low <= high"]),
+    (S, lambda d: put(SIZE2(d), "low", 0.2),
+     ["unary 'size'", "'low' is 0.2 but 'high' is 0.113116748821", "low <= high"]),
     (S, lambda d: put(SIZE2(d), "high", True), ["'high' is true, expected a number"]),
     (S, lambda d: put(SIZE2(d), "high", 2 ** 60), ["'high'", "at most 2**53"]),
     (S, lambda d: put(SIZE2(d), "std", -0.01), ["'std' is -0.01", "at least 0"]),
@@ -435,10 +437,11 @@ def test_unreadable_files(tmp_path, data, expected):
 
 def test_json_literals_nan_and_surrogates_name_their_place(tmp_path):
     text = (ROOT / "models" / "serving.json").read_text(encoding="utf-8")
+    low = f'"low": {bundled("serving")["nodes"][1]["unary"]["size"]["low"]!r}'  # c2's
     with pytest.raises(ModelFileError, match="group 'c2': 'unary.size.low' is nan"):
-        load_model(write_bytes(tmp_path, text.replace('"low": 0.03', '"low": NaN', 1).encode()))
+        load_model(write_bytes(tmp_path, text.replace(low, '"low": NaN', 1).encode()))
     with pytest.raises(ModelFileError, match="group 'c2': 'unary.size.low' is inf"):
-        load_model(write_bytes(tmp_path, text.replace('"low": 0.03', '"low": 1e999', 1).encode()))
+        load_model(write_bytes(tmp_path, text.replace(low, '"low": 1e999', 1).encode()))
     with pytest.raises(ModelFileError, match="the graph attributes: 'frame'.*lone surrogate"):
         load_model(write_bytes(tmp_path, text.replace('"world"', '"\\udfff"', 1).encode()))
 

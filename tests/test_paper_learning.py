@@ -11,7 +11,7 @@ INSTANCES = Path(__file__).resolve().parent.parent / "instances"
 
 def model_of(task, **config):
     return learn(load_demonstrations(INSTANCES / task / "demonstrations.json"),
-                 config=LearningConfig(**config))
+                 config=LearningConfig.paper(**config))
 
 
 def unary(model, group):

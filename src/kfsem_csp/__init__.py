@@ -26,6 +26,7 @@ from .errors import (
 from .io.inputs import demonstrations_from_dict, load_demonstrations, load_scene, scene_from_dict
 from .io.model_file import load_model, model_from_dict, save_model
 from .learn.learner import learn
+from .learn.report import LearningReport, learning_report
 from .model.constraints import Constraint
 from .model.groups import Group, Pose
 from .model.task_model import TaskModel
@@ -61,6 +62,7 @@ __all__ = [
     "InputFormatError",
     "KfsemError",
     "LearningConfig",
+    "LearningReport",
     "ModelFileError",
     "Pose",
     "ProblemTooLargeError",
@@ -76,6 +78,7 @@ __all__ = [
     "explain",
     "is_valid",
     "learn",
+    "learning_report",
     "load_demonstrations",
     "load_model",
     "load_scene",

@@ -34,6 +34,7 @@ from .io.inputs import (
 )
 from .io.model_file import load_model, model_from_text, save_model
 from .learn.learner import learn
+from .learn.report import learning_report
 from .model.describe import model_summary
 from .model.task_model import MODEL_FORMAT, TaskModel
 from .records import DemonstrationSet, Scene
@@ -160,9 +161,8 @@ def _check_output(output: str, inputs: list[str | None], force: bool) -> None:
                          "another output file")
 
 
-def _learned(path: str | Path, progress: _Progress, config: LearningConfig | None = None
-             ) -> TaskModel:
-    demos = _read(str(path), load_demonstrations, _demonstrations_text)
+def _learned(demos: DemonstrationSet, path: str | Path, progress: _Progress,
+             config: LearningConfig | None = None) -> TaskModel:
     progress.note(f"learning {len(demos.demonstrations)} demonstrations from {path} ...")
     model = learn(demos, config=config)
     progress.done()
@@ -212,11 +212,14 @@ def _print_explanation(explanation: Explanation) -> None:
 
 def _learn(args: argparse.Namespace) -> int:
     _check_output(args.output, [args.demonstrations, args.config], args.force)
-    model = _learned(args.demonstrations, _Progress(), _config(args.config))
+    demonstrations = _read(args.demonstrations, load_demonstrations, _demonstrations_text)
+    model = _learned(demonstrations, args.demonstrations, _Progress(), _config(args.config))
     save_model(model, args.output)
     with _reader_may_close():
         print(f"learned {args.demonstrations} -> {args.output}")
         print(model_summary(model))
+        for line in learning_report(model, demonstrations).lines():
+            print(line)
     return EXIT_OK
 
 
@@ -364,7 +367,8 @@ def _demo(args: argparse.Namespace) -> int:
     progress = _Progress()
     with _reader_may_close():
         for task in _tasks(Path(args.instances) if args.instances else bundled_instances()):
-            model = _learned(task / "demonstrations.json", progress)
+            path = task / "demonstrations.json"
+            model = _learned(load_demonstrations(path), path, progress)
             print(f"== {task.name}: learned {len(model.groups)} groups from "
                   f"{len(model.demonstration_names)} demonstrations")
             for line in model_summary(model).splitlines():

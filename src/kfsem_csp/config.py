@@ -3,22 +3,26 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any, ClassVar, Literal
 
 from .errors import KfsemError
 
 __all__ = ["LearningConfig"]
 
-RangeRule = Literal["two_sigma", "min_max"]
+RangeRule = Literal["tolerance", "two_sigma", "min_max"]
+_RANGE_RULES = ("tolerance", "two_sigma", "min_max")
 
 
 @dataclass(frozen=True, kw_only=True)
 class LearningConfig:
-    """Every threshold learning uses, with the paper's defaults.
+    """Every threshold learning uses.
 
-    Lengths are in metres; continuous-attribute thresholds are in the
-    attribute's own unit (metres for ``size``).
+    The defaults suit real recordings (5 mm motion capture or vision, a few
+    demonstrations); :meth:`paper` gives the paper's own rules, which reproduce
+    its tables. Lengths are in metres; continuous-attribute thresholds are in
+    the attribute's own unit (metres for ``size``).
 
     Parameters
     ----------
@@ -29,9 +33,14 @@ class LearningConfig:
         Two groups' continuous attribute is linearly related when the absolute
         Pearson correlation across demonstrations is at least this (paper: 0.65).
     range_rule
-        ``"two_sigma"`` (the paper's rule): the admitted range is
-        mean +- ``range_sigmas`` standard deviations. ``"min_max"``: the range
-        of the observed values, as the paper's tables read for Figure 2.
+        ``"tolerance"`` (default): a normal tolerance interval that holds
+        ``range_coverage`` of the values with confidence ``range_confidence``
+        for the number of demonstrations n (wide for n = 3, narrowing as n
+        grows). ``"two_sigma"`` (the paper's rule): mean +- ``range_sigmas``
+        standard deviations. ``"min_max"``: the range of the observed values,
+        as the paper's tables read for Figure 2.
+    range_coverage, range_confidence
+        The share of values a ``"tolerance"`` range holds, and how sure it is.
     range_sigmas
         Width of the ``two_sigma`` range in standard deviations (paper: 2).
     std_ddof
@@ -58,11 +67,42 @@ class LearningConfig:
     continuous_change_tolerance
         A continuous attribute counts as changed between keyframes only when
         it moves by more than this (so perception noise is not an action).
+    sensor_noise
+        The standard deviation (m) of recorded positions. Spatial relations
+        allow three times it: "on" lets the centre lie that far outside the
+        support's footprint and the bottom that much farther from its top,
+        "next to" lets the gap and the height overlap miss by as much. The
+        paper's rules: 0.
+    relevance_ratio
+        A continuous attribute of a group is constrained only when its
+        standard deviation across demonstrations is also below this share of
+        the attribute's spread over every object of the demonstrations' first
+        keyframes: sizes that vary as much as the scene's objects do are free,
+        whatever their absolute spread. Infinity: the paper's absolute
+        ``w_max`` alone.
+    correlation_p_value
+        A linear relation is learned only when its correlation is also
+        significant: the two-sided p-value of Pearson's r for n
+        demonstrations is at most this (1: no test, the paper's rule).
+    order_margin
+        Two groups' continuous attribute is ordered when, in every
+        demonstration, one exceeds the other by more than this and no linear
+        relation ties them; the learned ordering demands the same margin.
+        Infinity: no orderings (the paper's rule).
+    situational_evidence
+        A situational object is learned only when the related objects share
+        a discrete attribute value in every demonstration (true), not merely
+        because some object stood near the reference each time (false, the
+        paper's rule).
+    regrasp
+        A put-down followed at once by a grasp of the same object, with
+        nothing else changing, is a fumble, not part of the task: both
+        keyframes are dropped (true). False: the paper's rule.
     """
 
     w_max: float = 0.02
     correlation_threshold: float = 0.65
-    range_rule: RangeRule = "two_sigma"
+    range_rule: RangeRule = "tolerance"
     range_sigmas: float = 2.0
     std_ddof: int = 1
     range_floor: float = 0.005
@@ -73,12 +113,29 @@ class LearningConfig:
     on_top_tolerance: float = 0.01
     grasp_radius: float = 0.08
     continuous_change_tolerance: float = 0.001
+    range_coverage: float = 0.9
+    range_confidence: float = 0.75
+    sensor_noise: float = 0.005
+    relevance_ratio: float = 0.5
+    correlation_p_value: float = 0.05
+    order_margin: float = 0.002
+    situational_evidence: bool = True
+    regrasp: bool = True
+
+    @classmethod
+    def paper(cls, **changes: Any) -> LearningConfig:
+        """The paper's rules (Sen et al. 2024), which reproduce its tables."""
+        rules: dict[str, Any] = {
+            "range_rule": "two_sigma", "sensor_noise": 0.0, "correlation_p_value": 1.0,
+            "relevance_ratio": math.inf,
+            "order_margin": math.inf, "situational_evidence": False, "regrasp": False}
+        return cls(**{**rules, **changes})
 
     def __post_init__(self) -> None:
-        if self.range_rule not in ("two_sigma", "min_max"):
+        if self.range_rule not in _RANGE_RULES:
             raise KfsemError(
                 f"LearningConfig.range_rule is {self.range_rule!r}; "
-                "use 'two_sigma' or 'min_max'"
+                f"use one of {', '.join(map(repr, _RANGE_RULES))}"
             )
         if self.std_ddof not in (0, 1):
             raise KfsemError(f"LearningConfig.std_ddof is {self.std_ddof!r}; use 0 or 1")
@@ -87,9 +144,19 @@ class LearningConfig:
                 "LearningConfig.min_correlation_samples must be at least 3: "
                 "with two demonstrations every correlation is +-1"
             )
+        for name in ("range_coverage", "range_confidence"):
+            value = getattr(self, name)
+            if isinstance(value, (int, float)) and not 0 < value < 1:
+                raise KfsemError(f"LearningConfig.{name} is {value!r}; it must lie between 0 "
+                                 "and 1 (e.g. 0.95)")
         for field in dataclasses.fields(self):
             value = getattr(self, field.name)
             if field.name == "range_rule":
+                continue
+            if isinstance(field.default, bool):
+                if not isinstance(value, bool):
+                    raise KfsemError(f"LearningConfig.{field.name} is {value!r}; it must be "
+                                     "true or false")
                 continue
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not value >= 0:
                 raise KfsemError(
@@ -97,9 +164,13 @@ class LearningConfig:
                     "number of at least 0"
                 )
 
+    #: Settings that may be infinite (off), stored as JSON ``null``.
+    UNBOUNDED: ClassVar[tuple[str, ...]] = ("order_margin", "relevance_ratio")
+
     def to_dict(self) -> dict[str, Any]:
-        """The configuration as a JSON-ready dictionary."""
-        return dataclasses.asdict(self)
+        """The configuration as a JSON-ready dictionary (infinity as ``None``)."""
+        return {key: None if key in self.UNBOUNDED and value == math.inf else value
+                for key, value in dataclasses.asdict(self).items()}
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> LearningConfig:
@@ -110,4 +181,15 @@ class LearningConfig:
             raise KfsemError(
                 f"unknown learning setting(s) {unknown}; known ones are {sorted(known)}"
             )
-        return cls(**data)
+        settings: dict[str, Any] = {key: math.inf if value is None and key in cls.UNBOUNDED
+                                    else value for key, value in data.items()}
+        return cls(**settings)
+
+    @classmethod
+    def from_stored(cls, data: dict[str, Any]) -> LearningConfig:
+        """The configuration a model was learned with, from its file.
+
+        A setting the file lacks was learned before that setting existed, with
+        the paper's rule, so it takes the :meth:`paper` value.
+        """
+        return cls.from_dict({**cls.paper().to_dict(), **data})

@@ -53,6 +53,8 @@ __all__ = [
 ]
 
 
+#: Relations allow this many standard deviations of position noise (``sensor_noise``).
+NOISE_MARGIN = 3.0
 SpatialRelationName = Literal["on", "next_to", "has"]
 #: The spatial relations, in the order learning looks for them and names situational groups.
 RELATIONS: tuple[SpatialRelationName, ...] = ("on", "next_to", "has")
@@ -151,8 +153,9 @@ def footprint_contains(points: np.ndarray, centres: np.ndarray, orientations: np
 
 
 def _in_shadow(points: np.ndarray, centres: np.ndarray, axes: np.ndarray,
-               extents: np.ndarray) -> np.ndarray:
-    """:func:`footprint_contains` with the boxes' local axes (rows of ``axes``) given."""
+               extents: np.ndarray, margin: float = 0.0) -> np.ndarray:
+    """:func:`footprint_contains` with the boxes' local axes (rows of ``axes``) given,
+    each box grown by ``margin`` along its own axes (room for measurement noise)."""
     offset = points[:, :3] - centres
     offset[:, 2] = 0.0
     along = np.einsum("kij,kj->ki", axes, offset)  # u_i . d
@@ -160,7 +163,7 @@ def _in_shadow(points: np.ndarray, centres: np.ndarray, axes: np.ndarray,
     # An axis pointing down bounds t like the same axis pointing up: flip it.
     along = np.where(rise < 0.0, -along, along)
     rise = np.abs(rise)
-    half = extents / 2.0
+    half = extents / 2.0 + margin
     reach = half + slack(half)
     level = rise == 0.0
     safe = np.where(level, 1.0, rise)
@@ -172,10 +175,12 @@ def _in_shadow(points: np.ndarray, centres: np.ndarray, axes: np.ndarray,
     return lowest.max(axis=1) <= highest.min(axis=1)
 
 
-def _on_pairs(boxes: _Boxes, a: np.ndarray, b: np.ndarray, tolerance: float) -> np.ndarray:
-    """For object pairs (a[k], b[k]): is a on or in b?"""
+def _on_pairs(boxes: _Boxes, a: np.ndarray, b: np.ndarray, tolerance: float,
+              margin: float = 0.0) -> np.ndarray:
+    """For object pairs (a[k], b[k]): is a on or in b? ``margin``: see :func:`on_matrix`."""
     positions, extents, bottom, top = boxes.positions, boxes.extents, boxes.bottom, boxes.top
-    inside = _in_shadow(positions[a], positions[b], boxes.axes[b], extents[b])
+    inside = _in_shadow(positions[a], positions[b], boxes.axes[b], extents[b], margin)
+    tolerance += margin
     resting = at_most(np.abs(bottom[a] - top[b]), tolerance)
     area = extents[:, 0] * extents[:, 1]
     contained = (at_most(bottom[b] - bottom[a], tolerance) & (bottom[a] < top[b])
@@ -184,24 +189,33 @@ def _on_pairs(boxes: _Boxes, a: np.ndarray, b: np.ndarray, tolerance: float) -> 
 
 
 def on_matrix(positions: np.ndarray, orientations: np.ndarray, extents: np.ndarray,
-              rows: np.ndarray, cols: np.ndarray, *, tolerance: float) -> np.ndarray:
+              rows: np.ndarray, cols: np.ndarray, *, tolerance: float,
+              margin: float = 0.0) -> np.ndarray:
     """(len(rows), len(cols)) boolean: is object ``rows[k]`` on or in ``cols[l]``?
 
-    An object is never on itself.
+    ``margin`` allows for measurement noise: the centre may lie that far outside
+    the footprint, and the bottom that much farther than ``tolerance`` from the
+    top. An object is never on itself.
     """
     rows, cols = np.asarray(rows, dtype=np.int64), np.asarray(cols, dtype=np.int64)
     boxes = _boxes(positions, orientations, extents)
     mask = np.zeros((rows.size, cols.size), dtype=bool)
-    i, j = _near_pairs(positions, boxes.half, rows, cols, 0.0)
+    i, j = _near_pairs(positions, boxes.half, rows, cols, 2.0 * margin)
     if i.size:
-        mask[i, j] = _on_pairs(boxes, rows[i], cols[j], tolerance)
+        mask[i, j] = _on_pairs(boxes, rows[i], cols[j], tolerance, margin)
     return mask
 
 
 def next_to_matrix(positions: np.ndarray, orientations: np.ndarray, extents: np.ndarray,
                    rows: np.ndarray, cols: np.ndarray, *, distance: float,
-                   tolerance: float) -> np.ndarray:
-    """(len(rows), len(cols)) boolean: is object ``rows[k]`` next to ``cols[l]``?"""
+                   tolerance: float, margin: float = 0.0) -> np.ndarray:
+    """(len(rows), len(cols)) boolean: is object ``rows[k]`` next to ``cols[l]``?
+
+    ``margin`` allows for measurement noise: the gap may exceed ``distance`` and
+    the heights miss overlapping by that much (and "on", which excludes "next
+    to", allows it too).
+    """
+    distance += margin
     rows, cols = np.asarray(rows, dtype=np.int64), np.asarray(cols, dtype=np.int64)
     boxes = _boxes(positions, orientations, extents)
     half, bottom, top = boxes.half, boxes.bottom, boxes.top
@@ -209,10 +223,11 @@ def next_to_matrix(positions: np.ndarray, orientations: np.ndarray, extents: np.
     i, j = _near_pairs(positions, half, rows, cols, distance)
     a, b = rows[i], cols[j]
     close = (at_most(footprint_gaps(positions, half, a, b), distance)
-             & (bottom[a] < top[b]) & (bottom[b] < top[a]) & (a != b))
+             & (bottom[a] < top[b] + margin) & (bottom[b] < top[a] + margin) & (a != b))
     i, j, a, b = i[close], j[close], a[close], b[close]  # only these can be next to
     if i.size:
-        stacked = _on_pairs(boxes, a, b, tolerance) | _on_pairs(boxes, b, a, tolerance)
+        stacked = (_on_pairs(boxes, a, b, tolerance, margin)
+                   | _on_pairs(boxes, b, a, tolerance, margin))
         mask[i[~stacked], j[~stacked]] = True
     return mask
 
@@ -224,16 +239,19 @@ def relation_matrix(relation: str, positions: np.ndarray, orientations: np.ndarr
 
     ``"on"``: ``rows[k]`` is on or in ``cols[l]``; ``"next_to"``: they are next
     to each other; ``"has"``: ``cols[l]`` is on or in ``rows[k]``. Thresholds
-    come from ``config`` (a :class:`~kfsem_csp.LearningConfig`).
+    come from ``config`` (a :class:`~kfsem_csp.LearningConfig`), with a margin
+    of three times its ``sensor_noise`` for measurement noise.
     """
     boxes = (positions, orientations, extents)
+    margin = NOISE_MARGIN * config.sensor_noise
     if relation == "on":
-        return on_matrix(*boxes, rows, cols, tolerance=config.on_top_tolerance)
+        return on_matrix(*boxes, rows, cols, tolerance=config.on_top_tolerance, margin=margin)
     if relation == "has":
-        return on_matrix(*boxes, cols, rows, tolerance=config.on_top_tolerance).T
+        return on_matrix(*boxes, cols, rows, tolerance=config.on_top_tolerance,
+                         margin=margin).T
     if relation == "next_to":
         return next_to_matrix(*boxes, rows, cols, distance=config.next_to_distance,
-                              tolerance=config.on_top_tolerance)
+                              tolerance=config.on_top_tolerance, margin=margin)
     raise ModelFileError(f"unknown spatial relation {relation!r}; "
                          "expected 'on', 'next_to' or 'has'")
 

@@ -215,14 +215,18 @@ def _check_config(graph: dict, place: Place) -> None:
     place = place.at("'config'")
     for field in dataclasses.fields(LearningConfig):
         if field.name not in config:
-            continue  # LearningConfig's default applies, as when it was learned
-        if isinstance(field.default, str):
-            if not isinstance(config[field.name], str):
-                raise wrong(place, field.name, config[field.name], "a string")
-        else:  # whole-number settings too: LearningConfig itself accepts 1.0 for 1
-            number_field(config, field.name, place, low=0.0)
+            continue  # as when it was learned: see LearningConfig.from_stored
+        value = config[field.name]
+        if isinstance(field.default, bool):
+            if not isinstance(value, bool):
+                raise wrong(place, field.name, value, "true or false")
+        elif isinstance(field.default, str):
+            if not isinstance(value, str):
+                raise wrong(place, field.name, value, "a string")
+        elif not (value is None and field.name in LearningConfig.UNBOUNDED):
+            number_field(config, field.name, place, low=0.0)  # LearningConfig takes 1.0 for 1
     try:
-        LearningConfig.from_dict(config)
+        LearningConfig.from_stored(config)
     except (KfsemError, TypeError, ValueError) as error:
         raise place.fail(f"LearningConfig rejects it ({error})") from None
 

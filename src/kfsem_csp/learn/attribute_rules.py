@@ -6,18 +6,26 @@ must match (an attribute the demonstration changes later, such as a glass
 being filled, is the group's effect, not its precondition).
 
 * **Unary, discrete** (Eq. 11): the same value in every demonstration fixes it.
-* **Unary, continuous**: a standard deviation below ``w_max`` gives a range,
-  mean +- 2 sigma (or the observed min-max), never narrower than the floor.
+* **Unary, continuous**: a standard deviation below ``w_max``, and below
+  ``relevance_ratio`` times the attribute's spread over every object of the
+  demonstrations (a fruit of 7-8 cm among plates and boxes; not a toy of 3-8 cm
+  among toys of 3-8 cm), gives a range:
+  a normal tolerance interval for the number of demonstrations (default), the
+  paper's mean +- 2 sigma, or the observed min-max; never narrower than the floor.
 * **Equality** (Eq. 12-13): an attribute fixed in neither group but equal
   between the two within every demonstration. Equalities on one attribute are
   merged into chains (c2-c4-c6) kept as consecutive pairs.
-* **Linear** (Eq. 14): |Pearson r| >= threshold across demonstrations gives
-  a = X*b + Y by least squares, b the earlier group. Of the correlated pairs,
+* **Linear** (Eq. 14): |Pearson r| >= threshold across demonstrations, and r
+  significant (p-value at most ``correlation_p_value``), gives a = X*b + Y by
+  least squares, b the earlier group. Of the correlated pairs,
   each later group is linked to its nearest earlier correlated group that
   is not already linked to it through the relations kept so far, so a chain
   c2-c4-c6 keeps c2-c4 and c4-c6 but not c2-c6 (section 5.2).
   An attribute whose values span no more than ``continuous_change_tolerance``
   has zero variance and correlates with nothing.
+* **Order**: a continuous attribute that, in every demonstration, is larger in
+  one group than in the other by more than ``order_margin``, with no linear
+  relation between them, gives an ordering (a tower of increasing cubes).
 * **Identity**: groups whose objects are the same in every demonstration are
   one object; groups whose objects always differ are different objects.
   No attribute constraint is learned between groups that are one object.
@@ -27,11 +35,13 @@ Any missing value leaves the attribute unconstrained for that group.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from itertools import combinations
 
 import networkx as nx
 import numpy as np
+from scipy import stats
 
 from ..config import LearningConfig
 from ..model.constraints import (
@@ -39,6 +49,7 @@ from ..model.constraints import (
     EqualityChain,
     LinearRelation,
     ObjectConstraint,
+    OrderRelation,
     PairConstraint,
     RangeDomain,
     SameObject,
@@ -51,6 +62,9 @@ __all__ = [
     "identity_constraints",
     "equality_constraints",
     "linear_constraints",
+    "order_constraints",
+    "tolerance_factor",
+    "correlation_p_value",
 ]
 
 #: group -> attribute -> one value per demonstration (None when missing)
@@ -65,6 +79,30 @@ def _std(values: np.ndarray, config: LearningConfig) -> float:
     return float(values.std(ddof=config.std_ddof)) if values.size > config.std_ddof else 0.0
 
 
+def tolerance_factor(n: int, coverage: float, confidence: float) -> float:
+    """k of the two-sided normal tolerance interval mean +- k s (Howe 1969).
+
+    With n samples, the interval holds ``coverage`` of the population with the
+    given ``confidence``; k is large for few samples (3.54 for n = 3 at 90 %
+    and 75 %, the defaults) and tends to the normal quantile (1.64) as n grows.
+    """
+    if n < 2:
+        return 0.0  # no spread to scale: the range floor decides
+    z = stats.norm.ppf((1.0 + coverage) / 2.0)
+    chi2 = stats.chi2.ppf(1.0 - confidence, n - 1)
+    return float(z * np.sqrt((n - 1) * (1.0 + 1.0 / n) / chi2))
+
+
+def correlation_p_value(r: float, n: int) -> float:
+    """The two-sided p-value of Pearson's r for n samples (t test, n - 2 degrees of freedom)."""
+    if n < 3:
+        return 1.0
+    if abs(r) >= 1.0:
+        return 0.0
+    t = abs(r) * np.sqrt((n - 2) / (1.0 - r * r))
+    return float(2.0 * stats.t.sf(t, n - 2))
+
+
 def _range(array: np.ndarray, mean: float, std: float,
            config: LearningConfig) -> tuple[float, float]:
     """The admitted range by the configured rule, widened to the floor only when narrower.
@@ -75,6 +113,9 @@ def _range(array: np.ndarray, mean: float, std: float,
     """
     if config.range_rule == "two_sigma":
         low, high = mean - config.range_sigmas * std, mean + config.range_sigmas * std
+    elif config.range_rule == "tolerance":
+        k = tolerance_factor(array.size, config.range_coverage, config.range_confidence)
+        low, high = mean - k * std, mean + k * std
     else:
         low, high = float(array.min()), float(array.max())
     if (high - low) / 2.0 < config.range_floor:
@@ -83,20 +124,28 @@ def _range(array: np.ndarray, mean: float, std: float,
     return low, high
 
 
-def _continuous_unary(group: str, name: str, values: tuple,
-                      config: LearningConfig) -> RangeDomain | None:
+def _continuous_unary(group: str, name: str, values: tuple, config: LearningConfig,
+                      spread: float) -> RangeDomain | None:
     array = np.asarray(values, dtype=float)
     mean, std = float(array.mean()), _std(array, config)
     if not std < config.w_max:
         return None
+    if std > config.continuous_change_tolerance and not std < config.relevance_ratio * spread:
+        return None  # the group's values vary as much as the scenes' objects do: it is free
     low, high = _range(array, mean, std, config)
     return RangeDomain(groups=(group,), attribute=name, low=low, high=high, mean=mean,
                        std=std, values=values)
 
 
 def unary_constraints(observations: Observations, schema: Mapping[str, str],
-                      config: LearningConfig) -> list[ObjectConstraint]:
-    """Per-group attribute domains, in group and schema order."""
+                      config: LearningConfig,
+                      spreads: Mapping[str, float] | None = None) -> list[ObjectConstraint]:
+    """Per-group attribute domains, in group and schema order.
+
+    ``spreads``: per continuous attribute, the standard deviation of its values over
+    every object of the demonstrations' first keyframes, against which a group's own
+    spread is judged (``relevance_ratio``); none given: every spread counts as infinite.
+    """
     found: list[ObjectConstraint] = []
     for group, table in observations.items():
         for name, kind in schema.items():
@@ -108,7 +157,8 @@ def unary_constraints(observations: Observations, schema: Mapping[str, str],
                     found.append(ValueDomain(groups=(group,), attribute=name, value=values[0],
                                              values=values))
             else:
-                constraint = _continuous_unary(group, name, values, config)
+                spread = math.inf if spreads is None else spreads.get(name, math.inf)
+                constraint = _continuous_unary(group, name, values, config, spread)
                 if constraint is not None:
                     found.append(constraint)
     return found
@@ -173,6 +223,15 @@ def _fit(name: str, b: str, a: str, vb: np.ndarray, va: np.ndarray, r: float,
                           evidence={"independent": vb.tolist(), "dependent": va.tolist()})
 
 
+def _varying(observations: Observations, name: str,
+             config: LearningConfig) -> dict[str, np.ndarray]:
+    """Group -> values of a continuous attribute, for the groups where it is known in every
+    demonstration, seen often enough to relate, and varies beyond measurement noise."""
+    usable = {g: np.asarray(values[name], dtype=float) for g, values in observations.items()
+              if _complete(values[name]) and len(values[name]) >= config.min_correlation_samples}
+    return {g: v for g, v in usable.items() if _varies(v, config)}
+
+
 def linear_constraints(observations: Observations, schema: Mapping[str, str],
                        identities: Sequence[PairConstraint],
                        config: LearningConfig) -> list[LinearRelation]:
@@ -181,20 +240,59 @@ def linear_constraints(observations: Observations, schema: Mapping[str, str],
     order = list(observations)
     found = []
     for name in (n for n, kind in schema.items() if kind == "continuous"):
-        usable = {g: np.asarray(observations[g][name], dtype=float) for g in order
-                  if _complete(observations[g][name])
-                  and len(observations[g][name]) >= config.min_correlation_samples}
-        usable = {g: v for g, v in usable.items() if _varies(v, config)}
+        usable = _varying(observations, name, config)
         kept = nx.Graph()
         for a in (g for g in order if g in usable):
             for b in reversed([g for g in order[:order.index(a)] if g in usable]):
                 if frozenset((a, b)) in one_object:
                     continue
                 r = float(np.corrcoef(usable[b], usable[a])[0, 1])
-                if abs(r) < config.correlation_threshold:
+                if (abs(r) < config.correlation_threshold
+                        or correlation_p_value(r, usable[a].size) > config.correlation_p_value):
                     continue
                 if kept.has_node(a) and kept.has_node(b) and nx.has_path(kept, a, b):
                     continue
                 kept.add_edge(a, b)
                 found.append(_fit(name, b, a, usable[b], usable[a], r, config))
+    return found
+
+
+def order_constraints(observations: Observations, schema: Mapping[str, str],
+                      identities: Sequence[PairConstraint], linear: Sequence[LinearRelation],
+                      config: LearningConfig) -> list[OrderRelation]:
+    """Orderings of continuous attributes between groups that no linear relation ties.
+
+    Two groups are ordered when, in every demonstration, the later group's value exceeds
+    (or falls short of) the earlier one's by more than ``config.order_margin``, and no
+    chain of linear relations ties them (it says more already). Each
+    later group is linked to its nearest earlier ordered group that the orderings kept
+    so far do not already order it with (c2 < c4 < c6 keeps c2-c4 and c4-c6).
+    """
+    one_object = _one_object(identities)
+    order = list(observations)
+    found = []
+    for name in (n for n, kind in schema.items() if kind == "continuous"):
+        usable = _varying(observations, name, config)
+        tied = nx.Graph([c.groups for c in linear if c.attribute == name])  # linear chains
+        smaller_first = nx.DiGraph()  # an edge from the smaller group's value to the larger's
+        for a in (g for g in order if g in usable):
+            for b in reversed([g for g in order[:order.index(a)] if g in usable]):
+                if frozenset((a, b)) in one_object or (
+                        tied.has_node(a) and tied.has_node(b) and nx.has_path(tied, a, b)):
+                    continue
+                lead = usable[a] - usable[b]
+                if (lead > config.order_margin).all():
+                    small, large = b, a
+                elif (lead < -config.order_margin).all():
+                    small, large = a, b
+                else:
+                    continue
+                if (smaller_first.has_node(small) and smaller_first.has_node(large)
+                        and nx.has_path(smaller_first, small, large)):
+                    continue
+                smaller_first.add_edge(small, large)
+                found.append(OrderRelation(
+                    groups=(b, a), attribute=name, larger=bool(large == a),
+                    margin=config.order_margin,
+                    evidence={"source": usable[b].tolist(), "target": usable[a].tolist()}))
     return found

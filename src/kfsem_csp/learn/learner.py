@@ -22,6 +22,7 @@ from .attribute_rules import (
     equality_constraints,
     identity_constraints,
     linear_constraints,
+    order_constraints,
     unary_constraints,
 )
 from .grouping import KeyframeGroup, group_keyframes
@@ -126,14 +127,27 @@ def _build_graph(demos: DemonstrationSet, config: LearningConfig, groups: list[K
     return _rounded(graph)
 
 
+def _spreads(demos: DemonstrationSet) -> dict[str, float]:
+    """Per continuous attribute, the standard deviation of its values over every object of
+    every demonstration's first keyframe (what a group's own spread is judged against)."""
+    spreads = {}
+    for name in demos.continuous_attributes:
+        values = np.concatenate([d.continuous[name][0] for d in demos.demonstrations
+                                 if name in d.continuous])
+        values = values[~np.isnan(values)]
+        spreads[name] = float(values.std()) if values.size > 1 else 0.0
+    return spreads
+
+
 def _add_constraints(graph: nx.MultiDiGraph, demos: DemonstrationSet, config: LearningConfig,
                      objects: dict[str, tuple[str, ...]], observations: Observations) -> None:
-    unary = unary_constraints(observations, demos.attributes, config)
+    unary = unary_constraints(observations, demos.attributes, config, _spreads(demos))
     for domain in unary:
         graph.nodes[domain.group]["unary"][domain.attribute] = domain.to_json()
     identities = identity_constraints(objects)
+    linear = linear_constraints(observations, demos.attributes, identities, config)
     pairs = [*equality_constraints(observations, demos.attributes, unary, identities),
-             *linear_constraints(observations, demos.attributes, identities, config),
+             *linear, *order_constraints(observations, demos.attributes, identities, linear, config),
              *identities]
     for pair in pairs:
         _add_edge(graph, pair)

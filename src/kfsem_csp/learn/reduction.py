@@ -9,9 +9,16 @@ The reference object of a kept keyframe is, in this order of priority:
 1. the object that became grasped (action ``grasp``);
 2. the object whose attributes changed (action ``change``);
 3. for an object released (action ``release``): the object it now rests on
-   or in, else the object it is next to, else none (the robot base frame).
-   When it rests on several, the one whose top is nearest its bottom wins;
-   when it is next to several, the one with the smallest gap wins.
+   or in, else the object it is next to, else (when ``sensor_noise`` is set)
+   the object directly below it, else none (the robot base frame). When it
+   rests on several, the one whose top is nearest its bottom wins; when it is
+   next to several, the one with the smallest gap wins.
+
+When several objects change in one keyframe (a bottle pours into a glass), the
+reference is the changed object the robot does not hold, nearest the hand: the
+one acted on, whatever the ids. With ``regrasp``, an object put down and at once
+grasped again, nothing else changing in between, is a fumble: both keyframes are
+dropped.
 
 Ties between objects are broken by object id (natural order), never by the
 order of the file's list.
@@ -25,10 +32,16 @@ from typing import Literal
 import numpy as np
 
 from ..config import LearningConfig
-from ..geometry import footprint_gaps, relation_matrix, world_half_extents
+from ..geometry import (
+    NOISE_MARGIN,
+    footprint_contains,
+    footprint_gaps,
+    relation_matrix,
+    world_half_extents,
+)
 from ..records import Demonstration
 
-__all__ = ["KeptKeyframe", "grasp_states", "reduce_demonstration"]
+__all__ = ["KeptKeyframe", "grasp_states", "reduce_demonstration", "fumbles"]
 
 Action = Literal["initial", "grasp", "change", "release"]
 Relation = Literal["grasped", "changed", "on", "next_to", "base"]
@@ -124,7 +137,31 @@ def _release_reference(demo: Demonstration, k: int, actor: int,
         gaps = footprint_gaps(positions, half, np.full(others.size, actor), others)
         candidates = others[near]
         return demo.object_ids[int(candidates[np.argmin(gaps[near])])], "next_to"
+    if config.sensor_noise > 0:
+        below = _support_below(positions, orientations, extents, half, actor, others, config)
+        if below is not None:
+            return demo.object_ids[below], "on"
     return None, "base"
+
+
+def _support_below(positions: np.ndarray, orientations: np.ndarray, extents: np.ndarray,
+                   half: np.ndarray, actor: int, others: np.ndarray,
+                   config: LearningConfig) -> int | None:
+    """The object right under a released one (the nearest top below its bottom).
+
+    A release recorded a little too high, or a little off-centre, still lands on
+    what is under it: a recording's noise must not turn "on" into "nowhere".
+    """
+    margin = NOISE_MARGIN * config.sensor_noise
+    grown = extents[others] + 2.0 * margin
+    under = footprint_contains(np.repeat(positions[[actor]], others.size, axis=0),
+                               positions[others], orientations[others], grown)
+    bottom = positions[actor, 2] - half[actor, 2]
+    tops = positions[others, 2] + half[others, 2]
+    under &= tops <= bottom + config.on_top_tolerance + margin
+    if not under.any():
+        return None
+    return int(others[under][np.argmin(bottom - tops[under])])
 
 
 def reduce_demonstration(demo: Demonstration, index: int,
@@ -144,7 +181,7 @@ def reduce_demonstration(demo: Demonstration, index: int,
             actor = demo.object_ids[int(rose[0])]
             kept.append(KeptKeyframe(index, k, "grasp", gripper[k], actor, actor, "grasped"))
         elif changed_objects:
-            obj = changed_objects[0]
+            obj = _acted_on(demo, k, changed_objects, grasp)
             names = tuple(n for n, ids in changed.items() if obj in ids)
             actor = demo.object_ids[obj]
             kept.append(KeptKeyframe(index, k, "change", gripper[k], actor, actor,
@@ -154,4 +191,33 @@ def reduce_demonstration(demo: Demonstration, index: int,
             reference, relation = _release_reference(demo, k, actor_index, config)
             kept.append(KeptKeyframe(index, k, "release", gripper[k],
                                      demo.object_ids[actor_index], reference, relation))
-    return tuple(kept)
+    return tuple(_without_regrasps(kept)) if config.regrasp else tuple(kept)
+
+
+def _acted_on(demo: Demonstration, k: int, changed: list[int], grasp: np.ndarray) -> int:
+    """Of the objects that changed in keyframe k, the one acted on: not held, nearest the hand."""
+    free = [i for i in changed if not grasp[k, i]] or changed
+    distances = np.linalg.norm(demo.positions[k, free] - demo.ee_positions[k], axis=1)
+    return free[int(np.argmin(distances))]  # argmin keeps the first (lowest id) of a tie
+
+
+def _without_regrasps(kept: list[KeptKeyframe]) -> list[KeptKeyframe]:
+    """Drop each release followed at once by a grasp of the same object (a fumble)."""
+    dropped = {id(k) for pair in fumbles(kept) for k in pair}
+    return [k for k in kept if id(k) not in dropped]
+
+
+def fumbles(kept: list[KeptKeyframe] | tuple[KeptKeyframe, ...]
+            ) -> list[tuple[KeptKeyframe, KeptKeyframe]]:
+    """(release, grasp) pairs of kept keyframes that put an object down and at once pick
+    it up again, nothing else changing between them: a fumbled grasp, not the task."""
+    found = []
+    last_kept: KeptKeyframe | None = None
+    for keyframe in kept:
+        if (last_kept is not None and last_kept.action == "release"
+                and keyframe.action == "grasp" and keyframe.actor == last_kept.actor):
+            found.append((last_kept, keyframe))
+            last_kept = None  # the pair is gone: what came before it is next to what follows
+            continue
+        last_kept = keyframe
+    return found

@@ -11,9 +11,17 @@ demonstration. Relations, from the reference object R's side:
 Each relation found in every demonstration becomes a new group with no robot
 pose. When a relation matches several objects in one demonstration, the one
 whose centre is nearest R's centre is taken (ties by object id); the others
-are kept as evidence. A group whose reference is the same object as an
-earlier group's in every demonstration adds no situational groups of its own
-(its relations are that earlier group's).
+are kept as evidence. With ``situational_evidence`` (the default), standing
+near the reference is not enough: the related objects must also share one
+discrete attribute value in every demonstration (the same shape, category,
+colour...), so that a distractor that happens to stand close each time, with
+nothing in common across demonstrations, is not made a required object. The
+nearest match with the shared value is taken; of several shared values, the
+one whose matches lie nearest overall (then schema order) decides.
+
+A group whose reference is the same object as an earlier group's in every
+demonstration adds no situational groups of its own (its relations are that
+earlier group's).
 """
 
 from __future__ import annotations
@@ -63,6 +71,28 @@ def _matches(demos: DemonstrationSet, i: int, reference: str, excluded: set[str]
     return [demo.object_ids[int(found[k])] for k in order]
 
 
+def _sharing_a_value(demos: DemonstrationSet, matches: list[list[str]]) -> list[list[str]]:
+    """The matches reordered so that each demonstration's first shares a value with the
+    others' first; every list empty when no discrete attribute value is common to all."""
+    best: tuple[int, int, list[list[str]]] | None = None
+    for rank, name in enumerate(demos.discrete_attributes):
+        per_demo = []
+        for demo, found in zip(demos.demonstrations, matches):
+            per_demo.append([(demo.attribute(name, 0, demo.object_ids.index(oid)), position, oid)
+                             for position, oid in enumerate(found)])
+        common = set.intersection(*({v for v, _, _ in values if v is not None}
+                                    for values in per_demo))
+        for value in sorted(common, key=lambda v: (type(v).__name__, str(v))):
+            chosen = [[oid for v, _, oid in values if v == value and type(v) is type(value)]
+                      for values in per_demo]
+            reordered = [c[:1] + [oid for oid in found if oid != c[0]]
+                         for c, found in zip(chosen, matches)]
+            distance = sum(found.index(c[0]) for c, found in zip(chosen, matches))
+            if best is None or (distance, rank) < best[:2]:
+                best = (distance, rank, reordered)
+    return best[2] if best is not None else [[] for _ in matches]
+
+
 def find_situational_groups(demos: DemonstrationSet, groups: list[KeyframeGroup],
                             config: LearningConfig) -> list[SituationalGroup]:
     """Situational groups, named after the keyframe groups in anchor/relation order."""
@@ -80,6 +110,8 @@ def find_situational_groups(demos: DemonstrationSet, groups: list[KeyframeGroup]
             matches = [_matches(demos, i, cast(str, group.references[i]),
                                 cast(set[str], references[i]), relation, config)
                        for i in range(n)]
+            if all(matches) and config.situational_evidence:
+                matches = _sharing_a_value(demos, matches)
             if all(matches):
                 found.append(SituationalGroup(
                     name=f"c{number}", anchor=group.name, relation=relation,

@@ -70,7 +70,7 @@ class TaskModel:
 
     @property
     def config(self) -> LearningConfig:
-        return LearningConfig.from_dict(self._graph.graph["config"])
+        return LearningConfig.from_stored(self._graph.graph["config"])
 
     @property
     def groups(self) -> list[str]:

@@ -5,6 +5,7 @@ from .domains import RangeDomain, ValueDomain
 from .equality import EqualityChain
 from .identity import DistinctObject, SameObject
 from .linear import LinearRelation
+from .order import OrderRelation
 from .registry import domain_kind, domain_kinds, edge_kind, edge_kinds, register, unregister
 from .spatial import SpatialRelation
 
@@ -18,6 +19,7 @@ __all__ = [
     "RangeDomain",
     "EqualityChain",
     "LinearRelation",
+    "OrderRelation",
     "SpatialRelation",
     "SameObject",
     "DistinctObject",

@@ -1,0 +1,83 @@
+"""What learning saw: support per constraint, warnings, and demonstrations worth adding.
+
+``learning_report(model, demonstrations)`` reads the model's evidence (which values each
+demonstration showed) and, given the demonstrations, what learning set aside (fumbled
+grasps). Its suggestions say which extra demonstration would tell whether a learned
+constraint matters: "all 3 demonstrations' c2 had color 'blue': if color does not matter
+for c2, show one of another color". ``kfsem learn`` prints it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+from ..config import LearningConfig
+from ..model.constraints import EqualityChain, RangeDomain, SpatialRelation, ValueDomain
+from ..model.constraints.base import number
+from ..model.task_model import TaskModel
+from ..records import DemonstrationSet
+from .reduction import fumbles, reduce_demonstration
+
+__all__ = ["LearningReport", "learning_report"]
+
+
+@dataclass(frozen=True)
+class LearningReport:
+    """Support, warnings and suggestions of one learned model."""
+
+    demonstrations: int
+    support: Mapping[str, int] = field(default_factory=dict)  # constraint id -> demonstrations
+    warnings: tuple[str, ...] = ()
+    suggestions: tuple[str, ...] = ()
+
+    def lines(self) -> list[str]:
+        """The report as lines for an operator."""
+        lines = [f"warning: {w}" for w in self.warnings]
+        if self.support:
+            counts = sorted(set(self.support.values()))
+            lines.append(f"every constraint is supported by {' or '.join(map(str, counts))} of "
+                         f"{self.demonstrations} demonstrations")
+        lines += [f"to check: {s}" for s in self.suggestions]
+        return lines
+
+
+def _suggestion(constraint: object, n: int) -> str | None:
+    if isinstance(constraint, ValueDomain):
+        return (f"all {n} demonstrations' {constraint.group} had {constraint.attribute} "
+                f"{constraint.value!r}: if {constraint.attribute} does not matter for "
+                f"{constraint.group}, show one of another {constraint.attribute}")
+    if isinstance(constraint, RangeDomain) and constraint.std == 0:
+        return (f"{constraint.group}'s {constraint.attribute} was {number(constraint.mean)} in "
+                f"every demonstration: if it does not matter, show one of another "
+                f"{constraint.attribute}")
+    if isinstance(constraint, EqualityChain):
+        return (f"{constraint.source} and {constraint.target} had the same "
+                f"{constraint.attribute} in every demonstration: if that does not matter, show "
+                "one where they differ")
+    if isinstance(constraint, SpatialRelation):
+        return (f"{constraint.target} ({constraint.sentence()}) was there in every "
+                "demonstration: if it does not matter, show one without it")
+    return None
+
+
+def _fumble_warnings(demonstrations: DemonstrationSet, config: LearningConfig) -> list[str]:
+    keep_all = dataclasses.replace(config, regrasp=False)
+    warnings = []
+    for i, demo in enumerate(demonstrations.demonstrations):
+        for release, grasp in fumbles(reduce_demonstration(demo, i, keep_all)):
+            warnings.append(f"demonstration '{demo.name}', keyframes {release.keyframe + 1} and "
+                            f"{grasp.keyframe + 1}: {release.actor} was put down and picked up "
+                            "again at once; both keyframes were dropped as a fumbled grasp")
+    return warnings
+
+
+def learning_report(model: TaskModel,
+                    demonstrations: DemonstrationSet | None = None) -> LearningReport:
+    """The report of a model, learned (when given) from ``demonstrations``."""
+    n = len(model.demonstration_names)
+    support = {c.id: n for c in model.constraints()}  # every rule so far is unanimous
+    suggestions = [s for c in model.constraints() if (s := _suggestion(c, n)) is not None]
+    warnings = [] if demonstrations is None else _fumble_warnings(demonstrations, model.config)
+    return LearningReport(n, support, tuple(warnings), tuple(suggestions))

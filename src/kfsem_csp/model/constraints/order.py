@@ -1,0 +1,121 @@
+"""An ordering of a continuous attribute between two groups: larger, or smaller.
+
+JSON form (an edge from the earlier group)::
+
+    {"kind": "order", "attribute": "size", "larger": true, "margin": 0.002,
+     "evidence": {"source": [...], "target": [...]}}
+
+With ``larger`` true the target's value must exceed the source's by at least ``margin``
+(``target - source >= margin``, the bound inclusive with the shared slack); with
+``larger`` false it must fall short of it by as much. Learned when every demonstration
+orders the two groups' values the same way and no linear relation ties them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, ClassVar
+
+import numpy as np
+
+from ...io.document_checks import (
+    Place,
+    attribute_field,
+    check_between_objects,
+    check_keys,
+    evidence_field,
+    number_field,
+    wrong,
+)
+from ...precision import at_least
+from .base import PairConstraint, number, raw_value, real_number, thawed
+from .registry import register
+
+if TYPE_CHECKING:
+    from ...config import LearningConfig
+    from ...io.document_checks import ModelIndex
+    from ...records import Scene
+    from ...reproduce.scene_typing import SceneColumns
+
+__all__ = ["OrderRelation"]
+
+
+def _key(source: str, target: str, attribute: str) -> str:
+    return f"order:{source}-{target}:{attribute}"
+
+
+@register
+@dataclass(frozen=True, kw_only=True)
+class OrderRelation(PairConstraint):
+    """The target's value is larger (or smaller) than the source's by ``margin``."""
+
+    attribute: str
+    larger: bool
+    margin: float
+
+    kind: ClassVar[str] = "order"
+    tag: ClassVar[str] = "order"
+    informative: ClassVar[int] = 2
+    matrix_stage: ClassVar[int] = 2
+    in_paper: ClassVar[bool] = False
+    edge_style: ClassVar[tuple[str, str] | None] = ("tab:brown", "-")
+
+    @property
+    def id(self) -> str:
+        return _key(self.source, self.target, self.attribute)
+
+    @classmethod
+    def check_json(cls, entry: Mapping[str, Any], place: Place, index: ModelIndex) -> None:
+        check_keys(entry, place, ("source", "target", "key", "kind", "attribute", "larger",
+                                  "margin", "evidence"))
+        attribute = attribute_field(entry, place, index, "continuous")
+        check_between_objects(entry, place, index,
+                              _key(entry["source"], entry["target"], attribute))
+        if not isinstance(entry["larger"], bool):
+            raise wrong(place, "larger", entry["larger"], "true or false")
+        number_field(entry, "margin", place, low=0.0)
+        evidence_field(entry, place)
+
+    @classmethod
+    def from_json(cls, groups: tuple[str, ...], entry: Mapping[str, Any]) -> OrderRelation:
+        return cls(groups=groups, attribute=entry["attribute"], larger=entry["larger"],
+                   margin=entry["margin"], evidence=entry.get("evidence", {}))
+
+    def to_json(self) -> dict[str, Any]:
+        return {"kind": self.tag, "attribute": self.attribute, "larger": self.larger,
+                "margin": self.margin, "evidence": thawed(self.evidence)}
+
+    def _word(self) -> str:
+        return "larger" if self.larger else "smaller"
+
+    def sentence(self) -> str:
+        return (f"{self.target}'s {self.attribute} must be {self._word()} than "
+                f"{self.source}'s (by at least {number(self.margin)})")
+
+    def label(self) -> str:
+        return f"{self._word()} {self.attribute}"
+
+    def shown_attributes(self) -> tuple[str, ...]:
+        return (self.attribute,)
+
+    def _lead(self, source: Any, target: Any) -> Any:
+        """By how much the target leads the source in the demanded direction."""
+        return target - source if self.larger else source - target
+
+    def pair_mask(self, columns: SceneColumns, rows: np.ndarray, cols: np.ndarray,
+                  config: LearningConfig) -> np.ndarray:
+        values = columns.numbers[self.attribute]
+
+        def block(part: np.ndarray) -> np.ndarray:
+            with np.errstate(invalid="ignore"):  # a missing value (NaN) passes nothing
+                return at_least(self._lead(values[part][:, None], values[cols][None, :]),
+                                self.margin)
+
+        return columns.in_blocks(rows, cols, block)
+
+    def holds(self, scene: Scene, objects: tuple[int, ...], config: LearningConfig) -> bool:
+        source, target = (real_number(raw_value(scene, self.attribute, o)) for o in objects)
+        if source is None or target is None:
+            return False
+        return bool(at_least(self._lead(source, target), self.margin))

@@ -1,0 +1,199 @@
+"""Learning from imperfect demonstrations: noise, fumbles, distractors, few samples.
+
+Each test builds two or three small demonstrations with one known flaw and checks that
+the default rules learn the intent while the paper's rules (``LearningConfig.paper()``)
+still behave as published.
+"""
+
+from __future__ import annotations
+
+import copy
+
+import pytest
+from builders import demonstrations, keyframe, moved, pick_and_place, scene_of, toy
+
+from kfsem_csp import (
+    InconsistentDemonstrationsError,
+    LearningConfig,
+    demonstrations_from_dict,
+    enumerate_groupings,
+    learn,
+    learning_report,
+)
+from kfsem_csp.model.constraints import LinearRelation, OrderRelation
+
+PAPER = LearningConfig.paper()
+COLORS = ("red", "blue", "green")
+
+
+def learned(document: dict, config: LearningConfig | None = None):
+    return learn(demonstrations_from_dict(document), config=config)
+
+
+def stacking(lift: float = 0.0, *, shift: float = 0.0) -> dict:
+    """Cube on same-coloured cylinder, the last demonstration's release ``lift`` m too high
+    and ``shift`` m off the cylinder's centre (sensor noise)."""
+    demos = []
+    for i, color in enumerate(COLORS):
+        objects = [toy("A", 0.4, -0.2, color=color, shape="cube", size=0.04),
+                   toy("B", 0.5, 0.2, color=color, shape="cylinder", size=0.03)]
+        frames = pick_and_place(objects, "A", "B")
+        if i == 2:
+            cube = next(o for o in frames[-1]["objects"] if o["id"] == "A")
+            cube["pose"]["position"]["z"] += lift
+            cube["pose"]["position"]["x"] += shift
+        demos.append(frames)
+    return demonstrations(*demos)
+
+
+def test_a_release_a_centimetre_too_high_still_lands_on_the_cylinder():
+    model = learned(stacking(lift=0.013))
+    assert model.object_groups == ["c2", "c3"]
+    assert model.group("c3").evidence["objects"] == ("B", "B", "B")
+    with pytest.raises(InconsistentDemonstrationsError):
+        learned(stacking(lift=0.013), PAPER)  # the paper's rule: "released nowhere"
+
+
+def test_a_release_beside_the_centre_within_noise_is_still_on():
+    model = learned(stacking(shift=0.024))  # the cylinder's edge is 0.015 from its centre
+    assert model.group("c3").evidence["relations"] == ("on", "on", "on")
+
+
+def with_regrasp() -> dict:
+    """The stacking demonstrations, the second one putting the cube down and taking it again."""
+    document = stacking()
+    frames = document["demonstrations"][1]["keyframes"]
+    grasp = frames[1]
+    put_down = copy.deepcopy(grasp)
+    put_down["gripper"] = "open"
+    put_down["objects"] = moved(grasp["objects"], "A", 0.42, -0.2, 0.02)
+    again = copy.deepcopy(put_down)
+    again["gripper"] = "closed"
+    frames[2:2] = [put_down, again]
+    return document
+
+
+def test_a_regrasp_is_dropped_and_named_in_the_report():
+    document = with_regrasp()
+    model = learned(document)
+    assert model.keyframe_groups == ["c2", "c3"]
+    report = learning_report(model, demonstrations_from_dict(document))
+    assert len(report.warnings) == 1 and "demo 2" in report.warnings[0]
+    assert "picked up again" in report.warnings[0]
+    with pytest.raises(InconsistentDemonstrationsError):
+        learned(document, PAPER)
+
+
+def with_distractor(colors=("yellow", "purple", "white"), shapes=("ball", "star", "torus")):
+    """Stacking with an object 2 cm beside the cube in each demonstration."""
+    demos = []
+    for color, other_color, other_shape in zip(COLORS, colors, shapes):
+        objects = [toy("A", 0.4, -0.2, color=color, shape="cube", size=0.04),
+                   toy("B", 0.5, 0.2, color=color, shape="cylinder", size=0.03),
+                   {**toy("D", 0.46, -0.2, color=other_color, shape=other_shape, size=0.04),
+                    "attributes": {"category": f"thing {other_shape}", "instance": other_shape,
+                                   "color": other_color, "shape": other_shape, "size": 0.04}}]
+        demos.append(pick_and_place(objects, "A", "B"))
+    return demonstrations(*demos)
+
+
+def test_a_distractor_with_nothing_in_common_is_not_a_required_object():
+    assert learned(with_distractor()).object_groups == ["c2", "c3"]
+    assert learned(with_distractor(), PAPER).object_groups == ["c2", "c3", "c4"]
+
+
+def test_an_object_sharing_a_value_each_time_stays_a_situational_group():
+    model = learned(with_distractor(shapes=("star", "star", "star")))
+    assert model.object_groups == ["c2", "c3", "c4"]
+    assert model.group("c4").domain("shape").value == "star"
+
+
+def sized(cube_sizes, cylinder_sizes) -> dict:
+    demos = []
+    for color, a, b in zip(COLORS, cube_sizes, cylinder_sizes):
+        objects = [toy("A", 0.4, -0.2, color=color, shape="cube", size=a),
+                   toy("B", 0.6, 0.2, color=color, shape="cylinder", size=b)]
+        demos.append(pick_and_place(objects, "A", "B"))
+    return demonstrations(*demos)
+
+
+def pair_kinds(model) -> set[type]:
+    return {type(c) for c in model.constraints() if c.groups == ("c2", "c3")}
+
+
+def test_a_chance_correlation_of_three_sizes_is_not_learned():
+    document = sized((0.03, 0.05, 0.04), (0.035, 0.045, 0.05))  # r = 0.65, p = 0.55
+    assert LinearRelation not in pair_kinds(learned(document))
+    assert LinearRelation in pair_kinds(learned(document, PAPER))
+
+
+def test_an_exact_linear_relation_is_still_learned():
+    model = learned(sized((0.03, 0.05, 0.04), (0.04, 0.06, 0.05)))  # cylinder = cube + 0.01
+    (line,) = [c for c in model.constraints() if isinstance(c, LinearRelation)]
+    assert line.slope == pytest.approx(1.0) and line.intercept == pytest.approx(0.01)
+
+
+def test_an_ordering_is_learned_when_no_line_fits_and_judges_scenes():
+    model = learned(sized((0.03, 0.05, 0.04), (0.09, 0.055, 0.06)))  # cylinder always larger
+    (order,) = [c for c in model.constraints() if isinstance(c, OrderRelation)]
+    assert (order.groups, order.larger) == (("c2", "c3"), True)
+    assert OrderRelation not in pair_kinds(learned(sized((0.03, 0.05, 0.04),
+                                                         (0.09, 0.055, 0.06)), PAPER))
+    fits = scene_of(toy("O1", 0.0, 0.0, color="red", shape="cube", size=0.04),
+                    toy("O2", 0.3, 0.0, color="red", shape="cylinder", size=0.07))
+    too_small = scene_of(toy("O1", 0.0, 0.0, color="red", shape="cube", size=0.05),
+                         toy("O2", 0.3, 0.0, color="red", shape="cylinder", size=0.045))
+    assert len(enumerate_groupings(model, fits)) == 1
+    assert len(enumerate_groupings(model, too_small)) == 0
+
+
+def test_a_range_from_three_samples_admits_what_they_suggest():
+    document = sized((0.07, 0.075, 0.08), (0.03, 0.03, 0.03))
+    wide, tight = learned(document).group("c2").domain("size"), \
+        learned(document, PAPER).group("c2").domain("size")
+    assert wide.low <= 0.06 <= wide.high  # a 6 cm fruit after seeing 7, 7.5 and 8 cm
+    assert not tight.low <= 0.06  # the paper's mean +- 2 sigma: [0.065, 0.085]
+
+
+def pour(ids: tuple[str, str]) -> dict:
+    """Pour from a held bottle into a glass: both objects' 'fill' changes at once."""
+    schema = {"category": "discrete", "fill": "discrete", "size": "continuous"}
+    bottle_id, glass_id = ids
+    demos = []
+    for i in range(3):
+        bottle = {"id": bottle_id, "pose": {"position": {"x": 0.3, "y": 0.1 * i, "z": 0.1},
+                                            "orientation": {"x": 0, "y": 0, "z": 0, "w": 1}},
+                  "attributes": {"category": "bottle", "fill": "full", "size": 0.2}}
+        glass = {"id": glass_id, "pose": {"position": {"x": 0.6, "y": 0.1 * i, "z": 0.05},
+                                          "orientation": {"x": 0, "y": 0, "z": 0, "w": 1}},
+                 "attributes": {"category": "glass", "fill": "empty", "size": 0.1}}
+        objects = [bottle, glass]
+        lifted = moved(objects, bottle_id, 0.55, 0.1 * i, 0.25)
+        poured = copy.deepcopy(lifted)
+        for obj in poured:
+            obj["attributes"]["fill"] = "empty" if obj["id"] == bottle_id else "full"
+        demos.append([keyframe((0.3, 0.0, 0.4), "open", objects),
+                      keyframe((0.3, 0.1 * i, 0.11), "closed", objects),
+                      keyframe((0.55, 0.1 * i, 0.26), "closed", poured)])
+    return demonstrations(*demos, schema=schema)
+
+
+@pytest.mark.parametrize("ids", [("A", "B"), ("B", "A")])
+def test_a_pour_refers_to_the_glass_whatever_the_ids(ids):
+    model = learned(pour(ids))
+    pour_group = model.group(model.keyframe_groups[-1])
+    assert pour_group.action == "change"
+    assert set(pour_group.evidence["objects"]) == {ids[1]}  # the glass, not the bottle
+
+
+def test_a_size_that_varies_as_much_as_the_scenes_do_is_left_free():
+    demos = []
+    for color, size in zip(COLORS, (0.04, 0.06, 0.05)):
+        objects = [toy("A", 0.4, -0.2, color=color, shape="cube", size=size),
+                   toy("B", 0.6, 0.2, color=color, shape="cylinder", size=0.03),
+                   *(toy(f"T{k}", 0.2 * k, 0.6, color="grey", shape="ball", size=s)
+                     for k, s in enumerate((0.03, 0.045, 0.055, 0.07)))]
+        demos.append(pick_and_place(objects, "A", "B"))
+    document = demonstrations(*demos)
+    assert "size" not in {d.attribute for d in learned(document).group("c2").domains}
+    assert "size" in {d.attribute for d in learned(document, PAPER).group("c2").domains}

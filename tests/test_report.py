@@ -1,0 +1,37 @@
+"""The learning report: support, warnings, and which demonstration to add (learn/report.py)."""
+
+from __future__ import annotations
+
+import copy
+
+from test_imperfect_demonstrations import learned, stacking, with_regrasp
+
+from kfsem_csp import demonstrations_from_dict, learning_report
+
+
+def test_the_report_says_which_demonstration_would_tell_whether_colour_matters():
+    document = copy.deepcopy(stacking())
+    for demo in document["demonstrations"]:
+        for frame in demo["keyframes"]:
+            for obj in frame["objects"]:
+                obj["attributes"]["color"] = "blue"
+    report = learning_report(learned(document), demonstrations_from_dict(document))
+    assert any("had color 'blue'" in s and "show one of another color" in s
+               for s in report.suggestions)
+    assert report.support and set(report.support.values()) == {3}
+
+
+def test_a_fumble_is_a_warning_naming_the_demonstration_and_keyframes():
+    document = with_regrasp()
+    report = learning_report(learned(document), demonstrations_from_dict(document))
+    (warning,) = report.warnings
+    assert warning.startswith("demonstration 'demo 2', keyframes 3 and 4: A was put down")
+    assert any(line.startswith("warning: ") for line in report.lines())
+
+
+def test_without_the_demonstrations_there_are_no_warnings_but_the_same_suggestions():
+    document = with_regrasp()
+    model = learned(document)
+    assert learning_report(model).warnings == ()
+    assert learning_report(model).suggestions == learning_report(
+        model, demonstrations_from_dict(document)).suggestions
