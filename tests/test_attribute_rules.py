@@ -179,7 +179,7 @@ def test_the_tolerance_factor_is_howes_for_95_percent_at_90_percent_confidence(n
 def test_the_tolerance_range_widens_with_few_samples_and_keeps_the_floor():
     three = unary(obs(c2=(("r",) * 3, ("s",) * 3, (0.07, 0.075, 0.08))), range_rule="tolerance")
     k = tolerance_factor(3, LearningConfig().range_coverage, LearningConfig().range_confidence)
-    assert k == pytest.approx(3.5411, abs=1e-4)  # 90 % of values with 75 % confidence
+    assert k == pytest.approx(6.9723, abs=1e-4)  # 95 % of values with 90 % confidence
     assert three[("c2", "size")].low == pytest.approx(0.075 - k * 0.005, abs=1e-6)
     same = unary(obs(c2=(("r",) * 3, ("s",) * 3, (0.04,) * 3)), range_rule="tolerance")
     assert (same[("c2", "size")].low, same[("c2", "size")].high) == pytest.approx((0.035, 0.045))
@@ -189,3 +189,9 @@ def test_the_tolerance_range_widens_with_few_samples_and_keeps_the_floor():
                                             (0.9, 8, 0.0023), (0.5, 2, 1.0)])
 def test_the_p_value_of_a_correlation_depends_on_the_number_of_samples(r, n, expected):
     assert correlation_p_value(r, n) == pytest.approx(expected, abs=1e-4)
+
+
+def test_a_tolerance_range_of_values_never_negative_stops_at_zero():
+    wide = unary(obs(c2=(("r",) * 3, ("s",) * 3, (0.02, 0.05, 0.08))), range_rule="tolerance",
+                 w_max=1.0)
+    assert wide[("c2", "size")].low == 0.0 and wide[("c2", "size")].high > 0.08

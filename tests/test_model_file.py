@@ -285,7 +285,7 @@ RULES = [
     (S, lambda d: put(C4(d)["unary"]["size"], "high", "0.2"),
      ["model file 'm.json': group 'c4', unary 'size': 'high' is '0.2', expected a number"]),
     (S, lambda d: put(SIZE2(d), "low", 0.2),
-     ["unary 'size'", "'low' is 0.2 but 'high' is 0.113116748821", "low <= high"]),
+     ["unary 'size'", "'low' is 0.2 but 'high' is 0.164585090039", "low <= high"]),
     (S, lambda d: put(SIZE2(d), "high", True), ["'high' is true, expected a number"]),
     (S, lambda d: put(SIZE2(d), "high", 2 ** 60), ["'high'", "at most 2**53"]),
     (S, lambda d: put(SIZE2(d), "std", -0.01), ["'std' is -0.01", "at least 0"]),

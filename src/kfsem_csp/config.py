@@ -113,8 +113,8 @@ class LearningConfig:
     on_top_tolerance: float = 0.01
     grasp_radius: float = 0.08
     continuous_change_tolerance: float = 0.001
-    range_coverage: float = 0.9
-    range_confidence: float = 0.75
+    range_coverage: float = 0.95
+    range_confidence: float = 0.9
     sensor_noise: float = 0.005
     relevance_ratio: float = 0.5
     correlation_p_value: float = 0.05

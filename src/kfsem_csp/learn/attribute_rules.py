@@ -83,8 +83,8 @@ def tolerance_factor(n: int, coverage: float, confidence: float) -> float:
     """k of the two-sided normal tolerance interval mean +- k s (Howe 1969).
 
     With n samples, the interval holds ``coverage`` of the population with the
-    given ``confidence``; k is large for few samples (3.54 for n = 3 at 90 %
-    and 75 %, the defaults) and tends to the normal quantile (1.64) as n grows.
+    given ``confidence``; k is large for few samples (6.97 for n = 3 at 95 %
+    and 90 %, the defaults) and tends to the normal quantile (1.96) as n grows.
     """
     if n < 2:
         return 0.0  # no spread to scale: the range floor decides
@@ -116,6 +116,8 @@ def _range(array: np.ndarray, mean: float, std: float,
     elif config.range_rule == "tolerance":
         k = tolerance_factor(array.size, config.range_coverage, config.range_confidence)
         low, high = mean - k * std, mean + k * std
+        if array.min() >= 0.0:  # a size, a weight: what was never negative stays so
+            low = max(low, 0.0)
     else:
         low, high = float(array.min()), float(array.max())
     if (high - low) / 2.0 < config.range_floor:
