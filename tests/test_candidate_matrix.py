@@ -127,17 +127,20 @@ def without_identities(model):
 
 def brute_force(model, room):
     """Every assignment the checker's rules accept (each constraint's ``holds``, the one
-    ``is_valid`` applies), judged once per tuple of objects and then looked up."""
+    ``is_valid`` applies), each constraint judged at most once per tuple of objects."""
     groups = model.object_groups
     column = {g: k for k, g in enumerate(groups)}
-    objects = range(room.n_objects)
-    tables = [([column[g] for g in c.groups],
-               {chosen: c.holds(room, chosen, model.config)
-                for chosen in itertools.product(objects, repeat=len(c.groups))})
-              for c in model.constraints()]
+    judged = [([column[g] for g in c.groups], c, {}) for c in model.constraints()]
+
+    def holds(columns, constraint, seen, row) -> bool:
+        chosen = tuple(row[k] for k in columns)
+        if chosen not in seen:
+            seen[chosen] = constraint.holds(room, chosen, model.config)
+        return seen[chosen]
+
     found = [dict(zip(groups, (room.object_ids[o] for o in row)))
-             for row in itertools.product(objects, repeat=len(groups))
-             if all(table[tuple(row[k] for k in columns)] for columns, table in tables)]
+             for row in itertools.product(range(room.n_objects), repeat=len(groups))
+             if all(holds(*item, row) for item in judged)]
     assert all(is_valid(model, room, a) for a in found)
     return found
 

@@ -21,12 +21,10 @@ import json
 import sys
 from pathlib import Path
 
-import numpy as np
-
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))  # the test helpers, when run as a script
 
-from random_tasks import random_case
+from random_tasks import seeded_case
 
 from kfsem_csp import (
     KfsemError,
@@ -94,7 +92,7 @@ def _bundled() -> dict:
 def _random() -> dict:
     cases = {}
     for seed in SEEDS:
-        model, scene = random_case(np.random.default_rng(seed))
+        model, scene = seeded_case(seed)  # random_case(default_rng(seed)), learned once
         cases[str(seed)] = {"model": model.to_dict(), "summary": model_summary(model),
                             **_scene_outputs(model, scene)}
     return cases
