@@ -194,6 +194,10 @@ def main() -> None:
     print(f"2,000-object infeasible scene, explain(): {seconds * 1000:.1f} ms median, "
           f"core {[c.id for c in explanation.core]} (target <= 1 s)")
     peers("prove infeasible", stacking, hopeless, 1, every=False)
+    seconds, fixes = timed(lambda: kf.corrections(stacking, hopeless), 3)
+    relaxed = [c.id for c in fixes.items[0].relaxed] if fixes.items else []
+    print(f"2,000-object infeasible scene, corrections(): {seconds * 1000:.1f} ms median, "
+          f"relax {relaxed} (target <= 1 s)")
     serving = kf.load_model(ROOT / "models" / "serving.json")
     no_sphere = serving_scene(100, 19, "banana")
     no_sphere_objects = no_sphere.n_objects

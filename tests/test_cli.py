@@ -404,3 +404,18 @@ def test_a_reader_closing_the_pipe_early_ends_the_output_quietly():
             process.wait()
         assert "Traceback" not in stderr and "BrokenPipe" not in stderr, stderr
         assert process.returncode == code
+
+
+def test_explain_fix_says_what_to_relax_in_words_and_json(capsys):
+    code, out, _ = run(capsys, "explain", STACKING, scene("stacking", "case1"), "--fix")
+    assert code == 1
+    assert "to fix it (1):\n    - relax: c2 and c3 must have the same color" in out
+    assert "then the scene has a grouping: c2 = O2, c3 = O1" in out
+    code, out, _ = run(capsys, "explain", STACKING, scene("stacking", "case1"), "--fix", "2",
+                       "--json")
+    fixes = json.loads(out)["corrections"]
+    assert code == 1 and fixes["status"] == "feasible" and len(fixes["corrections"]) == 1
+    assert [r["id"] for r in fixes["corrections"][0]["relax"]] == ["equal:c2-c3:color"]
+    code, out, _ = run(capsys, "explain", STACKING, scene("stacking", "two_pairs"), "--fix",
+                       "--json")
+    assert code == 0 and json.loads(out)["corrections"] is None  # nothing to fix

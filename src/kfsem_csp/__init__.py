@@ -5,8 +5,9 @@ Learning (solver-free): :func:`load_demonstrations` -> :func:`learn` ->
 
 Reproduction (CP-SAT): :func:`load_scene`, then :func:`solve` for one grouping
 and its end-effector targets, :func:`enumerate_groupings` for all of them, and
-:func:`explain` for why there is none. ortools is imported the first time one of
-these three is looked up, so that a program that only learns never loads it.
+:func:`explain` for why there is none, :func:`corrections` for the fewest learned
+constraints to relax so that there is one. ortools is imported the first time one of
+these four is looked up, so that a program that only learns never loads it.
 """
 
 from __future__ import annotations
@@ -33,6 +34,8 @@ from .model.task_model import TaskModel
 from .records import Demonstration, DemonstrationSet, Scene
 from .reproduce.results import (
     Candidate,
+    Correction,
+    Corrections,
     Explanation,
     Groupings,
     Reason,
@@ -43,16 +46,19 @@ from .reproduce.results import (
 from .verify.checker import is_valid, violations
 
 if TYPE_CHECKING:
+    from .reproduce.corrections import corrections
     from .reproduce.explanation import explain
     from .reproduce.solving import enumerate_groupings, solve
 
 #: Public functions that need ortools, and the modules they are imported from when used.
 _SOLVING = {"solve": ".reproduce.solving", "enumerate_groupings": ".reproduce.solving",
-            "explain": ".reproduce.explanation"}
+            "explain": ".reproduce.explanation", "corrections": ".reproduce.corrections"}
 
 __all__ = [
     "Candidate",
     "Constraint",
+    "Correction",
+    "Corrections",
     "Demonstration",
     "DemonstrationSet",
     "Explanation",
@@ -73,6 +79,7 @@ __all__ = [
     "SolveStatus",
     "Target",
     "TaskModel",
+    "corrections",
     "demonstrations_from_dict",
     "enumerate_groupings",
     "explain",

@@ -18,6 +18,7 @@ import contextlib
 import json
 import os
 import sys
+import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import NoReturn, TypeVar
@@ -38,7 +39,7 @@ from .learn.report import learning_report
 from .model.describe import model_summary
 from .model.task_model import MODEL_FORMAT, TaskModel
 from .records import DemonstrationSet, Scene
-from .reproduce.results import Explanation, Groupings, Solution, SolveStatus
+from .reproduce.results import Corrections, Explanation, Groupings, Solution, SolveStatus
 
 __all__ = ["main", "bundled_instances"]
 
@@ -335,18 +336,42 @@ def _solve(args: argparse.Namespace) -> int:
 
 
 def _explain(args: argparse.Namespace) -> int:
+    from .reproduce.corrections import corrections
     from .reproduce.explanation import explain
     model, scene = _model_and_scene(args)
+    started = time.monotonic()
     explanation = explain(model, scene, time_limit=args.time_limit)
+    fixes = None
+    if args.fix and explanation.status is SolveStatus.INFEASIBLE:
+        left = None if args.time_limit is None else max(
+            1e-3, args.time_limit - (time.monotonic() - started))
+        fixes = corrections(model, scene, limit=args.fix, time_limit=left)
     with _reader_may_close():
         if args.json:
-            print(json.dumps(explanation.to_dict(), indent=1))
+            document = explanation.to_dict()
+            if args.fix:
+                document["corrections"] = None if fixes is None else fixes.to_dict()
+            print(json.dumps(document, indent=1))
         elif explanation.status is SolveStatus.FEASIBLE:
             print(f"{args.scene}: a grouping exists; nothing to explain (see `kfsem solve`)")
         else:
             print(f"{args.scene}:")
             _print_explanation(explanation)
+            if fixes is not None:
+                _print_corrections(fixes)
     return _EXIT_OF[explanation.status]
+
+
+def _print_corrections(fixes: Corrections) -> None:
+    if fixes.status is SolveStatus.UNKNOWN:
+        print("  to fix it: the time limit came before a correction was found")
+    elif not fixes.items:
+        print("  to fix it: no relaxation of the learned constraints gives a grouping "
+              "(change the scene)")
+    for number, correction in enumerate(fixes.items, start=1):
+        print(f"  to fix it ({number}):")
+        for sentence in correction.sentences():
+            print(f"    - {sentence}")
 
 
 def _show(args: argparse.Namespace) -> int:
@@ -423,7 +448,12 @@ def _parser() -> argparse.ArgumentParser:
     explain_cmd.add_argument("model")
     explain_cmd.add_argument("scene")
     _add_time_limit(explain_cmd)
-    explain_cmd.add_argument("--json", action="store_true", help="print Explanation.to_dict()")
+    explain_cmd.add_argument("--json", action="store_true", help="print Explanation.to_dict() "
+                             "(with --fix, its 'corrections' too)")
+    explain_cmd.add_argument("--fix", type=_positive_int, nargs="?", const=1, default=None,
+                             metavar="N", help="also say which learned constraints to relax "
+                             "so that the scene has a grouping (up to N correction sets, "
+                             "fewest first; default 1)")
     explain_cmd.set_defaults(run=_explain)
     show = commands.add_parser("show", help="draw a task model (and a solved scene)")
     show.add_argument("model")

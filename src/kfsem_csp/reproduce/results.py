@@ -30,6 +30,8 @@ __all__ = [
     "Reason",
     "Candidate",
     "Explanation",
+    "Correction",
+    "Corrections",
     "SHOWN_OBJECTS",
 ]
 
@@ -308,3 +310,45 @@ class Explanation:
                 "core": [{"id": c.id, "kind": c.kind, "groups": list(c.groups),
                           "sentence": c.sentence()} for c in self.core],
                 "closest": {g: [c.to_dict() for c in cands] for g, cands in self.closest.items()}}
+
+
+# -------------------------------------------------------------------- corrections
+
+
+@dataclass(frozen=True)
+class Correction:
+    """Learned constraints to relax, and the grouping the scene then has."""
+
+    relaxed: tuple[Constraint, ...]
+    solution: Solution
+
+    def sentences(self) -> tuple[str, ...]:
+        """The correction for an operator: what to relax, then which objects to use."""
+        relax = [f"relax: {c.sentence()} ({c.id})" for c in self.relaxed]
+        chosen = ", ".join(f"{g} = {o}" for g, o in self.solution.assignment.items())
+        return (*relax, f"then the scene has a grouping: {chosen}")
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"relax": [{"id": c.id, "kind": c.kind, "sentence": c.sentence()}
+                          for c in self.relaxed],
+                "solution": self.solution.to_dict()}
+
+
+@dataclass(frozen=True)
+class Corrections:
+    """The correction sets found, fewest (lightest) first.
+
+    ``status``: ``FEASIBLE`` when corrections were found (or none is needed: a grouping
+    exists, and ``items`` is empty), ``INFEASIBLE`` when no relaxation of the learned
+    constraints helps, ``UNKNOWN`` when the time limit came first. ``complete`` says
+    whether every correction set within ``limit`` was found.
+    """
+
+    status: SolveStatus
+    items: tuple[Correction, ...] = ()
+    complete: bool = True
+    needed: bool = True
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"status": self.status.value, "needed": self.needed, "complete": self.complete,
+                "corrections": [c.to_dict() for c in self.items]}
