@@ -3,10 +3,15 @@
 A correction set is a set of learned constraints whose relaxation leaves a grouping; a
 minimal one has no proper subset that does. CP-SAT finds one by maximising the weighted
 number of satisfied guard literals in one solve (the OR-Tools maintainers' recipe for
-"which constraints to drop", google/or-tools#973), over domains no constraint has cut (a
-relaxed constraint must not have pruned anything). Further correction sets come in
+"which constraints to drop", google/or-tools#973). Further correction sets come in
 order of weight, each found after blocking the earlier ones (at least one of each earlier
 set's constraints must hold), so each is minimal and none contains another.
+
+Relaxing a domain must widen it, so domains may not be cut by the constraints that could
+be relaxed; over a whole scene that makes a large model. So the sets that keep every
+domain are looked for first, over the domains' own objects: while such a set weighs no
+more than relaxing the cheapest domain alone, nothing lighter exists. Only then is the
+model over every object built.
 
 Identity constraints (same object, different objects) are not relaxed: they record that
 the demonstrations used one object, or several, and relaxing them would let a robot place
@@ -19,14 +24,15 @@ answer is the same on every machine.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+import math
+from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 from ortools.sat.python import cp_model
 
 from ..deadline import Deadline, TimeLimitReached
 from ..errors import KfsemError
-from ..model.constraints import Constraint, PairConstraint
+from ..model.constraints import Constraint, ObjectConstraint, PairConstraint
 from ..model.task_model import TaskModel
 from ..records import Scene
 from .compiler import compile_problem, selecting_constraints
@@ -88,32 +94,80 @@ def corrections(model: TaskModel, scene: Scene, *, limit: int = 1,
 def _find(model: TaskModel, scene: Scene, masks: MaskCache, deadline: Deadline, limit: int,
           weights) -> Corrections:
     constraints = selecting_constraints(model)
-    groups = tuple(model.object_groups)
-    everything = {g: np.arange(scene.n_objects) for g in groups}  # a relaxed constraint cut nothing
-    problem = encode(groups, constraints, everything, masks, deadline)
-    guards = {g.constraint.id: g.literal for g in problem.guards}
-    fixed = [guards[c.id] for c in constraints if not _relaxable(c)]
-    soft = [(c, guards[c.id], _weight_of(c, weights)) for c in constraints if _relaxable(c)]
-    cp = problem.cp_model.clone()
-    for literal in fixed:
-        cp.add_bool_or([literal])
-    cp.maximize(sum(w * literal for _, literal, w in soft))
+    weight = {c.id: _weight_of(c, weights) for c in constraints if _relaxable(c)}
+    domains = [c for c in constraints if isinstance(c, ObjectConstraint) and c.id in weight]
+    cheapest_domain = min((weight[c.id] for c in domains), default=math.inf)
     found: list[Correction] = []
+    # First with every domain kept: the domains stay small. A set found so is the lightest
+    # while it costs no more than relaxing the cheapest domain alone would.
+    kept_domains = _Relaxations(model, masks, deadline, constraints, weight, keep_domains=True)
     while len(found) < limit:
-        solver = new_solver(deadline)
-        status = solver.solve(cp)
-        if status == cp_model.UNKNOWN:
-            raise TimeLimitReached
-        if status not in (cp_model.OPTIMAL, cp_model.FEASIBLE):
-            break  # no (further) relaxation gives a grouping
-        if status == cp_model.FEASIBLE:  # stopped by the time limit before proving optimality
-            raise TimeLimitReached
-        dropped = [c for c, literal, _ in soft if not solver.boolean_value(literal)]
+        dropped, cost = kept_domains.lightest()
+        if dropped is None or cost > cheapest_domain:
+            break
         found.append(_correction(model, scene, masks, deadline, dropped))
-        cp.add_bool_or([guards[c.id] for c in dropped])  # never this set, nor a superset
+    if len(found) < limit and domains:
+        every = _Relaxations(model, masks, deadline, constraints, weight, keep_domains=False)
+        for correction in found:
+            every.block(correction.relaxed)
+        while len(found) < limit:
+            dropped, _ = every.lightest()
+            if dropped is None:
+                break
+            found.append(_correction(model, scene, masks, deadline, dropped))
     if not found:
         return Corrections(SolveStatus.INFEASIBLE)
     return Corrections(SolveStatus.FEASIBLE, tuple(found), complete=True)
+
+
+class _Relaxations:
+    """Correction sets of one CP-SAT model, lightest first, each blocked once found.
+
+    With ``keep_domains`` the unary constraints hold (they cut the domains, which keeps
+    the model small) and only the others may be relaxed; else every relaxable constraint
+    may be, over domains no constraint has cut (a relaxed one must not have pruned).
+    """
+
+    def __init__(self, model: TaskModel, masks: MaskCache, deadline: Deadline,
+                 constraints: list[Constraint], weight: dict[str, int], *,
+                 keep_domains: bool) -> None:
+        groups = tuple(model.object_groups)
+        n = masks.columns.scene.n_objects
+        if keep_domains:
+            alive = {g: np.ones(n, dtype=bool) for g in groups}
+            for c in constraints:
+                if isinstance(c, ObjectConstraint):
+                    alive[c.group] &= masks.unary(c)
+            candidates = {g: np.flatnonzero(mask) for g, mask in alive.items()}
+            constraints = [c for c in constraints if not isinstance(c, ObjectConstraint)]
+        else:
+            candidates = {g: np.arange(n) for g in groups}
+        problem = encode(groups, constraints, candidates, masks, deadline)
+        self._deadline = deadline
+        self._literal = {g.constraint.id: g.literal for g in problem.guards}
+        self._soft = [(c, self._literal[c.id], weight[c.id]) for c in constraints
+                      if c.id in weight]
+        self._cp = problem.cp_model.clone()
+        for c in constraints:
+            if c.id not in weight:  # identities hold
+                self._cp.add_bool_or([self._literal[c.id]])
+        self._cp.maximize(sum(w * literal for _, literal, w in self._soft))
+
+    def block(self, relaxed: Sequence[Constraint]) -> None:
+        """Never this set again, nor a superset: one of its constraints must hold."""
+        self._cp.add_bool_or([self._literal[c.id] for c in relaxed if c.id in self._literal])
+
+    def lightest(self) -> tuple[list[Constraint] | None, float]:
+        """The lightest correction set not blocked yet (blocked now), and its weight."""
+        solver = new_solver(self._deadline)
+        status = solver.solve(self._cp)
+        if status in (cp_model.UNKNOWN, cp_model.FEASIBLE):  # the time limit came first
+            raise TimeLimitReached
+        if status != cp_model.OPTIMAL:
+            return None, math.inf  # no (further) relaxation gives a grouping
+        dropped = [c for c, literal, _ in self._soft if not solver.boolean_value(literal)]
+        self.block(dropped)
+        return dropped, sum(w for c, _, w in self._soft if c in dropped)
 
 
 def _correction(model: TaskModel, scene: Scene, masks: MaskCache, deadline: Deadline,
