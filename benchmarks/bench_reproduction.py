@@ -198,6 +198,10 @@ def main() -> None:
     relaxed = [c.id for c in fixes.items[0].relaxed] if fixes.items else []
     print(f"2,000-object infeasible scene, corrections(): {seconds * 1000:.1f} ms median, "
           f"relax {relaxed} (target <= 1 s)")
+    seconds, changes = timed(lambda: kf.repairs(stacking, hopeless), 1)
+    changed = [c.sentence() for c in changes.items[0].changes] if changes.items else []
+    print(f"2,000-object infeasible scene, repairs(): {seconds * 1000:.1f} ms, {changed} "
+          "(target <= 1 s)")
     serving = kf.load_model(ROOT / "models" / "serving.json")
     no_sphere = serving_scene(100, 19, "banana")
     no_sphere_objects = no_sphere.n_objects

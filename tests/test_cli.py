@@ -419,3 +419,15 @@ def test_explain_fix_says_what_to_relax_in_words_and_json(capsys):
     code, out, _ = run(capsys, "explain", STACKING, scene("stacking", "two_pairs"), "--fix",
                        "--json")
     assert code == 0 and json.loads(out)["corrections"] is None  # nothing to fix
+
+
+def test_explain_fix_also_says_which_values_of_the_scene_to_change(capsys):
+    code, out, _ = run(capsys, "explain", STACKING, scene("stacking", "case1"), "--fix", "2")
+    assert code == 1
+    assert "or change the scene (1):\n    - if O1 had color 'blue' (it has 'green')" in out
+    assert "or change the scene (2):\n    - if O2 had color 'green' (it has 'blue')" in out
+    code, out, _ = run(capsys, "explain", STACKING, scene("stacking", "case1"), "--fix",
+                       "--json")
+    (repair,) = json.loads(out)["repairs"]["repairs"]
+    assert repair["changes"] == [{"object": "O1", "attribute": "color", "now": "green",
+                                  "wanted": "blue"}]

@@ -96,3 +96,17 @@ def test_without_matplotlib_the_error_says_how_to_install_it(tmp_path, monkeypat
     with pytest.raises(KfsemError, match=r"pip install 'kfsem-csp\[plot\]'"):
         draw(stacking, tmp_path / "picture.png")
     assert os.listdir(tmp_path) == []
+
+
+def test_a_repaired_scene_outlines_the_changed_objects_with_their_notes(tmp_path, bundled_models,
+                                                                         bundled_scene):
+    from kfsem_csp import repairs
+
+    model, scene = bundled_models["stacking"], bundled_scene("stacking", "case1")
+    repair = repairs(model, scene).items[0]
+    path = tmp_path / "repair.svg"
+    with matplotlib.rc_context({"svg.fonttype": "none"}):
+        draw(model, path, scene=repair.applied(scene), highlights={"O1": "color: green -> blue"})
+    text = path.read_text(encoding="utf-8")
+    assert "changed objects outlined" in text and "color: green -&gt; blue" in text
+    assert "O2 [c2]" in text and "O1 [c3]" in text

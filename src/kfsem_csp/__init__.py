@@ -6,8 +6,9 @@ Learning (solver-free): :func:`load_demonstrations` -> :func:`learn` ->
 Reproduction (CP-SAT): :func:`load_scene`, then :func:`solve` for one grouping
 and its end-effector targets, :func:`enumerate_groupings` for all of them, and
 :func:`explain` for why there is none, :func:`corrections` for the fewest learned
-constraints to relax so that there is one. ortools is imported the first time one of
-these four is looked up, so that a program that only learns never loads it.
+constraints to relax so that there is one, :func:`repairs` for the fewest changes to the
+scene. ortools is imported the first time one of these is looked up, so that a program
+that only learns never loads it.
 """
 
 from __future__ import annotations
@@ -33,12 +34,15 @@ from .model.groups import Group, Pose
 from .model.task_model import TaskModel
 from .records import Demonstration, DemonstrationSet, Scene
 from .reproduce.results import (
+    AttributeChange,
     Candidate,
     Correction,
     Corrections,
     Explanation,
     Groupings,
     Reason,
+    Repair,
+    Repairs,
     Solution,
     SolveStatus,
     Target,
@@ -48,13 +52,16 @@ from .verify.checker import is_valid, violations
 if TYPE_CHECKING:
     from .reproduce.corrections import corrections
     from .reproduce.explanation import explain
+    from .reproduce.repairs import repairs
     from .reproduce.solving import enumerate_groupings, solve
 
 #: Public functions that need ortools, and the modules they are imported from when used.
 _SOLVING = {"solve": ".reproduce.solving", "enumerate_groupings": ".reproduce.solving",
-            "explain": ".reproduce.explanation", "corrections": ".reproduce.corrections"}
+            "explain": ".reproduce.explanation", "corrections": ".reproduce.corrections",
+            "repairs": ".reproduce.repairs"}
 
 __all__ = [
+    "AttributeChange",
     "Candidate",
     "Constraint",
     "Correction",
@@ -73,6 +80,8 @@ __all__ = [
     "Pose",
     "ProblemTooLargeError",
     "Reason",
+    "Repair",
+    "Repairs",
     "Scene",
     "SceneError",
     "Solution",
@@ -91,6 +100,7 @@ __all__ = [
     "load_scene",
     "model_from_dict",
     "save_model",
+    "repairs",
     "scene_from_dict",
     "solve",
     "violations",

@@ -39,7 +39,14 @@ from .learn.report import learning_report
 from .model.describe import model_summary
 from .model.task_model import MODEL_FORMAT, TaskModel
 from .records import DemonstrationSet, Scene
-from .reproduce.results import Corrections, Explanation, Groupings, Solution, SolveStatus
+from .reproduce.results import (
+    Corrections,
+    Explanation,
+    Groupings,
+    Repairs,
+    Solution,
+    SolveStatus,
+)
 
 __all__ = ["main", "bundled_instances"]
 
@@ -338,28 +345,45 @@ def _solve(args: argparse.Namespace) -> int:
 def _explain(args: argparse.Namespace) -> int:
     from .reproduce.corrections import corrections
     from .reproduce.explanation import explain
+    from .reproduce.repairs import repairs
     model, scene = _model_and_scene(args)
     started = time.monotonic()
     explanation = explain(model, scene, time_limit=args.time_limit)
-    fixes = None
+    fixes = changes = None
     if args.fix and explanation.status is SolveStatus.INFEASIBLE:
-        left = None if args.time_limit is None else max(
-            1e-3, args.time_limit - (time.monotonic() - started))
-        fixes = corrections(model, scene, limit=args.fix, time_limit=left)
+        def left() -> float | None:
+            return None if args.time_limit is None else max(
+                1e-3, args.time_limit - (time.monotonic() - started))
+
+        fixes = corrections(model, scene, limit=args.fix, time_limit=left())
+        changes = repairs(model, scene, limit=args.fix, time_limit=left())
     with _reader_may_close():
         if args.json:
             document = explanation.to_dict()
             if args.fix:
                 document["corrections"] = None if fixes is None else fixes.to_dict()
+                document["repairs"] = None if changes is None else changes.to_dict()
             print(json.dumps(document, indent=1))
         elif explanation.status is SolveStatus.FEASIBLE:
             print(f"{args.scene}: a grouping exists; nothing to explain (see `kfsem solve`)")
         else:
             print(f"{args.scene}:")
             _print_explanation(explanation)
-            if fixes is not None:
+            if fixes is not None and changes is not None:
                 _print_corrections(fixes)
+                _print_repairs(changes)
     return _EXIT_OF[explanation.status]
+
+
+def _print_repairs(changes: Repairs) -> None:
+    if changes.status is SolveStatus.UNKNOWN:
+        print("  or change the scene: the time limit came before a repair was found")
+    elif not changes.items:
+        print("  or change the scene: no change of attribute values gives a grouping")
+    for number, repair in enumerate(changes.items, start=1):
+        print(f"  or change the scene ({number}):")
+        for sentence in repair.sentences():
+            print(f"    - {sentence}")
 
 
 def _print_corrections(fixes: Corrections) -> None:
@@ -451,9 +475,9 @@ def _parser() -> argparse.ArgumentParser:
     explain_cmd.add_argument("--json", action="store_true", help="print Explanation.to_dict() "
                              "(with --fix, its 'corrections' too)")
     explain_cmd.add_argument("--fix", type=_positive_int, nargs="?", const=1, default=None,
-                             metavar="N", help="also say which learned constraints to relax "
-                             "so that the scene has a grouping (up to N correction sets, "
-                             "fewest first; default 1)")
+                             metavar="N", help="also say which learned constraints to relax, "
+                             "and which attribute values of the scene to change, so that the "
+                             "scene has a grouping (up to N of each, fewest first; default 1)")
     explain_cmd.set_defaults(run=_explain)
     show = commands.add_parser("show", help="draw a task model (and a solved scene)")
     show.add_argument("model")

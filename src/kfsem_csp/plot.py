@@ -12,6 +12,7 @@ candidates and what rejected them.
 from __future__ import annotations
 
 import io
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
@@ -127,7 +128,7 @@ def _footprint(scene: Scene, i: int) -> np.ndarray:
     return Rotation.from_quat(scene.orientations[i]).apply(corners)[:, :2] + scene.positions[i, :2]
 
 
-def _draw_scene(ax, model: TaskModel, scene: Scene) -> None:
+def _draw_scene(ax, model: TaskModel, scene: Scene, highlights: Mapping[str, str]) -> None:
     from matplotlib.patches import Polygon
 
     from .reproduce.solving import solve  # the solver loads only when a scene is drawn
@@ -144,6 +145,8 @@ def _draw_scene(ax, model: TaskModel, scene: Scene) -> None:
             for c in candidates[:1]:
                 notes.setdefault(c.object_id, f"{group}? {c.reason}")
         title = "scene from above: no grouping; the closest candidate per group and why"
+    if highlights:
+        title += "; changed objects outlined"
     order = np.argsort(-scene.extents[:, 0] * scene.extents[:, 1], kind="stable")  # large first
     for i in order:
         object_id = scene.object_ids[i]
@@ -151,7 +154,8 @@ def _draw_scene(ax, model: TaskModel, scene: Scene) -> None:
         ax.add_patch(Polygon(_footprint(scene, i), closed=True, alpha=0.6 if chosen else 0.25,
                              facecolor="tab:red" if object_id in marks else
                              ("tab:orange" if object_id in notes else "lightgrey"),
-                             edgecolor="black", linewidth=0.6))
+                             edgecolor="tab:blue" if object_id in highlights else "black",
+                             linewidth=2.0 if object_id in highlights else 0.6))
         label = object_id + (f" [{', '.join(marks[object_id])}]" if object_id in marks else "")
         if scene.extents[i, 0] * scene.extents[i, 1] > 0.01:  # a container: label its edge
             corner = _footprint(scene, i)
@@ -161,6 +165,10 @@ def _draw_scene(ax, model: TaskModel, scene: Scene) -> None:
         if object_id in notes:
             ax.text(scene.positions[i, 0], scene.positions[i, 1] - 0.03, notes[object_id][:70],
                     fontsize=5, ha="center", va="top", color="tab:red")
+        if object_id in highlights:
+            ax.text(scene.positions[i, 0], scene.positions[i, 1] + 0.03,
+                    highlights[object_id][:70], fontsize=5, ha="center", va="bottom",
+                    color="tab:blue")
     for target in solution.targets:
         ax.plot(target.position[0], target.position[1], "x", color="black", markersize=5)
     ax.set_aspect("equal")
@@ -171,10 +179,12 @@ def _draw_scene(ax, model: TaskModel, scene: Scene) -> None:
     ax.set_title(title, fontsize=9)
 
 
-def draw(model: TaskModel, output: str | Path, *, scene: Scene | None = None) -> None:
+def draw(model: TaskModel, output: str | Path, *, scene: Scene | None = None,
+         highlights: Mapping[str, str] | None = None) -> None:
     """Draw a task model (and, given a scene, the scene solved or explained) to a file.
 
-    The format follows the file name: ``.png`` or ``.svg``.
+    The format follows the file name: ``.png`` or ``.svg``. ``highlights``: object id ->
+    a note, drawn outlined with the note beside it (a repair's changed objects).
     """
     suffix = Path(output).suffix.lower()
     if suffix not in (".png", ".svg"):
@@ -187,7 +197,7 @@ def draw(model: TaskModel, output: str | Path, *, scene: Scene | None = None) ->
                                 squeeze=False)
     _draw_model(axes[0][0], model)
     if scene is not None:
-        _draw_scene(axes[0][1], model, scene)
+        _draw_scene(axes[0][1], model, scene, highlights or {})
     figure.tight_layout()
     picture = io.BytesIO()  # drawn in memory, then written whole: never half a file
     try:

@@ -7,6 +7,7 @@ here, at the edge, never parsed back.
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
@@ -32,6 +33,9 @@ __all__ = [
     "Explanation",
     "Correction",
     "Corrections",
+    "AttributeChange",
+    "Repair",
+    "Repairs",
     "SHOWN_OBJECTS",
 ]
 
@@ -352,3 +356,64 @@ class Corrections:
     def to_dict(self) -> dict[str, Any]:
         return {"status": self.status.value, "needed": self.needed, "complete": self.complete,
                 "corrections": [c.to_dict() for c in self.items]}
+
+
+# ------------------------------------------------------------------------ repairs
+
+
+@dataclass(frozen=True)
+class AttributeChange:
+    """One object's attribute value changed: what it is now, and what it must be."""
+
+    object_id: str
+    attribute: str
+    now: Any  # None: the object has no value
+    wanted: Any
+
+    def sentence(self) -> str:
+        now = "no value" if self.now is None else repr(self.now)
+        return f"if {self.object_id} had {self.attribute} {self.wanted!r} (it has {now})"
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"object": self.object_id, "attribute": self.attribute, "now": self.now,
+                "wanted": self.wanted}
+
+
+@dataclass(frozen=True)
+class Repair:
+    """Changes to a scene's attribute values, and the grouping the scene then has."""
+
+    changes: tuple[AttributeChange, ...]
+    solution: Solution | None
+
+    def applied(self, scene: Scene) -> Scene:
+        """The scene with these changes made (the original is not changed)."""
+        columns = {name: list(values) for name, values in scene.attributes.items()}
+        for change in self.changes:
+            column = columns.setdefault(change.attribute, [None] * scene.n_objects)
+            column[scene.index_of(change.object_id)] = change.wanted
+        return dataclasses.replace(scene, attributes={k: tuple(v) for k, v in columns.items()})
+
+    def sentences(self) -> tuple[str, ...]:
+        """The repair for an operator: each change, then which objects to use."""
+        chosen = ("" if self.solution is None else
+                  ", ".join(f"{g} = {o}" for g, o in self.solution.assignment.items()))
+        return (*(c.sentence() for c in self.changes), f"then the scene has a grouping: {chosen}")
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"changes": [c.to_dict() for c in self.changes],
+                "solution": None if self.solution is None else self.solution.to_dict()}
+
+
+@dataclass(frozen=True)
+class Repairs:
+    """The repairs found, fewest changes first (``status`` as for :class:`Corrections`)."""
+
+    status: SolveStatus
+    items: tuple[Repair, ...] = ()
+    complete: bool = True
+    needed: bool = True
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"status": self.status.value, "needed": self.needed, "complete": self.complete,
+                "repairs": [r.to_dict() for r in self.items]}

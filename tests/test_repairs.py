@@ -1,0 +1,105 @@
+"""The fewest changes to a scene's attribute values that give it a grouping (reproduce/repairs.py).
+
+Checked against brute force: on the first eight seeded random tasks whose scene (of five
+objects at most) has no grouping, every single and double edit (an object's attribute set
+to a value some object of the scene or the model has) is applied and judged by the
+paper's candidate matrix; the fewest changes found so must be the first repair's, up to two.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+
+import pytest
+from random_tasks import seeded_case
+
+from kfsem_csp import KfsemError, SolveStatus, repairs, solve
+from kfsem_csp.verify.candidate_matrix import reference_groupings
+
+
+def test_stacking_case1_has_exactly_two_one_change_repairs(bundled_models, bundled_scene):
+    model, scene = bundled_models["stacking"], bundled_scene("stacking", "case1")
+    found = repairs(model, scene, limit=5)
+    assert found.status is SolveStatus.FEASIBLE and found.needed
+    assert [r.sentences() for r in found.items] == [
+        ("if O1 had color 'blue' (it has 'green')", "then the scene has a grouping: c2 = O2, c3 = O1"),
+        ("if O2 had color 'green' (it has 'blue')", "then the scene has a grouping: c2 = O2, c3 = O1")]
+    for repair in found.items:  # applied and solved: the promised grouping
+        assert solve(model, repair.applied(scene)).assignment == repair.solution.assignment
+    assert scene.attributes["color"] == ("green", "blue")  # the scene itself is unchanged
+
+
+def test_the_banana_on_the_plate_needs_coordinated_changes_found_by_optimisation(
+        bundled_models, bundled_scene):
+    model, scene = bundled_models["serving"], bundled_scene("serving", "banana_on_plate")
+    (first,) = repairs(model, scene).items
+    assert len(first.changes) >= 2  # no single edit helps
+    assert {c.object_id for c in first.changes} & {"O3", "O4"}
+    assert solve(model, first.applied(scene)).assignment == first.solution.assignment
+
+
+def test_a_feasible_scene_needs_no_repair(bundled_models, bundled_scene):
+    found = repairs(bundled_models["stacking"], bundled_scene("stacking", "two_pairs"))
+    assert found.status is SolveStatus.FEASIBLE and not found.needed and found.items == ()
+
+
+def edits(model, scene):
+    """(object index, attribute, value) for every attribute the model reads and every value
+    an object of the scene, or a learned domain, has."""
+    attributes = sorted({c.attribute for c in model.constraints()
+                         if isinstance(getattr(c, "attribute", None), str)})
+    for a in attributes:
+        values = {v for v in scene.attributes.get(a, ()) if v is not None}
+        values |= {getattr(c, name) for c in model.constraints()
+                   if getattr(c, "attribute", "") == a
+                   for name in ("value", "mean") if hasattr(c, name)}
+        for o in range(scene.n_objects):
+            for v in sorted(values, key=repr):
+                if scene.attributes.get(a, (None,) * scene.n_objects)[o] != v:
+                    yield o, a, v
+
+
+def edited(scene, changes):
+    columns = {a: list(v) for a, v in scene.attributes.items()}
+    for o, a, v in changes:
+        columns.setdefault(a, [None] * scene.n_objects)[o] = v
+    return dataclasses.replace(scene, attributes={a: tuple(v) for a, v in columns.items()})
+
+
+def fewest_edits(model, scene, most=2):
+    options = list(edits(model, scene))
+    for size in range(1, most + 1):
+        for changes in itertools.combinations(options, size):
+            if len({(o, a) for o, a, _ in changes}) == size and reference_groupings(
+                    model, edited(scene, changes)):
+                return size
+    return None
+
+
+def small_infeasible_seeds(count=8):
+    """The first ``count`` seeded random tasks whose scene (of five objects at most) fails."""
+    found = []
+    for seed in range(40):
+        if len(found) == count:
+            break
+        model, scene = seeded_case(seed)
+        try:
+            if not solve(model, scene).feasible and scene.n_objects <= 5:
+                found.append(seed)
+        except KfsemError:
+            continue
+    return found
+
+
+@pytest.mark.parametrize("seed", small_infeasible_seeds())
+def test_the_fewest_changes_agree_with_brute_force_over_single_and_double_edits(seed):
+    model, scene = seeded_case(seed)
+    found = repairs(model, scene)
+    expected = fewest_edits(model, scene)
+    if expected is None:  # no edit of one or two values helps: none or more are needed
+        assert found.status is SolveStatus.INFEASIBLE or len(found.items[0].changes) > 2
+        return
+    (first,) = found.items
+    assert len(first.changes) == expected
+    assert solve(model, first.applied(scene)).assignment == first.solution.assignment
