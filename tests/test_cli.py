@@ -431,3 +431,13 @@ def test_explain_fix_also_says_which_values_of_the_scene_to_change(capsys):
     (repair,) = json.loads(out)["repairs"]["repairs"]
     assert repair["changes"] == [{"object": "O1", "attribute": "color", "now": "green",
                                   "wanted": "blue"}]
+
+
+def test_explain_cores_lists_every_independent_reason(capsys):
+    code, out, _ = run(capsys, "explain", STACKING, scene("stacking", "case1"), "--cores", "9")
+    assert code == 1 and "every independent reason (5):" in out
+    assert "5. c2 and c3 must have the same color; c2 and c3 must be different objects" in out
+    code, out, _ = run(capsys, "explain", STACKING, scene("stacking", "case1"), "--cores", "2",
+                       "--json")
+    cores = json.loads(out)["cores"]
+    assert len(cores["cores"]) == 2 and cores["complete"] is False

@@ -36,6 +36,7 @@ from .records import Demonstration, DemonstrationSet, Scene
 from .reproduce.results import (
     AttributeChange,
     Candidate,
+    Cores,
     Correction,
     Corrections,
     Explanation,
@@ -50,6 +51,7 @@ from .reproduce.results import (
 from .verify.checker import is_valid, violations
 
 if TYPE_CHECKING:
+    from .reproduce.cores import all_cores
     from .reproduce.corrections import corrections
     from .reproduce.explanation import explain
     from .reproduce.repairs import repairs
@@ -58,12 +60,13 @@ if TYPE_CHECKING:
 #: Public functions that need ortools, and the modules they are imported from when used.
 _SOLVING = {"solve": ".reproduce.solving", "enumerate_groupings": ".reproduce.solving",
             "explain": ".reproduce.explanation", "corrections": ".reproduce.corrections",
-            "repairs": ".reproduce.repairs"}
+            "repairs": ".reproduce.repairs", "all_cores": ".reproduce.cores"}
 
 __all__ = [
     "AttributeChange",
     "Candidate",
     "Constraint",
+    "Cores",
     "Correction",
     "Corrections",
     "Demonstration",
@@ -88,6 +91,7 @@ __all__ = [
     "SolveStatus",
     "Target",
     "TaskModel",
+    "all_cores",
     "corrections",
     "demonstrations_from_dict",
     "enumerate_groupings",

@@ -40,6 +40,7 @@ from .model.describe import model_summary
 from .model.task_model import MODEL_FORMAT, TaskModel
 from .records import DemonstrationSet, Scene
 from .reproduce.results import (
+    Cores,
     Corrections,
     Explanation,
     Groupings,
@@ -343,6 +344,7 @@ def _solve(args: argparse.Namespace) -> int:
 
 
 def _explain(args: argparse.Namespace) -> int:
+    from .reproduce.cores import all_cores
     from .reproduce.corrections import corrections
     from .reproduce.explanation import explain
     from .reproduce.repairs import repairs
@@ -357,22 +359,36 @@ def _explain(args: argparse.Namespace) -> int:
 
         fixes = corrections(model, scene, limit=args.fix, time_limit=left())
         changes = repairs(model, scene, limit=args.fix, time_limit=left())
+    reasons = None
+    if args.cores and explanation.status is SolveStatus.INFEASIBLE:
+        reasons = all_cores(model, scene, limit=args.cores, time_limit=args.time_limit)
     with _reader_may_close():
         if args.json:
             document = explanation.to_dict()
             if args.fix:
                 document["corrections"] = None if fixes is None else fixes.to_dict()
                 document["repairs"] = None if changes is None else changes.to_dict()
+            if args.cores:
+                document["cores"] = None if reasons is None else reasons.to_dict()
             print(json.dumps(document, indent=1))
         elif explanation.status is SolveStatus.FEASIBLE:
             print(f"{args.scene}: a grouping exists; nothing to explain (see `kfsem solve`)")
         else:
             print(f"{args.scene}:")
             _print_explanation(explanation)
+            if reasons is not None:
+                _print_cores(reasons)
             if fixes is not None and changes is not None:
                 _print_corrections(fixes)
                 _print_repairs(changes)
     return _EXIT_OF[explanation.status]
+
+
+def _print_cores(reasons: Cores) -> None:
+    more = "" if reasons.complete else " (more may exist)"
+    print(f"  every independent reason ({len(reasons.cores)}{more}):")
+    for number, core in enumerate(reasons.cores, start=1):
+        print(f"    {number}. " + "; ".join(c.sentence() for c in core))
 
 
 def _print_repairs(changes: Repairs) -> None:
@@ -474,6 +490,8 @@ def _parser() -> argparse.ArgumentParser:
     _add_time_limit(explain_cmd)
     explain_cmd.add_argument("--json", action="store_true", help="print Explanation.to_dict() "
                              "(with --fix, its 'corrections' too)")
+    explain_cmd.add_argument("--cores", type=_positive_int, metavar="N", help="also list up to "
+                             "N minimal cores: every independent reason, not just one")
     explain_cmd.add_argument("--fix", type=_positive_int, nargs="?", const=1, default=None,
                              metavar="N", help="also say which learned constraints to relax, "
                              "and which attribute values of the scene to change, so that the "

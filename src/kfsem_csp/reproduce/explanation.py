@@ -54,7 +54,7 @@ from .results import (
 )
 from .search import new_solver, search
 
-__all__ = ["explain", "explain_within", "minimal_core"]
+__all__ = ["explain", "explain_within", "minimal_core", "consistency", "quickxplain"]
 
 _PARTNERS_SHOWN = 3  # objects of a relation's first group whose partners a reason lists
 
@@ -86,7 +86,7 @@ def _first_core(problem: CompiledProblem, deadline: Deadline) -> set[str] | None
     return core | problem.pruned_by
 
 
-def _quickxplain(consistent, background: list[str], delta: list[str],
+def quickxplain(consistent, background: list[str], delta: list[str],
                  constraints: list[str]) -> list[str]:
     """Junker's QuickXplain: the minimal conflict preferring earlier ``constraints``."""
     if delta and not consistent(background):
@@ -95,12 +95,12 @@ def _quickxplain(consistent, background: list[str], delta: list[str],
         return list(constraints)
     half = len(constraints) // 2
     first, second = constraints[:half], constraints[half:]
-    later = _quickxplain(consistent, background + first, first, second)
-    earlier = _quickxplain(consistent, background + later, later, first)
+    later = quickxplain(consistent, background + first, first, second)
+    earlier = quickxplain(consistent, background + later, later, first)
     return earlier + later
 
 
-def _consistency(model: TaskModel, scene: Scene, masks: MaskCache,
+def consistency(model: TaskModel, scene: Scene, masks: MaskCache,
                  deadline: Deadline) -> Callable[[list[str]], bool]:
     """Whether a subset of constraints admits a grouping: arc consistency, then CP-SAT."""
     by_id = {c.id: c for c in selecting_constraints(model)}
@@ -149,11 +149,11 @@ def minimal_core(model: TaskModel, scene: Scene, masks: MaskCache | None = None,
 
     universe = sorted((i for i in order if i in seed or by_id[i].searched_for_cores),
                       key=most_informative_first)
-    consistent = _consistency(model, scene, masks, deadline)
+    consistent = consistency(model, scene, masks, deadline)
     try:
         if consistent(universe):  # the seed holds only identity constraints outside it
             universe = sorted(order, key=most_informative_first)
-        core = set(_quickxplain(consistent, [], [], universe))
+        core = set(quickxplain(consistent, [], [], universe))
         if consistent(sorted(core, key=order.index)):
             raise RuntimeError("a minimal core did not re-solve as infeasible; "
                                "please report this")

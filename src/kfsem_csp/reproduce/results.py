@@ -36,6 +36,7 @@ __all__ = [
     "AttributeChange",
     "Repair",
     "Repairs",
+    "Cores",
     "SHOWN_OBJECTS",
 ]
 
@@ -417,3 +418,26 @@ class Repairs:
     def to_dict(self) -> dict[str, Any]:
         return {"status": self.status.value, "needed": self.needed, "complete": self.complete,
                 "repairs": [r.to_dict() for r in self.items]}
+
+
+# -------------------------------------------------------------------------- cores
+
+
+@dataclass(frozen=True)
+class Cores:
+    """The minimal cores and minimal correction sets found, in the order MARCO found them.
+
+    ``status``: ``INFEASIBLE`` (the scene has no grouping: ``cores`` explain it),
+    ``FEASIBLE`` (it has one: nothing to explain), ``UNKNOWN`` (the time limit came before
+    the first core). ``complete``: every minimal core was found (the map is exhausted).
+    """
+
+    status: SolveStatus
+    cores: tuple[tuple[Constraint, ...], ...] = ()
+    corrections: tuple[tuple[Constraint, ...], ...] = ()
+    complete: bool = True
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"status": self.status.value, "complete": self.complete,
+                "cores": [[c.id for c in core] for core in self.cores],
+                "corrections": [[c.id for c in mcs] for mcs in self.corrections]}
