@@ -27,11 +27,11 @@ from ..deadline import Deadline, TimeLimitReached
 from ..model.constraints import Constraint, ObjectConstraint, PairConstraint
 from ..model.task_model import TaskModel
 from ..records import Scene
-from .compiler import selecting_constraints
+from .compiler import compile_problem, selecting_constraints
 from .masks import MaskCache
 from .results import AttributeChange, Repair, Repairs, SolveStatus
 from .scene_typing import SceneColumns
-from .search import check_limit, new_solver
+from .search import check_limit, new_solver, search
 from .solving import solve
 
 __all__ = ["repairs"]
@@ -84,9 +84,11 @@ def repairs(model: TaskModel, scene: Scene, *, limit: int = 1,
     check_limit(limit)
     deadline = Deadline(time_limit)
     try:
-        if solve(model, scene, time_limit=time_limit).feasible:
+        masks = MaskCache(model, scene)  # is there a grouping as it is? (no explanation needed)
+        as_it_is = compile_problem(model, scene, masks=masks, deadline=deadline)
+        if search(as_it_is, limit=1, deadline=deadline)[1] is SolveStatus.FEASIBLE:
             return Repairs(SolveStatus.FEASIBLE, needed=False)
-        return _find(model, scene, MaskCache(model, scene), deadline, limit)
+        return _find(model, scene, masks, deadline, limit)
     except TimeLimitReached:
         return Repairs(SolveStatus.UNKNOWN, complete=False)
 
