@@ -103,3 +103,19 @@ def test_the_fewest_changes_agree_with_brute_force_over_single_and_double_edits(
     (first,) = found.items
     assert len(first.changes) == expected
     assert solve(model, first.applied(scene)).assignment == first.solution.assignment
+
+
+def test_many_interchangeable_objects_are_stood_for_by_their_first_ids(bundled_models):
+    """With no geometry in the model, objects of the same values stand for each other: a
+    repair changes one of the first two (one per group) of its kind."""
+    from builders import cube, cylinder, scene_of
+
+    model = bundled_models["stacking"]
+    crowd = scene_of(*(cube(f"O{k}", "blue", y=0.1 * k) for k in range(1, 6)),
+                     *(cylinder(f"O{k}", "green", y=0.1 * k) for k in range(6, 11)))
+    found = repairs(model, crowd, limit=4).items  # then come repairs of two changes
+    assert [len(r.changes) for r in found] == [1] * 4 and fewest_edits(model, crowd, 1) == 1
+    assert sorted((r.changes[0].object_id, r.changes[0].wanted) for r in found) == [
+        ("O1", "green"), ("O2", "green"), ("O6", "blue"), ("O7", "blue")]
+    for repair in found:
+        assert solve(model, repair.applied(crowd)).assignment == repair.solution.assignment

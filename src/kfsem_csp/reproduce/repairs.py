@@ -97,18 +97,20 @@ def _find(model: TaskModel, scene: Scene, masks: MaskCache, deadline: Deadline,
           limit: int) -> Repairs:
     constraints = selecting_constraints(model)
     groups = tuple(model.object_groups)
-    n = scene.n_objects
-    cp = cp_model.CpModel()
-    x = {g: cp.new_int_var(0, n - 1, g) for g in groups}
     attributes = sorted({a for c in constraints if (a := _reads_an_attribute(c))})
+    pool = _pool(scene, constraints, attributes, len(groups))
+    n = pool.size
+    cp = cp_model.CpModel()
+    x = {g: cp.new_int_var(0, n - 1, g) for g in groups}  # a position in the pool
     values = {a: _candidates(model, scene, a) for a in attributes}
     tables = {a: _value_table(masks.columns, a, values[a]) for a in attributes}
     value_of: dict[tuple[int, str], cp_model.IntVar] = {}
     changed: list[tuple[cp_model.IntVar, int, str, int]] = []
     for a in attributes:
         missing = len(values[a])
+        column = scene.attributes.get(a, (None,) * scene.n_objects)
         for o in range(n):
-            raw = scene.attributes.get(a, (None,) * n)[o]
+            raw = column[pool[o]]
             now = values[a].index(raw) if raw is not None and raw in values[a] else missing
             value = cp.new_int_var(0, missing, f"{a}[{o}]")
             flag = cp.new_bool_var(f"changed:{a}[{o}]")
@@ -120,7 +122,7 @@ def _find(model: TaskModel, scene: Scene, masks: MaskCache, deadline: Deadline,
     for (g, a), var in at.items():
         cp.add_element(x[g], [value_of[o, a] for o in range(n)], var)
     for c in constraints:
-        _encode(cp, c, x, at, tables, masks, model, n)
+        _encode(cp, c, x, at, tables, masks, model, pool)
     cp.minimize(sum(flag for flag, *_ in changed))
     found: list[Repair] = []
     while len(found) < limit:
@@ -132,7 +134,7 @@ def _find(model: TaskModel, scene: Scene, masks: MaskCache, deadline: Deadline,
             break
         made = [(o, a, now, solver.value(value_of[o, a])) for flag, o, a, now in changed
                 if solver.boolean_value(flag)]
-        changes = tuple(AttributeChange(scene.object_ids[o], a,
+        changes = tuple(AttributeChange(scene.object_ids[pool[o]], a,
                                         None if now == len(values[a]) else values[a][now],
                                         values[a][new]) for o, a, now, new in made)
         repaired = Repair(changes, None).applied(scene)
@@ -153,8 +155,32 @@ def _forbid(cp: cp_model.CpModel, made: list[tuple[cp_model.IntVar, int]]) -> No
     cp.add_bool_or(differs)
 
 
+def _pool(scene: Scene, constraints: list[Constraint], attributes: list[str],
+          groups: int) -> np.ndarray:
+    """The objects a repair may use and change.
+
+    When no constraint looks at geometry, objects with the same values of every attribute
+    the model reads are interchangeable: a repair uses at most one per group of each such
+    kind, so the first ``groups`` of each kind (by id) stand for all of them, and the
+    fewest changes are the same. Otherwise every object may be needed.
+    """
+    geometry = [c for c in constraints if _reads_an_attribute(c) is None
+                and getattr(c, "searched_for_cores", True)]  # not an identity
+    if geometry:
+        return np.arange(scene.n_objects)
+    columns = [scene.attributes.get(a, (None,) * scene.n_objects) for a in attributes]
+    seen: dict[tuple, int] = {}
+    keep = []
+    for o in range(scene.n_objects):
+        kind = tuple((type(column[o]).__name__, column[o]) for column in columns)
+        seen[kind] = seen.get(kind, 0) + 1
+        if seen[kind] <= groups:
+            keep.append(o)
+    return np.array(keep, dtype=np.int64)
+
+
 def _encode(cp: cp_model.CpModel, constraint: Constraint, x: dict, at: dict, tables: dict,
-            masks: MaskCache, model: TaskModel, n: int) -> None:
+            masks: MaskCache, model: TaskModel, pool: np.ndarray) -> None:
     attribute = _reads_an_attribute(constraint)
     if attribute is not None:  # judged on the candidate values, as the kind's mask says
         table = tables[attribute]
@@ -172,8 +198,7 @@ def _encode(cp: cp_model.CpModel, constraint: Constraint, x: dict, at: dict, tab
                                    list(zip(ia.tolist(), ib.tolist())))
         return
     assert isinstance(constraint, PairConstraint)  # geometry and identity: the poses stay
-    everything = np.arange(n)
-    ia, ib = np.nonzero(masks.pair(constraint, everything, everything))
+    ia, ib = np.nonzero(masks.pair(constraint, pool, pool))
     cp.add_allowed_assignments([x[constraint.source], x[constraint.target]],
                                list(zip(ia.tolist(), ib.tolist())))
 
