@@ -3,6 +3,7 @@
 import dataclasses
 import json
 import math
+import re
 
 import pytest
 
@@ -94,3 +95,15 @@ def test_a_bad_setting_is_a_kfsem_error_naming_it(change, message):
 ])
 def test_the_edge_values_are_accepted(change):
     assert LearningConfig(**change).to_dict().items() >= change.items()
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"min_correlation_samples": 3.5}, "min_correlation_samples is 3.5; give a whole number"),
+    ({"correlation_threshold": 1.2}, "correlation_threshold is 1.2; it is a share"),
+    ({"correlation_p_value": 2}, "correlation_p_value is 2; it is a share"),
+    ({"w_max": math.inf}, "w_max is infinite; give a finite number"),
+])
+def test_counts_shares_and_infinities_are_checked(change, message):
+    with pytest.raises(KfsemError, match=re.escape(message)):
+        LearningConfig(**change)
+    assert LearningConfig(min_correlation_samples=3.0, order_margin=math.inf).order_margin == math.inf

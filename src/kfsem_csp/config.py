@@ -13,6 +13,10 @@ __all__ = ["LearningConfig"]
 
 RangeRule = Literal["tolerance", "two_sigma", "min_max"]
 _RANGE_RULES = ("tolerance", "two_sigma", "min_max")
+#: Settings that count things: a whole number is needed (3.0 is taken for 3).
+_WHOLE = ("std_ddof", "min_correlation_samples")
+#: Settings that are shares or probabilities: at most 1.
+_SHARES = ("correlation_threshold", "correlation_p_value")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -163,6 +167,15 @@ class LearningConfig:
                     f"LearningConfig.{field.name} is {value!r}; it must be a "
                     "number of at least 0"
                 )
+            if value == math.inf and field.name not in self.UNBOUNDED:
+                raise KfsemError(f"LearningConfig.{field.name} is infinite; give a finite "
+                                 "number (only " + ", ".join(self.UNBOUNDED) + " may be off)")
+            if field.name in _WHOLE and value != int(value):
+                raise KfsemError(f"LearningConfig.{field.name} is {value!r}; give a whole "
+                                 "number")
+            if field.name in _SHARES and value > 1:
+                raise KfsemError(f"LearningConfig.{field.name} is {value!r}; it is a share "
+                                 "between 0 and 1")
 
     #: Settings that may be infinite (off), stored as JSON ``null``.
     UNBOUNDED: ClassVar[tuple[str, ...]] = ("order_margin", "relevance_ratio")
