@@ -25,7 +25,7 @@ def test_the_defaults_differ_from_the_paper_only_in_the_noise_rules():
     default, paper = LearningConfig().to_dict(), LearningConfig.paper().to_dict()
     assert {k for k in default if default[k] != paper[k]} == {
         "range_rule", "sensor_noise", "relevance_ratio", "correlation_p_value", "order_margin",
-        "situational_evidence", "regrasp"}
+        "situational_evidence", "regrasp", "agreement"}
 
 
 def test_a_stored_config_lacking_new_settings_takes_the_papers():
@@ -58,7 +58,7 @@ def test_from_dict_takes_some_settings_and_defaults_the_rest():
 
 def test_from_dict_names_unknown_settings_and_the_known_ones():
     with pytest.raises(KfsemError, match=r"unknown learning setting\(s\) \['colour', 'wmax'\]; "
-                                         r"known ones are \['continuous_change_tolerance'"):
+                                         r"known ones are \['agreement', 'continuous_change_tolerance'"):
         LearningConfig.from_dict({"wmax": 1, "w_max": 0.03, "colour": "red"})
 
 

@@ -197,3 +197,22 @@ def test_a_size_that_varies_as_much_as_the_scenes_do_is_left_free():
     document = demonstrations(*demos)
     assert "size" not in {d.attribute for d in learned(document).group("c2").domains}
     assert "size" in {d.attribute for d in learned(document, PAPER).group("c2").domains}
+
+
+def test_a_release_noise_left_nowhere_in_one_of_three_takes_the_nearest_object():
+    document = stacking(lift=0.06, shift=0.05)  # demo 3 releases in the air, beside B
+    model = learned(document)
+    assert model.group("c3").evidence["objects"] == ("B", "B", "B")
+    assert model.group("c3").evidence["adopted"] == (False, False, True)
+    (warning,) = learning_report(model).warnings
+    assert warning.startswith("demonstration 'demo 3', keyframe 3: A was released away from "
+                              "every object; c3 takes it as on B")
+    with pytest.raises(InconsistentDemonstrationsError):
+        learned(document, PAPER)  # every demonstration must agree
+
+
+def test_two_demonstrations_that_disagree_are_not_settled_by_agreement():
+    document = stacking(lift=0.06, shift=0.05)
+    del document["demonstrations"][0]
+    with pytest.raises(InconsistentDemonstrationsError, match="does not play one role"):
+        learned(document)

@@ -16,7 +16,7 @@ _RANGE_RULES = ("tolerance", "two_sigma", "min_max")
 #: Settings that count things: a whole number is needed (3.0 is taken for 3).
 _WHOLE = ("std_ddof", "min_correlation_samples")
 #: Settings that are shares or probabilities: at most 1.
-_SHARES = ("correlation_threshold", "correlation_p_value")
+_SHARES = ("correlation_threshold", "correlation_p_value", "agreement")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -98,6 +98,12 @@ class LearningConfig:
         a discrete attribute value in every demonstration (true), not merely
         because some object stood near the reference each time (false, the
         paper's rule).
+    agreement
+        The share of demonstrations that must release an object onto or next
+        to another for a release group to be object-centric when the others
+        released it "away from every object" (measurement noise): those take,
+        with a warning, the object nearest the released one. 1: every
+        demonstration must agree (the paper's rule).
     regrasp
         A put-down followed at once by a grasp of the same object, with
         nothing else changing, is a fumble, not part of the task: both
@@ -124,6 +130,7 @@ class LearningConfig:
     correlation_p_value: float = 0.05
     order_margin: float = 0.002
     situational_evidence: bool = True
+    agreement: float = 0.6
     regrasp: bool = True
 
     @classmethod
@@ -132,7 +139,8 @@ class LearningConfig:
         rules: dict[str, Any] = {
             "range_rule": "two_sigma", "sensor_noise": 0.0, "correlation_p_value": 1.0,
             "relevance_ratio": math.inf,
-            "order_margin": math.inf, "situational_evidence": False, "regrasp": False}
+            "order_margin": math.inf, "situational_evidence": False, "regrasp": False,
+            "agreement": 1.0}
         return cls(**{**rules, **changes})
 
     def __post_init__(self) -> None:

@@ -5,16 +5,26 @@ scene); ``c2``, ``c3``, ... are the kept keyframes in order. For each group
 the end-effector pose is expressed in its reference object's frame (or the
 base frame when no demonstration has one) and averaged: positions by their
 mean, orientations by Markley's method.
+
+A release that noise left "away from every object" in a minority of the
+demonstrations (at most ``1 - agreement`` of them), where the others released
+onto or next to an object, takes the object nearest the released one and the
+others' relation, marked as adopted (the learning report names it), when that
+object is within ``next_to_distance`` plus twice the noise margin; a release
+farther from everything is a real disagreement and stays an error.
 """
 
 from __future__ import annotations
 
+import dataclasses
+from collections import Counter
 from dataclasses import dataclass
 
 import numpy as np
 
+from ..config import LearningConfig
 from ..errors import InconsistentDemonstrationsError
-from ..geometry import mean_pose, relative_pose
+from ..geometry import NOISE_MARGIN, footprint_gaps, mean_pose, relative_pose, world_half_extents
 from ..records import DemonstrationSet
 from .reduction import KeptKeyframe
 
@@ -87,9 +97,51 @@ def _pose_samples(demos: DemonstrationSet, members: tuple[KeptKeyframe, ...]):
     return tuple(samples)
 
 
-def group_keyframes(demos: DemonstrationSet,
-                    kept: list[tuple[KeptKeyframe, ...]]) -> list[KeyframeGroup]:
-    """Group the kept keyframes by index; raise when the demonstrations disagree."""
+def _by_agreement(demos: DemonstrationSet, members: tuple[KeptKeyframe, ...],
+                  config: LearningConfig) -> tuple[KeptKeyframe, ...]:
+    """Releases "away from every object" where enough others released onto or next to one:
+    each takes the object nearest the released one, and the others' relation."""
+    stray = [m for m in members if m.action == "release" and m.reference is None]
+    placed = [m for m in members if m.action == "release" and m.reference is not None]
+    if (not stray or len(stray) + len(placed) != len(members)
+            or len(placed) < config.agreement * len(members) or len(placed) <= len(stray)):
+        return members
+    relation = Counter(m.relation for m in placed).most_common(1)[0][0]
+    reach = config.next_to_distance + 2 * NOISE_MARGIN * config.sensor_noise
+    adopted = []
+    for member in members:
+        if member.reference is None:
+            nearest = _nearest_object(demos, member)
+            if nearest is None or nearest[1] > reach:
+                return members  # released far from everything: a real disagreement
+            member = dataclasses.replace(member, reference=nearest[0], relation=relation,
+                                         adopted=True)
+        adopted.append(member)
+    return tuple(adopted)
+
+
+def _nearest_object(demos: DemonstrationSet, member: KeptKeyframe) -> tuple[str, float] | None:
+    """The object whose footprint is nearest the released one's, and the gap between them."""
+    demo = demos.demonstrations[member.demonstration]
+    k, actor = member.keyframe, demo.object_ids.index(str(member.actor))
+    others = np.array([i for i in range(demo.n_objects) if i != actor], dtype=np.int64)
+    if others.size == 0:
+        return None
+    half = world_half_extents(demo.orientations[k], demo.extents[k])
+    gaps = footprint_gaps(demo.positions[k], half, np.full(others.size, actor), others)
+    best = int(np.argmin(gaps))  # the first (lowest id) of a tie
+    return demo.object_ids[int(others[best])], float(gaps[best])
+
+
+def group_keyframes(demos: DemonstrationSet, kept: list[tuple[KeptKeyframe, ...]],
+                    config: LearningConfig | None = None) -> list[KeyframeGroup]:
+    """Group the kept keyframes by index; raise when the demonstrations disagree.
+
+    With ``config.agreement`` below 1, a release that noise left "away from every object"
+    in a minority of demonstrations is referred to the object nearest it (see
+    :func:`_by_agreement`).
+    """
+    config = config or LearningConfig()
     if len({len(keyframes) for keyframes in kept}) != 1:
         raise InconsistentDemonstrationsError(_count_error(demos, kept))
     groups = []
@@ -98,6 +150,7 @@ def group_keyframes(demos: DemonstrationSet,
         if index == 1:
             groups.append(KeyframeGroup(name, "initial", members[0].gripper, members, "base", None))
             continue
+        members = _by_agreement(demos, members, config)
         _check_roles(demos, name, members)
         samples = _pose_samples(demos, members)
         pose = mean_pose(np.array([s[0] for s in samples]), np.array([s[1] for s in samples]))

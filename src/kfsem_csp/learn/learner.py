@@ -72,6 +72,8 @@ def _keyframe_node(group: KeyframeGroup, order: int, names: list[str],
         "actors": [m.actor for m in group.members],
         "poses": [{"position": p, "orientation": q} for p, q in group.samples],
     }
+    if any(m.adopted for m in group.members):  # by the others' agreement (see grouping)
+        evidence["adopted"] = [m.adopted for m in group.members]
     if group.name in observations:
         evidence["values"] = {k: list(v) for k, v in observations[group.name].items()}
     assert group.pose is not None  # only the initial group has no pose
@@ -193,6 +195,6 @@ def learn(demonstrations: DemonstrationSet, *, config: LearningConfig | None = N
             "grasps, releases and changes no object, so there is no task to learn. Record "
             "the keyframes where the robot grasps or releases an object (gripper closed or "
             "open, or objects marked held) or where an attribute changes.")
-    groups = group_keyframes(demonstrations, kept)
+    groups = group_keyframes(demonstrations, kept, config)
     situational = find_situational_groups(demonstrations, groups, config)
     return TaskModel(_build_graph(demonstrations, config, groups, situational))

@@ -64,6 +64,7 @@ class KeptKeyframe:
     reference: str | None = None
     relation: Relation = "base"
     changed_attributes: tuple[str, ...] = ()
+    adopted: bool = False  # the reference was taken from the other demonstrations' agreement
 
     def describe(self) -> str:
         """What this keyframe changed, in words."""

@@ -73,11 +73,31 @@ def _fumble_warnings(demonstrations: DemonstrationSet, config: LearningConfig) -
     return warnings
 
 
+def _adopted_warnings(model: TaskModel) -> list[str]:
+    warnings = []
+    for name in model.keyframe_groups:
+        evidence = model.group(name).evidence
+        for demo, keyframe, actor, obj, relation, adopted in zip(
+                evidence.get("demonstrations", ()), evidence.get("keyframes", ()),
+                evidence.get("actors", ()), evidence.get("objects", ()),
+                evidence.get("relations", ()), evidence.get("adopted", ())):
+            if adopted:
+                others = sum(1 for a in evidence["adopted"] if not a)
+                warnings.append(f"demonstration '{demo}', keyframe {keyframe}: {actor} was "
+                                f"released away from every object; {name} takes it as "
+                                f"{relation.replace('_', ' ')} {obj}, the nearest object, "
+                                f"as {others} of {len(evidence['adopted'])} demonstrations "
+                                "released it onto or next to one")
+    return warnings
+
+
 def learning_report(model: TaskModel,
                     demonstrations: DemonstrationSet | None = None) -> LearningReport:
     """The report of a model, learned (when given) from ``demonstrations``."""
     n = len(model.demonstration_names)
     support = {c.id: n for c in model.constraints()}  # every rule so far is unanimous
     suggestions = [s for c in model.constraints() if (s := _suggestion(c, n)) is not None]
-    warnings = [] if demonstrations is None else _fumble_warnings(demonstrations, model.config)
+    warnings = _adopted_warnings(model)
+    if demonstrations is not None:
+        warnings += _fumble_warnings(demonstrations, model.config)
     return LearningReport(n, support, tuple(warnings), tuple(suggestions))
