@@ -67,3 +67,17 @@ def test_the_public_names_are_explicit():
 def test_an_unknown_name_is_an_attribute_error():
     with pytest.raises(AttributeError, match="module 'kfsem_csp' has no attribute 'solver'"):
         kfsem_csp.solver  # noqa: B018
+
+
+def test_every_package_ships_in_a_built_wheel():
+    """pyproject.toml lists the packages by hand: a folder left out would be missing from a
+    non-editable install (the editable one the tests run on would not notice)."""
+    import re  # tomllib is Python 3.11+, and the project supports 3.10
+
+    text = (ROOT / "pyproject.toml").read_text()
+    listed = set(re.findall(r'"([\w.]+)"', re.search(r"^packages = \[(.*?)\]", text,
+                                                     re.S | re.M).group(1)))
+    source = ROOT / "src"
+    found = {".".join(init.parent.relative_to(source).parts)
+             for init in source.rglob("__init__.py")}
+    assert found <= listed, f"not in pyproject.toml's packages: {sorted(found - listed)}"
