@@ -27,7 +27,7 @@ from .compiler import selecting_constraints
 from .explanation import consistency, quickxplain
 from .masks import MaskCache
 from .results import Cores, SolveStatus
-from .search import check_limit, new_solver
+from .search import check_limit, optimum
 
 __all__ = ["all_cores"]
 
@@ -56,11 +56,8 @@ def all_cores(model: TaskModel, scene: Scene, *, limit: int = 10,
         chosen = {i: explored.new_bool_var(i) for i in order}
         explored.maximize(sum(chosen.values()))
         while len(cores) < limit:
-            solver = new_solver(deadline)
-            status = solver.solve(explored)
-            if status in (cp_model.UNKNOWN, cp_model.FEASIBLE):
-                raise TimeLimitReached
-            if status != cp_model.OPTIMAL:
+            solver = optimum(explored, deadline)
+            if solver is None:
                 break  # every subset is settled: all cores are known
             seed = [i for i in order if solver.boolean_value(chosen[i])]
             if consistent(seed):

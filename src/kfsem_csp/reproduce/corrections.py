@@ -28,7 +28,6 @@ import math
 from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
-from ortools.sat.python import cp_model
 
 from ..deadline import Deadline, TimeLimitReached
 from ..errors import KfsemError
@@ -39,7 +38,7 @@ from .compiler import compile_problem, selecting_constraints
 from .encoding import encode
 from .masks import MaskCache
 from .results import Correction, Corrections, SolveStatus, TargetMaker
-from .search import check_limit, new_solver, search
+from .search import check_limit, optimum, search
 
 __all__ = ["corrections"]
 
@@ -159,11 +158,8 @@ class _Relaxations:
 
     def lightest(self) -> tuple[list[Constraint] | None, float]:
         """The lightest correction set not blocked yet (blocked now), and its weight."""
-        solver = new_solver(self._deadline)
-        status = solver.solve(self._cp)
-        if status in (cp_model.UNKNOWN, cp_model.FEASIBLE):  # the time limit came first
-            raise TimeLimitReached
-        if status != cp_model.OPTIMAL:
+        solver = optimum(self._cp, self._deadline)
+        if solver is None:
             return None, math.inf  # no (further) relaxation gives a grouping
         dropped = [c for c, literal, _ in self._soft if not solver.boolean_value(literal)]
         self.block(dropped)

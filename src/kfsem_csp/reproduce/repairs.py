@@ -31,7 +31,7 @@ from .compiler import compile_problem, selecting_constraints
 from .masks import MaskCache
 from .results import AttributeChange, Repair, Repairs, SolveStatus
 from .scene_typing import SceneColumns
-from .search import check_limit, new_solver, search
+from .search import check_limit, optimum, search
 from .solving import solve
 
 __all__ = ["repairs"]
@@ -126,12 +126,9 @@ def _find(model: TaskModel, scene: Scene, masks: MaskCache, deadline: Deadline,
     cp.minimize(sum(flag for flag, *_ in changed))
     found: list[Repair] = []
     while len(found) < limit:
-        solver = new_solver(deadline)
-        status = solver.solve(cp)
-        if status in (cp_model.UNKNOWN, cp_model.FEASIBLE):
-            raise TimeLimitReached
-        if status != cp_model.OPTIMAL:
-            break
+        solver = optimum(cp, deadline)
+        if solver is None:
+            break  # no (further) change of values gives a grouping
         made = [(o, a, now, solver.value(value_of[o, a])) for flag, o, a, now in changed
                 if solver.boolean_value(flag)]
         changes = tuple(AttributeChange(scene.object_ids[pool[o]], a,

@@ -23,7 +23,7 @@ from ..errors import KfsemError
 from .encoding import CompiledProblem
 from .results import SolveStatus
 
-__all__ = ["search", "new_solver", "check_limit"]
+__all__ = ["search", "new_solver", "optimum", "check_limit"]
 
 
 class _Collector(cp_model.CpSolverSolutionCallback):
@@ -60,6 +60,21 @@ def new_solver(deadline: Deadline | None) -> cp_model.CpSolver:
             raise TimeLimitReached
         solver.parameters.max_time_in_seconds = remaining
     return solver
+
+
+def optimum(model: cp_model.CpModel, deadline: Deadline | None) -> cp_model.CpSolver | None:
+    """The solver holding a proven optimum of ``model``, or None when it has no solution.
+
+    Raises
+    ------
+    TimeLimitReached
+        When the deadline came before the optimum was proven.
+    """
+    solver = new_solver(deadline)
+    status = solver.solve(model)
+    if status in (cp_model.UNKNOWN, cp_model.FEASIBLE):  # stopped before a proof
+        raise TimeLimitReached
+    return solver if status == cp_model.OPTIMAL else None
 
 
 def check_limit(limit: object) -> int | None:
