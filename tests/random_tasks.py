@@ -37,7 +37,7 @@ import numpy as np
 from builders import SCHEMA as BASE_SCHEMA
 from builders import demonstrations, keyframe, moved, toy
 
-from kfsem_csp import Scene, TaskModel, learn
+from kfsem_csp import KfsemError, Scene, TaskModel, learn, solve
 from kfsem_csp.io.inputs import demonstrations_from_dict, scene_from_dict
 
 __all__ = ["random_case", "random_document", "random_scene", "seeded_case", "seeded_draw",
@@ -259,6 +259,30 @@ def seeded_case(seed: int, k: int = 0) -> tuple[TaskModel, Scene]:
     """(model, scene) of :func:`seeded_draw`."""
     draw = seeded_draw(seed, k)
     return draw.model, draw.scene
+
+
+@functools.cache
+def _fails(seed: int) -> bool:
+    """Whether the seed's first case has no grouping (False for a scene the model refuses)."""
+    model, scene = seeded_case(seed)
+    try:
+        return not solve(model, scene).feasible
+    except KfsemError:  # a size written as text, say
+        return False
+
+
+def failing_seeds(count: int | None = None, *, most_objects: int | None = None,
+                  seeds: range = range(40)) -> list[int]:
+    """The first ``count`` (default: all) seeds whose :func:`seeded_case` has no grouping,
+    among those whose scene has at most ``most_objects`` objects."""
+    found: list[int] = []
+    for seed in seeds:
+        if count is not None and len(found) == count:
+            break
+        small = most_objects is None or seeded_case(seed)[1].n_objects <= most_objects
+        if small and _fails(seed):
+            found.append(seed)
+    return found
 
 
 def restricted(model: TaskModel, keep: set[str]) -> TaskModel:

@@ -8,9 +8,9 @@ maximal, cores differ, and every correction set meets every core (hitting-set du
 from __future__ import annotations
 
 import pytest
-from random_tasks import restricted, seeded_case
+from random_tasks import failing_seeds, restricted, seeded_case
 
-from kfsem_csp import KfsemError, SolveStatus, all_cores, solve
+from kfsem_csp import SolveStatus, all_cores
 from kfsem_csp.verify.candidate_matrix import reference_groupings
 
 
@@ -56,21 +56,7 @@ def test_a_feasible_scene_has_no_core(bundled_models, bundled_scene):
     assert found.status is SolveStatus.FEASIBLE and found.cores == ()
 
 
-def infeasible_seeds(count=6):
-    found = []
-    for seed in range(40):
-        if len(found) == count:
-            break
-        model, scene = seeded_case(seed)
-        try:
-            if not solve(model, scene).feasible:
-                found.append(seed)
-        except KfsemError:
-            continue
-    return found
-
-
-@pytest.mark.parametrize("seed", infeasible_seeds())
+@pytest.mark.parametrize("seed", failing_seeds(6))
 def test_random_cores_are_minimal_and_the_corrections_meet_them(seed):
     model, scene = seeded_case(seed)
     found = all_cores(model, scene, limit=4)

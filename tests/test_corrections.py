@@ -13,9 +13,9 @@ import itertools
 import math
 
 import pytest
-from random_tasks import restricted, seeded_case
+from random_tasks import failing_seeds, restricted, seeded_case
 
-from kfsem_csp import KfsemError, SolveStatus, corrections, solve
+from kfsem_csp import KfsemError, SolveStatus, corrections
 from kfsem_csp.verify.candidate_matrix import reference_groupings
 
 
@@ -45,17 +45,7 @@ def test_a_feasible_scene_needs_no_correction(bundled_models, bundled_scene):
     assert found.status is SolveStatus.FEASIBLE and not found.needed and found.items == ()
 
 
-def infeasible_seeds():
-    for seed in range(40):
-        model, scene = seeded_case(seed)
-        try:
-            if not solve(model, scene).feasible:
-                yield seed
-        except KfsemError:  # a scene the model refuses (a size written as text)
-            continue
-
-
-@pytest.mark.parametrize("seed", list(infeasible_seeds()))
+@pytest.mark.parametrize("seed", failing_seeds())
 def test_each_correction_works_is_minimal_and_none_is_smaller(seed):
     model, scene = seeded_case(seed)
     found = corrections(model, scene, limit=3)

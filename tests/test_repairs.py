@@ -12,9 +12,9 @@ import dataclasses
 import itertools
 
 import pytest
-from random_tasks import seeded_case
+from random_tasks import failing_seeds, seeded_case
 
-from kfsem_csp import KfsemError, SolveStatus, repairs, solve
+from kfsem_csp import SolveStatus, repairs, solve
 from kfsem_csp.verify.candidate_matrix import reference_groupings
 
 
@@ -77,22 +77,7 @@ def fewest_edits(model, scene, most=2):
     return None
 
 
-def small_infeasible_seeds(count=8):
-    """The first ``count`` seeded random tasks whose scene (of five objects at most) fails."""
-    found = []
-    for seed in range(40):
-        if len(found) == count:
-            break
-        model, scene = seeded_case(seed)
-        try:
-            if not solve(model, scene).feasible and scene.n_objects <= 5:
-                found.append(seed)
-        except KfsemError:
-            continue
-    return found
-
-
-@pytest.mark.parametrize("seed", small_infeasible_seeds())
+@pytest.mark.parametrize("seed", failing_seeds(8, most_objects=5))
 def test_the_fewest_changes_agree_with_brute_force_over_single_and_double_edits(seed):
     model, scene = seeded_case(seed)
     found = repairs(model, scene)
