@@ -71,3 +71,10 @@ def test_a_residual_of_the_tolerance_is_inclusive_with_the_one_slack(stacking, s
     target = float(source - 0.01 + side * (0.003 + slacks * slack(0.003)))
     mask = assert_mask_agrees_with_holds(stacking, SIZE, sized(source, target))
     assert bool(mask[0, 1]) is inside
+
+
+@pytest.mark.parametrize("intercept", [1e-17, -1e-17, 0.0, -0.0])
+def test_an_intercept_that_reads_as_zero_is_plus_zero_whatever_its_sign(intercept):
+    nearly = dataclasses.replace(SIZE, intercept=intercept)
+    assert nearly.sentence() == "c4's size must be 1 x c2's + 0 (within 0.003)"
+    assert nearly.label() == "size = 1 x size + 0"

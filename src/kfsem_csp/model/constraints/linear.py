@@ -89,8 +89,11 @@ class LinearRelation(PairConstraint):
                 "correlation": self.correlation, "evidence": thawed(self.evidence)}
 
     def _formula(self) -> str:
-        sign = "+" if self.intercept >= 0 else "-"
-        return f"{number(self.slope)} x {{}} {sign} {number(abs(self.intercept))}"
+        offset = number(abs(self.intercept))
+        # An intercept that reads as 0 is "+ 0" whatever the sign of its last bits, which
+        # another CPU's linear algebra may flip.
+        sign = "+" if self.intercept >= 0 or offset == "0" else "-"
+        return f"{number(self.slope)} x {{}} {sign} {offset}"
 
     def sentence(self) -> str:
         return (f"{self.target}'s {self.attribute} must be "
