@@ -208,6 +208,14 @@ def main() -> None:
     seconds, explanation = timed(lambda: kf.explain(serving, no_sphere), 3)
     print(f"{no_sphere_objects:,}-object serving scene, banana on the plate, explain(): "
           f"{seconds * 1000:.1f} ms median, core {[c.id for c in explanation.core]}")
+    seconds, fixes = timed(lambda: kf.corrections(serving, no_sphere), 1)
+    relaxed = [c.id for c in fixes.items[0].relaxed] if fixes.items else []
+    print(f"{no_sphere_objects:,}-object serving scene, corrections(): {seconds * 1000:.1f} ms, "
+          f"relax {relaxed}")
+    seconds, changes = timed(lambda: kf.repairs(serving, no_sphere), 1)
+    first = changes.items[0].sentences()[:-1] if changes.items else []
+    print(f"{no_sphere_objects:,}-object serving scene, repairs(): {seconds * 1000:.1f} ms, "
+          f"{list(first)}")
     many = stacking_scene(200, ["red"], ["red"])
     seconds, count = timed(lambda: sum(1 for _ in kf.enumerate_groupings(stacking, many)), 3)
     print(f"enumerate_groupings() of {count} groupings (Solutions built): {seconds * 1000:.1f} ms "

@@ -424,13 +424,16 @@ def test_explain_fix_says_what_to_relax_in_words_and_json(capsys):
 def test_explain_fix_also_says_which_values_of_the_scene_to_change(capsys):
     code, out, _ = run(capsys, "explain", STACKING, scene("stacking", "case1"), "--fix", "2")
     assert code == 1
-    assert "or change the scene (1):\n    - if O1 had color 'blue' (it has 'green')" in out
-    assert "or change the scene (2):\n    - if O2 had color 'green' (it has 'blue')" in out
+    assert "or change the scene (1, cost 1):\n    - if O1 had color 'blue' (it has 'green')" in out
+    assert "or change the scene (2, cost 1):\n    - if O2 had color 'green' (it has 'blue')" in out
     code, out, _ = run(capsys, "explain", STACKING, scene("stacking", "case1"), "--fix",
                        "--json")
-    (repair,) = json.loads(out)["repairs"]["repairs"]
-    assert repair["changes"] == [{"object": "O1", "attribute": "color", "now": "green",
-                                  "wanted": "blue"}]
+    (repair,) = json.loads(out)["repairs"]["repairs"]  # one of the two cheapest
+    assert repair["changes"] in ([{"object": "O1", "attribute": "color", "now": "green",
+                                   "wanted": "blue"}],
+                                 [{"object": "O2", "attribute": "color", "now": "blue",
+                                   "wanted": "green"}])
+    assert repair["cost"] == 1 and repair["additions"] == []
 
 
 def test_explain_cores_lists_every_independent_reason(capsys):

@@ -14,13 +14,13 @@ import itertools
 import pytest
 from random_tasks import failing_seeds, seeded_case
 
-from kfsem_csp import SolveStatus, repairs, solve
+from kfsem_csp import KfsemError, SolveStatus, repairs, solve
 from kfsem_csp.verify.candidate_matrix import reference_groupings
 
 
 def test_stacking_case1_has_exactly_two_one_change_repairs(bundled_models, bundled_scene):
     model, scene = bundled_models["stacking"], bundled_scene("stacking", "case1")
-    found = repairs(model, scene, limit=5)
+    found = repairs(model, scene, limit=5, additions=False)
     assert found.status is SolveStatus.FEASIBLE and found.needed
     assert [r.sentences() for r in found.items] == [
         ("if O1 had color 'blue' (it has 'green')", "then the scene has a grouping: c2 = O2, c3 = O1"),
@@ -33,7 +33,7 @@ def test_stacking_case1_has_exactly_two_one_change_repairs(bundled_models, bundl
 def test_the_banana_on_the_plate_needs_coordinated_changes_found_by_optimisation(
         bundled_models, bundled_scene):
     model, scene = bundled_models["serving"], bundled_scene("serving", "banana_on_plate")
-    (first,) = repairs(model, scene).items
+    (first,) = repairs(model, scene, additions=False).items
     assert len(first.changes) >= 2  # no single edit helps
     assert {c.object_id for c in first.changes} & {"O3", "O4"}
     assert solve(model, first.applied(scene)).assignment == first.solution.assignment
@@ -80,7 +80,7 @@ def fewest_edits(model, scene, most=2):
 @pytest.mark.parametrize("seed", failing_seeds(8, most_objects=5))
 def test_the_fewest_changes_agree_with_brute_force_over_single_and_double_edits(seed):
     model, scene = seeded_case(seed)
-    found = repairs(model, scene)
+    found = repairs(model, scene, additions=False)
     expected = fewest_edits(model, scene)
     if expected is None:  # no edit of one or two values helps: none or more are needed
         assert found.status is SolveStatus.INFEASIBLE or len(found.items[0].changes) > 2
@@ -91,16 +91,70 @@ def test_the_fewest_changes_agree_with_brute_force_over_single_and_double_edits(
 
 
 def test_many_interchangeable_objects_are_stood_for_by_their_first_ids(bundled_models):
-    """With no geometry in the model, objects of the same values stand for each other: a
-    repair changes one of the first two (one per group) of its kind."""
+    """Objects that nothing relates and that have the same values stand for each other: a
+    repair changes one of the first two (one per group) of its kind, and the list is in
+    id order."""
     from builders import cube, cylinder, scene_of
 
     model = bundled_models["stacking"]
     crowd = scene_of(*(cube(f"O{k}", "blue", y=0.1 * k) for k in range(1, 6)),
                      *(cylinder(f"O{k}", "green", y=0.1 * k) for k in range(6, 11)))
-    found = repairs(model, crowd, limit=4).items  # then come repairs of two changes
-    assert [len(r.changes) for r in found] == [1] * 4 and fewest_edits(model, crowd, 1) == 1
-    assert sorted((r.changes[0].object_id, r.changes[0].wanted) for r in found) == [
-        ("O1", "green"), ("O2", "green"), ("O6", "blue"), ("O7", "blue")]
+    found = repairs(model, crowd, limit=5, additions=False).items  # 4 of one change, then 2
+    assert fewest_edits(model, crowd, 1) == 1
+    assert [(r.cost, [(c.object_id, c.wanted) for c in r.changes]) for r in found[:4]] == [
+        (1, [("O1", "green")]), (1, [("O2", "green")]), (1, [("O6", "blue")]),
+        (1, [("O7", "blue")])]
+    assert found[4].cost == 2
     for repair in found:
         assert solve(model, repair.applied(crowd)).assignment == repair.solution.assignment
+
+
+def test_a_missing_cylinder_or_cube_is_an_object_to_add(bundled_models, bundled_scene):
+    model, scene = bundled_models["stacking"], bundled_scene("stacking", "case1")
+    found = repairs(model, scene, limit=4).items
+    assert [r.cost for r in found] == [1, 1, 2, 2]  # one changed value, then an added object
+    added = [r.additions[0] for r in found[2:]]
+    assert [dict(a.attributes)["shape"] for a in added] == ["cylinder", "cube"]
+    assert [dict(a.attributes)["color"] for a in added] == ["blue", "green"]  # the partner's
+    assert all(a.placed is None and a.object_id == "added1" for a in added)
+    for repair in found:
+        repaired = repair.applied(scene)
+        assert repaired.n_objects == scene.n_objects + len(repair.additions)
+        assert solve(model, repaired).assignment == repair.solution.assignment
+    assert scene.n_objects == 2  # the scene itself is unchanged
+
+
+def test_a_lemon_on_the_plate_is_the_cheapest_repair_of_the_banana(bundled_models,
+                                                                    bundled_scene):
+    model, scene = bundled_models["serving"], bundled_scene("serving", "banana_on_plate")
+    (first,) = repairs(model, scene).items
+    assert first.changes == () and first.cost == 2
+    (lemon,) = first.additions
+    assert dict(lemon.attributes)["instance"] == "lemon" and lemon.placed == "on"
+    assert lemon.partner == first.solution.assignment["c3"]  # put on the plate
+    assert first.solution.assignment["c6"] == lemon.object_id
+    assert "were added on" in first.sentences()[0]
+    assert solve(model, first.applied(scene)).assignment == first.solution.assignment
+
+
+def test_additions_can_be_priced_out_and_the_price_is_checked(bundled_models, bundled_scene):
+    model, scene = bundled_models["serving"], bundled_scene("serving", "banana_on_plate")
+    (first,) = repairs(model, scene, addition_cost=10).items
+    assert first.additions == () and first.cost == len(first.changes) == 3
+    with pytest.raises(KfsemError, match="addition_cost is 0"):
+        repairs(model, scene, addition_cost=0)
+
+
+@pytest.mark.parametrize("seed", failing_seeds(8))
+def test_each_repair_with_additions_gives_its_grouping_and_costs_no_more_than_edits(seed):
+    model, scene = seeded_case(seed)
+    found = repairs(model, scene, limit=3)
+    edits_only = repairs(model, scene, additions=False)
+    if edits_only.items:
+        assert found.items and found.items[0].cost <= edits_only.items[0].cost
+    assert [r.cost for r in found.items] == sorted(r.cost for r in found.items)
+    for repair in found.items:
+        assert repair.cost == len(repair.changes) + 2 * len(repair.additions)
+        repaired = repair.applied(scene)
+        assert solve(model, repaired).assignment == repair.solution.assignment
+        assert reference_groupings(model, repaired)[0] == repair.solution.assignment

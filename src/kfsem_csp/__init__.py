@@ -34,6 +34,7 @@ from .model.groups import Group, Pose
 from .model.task_model import TaskModel
 from .records import Demonstration, DemonstrationSet, Scene
 from .reproduce.results import (
+    AddedObject,
     AttributeChange,
     Candidate,
     Cores,
@@ -63,6 +64,7 @@ _SOLVING = {"solve": ".reproduce.solving", "enumerate_groupings": ".reproduce.so
             "repairs": ".reproduce.repairs", "all_cores": ".reproduce.cores"}
 
 __all__ = [
+    "AddedObject",
     "AttributeChange",
     "Candidate",
     "Constraint",

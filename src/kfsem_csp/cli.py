@@ -395,9 +395,10 @@ def _print_repairs(changes: Repairs) -> None:
     if changes.status is SolveStatus.UNKNOWN:
         print("  or change the scene: the time limit came before a repair was found")
     elif not changes.items:
-        print("  or change the scene: no change of attribute values gives a grouping")
+        print("  or change the scene: no change of attribute values or added object gives "
+              "a grouping")
     for number, repair in enumerate(changes.items, start=1):
-        print(f"  or change the scene ({number}):")
+        print(f"  or change the scene ({number}, cost {repair.cost}):")
         for sentence in repair.sentences():
             print(f"    - {sentence}")
 

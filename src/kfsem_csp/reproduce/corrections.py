@@ -1,17 +1,18 @@
 """What would make a failed scene work: the fewest learned constraints to relax.
 
 A correction set is a set of learned constraints whose relaxation leaves a grouping; a
-minimal one has no proper subset that does. CP-SAT finds one by maximising the weighted
-number of satisfied guard literals in one solve (the OR-Tools maintainers' recipe for
-"which constraints to drop", google/or-tools#973). Further correction sets come in
-order of weight, each found after blocking the earlier ones (at least one of each earlier
-set's constraints must hold), so each is minimal and none contains another.
+minimal one has no proper subset that does. They are found by implicit hitting sets (the
+MaxHS scheme of MaxSAT solvers, Davies and Bacchus 2011): every correction set relaxes at
+least one member of every unsat core, so the lightest set meeting the cores known so far
+(a small CP-SAT optimisation) is tried on the scene. If the scene then has a grouping the
+set is a minimal correction; if not, a minimal core of what was kept joins the cores.
+Further correction sets come in order of weight, each found after blocking the earlier
+ones (at least one of each earlier set's constraints must hold), so none contains another.
 
-Relaxing a domain must widen it, so domains may not be cut by the constraints that could
-be relaxed; over a whole scene that makes a large model. So the sets that keep every
-domain are looked for first, over the domains' own objects: while such a set weighs no
-more than relaxing the cheapest domain alone, nothing lighter exists. Only then is the
-model over every object built.
+Each try is a plain compile and search over the constraints kept, so a relaxed domain
+widens as it must and the scene's size costs what one :func:`~kfsem_csp.solve` costs. One
+CP-SAT optimisation over every guard literal of a large scene (google/or-tools#973) was
+measured far slower: no answer within 50 s on a 2,002-object serving scene.
 
 Identity constraints (same object, different objects) are not relaxed: they record that
 the demonstrations used one object, or several, and relaxing them would let a robot place
@@ -24,10 +25,10 @@ answer is the same on every machine.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
+from ortools.sat.python import cp_model
 
 from ..deadline import Deadline, TimeLimitReached
 from ..errors import KfsemError
@@ -35,7 +36,8 @@ from ..model.constraints import Constraint, ObjectConstraint, PairConstraint
 from ..model.task_model import TaskModel
 from ..records import Scene
 from .compiler import compile_problem, selecting_constraints
-from .encoding import encode
+from .encoding import CompiledProblem
+from .explanation import minimal_core
 from .masks import MaskCache
 from .results import Correction, Corrections, SolveStatus, TargetMaker
 from .search import check_limit, optimum, search
@@ -92,86 +94,94 @@ def corrections(model: TaskModel, scene: Scene, *, limit: int = 1,
 
 def _find(model: TaskModel, scene: Scene, masks: MaskCache, deadline: Deadline, limit: int,
           weights) -> Corrections:
+    """Implicit hitting sets: relax the lightest set meeting every core known so far.
+
+    When the scene, with that set relaxed, has a grouping, the set is a correction (and a
+    minimal one: a lighter subset would meet every core too). When it has none, a minimal
+    core among the constraints kept is one more set a correction must meet.
+    """
     constraints = selecting_constraints(model)
+    everything = {c.id for c in constraints}
     weight = {c.id: _weight_of(c, weights) for c in constraints if _relaxable(c)}
-    domains = [c for c in constraints if isinstance(c, ObjectConstraint) and c.id in weight]
-    cheapest_domain = min((weight[c.id] for c in domains), default=math.inf)
+    identities = everything - set(weight)
+    _, (_, status) = _groupings(model, scene, masks, deadline, identities)
+    if status is SolveStatus.INFEASIBLE:
+        return Corrections(SolveStatus.INFEASIBLE)  # even relaxing everything leaves none
+    hitting = _HittingSets(constraints, weight)
     found: list[Correction] = []
-    # First with every domain kept: the domains stay small. A set found so is the lightest
-    # while it costs no more than relaxing the cheapest domain alone would.
-    kept_domains = _Relaxations(model, masks, deadline, constraints, weight, keep_domains=True)
     while len(found) < limit:
-        dropped, cost = kept_domains.lightest()
-        if dropped is None or cost > cheapest_domain:
-            break
-        found.append(_correction(model, scene, masks, deadline, dropped))
-    if len(found) < limit and domains:
-        every = _Relaxations(model, masks, deadline, constraints, weight, keep_domains=False)
-        for correction in found:
-            every.block(correction.relaxed)
-        while len(found) < limit:
-            dropped, _ = every.lightest()
-            if dropped is None:
-                break
-            found.append(_correction(model, scene, masks, deadline, dropped))
+        relaxed = hitting.lightest(deadline)
+        if relaxed is None:
+            break  # every set meeting the cores contains one found already
+        kept = everything - {c.id for c in relaxed}
+        problem, (rows, status) = _groupings(model, scene, masks, deadline, kept)
+        if status is SolveStatus.FEASIBLE:
+            found.append(Correction(tuple(relaxed), TargetMaker(model, scene).solution(rows[0])))
+            hitting.block(relaxed)
+            continue
+        core = minimal_core(model, scene, masks, deadline, problem, only=kept)
+        if core is None:  # CP-SAT and the core disagree about the same problem
+            raise RuntimeError("a relaxed scene was both infeasible and without a core; "
+                               "please report this")
+        members = [c for c in core[0] if c.id in weight]
+        if not members:
+            break  # identities alone conflict: no relaxation helps
+        hitting.add_core(members)
     if not found:
         return Corrections(SolveStatus.INFEASIBLE)
     return Corrections(SolveStatus.FEASIBLE, tuple(found), complete=True)
 
 
-class _Relaxations:
-    """Correction sets of one CP-SAT model, lightest first, each blocked once found.
+def _groupings(model: TaskModel, scene: Scene, masks: MaskCache, deadline: Deadline,
+               kept: set[str]) -> tuple[CompiledProblem, tuple[np.ndarray, SolveStatus]]:
+    """The scene compiled with the ``kept`` constraints alone, and its first grouping."""
+    problem = compile_problem(model, scene, only=kept, masks=masks, deadline=deadline)
+    rows, status = search(problem, limit=1, deadline=deadline)
+    if status is SolveStatus.UNKNOWN:
+        raise TimeLimitReached
+    return problem, (rows, status)
 
-    With ``keep_domains`` the unary constraints hold (they cut the domains, which keeps
-    the model small) and only the others may be relaxed; else every relaxable constraint
-    may be, over domains no constraint has cut (a relaxed one must not have pruned).
+
+class _HittingSets:
+    """The lightest set of relaxable constraints meeting every core and no earlier answer.
+
+    Ties are broken so that the answer does not depend on the solver: among equally
+    light sets, the one relaxing the fewest domains, then the one whose constraints have
+    the smallest sum of positions in the model's constraint list.
     """
 
-    def __init__(self, model: TaskModel, masks: MaskCache, deadline: Deadline,
-                 constraints: list[Constraint], weight: dict[str, int], *,
-                 keep_domains: bool) -> None:
-        groups = tuple(model.object_groups)
-        n = masks.columns.scene.n_objects
-        if keep_domains:
-            alive = {g: np.ones(n, dtype=bool) for g in groups}
-            for c in constraints:
-                if isinstance(c, ObjectConstraint):
-                    alive[c.group] &= masks.unary(c)
-            candidates = {g: np.flatnonzero(mask) for g, mask in alive.items()}
-            constraints = [c for c in constraints if not isinstance(c, ObjectConstraint)]
-        else:
-            candidates = {g: np.arange(n) for g in groups}
-        problem = encode(groups, constraints, candidates, masks, deadline)
-        self._deadline = deadline
-        self._literal = {g.constraint.id: g.literal for g in problem.guards}
-        self._soft = [(c, self._literal[c.id], weight[c.id]) for c in constraints
-                      if c.id in weight]
-        self._cp = problem.cp_model.clone()
-        for c in constraints:
-            if c.id not in weight:  # identities hold
-                self._cp.add_bool_or([self._literal[c.id]])
-        self._cp.maximize(sum(w * literal for _, literal, w in self._soft))
+    def __init__(self, constraints: list[Constraint], weight: dict[str, int]) -> None:
+        self._weight = weight
+        self._position = {c.id: i for i, c in enumerate(constraints)}
+        self._domain = {c.id for c in constraints if isinstance(c, ObjectConstraint)}
+        self._by_id = {c.id: c for c in constraints}
+        self._cores: list[list[str]] = []
+        self._blocked: list[list[str]] = []
+
+    def add_core(self, core: Sequence[Constraint]) -> None:
+        """A correction must relax at least one of these."""
+        self._cores.append([c.id for c in core])
 
     def block(self, relaxed: Sequence[Constraint]) -> None:
         """Never this set again, nor a superset: one of its constraints must hold."""
-        self._cp.add_bool_or([self._literal[c.id] for c in relaxed if c.id in self._literal])
+        self._blocked.append([c.id for c in relaxed])
 
-    def lightest(self) -> tuple[list[Constraint] | None, float]:
-        """The lightest correction set not blocked yet (blocked now), and its weight."""
-        solver = optimum(self._cp, self._deadline)
+    def lightest(self, deadline: Deadline) -> list[Constraint] | None:
+        """The lightest allowed set, in model order; None when there is none."""
+        ids = sorted({i for core in self._cores for i in core}
+                     | {i for block in self._blocked for i in block}, key=self._position.__getitem__)
+        cp = cp_model.CpModel()
+        relax = {i: cp.new_bool_var(i) for i in ids}
+        for core in self._cores:
+            cp.add_bool_or([relax[i] for i in core])
+        for block in self._blocked:
+            cp.add_bool_or([relax[i].Not() for i in block])
+        count = len(self._position) + 1
+        tie = count * count  # exceeds any sum of positions
+        cost = {i: (self._weight[i] * count + (i in self._domain)) * tie + self._position[i]
+                for i in ids}
+        cp.minimize(sum(cost[i] * relax[i] for i in ids))
+        solver = optimum(cp, deadline)
         if solver is None:
-            return None, math.inf  # no (further) relaxation gives a grouping
-        dropped = [c for c, literal, _ in self._soft if not solver.boolean_value(literal)]
-        self.block(dropped)
-        return dropped, sum(w for c, _, w in self._soft if c in dropped)
-
-
-def _correction(model: TaskModel, scene: Scene, masks: MaskCache, deadline: Deadline,
-                dropped: list[Constraint]) -> Correction:
-    """The correction relaxing ``dropped``, with the first grouping of what is left."""
-    kept = {c.id for c in model.constraints()} - {c.id for c in dropped}
-    problem = compile_problem(model, scene, only=kept, masks=masks, deadline=deadline)
-    rows, status = search(problem, limit=1, deadline=deadline)
-    if status is not SolveStatus.FEASIBLE:  # the optimum said it has one: CP-SAT disagrees
-        raise RuntimeError("a correction left no grouping; please report this")
-    return Correction(tuple(dropped), TargetMaker(model, scene).solution(rows[0]))
+            return None
+        return [self._by_id[i] for i in ids if solver.boolean_value(relax[i])]

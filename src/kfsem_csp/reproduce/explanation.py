@@ -121,14 +121,15 @@ def consistency(model: TaskModel, scene: Scene, masks: MaskCache,
 
 
 def minimal_core(model: TaskModel, scene: Scene, masks: MaskCache | None = None,
-                 deadline: Deadline | None = None, problem: CompiledProblem | None = None
-                 ) -> tuple[list[Constraint], bool] | None:
+                 deadline: Deadline | None = None, problem: CompiledProblem | None = None,
+                 *, only: set[str] | None = None) -> tuple[list[Constraint], bool] | None:
     """A set of constraints no grouping meets, in model order, and whether it is minimal.
 
     ``None`` when a grouping exists. The set is minimal (dropping any member
     makes the scene feasible) unless the deadline passed while shrinking it.
     ``problem``: the scene already compiled with every constraint (as
     :func:`~kfsem_csp.solve` has it), so that it is not compiled twice.
+    ``only``: look among the constraints with these ids alone (the others relaxed).
 
     Raises
     ------
@@ -137,11 +138,12 @@ def minimal_core(model: TaskModel, scene: Scene, masks: MaskCache | None = None,
     """
     masks = masks or MaskCache(model, scene)
     deadline = deadline or Deadline()
-    problem = problem or compile_problem(model, scene, masks=masks, deadline=deadline)
+    problem = problem or compile_problem(model, scene, only=only, masks=masks,
+                                         deadline=deadline)
     seed = _first_core(problem, deadline)
     if seed is None:
         return None
-    by_id = {c.id: c for c in selecting_constraints(model)}
+    by_id = {c.id: c for c in selecting_constraints(model) if only is None or c.id in only}
     order = list(by_id)
 
     def most_informative_first(i: str) -> tuple[int, int]:

@@ -1,18 +1,32 @@
-"""What would make a failed scene work: the fewest changes to the scene's attribute values.
+"""What would make a failed scene work: the fewest changes to the scene.
 
 A repair changes some objects' attribute values, each to a value that some object of the
-scene or the model already has, so that the scene has a grouping with every learned
-constraint kept. CP-SAT finds the repairs with the fewest changes by optimisation, not by
-trying edits one at a time: each object's value of each attribute the model constrains is
-a variable (its present value, or any candidate value), a group's value is the value of
-the object it selects (an element constraint), and every constraint that reads one
-attribute allows exactly the values or value pairs its own mask allows on a table of the
-candidate values. Constraints on geometry (spatial relations) and identity keep the
-objects' poses as they are. Further repairs come fewest changes first, each found after
-forbidding the earlier ones' exact changes.
+scene or the model already has, and may add objects, so that the scene has a grouping
+with every learned constraint kept. CP-SAT finds the cheapest repairs by optimisation,
+not by trying edits one at a time. Each group selects an object (``x``, as in
+:mod:`.encoding`) or an object to be added; for each attribute the model reads, the
+group's value is its object's value (an element constraint over the scene's values),
+unless the repair changes it. Every constraint that reads an attribute allows exactly the
+values or value pairs its own mask allows on a table of the candidate values; constraints
+on geometry keep the objects' poses as they are, and identities keep which groups share
+an object. Groups that may share an object share its values, and a shared change is
+counted once.
+
+A repair costs one per changed value and ``addition_cost`` per added object. An added
+object has a value for every attribute the model reads, and is put where the one
+geometric constraint of its group wants it (each kind says how: on or next to the
+other group's object, :meth:`~kfsem_csp.model.constraints.PairConstraint.placement`), or
+clear of the scene when its group has none; a group with two or more geometric
+constraints is never given an added object, and neither is a relation between two added
+objects. Further repairs are found cheapest first, each after forbidding the earlier ones' changes
+and additions (and every repair containing them); the ones returned are listed by cost,
+then by the objects they change in id order. Which of several equally cheap repairs
+beyond ``limit`` are left out is the solver's (deterministic) choice.
 
 The grouping a repair gives is :func:`~kfsem_csp.solve`'s on the repaired scene, so
-applying the repair (:meth:`Repair.applied`) and solving gives exactly that grouping.
+applying the repair (:meth:`Repair.applied`) and solving gives exactly that grouping; a
+repair whose placed objects do not give one (a placement can fail where geometry is
+tight) is forbidden and the next is looked for.
 """
 
 from __future__ import annotations
@@ -23,18 +37,88 @@ from typing import Any
 import numpy as np
 from ortools.sat.python import cp_model
 
+from ..config import LearningConfig
 from ..deadline import Deadline, TimeLimitReached
+from ..errors import KfsemError
+from ..geometry import world_half_extents
 from ..model.constraints import Constraint, ObjectConstraint, PairConstraint
 from ..model.task_model import TaskModel
-from ..records import Scene
+from ..records import Scene, natural_key
 from .compiler import compile_problem, selecting_constraints
 from .masks import MaskCache
-from .results import AttributeChange, Repair, Repairs, SolveStatus
+from .results import AddedObject, AttributeChange, Repair, Repairs, SolveStatus
 from .scene_typing import SceneColumns
 from .search import check_limit, optimum, search
 from .solving import solve
 
 __all__ = ["repairs"]
+
+#: The extent given to an added object when the scene has none to take a median of (m).
+DEFAULT_EXTENT = 0.05
+#: How far beyond the scene's objects an object with no geometric constraint is put (m).
+CLEARANCE = 0.5
+
+
+def repairs(model: TaskModel, scene: Scene, *, limit: int = 1, additions: bool = True,
+            addition_cost: int = 2, time_limit: float | None = None) -> Repairs:
+    """The cheapest changes to ``scene`` that give it a grouping.
+
+    Parameters
+    ----------
+    limit
+        How many repairs to find (cheapest first).
+    additions
+        Whether a repair may add objects to the scene.
+    addition_cost
+        What adding one object costs, against 1 per changed value (default 2: a single
+        changed value is offered before an added object, an added object before three
+        changed values).
+    time_limit
+        Seconds for the whole call.
+
+    Returns
+    -------
+    Repairs
+        Each with its changes (object, attribute, value now, value wanted), the objects
+        it adds (with their attributes and place), its cost, and the grouping the
+        repaired scene then has.
+    """
+    check_limit(limit)
+    if isinstance(addition_cost, bool) or not isinstance(addition_cost, int) or addition_cost < 1:
+        raise KfsemError(f"addition_cost is {addition_cost!r}; give a positive whole number")
+    deadline = Deadline(time_limit)
+    try:
+        masks = MaskCache(model, scene)  # is there a grouping as it is? (no explanation needed)
+        as_it_is = compile_problem(model, scene, masks=masks, deadline=deadline)
+        if search(as_it_is, limit=1, deadline=deadline)[1] is SolveStatus.FEASIBLE:
+            return Repairs(SolveStatus.FEASIBLE, needed=False)
+        problem = _RepairProblem(model, masks, additions, addition_cost)
+        found: list[Repair] = []
+        while len(found) < limit:
+            deadline.check()
+            # Presolve was measured to take half of the time on a 2,002-object scene.
+            solver = optimum(problem.cp, deadline, presolve=False)
+            if solver is None:
+                break  # no (further) repair gives a grouping
+            repair = problem.read(solver)
+            problem.forbid(solver)
+            solution = solve(model, repair.applied(scene), time_limit=deadline.remaining())
+            if solution.status is SolveStatus.UNKNOWN:
+                raise TimeLimitReached
+            if solution.feasible:
+                found.append(Repair(repair.changes, repair.additions, repair.cost, solution))
+    except TimeLimitReached:
+        return Repairs(SolveStatus.UNKNOWN, complete=False)
+    if not found:
+        return Repairs(SolveStatus.INFEASIBLE)
+    return Repairs(SolveStatus.FEASIBLE, tuple(sorted(found, key=_order)))
+
+
+def _order(repair: Repair) -> tuple:
+    """Cheapest first; equally cheap ones by what they change, in the scene's id order."""
+    return (repair.cost, [(natural_key(c.object_id), c.attribute, repr(c.wanted))
+                          for c in repair.changes], [repr(a.attributes) for a in repair.additions])
+
 
 def _reads_an_attribute(constraint: Constraint) -> str | None:
     attribute = getattr(constraint, "attribute", None)
@@ -64,138 +148,294 @@ def _value_table(columns: SceneColumns, attribute: str, values: list[Any]) -> Sc
     return SceneColumns(columns.scene, {}, {}, {attribute: numbers})
 
 
-def repairs(model: TaskModel, scene: Scene, *, limit: int = 1,
-            time_limit: float | None = None) -> Repairs:
-    """The fewest changes of attribute values that give ``scene`` a grouping.
+def _value_codes(scene: Scene, attribute: str, values: list[Any]) -> list[int]:
+    """Each object's value as a position in ``values`` (``len(values)``: no value)."""
+    position = {(type(v).__name__, v): i for i, v in enumerate(values)}
+    column = scene.attributes.get(attribute, (None,) * scene.n_objects)
+    return [position.get((type(v).__name__, v), len(values)) for v in column]
 
-    Parameters
-    ----------
-    limit
-        How many repairs to find (fewest changes first).
-    time_limit
-        Seconds for the whole call.
 
-    Returns
-    -------
-    Repairs
-        Each with its changes (object, attribute, value now, value wanted) and the
-        grouping the repaired scene then has.
+class _RepairProblem:
+    """One CP-SAT model of every repair of one scene, with what reads a solution back."""
+
+    def __init__(self, model: TaskModel, masks: MaskCache, additions: bool,
+                 addition_cost: int) -> None:
+        scene = masks.columns.scene
+        self.model, self.scene, self.masks = model, scene, masks
+        self.groups = groups = tuple(model.object_groups)
+        constraints = selecting_constraints(model)
+        self.attributes = sorted({a for c in constraints if (a := _reads_an_attribute(c))})
+        self.values = {a: _candidates(model, scene, a) for a in self.attributes}
+        self.addition_cost = addition_cost
+        n = self.n = scene.n_objects
+        geometry = [c for c in constraints if isinstance(c, PairConstraint)
+                    and _reads_an_attribute(c) is None and c.searched_for_cores]
+        self.geometry = geometry
+        addable = {g for g in groups if additions
+                   and sum(g in c.groups for c in geometry) <= 1
+                   and all(c.placement(c.source == g) for c in geometry if g in c.groups)}
+        self.cp = cp = cp_model.CpModel()
+        # An added object is numbered n + i after the i-th group, the first to select it;
+        # a later group may share it only with that group (one numbering per repair).
+        self.slot = {g: n + i for i, g in enumerate(groups)}
+        self.slots = {g: [self.slot[h] for h in groups[:i + 1] if g in addable and h in addable]
+                      for i, g in enumerate(groups)}
+        self.pool = pool = _pool(scene, masks, geometry, self.attributes, len(groups))
+        self.x = {g: cp.new_int_var_from_domain(cp_model.Domain.from_values(
+            [*pool.tolist(), *self.slots[g]]), g) for g in groups}
+        self.added = {g: cp.new_bool_var(f"added:{g}") for g in groups}
+        for g in groups:
+            cp.add(self.x[g] >= n).only_enforce_if(self.added[g])
+            cp.add(self.x[g] < n).only_enforce_if(self.added[g].Not())
+            for slot in self.slots[g][:-1]:  # a shared added object is its first group's
+                owner = groups[slot - n]
+                cp.add(self.x[owner] == slot).only_enforce_if(self._is(self.x[g], slot))
+        self.at: dict[tuple[str, str], Any] = {}
+        self.changed: dict[tuple[str, str], Any] = {}
+        self.own: dict[tuple[str, str], Any] = {}
+        for a in self.attributes:
+            missing = len(self.values[a])
+            codes = _value_codes(scene, a, self.values[a]) + [missing] * len(groups)
+            for g in groups:
+                own = cp.new_int_var(0, missing, f"{a}[{g}]")
+                cp.add_element(self.x[g], codes, own)
+                at = cp.new_int_var(0, missing, f"{a}@{g}")
+                changed = cp.new_bool_var(f"changed:{a}@{g}")
+                cp.add(at == own).only_enforce_if([changed.Not(), self.added[g].Not()])
+                cp.add(at != own).only_enforce_if(changed)
+                cp.add(at != missing).only_enforce_if(changed)
+                cp.add(at != missing).only_enforce_if(self.added[g])
+                cp.add_implication(self.added[g], changed.Not())
+                self.at[g, a], self.changed[g, a], self.own[g, a] = at, changed, own
+        distinct = self._encode(constraints)
+        self._count_once(distinct)
+
+    # ------------------------------------------------------------------ building
+
+    def _encode(self, constraints: list[Constraint]) -> set[frozenset[str]]:
+        """Every constraint, hard; returns the group pairs that must differ."""
+        distinct: set[frozenset[str]] = set()
+        tables = {a: _value_table(self.masks.columns, a, self.values[a]) for a in self.attributes}
+        encoder = _Encoder(self, tables, distinct)
+        for c in constraints:
+            if isinstance(c, ObjectConstraint):
+                encoder.allow_objects(c)
+            else:
+                assert isinstance(c, PairConstraint)
+                c.encode(encoder, None)
+        return distinct
+
+    def _count_once(self, distinct: set[frozenset[str]]) -> None:
+        """Groups on one object share its values; each change is paid by the first."""
+        cp, groups = self.cp, self.groups
+        cost = []
+        for i, g in enumerate(groups):
+            sharing = []
+            for h in groups[:i]:
+                if frozenset((g, h)) in distinct:
+                    continue
+                same = cp.new_bool_var("")
+                cp.add(self.x[g] == self.x[h]).only_enforce_if(same)
+                cp.add(self.x[g] != self.x[h]).only_enforce_if(same.Not())
+                for a in self.attributes:
+                    cp.add(self.at[g, a] == self.at[h, a]).only_enforce_if(same)
+                    cp.add(self.changed[g, a] == self.changed[h, a]).only_enforce_if(same)
+                sharing.append(same)
+            first = cp.new_bool_var(f"first:{g}")
+            cp.add_bool_and([s.Not() for s in sharing]).only_enforce_if(first)
+            cp.add_bool_or([first, *sharing])
+            for literal, weight in [*((self.changed[g, a], 1) for a in self.attributes),
+                                    (self.added[g], self.addition_cost)]:
+                paid = cp.new_bool_var("")
+                cp.add_bool_or([literal.Not(), first.Not(), paid])
+                cost.append(weight * paid)
+        cp.minimize(sum(cost))
+
+    # ------------------------------------------------------------------ reading
+
+    def read(self, solver: cp_model.CpSolver) -> Repair:
+        """The repair in a solution (its grouping not yet known)."""
+        scene, n = self.scene, self.n
+        chosen = {g: solver.value(self.x[g]) for g in self.groups}
+        changes: dict[tuple[str, str], AttributeChange] = {}
+        for g in self.groups:
+            for a in self.attributes:
+                if chosen[g] < n and solver.boolean_value(self.changed[g, a]):
+                    now = solver.value(self.own[g, a])
+                    values = self.values[a]
+                    oid = scene.object_ids[chosen[g]]
+                    changes[oid, a] = AttributeChange(
+                        oid, a, None if now == len(values) else values[now],
+                        values[solver.value(self.at[g, a])])
+        owners = [g for g in self.groups if chosen[g] == self.slot[g]]
+        ids = self._new_ids(len(owners))
+        additions = tuple(self._added(g, oid, chosen, solver) for g, oid in zip(owners, ids))
+        ordered = tuple(changes[k] for k in sorted(changes, key=lambda k: (
+            scene.index_of(k[0]), k[1])))
+        cost = len(ordered) + self.addition_cost * len(additions)
+        return Repair(ordered, additions, cost, None)
+
+    def _new_ids(self, count: int) -> list[str]:
+        taken, k = set(self.scene.object_ids), 0
+        ids: list[str] = []
+        while len(ids) < count:
+            k += 1
+            if f"added{k}" not in taken:
+                ids.append(f"added{k}")
+        return ids
+
+    def _added(self, owner: str, object_id: str, chosen: dict[str, int],
+               solver: cp_model.CpSolver) -> AddedObject:
+        """The added object of ``owner``'s slot, placed by its group's geometric constraint."""
+        attributes = tuple((a, self.values[a][solver.value(self.at[owner, a])])
+                           for a in self.attributes)
+        sharing = [g for g in self.groups if chosen[g] == self.slot[owner]]
+        scene = self.scene
+        extent = (np.median(scene.extents, axis=0) if scene.n_objects
+                  else np.full(3, DEFAULT_EXTENT))
+        size = (float(extent[0]), float(extent[1]), float(extent[2]))
+        for c in self.geometry:
+            for g in sharing:
+                if g in c.groups:
+                    partner = chosen[c.target if g == c.source else c.source]
+                    placed = c.placement(g == c.source)
+                    position = _placed(scene, partner, placed, extent, self.model.config)
+                    return AddedObject(object_id, attributes, placed,
+                                       scene.object_ids[partner], position,
+                                       (0.0, 0.0, 0.0, 1.0), size)
+        return AddedObject(object_id, attributes, None, None,
+                           _clear_of(scene, extent, self.groups.index(owner)),
+                           (0.0, 0.0, 0.0, 1.0), size)
+
+    def forbid(self, solver: cp_model.CpSolver) -> None:
+        """Not this solution's changes and additions again, nor any repair holding them.
+
+        A change is the object's new value, whichever group selects the object; an
+        addition is the added object's values for the group it was added for.
+        """
+        cp, n = self.cp, self.n
+        chosen = {g: solver.value(self.x[g]) for g in self.groups}
+        made = []
+        for g, o in chosen.items():
+            wanted = {a: solver.value(self.at[g, a]) for a in self.attributes}
+            if o == self.slot[g]:
+                made.append(self._implied_by([[self._is(self.x[g], o)],
+                                              [self._is(self.at[g, a], v)
+                                               for a, v in wanted.items()]]))
+            elif o < n:
+                made += [self._implied_by([[self.changed[h, a], self._is(self.x[h], o),
+                                            self._is(self.at[h, a], wanted[a])]
+                                           for h in self.groups])
+                         for a in self.attributes if solver.boolean_value(self.changed[g, a])]
+        cp.add_bool_or([m.Not() for m in made])
+
+    def _is(self, variable: Any, value: int) -> Any:
+        """A literal that is true whenever ``variable == value``."""
+        literal = self.cp.new_bool_var("")
+        self.cp.add(variable != value).only_enforce_if(literal.Not())
+        return literal
+
+    def _implied_by(self, conjunctions: list[list[Any]]) -> Any:
+        """A literal that is true whenever every literal of one of ``conjunctions`` is."""
+        implied = self.cp.new_bool_var("")
+        for literals in conjunctions:
+            self.cp.add_bool_or([implied, *(literal.Not() for literal in literals)])
+        return implied
+
+
+class _Encoder:
+    """The constraints on a repair, through the encoding each kind chooses."""
+
+    def __init__(self, problem: _RepairProblem, tables: dict[str, SceneColumns],
+                 distinct: set[frozenset[str]]) -> None:
+        self._p, self._tables, self._distinct = problem, tables, distinct
+
+    def allow_objects(self, constraint: ObjectConstraint) -> None:
+        p = self._p
+        attribute = _reads_an_attribute(constraint)
+        if attribute is None:  # a domain on geometry: the objects there, never an added one
+            allowed = np.flatnonzero(p.masks.unary(constraint)).tolist()
+            p.cp.add_allowed_assignments([p.x[constraint.group]], [(o,) for o in allowed])
+            return
+        allowed = np.flatnonzero(constraint.object_mask(self._tables[attribute]))
+        p.cp.add_allowed_assignments([p.at[constraint.group, attribute]],
+                                     [(int(v),) for v in allowed])
+
+    def allow_pairs(self, constraint: PairConstraint, literal: Any) -> None:
+        p = self._p
+        attribute = _reads_an_attribute(constraint)
+        if attribute is not None:  # judged on the candidate values, as the kind's mask says
+            table = self._tables[attribute]
+            every = np.arange(len(p.values[attribute]) + 1)
+            ia, ib = np.nonzero(constraint.pair_mask(table, every, every, p.model.config))
+            p.cp.add_allowed_assignments([p.at[constraint.source, attribute],
+                                          p.at[constraint.target, attribute]],
+                                         list(zip(ia.tolist(), ib.tolist())))
+            return
+        # Geometry: the poses there are; an added object goes where the kind places it.
+        pool = p.pool
+        ia, ib = np.nonzero(p.masks.pair(constraint, pool, pool))
+        pairs = list(zip(pool[ia].tolist(), pool[ib].tolist()))
+        for s in constraint.groups:
+            if constraint.placement(s == constraint.source) is not None:
+                added = [(v, o) for v in p.slots[s] for o in pool.tolist()]
+                pairs += added if s == constraint.source else [(o, v) for v, o in added]
+        p.cp.add_allowed_assignments([p.x[constraint.source], p.x[constraint.target]], pairs)
+
+    def same_object(self, constraint: PairConstraint, literal: Any) -> None:
+        a, b = (self._p.x[g] for g in constraint.groups)
+        self._p.cp.add(a == b)
+
+    def different_objects(self, constraint: PairConstraint, literal: Any) -> None:
+        a, b = (self._p.x[g] for g in constraint.groups)
+        self._p.cp.add(a != b)
+        self._distinct.add(frozenset(constraint.groups))
+
+
+def _pool(scene: Scene, masks: MaskCache, geometry: list[PairConstraint],
+          attributes: list[str], groups: int) -> np.ndarray:
+    """The objects a repair may use: all but the interchangeable ones.
+
+    Objects that no geometric constraint relates to any other object and that have the
+    same values of every attribute the model reads stand for each other: a repair uses
+    at most one per group of each such kind, so the first ``groups`` of each kind (by
+    id) stand for all of them, and the cheapest repairs cost the same.
     """
-    check_limit(limit)
-    deadline = Deadline(time_limit)
-    try:
-        masks = MaskCache(model, scene)  # is there a grouping as it is? (no explanation needed)
-        as_it_is = compile_problem(model, scene, masks=masks, deadline=deadline)
-        if search(as_it_is, limit=1, deadline=deadline)[1] is SolveStatus.FEASIBLE:
-            return Repairs(SolveStatus.FEASIBLE, needed=False)
-        return _find(model, scene, masks, deadline, limit)
-    except TimeLimitReached:
-        return Repairs(SolveStatus.UNKNOWN, complete=False)
-
-
-def _find(model: TaskModel, scene: Scene, masks: MaskCache, deadline: Deadline,
-          limit: int) -> Repairs:
-    constraints = selecting_constraints(model)
-    groups = tuple(model.object_groups)
-    attributes = sorted({a for c in constraints if (a := _reads_an_attribute(c))})
-    pool = _pool(scene, constraints, attributes, len(groups))
-    n = pool.size
-    cp = cp_model.CpModel()
-    x = {g: cp.new_int_var(0, n - 1, g) for g in groups}  # a position in the pool
-    values = {a: _candidates(model, scene, a) for a in attributes}
-    tables = {a: _value_table(masks.columns, a, values[a]) for a in attributes}
-    value_of: dict[tuple[int, str], cp_model.IntVar] = {}
-    changed: list[tuple[cp_model.IntVar, int, str, int]] = []
-    for a in attributes:
-        missing = len(values[a])
-        column = scene.attributes.get(a, (None,) * scene.n_objects)
-        for o in range(n):
-            raw = column[pool[o]]
-            now = values[a].index(raw) if raw is not None and raw in values[a] else missing
-            value = cp.new_int_var(0, missing, f"{a}[{o}]")
-            flag = cp.new_bool_var(f"changed:{a}[{o}]")
-            cp.add(value == now).only_enforce_if(flag.Not())
-            cp.add(value != missing).only_enforce_if(flag)  # a change sets a real value
-            value_of[o, a] = value
-            changed.append((flag, o, a, now))
-    at = {(g, a): cp.new_int_var(0, len(values[a]), f"{a}@{g}") for g in groups for a in attributes}
-    for (g, a), var in at.items():
-        cp.add_element(x[g], [value_of[o, a] for o in range(n)], var)
-    for c in constraints:
-        _encode(cp, c, x, at, tables, masks, model, pool)
-    cp.minimize(sum(flag for flag, *_ in changed))
-    found: list[Repair] = []
-    while len(found) < limit:
-        solver = optimum(cp, deadline)
-        if solver is None:
-            break  # no (further) change of values gives a grouping
-        made = [(o, a, now, solver.value(value_of[o, a])) for flag, o, a, now in changed
-                if solver.boolean_value(flag)]
-        changes = tuple(AttributeChange(scene.object_ids[pool[o]], a,
-                                        None if now == len(values[a]) else values[a][now],
-                                        values[a][new]) for o, a, now, new in made)
-        repaired = Repair(changes, None).applied(scene)
-        found.append(Repair(changes, solve(model, repaired)))
-        _forbid(cp, [(value_of[o, a], new) for o, a, _, new in made])
-    if not found:
-        return Repairs(SolveStatus.INFEASIBLE)
-    return Repairs(SolveStatus.FEASIBLE, tuple(found))
-
-
-def _forbid(cp: cp_model.CpModel, made: list[tuple[cp_model.IntVar, int]]) -> None:
-    """Not these changes again: at least one of the values must differ."""
-    differs = []
-    for variable, value in made:
-        literal = cp.new_bool_var("")
-        cp.add(variable != value).only_enforce_if(literal)
-        differs.append(literal)
-    cp.add_bool_or(differs)
-
-
-def _pool(scene: Scene, constraints: list[Constraint], attributes: list[str],
-          groups: int) -> np.ndarray:
-    """The objects a repair may use and change.
-
-    When no constraint looks at geometry, objects with the same values of every attribute
-    the model reads are interchangeable: a repair uses at most one per group of each such
-    kind, so the first ``groups`` of each kind (by id) stand for all of them, and the
-    fewest changes are the same. Otherwise every object may be needed.
-    """
-    geometry = [c for c in constraints if _reads_an_attribute(c) is None
-                and getattr(c, "searched_for_cores", True)]  # not an identity
-    if geometry:
-        return np.arange(scene.n_objects)
+    everything = np.arange(scene.n_objects)
+    related = np.zeros(scene.n_objects, dtype=bool)
+    for c in geometry:
+        mask = masks.pair(c, everything, everything)
+        related |= mask.any(axis=1) | mask.any(axis=0)
     columns = [scene.attributes.get(a, (None,) * scene.n_objects) for a in attributes]
     seen: dict[tuple, int] = {}
     keep = []
     for o in range(scene.n_objects):
         kind = tuple((type(column[o]).__name__, column[o]) for column in columns)
-        seen[kind] = seen.get(kind, 0) + 1
-        if seen[kind] <= groups:
+        seen[kind] = seen.get(kind, 0) + (not related[o])
+        if related[o] or seen[kind] <= groups:
             keep.append(o)
     return np.array(keep, dtype=np.int64)
 
 
-def _encode(cp: cp_model.CpModel, constraint: Constraint, x: dict, at: dict, tables: dict,
-            masks: MaskCache, model: TaskModel, pool: np.ndarray) -> None:
-    attribute = _reads_an_attribute(constraint)
-    if attribute is not None:  # judged on the candidate values, as the kind's mask says
-        table = tables[attribute]
-        count = next(iter(table.codes.values() or table.numbers.values())).size
-        every = np.arange(count)
-        if isinstance(constraint, ObjectConstraint):
-            allowed = np.flatnonzero(constraint.object_mask(table))
-            cp.add_allowed_assignments([at[constraint.group, attribute]],
-                                       [(int(v),) for v in allowed])
-            return
-        assert isinstance(constraint, PairConstraint)
-        ia, ib = np.nonzero(constraint.pair_mask(table, every, every, model.config))
-        cp.add_allowed_assignments([at[constraint.source, attribute],
-                                    at[constraint.target, attribute]],
-                                   list(zip(ia.tolist(), ib.tolist())))
-        return
-    assert isinstance(constraint, PairConstraint)  # geometry and identity: the poses stay
-    ia, ib = np.nonzero(masks.pair(constraint, pool, pool))
-    cp.add_allowed_assignments([x[constraint.source], x[constraint.target]],
-                               list(zip(ia.tolist(), ib.tolist())))
+def _placed(scene: Scene, partner: int, placed: str | None, extent: np.ndarray,
+            config: LearningConfig) -> tuple[float, float, float]:
+    """Where an added object of ``extent`` goes to be ``placed`` against ``partner``."""
+    half = world_half_extents(scene.orientations[partner:partner + 1],
+                              scene.extents[partner:partner + 1])[0]
+    x, y, z = (float(v) for v in scene.positions[partner])
+    if placed == "on":
+        return x, y, z + float(half[2]) + float(extent[2]) / 2
+    gap = config.next_to_distance / 2
+    return (x + float(half[0]) + gap + float(extent[0]) / 2, y,
+            z - float(half[2]) + float(extent[2]) / 2)
 
+
+def _clear_of(scene: Scene, extent: np.ndarray, index: int) -> tuple[float, float, float]:
+    """A place beyond every object of the scene, on the level of the lowest one."""
+    if not scene.n_objects:
+        return float(index) * CLEARANCE, 0.0, float(extent[2]) / 2
+    half = world_half_extents(scene.orientations, scene.extents)
+    right = float(np.max(scene.positions[:, 0] + half[:, 0]))
+    floor = float(np.min(scene.positions[:, 2] - half[:, 2]))
+    return (right + CLEARANCE * (index + 1), float(np.min(scene.positions[:, 1])),
+            floor + float(extent[2]) / 2)

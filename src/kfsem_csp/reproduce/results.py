@@ -34,6 +34,7 @@ __all__ = [
     "Correction",
     "Corrections",
     "AttributeChange",
+    "AddedObject",
     "Repair",
     "Repairs",
     "Cores",
@@ -381,10 +382,47 @@ class AttributeChange:
 
 
 @dataclass(frozen=True)
+class AddedObject:
+    """An object that would have to be added to the scene, and where it goes.
+
+    ``attributes``: (name, value) for every attribute the model reads, in name order.
+    ``placed``: "on" (on top of ``partner``), "next_to" (beside it, on the same support)
+    or None (anywhere clear of the scene's objects). ``position``, ``orientation`` (x, y,
+    z, w) and ``extent`` are the pose and size given to it in :meth:`Repair.applied`.
+    """
+
+    object_id: str
+    attributes: tuple[tuple[str, Any], ...]
+    placed: str | None
+    partner: str | None
+    position: tuple[float, float, float]
+    orientation: tuple[float, float, float, float]
+    extent: tuple[float, float, float]
+
+    def sentence(self) -> str:
+        has = ", ".join(f"{a} {v!r}" for a, v in self.attributes) or "any attributes"
+        where = {"on": f" on {self.partner}", "next_to": f" next to {self.partner}",
+                 None: ""}[self.placed]
+        return f"if an object with {has} were added{where} (as {self.object_id})"
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"object": self.object_id, "attributes": dict(self.attributes),
+                "placed": self.placed, "partner": self.partner,
+                "position": list(self.position), "orientation": list(self.orientation),
+                "extent": list(self.extent)}
+
+
+@dataclass(frozen=True)
 class Repair:
-    """Changes to a scene's attribute values, and the grouping the scene then has."""
+    """Changes to a scene, and the grouping the scene then has.
+
+    ``cost``: what the repair was ranked by, the number of changed values plus
+    ``addition_cost`` (of :func:`~kfsem_csp.repairs`) per added object.
+    """
 
     changes: tuple[AttributeChange, ...]
+    additions: tuple[AddedObject, ...]
+    cost: int
     solution: Solution | None
 
     def applied(self, scene: Scene) -> Scene:
@@ -393,22 +431,39 @@ class Repair:
         for change in self.changes:
             column = columns.setdefault(change.attribute, [None] * scene.n_objects)
             column[scene.index_of(change.object_id)] = change.wanted
-        return dataclasses.replace(scene, attributes={k: tuple(v) for k, v in columns.items()})
+        for added in self.additions:
+            values = dict(added.attributes)
+            for name in values:
+                columns.setdefault(name, [None] * scene.n_objects)
+            for name, column in columns.items():
+                column.append(values.get(name))
+        extra = self.additions
+        return dataclasses.replace(
+            scene, object_ids=(*scene.object_ids, *(a.object_id for a in extra)),
+            positions=np.vstack([scene.positions, [a.position for a in extra]])
+            if extra else scene.positions,
+            orientations=np.vstack([scene.orientations, [a.orientation for a in extra]])
+            if extra else scene.orientations,
+            extents=np.vstack([scene.extents, [a.extent for a in extra]])
+            if extra else scene.extents,
+            attributes={k: tuple(v) for k, v in columns.items()})
 
     def sentences(self) -> tuple[str, ...]:
         """The repair for an operator: each change, then which objects to use."""
         chosen = ("" if self.solution is None else
                   ", ".join(f"{g} = {o}" for g, o in self.solution.assignment.items()))
-        return (*(c.sentence() for c in self.changes), f"then the scene has a grouping: {chosen}")
+        return (*(c.sentence() for c in self.changes), *(a.sentence() for a in self.additions),
+                f"then the scene has a grouping: {chosen}")
 
     def to_dict(self) -> dict[str, Any]:
         return {"changes": [c.to_dict() for c in self.changes],
+                "additions": [a.to_dict() for a in self.additions], "cost": self.cost,
                 "solution": None if self.solution is None else self.solution.to_dict()}
 
 
 @dataclass(frozen=True)
 class Repairs:
-    """The repairs found, fewest changes first (``status`` as for :class:`Corrections`)."""
+    """The repairs found, cheapest first (``status`` as for :class:`Corrections`)."""
 
     status: SolveStatus
     items: tuple[Repair, ...] = ()

@@ -62,8 +62,11 @@ def new_solver(deadline: Deadline | None) -> cp_model.CpSolver:
     return solver
 
 
-def optimum(model: cp_model.CpModel, deadline: Deadline | None) -> cp_model.CpSolver | None:
+def optimum(model: cp_model.CpModel, deadline: Deadline | None, *,
+            presolve: bool = True) -> cp_model.CpSolver | None:
     """The solver holding a proven optimum of ``model``, or None when it has no solution.
+
+    ``presolve=False`` for models whose presolve costs more than it saves (large tables).
 
     Raises
     ------
@@ -71,6 +74,7 @@ def optimum(model: cp_model.CpModel, deadline: Deadline | None) -> cp_model.CpSo
         When the deadline came before the optimum was proven.
     """
     solver = new_solver(deadline)
+    solver.parameters.cp_model_presolve = presolve
     status = solver.solve(model)
     if status in (cp_model.UNKNOWN, cp_model.FEASIBLE):  # stopped before a proof
         raise TimeLimitReached

@@ -260,6 +260,12 @@ class PairConstraint(Constraint):
         """Add ``literal => constraint`` to the CP-SAT model being built."""
         encoder.allow_pairs(self, literal)
 
+    def placement(self, added_is_source: bool) -> str | None:
+        """How an object added to a scene (a repair) is put to meet this constraint with
+        the other group's object: "on" (on top of it), "next_to" (beside it), or None
+        when an added object cannot meet it (the default, so a kind must opt in)."""
+        return None
+
     def partner_form(self) -> str | None:
         """How an explanation lists what stands in this relation to an object: a format
         string for (object, partners), or None when it lists no partners."""

@@ -96,6 +96,12 @@ class SpatialRelation(PairConstraint):
     def partner_form(self) -> str | None:
         return _PARTNERS[self.relation]
 
+    def placement(self, added_is_source: bool) -> str | None:
+        # An added object can be put on or beside one that is there, never slid under it.
+        if self.relation == "next_to":
+            return "next_to"
+        return "on" if added_is_source == (self.relation == "on") else None
+
     def pair_mask(self, columns: SceneColumns, rows: np.ndarray, cols: np.ndarray,
                   config: LearningConfig) -> np.ndarray:
         scene = columns.scene
