@@ -8,14 +8,16 @@ from kfsem_csp import (
     InputFormatError,
     KfsemError,
     ModelFileError,
+    ObjectiveError,
     ProblemTooLargeError,
+    RulesError,
     SceneError,
 )
 from kfsem_csp.errors import __all__ as ERRORS_ALL
 from kfsem_csp.errors import location
 
 ERRORS = [InputFormatError, InconsistentDemonstrationsError, ModelFileError, SceneError,
-          ProblemTooLargeError]
+          ProblemTooLargeError, RulesError, ObjectiveError]
 
 
 def test_the_base_is_a_value_error():

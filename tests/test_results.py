@@ -76,7 +76,7 @@ def target():
 def test_a_solution_is_json_in_the_format_layout():
     data = json.loads(json.dumps(Solution(SolveStatus.FEASIBLE, {"c2": "O1"}, (target(),)).to_dict()))
     assert data == {"feasible": True, "status": "feasible", "assignment": {"c2": "O1"},
-                    "explanation": None,
+                    "explanation": None, "cost": None,
                     "targets": [{"group": "c2", "gripper": "closed", "reference": "O1",
                                  "pose": {"position": {"x": 0.4, "y": -0.2, "z": 0.03},
                                           "orientation": {"x": 1.0, "y": 0.0, "z": 0.0,

@@ -22,7 +22,9 @@ from .errors import (
     InputFormatError,
     KfsemError,
     ModelFileError,
+    ObjectiveError,
     ProblemTooLargeError,
+    RulesError,
     SceneError,
 )
 from .io.inputs import demonstrations_from_dict, load_demonstrations, load_scene, scene_from_dict
@@ -33,6 +35,7 @@ from .model.constraints import Constraint
 from .model.groups import Group, Pose
 from .model.task_model import TaskModel
 from .records import Demonstration, DemonstrationSet, Scene
+from .reproduce.objectives import BaseDistance, NotInGoal, Travel, Weights
 from .reproduce.results import (
     AddedObject,
     AttributeChange,
@@ -49,6 +52,7 @@ from .reproduce.results import (
     SolveStatus,
     Target,
 )
+from .reproduce.rules import Box, Rules, Sphere, apply_rules
 from .verify.checker import is_valid, violations
 
 if TYPE_CHECKING:
@@ -66,6 +70,7 @@ _SOLVING = {"solve": ".reproduce.solving", "enumerate_groupings": ".reproduce.so
 __all__ = [
     "AddedObject",
     "AttributeChange",
+    "Box",
     "Candidate",
     "Constraint",
     "Cores",
@@ -82,18 +87,27 @@ __all__ = [
     "LearningConfig",
     "LearningReport",
     "ModelFileError",
+    "ObjectiveError",
+    "Travel",
+    "BaseDistance",
+    "NotInGoal",
+    "Weights",
     "Pose",
     "ProblemTooLargeError",
     "Reason",
     "Repair",
     "Repairs",
+    "Rules",
+    "RulesError",
     "Scene",
     "SceneError",
     "Solution",
     "SolveStatus",
+    "Sphere",
     "Target",
     "TaskModel",
     "all_cores",
+    "apply_rules",
     "corrections",
     "demonstrations_from_dict",
     "enumerate_groupings",

@@ -9,6 +9,8 @@ __all__ = [
     "ModelFileError",
     "SceneError",
     "ProblemTooLargeError",
+    "RulesError",
+    "ObjectiveError",
     "location",
 ]
 
@@ -35,6 +37,15 @@ class SceneError(KfsemError):
 
 class ProblemTooLargeError(KfsemError):
     """A scene would need more memory than kfsem-csp allows itself; refused before trying."""
+
+
+class RulesError(KfsemError):
+    """An operator rule (a pin, an exclusion, a relaxation, a workspace) does not fit the
+    task model or the scene, or a model with rules is used where only a learned one can be."""
+
+
+class ObjectiveError(KfsemError):
+    """An objective that cannot be used: a bad number or point, an unknown object."""
 
 
 def location(

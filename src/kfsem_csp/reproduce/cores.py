@@ -27,20 +27,22 @@ from .compiler import selecting_constraints
 from .explanation import consistency, quickxplain
 from .masks import MaskCache
 from .results import Cores, SolveStatus
+from .rules import Rules, apply_rules
 from .search import check_limit, optimum
 
 __all__ = ["all_cores"]
 
 
-def all_cores(model: TaskModel, scene: Scene, *, limit: int = 10,
+def all_cores(model: TaskModel, scene: Scene, *, limit: int = 10, rules: Rules | None = None,
               time_limit: float | None = None) -> Cores:
     """Up to ``limit`` minimal cores of ``scene`` (and the correction sets met on the way).
 
-    Each core is a set of learned constraints no grouping meets, minimal (dropping any
-    member leaves a grouping); two cores differ in at least one member, so each is an
-    independent reason. ``complete`` is true when there are no others.
+    Each core is a set of learned constraints (and operator ``rules``) no grouping meets,
+    minimal (dropping any member leaves a grouping); two cores differ in at least one
+    member, so each is an independent reason. ``complete`` is true when there are no others.
     """
     check_limit(limit)
+    model = apply_rules(model, rules, scene)
     deadline = Deadline(time_limit)
     masks = MaskCache(model, scene)
     constraints = selecting_constraints(model)

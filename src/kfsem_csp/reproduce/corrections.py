@@ -32,7 +32,7 @@ from ortools.sat.python import cp_model
 
 from ..deadline import Deadline, TimeLimitReached
 from ..errors import KfsemError
-from ..model.constraints import Constraint, ObjectConstraint, PairConstraint
+from ..model.constraints import Constraint, ObjectConstraint
 from ..model.task_model import TaskModel
 from ..records import Scene
 from .compiler import compile_problem, selecting_constraints
@@ -40,13 +40,14 @@ from .encoding import CompiledProblem
 from .explanation import minimal_core
 from .masks import MaskCache
 from .results import Correction, Corrections, SolveStatus, TargetMaker
+from .rules import Rules, apply_rules
 from .search import check_limit, optimum, search
 
 __all__ = ["corrections"]
 
 
 def _relaxable(constraint: Constraint) -> bool:
-    return not (isinstance(constraint, PairConstraint) and not constraint.searched_for_cores)
+    return constraint.relaxable  # each kind says (identities and operator rules do not)
 
 
 def _weight_of(constraint: Constraint, weights: Mapping[str, float] | Callable | None) -> int:
@@ -61,7 +62,7 @@ def _weight_of(constraint: Constraint, weights: Mapping[str, float] | Callable |
 
 def corrections(model: TaskModel, scene: Scene, *, limit: int = 1,
                 weights: Mapping[str, float] | Callable[[Constraint], float] | None = None,
-                time_limit: float | None = None) -> Corrections:
+                rules: Rules | None = None, time_limit: float | None = None) -> Corrections:
     """The fewest learned constraints to relax so that ``scene`` has a grouping.
 
     Parameters
@@ -71,6 +72,9 @@ def corrections(model: TaskModel, scene: Scene, *, limit: int = 1,
     weights
         Constraint id -> how much relaxing it costs (default 1 each), or a function of
         the constraint; a correction minimises the total.
+    rules
+        The operator's :class:`~kfsem_csp.Rules` (pins, exclusions, relaxed constraints,
+        a workspace), applied to the model for this call.
     time_limit
         Seconds for the whole call.
 
@@ -81,6 +85,7 @@ def corrections(model: TaskModel, scene: Scene, *, limit: int = 1,
         targets) of the model without them.
     """
     check_limit(limit)
+    model = apply_rules(model, rules, scene)
     deadline = Deadline(time_limit)
     masks = MaskCache(model, scene)
     try:

@@ -52,6 +52,7 @@ from .results import (
     Reason,
     SolveStatus,
 )
+from .rules import Rules, apply_rules
 from .search import new_solver, search
 
 __all__ = ["explain", "explain_within", "minimal_core", "consistency", "quickxplain"]
@@ -212,8 +213,9 @@ def _partners(constraint: PairConstraint, allowed: dict[str, np.ndarray], masks:
 def _domain_reason(constraint: ObjectConstraint, alone: bool, masks: MaskCache) -> Reason | None:
     """A domain no object meets; or, when the core is one group's domains, each of them."""
     if not masks.unary(constraint).any():
-        present = sorted({str(v) for v in masks.columns.scene.attributes.get(constraint.attribute, ())
-                          if v is not None})
+        values = masks.columns.scene.attributes.get(constraint.attribute, ()) \
+            if constraint.attribute else ()  # an operator's rule reads no attribute
+        present = sorted({str(v) for v in values if v is not None})
         return Reason(constraint.sentence(), constraint.id, scene_values=tuple(present))
     if alone:
         return Reason(constraint.sentence(), constraint.id)
@@ -281,11 +283,15 @@ def _closest(constraints: list[Constraint], core: list[Constraint], groups: Sequ
     return closest
 
 
-def explain(model: TaskModel, scene: Scene, *, time_limit: float | None = None) -> Explanation:
+def explain(model: TaskModel, scene: Scene, *, rules: Rules | None = None,
+            time_limit: float | None = None) -> Explanation:
     """Explain why ``scene`` has no grouping for ``model``.
 
     Parameters
     ----------
+    rules
+        The operator's :class:`~kfsem_csp.Rules` (pins, exclusions, relaxed constraints,
+        a workspace), applied to the model for this call.
     time_limit
         Seconds for the whole call, set-up included. When it runs out, the
         explanation found so far is returned: a true but perhaps not minimal
@@ -300,6 +306,7 @@ def explain(model: TaskModel, scene: Scene, *, time_limit: float | None = None) 
         came closest and the constraints that rejected each. Empty (status
         ``FEASIBLE``) when a grouping exists.
     """
+    model = apply_rules(model, rules, scene)
     deadline = Deadline(time_limit)
     masks = MaskCache(model, scene)  # checks the arguments' types first
     return explain_within(model, scene, masks, deadline)

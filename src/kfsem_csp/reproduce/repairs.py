@@ -47,6 +47,7 @@ from ..records import Scene, natural_key
 from .compiler import compile_problem, selecting_constraints
 from .masks import MaskCache
 from .results import AddedObject, AttributeChange, Repair, Repairs, SolveStatus
+from .rules import Rules, apply_rules
 from .scene_typing import SceneColumns
 from .search import check_limit, optimum, search
 from .solving import solve
@@ -60,7 +61,8 @@ CLEARANCE = 0.5
 
 
 def repairs(model: TaskModel, scene: Scene, *, limit: int = 1, additions: bool = True,
-            addition_cost: int = 2, time_limit: float | None = None) -> Repairs:
+            addition_cost: int = 2, rules: Rules | None = None,
+            time_limit: float | None = None) -> Repairs:
     """The cheapest changes to ``scene`` that give it a grouping.
 
     Parameters
@@ -73,6 +75,9 @@ def repairs(model: TaskModel, scene: Scene, *, limit: int = 1, additions: bool =
         What adding one object costs, against 1 per changed value (default 2: a single
         changed value is offered before an added object, an added object before three
         changed values).
+    rules
+        The operator's :class:`~kfsem_csp.Rules` (pins, exclusions, relaxed constraints,
+        a workspace), applied to the model for this call.
     time_limit
         Seconds for the whole call.
 
@@ -86,6 +91,7 @@ def repairs(model: TaskModel, scene: Scene, *, limit: int = 1, additions: bool =
     check_limit(limit)
     if isinstance(addition_cost, bool) or not isinstance(addition_cost, int) or addition_cost < 1:
         raise KfsemError(f"addition_cost is {addition_cost!r}; give a positive whole number")
+    model = apply_rules(model, rules, scene)
     deadline = Deadline(time_limit)
     try:
         masks = MaskCache(model, scene)  # is there a grouping as it is? (no explanation needed)
@@ -180,7 +186,9 @@ class _RepairProblem:
         self.slot = {g: n + i for i, g in enumerate(groups)}
         self.slots = {g: [self.slot[h] for h in groups[:i + 1] if g in addable and h in addable]
                       for i, g in enumerate(groups)}
-        self.pool = pool = _pool(scene, masks, geometry, self.attributes, len(groups))
+        marks = [c for c in constraints if isinstance(c, ObjectConstraint)
+                 and _reads_an_attribute(c) is None]
+        self.pool = pool = _pool(scene, masks, geometry, marks, self.attributes, len(groups))
         self.x = {g: cp.new_int_var_from_domain(cp_model.Domain.from_values(
             [*pool.tolist(), *self.slots[g]]), g) for g in groups}
         self.added = {g: cp.new_bool_var(f"added:{g}") for g in groups}
@@ -353,8 +361,10 @@ class _Encoder:
     def allow_objects(self, constraint: ObjectConstraint) -> None:
         p = self._p
         attribute = _reads_an_attribute(constraint)
-        if attribute is None:  # a domain on geometry: the objects there, never an added one
+        if attribute is None:  # a domain on geometry or identity: the objects its mask allows
             allowed = np.flatnonzero(p.masks.unary(constraint)).tolist()
+            if constraint.admits_added_object:
+                allowed += p.slots[constraint.group]
             p.cp.add_allowed_assignments([p.x[constraint.group]], [(o,) for o in allowed])
             return
         allowed = np.flatnonzero(constraint.object_mask(self._tables[attribute]))
@@ -393,7 +403,7 @@ class _Encoder:
 
 
 def _pool(scene: Scene, masks: MaskCache, geometry: list[PairConstraint],
-          attributes: list[str], groups: int) -> np.ndarray:
+          domains: list[ObjectConstraint], attributes: list[str], groups: int) -> np.ndarray:
     """The objects a repair may use: all but the interchangeable ones.
 
     Objects that no geometric constraint relates to any other object and that have the
@@ -407,10 +417,13 @@ def _pool(scene: Scene, masks: MaskCache, geometry: list[PairConstraint],
         mask = masks.pair(c, everything, everything)
         related |= mask.any(axis=1) | mask.any(axis=0)
     columns = [scene.attributes.get(a, (None,) * scene.n_objects) for a in attributes]
+    # Domains that read no attribute (an operator's pin) tell such objects apart too.
+    marks = [masks.unary(c) for c in domains]
     seen: dict[tuple, int] = {}
     keep = []
     for o in range(scene.n_objects):
-        kind = tuple((type(column[o]).__name__, column[o]) for column in columns)
+        kind = (*((type(column[o]).__name__, column[o]) for column in columns),
+                *(bool(mark[o]) for mark in marks))
         seen[kind] = seen.get(kind, 0) + (not related[o])
         if related[o] or seen[kind] <= groups:
             keep.append(o)

@@ -80,6 +80,7 @@ class Solution:
     assignment: dict[str, str] = field(default_factory=dict)
     targets: tuple[Target, ...] = ()
     explanation: Explanation | None = None
+    cost: float | None = None  # under the objective asked for (metres), else None
 
     @property
     def feasible(self) -> bool:
@@ -90,7 +91,8 @@ class Solution:
         return {"feasible": self.feasible, "status": self.status.value,
                 "assignment": dict(self.assignment),
                 "targets": [t.to_dict() for t in self.targets],
-                "explanation": None if self.explanation is None else self.explanation.to_dict()}
+                "explanation": None if self.explanation is None else self.explanation.to_dict(),
+                "cost": self.cost}
 
 
 class TargetMaker:
@@ -148,8 +150,10 @@ class Groupings(Iterator[Solution]):
     """
 
     def __init__(self, model: TaskModel, scene: Scene, rows: np.ndarray,
-                 status: SolveStatus, complete: bool) -> None:
+                 status: SolveStatus, complete: bool,
+                 costs: Sequence[float] | None = None) -> None:
         self._rows = rows
+        self._costs = costs
         self._maker = TargetMaker(model, scene)
         self._next = 0
         self.status = status
@@ -161,15 +165,20 @@ class Groupings(Iterator[Solution]):
     def __next__(self) -> Solution:
         if self._next >= len(self._rows):
             raise StopIteration
-        row = self._rows[self._next]
         self._next += 1
-        return self._maker.solution(row)
+        return self._solution(self._next - 1)
+
+    def _solution(self, k: int) -> Solution:
+        solution = self._maker.solution(self._rows[k])
+        if self._costs is None:
+            return solution
+        return dataclasses.replace(solution, cost=self._costs[k])
 
     def to_dict(self) -> dict[str, Any]:
         """Every grouping found, JSON-ready, with how complete the list is."""
         return {"status": self.status.value, "complete": self.complete,
                 "count": len(self._rows),
-                "groupings": [self._maker.solution(row).to_dict() for row in self._rows]}
+                "groupings": [self._solution(k).to_dict() for k in range(len(self._rows))]}
 
 
 # ------------------------------------------------------------------- explanations

@@ -23,7 +23,7 @@ from ..errors import KfsemError
 from .encoding import CompiledProblem
 from .results import SolveStatus
 
-__all__ = ["search", "new_solver", "optimum", "check_limit"]
+__all__ = ["search", "new_solver", "optimum", "check_limit", "guarded_copy"]
 
 
 class _Collector(cp_model.CpSolverSolutionCallback):
@@ -63,10 +63,12 @@ def new_solver(deadline: Deadline | None) -> cp_model.CpSolver:
 
 
 def optimum(model: cp_model.CpModel, deadline: Deadline | None, *,
-            presolve: bool = True) -> cp_model.CpSolver | None:
+            presolve: bool = True, own_strategy: bool = False) -> cp_model.CpSolver | None:
     """The solver holding a proven optimum of ``model``, or None when it has no solution.
 
     ``presolve=False`` for models whose presolve costs more than it saves (large tables).
+    ``own_strategy``: follow the model's decision strategy, with no presolve, probing or
+    LP relaxation (on a 2,000-object scene's costs these took 2-10x the search itself).
 
     Raises
     ------
@@ -74,7 +76,12 @@ def optimum(model: cp_model.CpModel, deadline: Deadline | None, *,
         When the deadline came before the optimum was proven.
     """
     solver = new_solver(deadline)
-    solver.parameters.cp_model_presolve = presolve
+    parameters = solver.parameters
+    parameters.cp_model_presolve = presolve and not own_strategy
+    if own_strategy:
+        parameters.search_branching = cp_model.FIXED_SEARCH
+        parameters.cp_model_probing_level = 0
+        parameters.linearization_level = 0
     status = solver.solve(model)
     if status in (cp_model.UNKNOWN, cp_model.FEASIBLE):  # stopped before a proof
         raise TimeLimitReached
@@ -88,8 +95,9 @@ def check_limit(limit: object) -> int | None:
     return limit
 
 
-def _prepared(problem: CompiledProblem) -> tuple[cp_model.CpModel, list[cp_model.IntVar]]:
-    """A copy of the compiled model with every guard fixed true and the search order set.
+def guarded_copy(problem: CompiledProblem) -> tuple[cp_model.CpModel,
+                                                     dict[str, cp_model.IntVar]]:
+    """A copy of the compiled model with every guard fixed true, and its group variables.
 
     A copy, so that searching never changes the problem it was given (explanations
     search subsets of one compiled problem's constraints, and callers may search twice).
@@ -98,8 +106,14 @@ def _prepared(problem: CompiledProblem) -> tuple[cp_model.CpModel, list[cp_model
     for literal in problem.literals:
         domain = model.proto.variables[literal.index].domain
         domain[0] = domain[1] = 1
-    variables = [model.get_int_var_from_proto_index(problem.variables[g].index)
-                 for g in problem.groups]
+    return model, {g: model.get_int_var_from_proto_index(problem.variables[g].index)
+                   for g in problem.groups}
+
+
+def _prepared(problem: CompiledProblem) -> tuple[cp_model.CpModel, list[cp_model.IntVar]]:
+    """A guarded copy with the search order set (groups in order, smallest object first)."""
+    model, by_group = guarded_copy(problem)
+    variables = list(by_group.values())
     model.add_decision_strategy(variables, cp_model.CHOOSE_FIRST, cp_model.SELECT_MIN_VALUE)
     return model, variables
 

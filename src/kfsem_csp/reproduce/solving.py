@@ -8,30 +8,44 @@ order), and :func:`solve` returns the first grouping
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 
 import numpy as np
 
 from ..deadline import Deadline, TimeLimitReached
+from ..errors import KfsemError
 from ..model.task_model import TaskModel
 from ..records import Scene
 from .compiler import compile_problem
 from .explanation import explain_within
 from .masks import MaskCache
+from .objectives import Objective, cost_table
+from .optimizing import cheapest
 from .results import Groupings, Solution, SolveStatus, TargetMaker
+from .rules import Rules, apply_rules
 from .search import check_limit, search
 
 __all__ = ["solve", "enumerate_groupings", "grouping_indices"]
 
 
-def solve(model: TaskModel, scene: Scene, *, time_limit: float | None = None) -> Solution:
+def solve(model: TaskModel, scene: Scene, *, objective: Objective | None = None,
+          rules: Rules | None = None, time_limit: float | None = None) -> Solution:
     """Find the first grouping (in the documented order) and its end-effector targets.
 
-    This is the first grouping :func:`enumerate_groupings` yields: the search is
-    the same, stopped at one solution.
+    Without an objective this is the first grouping :func:`enumerate_groupings`
+    yields: the search is the same, stopped at one solution. With one, it is the
+    first of the cheapest (``enumerate_groupings(..., order="cost")``'s first).
 
     Parameters
     ----------
+    objective
+        What to minimise (:mod:`kfsem_csp.reproduce.objectives`: ``Travel``,
+        ``BaseDistance``, ``NotInGoal``, ``Weights``, or a list of them, summed);
+        ``Solution.cost`` is then its value in metres.
+    rules
+        The operator's :class:`~kfsem_csp.Rules` (pins, exclusions, relaxed constraints,
+        a workspace), applied to the model for this call.
     time_limit
         Seconds for the whole call: typing the scene, building its masks, the
         search and, when there is no grouping, the explanation. When it runs
@@ -45,15 +59,23 @@ def solve(model: TaskModel, scene: Scene, *, time_limit: float | None = None) ->
         Feasible with ``assignment`` and ``targets``; or infeasible with an
         ``explanation`` (a minimal set of constraints no grouping can meet).
     """
+    model = apply_rules(model, rules, scene)
     deadline = Deadline(time_limit)
     try:
+        table = None if objective is None else cost_table(model, scene, objective)
         masks = MaskCache(model, scene)
         problem = compile_problem(model, scene, masks=masks, deadline=deadline)
-        rows, status = search(problem, limit=1, deadline=deadline)
+        if table is None:
+            rows, status = search(problem, limit=1, deadline=deadline)
+        else:
+            rows, status, _ = cheapest(problem, table, deadline)
     except TimeLimitReached:
         return Solution(SolveStatus.UNKNOWN)
     if status is SolveStatus.FEASIBLE:
-        return TargetMaker(model, scene).solution(rows[0])
+        solution = TargetMaker(model, scene).solution(rows[0])
+        if table is None:
+            return solution
+        return dataclasses.replace(solution, cost=table.metres(int(table.of(rows[:1])[0])))
     if status is SolveStatus.INFEASIBLE:
         return Solution(SolveStatus.INFEASIBLE,
                         explanation=explain_within(model, scene, masks, deadline, problem))
@@ -83,7 +105,8 @@ def grouping_indices(model: TaskModel, scene: Scene, *, limit: int | None = None
 
 
 def enumerate_groupings(model: TaskModel, scene: Scene, *, limit: int | None = None,
-                        time_limit: float | None = None,
+                        order: str = "lexicographic", objective: Objective | None = None,
+                        rules: Rules | None = None, time_limit: float | None = None,
                         progress: Callable[[int], None] | None = None) -> Groupings:
     """Every valid grouping exactly once, in lexicographic order (see the module doc).
 
@@ -91,6 +114,17 @@ def enumerate_groupings(model: TaskModel, scene: Scene, *, limit: int | None = N
     ----------
     limit
         Stop after this many groupings (``complete`` tells whether there are more).
+        With ``order="cost"`` every grouping is found and costed first, and the
+        ``limit`` cheapest are kept.
+    order
+        ``"lexicographic"`` (the default) or ``"cost"``: cheapest first under
+        ``objective``, equal costs in lexicographic order; each Solution then has
+        its ``cost``.
+    objective
+        What ``order="cost"`` sorts by (as for :func:`solve`).
+    rules
+        The operator's :class:`~kfsem_csp.Rules` (pins, exclusions, relaxed constraints,
+        a workspace), applied to the model for this call.
     time_limit
         Seconds for the whole call, set-up included; the groupings found
         until then are returned and the result's ``status`` is ``UNKNOWN``.
@@ -104,6 +138,21 @@ def enumerate_groupings(model: TaskModel, scene: Scene, *, limit: int | None = N
         with their targets; empty when no grouping exists (:func:`explain`
         says why).
     """
-    rows, status, complete = grouping_indices(model, scene, limit=limit,
-                                              time_limit=time_limit, progress=progress)
-    return Groupings(model, scene, rows, status, complete)
+    model = apply_rules(model, rules, scene)
+    if order not in ("lexicographic", "cost"):
+        raise KfsemError(f"order is {order!r}; give 'lexicographic' or 'cost'")
+    if order == "lexicographic":
+        rows, status, complete = grouping_indices(model, scene, limit=limit,
+                                                  time_limit=time_limit, progress=progress)
+        return Groupings(model, scene, rows, status, complete)
+    if objective is None:
+        raise KfsemError("order='cost' needs an objective, e.g. objective=Travel()")
+    check_limit(limit)
+    table = cost_table(model, scene, objective)
+    rows, status, complete = grouping_indices(model, scene, time_limit=time_limit,
+                                              progress=progress)
+    costs = table.of(rows)
+    ranked = np.argsort(costs, kind="stable")[:limit]  # stable: ties stay lexicographic
+    kept = complete and (limit is None or len(rows) <= limit)
+    return Groupings(model, scene, rows[ranked], status, kept,
+                     costs=[table.metres(int(c)) for c in costs[ranked]])

@@ -112,6 +112,10 @@ class Constraint:
     informative: ClassVar[int] = 0
     #: Whether a core is searched among these even when CP-SAT's first core has none.
     searched_for_cores: ClassVar[bool] = True
+    #: Whether :func:`~kfsem_csp.corrections` may relax it. False for the identities
+    #: (relaxing "different objects" would let a robot place a cube on itself) and for
+    #: operator rules (:mod:`kfsem_csp.reproduce.rules`: the operator's, not learned).
+    relaxable: ClassVar[bool] = True
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "groups", tuple(self.groups))
@@ -163,6 +167,9 @@ class ObjectConstraint(Constraint):
     attribute: str
     #: The declared kind of attribute it constrains: ``"discrete"`` or ``"continuous"``.
     attribute_kind: ClassVar[str]
+    #: For a domain that reads no attribute (``attribute`` ""): whether an object a repair
+    #: adds to the scene meets it (an exclusion does; a pin does not).
+    admits_added_object: ClassVar[bool] = False
     kind: ClassVar[str] = "unary"
     informative: ClassVar[int] = 5
 

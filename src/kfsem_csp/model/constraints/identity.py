@@ -34,6 +34,7 @@ class _Identity(PairConstraint):
     prefix: ClassVar[str]
     opposite: ClassVar[str]  # the tag of the kind a pair cannot also have
     searched_for_cores: ClassVar[bool] = False
+    relaxable: ClassVar[bool] = False  # they record how many objects the task used
     in_paper: ClassVar[bool] = False
     pruning_pass: ClassVar[int] = 1
 

@@ -1,0 +1,318 @@
+"""What a grouping costs: the objectives a robot chooses among valid groupings by.
+
+An objective is one term or a sequence of terms, summed:
+
+* :class:`Travel`: the end-effector's path from a start position through every target, in
+  keyframe order (metres);
+* :class:`BaseDistance`: how far the objects the robot handles lie from its base (metres);
+* :class:`NotInGoal`: a penalty for each grasped object that already stands in the relation
+  its release would put it in (an apple already in the bin);
+* :class:`Weights`: the operator's own costs per object id or attribute value.
+
+Every term is in metres (a weight is "worth this much travel"). CP-SAT's objective is
+integral, so each term's cost of one group, or one pair of consecutive groups, is rounded
+to whole multiples of :data:`RESOLUTION` before it is summed; ties between groupings of
+equal cost are broken by the documented lexicographic order (groups in model order,
+objects in id order). This module only computes costs (numpy); the solver sees them in
+:mod:`.optimizing`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from ..errors import ObjectiveError
+from ..geometry import RELATIONS, relation_matrix
+from ..model.task_model import TaskModel
+from ..records import Scene
+
+__all__ = ["RESOLUTION", "Travel", "BaseDistance", "NotInGoal", "Weights", "Objective",
+           "CostTable", "PairCost", "cost_table", "ObjectiveError"]
+
+#: Metres per integer cost unit (0.1 mm): costs are rounded to this before they are summed.
+RESOLUTION = 1e-4
+
+
+def _point(value: Any, name: str) -> tuple[float, float, float]:
+    try:
+        x, y, z = (float(v) for v in value)
+    except (TypeError, ValueError):
+        raise ObjectiveError(f"{name} is {value!r}; give three numbers (x, y, z) in metres, "
+                             "in the model's frame") from None
+    if not all(math.isfinite(v) for v in (x, y, z)):
+        raise ObjectiveError(f"{name} is {value!r}; every coordinate must be finite")
+    return x, y, z
+
+
+def _weight(value: Any, name: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ObjectiveError(f"{name} is {value!r}; give a finite number (metres of travel)")
+    return float(value)
+
+
+@dataclass(frozen=True)
+class Travel:
+    """The end-effector's travel from ``start`` through every keyframe target, in order."""
+
+    start: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    weight: float = 1.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "start", _point(self.start, "Travel.start"))
+        object.__setattr__(self, "weight", _weight(self.weight, "Travel.weight"))
+
+
+@dataclass(frozen=True)
+class BaseDistance:
+    """The distance from ``base`` of each object a keyframe group handles, summed."""
+
+    base: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    weight: float = 1.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "base", _point(self.base, "BaseDistance.base"))
+        object.__setattr__(self, "weight", _weight(self.weight, "BaseDistance.weight"))
+
+
+@dataclass(frozen=True)
+class NotInGoal:
+    """``weight`` for each grasped object already in the relation its release makes.
+
+    The relation is the one the release group's demonstrations showed most often (on,
+    next to), between the object the last earlier grasp group holds and the release's
+    reference object.
+    """
+
+    weight: float = 1.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "weight", _weight(self.weight, "NotInGoal.weight"))
+
+
+@dataclass(frozen=True)
+class Weights:
+    """The operator's costs: per object id, and per attribute value, for every group.
+
+    ``values`` maps an attribute to {value: cost}; an object's cost is its id's plus its
+    values', counted once for each group that selects it.
+    """
+
+    objects: Mapping[str, float] = field(default_factory=dict)
+    values: Mapping[str, Mapping[Any, float]] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.objects, Mapping) or not isinstance(self.values, Mapping):
+            raise ObjectiveError("Weights takes objects={id: cost} and "
+                                 "values={attribute: {value: cost}}")
+        objects = {str(k): _weight(v, f"the weight of object {k!r}")
+                   for k, v in self.objects.items()}
+        values: dict[str, dict[Any, float]] = {}
+        for attribute, costs in self.values.items():
+            if not isinstance(costs, Mapping):
+                raise ObjectiveError(f"Weights.values[{attribute!r}] is {costs!r}; give "
+                                     "{value: cost}")
+            values[str(attribute)] = {value: _weight(cost, f"the weight of {attribute} "
+                                                           f"{value!r}")
+                                      for value, cost in costs.items()}
+        object.__setattr__(self, "objects", objects)
+        object.__setattr__(self, "values", values)
+
+
+Term = Travel | BaseDistance | NotInGoal | Weights
+#: One term, or several summed.
+Objective = Term | Sequence[Term]
+
+
+@dataclass(frozen=True)
+class PairCost:
+    """The cost of two groups' objects together: ``between(a, b)`` elementwise (ints)."""
+
+    source: str
+    target: str
+    between: Callable[[np.ndarray, np.ndarray], np.ndarray]
+
+
+@dataclass(frozen=True)
+class CostTable:
+    """A grouping's cost as integers: a constant, per-group costs and per-pair costs."""
+
+    constant: int
+    unary: Mapping[str, np.ndarray]  # group -> (N,) int64, one cost per scene object
+    pairs: tuple[PairCost, ...]
+    groups: tuple[str, ...]  # model.object_groups: the columns of a grouping's row
+
+    def of(self, rows: np.ndarray) -> np.ndarray:
+        """The cost of each grouping (rows of object indices, ``groups`` order)."""
+        rows = np.asarray(rows, dtype=np.int64).reshape(-1, len(self.groups))
+        column = {g: k for k, g in enumerate(self.groups)}
+        total = np.full(len(rows), self.constant, dtype=np.int64)
+        for g, costs in self.unary.items():
+            total += costs[rows[:, column[g]]]
+        for pair in self.pairs:
+            total += pair.between(rows[:, column[pair.source]], rows[:, column[pair.target]])
+        return total
+
+    def metres(self, cost: int) -> float:
+        return cost * RESOLUTION
+
+
+def _units(metres: np.ndarray | np.floating | float, weight: float) -> np.ndarray:
+    return np.rint(np.asarray(metres) * (weight / RESOLUTION)).astype(np.int64)
+
+
+def _terms(objective: Objective) -> list[Term]:
+    terms = [objective] if isinstance(objective, (Travel, BaseDistance, NotInGoal, Weights)) \
+        else list(objective) if isinstance(objective, Sequence) else None
+    if terms is None or not all(isinstance(t, (Travel, BaseDistance, NotInGoal, Weights))
+                                for t in terms):
+        raise ObjectiveError(f"objective is {objective!r}; give Travel, BaseDistance, "
+                             "NotInGoal or Weights, or a list of them")
+    return terms
+
+
+class _Targets:
+    """Each keyframe group's target position for every scene object (or its fixed one)."""
+
+    def __init__(self, model: TaskModel, scene: Scene) -> None:
+        self._model, self._scene = model, scene
+        self._objects = set(model.object_groups)
+        self._cache: dict[str, np.ndarray] = {}
+
+    def selects(self, group: str) -> bool:
+        return group in self._objects
+
+    def fixed(self, group: str) -> np.ndarray:
+        pose = self._model.group(group).pose
+        assert pose is not None  # every keyframe group has one (the model file checks it)
+        return np.asarray(pose.position, dtype=float)
+
+    def of(self, group: str) -> np.ndarray:
+        """(N, 3): where the end effector goes for ``group`` when it selects object k."""
+        if group not in self._cache:
+            scene, local = self._scene, self.fixed(group)
+            if scene.n_objects == 0:
+                self._cache[group] = np.zeros((0, 3))
+            else:
+                turned = Rotation.from_quat(scene.orientations).apply(local)
+                self._cache[group] = scene.positions + turned
+        return self._cache[group]
+
+
+def cost_table(model: TaskModel, scene: Scene, objective: Objective) -> CostTable:
+    """The integer costs ``objective`` gives the groupings of ``model`` in ``scene``."""
+    groups = tuple(model.object_groups)
+    n = scene.n_objects
+    constant = 0
+    unary: dict[str, np.ndarray] = {}
+    pairs: list[PairCost] = []
+
+    def add_unary(group: str, costs: np.ndarray) -> None:
+        unary[group] = unary.get(group, np.zeros(n, dtype=np.int64)) + costs
+
+    targets = _Targets(model, scene)
+    handled = [g for g in model.keyframe_groups if targets.selects(g)]
+    for term in _terms(objective):
+        if isinstance(term, Travel):
+            constant += _travel(term, model, targets, add_unary, pairs)
+        elif isinstance(term, BaseDistance):
+            base = np.asarray(term.base)
+            for g in handled:
+                add_unary(g, _units(np.linalg.norm(scene.positions - base, axis=1), term.weight))
+        elif isinstance(term, NotInGoal):
+            pairs.extend(_not_in_goal(term, model, scene, targets))
+        else:
+            costs = _weights(term, scene)
+            for g in groups:
+                add_unary(g, costs)
+    return CostTable(constant, unary, tuple(pairs), groups)
+
+
+def _travel(term: Travel, model: TaskModel, targets: _Targets,
+            add_unary: Callable[[str, np.ndarray], None], pairs: list[PairCost]) -> int:
+    """Adds the travel's costs; returns its constant part (legs between fixed points)."""
+    constant = 0
+    previous: str | None = None  # None: the start
+    start = np.asarray(term.start)
+    for group in model.keyframe_groups:
+        here = targets.selects(group)
+        there = previous is not None and targets.selects(previous)
+        if previous is None or not there:
+            point = start if previous is None else targets.fixed(previous)
+            if here:
+                add_unary(group, _units(np.linalg.norm(targets.of(group) - point, axis=1),
+                                        term.weight))
+            else:
+                constant += int(_units(np.linalg.norm(targets.fixed(group) - point),
+                                       term.weight))
+        elif here:
+            pairs.append(PairCost(previous, group, _leg(targets.of(previous), targets.of(group),
+                                                        term.weight)))
+        else:
+            add_unary(previous, _units(np.linalg.norm(targets.of(previous)
+                                                      - targets.fixed(group), axis=1),
+                                       term.weight))
+        previous = group
+    return constant
+
+
+def _leg(start: np.ndarray, end: np.ndarray,
+         weight: float) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
+    def between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        return _units(np.linalg.norm(start[a] - end[b], axis=1), weight)
+    return between
+
+
+def _not_in_goal(term: NotInGoal, model: TaskModel, scene: Scene,
+                 targets: _Targets) -> list[PairCost]:
+    found = []
+    held: str | None = None
+    for group in model.keyframe_groups:
+        record = model.group(group)
+        if record.action == "grasp":
+            held = group if targets.selects(group) else None
+        elif record.action == "release" and held is not None and targets.selects(group):
+            relations = [r for r in record.evidence.get("relations", ()) if r in RELATIONS]
+            if relations:
+                counts = Counter(relations)
+                relation = max(RELATIONS, key=lambda r: (counts[r], -RELATIONS.index(r)))
+                found.append(PairCost(held, group, _already(relation, scene, model,
+                                                            term.weight)))
+            held = None
+    return found
+
+
+def _already(relation: str, scene: Scene, model: TaskModel,
+             weight: float) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
+    penalty = int(_units(np.array(1.0), weight))
+    config = model.config
+
+    def between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        rows, cols = np.unique(a), np.unique(b)
+        mask = relation_matrix(relation, scene.positions, scene.orientations, scene.extents,
+                               rows, cols, config)
+        hit = mask[np.searchsorted(rows, a), np.searchsorted(cols, b)]
+        return np.where(hit, penalty, 0).astype(np.int64)
+    return between
+
+
+def _weights(term: Weights, scene: Scene) -> np.ndarray:
+    costs = np.zeros(scene.n_objects)
+    for object_id, cost in term.objects.items():
+        if object_id not in scene.object_ids:
+            raise ObjectiveError(f"Weights names object {object_id!r}, which scene "
+                                 f"'{scene.source or '<memory>'}' does not have")
+        costs[scene.index_of(object_id)] += cost
+    for attribute, by_value in term.values.items():
+        column = scene.attributes.get(attribute, (None,) * scene.n_objects)
+        for k, value in enumerate(column):
+            for wanted, cost in by_value.items():
+                if value is not None and type(value) is type(wanted) and value == wanted:
+                    costs[k] += cost
+    return _units(costs, 1.0)

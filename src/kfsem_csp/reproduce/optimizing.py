@@ -1,0 +1,99 @@
+"""The cheapest grouping: a compiled problem with a cost, minimised by CP-SAT.
+
+A group's own cost is an element constraint over the scene's objects; a cost between two
+groups (a leg of travel) is a table over the object pairs the two groups may still take
+together, the pairs every compiled constraint between them allows. The optimum is proven
+by a depth-first branch and bound in the documented order (groups in model order, objects
+in id order), each grouping found cheaper than the last, so that the optimum found is the
+lexicographically first of several equally cheap groupings, on every machine.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from ortools.sat.python import cp_model
+
+from ..deadline import Deadline
+from ..errors import ProblemTooLargeError
+from .encoding import CompiledProblem
+from .objectives import CostTable
+from .results import SolveStatus
+from .search import guarded_copy, optimum
+
+__all__ = ["add_cost", "cheapest", "MAX_COST_PAIRS"]
+
+#: Most object pairs one cost between two groups may hand to the solver.
+MAX_COST_PAIRS = 5_000_000
+
+
+def _pairs_allowed(problem: CompiledProblem, source: str, target: str
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Object index pairs (a, b) source and target may take together."""
+    rows, cols = problem.candidates[source], problem.candidates[target]
+    allowed = np.ones((rows.size, cols.size), dtype=bool)
+    for guard in problem.guards:
+        if guard.mask is None or guard.mask.ndim != 2:
+            continue
+        if guard.constraint.groups == (source, target):
+            allowed &= guard.mask
+        elif guard.constraint.groups == (target, source):
+            allowed &= guard.mask.T
+    if np.count_nonzero(allowed) > MAX_COST_PAIRS:
+        raise ProblemTooLargeError(
+            f"the cost between {source} and {target} would need "
+            f"{np.count_nonzero(allowed):,} object pairs (more than {MAX_COST_PAIRS:,}); crop "
+            "the scene to the objects the robot can reach, or pin or exclude objects")
+    ia, ib = np.nonzero(allowed)
+    return rows[ia], cols[ib]
+
+
+def add_cost(cp: cp_model.CpModel, variables: dict[str, cp_model.IntVar],
+             problem: CompiledProblem, table: CostTable, name: str = ""
+             ) -> tuple[cp_model.LinearExpr, list[cp_model.IntVar]]:
+    """The grouping's cost in ``cp`` (over ``variables``, the groups' copies there), and
+    the cost variables it sums."""
+    terms: list = []
+    for group, costs in table.unary.items():
+        values = costs[problem.candidates[group]]
+        if values.size == 0:
+            continue
+        cost = cp.new_int_var(int(values.min()), int(values.max()), f"{name}cost:{group}")
+        cp.add_element(variables[group], costs.tolist(), cost)
+        terms.append(cost)
+    for pair in table.pairs:
+        a, b = _pairs_allowed(problem, pair.source, pair.target)
+        if a.size == 0:
+            continue
+        costs = pair.between(a, b)
+        cost = cp.new_int_var(int(costs.min()), int(costs.max()),
+                              f"{name}cost:{pair.source}-{pair.target}")
+        cp.add_allowed_assignments([variables[pair.source], variables[pair.target], cost],
+                                   np.column_stack([a, b, costs]).tolist())
+        terms.append(cost)
+    return table.constant + sum(terms), terms
+
+
+def cheapest(problem: CompiledProblem, table: CostTable, deadline: Deadline | None
+             ) -> tuple[np.ndarray, SolveStatus, int | None]:
+    """The first (lexicographic) of the cheapest groupings, its status and its cost.
+
+    Raises
+    ------
+    TimeLimitReached
+        When the deadline comes before the optimum is proven.
+    """
+    width = len(problem.groups)
+    if any(problem.candidates[g].size == 0 for g in problem.groups):
+        return np.zeros((0, width), dtype=np.int64), SolveStatus.INFEASIBLE, None
+    cp, variables = guarded_copy(problem)
+    total, costs = add_cost(cp, variables, problem, table)
+    cp.minimize(total)
+    # Depth first in the documented order, each grouping found cheaper than the last: the
+    # last one found, the optimum, is the lexicographically first of the cheapest.
+    cp.add_decision_strategy(list(variables.values()), cp_model.CHOOSE_FIRST,
+                             cp_model.SELECT_MIN_VALUE)
+    solver = optimum(cp, deadline, own_strategy=True)
+    if solver is None:
+        return np.zeros((0, width), dtype=np.int64), SolveStatus.INFEASIBLE, None
+    row = [solver.value(variables[g]) for g in problem.groups]
+    return np.array([row], dtype=np.int64), SolveStatus.FEASIBLE, round(solver.objective_value)
