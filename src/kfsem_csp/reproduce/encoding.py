@@ -76,9 +76,12 @@ class _Encoder:
     """Builds one CP-SAT model; pair constraints choose their encoding through it."""
 
     def __init__(self, groups: tuple[str, ...], candidates: dict[str, np.ndarray],
-                 masks: MaskCache) -> None:
-        self.problem = cp_model.CpModel()
-        self.variables = {g: self.problem.new_int_var_from_domain(_domain(candidates[g]), g)
+                 masks: MaskCache, into: cp_model.CpModel | None = None,
+                 prefix: str = "") -> None:
+        self.problem = into if into is not None else cp_model.CpModel()
+        self.prefix = prefix
+        self.variables = {g: self.problem.new_int_var_from_domain(_domain(candidates[g]),
+                                                                  prefix + g)
                           for g in groups}
         self._candidates, self._masks = candidates, masks
         self._distinct = nx.Graph()
@@ -128,7 +131,8 @@ class _Encoder:
         if allowed.size == 0:  # nothing allowed: the constraint can only be switched off
             self.problem.add_bool_or([literal.Not()])
             return
-        aux = self.problem.new_int_var_from_domain(_domain(allowed), f"allowed:{name}")
+        aux = self.problem.new_int_var_from_domain(_domain(allowed),
+                                                   f"{self.prefix}allowed:{name}")
         self.problem.add(aux == expression).only_enforce_if(literal)
 
     def add_all_different(self) -> None:
@@ -147,18 +151,21 @@ class _Encoder:
 def encode(groups: tuple[str, ...], constraints: Sequence[Constraint],
            candidates: dict[str, np.ndarray], masks: MaskCache,
            deadline: Deadline | None = None, *,
-           pruned_by: frozenset[str] = frozenset()) -> CompiledProblem:
+           pruned_by: frozenset[str] = frozenset(), into: cp_model.CpModel | None = None,
+           prefix: str = "") -> CompiledProblem:
     """The CP-SAT encoding of constraints over groups whose domains are ``candidates``.
 
     ``candidates`` must not drop an object any grouping of ``constraints`` uses
-    (:func:`~kfsem_csp.reproduce.pruning.propagate` gives such domains).
+    (:func:`~kfsem_csp.reproduce.pruning.propagate` gives such domains). ``into``: add
+    the variables and constraints to this model (one copy of the task among several,
+    their names starting with ``prefix``) instead of a new one.
     """
-    encoder = _Encoder(groups, candidates, masks)
+    encoder = _Encoder(groups, candidates, masks, into, prefix)
     guards = []
     for constraint in constraints:
         if deadline is not None:
             deadline.check()
-        literal = encoder.problem.new_bool_var(constraint.id)
+        literal = encoder.problem.new_bool_var(prefix + constraint.id)
         encoder.mask = None
         if isinstance(constraint, ObjectConstraint):
             encoder.allow_objects(constraint, literal)

@@ -25,6 +25,7 @@ __all__ = [
     "Target",
     "Solution",
     "Groupings",
+    "RepetitionPlan",
     "ObjectLabel",
     "GroupOptions",
     "Partners",
@@ -179,6 +180,39 @@ class Groupings(Iterator[Solution]):
         return {"status": self.status.value, "complete": self.complete,
                 "count": len(self._rows),
                 "groupings": [self._solution(k).to_dict() for k in range(len(self._rows))]}
+
+
+@dataclass(frozen=True)
+class RepetitionPlan:
+    """Repetitions of the task in one scene, in execution order.
+
+    ``status``: ``FEASIBLE`` (at least one repetition), ``INFEASIBLE`` (not even one:
+    ``solve`` explains why) or ``UNKNOWN`` (the time limit came first; ``repetitions``
+    then holds the best plan found, if any). ``optimal``: the number of repetitions is
+    proven the largest (and, with an objective, the cost the lowest for it). ``shared``:
+    the groups whose objects several repetitions may use; every other group's object is
+    used by one repetition only.
+    """
+
+    status: SolveStatus
+    repetitions: tuple[Solution, ...] = ()
+    shared: tuple[str, ...] = ()
+    optimal: bool = True
+    cost: float | None = None
+
+    def __len__(self) -> int:
+        return len(self.repetitions)
+
+    def sentences(self) -> tuple[str, ...]:
+        """One line per repetition: its number and the objects it uses."""
+        return tuple(f"repetition {k}: " + ", ".join(f"{g} = {o}" for g, o in
+                                                    s.assignment.items())
+                     for k, s in enumerate(self.repetitions, start=1))
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"status": self.status.value, "optimal": self.optimal,
+                "shared": list(self.shared), "cost": self.cost,
+                "repetitions": [s.to_dict() for s in self.repetitions]}
 
 
 # ------------------------------------------------------------------- explanations

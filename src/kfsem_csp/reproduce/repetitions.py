@@ -1,0 +1,216 @@
+"""Repeat the task until nothing is left: the most repetitions one scene allows.
+
+One CP-SAT packing model: the compiled task is copied once per possible repetition, each
+copy switched on by its own literal (every guard of the copy equals it), and the number
+of copies switched on is maximised. Objects are consumed or shared by group:
+
+* a group is **shared** when the task reuses its object anyway, so that more repetitions
+  may use it too: a group that is the same object as another group of the task (sorting's
+  red area, released onto three times) or a situational group (context the task leaves
+  where it is, such as the box the fruit is taken from), unless it is also moved;
+* every other group **consumes** its object: an object that is grasped (moved), or that a
+  release puts something on once (stacking's cylinder, serving's plate), is used by one
+  repetition only, in any role.
+
+Repetitions are listed in execution order: by the id of the object their first consuming
+group takes (this also breaks the copies' symmetry). With an objective each repetition's
+cost is counted on its own (the hand starts from ``Travel.start`` for each) and the total
+is minimised among the plans with the most repetitions.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Collection
+
+import networkx as nx
+import numpy as np
+from ortools.sat.python import cp_model
+
+from ..deadline import Deadline, TimeLimitReached
+from ..errors import KfsemError
+from ..model.constraints import SameObject
+from ..model.task_model import TaskModel
+from ..records import Scene
+from .compiler import compile_problem, selecting_constraints
+from .encoding import CompiledProblem, encode
+from .masks import MaskCache
+from .objectives import CostTable, Objective, cost_table
+from .optimizing import add_cost
+from .results import RepetitionPlan, Solution, SolveStatus, TargetMaker
+from .rules import Rules, apply_rules
+from .search import check_limit, new_solver, search
+
+__all__ = ["plan_repetitions", "shared_groups"]
+
+
+def shared_groups(model: TaskModel) -> tuple[str, ...]:
+    """The groups whose objects several repetitions may use (see the module doc)."""
+    groups = model.object_groups
+    same = nx.Graph()
+    same.add_nodes_from(groups)
+    same.add_edges_from(c.groups for c in model.constraints() if isinstance(c, SameObject))
+    moved = {g for g in groups if model.group(g).action == "grasp"}
+    shared = []
+    for component in nx.connected_components(same):
+        if component & moved:
+            continue
+        for g in component:
+            if len(component) > 1 or model.group(g).kind == "situational":
+                shared.append(g)
+    return tuple(g for g in groups if g in shared)
+
+
+def plan_repetitions(model: TaskModel, scene: Scene, *, max_repetitions: int | None = None,
+                     objective: Objective | None = None, rules: Rules | None = None,
+                     shared: Collection[str] | None = None,
+                     time_limit: float | None = None) -> RepetitionPlan:
+    """The largest number of repetitions of the task in ``scene``, in execution order.
+
+    Parameters
+    ----------
+    max_repetitions
+        At most this many (default: as many as the scene allows).
+    objective
+        Among the plans with the most repetitions, the one of least total cost
+        (as for :func:`~kfsem_csp.solve`; each repetition costed on its own).
+    rules
+        Operator rules, as for :func:`~kfsem_csp.solve`, for every repetition.
+    shared
+        The groups whose objects repetitions may share (default: :func:`shared_groups`).
+    time_limit
+        Seconds for the whole call; when it runs out, the best plan found so far is
+        returned with ``optimal`` false (status ``UNKNOWN`` if none was found).
+
+    Returns
+    -------
+    RepetitionPlan
+        Each repetition a :class:`Solution` (its grouping and targets, and its
+        ``cost`` under ``objective``).
+    """
+    check_limit(max_repetitions)
+    model = apply_rules(model, rules, scene)
+    groups = tuple(model.object_groups)
+    shared = _checked(shared_groups(model) if shared is None else shared, groups)
+    consumed = [g for g in groups if g not in shared]
+    if not consumed:
+        raise KfsemError("every group of the task may share its object, so it could be "
+                         "repeated without end; give shared= without at least one group")
+    deadline = Deadline(time_limit)
+    try:
+        table = None if objective is None else cost_table(model, scene, objective)
+        masks = MaskCache(model, scene)
+        problem = compile_problem(model, scene, masks=masks, deadline=deadline)
+        status = search(problem, limit=1, deadline=deadline)[1]
+        if status is not SolveStatus.FEASIBLE:  # not even one (solve says why)
+            return RepetitionPlan(status, shared=shared, optimal=status is SolveStatus.INFEASIBLE)
+        bound = _most(problem, model, consumed)
+        if max_repetitions is not None:
+            bound = min(bound, max_repetitions)
+        return _pack(model, scene, problem, masks, table, consumed, shared, bound, deadline)
+    except TimeLimitReached:
+        return RepetitionPlan(SolveStatus.UNKNOWN, shared=shared, optimal=False)
+
+
+def _checked(shared: Collection[str], groups: tuple[str, ...]) -> tuple[str, ...]:
+    if isinstance(shared, str):
+        shared = [shared]
+    unknown = [g for g in shared if g not in groups]
+    if unknown:
+        raise KfsemError(f"shared names {unknown}, which select no object of the task; "
+                         f"choose among {list(groups)}")
+    return tuple(g for g in groups if g in set(shared))
+
+
+def _most(problem: CompiledProblem, model: TaskModel, consumed: list[str]) -> int:
+    """An upper bound on the repetitions: consumed objects run out."""
+    same = nx.Graph()
+    same.add_nodes_from(consumed)
+    same.add_edges_from(c.groups for c in model.constraints()
+                        if isinstance(c, SameObject) and set(c.groups) <= set(consumed))
+    classes = list(nx.connected_components(same))
+    pool = np.unique(np.concatenate([problem.candidates[g] for g in consumed]))
+    fewest = min(int(problem.candidates[g].size) for g in consumed)
+    return max(1, min(fewest, int(pool.size) // len(classes)))
+
+
+def _pack(model: TaskModel, scene: Scene, problem: CompiledProblem, masks: MaskCache,
+          table: CostTable | None, consumed: list[str], shared: tuple[str, ...], bound: int,
+          deadline: Deadline) -> RepetitionPlan:
+    cp = cp_model.CpModel()
+    constraints = selecting_constraints(model)
+    groups = problem.groups
+    copies: list[CompiledProblem] = []
+    active = [cp.new_bool_var(f"repetition {r + 1}") for r in range(bound)]
+    costs = []
+    for r in range(bound):
+        copy = encode(groups, constraints, problem.candidates, masks, deadline,
+                      into=cp, prefix=f"r{r + 1}/")
+        for literal in copy.literals:
+            cp.add(literal == active[r])
+        copies.append(copy)
+        if table is not None:
+            cost, _ = add_cost(cp, copy.variables, problem, table, name=f"r{r + 1}/")
+            paid = cp.new_int_var(min(0, _lowest(table, problem)), _highest(table, problem),
+                                  f"r{r + 1}/paid")
+            cp.add(paid == cost).only_enforce_if(active[r])
+            cp.add(paid == 0).only_enforce_if(active[r].Not())
+            costs.append(paid)
+    for r in range(1, bound):  # repetitions in order, by their first consumed object
+        cp.add_implication(active[r], active[r - 1])
+        cp.add(copies[r - 1].variables[consumed[0]] < copies[r].variables[consumed[0]]
+               ).only_enforce_if(active[r])
+    for r in range(bound):
+        for s in range(r + 1, bound):
+            both = [active[r], active[s]]
+            for g in consumed:  # a consumed object is used by one repetition only
+                for h in groups:
+                    for a, b in ((copies[r], copies[s]), (copies[s], copies[r])):
+                        if np.intersect1d(problem.candidates[g], problem.candidates[h]).size:
+                            cp.add(a.variables[g] != b.variables[h]).only_enforce_if(both)
+    count = sum(active)
+    if costs:
+        spread = (_highest(table, problem) - min(0, _lowest(table, problem)) + 1) * bound
+        cp.maximize(count * spread - sum(costs))
+    else:
+        cp.maximize(count)
+    solver = new_solver(deadline)
+    status = solver.solve(cp)
+    if status not in (cp_model.OPTIMAL, cp_model.FEASIBLE):
+        raise TimeLimitReached
+    maker = TargetMaker(model, scene)
+    repetitions: list[Solution] = []
+    for r in range(bound):
+        if not solver.boolean_value(active[r]):
+            break
+        row = [solver.value(copies[r].variables[g]) for g in groups]
+        solution = maker.solution(row)
+        if table is not None:
+            solution = _with_cost(solution, table, row)
+        repetitions.append(solution)
+    total = None if table is None else sum(s.cost or 0.0 for s in repetitions)
+    return RepetitionPlan(SolveStatus.FEASIBLE if status == cp_model.OPTIMAL
+                          else SolveStatus.UNKNOWN, tuple(repetitions), shared,
+                          optimal=status == cp_model.OPTIMAL, cost=total)
+
+
+def _with_cost(solution: Solution, table: CostTable, row: list[int]) -> Solution:
+    return dataclasses.replace(solution, cost=table.metres(int(table.of(np.array([row]))[0])))
+
+
+def _highest(table: CostTable | None, problem: CompiledProblem) -> int:
+    """No grouping of ``problem`` costs more than this."""
+    if table is None:
+        return 0
+    total = abs(table.constant)
+    for g, costs in table.unary.items():
+        total += int(np.abs(costs[problem.candidates[g]]).max(initial=0))
+    for pair in table.pairs:
+        a = np.repeat(problem.candidates[pair.source], problem.candidates[pair.target].size)
+        b = np.tile(problem.candidates[pair.target], problem.candidates[pair.source].size)
+        total += int(np.abs(pair.between(a, b)).max(initial=0))
+    return total
+
+
+def _lowest(table: CostTable | None, problem: CompiledProblem) -> int:
+    return -_highest(table, problem)

@@ -1,0 +1,156 @@
+"""Repeating the task until nothing is left (reproduce/repetitions.py).
+
+Checked against exhaustive search: on seeded random tasks, the number of repetitions equals
+the largest set of groupings (from the paper's candidate matrix) in which no consumed
+object is used twice, found by trying every set; every repetition passes the checker.
+"""
+
+from __future__ import annotations
+
+import pytest
+from builders import cube, cylinder, scene_of, toy
+from random_tasks import seeded_case
+
+import kfsem_csp as kf
+from kfsem_csp.reproduce.repetitions import plan_repetitions, shared_groups
+from kfsem_csp.verify.candidate_matrix import reference_groupings
+
+
+def most_repetitions(model, scene, shared) -> int:
+    """The largest packing of groupings, by trying every set (small scenes only)."""
+    groupings = reference_groupings(model, scene)
+    consumed = [g for g in model.object_groups if g not in shared]
+
+    def fits(chosen, candidate):
+        mine = {candidate[g] for g in consumed}
+        for other in chosen:
+            if mine & set(other.values()) or {other[g] for g in consumed} & set(candidate.values()):
+                return False
+        return True
+
+    best = 0
+
+    def grow(chosen, start):
+        nonlocal best
+        best = max(best, len(chosen))
+        for k in range(start, len(groupings)):
+            if fits(chosen, groupings[k]):
+                grow([*chosen, groupings[k]], k + 1)
+
+    grow([], 0)
+    return best
+
+
+def check_plan(model, scene, plan):
+    consumed = [g for g in model.object_groups if g not in plan.shared]
+    used: dict[str, int] = {}
+    for k, repetition in enumerate(plan.repetitions):
+        assert kf.is_valid(model, scene, repetition.assignment)
+        for g, o in repetition.assignment.items():
+            if g in consumed or o in used:
+                assert used.setdefault(o, k) == k  # a consumed object: this repetition only
+    firsts = [scene.index_of(r.assignment[consumed[0]]) for r in plan.repetitions]
+    assert firsts == sorted(firsts)  # execution order: by the first consumed object
+
+
+def small_cases(count):
+    found = []
+    for seed in range(300):
+        try:
+            model, scene = seeded_case(seed)
+            if scene.n_objects <= 8 and len(kf.enumerate_groupings(model, scene)) >= 2 \
+                    and len(reference_groupings(model, scene)) <= 60:
+                found.append(seed)
+        except kf.KfsemError:
+            continue
+        if len(found) == count:
+            break
+    return found
+
+
+@pytest.mark.parametrize("seed", small_cases(10))
+def test_the_number_of_repetitions_is_the_largest_exhaustive_search_finds(seed):
+    model, scene = seeded_case(seed)
+    plan = plan_repetitions(model, scene)
+    assert plan.status is kf.SolveStatus.FEASIBLE and plan.optimal
+    assert len(plan) == most_repetitions(model, scene, plan.shared)
+    check_plan(model, scene, plan)
+
+
+def test_stacking_makes_one_tower_per_pair(bundled_models, bundled_scene):
+    model, scene = bundled_models["stacking"], bundled_scene("stacking", "two_pairs")
+    plan = plan_repetitions(model, scene)
+    assert plan.shared == () and len(plan) == 2
+    assert plan.sentences() == ("repetition 1: c2 = O1, c3 = O3", "repetition 2: c2 = O4, c3 = O2")
+    assert [t.group for t in plan.repetitions[0].targets] == ["c2", "c3"]
+    assert len(plan_repetitions(model, scene, max_repetitions=1)) == 1
+    assert plan_repetitions(model, bundled_scene("stacking", "case1")).status is \
+        kf.SolveStatus.INFEASIBLE
+
+
+def toys_on_an_area(shape_sizes):
+    area = {"id": "A", "pose": {"position": {"x": 0.5, "y": 0.0, "z": 0.0025},
+                                "orientation": {"x": 0, "y": 0, "z": 0, "w": 1}},
+            "extent": {"x": 0.3, "y": 0.12, "z": 0.005},
+            "attributes": {"category": "furniture", "instance": "table", "color": "red",
+                           "shape": "rectangle", "size": 0.3}}
+    toys = [toy(f"T{k}", 0.2 + 0.1 * k, 0.4, color="blue", shape=shape, size=size)
+            for k, (shape, size) in enumerate(shape_sizes, start=1)]
+    return scene_of(area, *toys)
+
+
+def test_sorting_puts_every_chain_of_toys_on_the_one_red_area(bundled_models):
+    model = bundled_models["sorting"]
+    assert shared_groups(model) == ("c3", "c5", "c7")  # the area, released onto three times
+    scene = toys_on_an_area([("cube", 0.06), ("cube", 0.05), ("cube", 0.04),
+                             ("cube", 0.05), ("cube", 0.04), ("cube", 0.03),
+                             ("sphere", 0.05)])
+    plan = plan_repetitions(model, scene)
+    assert len(plan) == 2 and plan.optimal  # six cubes in two chains; the sphere is left
+    check_plan(model, scene, plan)
+    assert {r.assignment["c3"] for r in plan.repetitions} == {"A"}
+    moved = [r.assignment[g] for r in plan.repetitions for g in ("c2", "c4", "c6")]
+    assert sorted(moved) == ["T1", "T2", "T3", "T4", "T5", "T6"]
+
+
+def test_serving_every_fruit_needs_a_plate_each_unless_the_plate_is_shared(
+        bundled_models, bundled_scene):
+    model, scene = bundled_models["serving"], bundled_scene("serving", "scene1")
+    assert "c3" not in shared_groups(model)  # a plate takes one served fruit
+    once = plan_repetitions(model, scene)
+    assert len(once) == 1
+    together = plan_repetitions(model, scene, shared=["c3", "c4", "c5", "c6"])
+    servable = {s.assignment["c2"] for s in kf.enumerate_groupings(model, scene)}
+    assert len(together) == len(servable)  # every fruit that can be served, onto one plate
+    check_plan(model, scene, together)
+
+
+def test_an_objective_chooses_among_the_largest_plans(bundled_models):
+    model = bundled_models["stacking"]
+    scene = scene_of(cube("O1", "red", 0.3, 0.0), cube("O2", "red", 0.9, 0.0),
+                     cylinder("O3", "red", 0.4, 0.2), cylinder("O4", "red", 1.0, 0.2),
+                     cube("O5", "blue", 2.0, 0.0))
+    near = plan_repetitions(model, scene, objective=kf.Travel((0.35, 0.1, 0.2)),
+                            max_repetitions=1)
+    assert len(near) == 1 and near.repetitions[0].assignment == {"c2": "O1", "c3": "O3"}
+    both = plan_repetitions(model, scene, objective=kf.Travel((0.35, 0.1, 0.2)))
+    assert len(both) == 2 and both.cost == pytest.approx(sum(r.cost for r in both.repetitions))
+    pairs = {tuple(r.assignment.values()) for r in both.repetitions}
+    assert pairs == {("O1", "O3"), ("O2", "O4")}  # not O1 with O4 and O2 with O3: farther
+
+
+def test_bad_arguments_are_refused(bundled_models, bundled_scene):
+    model, scene = bundled_models["stacking"], bundled_scene("stacking", "two_pairs")
+    with pytest.raises(kf.KfsemError, match="repeated without end"):
+        plan_repetitions(model, scene, shared=["c2", "c3"])
+    with pytest.raises(kf.KfsemError, match="select no object"):
+        plan_repetitions(model, scene, shared=["c9"])
+    with pytest.raises(kf.KfsemError, match="positive whole number"):
+        plan_repetitions(model, scene, max_repetitions=0)
+
+
+def test_the_plan_is_json(bundled_models, bundled_scene):
+    plan = plan_repetitions(bundled_models["stacking"], bundled_scene("stacking", "two_pairs"))
+    data = plan.to_dict()
+    assert data["status"] == "feasible" and data["optimal"] and len(data["repetitions"]) == 2
+    assert data["repetitions"][0]["assignment"] == {"c2": "O1", "c3": "O3"}
