@@ -444,3 +444,44 @@ def test_explain_cores_lists_every_independent_reason(capsys):
                        "--json")
     cores = json.loads(out)["cores"]
     assert len(cores["cores"]) == 2 and cores["complete"] is False
+
+
+def test_solve_with_an_objective_prints_the_cost_and_lists_cheapest_first(capsys):
+    two = scene("stacking", "two_pairs")
+    code, out, _ = run(capsys, "solve", STACKING, two, "--objective", "travel",
+                       "--start", "0.6,0.2,0.3", "--json")
+    data = json.loads(out)
+    assert code == 0 and data["assignment"] == {"c2": "O4", "c3": "O2"} and data["cost"] > 0
+    code, out, _ = run(capsys, "solve", STACKING, two, "--all", "--weight", "O4=1")
+    assert code == 0 and out.index("-> O1") < out.index("-> O4") and "(cost 0.0000 m)" in out
+    code, _, err = run(capsys, "solve", STACKING, two, "--weight", "O4")
+    assert code == 2 and "write OBJECT=COST" in err
+    code, _, err = run(capsys, "solve", STACKING, two, "--objective", "travel", "--start", "0,0")
+    assert code == 2 and "write X,Y,Z" in err
+
+
+def test_operator_rules_from_the_command_line(capsys):
+    two = scene("stacking", "two_pairs")
+    code, out, _ = run(capsys, "solve", STACKING, two, "--pin", "c2=O4", "--json")
+    assert code == 0 and json.loads(out)["assignment"]["c2"] == "O4"
+    code, out, _ = run(capsys, "solve", STACKING, two, "--exclude", "O1", "--all", "--json")
+    assert code == 0 and all("O1" not in g["assignment"].values()
+                             for g in json.loads(out)["groupings"])
+    code, out, _ = run(capsys, "explain", STACKING, two, "--pin", "c2=O3")
+    assert code == 1 and "c2 must be O3 (pinned by the operator)" in out
+    code, out, _ = run(capsys, "solve", STACKING, scene("stacking", "case1"), "--relax",
+                       "equal:c2-c3:color")
+    assert code == 0 and "a grouping" in out
+    code, _, err = run(capsys, "solve", STACKING, two, "--relax", "equal:c9-c3:color")
+    assert code == 2 and "equal:c9-c3:color" in err
+    code, out, _ = run(capsys, "solve", STACKING, two, "--workspace-sphere", "0,0,0,0.05")
+    assert code == 1 and "workspace" in out
+
+
+def test_solve_repeat_plans_every_repetition(capsys):
+    two = scene("stacking", "two_pairs")
+    code, out, _ = run(capsys, "solve", STACKING, two, "--repeat")
+    assert code == 0 and "2 repetition(s)" in out and " repetition 2:" in out
+    code, out, _ = run(capsys, "solve", STACKING, two, "--repeat", "1", "--json")
+    data = json.loads(out)
+    assert code == 0 and data["optimal"] and len(data["repetitions"]) == 1

@@ -24,7 +24,7 @@ from pathlib import Path
 from typing import NoReturn, TypeVar
 
 from .config import LearningConfig
-from .errors import KfsemError
+from .errors import KfsemError, ObjectiveError
 from .io.inputs import (
     SCENE_FORMAT,
     demonstrations_from_dict,
@@ -39,6 +39,7 @@ from .learn.report import learning_report
 from .model.describe import model_summary
 from .model.task_model import MODEL_FORMAT, TaskModel
 from .records import DemonstrationSet, Scene
+from .reproduce.objectives import BaseDistance, NotInGoal, Travel, Weights
 from .reproduce.results import (
     Cores,
     Corrections,
@@ -48,6 +49,7 @@ from .reproduce.results import (
     Solution,
     SolveStatus,
 )
+from .reproduce.rules import Rules
 
 __all__ = ["main", "bundled_instances"]
 
@@ -300,11 +302,13 @@ def _enumerate(args: argparse.Namespace, model: TaskModel, scene: Scene) -> int:
     from .reproduce.solving import enumerate_groupings
     progress = _Progress()
     progress.note("enumerating groupings ...")
+    objective, rules = _objective(args), _rules(args)
     groupings = enumerate_groupings(
-        model, scene, limit=args.limit, time_limit=args.time_limit,
+        model, scene, limit=args.limit, order="lexicographic" if objective is None else "cost",
+        objective=objective, rules=rules, time_limit=args.time_limit,
         progress=lambda found: progress.note(f"enumerating groupings: {found:,} found"))
     progress.done()
-    explanation = (explain(model, scene, time_limit=args.time_limit)
+    explanation = (explain(model, scene, rules=rules, time_limit=args.time_limit)
                    if groupings.status is SolveStatus.INFEASIBLE else None)
     code = EXIT_UNKNOWN if groupings.status is SolveStatus.UNKNOWN and not len(groupings) \
         else _EXIT_OF[groupings.status]
@@ -316,24 +320,89 @@ def _enumerate(args: argparse.Namespace, model: TaskModel, scene: Scene) -> int:
             return code
         print(f"{args.scene}: {_count_line(groupings)}")
         for k, solution in enumerate(groupings, start=1):
-            print(f" grouping {k}:")
+            cost = "" if solution.cost is None else f" (cost {solution.cost:.4f} m)"
+            print(f" grouping {k}{cost}:")
             _print_solution(model, scene, solution)
         if explanation is not None:
             _print_explanation(explanation)
     return code
 
 
+def _rules(args: argparse.Namespace) -> Rules | None:
+    """The operator's rules from --pin, --exclude, --relax and --workspace-*; None if none."""
+    rules = Rules.from_text(pins=args.pin, exclude=args.exclude, relax=args.relax,
+                            box=args.workspace_box, sphere=args.workspace_sphere)
+    return None if rules == Rules() else rules
+
+
+def _point(text: str, option: str) -> tuple[float, float, float]:
+    try:
+        x, y, z = (float(v) for v in text.split(","))
+    except ValueError:
+        raise ObjectiveError(f"{option} {text!r}: write X,Y,Z in metres, e.g. 0,0,0.3") from None
+    return x, y, z
+
+
+def _objective(args: argparse.Namespace) -> list | None:
+    """The objective terms of --objective (summed) and --weight; None if none."""
+    terms: list = []
+    for name in args.objective or ():
+        if name == "travel":
+            terms.append(Travel(_point(args.start, "--start")))
+        elif name == "base-distance":
+            terms.append(BaseDistance(_point(args.base, "--base")))
+        else:
+            terms.append(NotInGoal())
+    if args.weight:
+        weights: dict[str, float] = {}
+        for text in args.weight:
+            obj, sign, cost = text.partition("=")
+            try:
+                weights[obj.strip()] = float(cost)
+            except ValueError:
+                raise ObjectiveError(f"--weight {text!r}: write OBJECT=COST, e.g. "
+                                     "--weight O3=0.5 (metres of travel)") from None
+            if not sign or not obj.strip():
+                raise ObjectiveError(f"--weight {text!r}: write OBJECT=COST")
+        terms.append(Weights(objects=weights))
+    return terms or None
+
+
+def _repeat(args: argparse.Namespace, model: TaskModel, scene: Scene) -> int:
+    from .reproduce.repetitions import plan_repetitions
+    plan = plan_repetitions(model, scene, max_repetitions=args.repeat or None,
+                            objective=_objective(args), rules=_rules(args),
+                            time_limit=args.time_limit)
+    with _reader_may_close():
+        if args.json:
+            print(json.dumps(plan.to_dict(), indent=1))
+            return _EXIT_OF[plan.status]
+        proven = "" if plan.optimal else " (the time limit came first: there may be more)"
+        shared = f"; {', '.join(plan.shared)} may be shared" if plan.shared else ""
+        total = "" if plan.cost is None else f", cost {plan.cost:.4f} m in all"
+        print(f"{args.scene}: {len(plan)} repetition(s){proven}{shared}{total}")
+        for k, solution in enumerate(plan.repetitions, start=1):
+            cost = "" if solution.cost is None else f" (cost {solution.cost:.4f} m)"
+            print(f" repetition {k}{cost}:")
+            _print_solution(model, scene, solution)
+    return _EXIT_OF[plan.status]
+
+
 def _solve(args: argparse.Namespace) -> int:
     from .reproduce.solving import solve
     model, scene = _model_and_scene(args)
+    if args.repeat is not None:
+        return _repeat(args, model, scene)
     if args.all or args.limit is not None:
         return _enumerate(args, model, scene)
-    solution = solve(model, scene, time_limit=args.time_limit)
+    solution = solve(model, scene, objective=_objective(args), rules=_rules(args),
+                     time_limit=args.time_limit)
     with _reader_may_close():
         if args.json:
             print(json.dumps(solution.to_dict(), indent=1))
         elif solution.feasible:
-            print(f"{args.scene}: a grouping")
+            cost = "" if solution.cost is None else f" (cost {solution.cost:.4f} m)"
+            print(f"{args.scene}: a grouping{cost}")
             _print_solution(model, scene, solution)
         elif solution.status is SolveStatus.INFEASIBLE and solution.explanation is not None:
             print(f"{args.scene}:")
@@ -350,18 +419,20 @@ def _explain(args: argparse.Namespace) -> int:
     from .reproduce.repairs import repairs
     model, scene = _model_and_scene(args)
     started = time.monotonic()
-    explanation = explain(model, scene, time_limit=args.time_limit)
+    rules = _rules(args)
+    explanation = explain(model, scene, rules=rules, time_limit=args.time_limit)
     fixes = changes = None
     if args.fix and explanation.status is SolveStatus.INFEASIBLE:
         def left() -> float | None:
             return None if args.time_limit is None else max(
                 1e-3, args.time_limit - (time.monotonic() - started))
 
-        fixes = corrections(model, scene, limit=args.fix, time_limit=left())
-        changes = repairs(model, scene, limit=args.fix, time_limit=left())
+        fixes = corrections(model, scene, limit=args.fix, rules=rules, time_limit=left())
+        changes = repairs(model, scene, limit=args.fix, rules=rules, time_limit=left())
     reasons = None
     if args.cores and explanation.status is SolveStatus.INFEASIBLE:
-        reasons = all_cores(model, scene, limit=args.cores, time_limit=args.time_limit)
+        reasons = all_cores(model, scene, limit=args.cores, rules=rules,
+                            time_limit=args.time_limit)
     with _reader_may_close():
         if args.json:
             document = explanation.to_dict()
@@ -451,6 +522,39 @@ def _demo(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _add_rules(command: argparse.ArgumentParser) -> None:
+    rules = command.add_argument_group("operator rules")
+    rules.add_argument("--pin", action="append", default=[], metavar="GROUP=OBJECT",
+                       help="the group must select this object (repeatable)")
+    rules.add_argument("--exclude", action="append", default=[], metavar="OBJECT",
+                       help="no group may select this object (repeatable)")
+    rules.add_argument("--relax", action="append", default=[], metavar="ID",
+                       help="drop this learned constraint, e.g. equal:c2-c3:color (repeatable)")
+    space = rules.add_mutually_exclusive_group()
+    space.add_argument("--workspace-box", metavar="X0,Y0,Z0,X1,Y1,Z1",
+                       help="every target must lie in this box (model frame, metres; write "
+                            "--workspace-box=-0.2,... when it starts with a minus)")
+    space.add_argument("--workspace-sphere", metavar="X,Y,Z,R",
+                       help="every target must lie in this sphere")
+
+
+def _add_objective(command: argparse.ArgumentParser) -> None:
+    cost = command.add_argument_group("choosing the cheapest grouping")
+    cost.add_argument("--objective", action="append", metavar="NAME",
+                      choices=("travel", "base-distance", "not-in-goal"),
+                      help="minimise this (repeatable, summed): travel (end-effector path "
+                           "from --start through every target), base-distance (of the "
+                           "objects handled, from --base), not-in-goal (avoid objects "
+                           "already where the task puts them); with --all, list cheapest "
+                           "first")
+    cost.add_argument("--start", default="0,0,0", metavar="X,Y,Z",
+                      help="where the hand starts, for travel (default 0,0,0)")
+    cost.add_argument("--base", default="0,0,0", metavar="X,Y,Z",
+                      help="the robot base, for base-distance (default 0,0,0)")
+    cost.add_argument("--weight", action="append", metavar="OBJECT=COST",
+                      help="a cost (metres of travel) for selecting this object (repeatable)")
+
+
 def _add_time_limit(command: argparse.ArgumentParser) -> None:
     command.add_argument("--time-limit", type=_positive_seconds, metavar="SECONDS",
                          help="seconds for the whole command, set-up included (exit 3 when "
@@ -480,14 +584,21 @@ def _parser() -> argparse.ArgumentParser:
     solve_cmd.add_argument("--all", action="store_true", help="every grouping, in order")
     solve_cmd.add_argument("--limit", type=_positive_int,
                            help="at most this many groupings (implies --all)")
+    solve_cmd.add_argument("--repeat", type=_positive_int, nargs="?", const=0, default=None,
+                           metavar="N", help="plan the most repetitions of the task in the "
+                           "scene (at most N), in execution order")
+    _add_objective(solve_cmd)
+    _add_rules(solve_cmd)
     _add_time_limit(solve_cmd)
     solve_cmd.add_argument("--json", action="store_true",
-                           help="print JSON: Solution.to_dict(), or with --all an object with "
-                                "status, complete, count, groupings and explanation")
+                           help="print JSON: Solution.to_dict(), with --all an object with "
+                                "status, complete, count, groupings and explanation, with "
+                                "--repeat RepetitionPlan.to_dict()")
     solve_cmd.set_defaults(run=_solve)
     explain_cmd = commands.add_parser("explain", help="why a scene has no grouping")
     explain_cmd.add_argument("model")
     explain_cmd.add_argument("scene")
+    _add_rules(explain_cmd)
     _add_time_limit(explain_cmd)
     explain_cmd.add_argument("--json", action="store_true", help="print Explanation.to_dict() "
                              "(with --fix, its 'corrections' too)")
