@@ -216,6 +216,20 @@ def main() -> None:
     first = changes.items[0].sentences()[:-1] if changes.items else []
     print(f"{no_sphere_objects:,}-object serving scene, repairs(): {seconds * 1000:.1f} ms, "
           f"{list(first)}")
+    for objective in (kf.Travel((0.0, 0.0, 0.3)), kf.BaseDistance()):
+        name = type(objective).__name__
+        seconds, solution = timed(lambda: kf.solve(stacking, big, objective=objective), 1)
+        print(f"2,000-object stacking scene, solve(objective={name}): {seconds * 1000:.1f} ms, "
+              f"cost {solution.cost} m (target <= 1 s; plain solve above)")
+    from kfsem_csp.reproduce.repetitions import plan_repetitions
+    for name, model_name, scene in [("stacking", "stacking", stacking_scene(200, COLORS, COLORS)),
+                                    ("sorting", "sorting", sorting_scene(200))]:
+        model = kf.load_model(ROOT / "models" / f"{model_name}.json")
+        plain, _ = timed(lambda: kf.solve(model, scene), 3)
+        seconds, plan = timed(lambda: plan_repetitions(model, scene, time_limit=10), 1)
+        print(f"{scene.n_objects}-object {name} scene, plan_repetitions(time_limit=10): "
+              f"{seconds * 1000:.0f} ms, {len(plan)} repetitions, proven {plan.optimal} "
+              f"(target <= 2 s; solve() {plain * 1000:.1f} ms)")
     many = stacking_scene(200, ["red"], ["red"])
     seconds, count = timed(lambda: sum(1 for _ in kf.enumerate_groupings(stacking, many)), 3)
     print(f"enumerate_groupings() of {count} groupings (Solutions built): {seconds * 1000:.1f} ms "

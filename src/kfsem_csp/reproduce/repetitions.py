@@ -160,14 +160,32 @@ def _pack(model: TaskModel, scene: Scene, problem: CompiledProblem, masks: MaskC
         cp.add_implication(active[r], active[r - 1])
         cp.add(copies[r - 1].variables[consumed[0]] < copies[r].variables[consumed[0]]
                ).only_enforce_if(active[r])
+    # A consumed object is used by one repetition only: one all-different over every
+    # repetition's consumed objects (an inactive one takes a value of its own instead),
+    # and no shared group of another repetition may take one.
+    owners = _one_per_object(model, consumed)
+    taken = []
+    n = masks.columns.scene.n_objects
+    for r, copy in enumerate(copies):
+        for k, g in enumerate(owners):
+            spare = n + r * len(owners) + k
+            y = cp.new_int_var_from_domain(cp_model.Domain.from_values(
+                [*problem.candidates[g].tolist(), spare]), f"r{r + 1}/uses:{g}")
+            cp.add(y == copy.variables[g]).only_enforce_if(active[r])
+            cp.add(y == spare).only_enforce_if(active[r].Not())
+            taken.append(y)
+    cp.add_all_different(taken)
     for r in range(bound):
-        for s in range(r + 1, bound):
-            both = [active[r], active[s]]
-            for g in consumed:  # a consumed object is used by one repetition only
-                for h in groups:
-                    for a, b in ((copies[r], copies[s]), (copies[s], copies[r])):
-                        if np.intersect1d(problem.candidates[g], problem.candidates[h]).size:
-                            cp.add(a.variables[g] != b.variables[h]).only_enforce_if(both)
+        for s in range(bound):
+            if r == s:
+                continue
+            for g in owners:
+                for h in shared:
+                    if np.intersect1d(problem.candidates[g], problem.candidates[h]).size:
+                        cp.add(copies[r].variables[g] != copies[s].variables[h]
+                               ).only_enforce_if([active[r], active[s]])
+    _hint(cp, _greedy(problem, constraints, masks, consumed, shared, bound, deadline),
+          active, copies)
     count = sum(active)
     if costs:
         spread = (_highest(table, problem) - min(0, _lowest(table, problem)) + 1) * bound
@@ -177,7 +195,7 @@ def _pack(model: TaskModel, scene: Scene, problem: CompiledProblem, masks: MaskC
     solver = new_solver(deadline)
     status = solver.solve(cp)
     if status not in (cp_model.OPTIMAL, cp_model.FEASIBLE):
-        raise TimeLimitReached
+        raise TimeLimitReached  # (the greedy plan is a hint, so this is rare)
     maker = TargetMaker(model, scene)
     repetitions: list[Solution] = []
     for r in range(bound):
@@ -192,6 +210,47 @@ def _pack(model: TaskModel, scene: Scene, problem: CompiledProblem, masks: MaskC
     return RepetitionPlan(SolveStatus.FEASIBLE if status == cp_model.OPTIMAL
                           else SolveStatus.UNKNOWN, tuple(repetitions), shared,
                           optimal=status == cp_model.OPTIMAL, cost=total)
+
+
+def _greedy(problem: CompiledProblem, constraints: list, masks: MaskCache,
+            consumed: list[str], shared: tuple[str, ...], bound: int,
+            deadline: Deadline) -> list[list[int]]:
+    """Repetitions found one at a time, each the first grouping of what is left: a plan
+    to start the packing from (a hint), so that a time limit still leaves one."""
+    candidates = dict(problem.candidates)
+    rows: list[list[int]] = []
+    groups = problem.groups
+    while len(rows) < bound and all(candidates[g].size for g in groups):
+        found, status = search(encode(groups, constraints, candidates, masks, deadline),
+                               limit=1, deadline=deadline)
+        if status is not SolveStatus.FEASIBLE:
+            break
+        row = found[0].tolist()
+        rows.append(row)
+        gone = np.array(sorted({row[groups.index(g)] for g in consumed}))
+        used = np.array(sorted(set(row)))
+        for g in groups:  # no consumed object again; a shared group keeps the shared ones
+            candidates[g] = np.setdiff1d(candidates[g], used if g not in shared else gone)
+    rows.sort(key=lambda row: row[groups.index(consumed[0])])
+    return rows
+
+
+def _hint(cp: cp_model.CpModel, rows: list[list[int]], active: list, copies: list) -> None:
+    for r, literal in enumerate(active):
+        cp.add_hint(literal, r < len(rows))
+        if r < len(rows):
+            for g, value in zip(copies[r].groups, rows[r]):
+                cp.add_hint(copies[r].variables[g], value)
+
+
+def _one_per_object(model: TaskModel, consumed: list[str]) -> list[str]:
+    """The first group of each set of consumed groups that are one object."""
+    same = nx.Graph()
+    same.add_nodes_from(consumed)
+    same.add_edges_from(c.groups for c in model.constraints()
+                        if isinstance(c, SameObject) and set(c.groups) <= set(consumed))
+    firsts = {min(component, key=consumed.index) for component in nx.connected_components(same)}
+    return [g for g in consumed if g in firsts]
 
 
 def _with_cost(solution: Solution, table: CostTable, row: list[int]) -> Solution:
