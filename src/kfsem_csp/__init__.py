@@ -48,6 +48,7 @@ from .reproduce.results import (
     Reason,
     Repair,
     Repairs,
+    RepetitionPlan,
     Solution,
     SolveStatus,
     Target,
@@ -60,12 +61,14 @@ if TYPE_CHECKING:
     from .reproduce.corrections import corrections
     from .reproduce.explanation import explain
     from .reproduce.repairs import repairs
+    from .reproduce.repetitions import plan_repetitions
     from .reproduce.solving import enumerate_groupings, solve
 
 #: Public functions that need ortools, and the modules they are imported from when used.
 _SOLVING = {"solve": ".reproduce.solving", "enumerate_groupings": ".reproduce.solving",
             "explain": ".reproduce.explanation", "corrections": ".reproduce.corrections",
-            "repairs": ".reproduce.repairs", "all_cores": ".reproduce.cores"}
+            "repairs": ".reproduce.repairs", "all_cores": ".reproduce.cores",
+            "plan_repetitions": ".reproduce.repetitions"}
 
 __all__ = [
     "AddedObject",
@@ -97,6 +100,7 @@ __all__ = [
     "Reason",
     "Repair",
     "Repairs",
+    "RepetitionPlan",
     "Rules",
     "RulesError",
     "Scene",
@@ -119,6 +123,7 @@ __all__ = [
     "load_model",
     "load_scene",
     "model_from_dict",
+    "plan_repetitions",
     "save_model",
     "repairs",
     "scene_from_dict",
