@@ -12,6 +12,7 @@ from builders import cube, cylinder, scene_of, toy
 from random_tasks import seeded_case
 
 import kfsem_csp as kf
+from kfsem_csp.reproduce import repetitions
 from kfsem_csp.reproduce.repetitions import plan_repetitions, shared_groups
 from kfsem_csp.verify.candidate_matrix import reference_groupings
 
@@ -75,6 +76,17 @@ def test_the_number_of_repetitions_is_the_largest_exhaustive_search_finds(seed):
     assert plan.status is kf.SolveStatus.FEASIBLE and plan.optimal
     assert len(plan) == most_repetitions(model, scene, plan.shared)
     check_plan(model, scene, plan)
+
+
+@pytest.mark.parametrize("seed", small_cases(10))
+def test_packing_copies_of_the_task_finds_as_many_as_packing_groupings(seed, monkeypatch):
+    model, scene = seeded_case(seed)
+    by_groupings = plan_repetitions(model, scene, objective=kf.BaseDistance())
+    monkeypatch.setattr(repetitions, "MAX_PACKED_GROUPINGS", 0)  # the large-scene model
+    by_copies = plan_repetitions(model, scene, objective=kf.BaseDistance())
+    assert by_copies.optimal and len(by_copies) == len(by_groupings)
+    assert by_copies.cost == pytest.approx(by_groupings.cost, abs=1e-9)
+    check_plan(model, scene, by_copies)
 
 
 def test_stacking_makes_one_tower_per_pair(bundled_models, bundled_scene):

@@ -1,8 +1,13 @@
 """Repeat the task until nothing is left: the most repetitions one scene allows.
 
-One CP-SAT packing model: the compiled task is copied once per possible repetition, each
-copy switched on by its own literal (every guard of the copy equals it), and the number
-of copies switched on is maximised. Objects are consumed or shared by group:
+One CP-SAT packing model. When the scene has at most :data:`MAX_PACKED_GROUPINGS`
+groupings, they are enumerated and packed: one Boolean per grouping, at most one grouping
+per consumed object (a set packing, whose LP relaxation CP-SAT bounds well). Beyond that,
+the compiled task is copied once per possible repetition, each copy switched on by its own
+literal (every guard of the copy equals it), the copies' consumed objects kept apart (an
+all-different over those that differ within a repetition, pairwise otherwise), and the
+number of copies switched on is maximised, starting from a greedy plan. Objects are
+consumed or shared by group:
 
 * a group is **shared** when the task reuses its object anyway, so that more repetitions
   may use it too: a group that is the same object as another group of the task (sorting's
@@ -15,7 +20,9 @@ of copies switched on is maximised. Objects are consumed or shared by group:
 Repetitions are listed in execution order: by the id of the object their first consuming
 group takes (this also breaks the copies' symmetry). With an objective each repetition's
 cost is counted on its own (the hand starts from ``Travel.start`` for each) and the total
-is minimised among the plans with the most repetitions.
+is minimised among the plans with the most repetitions. Packing groupings, ties are broken
+by the groupings' positions in the documented order (the smallest sum wins); packing
+copies, by the solver's (deterministic) choice.
 """
 
 from __future__ import annotations
@@ -29,7 +36,7 @@ from ortools.sat.python import cp_model
 
 from ..deadline import Deadline, TimeLimitReached
 from ..errors import KfsemError
-from ..model.constraints import SameObject
+from ..model.constraints import DistinctObject, SameObject
 from ..model.task_model import TaskModel
 from ..records import Scene
 from .compiler import compile_problem, selecting_constraints
@@ -39,9 +46,13 @@ from .objectives import CostTable, Objective, cost_table
 from .optimizing import add_cost
 from .results import RepetitionPlan, Solution, SolveStatus, TargetMaker
 from .rules import Rules, apply_rules
-from .search import check_limit, new_solver, search
+from .search import check_limit, new_solver, optimum, search
 
-__all__ = ["plan_repetitions", "shared_groups"]
+__all__ = ["plan_repetitions", "shared_groups", "MAX_PACKED_GROUPINGS"]
+
+#: Up to this many groupings, the plan packs the groupings themselves (one Boolean each);
+#: beyond, it packs copies of the task's variables.
+MAX_PACKED_GROUPINGS = 200_000
 
 
 def shared_groups(model: TaskModel) -> tuple[str, ...]:
@@ -107,6 +118,12 @@ def plan_repetitions(model: TaskModel, scene: Scene, *, max_repetitions: int | N
         bound = _most(problem, model, consumed)
         if max_repetitions is not None:
             bound = min(bound, max_repetitions)
+        rows, status = search(problem, limit=MAX_PACKED_GROUPINGS + 1, deadline=deadline)
+        if status is SolveStatus.UNKNOWN:
+            raise TimeLimitReached
+        if len(rows) <= MAX_PACKED_GROUPINGS:
+            return _pack_groupings(model, scene, problem, rows, table, consumed, shared, bound,
+                                   deadline)
         return _pack(model, scene, problem, masks, table, consumed, shared, bound, deadline)
     except TimeLimitReached:
         return RepetitionPlan(SolveStatus.UNKNOWN, shared=shared, optimal=False)
@@ -132,6 +149,46 @@ def _most(problem: CompiledProblem, model: TaskModel, consumed: list[str]) -> in
     pool = np.unique(np.concatenate([problem.candidates[g] for g in consumed]))
     fewest = min(int(problem.candidates[g].size) for g in consumed)
     return max(1, min(fewest, int(pool.size) // len(classes)))
+
+
+def _pack_groupings(model: TaskModel, scene: Scene, problem: CompiledProblem, rows: np.ndarray,
+                    table: CostTable | None, consumed: list[str], shared: tuple[str, ...],
+                    bound: int, deadline: Deadline) -> RepetitionPlan:
+    """Set packing over every grouping: one Boolean each, one use per consumed object."""
+    groups = problem.groups
+    mine = [sorted({int(row[groups.index(g)]) for g in consumed}) for row in rows]
+    consuming: dict[int, list[int]] = {}
+    for k, objects in enumerate(mine):
+        for o in objects:
+            consuming.setdefault(o, []).append(k)
+    cp = cp_model.CpModel()
+    chosen = [cp.new_bool_var(f"grouping {k}") for k in range(len(rows))]
+    for users in consuming.values():
+        cp.add_at_most_one(chosen[k] for k in users)
+    for k, row in enumerate(rows):  # a shared role may not take another's consumed object
+        for o in {int(row[groups.index(g)]) for g in shared} - set(mine[k]):
+            others = [chosen[j] for j in consuming.get(o, ()) if j != k]
+            if others:
+                cp.add(sum(others) + chosen[k] <= 1)
+    cp.add(sum(chosen) <= bound)
+    costs = table.of(rows) if table is not None else np.zeros(len(rows), dtype=np.int64)
+    # Most repetitions, then least cost, then the groupings earliest in the documented order.
+    positions = int(len(rows)) * bound + 1
+    spread = (int(np.abs(costs).max(initial=0)) * bound + 1) * positions
+    cp.maximize(sum(chosen) * spread * 2 - sum(int(c) * positions * x
+                                               for c, x in zip(costs, chosen) if c)
+                - sum(k * x for k, x in enumerate(chosen)))
+    solver = optimum(cp, deadline)
+    if solver is None:  # cannot happen: one grouping alone is a packing
+        raise RuntimeError("no repetition plan although a grouping exists; please report this")
+    picked = [k for k in range(len(rows)) if solver.boolean_value(chosen[k])]
+    picked.sort(key=lambda k: int(rows[k][groups.index(consumed[0])]))
+    maker = TargetMaker(model, scene)
+    repetitions = [maker.solution(rows[k]) if table is None
+                   else _with_cost(maker.solution(rows[k]), table, rows[k].tolist())
+                   for k in picked]
+    total = None if table is None else sum(s.cost or 0.0 for s in repetitions)
+    return RepetitionPlan(SolveStatus.FEASIBLE, tuple(repetitions), shared, True, total)
 
 
 def _pack(model: TaskModel, scene: Scene, problem: CompiledProblem, masks: MaskCache,
@@ -164,11 +221,17 @@ def _pack(model: TaskModel, scene: Scene, problem: CompiledProblem, masks: MaskC
     # repetition's consumed objects (an inactive one takes a value of its own instead),
     # and no shared group of another repetition may take one.
     owners = _one_per_object(model, consumed)
+    apart = {frozenset(c.groups) for c in model.constraints() if isinstance(c, DistinctObject)}
+    clique: list[str] = []  # consumed groups that are different objects in one repetition
+    for g in owners:
+        if all(frozenset((g, h)) in apart for h in clique):
+            clique.append(g)
+    rest = [g for g in owners if g not in clique]  # may share an object within a repetition
     taken = []
     n = masks.columns.scene.n_objects
     for r, copy in enumerate(copies):
-        for k, g in enumerate(owners):
-            spare = n + r * len(owners) + k
+        for k, g in enumerate(clique):
+            spare = n + r * len(clique) + k
             y = cp.new_int_var_from_domain(cp_model.Domain.from_values(
                 [*problem.candidates[g].tolist(), spare]), f"r{r + 1}/uses:{g}")
             cp.add(y == copy.variables[g]).only_enforce_if(active[r])
@@ -180,7 +243,7 @@ def _pack(model: TaskModel, scene: Scene, problem: CompiledProblem, masks: MaskC
             if r == s:
                 continue
             for g in owners:
-                for h in shared:
+                for h in (*shared, *(rest if g in clique else owners)):
                     if np.intersect1d(problem.candidates[g], problem.candidates[h]).size:
                         cp.add(copies[r].variables[g] != copies[s].variables[h]
                                ).only_enforce_if([active[r], active[s]])
