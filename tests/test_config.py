@@ -44,9 +44,39 @@ def test_to_dict_is_json_and_from_dict_gives_the_same_config():
     config = LearningConfig(range_rule="min_max", w_max=0.03, std_ddof=0)
     settings = json.loads(json.dumps(config.to_dict()))
     assert settings == config.to_dict()
-    assert set(settings) == {f.name for f in dataclasses.fields(LearningConfig)}
+    # every setting, and the per-attribute overrides only when there are some
+    assert set(settings) == {f.name for f in dataclasses.fields(LearningConfig)} - {"attributes"}
     assert LearningConfig.from_dict(settings) == config
     assert LearningConfig.from_dict(settings) != LearningConfig()
+
+
+def test_per_attribute_overrides_judge_that_attribute_alone():
+    config = LearningConfig(attributes={"size": {"w_max": 0.5, "order_margin": None}})
+    assert config.for_attribute("size").w_max == 0.5
+    assert config.for_attribute("size").order_margin == math.inf
+    assert config.for_attribute("weight") is config and config.w_max == 0.02
+    stored = json.loads(json.dumps(config.to_dict()))
+    assert stored["attributes"] == {"size": {"w_max": 0.5, "order_margin": None}}
+    assert LearningConfig.from_dict(stored) == config
+    with pytest.raises(KfsemError, match=r"attributes\['size'\] sets \['grasp_radius'\]"):
+        LearningConfig(attributes={"size": {"grasp_radius": 0.1}})
+    with pytest.raises(KfsemError, match=r"in LearningConfig.attributes\['size'\]: .*w_max"):
+        LearningConfig(attributes={"size": {"w_max": -1}})
+    with pytest.raises(KfsemError, match="give"):
+        LearningConfig(attributes=["size"])  # type: ignore[arg-type]
+
+
+def test_an_override_changes_what_is_learned_for_its_attribute():
+    """A w_max of 0 for size: no size range is learned; the other attributes are as before."""
+    from builders import stacking_document
+
+    import kfsem_csp as kf
+    demos = kf.demonstrations_from_dict(stacking_document())
+    plain = kf.learn(demos)
+    free = kf.learn(demos, config=LearningConfig(attributes={"size": {"w_max": 0.0}}))
+    ids = {c.id for c in plain.constraints()}
+    assert {c.id for c in free.constraints()} == {i for i in ids if not i.endswith(":size")}
+    assert any(i.endswith(":size") for i in ids)
 
 
 def test_from_dict_takes_some_settings_and_defaults_the_rest():
@@ -58,7 +88,7 @@ def test_from_dict_takes_some_settings_and_defaults_the_rest():
 
 def test_from_dict_names_unknown_settings_and_the_known_ones():
     with pytest.raises(KfsemError, match=r"unknown learning setting\(s\) \['colour', 'wmax'\]; "
-                                         r"known ones are \['agreement', 'continuous_change_tolerance'"):
+                                         r"known ones are \['agreement', 'attributes', 'continuous_change_tolerance'"):
         LearningConfig.from_dict({"wmax": 1, "w_max": 0.03, "colour": "red"})
 
 

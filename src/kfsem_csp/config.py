@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
+from types import MappingProxyType
 from typing import Any, ClassVar, Literal
 
 from .errors import KfsemError
@@ -108,6 +110,11 @@ class LearningConfig:
         A put-down followed at once by a grasp of the same object, with
         nothing else changing, is a fumble, not part of the task: both
         keyframes are dropped (true). False: the paper's rule.
+    attributes
+        Per-attribute overrides of the settings that judge one attribute's
+        values (``ATTRIBUTE_SETTINGS``), e.g. ``{"weight": {"w_max": 0.5,
+        "range_rule": "min_max"}}`` for an attribute in kilograms; an
+        attribute not named uses the settings above.
     """
 
     w_max: float = 0.02
@@ -132,6 +139,20 @@ class LearningConfig:
     situational_evidence: bool = True
     agreement: float = 0.6
     regrasp: bool = True
+    attributes: Mapping[str, Mapping[str, Any]] = dataclasses.field(default_factory=dict)
+
+    #: The settings an entry of ``attributes`` may override.
+    ATTRIBUTE_SETTINGS: ClassVar[tuple[str, ...]] = (
+        "w_max", "range_rule", "range_sigmas", "range_floor", "range_coverage",
+        "range_confidence", "relevance_ratio", "correlation_threshold", "correlation_p_value",
+        "linear_tolerance_sigmas", "linear_tolerance_floor", "order_margin")
+
+    def for_attribute(self, name: str) -> LearningConfig:
+        """The settings that judge attribute ``name``: these, with its overrides."""
+        overrides: dict[str, Any] = dict(self.attributes.get(name) or {})
+        if not overrides:
+            return self
+        return dataclasses.replace(self, **overrides, attributes={})
 
     @classmethod
     def paper(cls, **changes: Any) -> LearningConfig:
@@ -161,9 +182,10 @@ class LearningConfig:
             if isinstance(value, (int, float)) and not 0 < value < 1:
                 raise KfsemError(f"LearningConfig.{name} is {value!r}; it must lie between 0 "
                                  "and 1 (e.g. 0.95)")
+        self._check_attributes()
         for field in dataclasses.fields(self):
             value = getattr(self, field.name)
-            if field.name == "range_rule":
+            if field.name in ("range_rule", "attributes"):
                 continue
             if isinstance(field.default, bool):
                 if not isinstance(value, bool):
@@ -185,13 +207,45 @@ class LearningConfig:
                 raise KfsemError(f"LearningConfig.{field.name} is {value!r}; it is a share "
                                  "between 0 and 1")
 
+    def _check_attributes(self) -> None:
+        if not isinstance(self.attributes, Mapping):
+            raise KfsemError(f"LearningConfig.attributes is {self.attributes!r}; give "
+                             '{attribute: {setting: value}}, e.g. {"size": {"w_max": 0.03}}')
+        frozen = {}
+        for name, overrides in self.attributes.items():
+            if not isinstance(name, str) or not isinstance(overrides, Mapping):
+                raise KfsemError(f"LearningConfig.attributes[{name!r}] is {overrides!r}; give "
+                                 "{setting: value} for an attribute named by a string")
+            unknown = sorted(set(overrides) - set(self.ATTRIBUTE_SETTINGS))
+            if unknown:
+                raise KfsemError(f"LearningConfig.attributes[{name!r}] sets {unknown}, which "
+                                 "is no per-attribute setting; those are "
+                                 f"{list(self.ATTRIBUTE_SETTINGS)}")
+            settings: dict[str, Any] = {
+                key: math.inf if value is None and key in self.UNBOUNDED else value
+                for key, value in overrides.items()}
+            try:
+                dataclasses.replace(self, **settings, attributes={})  # checks the values
+            except KfsemError as error:
+                raise KfsemError(f"in LearningConfig.attributes[{name!r}]: {error}") from None
+            frozen[name] = MappingProxyType(dict(settings))
+        object.__setattr__(self, "attributes", MappingProxyType(frozen))
+
     #: Settings that may be infinite (off), stored as JSON ``null``.
     UNBOUNDED: ClassVar[tuple[str, ...]] = ("order_margin", "relevance_ratio")
 
     def to_dict(self) -> dict[str, Any]:
         """The configuration as a JSON-ready dictionary (infinity as ``None``)."""
-        return {key: None if key in self.UNBOUNDED and value == math.inf else value
-                for key, value in dataclasses.asdict(self).items()}
+        def stored(key: str, value: Any) -> Any:
+            return None if key in self.UNBOUNDED and value == math.inf else value
+
+        data = {field.name: stored(field.name, getattr(self, field.name))
+                for field in dataclasses.fields(self) if field.name != "attributes"}
+        if self.attributes:  # left out when empty: files of models without overrides stay as they were
+            data["attributes"] = {name: {key: stored(key, value)
+                                         for key, value in overrides.items()}
+                                  for name, overrides in self.attributes.items()}
+        return data
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> LearningConfig:

@@ -128,6 +128,7 @@ def _range(array: np.ndarray, mean: float, std: float,
 
 def _continuous_unary(group: str, name: str, values: tuple, config: LearningConfig,
                       spread: float) -> RangeDomain | None:
+    config = config.for_attribute(name)
     array = np.asarray(values, dtype=float)
     mean, std = float(array.mean()), _std(array, config)
     if not std < config.w_max:
@@ -241,7 +242,9 @@ def linear_constraints(observations: Observations, schema: Mapping[str, str],
     one_object = _one_object(identities)
     order = list(observations)
     found = []
+    settings = config
     for name in (n for n, kind in schema.items() if kind == "continuous"):
+        config = settings.for_attribute(name)
         usable = _varying(observations, name, config)
         kept = nx.Graph()
         for a in (g for g in order if g in usable):
@@ -273,7 +276,9 @@ def order_constraints(observations: Observations, schema: Mapping[str, str],
     one_object = _one_object(identities)
     order = list(observations)
     found = []
+    settings = config
     for name in (n for n, kind in schema.items() if kind == "continuous"):
+        config = settings.for_attribute(name)
         usable = _varying(observations, name, config)
         tied = nx.Graph([c.groups for c in linear if c.attribute == name])  # linear chains
         smaller_first = nx.DiGraph()  # an edge from the smaller group's value to the larger's
