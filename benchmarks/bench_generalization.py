@@ -31,7 +31,7 @@ import platform
 import sys
 import time
 from collections.abc import Iterable, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # run as a script from anywhere
@@ -141,9 +141,14 @@ def run(task_name: str, setting: str, settings: Settings, seed: int, scene_count
     return result
 
 
-def run_unit(unit: tuple[str, str, int, int]) -> RunResult:
-    task_name, setting, seed, scene_count = unit
-    return run(task_name, setting, dict(GRID)[setting], seed, scene_count)
+def run_unit(unit: tuple[str, str, int, int, float | None]) -> RunResult:
+    task_name, setting, seed, scene_count, variation = unit
+    return run(task_name, setting, varied(dict(GRID)[setting], variation), seed, scene_count)
+
+
+def varied(settings: Settings, variation: float | None) -> Settings:
+    """The grid's settings with ``variation`` replaced when one is given (``--variation``)."""
+    return settings if variation is None else replace(settings, variation=variation)
 
 
 # --------------------------------------------------------------------------- aggregation
@@ -201,8 +206,8 @@ def table(rows: Sequence[str], columns: Sequence[str], value: dict[tuple[str, st
     return "\n".join(lines)
 
 
-def write_csv(path: str, cells: Iterable[Cell]) -> None:
-    settings = dict(GRID)
+def write_csv(path: str, cells: Iterable[Cell], variation: float | None = None) -> None:
+    settings = {name: varied(value, variation) for name, value in GRID}
     with open(path, "w", newline="", encoding="utf-8") as handle:
         writer = csv.writer(handle, lineterminator="\n")
         knobs = [k for k in asdict(Settings()) if k != "sizes"]
@@ -274,11 +279,14 @@ def main() -> None:
     parser.add_argument("--tasks", nargs="*", default=list(TASKS), choices=list(TASKS))
     parser.add_argument("--csv", help="write the per-cell results to this CSV file")
     parser.add_argument("--plot", help="draw scene-exact vs noise and vs demonstrations to this PNG")
+    parser.add_argument("--variation", type=float, default=None,
+                        help="how much nuisance attributes vary, for every setting (default: "
+                             "each setting's own, 0.5)")
     args = parser.parse_args()
     seeds, scene_count = (3, 10) if args.quick else (args.seeds, args.scenes)
     # Task and seed outermost: the worker that runs a seed's settings reuses its scenes.
-    units = [(task, setting, seed, scene_count) for task in args.tasks for seed in range(seeds)
-             for setting, _ in GRID]
+    units = [(task, setting, seed, scene_count, args.variation) for task in args.tasks
+             for seed in range(seeds) for setting, _ in GRID]
     start = time.perf_counter()
     if args.jobs > 1:
         with multiprocessing.get_context("spawn").Pool(args.jobs) as pool:
@@ -311,7 +319,7 @@ def main() -> None:
     for line in examples(results):
         print("  " + line)
     if args.csv:
-        write_csv(args.csv, cells.values())
+        write_csv(args.csv, cells.values(), args.variation)
         print(f"\nwrote {args.csv}")
     if args.plot:
         plot(args.plot, cells)

@@ -18,8 +18,8 @@ them as they treat learned domains, without a special case:
 * explanations rank them above the learned domains (``informative`` 6 against 5), so a
   core names the rule whenever the rule is part of the reason;
 * :func:`~kfsem_csp.corrections` never relaxes them (``relaxable`` false);
-* repairs keep them hard, as domains on geometry: the objects there, never an added one
-  (``admits_added_object`` says which would admit one).
+* repairs keep them hard: the objects their masks allow, and an added object only where
+  ``admits_added_object`` says so (an exclusion's group, never a pinned one).
 
 A keyframe group in the base frame has one fixed target. When it lies outside the
 workspace no grouping can help, and a constraint that no object meets (``rule:workspace:
