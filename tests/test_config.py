@@ -88,7 +88,8 @@ def test_from_dict_takes_some_settings_and_defaults_the_rest():
 
 def test_from_dict_names_unknown_settings_and_the_known_ones():
     with pytest.raises(KfsemError, match=r"unknown learning setting\(s\) \['colour', 'wmax'\]; "
-                                         r"known ones are \['agreement', 'attributes', 'continuous_change_tolerance'"):
+                                         r"known ones are \['agreement', 'attributes', "
+                                         r"'continuous_change_tolerance'"):
         LearningConfig.from_dict({"wmax": 1, "w_max": 0.03, "colour": "red"})
 
 

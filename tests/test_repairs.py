@@ -158,3 +158,15 @@ def test_each_repair_with_additions_gives_its_grouping_and_costs_no_more_than_ed
         repaired = repair.applied(scene)
         assert solve(model, repaired).assignment == repair.solution.assignment
         assert reference_groupings(model, repaired)[0] == repair.solution.assignment
+
+
+def test_an_added_object_is_written_as_a_scene_file_object(bundled_models, bundled_scene):
+    from kfsem_csp import scene_from_dict
+
+    model, scene = bundled_models["serving"], bundled_scene("serving", "banana_on_plate")
+    (first,) = repairs(model, scene).items
+    (added,) = first.to_dict()["additions"]
+    assert added["placed"] == "on" and added["partner"] == first.solution.assignment["c3"]
+    entry = {k: added[k] for k in ("id", "pose", "extent", "attributes")}
+    alone = scene_from_dict({"format": "kfsem.scene/1", "objects": [entry]})
+    assert alone.object_ids == (added["id"],)  # the scene loader reads it as it is

@@ -7,8 +7,12 @@ Reproduction (CP-SAT): :func:`load_scene`, then :func:`solve` for one grouping
 and its end-effector targets, :func:`enumerate_groupings` for all of them, and
 :func:`explain` for why there is none, :func:`corrections` for the fewest learned
 constraints to relax so that there is one, :func:`repairs` for the fewest changes to the
-scene. ortools is imported the first time one of these is looked up, so that a program
-that only learns never loads it.
+scene, :func:`all_cores` for every independent reason, and :func:`plan_repetitions` for
+the most repetitions of the task in one scene. ``objective=`` (:class:`Travel`,
+:class:`BaseDistance`, :class:`NotInGoal`, :class:`Weights`) picks the cheapest grouping;
+``rules=`` (:class:`Rules`) adds an operator's pins, exclusions, relaxations and
+workspace. ortools is imported the first time one of these functions is looked up, so that
+a program that only learns never loads it.
 """
 
 from __future__ import annotations

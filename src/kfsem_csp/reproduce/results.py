@@ -449,10 +449,16 @@ class AddedObject:
         return f"if an object with {has} were added{where} (as {self.object_id})"
 
     def to_dict(self) -> dict[str, Any]:
-        return {"object": self.object_id, "attributes": dict(self.attributes),
-                "placed": self.placed, "partner": self.partner,
-                "position": list(self.position), "orientation": list(self.orientation),
-                "extent": list(self.extent)}
+        """As an object of a scene file (``id``, ``pose``, ``extent``, ``attributes``), with
+        where it was put (``placed``, ``partner``)."""
+        x, y, z = self.position
+        qx, qy, qz, qw = self.orientation
+        ex, ey, ez = self.extent
+        return {"id": self.object_id,
+                "pose": {"position": {"x": x, "y": y, "z": z},
+                         "orientation": {"x": qx, "y": qy, "z": qz, "w": qw}},
+                "extent": {"x": ex, "y": ey, "z": ez}, "attributes": dict(self.attributes),
+                "placed": self.placed, "partner": self.partner}
 
 
 @dataclass(frozen=True)
