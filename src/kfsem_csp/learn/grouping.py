@@ -17,6 +17,7 @@ farther from everything is a real disagreement and stays an error.
 from __future__ import annotations
 
 import dataclasses
+import functools
 from collections import Counter
 from dataclasses import dataclass
 
@@ -49,8 +50,9 @@ class KeyframeGroup:
     pose: dict | None
     samples: tuple[tuple[list[float], list[float]], ...] = ()
 
-    @property
+    @functools.cached_property
     def references(self) -> tuple[str | None, ...]:
+        """Each demonstration's reference object (computed once: learning asks often)."""
         return tuple(member.reference for member in self.members)
 
 

@@ -107,6 +107,7 @@ class TargetMaker:
     def __init__(self, model: TaskModel, scene: Scene) -> None:
         self._model, self._scene = model, scene
         self._column = {g: k for k, g in enumerate(model.object_groups)}
+        self._keyframes = tuple(model.keyframe_groups)  # a property that walks the graph
         self._cache: dict[tuple[str, int], Target] = {}
 
     def _target(self, name: str, index: int | None) -> Target:
@@ -137,7 +138,7 @@ class TargetMaker:
         assignment = {g: ids[int(i)] for g, i in zip(self._column, indices)}
         targets = tuple(self._target(name, int(indices[self._column[name]])
                                      if name in self._column else None)
-                        for name in self._model.keyframe_groups)
+                        for name in self._keyframes)
         return Solution(SolveStatus.FEASIBLE, assignment, targets)
 
 
