@@ -2,6 +2,7 @@
 
 import json
 
+import numpy as np
 import pytest
 
 from kfsem_csp import Candidate, Explanation, Reason, Solution, SolveStatus, Target
@@ -127,3 +128,17 @@ def test_options_and_partners_are_json_too():
                                  "objects": ["O1 (red)", "O2 (red)"]}
     assert Partners("O1", labels(1), 1, "{}: {}").to_dict() == {
         "object": "O1", "count": 1, "partners": ["O1 (red)"]}
+
+
+def test_a_target_is_also_a_4x4_transform(bundled_models, bundled_scene):
+    import kfsem_csp as kf
+
+    solution = kf.solve(bundled_models["stacking"], bundled_scene("stacking", "two_pairs"))
+    for target in solution.targets:
+        m = target.matrix
+        assert m.shape == (4, 4) and np.allclose(m[3], [0, 0, 0, 1])
+        assert np.allclose(m[:3, 3], target.position)
+        assert np.allclose(m[:3, :3] @ m[:3, :3].T, np.eye(3), atol=1e-9)  # a rotation
+        x, y, z, w = target.orientation  # the rotation matrix of the quaternion, by hand
+        assert np.allclose(m[0, :3], [1 - 2 * (y * y + z * z), 2 * (x * y - z * w),
+                                      2 * (x * z + y * w)], atol=1e-9)

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from ..geometry import compose_pose
 from ..model.constraints import Constraint
@@ -66,6 +67,14 @@ class Target:
     position: tuple[float, float, float]
     orientation: tuple[float, float, float, float]  # x, y, z, w
     reference: str | None  # the scene object the pose is relative to (None: base frame)
+
+    @property
+    def matrix(self) -> np.ndarray:
+        """The pose as a 4x4 homogeneous transform (world frame), as robot APIs take it."""
+        transform = np.eye(4)
+        transform[:3, :3] = Rotation.from_quat(self.orientation).as_matrix()
+        transform[:3, 3] = self.position
+        return transform
 
     def to_dict(self) -> dict[str, Any]:
         return {"group": self.group, "gripper": self.gripper, "reference": self.reference,
