@@ -43,6 +43,7 @@ from ..records import (
     quaternion_norms,
 )
 from .json_text import JsonTextProblem, decode_utf8, parse_json
+from .yaml_text import YAML_SUFFIXES, parse_yaml
 
 __all__ = [
     "CONTINUOUS_LIMIT",
@@ -136,6 +137,7 @@ def _unreadable(problem: JsonTextProblem, source: str) -> InputFormatError:
 
 
 def _read_json(path: str | os.PathLike) -> tuple[Any, str]:
+    """The document of a file: JSON, or YAML for a ``.yaml`` / ``.yml`` file."""
     if not isinstance(path, (str, os.PathLike)):
         raise InputFormatError(f"expected a file path (str or pathlib.Path), got "
                                f"{type(path).__name__}. Pass the file's path; for an "
@@ -153,6 +155,8 @@ def _read_json(path: str | os.PathLike) -> tuple[Any, str]:
         text = decode_utf8(raw)
     except JsonTextProblem as problem:
         raise _unreadable(problem, shown) from None
+    if Path(path).suffix.lower() in YAML_SUFFIXES:
+        return parse_yaml(text, shown), source
     return parse_document(text, shown), source
 
 
