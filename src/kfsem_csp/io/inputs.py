@@ -24,9 +24,10 @@ from dataclasses import dataclass
 from itertools import chain
 from operator import itemgetter
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from ..errors import InputFormatError, location
 from ..records import (
@@ -643,27 +644,56 @@ def load_demonstrations(path: str | os.PathLike) -> DemonstrationSet:
 def scene_from_dict(data: Any, *, source: str | None = None) -> Scene:
     """Validate a parsed scene document (see :func:`load_scene`)."""
     where = _Where(_source(source))
-    data = _check_format(data, where, SCENE_FORMAT, {"format", "frame", "objects"})
+    data = _check_format(data, where, SCENE_FORMAT, {"format", "frame", "objects", "transform"})
     if "objects" not in data:
         raise where.fail("the file lacks 'objects'",
                          "List the scene's objects, or write \"objects\": [] for an empty scene")
     frame = _frame(data, where)
+    transform = _transform(data["transform"], where) if "transform" in data else None
     objects = data["objects"]
     columns = _bulk_objects(objects, None)
     if columns is not None:
         try:
-            return Scene(**_scene_fields(columns, frame, source))
+            return Scene(**_scene_fields(columns, frame, source, transform))
         except InputFormatError:
             pass  # read again object by object, which names the place
     return _record(where, Scene, _scene_fields(_checked_objects(objects, where, None), frame,
-                                               source))
+                                               source, transform))
 
 
-def _scene_fields(columns: _Columns, frame: str, source: str | None) -> dict[str, Any]:
+class _Transform(NamedTuple):
+    """The pose of a file's frame in another frame (``to``)."""
+
+    to: str
+    position: list[float]
+    orientation: list[float]
+
+
+def _transform(value: Any, where: _Where) -> _Transform:
+    data = _mapping(value, where, "transform", {"to", "pose"}, {"to", "pose"})
+    to = data["to"]
+    if not isinstance(to, str) or not to:
+        raise where.fail(f"transform.to is {_show(to)}", "Name the frame the scene is turned "
+                         "into (the model's frame), e.g. \"base\"")
+    position, orientation = _pose(data["pose"], where, "transform.pose")
+    return _Transform(_text(to, where, "transform.to"), position, orientation)
+
+
+def _scene_fields(columns: _Columns, frame: str, source: str | None,
+                  transform: _Transform | None = None) -> dict[str, Any]:
+    positions, orientations = columns.positions, columns.orientations
+    if transform is not None:  # every pose moved into the frame the transform names
+        turn = Rotation.from_quat(np.asarray(transform.orientation, dtype=float))
+        positions = np.asarray(positions, dtype=float).reshape(-1, 3)
+        orientations = np.asarray(orientations, dtype=float).reshape(-1, 4)
+        if len(positions):
+            positions = turn.apply(positions) + np.asarray(transform.position)
+            orientations = (turn * Rotation.from_quat(orientations)).as_quat()
+        frame = transform.to
     return {
         "object_ids": tuple(columns.ids),  # in the file's order: the record sorts them
-        "positions": columns.positions,
-        "orientations": columns.orientations,
+        "positions": positions,
+        "orientations": orientations,
         "extents": columns.extents,
         "attributes": {name: tuple(values) for name, values in columns.attributes.items()},
         "frame": frame,
