@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import re
+import shutil
+import subprocess
 
 import numpy as np
 import pytest
@@ -52,3 +54,26 @@ def test_the_html_is_one_file_that_needs_no_network(bundled_models, bundled_scen
     with pytest.raises(kf.KfsemError, match="ending in .html"):
         write_scene_html(bundled_models["serving"], bundled_scene("serving", "scene1"),
                          tmp_path / "scene.png")
+
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason="Debian's chromium is not installed "
+                    "(apt-get install chromium)")
+def test_headless_chromium_renders_the_view(bundled_models, bundled_scene, tmp_path):
+    page, shot = tmp_path / "scene.html", tmp_path / "scene.png"
+    write_scene_html(bundled_models["serving"], bundled_scene("serving", "scene1"), page)
+    subprocess.run([CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
+                    "--no-first-run", "--disable-background-networking",
+                    "--disable-component-update", "--disable-sync",
+                    f"--user-data-dir={tmp_path / 'profile'}", "--window-size=1200,800",
+                    "--virtual-time-budget=5000", f"--screenshot={shot}", page.as_uri()],
+                   check=True, capture_output=True, timeout=120)
+    picture = shot.read_bytes()
+    assert picture.startswith(b"\x89PNG")
+    from matplotlib.image import imread
+
+    pixels = imread(shot)[..., :3]
+    green = (pixels[..., 1] > 0.4) & (pixels[..., 0] < 0.2) & (pixels[..., 2] < 0.2)
+    assert green.mean() > 0.01  # the green plate is drawn, not a blank page

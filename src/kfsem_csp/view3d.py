@@ -117,7 +117,7 @@ def scene_figure(model: TaskModel, scene: Scene, solution: Solution | None = Non
               solution.status.value)
     figure = go.Figure(traces)
     figure.update_layout(
-        title=f"{scene.source or 'scene'}: {status}",
+        title=f"{Path(scene.source).name if scene.source else 'scene'}: {status}",
         scene={"aspectmode": "data", "xaxis_title": f"x (m, {scene.frame})",
                "yaxis_title": "y (m)", "zaxis_title": "z (m)"},
         margin={"l": 0, "r": 0, "t": 40, "b": 0})
