@@ -138,3 +138,18 @@ def test_counts_shares_and_infinities_are_checked(change, message):
     with pytest.raises(KfsemError, match=re.escape(message)):
         LearningConfig(**change)
     assert LearningConfig(min_correlation_samples=3.0, order_margin=math.inf).order_margin == math.inf
+
+
+def test_a_model_learned_with_overrides_saves_and_loads(tmp_path):
+    from builders import stacking_document
+
+    import kfsem_csp as kf
+    config = LearningConfig(attributes={"size": {"w_max": 0.0, "order_margin": None}})
+    model = kf.learn(kf.demonstrations_from_dict(stacking_document()), config=config)
+    kf.save_model(model, tmp_path / "model.json")
+    loaded = kf.load_model(tmp_path / "model.json")
+    assert loaded == model and loaded.config == config
+    with pytest.raises(kf.ModelFileError, match="attributes"):
+        document = model.to_dict()
+        document["graph"]["config"]["attributes"] = {"size": {"grasp_radius": 1}}
+        kf.model_from_dict(document)

@@ -24,16 +24,19 @@ from pathlib import Path
 from typing import NoReturn, TypeVar
 
 from .config import LearningConfig
-from .errors import KfsemError, ObjectiveError
+from .errors import InputFormatError, KfsemError, ObjectiveError
+from .io.document_checks import show as _shown
 from .io.inputs import (
+    DEMONSTRATIONS_FORMAT,
     SCENE_FORMAT,
+    _read_json,
     demonstrations_from_dict,
     load_demonstrations,
     load_scene,
     parse_document,
     scene_from_dict,
 )
-from .io.model_file import load_model, model_from_text, save_model
+from .io.model_file import load_model, model_from_dict, model_from_text, save_model
 from .learn.learner import learn
 from .learn.report import learning_report
 from .model.describe import model_summary
@@ -522,6 +525,68 @@ def _demo(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+_KNOWN_FORMATS = (DEMONSTRATIONS_FORMAT, SCENE_FORMAT, MODEL_FORMAT)
+
+
+def _counted(n: int, what: str) -> str:
+    return f"{n} {what}{'' if n == 1 else 's'}"
+
+
+def _validated(path: str) -> str:
+    """The report line of one valid file; the loader's KfsemError when it is not valid.
+
+    The file is read by the library's strict JSON reader and checked by the loader of the
+    kind its ``format`` names; no JSON Schema is involved.
+    """
+    data, source = _read(path, _read_json, lambda text: (parse_document(text, _STDIN), _STDIN))
+    shown = source.encode("utf-8", "backslashreplace").decode("utf-8")  # a name from any bytes
+    fmt = data.get("format") if isinstance(data, dict) else None
+    if fmt == DEMONSTRATIONS_FORMAT:
+        demos = demonstrations_from_dict(data, source=source)
+        keyframes = sum(d.n_keyframes for d in demos.demonstrations)
+        detail = (f"{_counted(len(demos.demonstrations), 'demonstration')}, "
+                  f"{_counted(keyframes, 'keyframe')}, "
+                  f"{_counted(len(demos.attributes), 'attribute')}")
+    elif fmt == SCENE_FORMAT:
+        detail = _counted(scene_from_dict(data, source=source).n_objects, "object")
+    elif fmt == MODEL_FORMAT:
+        model = model_from_dict(data, source=source)
+        detail = (f"{_counted(len(model.groups), 'group')}, "
+                  f"{_counted(len(tuple(model.constraints())), 'constraint')}")
+    else:
+        known = ", ".join(_KNOWN_FORMATS)
+        if not isinstance(data, dict):
+            problem = f"is {_shown(data)}, not a JSON object, so it is no kfsem file"
+        elif "format" not in data:
+            problem = "has no 'format' field"
+        else:
+            problem = f"has the format {_shown(fmt)}, which this version of kfsem-csp does not read"
+        raise InputFormatError(f"file '{shown}' {problem}. kfsem validate reads the formats "
+                               f"{known}: give the file's kind in its 'format' field")
+    return f"{shown}: valid {fmt} ({detail})"
+
+
+def _validate(args: argparse.Namespace) -> int:
+    """Check every file, in order; exit 2 when any is invalid (each named on stderr)."""
+    if args.files.count("-") > 1:
+        raise KfsemError("standard input ('-') can be read only once; give '-' once")
+    invalid = 0
+    with _reader_may_close():
+        for path in args.files:
+            try:
+                line = _validated(path)
+            except KfsemError as error:
+                invalid += 1
+                sys.stdout.flush()  # keep the report in order when both go to one terminal
+                print(f"kfsem: {error}", file=sys.stderr)
+                continue
+            print(line)
+        if invalid and len(args.files) > 1:
+            sys.stdout.flush()
+            print(f"kfsem: {invalid} of {len(args.files)} files are invalid", file=sys.stderr)
+    return EXIT_BAD_INPUT if invalid else EXIT_OK
+
+
 def _add_rules(command: argparse.ArgumentParser) -> None:
     rules = command.add_argument_group("operator rules")
     rules.add_argument("--pin", action="append", default=[], metavar="GROUP=OBJECT",
@@ -615,6 +680,12 @@ def _parser() -> argparse.ArgumentParser:
     show.add_argument("-o", "--output", required=True, help="a .png or .svg file to write")
     show.add_argument("--force", action="store_true", help="replace an existing output")
     show.set_defaults(run=_show)
+    validate = commands.add_parser("validate", help="check demonstrations, scene and model "
+                                   "files and say what is wrong where")
+    validate.add_argument("files", nargs="+", metavar="FILE", help="a kfsem.demonstrations/1, "
+                          "kfsem.scene/1 or kfsem.model/1 JSON file, known by its 'format' "
+                          "field (- for standard input)")
+    validate.set_defaults(run=_validate)
     demo = commands.add_parser("demo", help="learn and reproduce every bundled instance")
     demo.add_argument("--instances", default=None,
                       help="folder of task folders (default: the bundled instances)")

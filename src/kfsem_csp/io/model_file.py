@@ -217,7 +217,9 @@ def _check_config(graph: dict, place: Place) -> None:
         if field.name not in config:
             continue  # as when it was learned: see LearningConfig.from_stored
         value = config[field.name]
-        if isinstance(field.default, bool):
+        if field.name == "attributes":  # per-attribute overrides: LearningConfig checks them
+            object_field(config, "attributes", place)
+        elif isinstance(field.default, bool):
             if not isinstance(value, bool):
                 raise wrong(place, field.name, value, "true or false")
         elif isinstance(field.default, str):
