@@ -35,7 +35,7 @@ _TRIANGLES = np.array([[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0
 
 def _go():
     try:
-        import plotly.graph_objects as go  # type: ignore[import-untyped]
+        import plotly.graph_objects as go
     except ImportError:
         raise KfsemError("the 3-D view needs plotly, which is not installed; install the view "
                          "extra: pip install 'kfsem-csp[view]'") from None
