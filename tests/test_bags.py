@@ -530,3 +530,48 @@ def test_ros_messages(solution: kfsem_csp.Solution) -> None:
         assert raw(message["pose"]) == (target.position, target.orientation)
         assert message["gripper"] == ("close" if target.gripper == "closed" else "open")
         assert message["group"] == target.group
+
+
+# ------------------------------------------------------------- the command line
+
+
+def test_kfsem_import_bag_writes_demonstrations_that_learn_the_json_model(
+        tmp_path: Path, stacking_json: dict[str, Any], stacking_model: kfsem_csp.TaskModel,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    from kfsem_csp.cli import main
+
+    bags, sidecars = tmp_path / "bags", {}
+    bags.mkdir()
+    for demonstration in stacking_json["demonstrations"]:
+        replay(demonstration, bag_path(bags, demonstration["name"], "mcap"), "mcap")
+        sidecars[demonstration["name"]] = sidecar_of(demonstration)
+    sidecar_file = tmp_path / "sidecars.json"
+    sidecar_file.write_text(json.dumps(sidecars), encoding="utf-8")
+    out = tmp_path / "demos.json"
+    schema = [f"--schema={name}={kind}" for name, kind in stacking_json["attributes"].items()]
+    code = main(["import-bag", str(bags), "-o", str(out), "--base-frame", "world",
+                 "--tool-frame", "tool", "--gripper-topic", "/gripper", "--gripper-threshold",
+                 "0.04", "--keyframes", "topic", "--keyframe-topic", "/keyframe",
+                 "--bag-attributes", str(sidecar_file), *schema])
+    assert code == 0 and "3 demonstration(s)" in capsys.readouterr().out
+    assert learn(kfsem_csp.load_demonstrations(out)) == stacking_model
+    assert main(["import-bag", str(bags), "-o", str(out), "--base-frame", "world",
+                 "--bag-attributes", str(sidecar_file)]) == 2  # exists: --force needed
+
+
+def test_kfsem_solve_writes_targets_as_ros_messages_and_into_a_bag(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from kfsem_csp.cli import main
+
+    root = STACKING.parent.parent
+    model, scene = root / "models" / "stacking.json", STACKING / "scenes" / "two_pairs.json"
+    out = tmp_path / "targets"
+    assert main(["solve", str(model), str(scene), "--format", "ros", "--bag", str(out)]) == 0
+    messages = json.loads(capsys.readouterr().out)
+    solution = kfsem_csp.solve(kfsem_csp.load_model(model), kfsem_csp.load_scene(scene))
+    assert len(messages["pose_array"]["poses"]) == len(solution.targets)
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([out]) as reader:
+        assert {c.topic for c in reader.connections} == {
+            "/kfsem/targets", "/kfsem/target", "/kfsem/gripper"}

@@ -485,3 +485,25 @@ def test_solve_repeat_plans_every_repetition(capsys):
     code, out, _ = run(capsys, "solve", STACKING, two, "--repeat", "1", "--json")
     data = json.loads(out)
     assert code == 0 and data["optimal"] and len(data["repetitions"]) == 1
+
+
+def test_show_3d_writes_one_html_file(capsys, tmp_path):
+    pytest.importorskip("plotly")
+    out = tmp_path / "scene.html"
+    code, text, _ = run(capsys, "show", STACKING, "--scene", scene("stacking", "two_pairs"),
+                        "--3d", "-o", out)
+    assert code == 0 and "Plotly.newPlot" in out.read_text(encoding="utf-8")
+    code, _, err = run(capsys, "show", STACKING, "--3d", "-o", tmp_path / "m.html")
+    assert code == 2 and "give --scene" in err
+
+
+def test_learn_reads_its_settings_from_a_yaml_file(capsys, tmp_path):
+    pytest.importorskip("ruamel.yaml")
+    settings = tmp_path / "settings.yaml"
+    settings.write_text("range_rule: min_max\nattributes:\n  size: {w_max: 0.0}\n",
+                        encoding="utf-8")
+    out = tmp_path / "model.json"
+    code, _, _ = run(capsys, "learn", DEMOS, "-o", out, "--config", settings)
+    model = load_model(out)
+    assert code == 0 and model.config.range_rule == "min_max"
+    assert not any(c.id.endswith(":size") for c in model.constraints())

@@ -21,7 +21,7 @@ import sys
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import NoReturn, TypeVar
+from typing import Any, NoReturn, TypeVar
 
 from .config import LearningConfig
 from .errors import InputFormatError, KfsemError, ObjectiveError
@@ -37,6 +37,8 @@ from .io.inputs import (
     scene_from_dict,
 )
 from .io.model_file import load_model, model_from_dict, model_from_text, save_model
+from .io.outputs import write_bytes_atomically
+from .io.yaml_text import YAML_SUFFIXES, parse_yaml
 from .learn.learner import learn
 from .learn.report import learning_report
 from .model.describe import model_summary
@@ -110,7 +112,8 @@ def _config(setting: str | None) -> LearningConfig | None:
     where = "the learning settings given to --config" if inline else f"learning settings '{setting}'"
     try:
         text = setting if inline else Path(setting).read_text(encoding="utf-8")
-        settings = json.loads(text)
+        yaml = not inline and setting.lower().endswith(YAML_SUFFIXES)
+        settings = parse_yaml(text, setting) if yaml else json.loads(text)
     except (OSError, UnicodeDecodeError, ValueError, RecursionError) as error:
         raise KfsemError(f"cannot read {where}: {error}; give a JSON object such as "
                          "'{\"range_rule\": \"min_max\"}' or the path of a file holding one"
@@ -400,7 +403,14 @@ def _solve(args: argparse.Namespace) -> int:
         return _enumerate(args, model, scene)
     solution = solve(model, scene, objective=_objective(args), rules=_rules(args),
                      time_limit=args.time_limit)
+    if args.bag is not None and solution.feasible:
+        from .io.bags import write_targets_bag  # rosbags is an optional extra
+        write_targets_bag(solution, args.bag, frame=scene.frame)
     with _reader_may_close():
+        if args.format == "ros" and solution.feasible:
+            from .io.bags import ros_messages
+            print(json.dumps(ros_messages(solution, scene.frame), indent=1))
+            return _EXIT_OF[solution.status]
         if args.json:
             print(json.dumps(solution.to_dict(), indent=1))
         elif solution.feasible:
@@ -490,12 +500,18 @@ def _print_corrections(fixes: Corrections) -> None:
 
 
 def _show(args: argparse.Namespace) -> int:
-    from .plot import draw  # matplotlib is an optional extra
+    from .plot import draw  # matplotlib is an optional extra (imported when drawing)
 
     _check_output(args.output, [args.model, args.scene], args.force)
     model = load_model(args.model)
     scene = load_scene(args.scene) if args.scene else None
-    draw(model, args.output, scene=scene)
+    if args.three_d:
+        from .view3d import write_scene_html  # plotly is an optional extra
+        if scene is None:
+            raise KfsemError("--3d shows a scene: give --scene SCENE")
+        write_scene_html(model, scene, args.output)
+    else:
+        draw(model, args.output, scene=scene)
     with _reader_may_close():
         print(f"wrote {args.output}")
     return EXIT_OK
@@ -620,6 +636,106 @@ def _add_objective(command: argparse.ArgumentParser) -> None:
                       help="a cost (metres of travel) for selecting this object (repeatable)")
 
 
+def _mapping_file(path: str, what: str) -> dict[str, Any]:
+    """A JSON or YAML file holding one mapping (a sidecar, a schema)."""
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as error:
+        raise KfsemError(f"{what} file '{path}' cannot be read: {error}") from None
+    data = (parse_yaml(text, path) if path.lower().endswith(YAML_SUFFIXES)
+            else parse_document(text, path))
+    if not isinstance(data, dict):
+        raise KfsemError(f"{what} file '{path}' holds {type(data).__name__}, not a mapping")
+    return data
+
+
+def _schema_option(values: list[str]) -> dict[str, Any]:
+    """--schema NAME=KIND (repeatable), or --schema FILE (a JSON/YAML mapping)."""
+    if len(values) == 1 and "=" not in values[0]:
+        return _mapping_file(values[0], "schema")
+    schema = {}
+    for value in values:
+        name, sep, kind = value.partition("=")
+        if not sep or not name:
+            raise KfsemError(f"--schema {value!r}: write NAME=discrete or NAME=continuous")
+        schema[name] = kind
+    return schema
+
+
+def _import_bag(args: argparse.Namespace) -> int:
+    from .io.bags import demonstrations_document_from_bags, scene_document_from_bag
+
+    _check_output(args.output, [args.bag], args.force)
+    sidecar = _mapping_file(args.attributes, "sidecar") if args.attributes else None
+    per_bag = _mapping_file(args.bag_attributes, "sidecar") if args.bag_attributes else None
+    if args.scene:
+        if sidecar is None:
+            raise KfsemError("--scene needs --attributes SIDECAR")
+        document = scene_document_from_bag(
+            args.bag, time=args.time, base_frame=args.base_frame,
+            object_frames=args.object_frame, object_topic=args.object_topic,
+            attributes=sidecar, clock=args.clock)
+        scene_from_dict(document, source=args.bag)  # validated before it is written
+    else:
+        if not args.schema or not args.gripper_topic:
+            raise KfsemError("importing demonstrations needs --schema and --gripper-topic")
+        document = demonstrations_document_from_bags(
+            args.bag, schema=_schema_option(args.schema), attributes=sidecar,
+            bag_attributes=per_bag, base_frame=args.base_frame, tool_frame=args.tool_frame,
+            ee_topic=args.ee_topic, gripper_topic=args.gripper_topic,
+            gripper_threshold=args.gripper_threshold,
+            gripper_closed_below=not args.gripper_closed_above, keyframes=args.keyframes,
+            keyframe_topic=args.keyframe_topic, rest_seconds=args.rest_seconds,
+            object_frames=args.object_frame, object_topic=args.object_topic, clock=args.clock)
+        demonstrations_from_dict(document, source=args.bag)  # validated before it is written
+    write_bytes_atomically(args.output, (json.dumps(document, indent=1) + "\n").encode())
+    kind = "a scene" if args.scene else f"{len(document['demonstrations'])} demonstration(s)"
+    with _reader_may_close():
+        print(f"imported {args.bag} -> {args.output} ({kind})")
+    return EXIT_OK
+
+
+def _add_import_bag(commands: Any) -> None:
+    bag_cmd = commands.add_parser("import-bag",
+                                  help="demonstrations (or a scene) from ROS bags")
+    bag_cmd.add_argument("bag", help="a ROS 1 .bag, a ROS 2 bag (directory, .mcap, .db3), or "
+                         "a folder of bags (one demonstration each, sorted by name)")
+    bag_cmd.add_argument("-o", "--output", required=True, help="the JSON file to write")
+    bag_cmd.add_argument("--force", action="store_true", help="replace an existing output")
+    bag_cmd.add_argument("--base-frame", required=True, help="the fixed frame of every pose")
+    ee = bag_cmd.add_mutually_exclusive_group()
+    ee.add_argument("--tool-frame", help="the end effector's /tf frame")
+    ee.add_argument("--ee-topic", help="a geometry_msgs/PoseStamped topic in the base frame")
+    bag_cmd.add_argument("--gripper-topic", help="a sensor_msgs/JointState or std_msgs/Bool "
+                         "topic")
+    bag_cmd.add_argument("--gripper-threshold", type=float, default=0.5)
+    bag_cmd.add_argument("--gripper-closed-above", action="store_true",
+                         help="the gripper is closed above the threshold (default: below)")
+    bag_cmd.add_argument("--keyframes", choices=("gripper", "topic", "rest"), default="gripper")
+    bag_cmd.add_argument("--keyframe-topic", help="with --keyframes topic: one keyframe per "
+                         "message")
+    bag_cmd.add_argument("--rest-seconds", type=float, default=1.0)
+    objects = bag_cmd.add_mutually_exclusive_group()
+    objects.add_argument("--object-frame", action="append", default=[], metavar="FRAME",
+                         help="an object's /tf frame (repeatable; default: every sidecar id)")
+    objects.add_argument("--object-topic", help="a geometry_msgs/PoseArray topic: pose i is "
+                         "the i-th object of the sidecar")
+    sidecars = bag_cmd.add_mutually_exclusive_group(required=True)
+    sidecars.add_argument("--attributes", metavar="SIDECAR", help="YAML/JSON: object id -> "
+                          "{attributes: {...}, extent: {x:, y:, z:}}, for every bag")
+    sidecars.add_argument("--bag-attributes", metavar="SIDECARS", help="YAML/JSON: bag name "
+                          "-> sidecar, one per bag")
+    bag_cmd.add_argument("--schema", action="append", metavar="NAME=KIND|FILE",
+                         help="an attribute and its kind (discrete/continuous), repeatable; or "
+                              "a YAML/JSON file mapping them")
+    bag_cmd.add_argument("--clock", choices=("header", "bag"), default="header")
+    bag_cmd.add_argument("--scene", action="store_true", help="write a kfsem.scene/1 file of "
+                         "one instant instead")
+    bag_cmd.add_argument("--time", type=float, help="with --scene: seconds after the bag's "
+                         "first message (default: its last instant)")
+    bag_cmd.set_defaults(run=_import_bag)
+
+
 def _add_time_limit(command: argparse.ArgumentParser) -> None:
     command.add_argument("--time-limit", type=_positive_seconds, metavar="SECONDS",
                          help="seconds for the whole command, set-up included (exit 3 when "
@@ -652,6 +768,12 @@ def _parser() -> argparse.ArgumentParser:
     solve_cmd.add_argument("--repeat", type=_positive_int, nargs="?", const=0, default=None,
                            metavar="N", help="plan the most repetitions of the task in the "
                            "scene (at most N), in execution order")
+    solve_cmd.add_argument("--format", choices=("text", "ros"), default="text",
+                           help="ros: print the targets as ROS messages (a PoseArray, and a "
+                                "PoseStamped with its gripper command per target) in JSON")
+    solve_cmd.add_argument("--bag", metavar="OUT", help="also write the targets into a new ROS "
+                           "2 MCAP bag (/kfsem/targets, /kfsem/target, /kfsem/gripper; needs "
+                           "the ros extra); never overwrites")
     _add_objective(solve_cmd)
     _add_rules(solve_cmd)
     _add_time_limit(solve_cmd)
@@ -677,7 +799,11 @@ def _parser() -> argparse.ArgumentParser:
     show = commands.add_parser("show", help="draw a task model (and a solved scene)")
     show.add_argument("model")
     show.add_argument("--scene", help="also draw this scene from above, solved or explained")
-    show.add_argument("-o", "--output", required=True, help="a .png or .svg file to write")
+    show.add_argument("-o", "--output", required=True, help="a .png or .svg file to write "
+                      "(with --3d, an .html file)")
+    show.add_argument("--3d", dest="three_d", action="store_true",
+                      help="an interactive 3-D view of the scene in one self-contained HTML "
+                           "file (needs the view extra: plotly)")
     show.add_argument("--force", action="store_true", help="replace an existing output")
     show.set_defaults(run=_show)
     validate = commands.add_parser("validate", help="check demonstrations, scene and model "
@@ -686,6 +812,7 @@ def _parser() -> argparse.ArgumentParser:
                           "kfsem.scene/1 or kfsem.model/1 JSON file, known by its 'format' "
                           "field (- for standard input)")
     validate.set_defaults(run=_validate)
+    _add_import_bag(commands)
     demo = commands.add_parser("demo", help="learn and reproduce every bundled instance")
     demo.add_argument("--instances", default=None,
                       help="folder of task folders (default: the bundled instances)")
