@@ -110,3 +110,21 @@ def test_a_repaired_scene_outlines_the_changed_objects_with_their_notes(tmp_path
     text = path.read_text(encoding="utf-8")
     assert "changed objects outlined" in text and "color: green -&gt; blue" in text
     assert "O2 [c2]" in text and "O1 [c3]" in text
+
+
+def test_any_grouping_can_be_drawn_and_objects_have_their_colours(bundled_models, bundled_scene,
+                                                                 tmp_path):
+    from kfsem_csp import KfsemError
+    from kfsem_csp.plot import _face, draw
+
+    model, scene = bundled_models["stacking"], bundled_scene("stacking", "two_pairs")
+    draw(model, tmp_path / "second.png", scene=scene, grouping=2)
+    assert (tmp_path / "second.png").read_bytes().startswith(b"\x89PNG")
+    with pytest.raises(KfsemError, match="no grouping 3; give one from 1 to 2"):
+        draw(model, tmp_path / "third.png", scene=scene, grouping=3)
+    assert not (tmp_path / "third.png").exists()
+    assert [_face(scene, i) for i in range(scene.n_objects)] == [
+        c.lower() for c in scene.attributes["color"]]
+    serving = bundled_scene("serving", "scene1")
+    faces = {_face(serving, i) for i in range(serving.n_objects)}
+    assert "#c8a27a" in faces and "lightgrey" not in faces  # "light brown" is known

@@ -511,7 +511,9 @@ def _show(args: argparse.Namespace) -> int:
             raise KfsemError("--3d shows a scene: give --scene SCENE")
         write_scene_html(model, scene, args.output)
     else:
-        draw(model, args.output, scene=scene)
+        if args.grouping is not None and scene is None:
+            raise KfsemError("--grouping draws a scene's grouping: give --scene SCENE")
+        draw(model, args.output, scene=scene, grouping=args.grouping)
     with _reader_may_close():
         print(f"wrote {args.output}")
     return EXIT_OK
@@ -801,6 +803,8 @@ def _parser() -> argparse.ArgumentParser:
     show.add_argument("--scene", help="also draw this scene from above, solved or explained")
     show.add_argument("-o", "--output", required=True, help="a .png or .svg file to write "
                       "(with --3d, an .html file)")
+    show.add_argument("--grouping", type=_positive_int, metavar="N", help="draw the scene's "
+                      "N-th grouping in the documented order (default: the first)")
     show.add_argument("--3d", dest="three_d", action="store_true",
                       help="an interactive 3-D view of the scene in one self-contained HTML "
                            "file (needs the view extra: plotly)")

@@ -56,7 +56,7 @@ def _layout(model: TaskModel) -> dict[str, tuple[float, float]]:
     for anchor, names in by_anchor.items():
         x, _ = positions[anchor]
         for k, name in enumerate(names):
-            positions[name] = (x + 1.9 * (k - (len(names) - 1) / 2), -2.8)
+            positions[name] = (x + 2.8 * (k - (len(names) - 1) / 2), -2.8)
     return positions
 
 
@@ -101,18 +101,25 @@ def _draw_model(ax, model: TaskModel) -> None:
     drawn = [np.array(list(positions.values()))]
     for (u, v), constraints in _edges(model).items():
         color, style = constraints[0].edge_style or ("black", "-")
-        curve = _curve(np.array(positions[u]), np.array(positions[v]), constraints[0].edge_bend)
+        start, end = np.array(positions[u]), np.array(positions[v])
+        bend = constraints[0].edge_bend
+        level = abs(end[1] - start[1]) < 0.1 and bend
+        if level:  # between boxes side by side: bulge below them, so the label clears both
+            bend = max(abs(bend), 2.4 / float(np.linalg.norm(end - start))) \
+                * (1.0 if end[0] > start[0] else -1.0)
+        curve = _curve(start, end, bend)
         drawn.append(curve)
         ax.plot(curve[6:-6, 0], curve[6:-6, 1], color=color, linestyle=style, linewidth=1)
         ax.annotate("", xy=curve[-6], xytext=curve[-8],
                     arrowprops={"arrowstyle": "->", "color": color})
         ax.text(*curve[len(curve) // 2], "\n".join(c.label() for c in constraints),
-                color=color, fontsize=7, ha="center", va="center",
-                bbox={"boxstyle": "round,pad=0.1", "facecolor": "white", "edgecolor": "none"})
+                color=color, fontsize=7, ha="center", va="center", zorder=6,  # over the boxes
+                bbox={"boxstyle": "round,pad=0.1", "facecolor": "white", "edgecolor": color,
+                      "linewidth": 0.4})
     for name, (x, y) in positions.items():
         kind = model.group(name).kind
         face = {"initial": "whitesmoke", "keyframe": "lightyellow", "situational": "honeydew"}[kind]
-        ax.text(x, y, _node_text(model, name), ha="center", va="center", fontsize=7,
+        ax.text(x, y, _node_text(model, name), ha="center", va="center", fontsize=7, zorder=4,
                 bbox={"boxstyle": "round", "facecolor": face, "edgecolor": "grey"})
     ax.set_title("; ".join([f"task model: {len(model.groups)} groups", *_undrawn(model)]),
                  fontsize=9)
@@ -128,18 +135,48 @@ def _footprint(scene: Scene, i: int) -> np.ndarray:
     return Rotation.from_quat(scene.orientations[i]).apply(corners)[:, :2] + scene.positions[i, :2]
 
 
-def _draw_scene(ax, model: TaskModel, scene: Scene, highlights: Mapping[str, str]) -> None:
+#: Colour names scenes use that matplotlib does not know, and what to draw them as.
+_COLOURS = {"light brown": "#c8a27a", "dark brown": "#6b4423", "light blue": "#9ecae1",
+            "dark green": "#2e7d32"}
+
+
+def _face(scene: Scene, i: int) -> str:
+    """The object's own colour (its ``color`` attribute), or light grey."""
+    from matplotlib.colors import is_color_like
+
+    value = scene.attributes.get("color", (None,) * scene.n_objects)[i]
+    if not isinstance(value, str):
+        return "lightgrey"
+    name = _COLOURS.get(value.lower(), value.lower().replace(" ", ""))
+    return name if is_color_like(name) else "lightgrey"
+
+
+def _solution(model: TaskModel, scene: Scene, grouping: int | None):
+    from .reproduce.solving import enumerate_groupings, solve  # loads the solver
+
+    if grouping is None:
+        return solve(model, scene)
+    if isinstance(grouping, bool) or not isinstance(grouping, int) or grouping < 1:
+        raise KfsemError(f"grouping is {grouping!r}; give a positive whole number (1: the first)")
+    found = list(enumerate_groupings(model, scene, limit=grouping))
+    if len(found) < grouping:
+        raise KfsemError(f"the scene has {len(found)} grouping(s), so there is no grouping "
+                         f"{grouping}; give one from 1 to {len(found)}")
+    return found[-1]
+
+
+def _draw_scene(ax, model: TaskModel, scene: Scene, highlights: Mapping[str, str],
+                grouping: int | None = None) -> None:
     from matplotlib.patches import Polygon
 
-    from .reproduce.solving import solve  # the solver loads only when a scene is drawn
-
-    solution = solve(model, scene)
+    solution = _solution(model, scene, grouping)
     marks: dict[str, list[str]] = {}
     notes: dict[str, str] = {}
     if solution.feasible:
         for group, object_id in solution.assignment.items():
             marks.setdefault(object_id, []).append(group)
-        title = "scene from above: chosen objects (group names) and targets (x)"
+        title = ("scene from above: chosen objects (group names) and targets (x)"
+                 + ("" if grouping is None else f", grouping {grouping}"))
     elif solution.explanation is not None:
         for group, candidates in solution.explanation.closest.items():
             for c in candidates[:1]:
@@ -151,17 +188,22 @@ def _draw_scene(ax, model: TaskModel, scene: Scene, highlights: Mapping[str, str
     for i in order:
         object_id = scene.object_ids[i]
         chosen = object_id in marks or object_id in notes
-        ax.add_patch(Polygon(_footprint(scene, i), closed=True, alpha=0.6 if chosen else 0.25,
-                             facecolor="tab:red" if object_id in marks else
-                             ("tab:orange" if object_id in notes else "lightgrey"),
-                             edgecolor="tab:blue" if object_id in highlights else "black",
-                             linewidth=2.0 if object_id in highlights else 0.6))
+        ax.add_patch(Polygon(_footprint(scene, i), closed=True, alpha=0.8 if chosen else 0.35,
+                             facecolor=_face(scene, i),
+                             edgecolor="tab:blue" if object_id in highlights else
+                             ("tab:red" if object_id in notes else "black"),
+                             linewidth=2.0 if object_id in highlights or chosen else 0.6))
         label = object_id + (f" [{', '.join(marks[object_id])}]" if object_id in marks else "")
+        # Labels sit over everything (boxes, crosses) on a white ground, so none is hidden.
+        ground = {"boxstyle": "round,pad=0.1", "facecolor": "white", "alpha": 0.8,
+                  "edgecolor": "none"}
         if scene.extents[i, 0] * scene.extents[i, 1] > 0.01:  # a container: label its edge
             corner = _footprint(scene, i)
-            ax.text(corner[:, 0].min(), corner[:, 1].max(), label, fontsize=6, va="bottom")
+            ax.text(corner[:, 0].min(), corner[:, 1].max(), label, fontsize=6, va="bottom",
+                    zorder=6, bbox=ground)
         else:
-            ax.text(*scene.positions[i, :2], label, fontsize=5, ha="center", va="center")
+            ax.text(scene.positions[i, 0], scene.positions[i, 1] - scene.extents[i, 1] / 2,
+                    label, fontsize=5, ha="center", va="top", zorder=6, bbox=ground)
         if object_id in notes:
             ax.text(scene.positions[i, 0], scene.positions[i, 1] - 0.03, notes[object_id][:70],
                     fontsize=5, ha="center", va="top", color="tab:red")
@@ -169,8 +211,9 @@ def _draw_scene(ax, model: TaskModel, scene: Scene, highlights: Mapping[str, str
             ax.text(scene.positions[i, 0], scene.positions[i, 1] + 0.03,
                     highlights[object_id][:70], fontsize=5, ha="center", va="bottom",
                     color="tab:blue")
-    for target in solution.targets:
-        ax.plot(target.position[0], target.position[1], "x", color="black", markersize=5)
+    for target in solution.targets:  # under the labels
+        ax.plot(target.position[0], target.position[1], "x", color="black", markersize=5,
+                zorder=5)
     ax.set_aspect("equal")
     ax.autoscale_view()
     ax.margins(0.1)
@@ -180,11 +223,13 @@ def _draw_scene(ax, model: TaskModel, scene: Scene, highlights: Mapping[str, str
 
 
 def draw(model: TaskModel, output: str | Path, *, scene: Scene | None = None,
-         highlights: Mapping[str, str] | None = None) -> None:
+         highlights: Mapping[str, str] | None = None, grouping: int | None = None) -> None:
     """Draw a task model (and, given a scene, the scene solved or explained) to a file.
 
     The format follows the file name: ``.png`` or ``.svg``. ``highlights``: object id ->
     a note, drawn outlined with the note beside it (a repair's changed objects).
+    ``grouping``: draw the scene's N-th grouping in the documented order (default: the
+    first, as ``solve`` gives it). Objects are drawn in their own ``color``.
     """
     suffix = Path(output).suffix.lower()
     if suffix not in (".png", ".svg"):
@@ -197,7 +242,7 @@ def draw(model: TaskModel, output: str | Path, *, scene: Scene | None = None,
                                 squeeze=False)
     _draw_model(axes[0][0], model)
     if scene is not None:
-        _draw_scene(axes[0][1], model, scene, highlights or {})
+        _draw_scene(axes[0][1], model, scene, highlights or {}, grouping)
     figure.tight_layout()
     picture = io.BytesIO()  # drawn in memory, then written whole: never half a file
     try:
