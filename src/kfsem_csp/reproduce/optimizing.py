@@ -13,12 +13,12 @@ from __future__ import annotations
 import numpy as np
 from ortools.sat.python import cp_model
 
-from ..deadline import Deadline
+from ..deadline import Deadline, TimeLimitReached
 from ..errors import ProblemTooLargeError
 from .encoding import CompiledProblem
 from .objectives import CostTable
 from .results import SolveStatus
-from .search import guarded_copy, optimum
+from .search import guarded_copy, optimum, search
 
 __all__ = ["add_cost", "cheapest", "MAX_COST_PAIRS"]
 
@@ -48,23 +48,36 @@ def _pairs_allowed(problem: CompiledProblem, source: str, target: str
 
 
 def add_cost(cp: cp_model.CpModel, variables: dict[str, cp_model.IntVar],
-             problem: CompiledProblem, table: CostTable, name: str = ""
-             ) -> tuple[cp_model.LinearExpr, list[cp_model.IntVar]]:
+             problem: CompiledProblem, table: CostTable, name: str = "",
+             bound: int | None = None) -> tuple[cp_model.LinearExpr, list[cp_model.IntVar]]:
     """The grouping's cost in ``cp`` (over ``variables``, the groups' copies there), and
-    the cost variables it sums."""
+    the cost variables it sums.
+
+    ``bound``: the cost of a grouping known to exist. An object, or a pair of objects, whose
+    own cost plus the least every other term can cost exceeds it is in no grouping that
+    costs as little, so it is left out (the tables shrink; the optimum stays).
+    """
+    unary = {g: (c, c[problem.candidates[g]]) for g, c in table.unary.items()
+             if problem.candidates[g].size}
+    pairs = []
+    for pair in table.pairs:
+        a, b = _pairs_allowed(problem, pair.source, pair.target)
+        if a.size:
+            pairs.append((pair, a, b, pair.between(a, b)))
+    least = table.constant + sum(int(v.min()) for _, v in unary.values()) \
+        + sum(int(c.min()) for *_, c in pairs)
     terms: list = []
-    for group, costs in table.unary.items():
-        values = costs[problem.candidates[group]]
-        if values.size == 0:
-            continue
+    for group, (costs, values) in unary.items():
+        if bound is not None:
+            keep = problem.candidates[group][values + (least - int(values.min())) <= bound]
+            cp.add_allowed_assignments([variables[group]], [(int(o),) for o in keep])
         cost = cp.new_int_var(int(values.min()), int(values.max()), f"{name}cost:{group}")
         cp.add_element(variables[group], costs.tolist(), cost)
         terms.append(cost)
-    for pair in table.pairs:
-        a, b = _pairs_allowed(problem, pair.source, pair.target)
-        if a.size == 0:
-            continue
-        costs = pair.between(a, b)
+    for pair, a, b, costs in pairs:
+        if bound is not None:
+            keep = costs + (least - int(costs.min())) <= bound
+            a, b, costs = a[keep], b[keep], costs[keep]
         cost = cp.new_int_var(int(costs.min()), int(costs.max()),
                               f"{name}cost:{pair.source}-{pair.target}")
         cp.add_allowed_assignments([variables[pair.source], variables[pair.target], cost],
@@ -85,8 +98,13 @@ def cheapest(problem: CompiledProblem, table: CostTable, deadline: Deadline | No
     width = len(problem.groups)
     if any(problem.candidates[g].size == 0 for g in problem.groups):
         return np.zeros((0, width), dtype=np.int64), SolveStatus.INFEASIBLE, None
+    first, status = search(problem, limit=1, deadline=deadline)  # the first grouping's cost
+    if status is not SolveStatus.FEASIBLE:                        # bounds the optimum's
+        if status is SolveStatus.UNKNOWN:
+            raise TimeLimitReached
+        return np.zeros((0, width), dtype=np.int64), SolveStatus.INFEASIBLE, None
     cp, variables = guarded_copy(problem)
-    total, costs = add_cost(cp, variables, problem, table)
+    total, costs = add_cost(cp, variables, problem, table, bound=int(table.of(first)[0]))
     cp.minimize(total)
     # Depth first in the documented order, each grouping found cheaper than the last: the
     # last one found, the optimum, is the lexicographically first of the cheapest.
