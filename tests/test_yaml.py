@@ -90,3 +90,28 @@ def test_the_file_is_only_read(tmp_path):
     path.write_text(SCENE, encoding="utf-8")
     kf.load_scene(path)
     assert path.read_text(encoding="utf-8") == SCENE
+
+
+def test_content_errors_name_the_line_of_the_object_or_keyframe(tmp_path, root):
+    bad = SCENE + """  - id: O2
+    pose:
+      position: {x: 0.6, y: 0, z: 0.02}
+      orientation: {x: 0, y: 0, z: 0, w: 3}
+"""
+    path = tmp_path / "scene.yaml"
+    path.write_text(bad, encoding="utf-8")
+    with pytest.raises(InputFormatError, match=r"object 'O2': pose.orientation .*\(line 8 of "
+                                               r"the YAML file\)"):
+        kf.load_scene(path)
+    document = json.loads((root / "instances" / "stacking" / "demonstrations.json").read_text())
+    second = document["demonstrations"][1]
+    second["keyframes"][1]["gripper"] = "half"
+    text = as_yaml(document)
+    path = tmp_path / "demos.yaml"
+    path.write_text(text, encoding="utf-8")
+    with pytest.raises(InputFormatError, match=r"keyframe 2: gripper is 'half'") as raised:
+        kf.load_demonstrations(path)
+    line = int(str(raised.value).rsplit("line ", 1)[1].split()[0])
+    lines = text.splitlines()
+    (bad_line,) = [i for i, t in enumerate(lines, start=1) if "gripper: half" in t]
+    assert line <= bad_line < line + 12  # the keyframe that holds it starts there

@@ -16,10 +16,11 @@ checks this), so nothing is validated twice on the common path.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import reprlib
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 from itertools import chain
 from operator import itemgetter
@@ -44,7 +45,7 @@ from ..records import (
     quaternion_norms,
 )
 from .json_text import JsonTextProblem, decode_utf8, parse_json
-from .yaml_text import YAML_SUFFIXES, parse_yaml
+from .yaml_text import YAML_SUFFIXES, parse_yaml, yaml_line
 
 __all__ = [
     "CONTINUOUS_LIMIT",
@@ -105,7 +106,9 @@ class _Where:
         return _Where(self.file, **{**self.parts, **parts})
 
     def fail(self, problem: str, fix: str) -> InputFormatError:
-        return InputFormatError(f"{location(file=self.file, **self.parts)}: {problem}. {fix}")
+        error = InputFormatError(f"{location(file=self.file, **self.parts)}: {problem}. {fix}")
+        error.parts = dict(self.parts)  # type: ignore[attr-defined]  # for a YAML file's line
+        return error
 
 
 # --------------------------------------------------------------------------- reading
@@ -159,6 +162,23 @@ def _read_json(path: str | os.PathLike) -> tuple[Any, str]:
     if Path(path).suffix.lower() in YAML_SUFFIXES:
         return parse_yaml(text, shown), source
     return parse_document(text, shown), source
+
+
+@contextlib.contextmanager
+def _yaml_lines(path: str | os.PathLike) -> Iterator[None]:
+    """For a YAML file, add to an error the line of the demonstration, keyframe or object
+    it names (JSON files are read by position-free parsing: their errors name the place)."""
+    try:
+        yield
+    except InputFormatError as error:
+        parts = getattr(error, "parts", None)
+        if not parts or Path(path).suffix.lower() not in YAML_SUFFIXES:
+            raise
+        line = yaml_line(Path(path).read_text(encoding="utf-8"), parts.get("demonstration"),
+                         parts.get("keyframe"), parts.get("object_id"))
+        if line is None:
+            raise
+        raise InputFormatError(f"{error} (line {line} of the YAML file)") from None
 
 
 # --------------------------------------------------------------------------- values
@@ -638,7 +658,8 @@ def load_demonstrations(path: str | os.PathLike) -> DemonstrationSet:
         the file, demonstration, keyframe and object, and how to fix it.
     """
     data, source = _read_json(path)
-    return demonstrations_from_dict(data, source=source)
+    with _yaml_lines(path):
+        return demonstrations_from_dict(data, source=source)
 
 
 def scene_from_dict(data: Any, *, source: str | None = None) -> Scene:
@@ -710,4 +731,5 @@ def load_scene(path: str | os.PathLike) -> Scene:
         When the file is unreadable or breaks the format (``docs/formats.md``).
     """
     data, source = _read_json(path)
-    return scene_from_dict(data, source=source)
+    with _yaml_lines(path):
+        return scene_from_dict(data, source=source)

@@ -15,7 +15,7 @@ from typing import Any
 
 from ..errors import InputFormatError
 
-__all__ = ["parse_yaml", "YAML_SUFFIXES"]
+__all__ = ["parse_yaml", "yaml_line", "YAML_SUFFIXES"]
 
 #: File name endings read as YAML; every other file is read as JSON.
 YAML_SUFFIXES = (".yaml", ".yml")
@@ -68,3 +68,51 @@ def _plain(value: Any, source: str, where: str) -> Any:
     raise InputFormatError(f"file '{source}': {where} holds {value!r} ({type(value).__name__}), "
                            "which a JSON file could not hold. Quote it if it is text (dates "
                            "and times are read as such)")
+
+
+def yaml_line(text: str, demonstration: str | None, keyframe: int | None,
+              object_id: str | None) -> int | None:
+    """The line (from 1) where a YAML document's demonstration, keyframe (from 1) or object
+    starts, the innermost one named; None when it cannot be told."""
+    try:
+        from ruamel.yaml import YAML
+        document = YAML(typ="rt", pure=True).load(text)
+    except Exception:  # the safe reading already succeeded: this only adds a line number
+        return None
+    if not isinstance(document, dict):
+        return None
+    if "demonstrations" in document:
+        for number, entry in enumerate(document.get("demonstrations") or [], start=1):
+            name = str(entry.get("name", f"#{number}")) if isinstance(entry, dict) else None
+            if name == demonstration:
+                return _within(document["demonstrations"], number - 1, entry, keyframe,
+                               object_id)
+        return None
+    return _object_line(document.get("objects"), object_id)
+
+
+def _line(container: Any, index: Any) -> int | None:
+    try:
+        return int(container.lc.item(index)[0]) + 1
+    except (AttributeError, KeyError, IndexError, TypeError):
+        return None
+
+
+def _within(demonstrations: Any, index: int, entry: Any, keyframe: int | None,
+            object_id: str | None) -> int | None:
+    here = _line(demonstrations, index)
+    frames = entry.get("keyframes")
+    if keyframe is None or not isinstance(frames, list) or not 0 < keyframe <= len(frames):
+        return here
+    frame = frames[keyframe - 1]
+    inner = _object_line(frame.get("objects") if isinstance(frame, dict) else None, object_id)
+    return inner or _line(frames, keyframe - 1) or here
+
+
+def _object_line(objects: Any, object_id: str | None) -> int | None:
+    if object_id is None or not isinstance(objects, list):
+        return None
+    for k, obj in enumerate(objects):
+        if isinstance(obj, dict) and str(obj.get("id")) == object_id:
+            return _line(objects, k)
+    return None
