@@ -55,20 +55,47 @@ class SituationalGroup:
     alternatives: tuple[tuple[str, ...], ...]
 
 
-def _matches(demos: DemonstrationSet, i: int, reference: str, excluded: set[str],
-             relation: SpatialRelationName, config: LearningConfig) -> list[str]:
-    demo = demos.demonstrations[i]
-    positions, orientations, extents = demo.positions[0], demo.orientations[0], demo.extents[0]
-    ref = demo.object_ids.index(reference)
-    others = np.array([k for k, oid in enumerate(demo.object_ids) if oid not in excluded], dtype=int)
-    if others.size == 0:
-        return []
-    hits = relation_matrix(relation, positions, orientations, extents, np.array([ref]), others,
-                           config)[0]
-    found = others[hits]
-    distance = np.linalg.norm(positions[found] - positions[ref], axis=1)
-    order = sorted(range(found.size), key=lambda k: (distance[k], k))  # ids are sorted already
-    return [demo.object_ids[int(found[k])] for k in order]
+class _Relations:
+    """Which objects stand in each relation to each reference object, per demonstration.
+
+    Every group's reference in a demonstration is looked up against the same other objects
+    (those no group references), so one relation matrix per demonstration and relation
+    (references x others, from the first keyframe) answers every group: the boxes and the
+    k-d tree are built once, not once per group.
+    """
+
+    def __init__(self, demos: DemonstrationSet, references: list[set[str]],
+                 config: LearningConfig) -> None:
+        self._demos, self._references, self._config = demos, references, config
+        self._cache: dict[tuple[int, str], tuple[dict[str, int], np.ndarray, np.ndarray]] = {}
+
+    def matches(self, i: int, reference: str, relation: SpatialRelationName) -> list[str]:
+        """The objects in ``relation`` to ``reference`` in demonstration i, nearest first."""
+        rows, others, hits = self._matrix(i, relation)
+        if others.size == 0:
+            return []
+        demo = self._demos.demonstrations[i]
+        positions = demo.positions[0]
+        ref = demo.object_ids.index(reference)
+        found = others[hits[rows[reference]]]
+        distance = np.linalg.norm(positions[found] - positions[ref], axis=1)
+        order = sorted(range(found.size), key=lambda k: (distance[k], k))  # ids sorted already
+        return [demo.object_ids[int(found[k])] for k in order]
+
+    def _matrix(self, i: int, relation: str) -> tuple[dict[str, int], np.ndarray, np.ndarray]:
+        key = (i, relation)
+        if key not in self._cache:
+            demo = self._demos.demonstrations[i]
+            excluded = self._references[i]
+            refs = sorted(excluded, key=demo.object_ids.index)
+            others = np.array([k for k, oid in enumerate(demo.object_ids) if oid not in excluded],
+                              dtype=int)
+            rows = np.array([demo.object_ids.index(r) for r in refs], dtype=int)
+            hits = (relation_matrix(relation, demo.positions[0], demo.orientations[0],
+                                    demo.extents[0], rows, others, self._config)
+                    if others.size and rows.size else np.zeros((rows.size, others.size), bool))
+            self._cache[key] = ({r: k for k, r in enumerate(refs)}, others, hits)
+        return self._cache[key]
 
 
 def _sharing_a_value(demos: DemonstrationSet, matches: list[list[str]]) -> list[list[str]]:
@@ -99,6 +126,7 @@ def find_situational_groups(demos: DemonstrationSet, groups: list[KeyframeGroup]
     object_groups = [g for g in groups if g.frame == "object"]
     n = len(demos.demonstrations)
     references = [{g.references[i] for g in object_groups} for i in range(n)]
+    relations = _Relations(demos, cast(list[set[str]], references), config)
     found: list[SituationalGroup] = []
     seen: list[tuple[str | None, ...]] = []
     number = len(groups) + 1
@@ -107,8 +135,7 @@ def find_situational_groups(demos: DemonstrationSet, groups: list[KeyframeGroup]
             continue
         seen.append(group.references)
         for relation in RELATIONS:
-            matches = [_matches(demos, i, cast(str, group.references[i]),
-                                cast(set[str], references[i]), relation, config)
+            matches = [relations.matches(i, cast(str, group.references[i]), relation)
                        for i in range(n)]
             if all(matches) and config.situational_evidence:
                 matches = _sharing_a_value(demos, matches)
