@@ -44,7 +44,18 @@ class TaskModel:
     """
 
     def __init__(self, graph: nx.MultiDiGraph) -> None:
-        self._graph = copy.deepcopy(graph)
+        self._adopt(copy.deepcopy(graph))
+
+    @classmethod
+    def adopting(cls, graph: nx.MultiDiGraph) -> TaskModel:
+        """A model that takes ``graph`` itself, not a copy: for a graph just built that no
+        one else holds (a learned one), whose copy costs as much as building it."""
+        model = cls.__new__(cls)
+        model._adopt(graph)
+        return model
+
+    def _adopt(self, graph: nx.MultiDiGraph) -> None:
+        self._graph = graph
         self._nodes = {name: frozen(data) for name, data in self._graph.nodes(data=True)}
         # A hand-built graph is checked only when saved or validated: do not fail here.
         self._order = sorted(self._graph.nodes, key=lambda n: self._graph.nodes[n].get("order", 0))
