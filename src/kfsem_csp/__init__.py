@@ -61,6 +61,7 @@ from .reproduce.rules import Box, Rules, Sphere, apply_rules
 from .verify.checker import is_valid, violations
 
 if TYPE_CHECKING:
+    from .batch import solve_many
     from .reproduce.cores import all_cores
     from .reproduce.corrections import corrections
     from .reproduce.explanation import explain
@@ -72,7 +73,7 @@ if TYPE_CHECKING:
 _SOLVING = {"solve": ".reproduce.solving", "enumerate_groupings": ".reproduce.solving",
             "explain": ".reproduce.explanation", "corrections": ".reproduce.corrections",
             "repairs": ".reproduce.repairs", "all_cores": ".reproduce.cores",
-            "plan_repetitions": ".reproduce.repetitions"}
+            "plan_repetitions": ".reproduce.repetitions", "solve_many": ".batch"}
 
 __all__ = [
     "AddedObject",
@@ -132,6 +133,7 @@ __all__ = [
     "repairs",
     "scene_from_dict",
     "solve",
+    "solve_many",
     "violations",
 ]
 

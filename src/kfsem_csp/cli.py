@@ -738,6 +738,76 @@ def _add_import_bag(commands: Any) -> None:
     bag_cmd.set_defaults(run=_import_bag)
 
 
+def _cpus() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+def _batch(args: argparse.Namespace) -> int:
+    """Every MODEL x every scene of --scenes, appended to a JSONL file; resumable."""
+    from . import batch
+
+    jobs = batch.job_list(args.models, args.scenes)
+    keys = {job.key for job in jobs}
+    before = {key: status for key, status in batch.recorded_jobs(args.output).items()
+              if key in keys}
+    bad = [key for key, status in before.items() if status == "error"]
+    progress = _Progress()
+    earlier = f" ({len(before):,} done before)" if before else ""
+
+    def note(finished: int, total: int) -> None:
+        progress.note(f"batch: {finished:,}/{total:,} jobs{earlier} -> {args.output}")
+
+    def record(done: dict[str, Any]) -> None:
+        if done["status"] == "error":
+            bad.append(done["job"])
+            progress.done()
+            print(f"kfsem: {done['job']}: {done['error']}", file=sys.stderr)
+
+    processes = args.jobs or (1 if args.dask else _cpus())
+    try:
+        written, skipped = batch.run_batch(
+            args.models, args.scenes, args.output, jobs=processes,
+            time_limit_per_job=args.time_limit_per_job, dask=args.dask, progress=note,
+            on_record=record)
+    finally:
+        progress.done()
+    with _reader_may_close():
+        print(f"{args.output}: {written} job(s) run, {skipped} already there, "
+              f"{len(bad)} with bad input")
+    if bad:
+        sys.stdout.flush()
+        print(f"kfsem: {len(bad)} of {len(jobs)} jobs had bad input (status \"error\" in "
+              f"{args.output})", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    return EXIT_OK
+
+
+def _add_batch(commands: Any) -> None:
+    batch_cmd = commands.add_parser("batch", help="solve every scene of a folder against "
+                                    "every model, into a resumable JSONL file")
+    batch_cmd.add_argument("models", nargs="+", metavar="MODEL",
+                           help="task models written by `kfsem learn`")
+    batch_cmd.add_argument("--scenes", required=True, metavar="DIR", help="the folder of "
+                           "scene files (*.json, *.yaml, *.yml; not its subfolders)")
+    batch_cmd.add_argument("-o", "--output", required=True, metavar="FILE.jsonl",
+                           help="one JSON record per job, appended; jobs already in it are "
+                                "skipped, so a stopped batch resumes")
+    where = batch_cmd.add_mutually_exclusive_group()
+    where.add_argument("--jobs", type=_positive_int, metavar="N",
+                       help="worker processes on this machine (default: the CPUs available; "
+                            "1 solves in this process)")
+    where.add_argument("--dask", metavar="ADDRESS", help="run the jobs on this Dask "
+                       "scheduler (tcp://host:8786; needs the distributed extra; the paths "
+                       "must be readable by its workers)")
+    batch_cmd.add_argument("--time-limit-per-job", type=_positive_seconds, metavar="SECONDS",
+                           help="seconds for each job's solve (its status is then 'unknown' "
+                                "when reached)")
+    batch_cmd.set_defaults(run=_batch)
+
+
 def _add_time_limit(command: argparse.ArgumentParser) -> None:
     command.add_argument("--time-limit", type=_positive_seconds, metavar="SECONDS",
                          help="seconds for the whole command, set-up included (exit 3 when "
@@ -817,6 +887,7 @@ def _parser() -> argparse.ArgumentParser:
                           "field (- for standard input)")
     validate.set_defaults(run=_validate)
     _add_import_bag(commands)
+    _add_batch(commands)
     demo = commands.add_parser("demo", help="learn and reproduce every bundled instance")
     demo.add_argument("--instances", default=None,
                       help="folder of task folders (default: the bundled instances)")
