@@ -24,7 +24,7 @@ from .model.constraints import PairConstraint
 from .model.task_model import TaskModel
 from .records import Scene
 
-__all__ = ["draw"]
+__all__ = ["draw", "object_colour"]
 
 
 
@@ -135,20 +135,25 @@ def _footprint(scene: Scene, i: int) -> np.ndarray:
     return Rotation.from_quat(scene.orientations[i]).apply(corners)[:, :2] + scene.positions[i, :2]
 
 
-#: Colour names scenes use that matplotlib does not know, and what to draw them as.
+#: Colour names scenes use that CSS and matplotlib do not know, and what to draw them as.
 _COLOURS = {"light brown": "#c8a27a", "dark brown": "#6b4423", "light blue": "#9ecae1",
             "dark green": "#2e7d32"}
 
 
-def _face(scene: Scene, i: int) -> str:
-    """The object's own colour (its ``color`` attribute), or light grey."""
-    from matplotlib.colors import is_color_like
-
+def object_colour(scene: Scene, i: int) -> str | None:
+    """Object i's own colour (its ``color`` attribute) as a CSS colour name; None if none."""
     value = scene.attributes.get("color", (None,) * scene.n_objects)[i]
     if not isinstance(value, str):
-        return "lightgrey"
-    name = _COLOURS.get(value.lower(), value.lower().replace(" ", ""))
-    return name if is_color_like(name) else "lightgrey"
+        return None
+    return _COLOURS.get(value.lower(), value.lower().replace(" ", ""))
+
+
+def _face(scene: Scene, i: int) -> str:
+    """The object's own colour, or light grey when it has none matplotlib knows."""
+    from matplotlib.colors import is_color_like
+
+    name = object_colour(scene, i)
+    return name if name is not None and is_color_like(name) else "lightgrey"
 
 
 def _solution(model: TaskModel, scene: Scene, grouping: int | None):

@@ -17,14 +17,12 @@ from scipy.spatial.transform import Rotation
 from .errors import KfsemError
 from .io.outputs import write_bytes_atomically
 from .model.task_model import TaskModel
+from .plot import object_colour
 from .records import Scene
 from .reproduce.results import Solution, Target
 
 __all__ = ["scene_figure", "write_scene_html"]
 
-#: Colour names the scenes use that CSS does not know, and what to draw them as.
-_COLOURS = {"light brown": "#c8a27a", "dark brown": "#6b4423", "light blue": "#9ecae1",
-            "dark green": "#2e7d32", "grey": "#9e9e9e"}
 _AXIS = 0.05  # the length (m) of a target's drawn axes
 _FALLBACK = "#b0b0b0"
 
@@ -50,10 +48,7 @@ def _corners(scene: Scene, i: int) -> np.ndarray:
 
 
 def _colour(scene: Scene, i: int) -> str:
-    value = scene.attributes.get("color", (None,) * scene.n_objects)[i]
-    if not isinstance(value, str):
-        return _FALLBACK
-    return _COLOURS.get(value.lower(), value.lower().replace(" ", ""))
+    return object_colour(scene, i) or _FALLBACK
 
 
 def _marks(solution: Solution) -> tuple[dict[str, list[str]], dict[str, str]]:

@@ -337,6 +337,20 @@ def _latest(messages: list[tuple[int, Any]], when: int) -> Any | None:
 # --------------------------------------------------------------------------- sidecar
 
 
+def _latest_in(bag: _Bag, topic: str, when: int, base: str, what: str) -> Any:
+    """The latest message of a stamped topic at ``when``, which must be in the base frame."""
+    message = _latest(bag.messages[topic], when)
+    if message is None:
+        raise bag.fail(f"has no message of {what} before {_seconds(when)}",
+                       f"Start recording {what} earlier", topic=topic)
+    frame = _frame_name(message.header.frame_id)
+    if frame != base:
+        raise bag.fail(f"its poses are in frame '{frame}', not the base frame '{base}'",
+                       f"Publish {what} in the base frame, or pass that frame as base_frame",
+                       topic=topic)
+    return message
+
+
 def _sidecar(attributes: Any, source: str) -> list[tuple[str, dict, dict | None]]:
     """The sidecar's objects in their order: (id, attributes, extent or None)."""
     fix = ("Give the sidecar as a mapping: object id -> {\"attributes\": {...}, "
@@ -379,15 +393,7 @@ def _object_poses(bag: _Bag, tree: _TfTree | None, sidecar: list[tuple[str, dict
     """The objects at ``when``, in the layout of ``docs/formats.md``."""
     poses: dict[str, _RawPose] = {}
     if topic is not None:
-        message = _latest(bag.messages[topic], when)
-        if message is None:
-            raise bag.fail(f"has no message before {_seconds(when)}",
-                           "Start recording the object poses earlier", topic=topic)
-        frame = _frame_name(message.header.frame_id)
-        if frame != base:
-            raise bag.fail(f"its poses are in frame '{frame}', not the base frame '{base}'",
-                           "Publish the object poses in the base frame, or pass that frame as "
-                           "base_frame", topic=topic)
+        message = _latest_in(bag, topic, when, base, "the object poses")
         if len(message.poses) != len(sidecar):
             raise bag.fail(f"its message at {_seconds(when)} has {len(message.poses)} poses but "
                            f"the sidecar lists {len(sidecar)} objects "
@@ -582,16 +588,7 @@ def demonstration_from_bag(
 
     def ee_pose(when: int) -> _RawPose:
         if ee_topic is not None:
-            message = _latest(bag.messages[ee_topic], when)
-            if message is None:
-                raise bag.fail(f"has no end-effector pose before {_seconds(when)}",
-                               "Start recording it earlier", topic=ee_topic)
-            frame = _frame_name(message.header.frame_id)
-            if frame != base:
-                raise bag.fail(f"its poses are in frame '{frame}', not the base frame '{base}'",
-                               "Publish the end-effector pose in the base frame, or pass that "
-                               "frame as base_frame", topic=ee_topic)
-            return _raw_pose(message.pose)
+            return _raw_pose(_latest_in(bag, ee_topic, when, base, "the end-effector pose").pose)
         assert tree is not None and tool_frame is not None
         tool = _frame_name(tool_frame)
         for frame in (tool, base):
