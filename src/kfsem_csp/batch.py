@@ -100,14 +100,17 @@ def _model_files(models: Iterable[str | os.PathLike[str]]) -> list[str]:
                              f"'{path}'): a job is known by its model's file name in the "
                              "output, so give each model a file name of its own")
         by_name[name] = path
-    return sorted(kept.values())
+    # By file name (unique, as just checked), not by path: the order, like the job keys,
+    # must not depend on where the files lie.
+    return sorted(kept.values(), key=lambda path: Path(path).name)
 
 
 def job_list(models: Iterable[str | os.PathLike[str]],
              scenes: str | os.PathLike[str]) -> list[Job]:
     """Every model x every scene file of the folder, in job order.
 
-    Models are sorted by path (the same file given twice counts once), scenes by file name;
+    Models are sorted by file name (the same file given twice counts once), scenes by file
+    name;
     the scenes are the ``*.json``, ``*.yaml`` and ``*.yml`` files of the folder itself (not
     of its subfolders, not hidden ones).
 
