@@ -160,7 +160,8 @@ class CostTable:
         return total
 
     def metres(self, cost: int) -> float:
-        return cost * RESOLUTION
+        # Divided, not multiplied by RESOLUTION: 8319 units print as 0.8319, not 0.83190000001.
+        return cost / round(1 / RESOLUTION)
 
 
 def _units(metres: np.ndarray | np.floating | float, weight: float) -> np.ndarray:
