@@ -107,3 +107,16 @@ def test_wrong_argument_types_say_what_to_call(model, call):
         call(model, "instances/stacking/scenes/case1.json")
     with pytest.raises(KfsemError, match=r"load_model\(path\)"):
         call("models/stacking.json", pairs_scene(1))
+
+
+def test_groupings_come_out_as_an_index_array_in_the_same_order(bundled_models, bundled_scene):
+    import numpy as np
+
+    model, scene = bundled_models["stacking"], bundled_scene("stacking", "two_pairs")
+    groupings = enumerate_groupings(model, scene)
+    rows = groupings.indices()
+    assert rows.shape == (len(groupings), len(model.object_groups)) and not rows.flags.writeable
+    solutions = list(groupings)
+    assert [{g: scene.object_ids[i] for g, i in zip(model.object_groups, row)} for row in rows] \
+        == [s.assignment for s in solutions]
+    assert np.array_equal(groupings.indices(), rows)  # iterating does not consume them

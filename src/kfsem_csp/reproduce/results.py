@@ -173,6 +173,14 @@ class Groupings(Iterator[Solution]):
     def __len__(self) -> int:
         return len(self._rows)
 
+    def indices(self) -> np.ndarray:
+        """Every grouping found as a read-only (count, groups) array of scene-object indices
+        (columns in ``model.object_groups`` order, objects in ``scene.object_ids`` order),
+        in the same order, without building a Solution for each."""
+        rows = np.array(self._rows, dtype=np.int64, copy=True)
+        rows.setflags(write=False)
+        return rows
+
     def __next__(self) -> Solution:
         if self._next >= len(self._rows):
             raise StopIteration
