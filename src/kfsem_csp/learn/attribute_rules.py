@@ -36,7 +36,7 @@ Any missing value leaves the attribute unconstrained for that group.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from itertools import combinations
 
 import networkx as nx
@@ -235,30 +235,41 @@ def _varying(observations: Observations, name: str,
     return {g: v for g, v in usable.items() if _varies(v, config)}
 
 
+def _continuous_pairs(observations: Observations, schema: Mapping[str, str],
+                      identities: Sequence[PairConstraint], config: LearningConfig
+                      ) -> Iterator[tuple[str, LearningConfig, dict[str, np.ndarray],
+                                          Iterator[tuple[str, str]]]]:
+    """Per continuous attribute: its settings, its usable values per group, and the group
+    pairs to relate, each later group ``a`` with its earlier groups ``b`` nearest first,
+    leaving out pairs that are one object."""
+    one_object = _one_object(identities)
+    order = list(observations)
+    for name in (n for n, kind in schema.items() if kind == "continuous"):
+        settings = config.for_attribute(name)
+        usable = _varying(observations, name, settings)
+        pairs = ((a, b) for a in order if a in usable
+                 for b in reversed([g for g in order[:order.index(a)] if g in usable])
+                 if frozenset((a, b)) not in one_object)
+        yield name, settings, usable, pairs
+
+
 def linear_constraints(observations: Observations, schema: Mapping[str, str],
                        identities: Sequence[PairConstraint],
                        config: LearningConfig) -> list[LinearRelation]:
     """Linear relations of continuous attributes between groups (Eq. 14)."""
-    one_object = _one_object(identities)
-    order = list(observations)
     found = []
-    settings = config
-    for name in (n for n, kind in schema.items() if kind == "continuous"):
-        config = settings.for_attribute(name)
-        usable = _varying(observations, name, config)
+    for name, settings, usable, pairs in _continuous_pairs(observations, schema, identities,
+                                                           config):
         kept = nx.Graph()
-        for a in (g for g in order if g in usable):
-            for b in reversed([g for g in order[:order.index(a)] if g in usable]):
-                if frozenset((a, b)) in one_object:
-                    continue
-                r = float(np.corrcoef(usable[b], usable[a])[0, 1])
-                if (abs(r) < config.correlation_threshold
-                        or correlation_p_value(r, usable[a].size) > config.correlation_p_value):
-                    continue
-                if kept.has_node(a) and kept.has_node(b) and nx.has_path(kept, a, b):
-                    continue
-                kept.add_edge(a, b)
-                found.append(_fit(name, b, a, usable[b], usable[a], r, config))
+        for a, b in pairs:
+            r = float(np.corrcoef(usable[b], usable[a])[0, 1])
+            if (abs(r) < settings.correlation_threshold
+                    or correlation_p_value(r, usable[a].size) > settings.correlation_p_value):
+                continue
+            if kept.has_node(a) and kept.has_node(b) and nx.has_path(kept, a, b):
+                continue
+            kept.add_edge(a, b)
+            found.append(_fit(name, b, a, usable[b], usable[a], r, settings))
     return found
 
 
@@ -273,33 +284,27 @@ def order_constraints(observations: Observations, schema: Mapping[str, str],
     later group is linked to its nearest earlier ordered group that the orderings kept
     so far do not already order it with (c2 < c4 < c6 keeps c2-c4 and c4-c6).
     """
-    one_object = _one_object(identities)
-    order = list(observations)
     found = []
-    settings = config
-    for name in (n for n, kind in schema.items() if kind == "continuous"):
-        config = settings.for_attribute(name)
-        usable = _varying(observations, name, config)
+    for name, settings, usable, pairs in _continuous_pairs(observations, schema, identities,
+                                                           config):
         tied = nx.Graph([c.groups for c in linear if c.attribute == name])  # linear chains
         smaller_first = nx.DiGraph()  # an edge from the smaller group's value to the larger's
-        for a in (g for g in order if g in usable):
-            for b in reversed([g for g in order[:order.index(a)] if g in usable]):
-                if frozenset((a, b)) in one_object or (
-                        tied.has_node(a) and tied.has_node(b) and nx.has_path(tied, a, b)):
-                    continue
-                lead = usable[a] - usable[b]
-                if (lead > config.order_margin).all():
-                    small, large = b, a
-                elif (lead < -config.order_margin).all():
-                    small, large = a, b
-                else:
-                    continue
-                if (smaller_first.has_node(small) and smaller_first.has_node(large)
-                        and nx.has_path(smaller_first, small, large)):
-                    continue
-                smaller_first.add_edge(small, large)
-                found.append(OrderRelation(
-                    groups=(b, a), attribute=name, larger=bool(large == a),
-                    margin=config.order_margin,
-                    evidence={"source": usable[b].tolist(), "target": usable[a].tolist()}))
+        for a, b in pairs:
+            if tied.has_node(a) and tied.has_node(b) and nx.has_path(tied, a, b):
+                continue
+            lead = usable[a] - usable[b]
+            if (lead > settings.order_margin).all():
+                small, large = b, a
+            elif (lead < -settings.order_margin).all():
+                small, large = a, b
+            else:
+                continue
+            if (smaller_first.has_node(small) and smaller_first.has_node(large)
+                    and nx.has_path(smaller_first, small, large)):
+                continue
+            smaller_first.add_edge(small, large)
+            found.append(OrderRelation(
+                groups=(b, a), attribute=name, larger=bool(large == a),
+                margin=settings.order_margin,
+                evidence={"source": usable[b].tolist(), "target": usable[a].tolist()}))
     return found
