@@ -475,28 +475,30 @@ def _print_cores(reasons: Cores) -> None:
         print(f"    {number}. " + "; ".join(c.sentence() for c in core))
 
 
-def _print_repairs(changes: Repairs) -> None:
-    if changes.status is SolveStatus.UNKNOWN:
-        print("  or change the scene: the time limit came before a repair was found")
-    elif not changes.items:
-        print("  or change the scene: no change of attribute values or added object gives "
-              "a grouping")
-    for number, repair in enumerate(changes.items, start=1):
-        print(f"  or change the scene ({number}, cost {repair.cost}):")
-        for sentence in repair.sentences():
+def _print_fixes(lead: str, status: SolveStatus, headed: list[tuple[str, tuple[str, ...]]],
+                 unknown: str, none: str) -> None:
+    """Corrections or repairs: each under its own heading, or why there are none."""
+    if status is SolveStatus.UNKNOWN:
+        print(f"  {lead}: {unknown}")
+    elif not headed:
+        print(f"  {lead}: {none}")
+    for number, (extra, sentences) in enumerate(headed, start=1):
+        print(f"  {lead} ({number}{extra}):")
+        for sentence in sentences:
             print(f"    - {sentence}")
+
+
+def _print_repairs(changes: Repairs) -> None:
+    _print_fixes("or change the scene", changes.status,
+                 [(f", cost {r.cost}", r.sentences()) for r in changes.items],
+                 "the time limit came before a repair was found",
+                 "no change of attribute values or added object gives a grouping")
 
 
 def _print_corrections(fixes: Corrections) -> None:
-    if fixes.status is SolveStatus.UNKNOWN:
-        print("  to fix it: the time limit came before a correction was found")
-    elif not fixes.items:
-        print("  to fix it: no relaxation of the learned constraints gives a grouping "
-              "(change the scene)")
-    for number, correction in enumerate(fixes.items, start=1):
-        print(f"  to fix it ({number}):")
-        for sentence in correction.sentences():
-            print(f"    - {sentence}")
+    _print_fixes("to fix it", fixes.status, [("", c.sentences()) for c in fixes.items],
+                 "the time limit came before a correction was found",
+                 "no relaxation of the learned constraints gives a grouping (change the scene)")
 
 
 def _show(args: argparse.Namespace) -> int:
