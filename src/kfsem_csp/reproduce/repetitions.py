@@ -112,15 +112,15 @@ def plan_repetitions(model: TaskModel, scene: Scene, *, max_repetitions: int | N
         table = None if objective is None else cost_table(model, scene, objective)
         masks = MaskCache(model, scene)
         problem = compile_problem(model, scene, masks=masks, deadline=deadline)
-        status = search(problem, limit=1, deadline=deadline)[1]
-        if status is not SolveStatus.FEASIBLE:  # not even one (solve says why)
-            return RepetitionPlan(status, shared=shared, optimal=status is SolveStatus.INFEASIBLE)
-        bound = _most(problem, model, consumed)
-        if max_repetitions is not None:
-            bound = min(bound, max_repetitions)
+        # One search both tells whether there is a grouping and lists them for packing.
         rows, status = search(problem, limit=MAX_PACKED_GROUPINGS + 1, deadline=deadline)
         if status is SolveStatus.UNKNOWN:
             raise TimeLimitReached
+        if status is SolveStatus.INFEASIBLE:  # not even one (solve says why)
+            return RepetitionPlan(status, shared=shared, optimal=True)
+        bound = _most(problem, model, consumed)
+        if max_repetitions is not None:
+            bound = min(bound, max_repetitions)
         if len(rows) <= MAX_PACKED_GROUPINGS:
             return _pack_groupings(model, scene, problem, rows, table, consumed, shared, bound,
                                    deadline)
