@@ -12,15 +12,19 @@ switching a constraint off widens the domains instead of leaving a stale cut; a 
 
 from __future__ import annotations
 
-from ..deadline import Deadline
+import numpy as np
+
+from ..deadline import Deadline, TimeLimitReached
 from ..model.constraints import Constraint
 from ..model.task_model import TaskModel
 from ..records import Scene
 from .encoding import CompiledProblem, encode
 from .masks import MaskCache
 from .pruning import propagate
+from .results import SolveStatus
+from .search import search
 
-__all__ = ["compile_problem", "selecting_constraints"]
+__all__ = ["compile_problem", "selecting_constraints", "first_grouping"]
 
 
 def selecting_constraints(model: TaskModel) -> list[Constraint]:
@@ -56,3 +60,21 @@ def compile_problem(model: TaskModel, scene: Scene, *, only: set[str] | None = N
     groups = tuple(model.object_groups)
     candidates, pruned_by = propagate(groups, constraints, masks, deadline)
     return encode(groups, constraints, candidates, masks, deadline, pruned_by=pruned_by)
+
+
+def first_grouping(model: TaskModel, scene: Scene, *, masks: MaskCache, deadline: Deadline,
+                   only: set[str] | None = None
+                   ) -> tuple[CompiledProblem, np.ndarray, SolveStatus]:
+    """The scene compiled (with the ``only`` constraints), its first grouping as a row of
+    object indices (none when there is no grouping), and whether there is one.
+
+    Raises
+    ------
+    TimeLimitReached
+        When the deadline comes before the search ends.
+    """
+    problem = compile_problem(model, scene, only=only, masks=masks, deadline=deadline)
+    rows, status = search(problem, limit=1, deadline=deadline)
+    if status is SolveStatus.UNKNOWN:
+        raise TimeLimitReached
+    return problem, rows, status

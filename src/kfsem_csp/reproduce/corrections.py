@@ -35,13 +35,13 @@ from ..errors import KfsemError
 from ..model.constraints import Constraint, ObjectConstraint
 from ..model.task_model import TaskModel
 from ..records import Scene
-from .compiler import compile_problem, selecting_constraints
+from .compiler import first_grouping, selecting_constraints
 from .encoding import CompiledProblem
 from .explanation import minimal_core
 from .masks import MaskCache
 from .results import Correction, Corrections, SolveStatus, TargetMaker
 from .rules import Rules, apply_rules
-from .search import check_limit, optimum, search
+from .search import check_limit, optimum
 
 __all__ = ["corrections"]
 
@@ -89,16 +89,16 @@ def corrections(model: TaskModel, scene: Scene, *, limit: int = 1,
     deadline = Deadline(time_limit)
     masks = MaskCache(model, scene)
     try:
-        first = compile_problem(model, scene, masks=masks, deadline=deadline)
-        if search(first, limit=1, deadline=deadline)[1] is SolveStatus.FEASIBLE:
+        as_it_is = first_grouping(model, scene, masks=masks, deadline=deadline)
+        if as_it_is[2] is SolveStatus.FEASIBLE:
             return Corrections(SolveStatus.FEASIBLE, needed=False)
-        return _find(model, scene, masks, deadline, limit, weights)
+        return _find(model, scene, masks, deadline, limit, weights, as_it_is)
     except TimeLimitReached:
         return Corrections(SolveStatus.UNKNOWN, complete=False)
 
 
 def _find(model: TaskModel, scene: Scene, masks: MaskCache, deadline: Deadline, limit: int,
-          weights) -> Corrections:
+          weights, as_it_is: tuple[CompiledProblem, np.ndarray, SolveStatus]) -> Corrections:
     """Implicit hitting sets: relax the lightest set meeting every core known so far.
 
     When the scene, with that set relaxed, has a grouping, the set is a correction (and a
@@ -109,7 +109,7 @@ def _find(model: TaskModel, scene: Scene, masks: MaskCache, deadline: Deadline, 
     everything = {c.id for c in constraints}
     weight = {c.id: _weight_of(c, weights) for c in constraints if _relaxable(c)}
     identities = everything - set(weight)
-    _, (_, status) = _groupings(model, scene, masks, deadline, identities)
+    _, _, status = first_grouping(model, scene, masks=masks, deadline=deadline, only=identities)
     if status is SolveStatus.INFEASIBLE:
         return Corrections(SolveStatus.INFEASIBLE)  # even relaxing everything leaves none
     hitting = _HittingSets(constraints, weight)
@@ -119,7 +119,9 @@ def _find(model: TaskModel, scene: Scene, masks: MaskCache, deadline: Deadline, 
         if relaxed is None:
             break  # every set meeting the cores contains one found already
         kept = everything - {c.id for c in relaxed}
-        problem, (rows, status) = _groupings(model, scene, masks, deadline, kept)
+        # The first set tried relaxes nothing: the scene as it is, searched already.
+        problem, rows, status = as_it_is if not relaxed else first_grouping(
+            model, scene, masks=masks, deadline=deadline, only=kept)
         if status is SolveStatus.FEASIBLE:
             found.append(Correction(tuple(relaxed), TargetMaker(model, scene).solution(rows[0])))
             hitting.block(relaxed)
@@ -135,16 +137,6 @@ def _find(model: TaskModel, scene: Scene, masks: MaskCache, deadline: Deadline, 
     if not found:
         return Corrections(SolveStatus.INFEASIBLE)
     return Corrections(SolveStatus.FEASIBLE, tuple(found), complete=True)
-
-
-def _groupings(model: TaskModel, scene: Scene, masks: MaskCache, deadline: Deadline,
-               kept: set[str]) -> tuple[CompiledProblem, tuple[np.ndarray, SolveStatus]]:
-    """The scene compiled with the ``kept`` constraints alone, and its first grouping."""
-    problem = compile_problem(model, scene, only=kept, masks=masks, deadline=deadline)
-    rows, status = search(problem, limit=1, deadline=deadline)
-    if status is SolveStatus.UNKNOWN:
-        raise TimeLimitReached
-    return problem, (rows, status)
 
 
 class _HittingSets:

@@ -44,12 +44,12 @@ from ..geometry import world_half_extents
 from ..model.constraints import Constraint, ObjectConstraint, PairConstraint
 from ..model.task_model import TaskModel
 from ..records import Scene, natural_key
-from .compiler import compile_problem, selecting_constraints
+from .compiler import first_grouping, selecting_constraints
 from .masks import MaskCache
 from .results import AddedObject, AttributeChange, Repair, Repairs, SolveStatus
 from .rules import Rules, apply_rules
 from .scene_typing import SceneColumns
-from .search import check_limit, optimum, search
+from .search import check_limit, optimum
 from .solving import solve
 
 __all__ = ["repairs"]
@@ -95,8 +95,7 @@ def repairs(model: TaskModel, scene: Scene, *, limit: int = 1, additions: bool =
     deadline = Deadline(time_limit)
     try:
         masks = MaskCache(model, scene)  # is there a grouping as it is? (no explanation needed)
-        as_it_is = compile_problem(model, scene, masks=masks, deadline=deadline)
-        if search(as_it_is, limit=1, deadline=deadline)[1] is SolveStatus.FEASIBLE:
+        if first_grouping(model, scene, masks=masks, deadline=deadline)[2] is SolveStatus.FEASIBLE:
             return Repairs(SolveStatus.FEASIBLE, needed=False)
         problem = _RepairProblem(model, masks, additions, addition_cost)
         found: list[Repair] = []
