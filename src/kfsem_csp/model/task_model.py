@@ -79,8 +79,9 @@ class TaskModel:
         """The names of the demonstrations the model was learned from, in file order."""
         return [d["name"] for d in self._graph.graph.get("demonstrations", [])]
 
-    @property
+    @functools.cached_property
     def config(self) -> LearningConfig:
+        """The settings learned with (built once: every mask of every solve asks for them)."""
         return LearningConfig.from_stored(self._graph.graph["config"])
 
     @property
