@@ -216,11 +216,16 @@ def main() -> None:
     first = changes.items[0].sentences()[:-1] if changes.items else []
     print(f"{no_sphere_objects:,}-object serving scene, repairs(): {seconds * 1000:.1f} ms, "
           f"{list(first)}")
-    for objective in (kf.Travel((0.0, 0.0, 0.3)), kf.BaseDistance()):
-        name = type(objective).__name__
-        seconds, solution = timed(lambda: kf.solve(stacking, big, objective=objective), 1)
-        print(f"2,000-object stacking scene, solve(objective={name}): {seconds * 1000:.1f} ms, "
-              f"cost {solution.cost} m (target <= 1 s; plain solve above)")
+    for task, scene in [("stacking", big), ("sorting", sorting_scene(2000)),
+                        ("serving", serving_scene(100, 19, "lemon"))]:
+        model = kf.load_model(ROOT / "models" / f"{task}.json")
+        for objective in (kf.Travel((0.0, 0.0, 0.3)), kf.BaseDistance()):
+            name = type(objective).__name__
+            seconds, solution = timed(lambda: kf.solve(model, scene, objective=objective,
+                                                       time_limit=60), 1)
+            print(f"{scene.n_objects:,}-object {task} scene, solve(objective={name}): "
+                  f"{seconds * 1000:.1f} ms, cost {solution.cost} m (target <= 1 s; plain "
+                  "solve above)")
     from kfsem_csp.reproduce.repetitions import plan_repetitions
     for name, model_name, scene in [("stacking", "stacking", stacking_scene(200, COLORS, COLORS)),
                                     ("sorting", "sorting", sorting_scene(200))]:
