@@ -8,6 +8,7 @@ import pytest
 
 from kfsem_csp.model.constraints import DistinctObject, PairConstraint, ValueDomain
 from kfsem_csp.model.constraints.base import frozen, number, real_number, same_value, thawed
+from kfsem_csp.pair_sets import SparsePairs
 
 
 @pytest.mark.parametrize("value, text", [(0.035, "0.035"), (0.1 + 0.2, "0.3"), (-0.0, "0"),
@@ -67,15 +68,13 @@ def test_the_protocols_defaults():
 
 
 class Masks:
-    """A PairMasks of a fixed table over objects 0..2."""
+    """A PairMasks of fixed pairs over objects 0..2: (0, 0) and (2, 1)."""
 
-    table = np.array([[True, False, False], [False, False, False], [False, True, False]])
-
-    def pair(self, constraint, rows, cols):
-        return self.table[np.ix_(rows, cols)]
+    def pair_set(self, constraint, rows, cols):
+        return SparsePairs.of([0, 2], [0, 1])
 
 
-def test_a_mask_kind_narrows_to_the_objects_with_a_partner_and_rejects_those_without():
+def test_a_pair_kind_narrows_to_the_objects_with_a_partner_and_rejects_those_without():
     @dataclasses.dataclass(frozen=True, kw_only=True)
     class Table(PairConstraint):
         tag = "table_for_the_base_test"

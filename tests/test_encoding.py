@@ -33,11 +33,13 @@ def test_one_variable_per_group_one_literal_and_one_constraint_per_learned_const
     assert problem.groups == ("c2", "c3") and list(problem.variables) == ["c2", "c3"]
     ids = [g.constraint.id for g in problem.guards]
     assert ids == [c.id for c in stacking.constraints()]
-    # 8 domains and 1 equality hand over allowed values through one auxiliary each;
-    # distinct:c2-c3 is a plain != with no mask
-    masked = [g for g in problem.guards if g.mask is not None]
-    assert [g.constraint.id for g in problem.guards if g.mask is None] == ["distinct:c2-c3"]
-    assert len(proto.variables) == 2 + len(ids) + len(masked)
+    # 8 domains and 1 equality (few pairs: listed) hand over allowed values through one
+    # auxiliary each; distinct:c2-c3 is a plain != with no pair set
+    auxiliaries = [v for v in proto.variables if v.name.startswith("allowed:")]
+    assert [v.name for v in auxiliaries] == [f"allowed:{i}" for i in ids if i != "distinct:c2-c3"]
+    assert [g.constraint.id for g in problem.guards
+            if g.pairs is None and g.constraint.kind != "unary"] == ["distinct:c2-c3"]
+    assert len(proto.variables) == 2 + len(ids) + len(auxiliaries)
     assert len(proto.constraints) == len(ids)
     assert [list(c.enforcement_literal) for c in proto.constraints] == [
         [g.literal.index] for g in problem.guards]
@@ -56,7 +58,6 @@ def test_the_domains_are_the_candidates_given(stacking):
 def test_a_unary_auxiliary_takes_exactly_the_objects_its_mask_allows(stacking):
     problem = encoded(stacking, four_objects())
     (guard,) = [g for g in problem.guards if g.constraint.id == "unary:c2:shape"]
-    assert guard.mask.tolist() == [True, True, False, False]
     proto = problem.cp_model.proto
     aux = next(v for v in proto.variables if v.name == "allowed:unary:c2:shape")
     assert list(aux.domain) == [0, 1]
@@ -68,7 +69,8 @@ def test_a_pair_auxiliary_takes_the_flat_indices_of_the_allowed_pairs(stacking):
     aux = next(v for v in problem.cp_model.proto.variables
                if v.name == "allowed:equal:c2-c3:color")
     # yellow, green, yellow, blue: pairs (0,0) (0,2) (1,1) (2,0) (2,2) (3,3), N*a + b with N = 4
-    allowed = sorted(4 * a + b for a, b in zip(*np.nonzero(guard.mask)))
+    mask = guard.pairs.dense(np.arange(4), np.arange(4))
+    allowed = sorted(4 * a + b for a, b in zip(*np.nonzero(mask)))
     assert allowed == [0, 2, 5, 8, 10, 15]
     assert list(aux.domain) == [0, 0, 2, 2, 5, 5, 8, 8, 10, 10, 15, 15]
 
@@ -76,7 +78,6 @@ def test_a_pair_auxiliary_takes_the_flat_indices_of_the_allowed_pairs(stacking):
 def test_a_constraint_no_object_meets_can_only_be_switched_off(stacking):
     problem = encoded(stacking, scene_of(toy("O1", 0, 0, color="red", shape="ball", size=0.5)))
     (shape,) = [g for g in problem.guards if g.constraint.id == "unary:c2:shape"]
-    assert shape.mask.tolist() == [False]
     switched_off = [c for c in problem.cp_model.proto.constraints
                     if c.has_bool_or() and list(c.bool_or.literals) == [-shape.literal.index - 1]]
     assert len(switched_off) == 1

@@ -59,17 +59,17 @@ def test_a_slice_of_the_cache_equals_a_fresh_computation(stacking, rows, cols):
             assert np.array_equal(cache.pair(constraint, rows, cols), fresh)
 
 
-def test_each_mask_is_computed_once(stacking, monkeypatch):
+def test_each_pair_set_is_computed_once(stacking, monkeypatch):
     cache = MaskCache(stacking, four_objects())
     equal = stacking.constraint("equal:c2-c3:color")
     calls = []
-    original = type(equal).pair_mask
+    original = type(equal).pair_set
 
     def counted(self, columns, rows, cols, config):
         calls.append((rows.tolist(), cols.tolist()))
         return original(self, columns, rows, cols, config)
 
-    monkeypatch.setattr(type(equal), "pair_mask", counted)
+    monkeypatch.setattr(type(equal), "pair_set", counted)
     cache.pair(equal, [0, 1], [2, 3])
     cache.pair(equal, [1], [2])  # within: a slice
     assert calls == [([0, 1], [2, 3])]
@@ -88,8 +88,8 @@ def test_a_mask_too_large_is_refused_before_it_is_built(stacking, monkeypatch):
     monkeypatch.setattr(masks_module, "MAX_MASK_CELLS", 6)
     equal = stacking.constraint("equal:c2-c3:color")
     built = []
-    original = type(equal).pair_mask
-    monkeypatch.setattr(type(equal), "pair_mask",
+    original = type(equal).pair_set
+    monkeypatch.setattr(type(equal), "pair_set",
                         lambda self, *args: built.append(1) or original(self, *args))
     cache = MaskCache(stacking, four_objects())
     assert cache.pair(equal, [0, 1, 2], [2, 3]).shape == (3, 2)  # 6 cells: allowed

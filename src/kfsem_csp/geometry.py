@@ -44,8 +44,11 @@ __all__ = [
     "world_half_extents",
     "footprint_gaps",
     "footprint_contains",
+    "on_pairs",
     "on_matrix",
+    "next_to_pairs",
     "next_to_matrix",
+    "relation_pairs",
     "relation_matrix",
     "relative_pose",
     "compose_pose",
@@ -188,10 +191,10 @@ def _on_pairs(boxes: _Boxes, a: np.ndarray, b: np.ndarray, tolerance: float,
     return inside & (resting | contained) & (a != b)
 
 
-def on_matrix(positions: np.ndarray, orientations: np.ndarray, extents: np.ndarray,
-              rows: np.ndarray, cols: np.ndarray, *, tolerance: float,
-              margin: float = 0.0) -> np.ndarray:
-    """(len(rows), len(cols)) boolean: is object ``rows[k]`` on or in ``cols[l]``?
+def on_pairs(positions: np.ndarray, orientations: np.ndarray, extents: np.ndarray,
+             rows: np.ndarray, cols: np.ndarray, *, tolerance: float,
+             margin: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Index pairs (k, l) into rows, cols with object ``rows[k]`` on or in ``cols[l]``.
 
     ``margin`` allows for measurement noise: the centre may lie that far outside
     the footprint, and the bottom that much farther than ``tolerance`` from the
@@ -199,17 +202,28 @@ def on_matrix(positions: np.ndarray, orientations: np.ndarray, extents: np.ndarr
     """
     rows, cols = np.asarray(rows, dtype=np.int64), np.asarray(cols, dtype=np.int64)
     boxes = _boxes(positions, orientations, extents)
-    mask = np.zeros((rows.size, cols.size), dtype=bool)
     i, j = _near_pairs(positions, boxes.half, rows, cols, 2.0 * margin)
     if i.size:
-        mask[i, j] = _on_pairs(boxes, rows[i], cols[j], tolerance, margin)
+        on = _on_pairs(boxes, rows[i], cols[j], tolerance, margin)
+        i, j = i[on], j[on]
+    return i, j
+
+
+def on_matrix(positions: np.ndarray, orientations: np.ndarray, extents: np.ndarray,
+              rows: np.ndarray, cols: np.ndarray, *, tolerance: float,
+              margin: float = 0.0) -> np.ndarray:
+    """(len(rows), len(cols)) boolean: is object ``rows[k]`` on or in ``cols[l]``?
+    (:func:`on_pairs` as a mask.)"""
+    mask = np.zeros((len(rows), len(cols)), dtype=bool)
+    mask[on_pairs(positions, orientations, extents, rows, cols, tolerance=tolerance,
+                  margin=margin)] = True
     return mask
 
 
-def next_to_matrix(positions: np.ndarray, orientations: np.ndarray, extents: np.ndarray,
-                   rows: np.ndarray, cols: np.ndarray, *, distance: float,
-                   tolerance: float, margin: float = 0.0) -> np.ndarray:
-    """(len(rows), len(cols)) boolean: is object ``rows[k]`` next to ``cols[l]``?
+def next_to_pairs(positions: np.ndarray, orientations: np.ndarray, extents: np.ndarray,
+                  rows: np.ndarray, cols: np.ndarray, *, distance: float,
+                  tolerance: float, margin: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Index pairs (k, l) into rows, cols with object ``rows[k]`` next to ``cols[l]``.
 
     ``margin`` allows for measurement noise: the gap may exceed ``distance`` and
     the heights miss overlapping by that much (and "on", which excludes "next
@@ -219,7 +233,6 @@ def next_to_matrix(positions: np.ndarray, orientations: np.ndarray, extents: np.
     rows, cols = np.asarray(rows, dtype=np.int64), np.asarray(cols, dtype=np.int64)
     boxes = _boxes(positions, orientations, extents)
     half, bottom, top = boxes.half, boxes.bottom, boxes.top
-    mask = np.zeros((rows.size, cols.size), dtype=bool)
     i, j = _near_pairs(positions, half, rows, cols, distance)
     a, b = rows[i], cols[j]
     close = (at_most(footprint_gaps(positions, half, a, b), distance)
@@ -228,14 +241,25 @@ def next_to_matrix(positions: np.ndarray, orientations: np.ndarray, extents: np.
     if i.size:
         stacked = (_on_pairs(boxes, a, b, tolerance, margin)
                    | _on_pairs(boxes, b, a, tolerance, margin))
-        mask[i[~stacked], j[~stacked]] = True
+        i, j = i[~stacked], j[~stacked]
+    return i, j
+
+
+def next_to_matrix(positions: np.ndarray, orientations: np.ndarray, extents: np.ndarray,
+                   rows: np.ndarray, cols: np.ndarray, *, distance: float,
+                   tolerance: float, margin: float = 0.0) -> np.ndarray:
+    """(len(rows), len(cols)) boolean: is object ``rows[k]`` next to ``cols[l]``?
+    (:func:`next_to_pairs` as a mask.)"""
+    mask = np.zeros((len(rows), len(cols)), dtype=bool)
+    mask[next_to_pairs(positions, orientations, extents, rows, cols, distance=distance,
+                       tolerance=tolerance, margin=margin)] = True
     return mask
 
 
-def relation_matrix(relation: str, positions: np.ndarray, orientations: np.ndarray,
-                    extents: np.ndarray, rows: np.ndarray, cols: np.ndarray,
-                    config) -> np.ndarray:
-    """(len(rows), len(cols)) boolean for a task model's relation, rows its source.
+def relation_pairs(relation: str, positions: np.ndarray, orientations: np.ndarray,
+                   extents: np.ndarray, rows: np.ndarray, cols: np.ndarray,
+                   config) -> tuple[np.ndarray, np.ndarray]:
+    """Index pairs (k, l) into rows, cols in a task model's relation, rows its source.
 
     ``"on"``: ``rows[k]`` is on or in ``cols[l]``; ``"next_to"``: they are next
     to each other; ``"has"``: ``cols[l]`` is on or in ``rows[k]``. Thresholds
@@ -245,15 +269,24 @@ def relation_matrix(relation: str, positions: np.ndarray, orientations: np.ndarr
     boxes = (positions, orientations, extents)
     margin = NOISE_MARGIN * config.sensor_noise
     if relation == "on":
-        return on_matrix(*boxes, rows, cols, tolerance=config.on_top_tolerance, margin=margin)
+        return on_pairs(*boxes, rows, cols, tolerance=config.on_top_tolerance, margin=margin)
     if relation == "has":
-        return on_matrix(*boxes, cols, rows, tolerance=config.on_top_tolerance,
-                         margin=margin).T
+        j, i = on_pairs(*boxes, cols, rows, tolerance=config.on_top_tolerance, margin=margin)
+        return i, j
     if relation == "next_to":
-        return next_to_matrix(*boxes, rows, cols, distance=config.next_to_distance,
-                              tolerance=config.on_top_tolerance, margin=margin)
+        return next_to_pairs(*boxes, rows, cols, distance=config.next_to_distance,
+                             tolerance=config.on_top_tolerance, margin=margin)
     raise ModelFileError(f"unknown spatial relation {relation!r}; "
                          "expected 'on', 'next_to' or 'has'")
+
+
+def relation_matrix(relation: str, positions: np.ndarray, orientations: np.ndarray,
+                    extents: np.ndarray, rows: np.ndarray, cols: np.ndarray,
+                    config) -> np.ndarray:
+    """(len(rows), len(cols)) boolean for a task model's relation (:func:`relation_pairs`)."""
+    mask = np.zeros((len(rows), len(cols)), dtype=bool)
+    mask[relation_pairs(relation, positions, orientations, extents, rows, cols, config)] = True
+    return mask
 
 
 def relative_pose(frame_position: np.ndarray, frame_orientation: np.ndarray,

@@ -3,13 +3,21 @@
 One integer variable per object-selecting group, over scene-object indices (objects
 sorted by id), its domain the candidates pruning left. Every learned constraint becomes
 one CP-SAT constraint enforced by its own literal, so that a core of literals maps
-straight back to the model's constraints. Real numbers never reach the solver: a
-domain or pair constraint hands over only the objects or object pairs its mask allows,
-each as an auxiliary whose domain is the allowed values, equal to ``x`` (a domain) or to
-the flat pair index ``N*x_a + x_b`` (``docs/reproduction.md``; measured faster than
-tables, element constraints or domain constraints on the expression). Groups that must
-differ get guarded ``!=`` and, for propagation, a redundant all-different over each
-clique of them, enforced by all of that clique's literals.
+straight back to the model's constraints. Real numbers never reach the solver:
+
+* a domain hands over the objects its mask allows, as an auxiliary over them equal to
+  ``x``;
+* a pair constraint with few allowed pairs (spatial relations; any kind when few pairs
+  remain among the candidates) hands them over listed, as an auxiliary over the flat
+  pair indices ``N*x_a + x_b`` (measured faster than tables or domain constraints on the
+  expression);
+* one with many (equal values, linear relations and orderings of many objects:
+  :class:`~kfsem_csp.pair_sets.KeyIntervals`) hands over O(N) integers instead: the
+  target's key and the source's bounds, each an element over the scene's objects, and
+  ``low <= key <= high`` (``key == bound`` for equality) under the literal.
+
+Groups that must differ get guarded ``!=`` and, for propagation, a redundant
+all-different over each clique of them, enforced by all of that clique's literals.
 """
 
 from __future__ import annotations
@@ -26,22 +34,27 @@ from ortools.sat.python.cp_model_helper import IntVar
 from ..deadline import Deadline
 from ..errors import ProblemTooLargeError
 from ..model.constraints import Constraint, ObjectConstraint, PairConstraint
+from ..pair_sets import KeyIntervals, PairSet
 from .masks import MaskCache
 from .scene_typing import SceneColumns
 
-__all__ = ["Guard", "CompiledProblem", "encode", "MAX_ALLOWED_PAIRS"]
+__all__ = ["Guard", "CompiledProblem", "encode", "MAX_ALLOWED_PAIRS", "LISTED_PAIRS_PER_OBJECT"]
 
-#: Largest number of allowed pairs handed to CP-SAT for one constraint.
+#: Largest number of allowed pairs handed to CP-SAT listed, for one constraint.
 MAX_ALLOWED_PAIRS = 30_000_000
+#: Key intervals are handed over as listed pairs while they allow at most this many pairs
+#: per candidate object of the two groups (listed pairs propagate best; elements scale).
+LISTED_PAIRS_PER_OBJECT = 4
 
 
 @dataclass(frozen=True, eq=False)
 class Guard:
-    """A compiled constraint: the model's constraint, its literal and its mask."""
+    """A compiled constraint: the model's constraint, its literal and, for a pair
+    constraint with a pair set, which object pairs it allows."""
 
     constraint: Constraint
     literal: IntVar
-    mask: np.ndarray | None  # unary (N,); pairwise (candidates of source, of target)
+    pairs: PairSet | None
 
 
 @dataclass(frozen=True, eq=False)
@@ -86,19 +99,24 @@ class _Encoder:
         self._candidates, self._masks = candidates, masks
         self._distinct = nx.Graph()
         self._distinct_literals: dict[frozenset[str], IntVar] = {}
-        self.mask: np.ndarray | None = None  # the last constraint's mask, for its guard
+        self._elements: dict[tuple[str, str], IntVar] = {}
+        self.pairs: PairSet | None = None  # the last constraint's pair set, for its guard
 
     def allow_objects(self, constraint: ObjectConstraint, literal: IntVar) -> None:
-        self.mask = self._masks.unary(constraint)
-        self._allowed(self.variables[constraint.group], np.flatnonzero(self.mask),
-                      constraint.id, literal)
+        self._allowed(self.variables[constraint.group],
+                      np.flatnonzero(self._masks.unary(constraint)), constraint.id, literal)
 
     def allow_pairs(self, constraint: PairConstraint, literal: IntVar) -> None:
-        """Allowed object pairs in the flat encoding ``N*a + b``."""
+        """The pairs its pair set allows: listed when few, else as key intervals."""
         rows, cols = (self._candidates[g] for g in constraint.groups)
-        self.mask = mask = self._masks.pair(constraint, rows, cols)
+        self.pairs = pairs = self._masks.pair_set(constraint, rows, cols)
+        if (isinstance(pairs, KeyIntervals) and rows.size and cols.size
+                and pairs.count(rows, cols) > LISTED_PAIRS_PER_OBJECT * (rows.size + cols.size)):
+            self._within_intervals(constraint, pairs, literal)
+            return
         scene = self._masks.columns.scene
-        count = int(np.count_nonzero(mask))
+        a_objects, b_objects = pairs.pairs(rows, cols)
+        count = a_objects.size
         if count > MAX_ALLOWED_PAIRS:
             raise ProblemTooLargeError(
                 f"scene '{scene.source or '<memory>'}': constraint '{constraint.id}' allows "
@@ -106,10 +124,34 @@ class _Encoder:
                 "to the solver; crop the scene to the objects the robot can reach, or remove "
                 "objects that cannot be the task's")
         n = scene.n_objects
-        ia, ib = np.nonzero(mask)
-        allowed = np.sort(rows[ia].astype(np.int64) * n + cols[ib])
+        allowed = a_objects * n + b_objects  # sorted: pairs come by source, then target
         a, b = (self.variables[g] for g in constraint.groups)
         self._allowed(n * a + b, allowed, constraint.id, literal)
+
+    def _within_intervals(self, constraint: PairConstraint, pairs: KeyIntervals,
+                          literal: IntVar) -> None:
+        """``literal => low[x_a] <= key[x_b] <= high[x_a]``, through element constraints."""
+        source, target = constraint.groups
+        key = self._element(target, pairs.key, pairs.key_name)
+        if pairs.low is pairs.high:
+            self.problem.add(key == self._element(source, pairs.low, pairs.bound_name)
+                             ).only_enforce_if(literal)
+            return
+        low = self._element(source, pairs.low, pairs.bound_name + ":low")
+        high = self._element(source, pairs.high, pairs.bound_name + ":high")
+        self.problem.add(low <= key).only_enforce_if(literal)
+        self.problem.add(key <= high).only_enforce_if(literal)
+
+    def _element(self, group: str, values: np.ndarray, name: str) -> IntVar:
+        """A variable equal to ``values[x_group]``, one per group and array name."""
+        if (group, name) not in self._elements:
+            candidates = self._candidates[group]
+            taken = values[:int(candidates[-1]) + 1]  # x never exceeds its last candidate
+            variable = self.problem.new_int_var_from_domain(
+                _domain(np.unique(taken[candidates])), f"{self.prefix}{name}[{group}]")
+            self.problem.add_element(self.variables[group], taken.tolist(), variable)
+            self._elements[group, name] = variable
+        return self._elements[group, name]
 
     def same_object(self, constraint: PairConstraint, literal: IntVar) -> None:
         a, b = (self.variables[g] for g in constraint.groups)
@@ -166,7 +208,7 @@ def encode(groups: tuple[str, ...], constraints: Sequence[Constraint],
         if deadline is not None:
             deadline.check()
         literal = encoder.problem.new_bool_var(prefix + constraint.id)
-        encoder.mask = None
+        encoder.pairs = None
         if isinstance(constraint, ObjectConstraint):
             encoder.allow_objects(constraint, literal)
         elif isinstance(constraint, PairConstraint):
@@ -174,7 +216,7 @@ def encode(groups: tuple[str, ...], constraints: Sequence[Constraint],
         else:
             raise TypeError(f"constraint '{constraint.id}' is neither an ObjectConstraint nor "
                             "a PairConstraint")
-        guards.append(Guard(constraint, literal, encoder.mask))
+        guards.append(Guard(constraint, literal, encoder.pairs))
     encoder.add_all_different()
     return CompiledProblem(encoder.problem, groups, encoder.variables, tuple(guards),
                            candidates, masks.columns, pruned_by)

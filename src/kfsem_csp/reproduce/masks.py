@@ -1,8 +1,10 @@
-"""Compilation pass 2: constraint masks over a scene's objects and object pairs.
+"""Compilation pass 2: which objects and object pairs each constraint allows.
 
-Each constraint kind evaluates its own mask (``object_mask`` / ``pair_mask``); this cache
-computes each once per scene and slices it for later requests, and refuses a pairwise
-mask that would be too large before allocating it. No solver here: the masks serve the
+Each constraint kind evaluates its own mask over objects (``object_mask``) and its own
+pair set over object pairs (``pair_set``: listed pairs or key intervals, never N x N;
+:mod:`kfsem_csp.pair_sets`); this cache computes each once per scene and reuses it. A
+dense pairwise mask is built only on request (explanations, repairs, costs), and refused
+before allocating when it would be too large. No solver here: the same sets serve the
 CP-SAT encoding, domain pruning, explanations and benchmarks alike.
 """
 
@@ -13,31 +15,32 @@ import numpy as np
 from ..errors import ProblemTooLargeError
 from ..model.constraints import ObjectConstraint, PairConstraint
 from ..model.task_model import TaskModel
+from ..pair_sets import PairSet
 from ..records import Scene
 from .scene_typing import scene_columns
 
 __all__ = ["MaskCache", "MAX_MASK_CELLS"]
 
-#: Largest pairwise mask (object pairs) built at once; a larger one is refused, not tried.
+#: Largest dense pairwise mask (object pairs) built at once; a larger one is refused.
 MAX_MASK_CELLS = 150_000_000
-#: Peak bytes per mask cell: the boolean mask and its block's temporaries.
+#: Peak bytes per mask cell: the boolean mask and its temporaries.
 _BYTES_PER_CELL = 2
 
 
 class MaskCache:
-    """Constraint masks for one scene, computed on demand and reused.
+    """Constraint masks and pair sets for one scene, computed on demand and reused.
 
-    A unary mask covers all N objects. A pairwise mask is computed for the
-    candidate rows and columns asked for and kept; a later request within
-    them is a slice, one outside them recomputes over the union. Compiling
-    many constraint subsets of one scene (explanations) shares one cache.
+    A unary mask covers all N objects. A pair set is computed for the candidate
+    rows and columns asked for and kept; a later request within them reuses it,
+    one outside them recomputes over the union. Compiling many constraint
+    subsets of one scene (explanations) shares one cache.
     """
 
     def __init__(self, model: TaskModel, scene: Scene) -> None:
         self.columns = scene_columns(model, scene)
         self._config = model.config
         self._unary: dict[str, np.ndarray] = {}
-        self._pairs: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self._pairs: dict[str, tuple[np.ndarray, np.ndarray, PairSet]] = {}
 
     def unary(self, constraint: ObjectConstraint) -> np.ndarray:
         """(N,) boolean mask of a domain."""
@@ -45,8 +48,21 @@ class MaskCache:
             self._unary[constraint.id] = constraint.object_mask(self.columns)
         return self._unary[constraint.id]
 
+    def pair_set(self, constraint: PairConstraint, rows: np.ndarray,
+                 cols: np.ndarray) -> PairSet:
+        """The constraint's pair set, valid for sources among ``rows`` and targets among
+        ``cols`` (sorted object indices)."""
+        rows, cols = np.asarray(rows, dtype=np.int64), np.asarray(cols, dtype=np.int64)
+        cached = self._pairs.get(constraint.id)
+        if cached is None or not (_within(rows, cached[0]) and _within(cols, cached[1])):
+            if cached is not None:
+                rows, cols = np.union1d(rows, cached[0]), np.union1d(cols, cached[1])
+            pairs = constraint.pair_set(self.columns, rows, cols, self._config)
+            cached = self._pairs[constraint.id] = (rows, cols, pairs)
+        return cached[2]
+
     def pair(self, constraint: PairConstraint, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
-        """(len(rows), len(cols)) mask of a pair constraint; rows, cols sorted indices.
+        """(len(rows), len(cols)) dense mask of a pair constraint; rows, cols sorted indices.
 
         Raises
         ------
@@ -56,17 +72,18 @@ class MaskCache:
         rows, cols = np.asarray(rows, dtype=np.int64), np.asarray(cols, dtype=np.int64)
         if rows.size == 0 or cols.size == 0:
             return np.zeros((rows.size, cols.size), dtype=bool)
-        cached = self._pairs.get(constraint.id)
-        if cached is None or not (np.isin(rows, cached[0]).all() and np.isin(cols, cached[1]).all()):
-            if cached is not None:
-                rows_all, cols_all = np.union1d(rows, cached[0]), np.union1d(cols, cached[1])
-            else:
-                rows_all, cols_all = rows, cols
-            _refuse_if_too_large(self.columns.scene, constraint, rows_all.size, cols_all.size)
-            mask = constraint.pair_mask(self.columns, rows_all, cols_all, self._config)
-            cached = self._pairs[constraint.id] = (rows_all, cols_all, mask)
-        all_rows, all_cols, mask = cached
-        return mask[np.ix_(np.searchsorted(all_rows, rows), np.searchsorted(all_cols, cols))]
+        _refuse_if_too_large(self.columns.scene, constraint, rows.size, cols.size)
+        if not constraint.has_pair_set:
+            return constraint.pair_mask(self.columns, rows, cols, self._config)
+        return self.pair_set(constraint, rows, cols).dense(rows, cols)
+
+
+def _within(values: np.ndarray, known: np.ndarray) -> bool:
+    """Whether every one of the sorted ``values`` is among the sorted ``known``."""
+    if values.size == 0:
+        return True
+    at = np.searchsorted(known, values)
+    return bool((at < known.size).all() and (known[np.minimum(at, known.size - 1)] == values).all())
 
 
 def _refuse_if_too_large(scene: Scene, constraint: PairConstraint, rows: int, cols: int) -> None:

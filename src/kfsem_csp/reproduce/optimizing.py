@@ -28,23 +28,32 @@ MAX_COST_PAIRS = 5_000_000
 
 def _pairs_allowed(problem: CompiledProblem, source: str, target: str
                    ) -> tuple[np.ndarray, np.ndarray]:
-    """Object index pairs (a, b) source and target may take together."""
+    """Object index pairs (a, b) source and target may take together, by source then target."""
     rows, cols = problem.candidates[source], problem.candidates[target]
-    allowed = np.ones((rows.size, cols.size), dtype=bool)
+    tests = []  # (pairs, whether its source is our source)
     for guard in problem.guards:
-        if guard.mask is None or guard.mask.ndim != 2:
-            continue
-        if guard.constraint.groups == (source, target):
-            allowed &= guard.mask
-        elif guard.constraint.groups == (target, source):
-            allowed &= guard.mask.T
-    if np.count_nonzero(allowed) > MAX_COST_PAIRS:
+        if guard.pairs is not None and set(guard.constraint.groups) == {source, target}:
+            tests.append((guard.pairs, guard.constraint.groups[0] == source))
+    counts = [pairs.count(rows, cols) if forward else pairs.count(cols, rows)
+              for pairs, forward in tests]
+    fewest = min(counts, default=rows.size * cols.size)
+    if fewest > MAX_COST_PAIRS:
         raise ProblemTooLargeError(
-            f"the cost between {source} and {target} would need "
-            f"{np.count_nonzero(allowed):,} object pairs (more than {MAX_COST_PAIRS:,}); crop "
-            "the scene to the objects the robot can reach, or pin or exclude objects")
-    ia, ib = np.nonzero(allowed)
-    return rows[ia], cols[ib]
+            f"the cost between {source} and {target} would need {fewest:,} object pairs "
+            f"(more than {MAX_COST_PAIRS:,}); crop the scene to the objects the robot can "
+            "reach, or pin or exclude objects")
+    if not tests:
+        return np.repeat(rows, cols.size), np.tile(cols, rows.size)
+    first = int(np.argmin(counts))
+    pairs, forward = tests[first]
+    a, b = pairs.pairs(rows, cols) if forward else pairs.pairs(cols, rows)[::-1]
+    keep = np.ones(a.size, dtype=bool)
+    for k, (pairs, forward) in enumerate(tests):
+        if k != first:
+            keep &= pairs.contains(a, b) if forward else pairs.contains(b, a)
+    a, b = a[keep], b[keep]
+    order = np.lexsort((b, a))
+    return a[order], b[order]
 
 
 def add_cost(cp: cp_model.CpModel, variables: dict[str, cp_model.IntVar],

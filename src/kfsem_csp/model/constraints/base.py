@@ -32,6 +32,8 @@ from typing import TYPE_CHECKING, Any, ClassVar, Protocol
 
 import numpy as np
 
+from ...pair_sets import PairSet, SparsePairs
+
 if TYPE_CHECKING:
     from ...config import LearningConfig
     from ...io.document_checks import ModelIndex, Place
@@ -201,9 +203,11 @@ class ObjectConstraint(Constraint):
 
 
 class PairMasks(Protocol):
-    """What :meth:`PairConstraint.narrow` may ask: a pair mask over candidate objects."""
+    """What :meth:`PairConstraint.narrow` may ask: the constraint's pair set over
+    candidate objects (:meth:`PairConstraint.pair_set`, computed once per scene)."""
 
-    def pair(self, constraint: PairConstraint, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+    def pair_set(self, constraint: PairConstraint, rows: np.ndarray,
+                 cols: np.ndarray) -> PairSet:
         ...  # pragma: no cover
 
 
@@ -224,6 +228,8 @@ class PairEncoder(Protocol):
 class PairConstraint(Constraint):
     """Which object pairs two groups may select; ``groups`` is (source, target)."""
 
+    #: Whether :meth:`pair_set` says which pairs it allows (the identities need none).
+    has_pair_set: ClassVar[bool] = True
     #: Pruning runs passes in this order to a fixpoint (mask kinds 0, identities 1).
     pruning_pass: ClassVar[int] = 0
     #: The paper's candidate-matrix filter order (relations, discrete, continuous, ...).
@@ -245,23 +251,39 @@ class PairConstraint(Constraint):
     def target(self) -> str:
         return self.groups[1]
 
+    def pair_set(self, columns: SceneColumns, rows: np.ndarray, cols: np.ndarray,
+                 config: LearningConfig) -> PairSet:
+        """The pairs it allows with the source among ``rows`` and the target among
+        ``cols`` (sorted object indices), in O(N + allowed pairs) memory
+        (:mod:`kfsem_csp.pair_sets`).
+
+        A kind may define :meth:`pair_mask` instead: its dense mask over the candidates
+        is then listed here (simple to write; fine while candidates are few). Kinds with
+        ``has_pair_set`` false (the identities) narrow and encode themselves.
+        """
+        if type(self).pair_mask is PairConstraint.pair_mask:
+            raise NotImplementedError(f"{type(self).__name__} defines neither pair_set nor "
+                                      "pair_mask")
+        i, j = np.nonzero(self.pair_mask(columns, rows, cols, config))
+        return SparsePairs.of(rows[i], cols[j])
+
     def pair_mask(self, columns: SceneColumns, rows: np.ndarray, cols: np.ndarray,
                   config: LearningConfig) -> np.ndarray:
         """(len(rows), len(cols)) boolean: source on object ``rows[k]``, target on ``cols[l]``."""
-        raise NotImplementedError
+        return self.pair_set(columns, rows, cols, config).dense(rows, cols)
 
     def narrow(self, rows: np.ndarray, cols: np.ndarray,
                masks: PairMasks) -> tuple[np.ndarray, np.ndarray]:
         """The candidates of source and target that keep a partner under this constraint."""
-        mask = masks.pair(self, rows, cols)
-        return rows[mask.any(axis=1)], cols[mask.any(axis=0)]
+        return masks.pair_set(self, rows, cols).narrow(rows, cols)
 
     def rejects(self, obj: int, as_source: bool, partners: np.ndarray, masks: PairMasks) -> bool:
         """Whether it leaves object ``obj`` (the source's when ``as_source``, else the
         target's) no partner among ``partners``, the other group's candidates."""
         one = np.array([obj])
-        mask = masks.pair(self, one, partners) if as_source else masks.pair(self, partners, one)
-        return not mask.any()
+        if as_source:
+            return masks.pair_set(self, one, partners).count(one, partners) == 0
+        return masks.pair_set(self, partners, one).count(partners, one) == 0
 
     def encode(self, encoder: PairEncoder, literal: Any) -> None:
         """Add ``literal => constraint`` to the CP-SAT model being built."""

@@ -27,6 +27,7 @@ from ...io.document_checks import (
     show,
     wrong,
 )
+from ...pair_sets import KeyIntervals
 from .base import PairConstraint, raw_value, same_value, thawed
 from .registry import register
 
@@ -111,6 +112,13 @@ class EqualityChain(PairConstraint):
 
     def shown_attributes(self) -> tuple[str, ...]:
         return (self.attribute,)
+
+    def pair_set(self, columns: SceneColumns, rows: np.ndarray, cols: np.ndarray,
+                 config: LearningConfig) -> KeyIntervals:
+        code = columns.codes[self.attribute]
+        bound = np.where(code >= 0, code, -2)  # no value: -2, which no object's key is
+        name = f"code:{self.attribute}"
+        return KeyIntervals(code, bound, bound, name, name)
 
     def pair_mask(self, columns: SceneColumns, rows: np.ndarray, cols: np.ndarray,
                   config: LearningConfig) -> np.ndarray:

@@ -37,6 +37,7 @@ class _Identity(PairConstraint):
     relaxable: ClassVar[bool] = False  # they record how many objects the task used
     in_paper: ClassVar[bool] = False
     pruning_pass: ClassVar[int] = 1
+    has_pair_set: ClassVar[bool] = False  # object indices compared, nothing to look up
 
     @property
     def id(self) -> str:
@@ -87,6 +88,9 @@ class SameObject(_Identity):
                masks: PairMasks) -> tuple[np.ndarray, np.ndarray]:
         both = np.intersect1d(rows, cols)
         return both, both
+
+    def rejects(self, obj: int, as_source: bool, partners: np.ndarray, masks: PairMasks) -> bool:
+        return not bool(np.isin(obj, partners))
 
     def encode(self, encoder: PairEncoder, literal: Any) -> None:
         encoder.same_object(self, literal)

@@ -26,6 +26,7 @@ from ...io.document_checks import (
     evidence_field,
     number_field,
 )
+from ...pair_sets import KeyIntervals, first_true, value_ranks
 from ...precision import at_most
 from .base import PairConstraint, number, raw_value, real_number, thawed
 from .registry import register
@@ -105,6 +106,25 @@ class LinearRelation(PairConstraint):
 
     def shown_attributes(self) -> tuple[str, ...]:
         return (self.attribute,)
+
+    def pair_set(self, columns: SceneColumns, rows: np.ndarray, cols: np.ndarray,
+                 config: LearningConfig) -> KeyIntervals:
+        values = columns.numbers[self.attribute]
+        distinct, ranks = value_ranks(values)
+        with np.errstate(invalid="ignore", over="ignore"):  # a missing value passes nothing
+            centre = self.slope * values + self.intercept
+
+            def accepts(candidate: np.ndarray, who: np.ndarray) -> np.ndarray:
+                return at_most(np.abs(candidate - centre[who]), self.tolerance)
+
+            # Accepted values are those between the first accepted one at or below the
+            # centre and the last at or above it: the float test is monotone on each side.
+            low = first_true(distinct, np.arange(values.size),
+                             lambda v, who: accepts(v, who) | (v >= centre[who]))
+            past = first_true(distinct, np.arange(values.size),
+                              lambda v, who: ~accepts(v, who) & (v > centre[who]))
+        name = f"rank:{self.attribute}"
+        return KeyIntervals(ranks, low, past - 1, name, f"{self.id}")
 
     def pair_mask(self, columns: SceneColumns, rows: np.ndarray, cols: np.ndarray,
                   config: LearningConfig) -> np.ndarray:

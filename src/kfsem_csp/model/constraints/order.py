@@ -28,6 +28,7 @@ from ...io.document_checks import (
     number_field,
     wrong,
 )
+from ...pair_sets import KeyIntervals, first_true, value_ranks
 from ...precision import at_least
 from .base import PairConstraint, number, raw_value, real_number, thawed
 from .registry import register
@@ -102,6 +103,23 @@ class OrderRelation(PairConstraint):
     def _lead(self, source: Any, target: Any) -> Any:
         """By how much the target leads the source in the demanded direction."""
         return target - source if self.larger else source - target
+
+    def pair_set(self, columns: SceneColumns, rows: np.ndarray, cols: np.ndarray,
+                 config: LearningConfig) -> KeyIntervals:
+        values = columns.numbers[self.attribute]
+        distinct, ranks = value_ranks(values)
+        everyone = np.arange(values.size)
+        with np.errstate(invalid="ignore"):  # a missing value (NaN) passes nothing
+            def accepts(candidate: np.ndarray, who: np.ndarray) -> np.ndarray:
+                return at_least(self._lead(values[who], candidate), self.margin)
+
+            if self.larger:  # accepted: every value from the first accepted one up
+                low = first_true(distinct, everyone, accepts)
+                high = np.full(values.size, distinct.size - 1, dtype=np.int64)
+            else:  # accepted: every value up to the last accepted one
+                low = np.zeros(values.size, dtype=np.int64)
+                high = first_true(distinct, everyone, lambda v, who: ~accepts(v, who)) - 1
+        return KeyIntervals(ranks, low, high, f"rank:{self.attribute}", self.id)
 
     def pair_mask(self, columns: SceneColumns, rows: np.ndarray, cols: np.ndarray,
                   config: LearningConfig) -> np.ndarray:

@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
-from ...geometry import RELATIONS, relation_matrix
+from ...geometry import RELATIONS, relation_matrix, relation_pairs
 from ...io.document_checks import (
     Place,
     check_between_objects,
@@ -25,6 +25,7 @@ from ...io.document_checks import (
     evidence_field,
     show,
 )
+from ...pair_sets import SparsePairs
 from .base import PairConstraint, thawed
 from .registry import register
 
@@ -102,11 +103,12 @@ class SpatialRelation(PairConstraint):
             return "next_to"
         return "on" if added_is_source == (self.relation == "on") else None
 
-    def pair_mask(self, columns: SceneColumns, rows: np.ndarray, cols: np.ndarray,
-                  config: LearningConfig) -> np.ndarray:
+    def pair_set(self, columns: SceneColumns, rows: np.ndarray, cols: np.ndarray,
+                 config: LearningConfig) -> SparsePairs:
         scene = columns.scene
-        return relation_matrix(self.relation, scene.positions, scene.orientations,
-                               scene.extents, rows, cols, config)
+        i, j = relation_pairs(self.relation, scene.positions, scene.orientations,
+                              scene.extents, rows, cols, config)
+        return SparsePairs.of(rows[i], cols[j])
 
     def holds(self, scene: Scene, objects: tuple[int, ...], config: LearningConfig) -> bool:
         source, target = objects

@@ -1,0 +1,173 @@
+"""Which object pairs a pairwise constraint allows, without an N x N table.
+
+Two shapes cover every learned pair kind, each in O(N + allowed pairs) memory:
+
+* :class:`SparsePairs`: the allowed pairs listed (spatial relations: a k-d tree finds the
+  few objects near each object);
+* :class:`KeyIntervals`: every target object has an integer key and every source object
+  an interval of keys it accepts. Equal discrete values are the interval [code, code];
+  a linear relation or an ordering of a continuous attribute is an interval of ranks
+  among the sorted values, found with the kind's own float test (:func:`first_true`),
+  so it allows exactly the pairs the test allows.
+
+Both narrow candidates (arc consistency), count and list the pairs among candidates and
+give a dense mask for the few places that want one (explanations, the reference filter).
+numpy only: learning and the solver-free checks use it too.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["PairSet", "SparsePairs", "KeyIntervals", "first_true", "value_ranks"]
+
+
+def _sorted_unique(values: np.ndarray) -> np.ndarray:
+    return np.unique(np.asarray(values, dtype=np.int64))
+
+
+def _flat(sources: np.ndarray, targets: np.ndarray) -> np.ndarray:
+    """One integer per pair, ordered as (source, target): both below 2**31."""
+    return np.asarray(sources, dtype=np.int64) << 31 | np.asarray(targets, dtype=np.int64)
+
+
+@dataclass(frozen=True, eq=False)
+class SparsePairs:
+    """Allowed (source object, target object) pairs, listed; sorted by source, then target."""
+
+    sources: np.ndarray
+    targets: np.ndarray
+
+    @classmethod
+    def of(cls, sources: np.ndarray, targets: np.ndarray) -> SparsePairs:
+        sources = np.asarray(sources, dtype=np.int64)
+        targets = np.asarray(targets, dtype=np.int64)
+        order = np.lexsort((targets, sources))
+        return cls(sources[order], targets[order])
+
+    def pairs(self, rows: np.ndarray, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The allowed pairs with the source among ``rows`` and the target among ``cols``."""
+        keep = np.isin(self.sources, rows) & np.isin(self.targets, cols)
+        return self.sources[keep], self.targets[keep]
+
+    def count(self, rows: np.ndarray, cols: np.ndarray) -> int:
+        return int(self.pairs(rows, cols)[0].size)
+
+    def contains(self, sources: np.ndarray, targets: np.ndarray) -> np.ndarray:
+        """Elementwise: is (sources[k], targets[k]) allowed?"""
+        flat, wanted = _flat(self.sources, self.targets), _flat(sources, targets)
+        if flat.size == 0:
+            return np.zeros(wanted.shape, dtype=bool)
+        return flat[np.minimum(np.searchsorted(flat, wanted), flat.size - 1)] == wanted
+
+    def narrow(self, rows: np.ndarray, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The rows and columns that keep a partner among the other side's candidates."""
+        a, b = self.pairs(rows, cols)
+        return rows[np.isin(rows, a)], cols[np.isin(cols, b)]
+
+    def dense(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+        """(len(rows), len(cols)) mask; rows and cols sorted object indices."""
+        mask = np.zeros((rows.size, cols.size), dtype=bool)
+        a, b = self.pairs(rows, cols)
+        mask[np.searchsorted(rows, a), np.searchsorted(cols, b)] = True
+        return mask
+
+
+@dataclass(frozen=True, eq=False)
+class KeyIntervals:
+    """Source object ``i`` accepts target object ``j`` when ``low[i] <= key[j] <= high[i]``.
+
+    Arrays are over all N objects; a target with no key has ``key`` -1, which no
+    interval holds: a source's ``low`` is 0 or more, or its bounds are both -2 (a
+    source with no value accepts nothing). ``key_name``
+    and ``bound_name`` name what the arrays hold (``"code:color"``, ``"rank:size"``,
+    ``"linear:c2-c4:size"``), so an encoder can share one variable between constraints
+    that read the same array of the same group; equal names mean equal arrays.
+    ``low is high`` for a single key (equality), which an encoder may use too.
+    """
+
+    key: np.ndarray
+    low: np.ndarray
+    high: np.ndarray
+    key_name: str
+    bound_name: str
+
+    def _ranges(self, rows: np.ndarray, cols: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """cols sorted by key (keyless ones dropped), and each row's [start, stop) in it."""
+        keys = self.key[cols]
+        keep = keys >= 0
+        order = np.argsort(keys[keep], kind="stable")
+        by_key = cols[keep][order]
+        sorted_keys = keys[keep][order]
+        start = np.searchsorted(sorted_keys, self.low[rows], side="left")
+        stop = np.searchsorted(sorted_keys, self.high[rows], side="right")
+        return by_key, start, np.maximum(start, stop)
+
+    def count(self, rows: np.ndarray, cols: np.ndarray) -> int:
+        _, start, stop = self._ranges(rows, cols)
+        return int((stop - start).sum())
+
+    def contains(self, sources: np.ndarray, targets: np.ndarray) -> np.ndarray:
+        """Elementwise: is (sources[k], targets[k]) allowed?"""
+        keys = self.key[targets]
+        return (self.low[sources] <= keys) & (keys <= self.high[sources]) & (keys >= 0)
+
+    def pairs(self, rows: np.ndarray, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The allowed pairs among rows x cols, sorted by source, then target."""
+        by_key, start, stop = self._ranges(rows, cols)
+        lengths = stop - start
+        sources = np.repeat(rows, lengths)
+        offsets = np.arange(lengths.sum()) - np.repeat(np.cumsum(lengths) - lengths, lengths)
+        listed = SparsePairs.of(sources, by_key[np.repeat(start, lengths) + offsets])
+        return listed.sources, listed.targets
+
+    def narrow(self, rows: np.ndarray, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        by_key, start, stop = self._ranges(rows, cols)
+        length = by_key.size + 1
+        opened = np.bincount(start, minlength=length) - np.bincount(stop, minlength=length)
+        reached = np.cumsum(opened[:-1]) > 0
+        return rows[stop > start], np.sort(by_key[reached])
+
+    def dense(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+        keys = self.key[cols][None, :]
+        return ((self.low[rows][:, None] <= keys) & (keys <= self.high[rows][:, None])
+                & (keys >= 0))
+
+
+PairSet = SparsePairs | KeyIntervals
+
+
+def value_ranks(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct finite values, sorted, and each object's rank among them (-1: NaN)."""
+    finite = np.isfinite(values)
+    distinct = np.unique(values[finite])
+    ranks = np.full(values.size, -1, dtype=np.int64)
+    ranks[finite] = np.searchsorted(distinct, values[finite])
+    return distinct, ranks
+
+
+def first_true(distinct: np.ndarray, sources: np.ndarray,
+               test: Callable[[np.ndarray, np.ndarray], np.ndarray]) -> np.ndarray:
+    """For each source, the first index into ``distinct`` where ``test`` holds (its size
+    when nowhere), for a test false then true along the sorted values.
+
+    ``test(candidate_values, source_positions)`` is evaluated elementwise, so the answer
+    is the kind's own float comparison, not an approximation of it (a binary search,
+    ~log2(K) vectorised rounds).
+    """
+    low = np.zeros(sources.size, dtype=np.int64)
+    high = np.full(sources.size, distinct.size, dtype=np.int64)
+    everyone = np.arange(sources.size)
+    while True:
+        open_ = low < high
+        if not open_.any():
+            return low
+        who = everyone[open_]
+        middle = (low[who] + high[who]) // 2
+        holds = test(distinct[middle], who)
+        high[who] = np.where(holds, middle, high[who])
+        low[who] = np.where(holds, low[who], middle + 1)
