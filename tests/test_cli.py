@@ -8,6 +8,7 @@ that they run on the machine's other core while the in-process tests run.
 
 import io
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -386,7 +387,8 @@ def test_progress_shows_on_a_terminal_only(early):
     assert json.loads(piped.stdout)["count"] == 33 ** 2
     assert on_terminal.returncode == 0, on_terminal.stderr
     assert json.loads(on_terminal.stdout)["count"] == 33 ** 2
-    assert "enumerating groupings: 1,000 found" in on_terminal.stderr
+    # counted as the search finds them: by the thousand, or all at once from the join
+    assert re.search(r"enumerating groupings: 1,(000|089) found", on_terminal.stderr)
 
 
 def test_a_reader_closing_the_pipe_early_ends_the_output_quietly():

@@ -128,7 +128,7 @@ def test_too_many_allowed_pairs_are_refused(stacking, monkeypatch):
     monkeypatch.setattr(encoding, "MAX_ALLOWED_PAIRS", 5)
     with pytest.raises(ProblemTooLargeError,
                        match=r"'equal:c2-c3:color' allows 6 object pairs \(more than 5\)"):
-        encoded(stacking, four_objects())
+        assert not encoded(stacking, four_objects()).guards  # built on first use
     monkeypatch.setattr(encoding, "MAX_ALLOWED_PAIRS", 6)
     assert encoded(stacking, four_objects()).guards
 

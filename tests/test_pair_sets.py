@@ -154,12 +154,13 @@ def test_the_element_encoding_finds_exactly_the_reference_groupings(seed, monkey
     """With every key interval handed to CP-SAT as elements (never listed pairs), the
     groupings are still exactly the candidate matrix's, in the same order."""
     model, scene = clean_case(seed)
-    monkeypatch.setattr(encoding, "LISTED_PAIRS_PER_OBJECT", -1)
+    monkeypatch.setattr(encoding, "LISTED_PAIRS", -1)
     found = [s.assignment for s in enumerate_groupings(model, scene)]
     assert found == reference_groupings(model, scene)
 
 
-def test_many_equal_pairs_are_handed_over_as_elements(stacking):
+def test_many_equal_pairs_are_handed_over_as_elements(stacking, monkeypatch):
+    monkeypatch.setattr(encoding, "LISTED_PAIRS", 399)
     cubes = [toy(f"O{i}", 0.3 * i, 0, color="red", shape="cube", size=0.04) for i in range(20)]
     cylinders = [toy(f"P{i}", 0.3 * i, 1, color="red", shape="cylinder", size=0.03)
                  for i in range(20)]

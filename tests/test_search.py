@@ -53,11 +53,17 @@ def test_a_limit_stops_the_search_and_is_checked(problem_of):
             search(problem, limit=bad)
 
 
-def test_progress_is_reported_every_thousand_groupings(stacking):
+def test_progress_is_reported_every_thousand_groupings(stacking, monkeypatch):
     from builders import cube, cylinder, scene_of
+
+    from kfsem_csp.reproduce import search as search_module
 
     room = scene_of(*(obj for i in range(40) for obj in (
         cube(f"O{2 * i + 1}", "red", x=0.2 * i), cylinder(f"O{2 * i + 2}", "red", x=0.2 * i, y=0.5))))
     seen = []
     rows, status = search(compile_problem(stacking, room), progress=seen.append)
-    assert status is SolveStatus.FEASIBLE and len(rows) == 1600 and seen == [1000]
+    assert status is SolveStatus.FEASIBLE and len(rows) == 1600 and seen == [1600]  # the join
+    monkeypatch.setattr(search_module, "_by_propagation", lambda *args: None)  # CP-SAT's turn
+    seen.clear()
+    again, status = search(compile_problem(stacking, room), progress=seen.append)
+    assert np.array_equal(again, rows) and seen == [1000]

@@ -76,8 +76,12 @@ def test_no_grouping_enumerates_nothing(model):
     assert "no objects" in explanation.reasons[0] and not explanation.core
 
 
-def test_time_limit_cut_short_is_unknown_never_infeasible(model):
+def test_time_limit_cut_short_is_unknown_never_infeasible(model, monkeypatch):
+    from kfsem_csp.reproduce import search as search_module
+
     big = pairs_scene(250)  # 62,500 groupings
+    assert enumerate_groupings(model, big, time_limit=1e-6).status is SolveStatus.UNKNOWN
+    monkeypatch.setattr(search_module, "_by_propagation", lambda *args: None)  # CP-SAT
     groupings = enumerate_groupings(model, big, time_limit=0.3)
     assert groupings.status is SolveStatus.UNKNOWN  # incomplete, not "no grouping"
     assert len(groupings) < 62_500

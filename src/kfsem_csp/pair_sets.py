@@ -34,6 +34,14 @@ def _flat(sources: np.ndarray, targets: np.ndarray) -> np.ndarray:
     return np.asarray(sources, dtype=np.int64) << 31 | np.asarray(targets, dtype=np.int64)
 
 
+def _spans(start: np.ndarray, stop: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Every position of the ranges [start[k], stop[k]), with k for each."""
+    lengths = np.maximum(stop - start, 0)
+    which = np.repeat(np.arange(start.size), lengths)
+    offsets = np.arange(lengths.sum()) - np.repeat(np.cumsum(lengths) - lengths, lengths)
+    return which, np.repeat(start, lengths) + offsets
+
+
 @dataclass(frozen=True, eq=False)
 class SparsePairs:
     """Allowed (source object, target object) pairs, listed; sorted by source, then target."""
@@ -62,6 +70,25 @@ class SparsePairs:
         if flat.size == 0:
             return np.zeros(wanted.shape, dtype=bool)
         return flat[np.minimum(np.searchsorted(flat, wanted), flat.size - 1)] == wanted
+
+    def partners(self, sources: np.ndarray, cols: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray]:
+        """For each of ``sources`` (any order, repeats allowed), its partners among
+        ``cols``: (position in ``sources``, partner object) pairs."""
+        start = np.searchsorted(self.sources, sources, side="left")
+        stop = np.searchsorted(self.sources, sources, side="right")
+        which, offsets = _spans(start, stop)
+        partners = self.targets[offsets]
+        keep = np.isin(partners, cols)
+        return which[keep], partners[keep]
+
+    def count_partners(self, sources: np.ndarray, cols: np.ndarray) -> int:
+        """How many pairs :meth:`partners` would list."""
+        return int(self.partners(sources, cols)[0].size)
+
+    def reversed(self) -> SparsePairs:
+        """The same pairs with source and target swapped."""
+        return SparsePairs.of(self.targets, self.sources)
 
     def narrow(self, rows: np.ndarray, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The rows and columns that keep a partner among the other side's candidates."""
@@ -118,12 +145,22 @@ class KeyIntervals:
 
     def pairs(self, rows: np.ndarray, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The allowed pairs among rows x cols, sorted by source, then target."""
-        by_key, start, stop = self._ranges(rows, cols)
-        lengths = stop - start
-        sources = np.repeat(rows, lengths)
-        offsets = np.arange(lengths.sum()) - np.repeat(np.cumsum(lengths) - lengths, lengths)
-        listed = SparsePairs.of(sources, by_key[np.repeat(start, lengths) + offsets])
+        which, partners = self.partners(rows, cols)
+        listed = SparsePairs.of(rows[which], partners)
         return listed.sources, listed.targets
+
+    def partners(self, sources: np.ndarray, cols: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray]:
+        """For each of ``sources`` (any order, repeats allowed), its partners among the
+        sorted ``cols``: (position in ``sources``, partner object) pairs."""
+        by_key, start, stop = self._ranges(sources, cols)
+        which, offsets = _spans(start, stop)
+        return which, by_key[offsets]
+
+    def count_partners(self, sources: np.ndarray, cols: np.ndarray) -> int:
+        """How many pairs :meth:`partners` would list."""
+        _, start, stop = self._ranges(sources, cols)
+        return int((stop - start).sum())
 
     def narrow(self, rows: np.ndarray, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         by_key, start, stop = self._ranges(rows, cols)

@@ -22,8 +22,9 @@ all-different over each clique of them, enforced by all of that clique's literal
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from dataclasses import dataclass
+import functools
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
 from itertools import combinations
 
 import networkx as nx
@@ -38,13 +39,14 @@ from ..pair_sets import KeyIntervals, PairSet
 from .masks import MaskCache
 from .scene_typing import SceneColumns
 
-__all__ = ["Guard", "CompiledProblem", "encode", "MAX_ALLOWED_PAIRS", "LISTED_PAIRS_PER_OBJECT"]
+__all__ = ["Guard", "CompiledProblem", "encode", "MAX_ALLOWED_PAIRS", "LISTED_PAIRS"]
 
 #: Largest number of allowed pairs handed to CP-SAT listed, for one constraint.
 MAX_ALLOWED_PAIRS = 30_000_000
-#: Key intervals are handed over as listed pairs while they allow at most this many pairs
-#: per candidate object of the two groups (listed pairs propagate best; elements scale).
-LISTED_PAIRS_PER_OBJECT = 4
+#: Key intervals are handed over as listed pairs while they allow at most this many pairs:
+#: listed pairs propagate best, but grow as N^2; element constraints stay O(N) but, with
+#: presolve off, load slowly in CP-SAT (seconds at 10,000 objects).
+LISTED_PAIRS = 2_000_000
 
 
 @dataclass(frozen=True, eq=False)
@@ -59,15 +61,36 @@ class Guard:
 
 @dataclass(frozen=True, eq=False)
 class CompiledProblem:
-    """A CP-SAT model for one task model and scene."""
+    """One task model's constraints over one scene: domains, pair sets and a CP-SAT model.
 
-    cp_model: cp_model.CpModel
+    The CP-SAT model is built on first use: a search that propagation decides
+    (:mod:`.propagation_search`) never needs it.
+    """
+
     groups: tuple[str, ...]
-    variables: dict[str, IntVar]
-    guards: tuple[Guard, ...]
     candidates: dict[str, np.ndarray]  # group -> object indices its domain allows
     columns: SceneColumns
-    pruned_by: frozenset[str] = frozenset()  # ids of the constraints that cut the domains
+    constraints: tuple[Constraint, ...]
+    pair_sets: dict[str, PairSet]  # pair constraint id -> the pairs it allows
+    pruned_by: frozenset[str]  # ids of the constraints that cut the domains
+    _build: Callable[[], tuple[cp_model.CpModel, dict[str, IntVar], tuple[Guard, ...]]] = \
+        field(repr=False)
+
+    @functools.cached_property
+    def _built(self) -> tuple[cp_model.CpModel, dict[str, IntVar], tuple[Guard, ...]]:
+        return self._build()
+
+    @property
+    def cp_model(self) -> cp_model.CpModel:
+        return self._built[0]
+
+    @property
+    def variables(self) -> dict[str, IntVar]:
+        return self._built[1]
+
+    @property
+    def guards(self) -> tuple[Guard, ...]:
+        return self._built[2]
 
     @property
     def literals(self) -> list[IntVar]:
@@ -89,14 +112,14 @@ class _Encoder:
     """Builds one CP-SAT model; pair constraints choose their encoding through it."""
 
     def __init__(self, groups: tuple[str, ...], candidates: dict[str, np.ndarray],
-                 masks: MaskCache, into: cp_model.CpModel | None = None,
-                 prefix: str = "") -> None:
+                 masks: MaskCache, pair_sets: dict[str, PairSet],
+                 into: cp_model.CpModel | None = None, prefix: str = "") -> None:
         self.problem = into if into is not None else cp_model.CpModel()
         self.prefix = prefix
         self.variables = {g: self.problem.new_int_var_from_domain(_domain(candidates[g]),
                                                                   prefix + g)
                           for g in groups}
-        self._candidates, self._masks = candidates, masks
+        self._candidates, self._masks, self._pair_sets = candidates, masks, pair_sets
         self._distinct = nx.Graph()
         self._distinct_literals: dict[frozenset[str], IntVar] = {}
         self._elements: dict[tuple[str, str], IntVar] = {}
@@ -109,9 +132,9 @@ class _Encoder:
     def allow_pairs(self, constraint: PairConstraint, literal: IntVar) -> None:
         """The pairs its pair set allows: listed when few, else as key intervals."""
         rows, cols = (self._candidates[g] for g in constraint.groups)
-        self.pairs = pairs = self._masks.pair_set(constraint, rows, cols)
+        self.pairs = pairs = self._pair_sets[constraint.id]
         if (isinstance(pairs, KeyIntervals) and rows.size and cols.size
-                and pairs.count(rows, cols) > LISTED_PAIRS_PER_OBJECT * (rows.size + cols.size)):
+                and pairs.count(rows, cols) > LISTED_PAIRS):
             self._within_intervals(constraint, pairs, literal)
             return
         scene = self._masks.columns.scene
@@ -202,21 +225,36 @@ def encode(groups: tuple[str, ...], constraints: Sequence[Constraint],
     the variables and constraints to this model (one copy of the task among several,
     their names starting with ``prefix``) instead of a new one.
     """
-    encoder = _Encoder(groups, candidates, masks, into, prefix)
-    guards = []
+    pair_sets = {}
     for constraint in constraints:
         if deadline is not None:
             deadline.check()
-        literal = encoder.problem.new_bool_var(prefix + constraint.id)
-        encoder.pairs = None
-        if isinstance(constraint, ObjectConstraint):
-            encoder.allow_objects(constraint, literal)
-        elif isinstance(constraint, PairConstraint):
-            constraint.encode(encoder, literal)
-        else:
+        if not isinstance(constraint, (ObjectConstraint, PairConstraint)):
             raise TypeError(f"constraint '{constraint.id}' is neither an ObjectConstraint nor "
                             "a PairConstraint")
-        guards.append(Guard(constraint, literal, encoder.pairs))
-    encoder.add_all_different()
-    return CompiledProblem(encoder.problem, groups, encoder.variables, tuple(guards),
-                           candidates, masks.columns, pruned_by)
+        if isinstance(constraint, PairConstraint) and constraint.has_pair_set:
+            rows, cols = (candidates[g] for g in constraint.groups)
+            pair_sets[constraint.id] = masks.pair_set(constraint, rows, cols)
+
+    def build() -> tuple[cp_model.CpModel, dict[str, IntVar], tuple[Guard, ...]]:
+        encoder = _Encoder(groups, candidates, masks, pair_sets, into, prefix)
+        guards = []
+        for constraint in constraints:
+            if deadline is not None:
+                deadline.check()
+            literal = encoder.problem.new_bool_var(prefix + constraint.id)
+            encoder.pairs = None
+            if isinstance(constraint, ObjectConstraint):
+                encoder.allow_objects(constraint, literal)
+            else:
+                assert isinstance(constraint, PairConstraint)
+                constraint.encode(encoder, literal)
+            guards.append(Guard(constraint, literal, encoder.pairs))
+        encoder.add_all_different()
+        return encoder.problem, encoder.variables, tuple(guards)
+
+    problem = CompiledProblem(groups, candidates, masks.columns, tuple(constraints), pair_sets,
+                              pruned_by, build)
+    if into is not None:
+        problem.cp_model  # noqa: B018  (built now, into the caller's model)
+    return problem

@@ -15,18 +15,16 @@ import numpy as np
 
 from ..deadline import Deadline
 from ..model.constraints import Constraint, ObjectConstraint, PairConstraint
+from ..model.constraints.base import PairMasks
 from .masks import MaskCache
 
-__all__ = ["propagate"]
+__all__ = ["propagate", "arc_consistency"]
 
 
 def propagate(groups: Sequence[str], constraints: Sequence[Constraint], masks: MaskCache,
               deadline: Deadline | None = None
               ) -> tuple[dict[str, np.ndarray], frozenset[str]]:
     """Candidate objects per group: unary filters, then arc consistency to a fixpoint.
-
-    Pair constraints narrow in passes (``pruning_pass``: the mask kinds, then the
-    identities; in each, the smallest domains first), repeated while any of them drops an object.
 
     Returns the candidates and the ids of the constraints that dropped any
     object: those alone reach the same domains, so with them an explanation
@@ -43,6 +41,22 @@ def propagate(groups: Sequence[str], constraints: Sequence[Constraint], masks: M
             alive[c.group] &= mask
     candidates = {g: np.flatnonzero(mask) for g, mask in alive.items()}
     pairs = [c for c in constraints if isinstance(c, PairConstraint)]
+    candidates, narrowed_by = arc_consistency(candidates, pairs, masks, deadline)
+    return candidates, frozenset(pruned_by | narrowed_by)
+
+
+def arc_consistency(candidates: dict[str, np.ndarray], pairs: Sequence[PairConstraint],
+                    masks: PairMasks, deadline: Deadline | None = None
+                    ) -> tuple[dict[str, np.ndarray], set[str]]:
+    """The candidates narrowed by the pair constraints until nothing changes, and the ids
+    of those that dropped an object; stops early when a group is left none.
+
+    Pair constraints narrow in passes (``pruning_pass``: the mask kinds, then the
+    identities; in each, the smallest domains first), repeated while any of them drops an
+    object.
+    """
+    candidates = dict(candidates)
+    narrowed_by: set[str] = set()
     passes = sorted({c.pruning_pass for c in pairs})
     changed = True
     while changed and all(v.size for v in candidates.values()):
@@ -57,6 +71,6 @@ def propagate(groups: Sequence[str], constraints: Sequence[Constraint], masks: M
                 kept_a, kept_b = c.narrow(candidates[a], candidates[b], masks)
                 if kept_a.size < candidates[a].size or kept_b.size < candidates[b].size:
                     candidates[a], candidates[b] = kept_a, kept_b
-                    pruned_by.add(c.id)
+                    narrowed_by.add(c.id)
                     changed = True
-    return candidates, frozenset(pruned_by)
+    return candidates, narrowed_by

@@ -1,5 +1,9 @@
 """Search a compiled problem for groupings, in one fixed order.
 
+Propagation searches first (:mod:`.propagation_search`: depth first with arc
+consistency for one grouping, a vectorised join for all); CP-SAT only when they cannot
+decide within their budgets, and then as follows.
+
 Groups are decided in model order (c2, c3, ...), each trying scene objects in
 id order (natural: O2 before O10). With one worker, CP-SAT's fixed search and
 presolve off, solutions arrive in lexicographic order of their object
@@ -21,6 +25,7 @@ from ortools.sat.python import cp_model
 from ..deadline import Deadline, TimeLimitReached
 from ..errors import KfsemError
 from .encoding import CompiledProblem
+from .propagation_search import Undecided, all_groupings, first_grouping
 from .results import SolveStatus
 
 __all__ = ["search", "new_solver", "optimum", "check_limit", "guarded_copy"]
@@ -118,12 +123,25 @@ def _prepared(problem: CompiledProblem) -> tuple[cp_model.CpModel, list[cp_model
     return model, variables
 
 
+def _by_propagation(problem: CompiledProblem, limit: int | None,
+                    deadline: Deadline | None) -> np.ndarray | None:
+    """The groupings found by propagation alone, or None when it cannot decide."""
+    try:
+        if limit == 1:
+            row = first_grouping(problem, deadline)
+            return np.zeros((0, len(problem.groups)), dtype=np.int64) if row is None else row[None]
+        return all_groupings(problem, deadline)[:limit]
+    except Undecided:
+        return None
+
+
 def search(problem: CompiledProblem, *, limit: int | None = None,
            deadline: Deadline | None = None,
            progress: Callable[[int], None] | None = None) -> tuple[np.ndarray, SolveStatus]:
     """Groupings of a compiled problem as rows of object indices, with all literals true.
 
-    ``progress``, if given, is called with the number found after every 1,000.
+    ``progress``, if given, is called with the number found after every 1,000 (once,
+    with all of them, when the join lists them at once).
     The problem is not changed.
 
     Rows follow ``problem.groups``. The status is ``INFEASIBLE`` when there
@@ -136,6 +154,14 @@ def search(problem: CompiledProblem, *, limit: int | None = None,
         return np.zeros((1, 0), dtype=np.int64), SolveStatus.FEASIBLE
     if any(problem.candidates[g].size == 0 for g in problem.groups):
         return np.zeros((0, width), dtype=np.int64), SolveStatus.INFEASIBLE
+    try:
+        rows = _by_propagation(problem, limit, deadline)
+    except TimeLimitReached:
+        return np.zeros((0, width), dtype=np.int64), SolveStatus.UNKNOWN
+    if rows is not None:
+        if progress is not None and len(rows) >= 1000:
+            progress(len(rows))
+        return rows, SolveStatus.FEASIBLE if len(rows) else SolveStatus.INFEASIBLE
     try:
         solver = new_solver(deadline)
     except TimeLimitReached:

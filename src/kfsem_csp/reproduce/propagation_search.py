@@ -1,0 +1,213 @@
+"""Search by propagation alone: most scenes need no CP-SAT to find or list groupings.
+
+Two numpy searches over a compiled problem's domains and pair sets, both exact and in
+the documented order (groups in model order, objects in id order):
+
+* :func:`first_grouping`: depth first, each object tried in order, arc consistency
+  re-established after every choice (maintaining arc consistency). With the domains
+  arc consistent it rarely backtracks; after ``budget`` dead ends it gives up
+  (:class:`Undecided`) and CP-SAT decides instead.
+* :func:`all_groupings`: a join, group by group: every partial grouping is extended by
+  the objects its constraints with the groups already placed allow (partners listed
+  from the pair sets, then checked against the others), vectorised over all partial
+  groupings at once. It gives up when the partial groupings outgrow ``max_rows``.
+
+Neither builds the CP-SAT model: when they decide, the answer costs O(N + allowed
+pairs) numpy work. The property tests check both against CP-SAT's enumeration and the
+paper's candidate matrix.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..deadline import Deadline
+from ..model.constraints import DistinctObject, PairConstraint, SameObject
+from ..pair_sets import KeyIntervals, PairSet, SparsePairs
+from .encoding import CompiledProblem
+from .pruning import arc_consistency
+
+__all__ = ["Undecided", "first_grouping", "all_groupings", "DEAD_ENDS", "MAX_JOIN_ROWS"]
+
+#: Dead ends (choices arc consistency then refutes) before the depth-first search gives up.
+DEAD_ENDS = 64
+#: Partial groupings the join may hold at once before it gives up.
+MAX_JOIN_ROWS = 5_000_000
+
+
+class Undecided(Exception):
+    """Propagation did not decide within its budget; CP-SAT must."""
+
+
+@dataclass(frozen=True)
+class _CompiledSets:
+    """The compiled problem's pair sets, as :meth:`PairConstraint.narrow` asks for them."""
+
+    sets: dict[str, PairSet]
+
+    def pair_set(self, constraint: PairConstraint, rows: np.ndarray,
+                 cols: np.ndarray) -> PairSet:
+        return self.sets[constraint.id]
+
+
+def _pair_constraints(problem: CompiledProblem) -> list[PairConstraint]:
+    return [c for c in problem.constraints if isinstance(c, PairConstraint)]
+
+
+def first_grouping(problem: CompiledProblem, deadline: Deadline | None = None,
+                   budget: int | None = None) -> np.ndarray | None:
+    """The lexicographically first grouping as a row of object indices, or None when
+    there is none.
+
+    Raises
+    ------
+    Undecided
+        After ``budget`` dead ends (default :data:`DEAD_ENDS`).
+    """
+    budget = DEAD_ENDS if budget is None else budget
+    groups = problem.groups
+    pairs = _pair_constraints(problem)
+    sets = _CompiledSets(problem.pair_sets)
+    differ: dict[str, list[str]] = {g: [] for g in groups}
+    for c in pairs:
+        if isinstance(c, DistinctObject):
+            differ[c.source].append(c.target)
+            differ[c.target].append(c.source)
+    dead_ends = 0
+
+    def extend(domains: dict[str, np.ndarray], level: int) -> np.ndarray | None:
+        nonlocal dead_ends
+        if level == len(groups):
+            return np.array([domains[g][0] for g in groups], dtype=np.int64)
+        group = groups[level]
+        for obj in domains[group]:
+            if deadline is not None:
+                deadline.check()
+            trial = dict(domains)
+            trial[group] = np.array([obj])
+            for other in differ[group]:
+                trial[other] = trial[other][trial[other] != obj]
+            trial, _ = arc_consistency(trial, pairs, sets, deadline)
+            if all(v.size for v in trial.values()):
+                found = extend(trial, level + 1)
+                if found is not None:
+                    return found
+            dead_ends += 1
+            if dead_ends > budget:
+                raise Undecided
+        return None
+
+    if any(problem.candidates[g].size == 0 for g in groups):
+        return None
+    return extend(dict(problem.candidates), 0)
+
+
+def _links(pairs: Sequence[PairConstraint], placed: Sequence[str], group: str
+           ) -> list[tuple[PairConstraint, int, bool]]:
+    """The constraints between ``group`` and a placed group: (constraint, the placed
+    group's column, whether ``group`` is the constraint's target)."""
+    links = []
+    for c in pairs:
+        if c.target == group and c.source in placed:
+            links.append((c, placed.index(c.source), True))
+        elif c.source == group and c.target in placed:
+            links.append((c, placed.index(c.target), False))
+    return links
+
+
+def _extension(link: tuple[PairConstraint, int, bool], rows: np.ndarray,
+               candidates: np.ndarray, sets: dict[str, PairSet], max_rows: int
+               ) -> tuple[np.ndarray, np.ndarray] | None:
+    """(row, object) pairs a link allows, listed from its pair set; None when it cannot
+    list them (a key interval read backwards; distinct objects)."""
+    constraint, column, forward = link
+    placed = rows[:, column]
+    if isinstance(constraint, SameObject):
+        keep = np.isin(placed, candidates)
+        return np.flatnonzero(keep), placed[keep]
+    pairs = sets.get(constraint.id)
+    if pairs is None:
+        return None
+    if not forward:
+        if not isinstance(pairs, SparsePairs):
+            return None
+        pairs = pairs.reversed()
+    if pairs.count_partners(placed, candidates) > max_rows:
+        raise Undecided
+    return pairs.partners(placed, candidates)
+
+
+def _allows(link: tuple[PairConstraint, int, bool], rows: np.ndarray, new: np.ndarray,
+            sets: dict[str, PairSet]) -> np.ndarray:
+    """Elementwise: does the link allow the placed group's object with ``new``?"""
+    constraint, column, forward = link
+    placed = rows[:, column]
+    if isinstance(constraint, SameObject):
+        return placed == new
+    if isinstance(constraint, DistinctObject):
+        return placed != new
+    pairs = sets[constraint.id]
+    return pairs.contains(placed, new) if forward else pairs.contains(new, placed)
+
+
+def all_groupings(problem: CompiledProblem, deadline: Deadline | None = None,
+                  max_rows: int | None = None) -> np.ndarray:
+    """Every grouping as rows of object indices, in lexicographic order.
+
+    Raises
+    ------
+    Undecided
+        When the partial groupings would outgrow ``max_rows`` (default
+        :data:`MAX_JOIN_ROWS`).
+    """
+    max_rows = MAX_JOIN_ROWS if max_rows is None else max_rows
+    groups = problem.groups
+    pairs = _pair_constraints(problem)
+    sets = problem.pair_sets
+    candidates = problem.candidates
+    rows = np.zeros((1, 0), dtype=np.int64)
+    for level, group in enumerate(groups):
+        if deadline is not None:
+            deadline.check()
+        links = _links(pairs, groups[:level], group)
+        extension = None
+        # List from the link that allows fewest pairs; check the others.
+        ranked = sorted(links, key=lambda link: _listing_rank(link, sets))
+        for k, link in enumerate(ranked):
+            extension = _extension(link, rows, candidates[group], sets, max_rows)
+            if extension is not None:
+                ranked.pop(k)
+                break
+        if extension is None:
+            if rows.shape[0] * candidates[group].size > max_rows:
+                raise Undecided
+            which = np.repeat(np.arange(rows.shape[0]), candidates[group].size)
+            new = np.tile(candidates[group], rows.shape[0])
+        else:
+            which, new = extension
+        keep = np.ones(which.size, dtype=bool)
+        for link in ranked:
+            keep &= _allows(link, rows[which], new, sets)
+        rows = np.column_stack([rows[which[keep]], new[keep]])
+        if rows.shape[0] == 0:
+            break
+    if rows.shape[1] < len(groups):
+        return np.zeros((0, len(groups)), dtype=np.int64)
+    return rows[np.lexsort(rows.T[::-1])] if rows.size else rows
+
+
+def _listing_rank(link: tuple[PairConstraint, int, bool], sets: dict[str, PairSet]) -> int:
+    """Which link to list an extension from: same object first, then spatial (listed
+    pairs), then key intervals."""
+    constraint = link[0]
+    if isinstance(constraint, SameObject):
+        return 0
+    pairs = sets.get(constraint.id)
+    if isinstance(pairs, SparsePairs):
+        return 1
+    if isinstance(pairs, KeyIntervals):
+        return 2
+    return 3

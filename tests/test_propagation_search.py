@@ -1,0 +1,93 @@
+"""Propagation search (reproduce/propagation_search.py) equals CP-SAT's, on random tasks.
+
+The depth-first search must give CP-SAT's first grouping and the join CP-SAT's whole
+enumeration, row for row, in the same order; when either gives up, CP-SAT answers.
+"""
+
+import numpy as np
+import pytest
+from test_properties import clean_case, infeasible_case, search_needed_case
+
+from kfsem_csp import enumerate_groupings, solve
+from kfsem_csp.reproduce import propagation_search
+from kfsem_csp.reproduce import search as search_module
+from kfsem_csp.reproduce.compiler import compile_problem
+from kfsem_csp.reproduce.propagation_search import Undecided, all_groupings, first_grouping
+from kfsem_csp.reproduce.search import search
+from kfsem_csp.verify.candidate_matrix import reference_groupings
+
+SEEDS = range(60)
+
+
+def cp_sat_rows(problem, limit=None):
+    """CP-SAT's groupings of a compiled problem (propagation switched off)."""
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(search_module, "_by_propagation", lambda *args: None)
+        return search(problem, limit=limit)[0]
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_the_join_lists_cp_sat_s_enumeration_in_its_order(seed):
+    model, scene = clean_case(seed)
+    problem = compile_problem(model, scene)
+    joined = all_groupings(problem)
+    assert np.array_equal(joined, cp_sat_rows(problem))
+    assert [tuple(r) for r in joined.tolist()] == [
+        tuple(scene.object_ids.index(o) for o in assignment.values())
+        for assignment in reference_groupings(model, scene)] or not model.object_groups
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_depth_first_gives_cp_sat_s_first_grouping(seed):
+    model, scene = clean_case(seed)
+    problem = compile_problem(model, scene)
+    row = first_grouping(problem)
+    expected = cp_sat_rows(problem, limit=1)
+    if row is None:
+        assert expected.shape[0] == 0
+    else:
+        assert expected.tolist() == [row.tolist()]
+
+
+@pytest.mark.parametrize("kind", ["infeasible", "search"])
+@pytest.mark.parametrize("seed", range(20))
+def test_propagation_proves_or_gives_up_on_scenes_without_a_grouping(kind, seed):
+    """Scenes with no grouping, also those arc consistency alone cannot decide."""
+    model, scene = (infeasible_case if kind == "infeasible" else search_needed_case)(seed)
+    problem = compile_problem(model, scene)
+    try:
+        assert first_grouping(problem) is None
+    except Undecided:  # pragma: no cover - then CP-SAT decides, checked below
+        pass
+    assert all_groupings(problem).shape[0] == 0
+    assert search(problem, limit=1)[0].shape[0] == 0
+
+
+def test_a_search_past_its_budget_gives_up(stacking):
+    from builders import cube, cylinder, scene_of
+
+    # 30 red cubes and one blue cylinder: every cube is a dead end once chosen
+    room = scene_of(*(cube(f"O{i}", "red", x=0.2 * i) for i in range(30)),
+                    cylinder("P", "blue", y=0.5))
+    problem = compile_problem(stacking, room)
+    problem.candidates.update(c2=np.arange(30), c3=np.array([30]))  # as if arc consistency
+    # had kept them: each cube is then tried, and refuted
+    with pytest.raises(Undecided):
+        first_grouping(problem, budget=5)
+    assert first_grouping(problem, budget=100) is None
+
+
+def test_the_join_gives_up_past_its_row_limit(stacking):
+    from builders import cube, cylinder, scene_of
+
+    room = scene_of(*(obj for i in range(10) for obj in (
+        cube(f"O{i}", "red", x=0.2 * i), cylinder(f"P{i}", "red", x=0.2 * i, y=0.5))))
+    problem = compile_problem(stacking, room)
+    assert all_groupings(problem).shape == (100, 2)
+    with pytest.raises(Undecided):
+        all_groupings(problem, max_rows=50)
+    # and the public entry points still answer, through CP-SAT
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(propagation_search, "MAX_JOIN_ROWS", 50)
+        assert len(enumerate_groupings(stacking, room)) == 100
+    assert solve(stacking, room).feasible
