@@ -115,13 +115,16 @@ class TargetMaker:
 
     def __init__(self, model: TaskModel, scene: Scene) -> None:
         self._model, self._scene = model, scene
-        self._column = {g: k for k, g in enumerate(model.object_groups)}
-        self._keyframes = tuple(model.keyframe_groups)  # a property that walks the graph
+        self._groups = tuple(model.object_groups)
+        column = {g: k for k, g in enumerate(self._groups)}
+        # per keyframe group (a property that walks the graph, read once): its column
+        self._plan = tuple((name, column.get(name)) for name in model.keyframe_groups)
         self._cache: dict[tuple[str, int], Target] = {}
 
     def _target(self, name: str, index: int | None) -> Target:
         key = (name, -1 if index is None else index)
-        if key not in self._cache:
+        found = self._cache.get(key)
+        if found is None:
             group = self._model.group(name)
             pose = group.pose
             assert pose is not None  # every keyframe group has one (the model file checks it)
@@ -137,17 +140,22 @@ class TargetMaker:
                     orientation = [-q for q in orientation]
             x, y, z = position
             qx, qy, qz, qw = orientation
-            self._cache[key] = Target(name, group.gripper or "", (x, y, z), (qx, qy, qz, qw),
-                                      reference)
-        return self._cache[key]
+            found = self._cache[key] = Target(name, group.gripper or "", (x, y, z),
+                                              (qx, qy, qz, qw), reference)
+        return found
 
     def solution(self, indices: Sequence[int]) -> Solution:
         """The :class:`Solution` for object indices in ``model.object_groups`` order."""
+        return self.solution_of_ints([int(i) for i in indices])
+
+    def solution_of_ints(self, indices: list[int]) -> Solution:
+        """:meth:`solution` for a list of Python ints (enumeration's fast path)."""
         ids = self._scene.object_ids
-        assignment = {g: ids[int(i)] for g, i in zip(self._column, indices)}
-        targets = tuple(self._target(name, int(indices[self._column[name]])
-                                     if name in self._column else None)
-                        for name in self._keyframes)
+        assignment = dict(zip(self._groups, [ids[i] for i in indices]))
+        cache, target = self._cache, self._target
+        targets = tuple([cache.get((name, -1 if column is None else indices[column]))
+                         or target(name, None if column is None else indices[column])
+                         for name, column in self._plan])
         return Solution(SolveStatus.FEASIBLE, assignment, targets)
 
 
@@ -164,6 +172,7 @@ class Groupings(Iterator[Solution]):
                  status: SolveStatus, complete: bool,
                  costs: Sequence[float] | None = None) -> None:
         self._rows = rows
+        self._listed: list[list[int]] | None = None  # rows as Python ints, once iterated
         self._costs = costs
         self._maker = TargetMaker(model, scene)
         self._next = 0
@@ -182,13 +191,16 @@ class Groupings(Iterator[Solution]):
         return rows
 
     def __next__(self) -> Solution:
-        if self._next >= len(self._rows):
+        k = self._next
+        if k >= len(self._rows):
             raise StopIteration
-        self._next += 1
-        return self._solution(self._next - 1)
+        self._next = k + 1
+        return self._solution(k)
 
     def _solution(self, k: int) -> Solution:
-        solution = self._maker.solution(self._rows[k])
+        if self._listed is None:
+            self._listed = np.asarray(self._rows, dtype=np.int64).tolist()
+        solution = self._maker.solution_of_ints(self._listed[k])
         if self._costs is None:
             return solution
         return dataclasses.replace(solution, cost=self._costs[k])
