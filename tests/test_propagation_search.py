@@ -91,3 +91,17 @@ def test_the_join_gives_up_past_its_row_limit(stacking):
         patch.setattr(propagation_search, "MAX_JOIN_ROWS", 50)
         assert len(enumerate_groupings(stacking, room)) == 100
     assert solve(stacking, room).feasible
+
+
+def test_results_say_what_decided_them(stacking):
+    from builders import cube, cylinder, scene_of
+
+    room = scene_of(cube("O1", "red"), cylinder("O2", "red", x=0.6))
+    assert solve(stacking, room).decided_by == "propagation"
+    assert enumerate_groupings(stacking, room).decided_by == "propagation"
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(search_module, "_by_propagation", lambda *args: None)
+        solution = solve(stacking, room)
+        assert solution.decided_by == "cp-sat"
+        assert solution == solve(stacking, room)  # the same answer either way
+    assert "decided_by" not in solution.to_dict()

@@ -91,6 +91,10 @@ class Solution:
     targets: tuple[Target, ...] = ()
     explanation: Explanation | None = None
     cost: float | None = None  # under the objective asked for (metres), else None
+    #: What decided the status: "propagation" (numpy arc consistency and search, no
+    #: CP-SAT model built), "cp-sat", or None (not from a search). Not in to_dict: the
+    #: answer is the same either way.
+    decided_by: str | None = field(default=None, compare=False)
 
     @property
     def feasible(self) -> bool:
@@ -170,7 +174,7 @@ class Groupings(Iterator[Solution]):
 
     def __init__(self, model: TaskModel, scene: Scene, rows: np.ndarray,
                  status: SolveStatus, complete: bool,
-                 costs: Sequence[float] | None = None) -> None:
+                 costs: Sequence[float] | None = None, decided_by: str | None = None) -> None:
         self._rows = rows
         self._listed: list[list[int]] | None = None  # rows as Python ints, once iterated
         self._costs = costs
@@ -178,6 +182,8 @@ class Groupings(Iterator[Solution]):
         self._next = 0
         self.status = status
         self.complete = complete
+        #: "propagation" (the numpy join, no CP-SAT) or "cp-sat": what listed them.
+        self.decided_by = decided_by
 
     def __len__(self) -> int:
         return len(self._rows)

@@ -28,7 +28,11 @@ from .encoding import CompiledProblem
 from .propagation_search import Undecided, all_groupings, first_grouping
 from .results import SolveStatus
 
-__all__ = ["search", "new_solver", "optimum", "check_limit", "guarded_copy"]
+#: What decided a search (:func:`search_by`, ``Solution.decided_by``).
+PROPAGATION, CP_SAT = "propagation", "cp-sat"
+
+__all__ = ["search", "search_by", "PROPAGATION", "CP_SAT", "new_solver", "optimum", "check_limit",
+           "guarded_copy"]
 
 
 class _Collector(cp_model.CpSolverSolutionCallback):
@@ -138,7 +142,19 @@ def _by_propagation(problem: CompiledProblem, limit: int | None,
 def search(problem: CompiledProblem, *, limit: int | None = None,
            deadline: Deadline | None = None,
            progress: Callable[[int], None] | None = None) -> tuple[np.ndarray, SolveStatus]:
-    """Groupings of a compiled problem as rows of object indices, with all literals true.
+    """Groupings of a compiled problem as rows of object indices, with all literals true
+    (:func:`search_by`, without saying which engine decided)."""
+    rows, status, _ = search_by(problem, limit=limit, deadline=deadline, progress=progress)
+    return rows, status
+
+
+def search_by(problem: CompiledProblem, *, limit: int | None = None,
+              deadline: Deadline | None = None,
+              progress: Callable[[int], None] | None = None
+              ) -> tuple[np.ndarray, SolveStatus, str]:
+    """Groupings of a compiled problem as rows of object indices, with all literals true,
+    and what decided them: ``"propagation"`` (numpy, no CP-SAT model built) or
+    ``"cp-sat"``.
 
     ``progress``, if given, is called with the number found after every 1,000 (once,
     with all of them, when the join lists them at once).
@@ -151,21 +167,22 @@ def search(problem: CompiledProblem, *, limit: int | None = None,
     check_limit(limit)
     width = len(problem.groups)
     if width == 0:
-        return np.zeros((1, 0), dtype=np.int64), SolveStatus.FEASIBLE
+        return np.zeros((1, 0), dtype=np.int64), SolveStatus.FEASIBLE, PROPAGATION
     if any(problem.candidates[g].size == 0 for g in problem.groups):
-        return np.zeros((0, width), dtype=np.int64), SolveStatus.INFEASIBLE
+        return np.zeros((0, width), dtype=np.int64), SolveStatus.INFEASIBLE, PROPAGATION
     try:
         rows = _by_propagation(problem, limit, deadline)
     except TimeLimitReached:
-        return np.zeros((0, width), dtype=np.int64), SolveStatus.UNKNOWN
+        return np.zeros((0, width), dtype=np.int64), SolveStatus.UNKNOWN, PROPAGATION
     if rows is not None:
         if progress is not None and len(rows) >= 1000:
             progress(len(rows))
-        return rows, SolveStatus.FEASIBLE if len(rows) else SolveStatus.INFEASIBLE
+        found = SolveStatus.FEASIBLE if len(rows) else SolveStatus.INFEASIBLE
+        return rows, found, PROPAGATION
     try:
         solver = new_solver(deadline)
     except TimeLimitReached:
-        return np.zeros((0, width), dtype=np.int64), SolveStatus.UNKNOWN
+        return np.zeros((0, width), dtype=np.int64), SolveStatus.UNKNOWN, CP_SAT
     model, variables = _prepared(problem)
     parameters = solver.parameters
     parameters.search_branching = cp_model.FIXED_SEARCH
@@ -180,5 +197,5 @@ def search(problem: CompiledProblem, *, limit: int | None = None,
     complete = status in (cp_model.OPTIMAL, cp_model.INFEASIBLE) or (
         status == cp_model.FEASIBLE and limit is not None and len(rows) >= limit)
     if not complete:
-        return rows, SolveStatus.UNKNOWN
-    return rows, SolveStatus.FEASIBLE if len(rows) else SolveStatus.INFEASIBLE
+        return rows, SolveStatus.UNKNOWN, CP_SAT
+    return rows, SolveStatus.FEASIBLE if len(rows) else SolveStatus.INFEASIBLE, CP_SAT

@@ -24,7 +24,7 @@ from .objectives import Objective, cost_table
 from .optimizing import cheapest
 from .results import Groupings, Solution, SolveStatus, TargetMaker
 from .rules import Rules, apply_rules
-from .search import check_limit, search
+from .search import CP_SAT, PROPAGATION, check_limit, search_by
 
 __all__ = ["solve", "enumerate_groupings", "grouping_indices"]
 
@@ -66,42 +66,46 @@ def solve(model: TaskModel, scene: Scene, *, objective: Objective | None = None,
         masks = MaskCache(model, scene)
         problem = compile_problem(model, scene, masks=masks, deadline=deadline)
         if table is None:
-            rows, status = search(problem, limit=1, deadline=deadline)
+            rows, status, decided_by = search_by(problem, limit=1, deadline=deadline)
         else:
             rows, status, _ = cheapest(problem, table, deadline)
+            decided_by = CP_SAT
     except TimeLimitReached:
         return Solution(SolveStatus.UNKNOWN)
     if status is SolveStatus.FEASIBLE:
-        solution = TargetMaker(model, scene).solution(rows[0])
+        solution = dataclasses.replace(TargetMaker(model, scene).solution(rows[0]),
+                                       decided_by=decided_by)
         if table is None:
             return solution
         return dataclasses.replace(solution, cost=table.metres(int(table.of(rows[:1])[0])))
     if status is SolveStatus.INFEASIBLE:
-        return Solution(SolveStatus.INFEASIBLE,
+        return Solution(SolveStatus.INFEASIBLE, decided_by=decided_by,
                         explanation=explain_within(model, scene, masks, deadline, problem))
-    return Solution(SolveStatus.UNKNOWN)
+    return Solution(SolveStatus.UNKNOWN, decided_by=decided_by)
 
 
 def grouping_indices(model: TaskModel, scene: Scene, *, limit: int | None = None,
                      time_limit: float | None = None,
                      progress: Callable[[int], None] | None = None
-                     ) -> tuple[np.ndarray, SolveStatus, bool]:
+                     ) -> tuple[np.ndarray, SolveStatus, bool, str]:
     """Groupings as rows of object indices (``model.object_groups`` order).
 
-    Returns the rows, the status and whether they are every grouping (a
-    search for one more than ``limit`` tells whether the limit cut the list).
+    Returns the rows, the status, whether they are every grouping (a search for
+    one more than ``limit`` tells whether the limit cut the list) and what decided
+    them (:func:`~kfsem_csp.reproduce.search.search_by`).
     """
     check_limit(limit)
     deadline = Deadline(time_limit)
     try:
         problem = compile_problem(model, scene, deadline=deadline)
     except TimeLimitReached:
-        return np.zeros((0, len(model.object_groups)), dtype=np.int64), SolveStatus.UNKNOWN, False
-    rows, status = search(problem, limit=None if limit is None else limit + 1,
-                          deadline=deadline, progress=progress)
+        return (np.zeros((0, len(model.object_groups)), dtype=np.int64), SolveStatus.UNKNOWN,
+                False, PROPAGATION)
+    rows, status, decided_by = search_by(problem, limit=None if limit is None else limit + 1,
+                                         deadline=deadline, progress=progress)
     if limit is not None and len(rows) > limit:
-        return rows[:limit], SolveStatus.FEASIBLE, False
-    return rows, status, status is not SolveStatus.UNKNOWN
+        return rows[:limit], SolveStatus.FEASIBLE, False, decided_by
+    return rows, status, status is not SolveStatus.UNKNOWN, decided_by
 
 
 def enumerate_groupings(model: TaskModel, scene: Scene, *, limit: int | None = None,
@@ -142,17 +146,17 @@ def enumerate_groupings(model: TaskModel, scene: Scene, *, limit: int | None = N
     if order not in ("lexicographic", "cost"):
         raise KfsemError(f"order is {order!r}; give 'lexicographic' or 'cost'")
     if order == "lexicographic":
-        rows, status, complete = grouping_indices(model, scene, limit=limit,
-                                                  time_limit=time_limit, progress=progress)
-        return Groupings(model, scene, rows, status, complete)
+        rows, status, complete, decided_by = grouping_indices(
+            model, scene, limit=limit, time_limit=time_limit, progress=progress)
+        return Groupings(model, scene, rows, status, complete, decided_by=decided_by)
     if objective is None:
         raise KfsemError("order='cost' needs an objective, e.g. objective=Travel()")
     check_limit(limit)
     table = cost_table(model, scene, objective)
-    rows, status, complete = grouping_indices(model, scene, time_limit=time_limit,
-                                              progress=progress)
+    rows, status, complete, decided_by = grouping_indices(model, scene, time_limit=time_limit,
+                                                          progress=progress)
     costs = table.of(rows)
     ranked = np.argsort(costs, kind="stable")[:limit]  # stable: ties stay lexicographic
     kept = complete and (limit is None or len(rows) <= limit)
     return Groupings(model, scene, rows[ranked], status, kept,
-                     costs=[table.metres(int(c)) for c in costs[ranked]])
+                     costs=[table.metres(int(c)) for c in costs[ranked]], decided_by=decided_by)
