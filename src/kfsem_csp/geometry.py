@@ -29,6 +29,7 @@ bounds, so a tilted or yawed object is handled without special cases.
 
 from __future__ import annotations
 
+from itertools import chain
 from typing import Literal, NamedTuple
 
 import numpy as np
@@ -126,8 +127,9 @@ def _near_pairs(positions: np.ndarray, half: np.ndarray, rows: np.ndarray, cols:
     tree = cKDTree(positions[cols, :2])
     radius = _search_radius(reach[rows], float(reach[cols].max()), margin)
     found = tree.query_ball_point(positions[rows, :2], r=radius)
-    i = np.repeat(np.arange(rows.size), [len(hits) for hits in found])
-    j = np.fromiter((k for hits in found for k in hits), dtype=np.int64, count=i.size)
+    lengths = np.fromiter(map(len, found), dtype=np.int64, count=len(found))
+    i = np.repeat(np.arange(rows.size), lengths)
+    j = np.fromiter(chain.from_iterable(found), dtype=np.int64, count=i.size)
     return i, j
 
 

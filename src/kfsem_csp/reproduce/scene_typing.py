@@ -73,12 +73,15 @@ def scene_columns(model: TaskModel, scene: Scene, *, strict: bool = True) -> Sce
     for name, kind in model.attributes.items():
         raw = scene.attributes.get(name, (None,) * n)
         if kind == "discrete":
-            table: dict = {}
-            column = np.full(n, -1, dtype=np.int64)
-            for i, value in enumerate(raw):
-                if value is not None:
-                    column[i] = table.setdefault((type(value).__name__, value), len(table))
-            codes[name], vocabulary[name] = column, table
+            keys = [None if v is None else (type(v).__name__, v) for v in raw]
+            table = {key: code for code, key in enumerate(dict.fromkeys(
+                key for key in keys if key is not None))}  # codes in order of appearance
+            codes[name] = np.array([-1 if key is None else table[key] for key in keys],
+                                   dtype=np.int64).reshape(n)
+            vocabulary[name] = table
+        elif set(map(type, raw)) <= {float, int, type(None)}:  # numbers only: no check needed
+            numbers[name] = np.array([np.nan if v is None else v for v in raw],
+                                     dtype=float).reshape(n)
         else:
             wrong = [i for i, v in enumerate(raw) if v is not None and not _is_real(v)]
             if wrong and strict:
