@@ -184,13 +184,16 @@ def _on_pairs(boxes: _Boxes, a: np.ndarray, b: np.ndarray, tolerance: float,
               margin: float = 0.0) -> np.ndarray:
     """For object pairs (a[k], b[k]): is a on or in b? ``margin``: see :func:`on_matrix`."""
     positions, extents, bottom, top = boxes.positions, boxes.extents, boxes.bottom, boxes.top
-    inside = _in_shadow(positions[a], positions[b], boxes.axes[b], extents[b], margin)
     tolerance += margin
     resting = at_most(np.abs(bottom[a] - top[b]), tolerance)
     area = extents[:, 0] * extents[:, 1]
     contained = (at_most(bottom[b] - bottom[a], tolerance) & (bottom[a] < top[b])
                  & (area[a] < area[b]))
-    return inside & (resting | contained) & (a != b)
+    on = (resting | contained) & (a != b)
+    # The footprint test is the costly one: only for the pairs the heights allow.
+    k = np.flatnonzero(on)
+    on[k] = _in_shadow(positions[a[k]], positions[b[k]], boxes.axes[b[k]], extents[b[k]], margin)
+    return on
 
 
 def on_pairs(positions: np.ndarray, orientations: np.ndarray, extents: np.ndarray,
