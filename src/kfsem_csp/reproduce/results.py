@@ -18,6 +18,7 @@ from scipy.spatial.transform import Rotation
 
 from ..geometry import compose_pose
 from ..model.constraints import Constraint
+from ..model.groups import Pose
 from ..model.task_model import TaskModel
 from ..records import Scene
 
@@ -125,28 +126,35 @@ class TargetMaker:
         self._plan = tuple((name, column.get(name)) for name in model.keyframe_groups)
         self._cache: dict[tuple[str, int], Target] = {}
 
-    def _target(self, name: str, index: int | None) -> Target:
-        key = (name, -1 if index is None else index)
-        found = self._cache.get(key)
-        if found is None:
-            group = self._model.group(name)
-            pose = group.pose
-            assert pose is not None  # every keyframe group has one (the model file checks it)
-            position, orientation = list(pose.position), list(pose.orientation)
-            reference = None
-            if index is not None:
-                reference = self._scene.object_ids[index]
-                world_position, world_orientation = compose_pose(
-                    self._scene.positions[index], self._scene.orientations[index],
-                    np.asarray(position), np.asarray(orientation))
-                position, orientation = world_position.tolist(), world_orientation.tolist()
-                if orientation[3] < 0:
-                    orientation = [-q for q in orientation]
-            x, y, z = position
-            qx, qy, qz, qw = orientation
-            found = self._cache[key] = Target(name, group.gripper or "", (x, y, z),
-                                              (qx, qy, qz, qw), reference)
-        return found
+    def _fill(self, keys: list[tuple[str, int]]) -> None:
+        """Compose the targets of (keyframe group, object index or -1) keys, in one batch:
+        a pose composition per call, not per target, is what a solve pays for."""
+        cache, ids = self._cache, self._scene.object_ids
+        placed = [(name, index) for name, index in keys if index >= 0]
+        if placed:
+            poses = [self._pose(name) for name, _ in placed]
+            objects = np.array([index for _, index in placed])
+            positions, orientations = compose_pose(
+                self._scene.positions[objects], self._scene.orientations[objects],
+                np.array([p.position for p in poses], dtype=float),
+                np.array([p.orientation for p in poses], dtype=float))
+            orientations = np.where(orientations[:, 3:] < 0, -orientations, orientations)
+            for (name, index), (x, y, z), (qx, qy, qz, qw) in zip(
+                    placed, positions.tolist(), orientations.tolist()):
+                cache[name, index] = Target(name, self._model.group(name).gripper or "",
+                                            (x, y, z), (qx, qy, qz, qw), ids[index])
+        for name, index in keys:
+            if index < 0:
+                pose = self._pose(name)
+                x, y, z = pose.position
+                qx, qy, qz, qw = pose.orientation
+                cache[name, index] = Target(name, self._model.group(name).gripper or "",
+                                            (x, y, z), (qx, qy, qz, qw), None)
+
+    def _pose(self, name: str) -> Pose:
+        pose = self._model.group(name).pose
+        assert pose is not None  # every keyframe group has one (the model file checks it)
+        return pose
 
     def solution(self, indices: Sequence[int]) -> Solution:
         """The :class:`Solution` for object indices in ``model.object_groups`` order."""
@@ -156,10 +164,12 @@ class TargetMaker:
         """:meth:`solution` for a list of Python ints (enumeration's fast path)."""
         ids = self._scene.object_ids
         assignment = dict(zip(self._groups, [ids[i] for i in indices]))
-        cache, target = self._cache, self._target
-        targets = tuple([cache.get((name, -1 if column is None else indices[column]))
-                         or target(name, None if column is None else indices[column])
-                         for name, column in self._plan])
+        keys = [(name, -1 if column is None else indices[column]) for name, column in self._plan]
+        cache = self._cache
+        missing = [key for key in keys if key not in cache]
+        if missing:
+            self._fill(missing)
+        targets = tuple([cache[key] for key in keys])
         return Solution(SolveStatus.FEASIBLE, assignment, targets)
 
 
