@@ -56,7 +56,7 @@ QUICK_SIZES = (100, 1_000)
 REPEATED_UP_TO = 10_000  # objects; larger scenes are timed once
 FIT_FROM = 1_000  # smallest N in the growth exponent
 #: Series: ours, then the peers. The key is what --child gets.
-SERIES = {"ours": "ours (CP-SAT)", "matrix": "candidate matrix", "pc": "python-constraint"}
+SERIES = {"ours": "kfsem-csp", "matrix": "candidate matrix", "pc": "python-constraint"}
 PEERS = ("matrix", "pc")
 EXPLAIN_SIZES = (2_000, 10_000)
 ENUMERATION_SIZES = (200, 1_000)  # 100 x 100 and 500 x 500 red cubes and cylinders
