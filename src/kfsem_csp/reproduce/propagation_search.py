@@ -80,7 +80,10 @@ def first_grouping(problem: CompiledProblem, deadline: Deadline | None = None,
 
     def extend(domains: dict[str, np.ndarray], level: int) -> np.ndarray | None:
         nonlocal dead_ends
-        if level == len(groups):
+        if level == len(groups) - 1:
+            # Every other group holds one object and the domains are arc consistent (and
+            # rid of the objects the others took), so each object left here completes a
+            # grouping: the first is the answer.
             return np.array([domains[g][0] for g in groups], dtype=np.int64)
         group = groups[level]
         for obj in domains[group]:
@@ -100,6 +103,8 @@ def first_grouping(problem: CompiledProblem, deadline: Deadline | None = None,
                 raise Undecided
         return None
 
+    if not groups:
+        return np.zeros(0, dtype=np.int64)
     if any(problem.candidates[g].size == 0 for g in groups):
         return None
     return extend(dict(problem.candidates), 0)

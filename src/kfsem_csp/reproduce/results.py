@@ -164,12 +164,15 @@ class TargetMaker:
         """:meth:`solution` for a list of Python ints (enumeration's fast path)."""
         ids = self._scene.object_ids
         assignment = dict(zip(self._groups, [ids[i] for i in indices]))
-        keys = [(name, -1 if column is None else indices[column]) for name, column in self._plan]
         cache = self._cache
-        missing = [key for key in keys if key not in cache]
-        if missing:
-            self._fill(missing)
-        targets = tuple([cache[key] for key in keys])
+        try:
+            targets = tuple([cache[name, -1 if column is None else indices[column]]
+                             for name, column in self._plan])
+        except KeyError:  # a target not composed yet: compose the solution's missing ones
+            keys = [(name, -1 if column is None else indices[column])
+                    for name, column in self._plan]
+            self._fill([key for key in keys if key not in cache])
+            targets = tuple([cache[key] for key in keys])
         return Solution(SolveStatus.FEASIBLE, assignment, targets)
 
 
