@@ -156,6 +156,16 @@ class TargetMaker:
         assert pose is not None  # every keyframe group has one (the model file checks it)
         return pose
 
+    def prepare(self, rows: np.ndarray) -> None:
+        """Compose, in one batch, every target the rows of object indices will need."""
+        keys = [(name, -1) for name, column in self._plan if column is None]
+        for name, column in self._plan:
+            if column is not None:
+                keys += [(name, int(i)) for i in np.unique(rows[:, column])]
+        missing = [key for key in keys if key not in self._cache]
+        if missing:
+            self._fill(missing)
+
     def solution(self, indices: Sequence[int]) -> Solution:
         """The :class:`Solution` for object indices in ``model.object_groups`` order."""
         return self.solution_of_ints([int(i) for i in indices])
@@ -218,7 +228,9 @@ class Groupings(Iterator[Solution]):
 
     def _solution(self, k: int) -> Solution:
         if self._listed is None:
-            self._listed = np.asarray(self._rows, dtype=np.int64).tolist()
+            rows = np.asarray(self._rows, dtype=np.int64)
+            self._maker.prepare(rows)
+            self._listed = rows.tolist()
         solution = self._maker.solution_of_ints(self._listed[k])
         if self._costs is None:
             return solution
