@@ -129,9 +129,16 @@ class Child:
         return median_runs(function, repeat, budget)
 
 
-def hopeless_scene(n: int) -> kf.Scene:
-    """A stacking scene in which no cube shares a colour with a cylinder."""
+def hopeless_scene(task: str, n: int) -> kf.Scene:
+    """A scene with no grouping: for stacking no cube shares a colour with a cylinder; for
+    serving the plate holds a banana (no sphere)."""
+    if task == "serving":
+        return bench.serving_scene(serving_boxes(n), 19, "banana")
     return bench.stacking_scene(n, bench.COLORS[:3], bench.COLORS[3:6])
+
+
+EXPLAINED = {"stacking": "no cube shares a colour with a cylinder",
+             "serving": "a banana on the plate"}
 
 
 def red_scene(n: int) -> kf.Scene:
@@ -175,7 +182,7 @@ JOBS = {
                   lambda found: describe_count(len(found))),
     "pc": Job(task_scene, lambda m, s, c: bench.python_constraint_solver(m, s, every=False),
               lambda found: ("a grouping" if found else "none", True, None)),
-    "explain": Job(lambda task, n: hopeless_scene(n),
+    "explain": Job(hopeless_scene,
                    lambda m, s, c: kf.explain(m, s, time_limit=c.left()), describe_explanation),
     "enumerate-rows": Job(lambda task, n: red_scene(n),
                           lambda m, s, c: len(kf.enumerate_groupings(m, s).indices()),
@@ -344,14 +351,15 @@ def growth(results: Results) -> None:
 
 
 def measure_explain(args: argparse.Namespace) -> None:
-    for n in EXPLAIN_SIZES:
-        label = f"explain() stacking, {n:,} objects, no cube shares a colour with a cylinder"
-        if args.quick and n > 2_000:
-            print(f"{label}: skipped (--quick)")
-            continue
-        target = " (target <= 1 s)" if n == 10_000 else ""
-        print(f"{label}: {outcome_text(run_child('explain', 'stacking', n, args))}{target}",
-              flush=True)
+    for task, what in EXPLAINED.items():
+        for n in EXPLAIN_SIZES:
+            label = f"explain() {task}, {n:,} objects, {what}"
+            if args.quick and n > 2_000:
+                print(f"{label}: skipped (--quick)")
+                continue
+            target = " (target <= 1 s)" if n == 10_000 else ""
+            print(f"{label}: {outcome_text(run_child('explain', task, n, args))}{target}",
+                  flush=True)
 
 
 def measure_enumeration(args: argparse.Namespace) -> None:
