@@ -108,6 +108,33 @@ def test_an_object_sharing_a_value_each_time_stays_a_situational_group():
     assert model.group("c4").domain("shape").value == "star"
 
 
+def in_clutter(shared_elsewhere: bool):
+    """Stacking among toys: a toy 2 cm beside the cube in each demonstration shares only
+    'toy' and 'geometric' with it, and (if ``shared_elsewhere``) with four more toys that
+    stand away from everything, so standing next to the cube with those values is chance."""
+    demos = []
+    for k, (color, other_color, other_shape) in enumerate(zip(
+            COLORS, ("yellow", "purple", "white"), ("ball", "star", "torus"))):
+        objects = [toy("A", 0.4, -0.2, color=color, shape="cube", size=0.04),
+                   toy("B", 0.5, 0.2, color=color, shape="cylinder", size=0.03),
+                   toy("D", 0.46, -0.2, color=other_color, shape=other_shape, size=0.04)]
+        if shared_elsewhere:
+            objects += [toy(f"E{j}", -0.6 + 0.3 * j, 0.6, color="black", shape=f"shape {k}{j}",
+                            size=0.05) for j in range(4)]
+        demos.append(pick_and_place(objects, "A", "B"))
+    return demonstrations(*demos)
+
+
+def test_a_neighbour_sharing_only_what_the_clutter_shares_is_not_a_situational_group():
+    assert learned(in_clutter(True)).object_groups == ["c2", "c3"]
+    # the paper's rule, and the evidence rule without the chance test, keep it
+    assert learned(in_clutter(True), PAPER).object_groups == ["c2", "c3", "c4"]
+    loose = LearningConfig(situational_chance=1.0)
+    assert learned(in_clutter(True), loose).object_groups == ["c2", "c3", "c4"]
+    # with nothing else on the table holding 'toy', the neighbour is not chance
+    assert learned(in_clutter(False)).object_groups == ["c2", "c3", "c4"]
+
+
 def sized(cube_sizes, cylinder_sizes) -> dict:
     demos = []
     for color, a, b in zip(COLORS, cube_sizes, cylinder_sizes):

@@ -18,7 +18,7 @@ _RANGE_RULES = ("tolerance", "two_sigma", "min_max")
 #: Settings that count things: a whole number is needed (3.0 is taken for 3).
 _WHOLE = ("std_ddof", "min_correlation_samples")
 #: Settings that are shares or probabilities: at most 1.
-_SHARES = ("correlation_threshold", "correlation_p_value", "agreement")
+_SHARES = ("correlation_threshold", "correlation_p_value", "agreement", "situational_chance")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -100,6 +100,15 @@ class LearningConfig:
         a discrete attribute value in every demonstration (true), not merely
         because some object stood near the reference each time (false, the
         paper's rule).
+    situational_chance
+        With ``situational_evidence``: objects standing *next to* the reference
+        whose shared value they would show by chance with at least this
+        probability (as if drawn at random from each demonstration's other
+        objects, as many as stood next to it) are clutter, unless they also
+        share a value with another group's objects in every demonstration that
+        is no coincidence (it varies between demonstrations, or is itself that
+        unlikely). "On" and "has" are never judged so: an object on another is
+        put there. 1: no such test.
     agreement
         The share of demonstrations that must release an object onto or next
         to another for a release group to be object-centric when the others
@@ -137,6 +146,7 @@ class LearningConfig:
     correlation_p_value: float = 0.05
     order_margin: float = 0.002
     situational_evidence: bool = True
+    situational_chance: float = 0.05
     agreement: float = 0.6
     regrasp: bool = True
     attributes: Mapping[str, Mapping[str, Any]] = dataclasses.field(default_factory=dict)
@@ -160,8 +170,8 @@ class LearningConfig:
         rules: dict[str, Any] = {
             "range_rule": "two_sigma", "sensor_noise": 0.0, "correlation_p_value": 1.0,
             "relevance_ratio": math.inf,
-            "order_margin": math.inf, "situational_evidence": False, "regrasp": False,
-            "agreement": 1.0}
+            "order_margin": math.inf, "situational_evidence": False,
+            "situational_chance": 1.0, "regrasp": False, "agreement": 1.0}
         return cls(**{**rules, **changes})
 
     def __post_init__(self) -> None:

@@ -19,6 +19,15 @@ nothing in common across demonstrations, is not made a required object. The
 nearest match with the shared value is taken; of several shared values, the
 one whose matches lie nearest overall (then schema order) decides.
 
+Clutter shares values too (a toy beside the cube is a "toy" like every toy on the
+table). So for "next to", a shared value that unrelated objects of the scene also hold
+is evidence only when random objects would show it with probability below
+``situational_chance`` (each demonstration's share of objects holding it, as many draws
+as objects stood next to the reference); otherwise the group is kept only when its
+objects share a value with another group's objects in every demonstration that is no
+coincidence either (it varies between demonstrations, or is that unlikely). "On" and
+"has" are never judged so: an object on another was put there.
+
 A group whose reference is the same object as an earlier group's in every
 demonstration adds no situational groups of its own (its relations are that
 earlier group's).
@@ -33,6 +42,7 @@ import numpy as np
 
 from ..config import LearningConfig
 from ..geometry import RELATIONS, SpatialRelationName, relation_matrix
+from ..model.constraints.base import same_value
 from ..records import DemonstrationSet
 from .grouping import KeyframeGroup
 
@@ -98,10 +108,42 @@ class _Relations:
         return self._cache[key]
 
 
-def _sharing_a_value(demos: DemonstrationSet, matches: list[list[str]]) -> list[list[str]]:
+def _value(demos: DemonstrationSet, i: int, name: str, oid: str) -> object:
+    demo = demos.demonstrations[i]
+    return demo.attribute(name, 0, demo.object_ids.index(oid))
+
+
+def _by_chance(demos: DemonstrationSet, name: str, value: object, related: list[int],
+               references: list[set[str]]) -> float:
+    """How likely ``related[i]`` objects drawn at random from demonstration i's other
+    objects would show ``value`` in every demonstration: per demonstration, one minus the
+    chance that none of them has it, multiplied."""
+    chance = 1.0
+    for demo, count, excluded in zip(demos.demonstrations, related, references):
+        pool = [k for k, oid in enumerate(demo.object_ids) if oid not in excluded]
+        holding = sum(1 for k in pool if same_value(demo.attribute(name, 0, k), value))
+        chance *= 1.0 - (1.0 - holding / max(1, len(pool))) ** count
+    return chance
+
+
+def _held_elsewhere(demos: DemonstrationSet, name: str, value: object,
+                    matches: list[list[str]], references: list[set[str]]) -> bool:
+    """Whether, in some demonstration, an object that no group references and that does not
+    stand in the relation has ``value`` too: only then can the value be a coincidence."""
+    for demo, found, excluded in zip(demos.demonstrations, matches, references):
+        for k, oid in enumerate(demo.object_ids):
+            if (oid not in excluded and oid not in found
+                    and same_value(demo.attribute(name, 0, k), value)):
+                return True
+    return False
+
+
+def _sharing_a_value(demos: DemonstrationSet, matches: list[list[str]]
+                     ) -> tuple[list[list[str]], str | None, object]:
     """The matches reordered so that each demonstration's first shares a value with the
-    others' first; every list empty when no discrete attribute value is common to all."""
-    best: tuple[int, int, list[list[str]]] | None = None
+    others' first, with that attribute and value; every list empty (and no attribute) when
+    no discrete attribute value is common to all."""
+    best: tuple[int, int, list[list[str]], str, object] | None = None
     for rank, name in enumerate(demos.discrete_attributes):
         per_demo = []
         for demo, found in zip(demos.demonstrations, matches):
@@ -116,8 +158,30 @@ def _sharing_a_value(demos: DemonstrationSet, matches: list[list[str]]) -> list[
                          for c, found in zip(chosen, matches)]
             distance = sum(found.index(c[0]) for c, found in zip(chosen, matches))
             if best is None or (distance, rank) < best[:2]:
-                best = (distance, rank, reordered)
-    return best[2] if best is not None else [[] for _ in matches]
+                best = (distance, rank, reordered, name, value)
+    if best is None:
+        return [[] for _ in matches], None, None
+    return best[2], best[3], best[4]
+
+
+def _linked(demos: DemonstrationSet, objects: tuple[str, ...],
+            others: list[tuple[str, ...]], references: list[set[str]],
+            chance_limit: float) -> bool:
+    """Whether the objects share, in every demonstration, one attribute's value with one
+    other group's objects, through a value that is not a coincidence: it differs between
+    demonstrations, or it is unlikely by chance (``chance_limit``)."""
+    n = len(objects)
+    for name in demos.discrete_attributes:
+        for other in others:
+            values = [_value(demos, i, name, objects[i]) for i in range(n)]
+            if not all(same_value(v, _value(demos, i, name, other[i]))
+                       for i, v in enumerate(values)):
+                continue
+            if len({(type(v).__name__, v) for v in values}) > 1:
+                return True
+            if _by_chance(demos, name, values[0], [1] * n, references) <= chance_limit:
+                return True
+    return False
 
 
 def find_situational_groups(demos: DemonstrationSet, groups: list[KeyframeGroup],
@@ -126,10 +190,12 @@ def find_situational_groups(demos: DemonstrationSet, groups: list[KeyframeGroup]
     object_groups = [g for g in groups if g.frame == "object"]
     n = len(demos.demonstrations)
     references = [{g.references[i] for g in object_groups} for i in range(n)]
-    relations = _Relations(demos, cast(list[set[str]], references), config)
-    found: list[SituationalGroup] = []
+    excluded = cast(list[set[str]], references)
+    relations = _Relations(demos, excluded, config)
+    # (anchor, relation, matches, doubtful): doubtful when the shared value that made it
+    # is one that objects standing next to the reference would show by chance.
+    candidates: list[tuple[str, SpatialRelationName, list[list[str]], bool]] = []
     seen: list[tuple[str | None, ...]] = []
-    number = len(groups) + 1
     for group in object_groups:
         if group.references in seen:
             continue
@@ -137,12 +203,26 @@ def find_situational_groups(demos: DemonstrationSet, groups: list[KeyframeGroup]
         for relation in RELATIONS:
             matches = [relations.matches(i, cast(str, group.references[i]), relation)
                        for i in range(n)]
+            doubtful = False
             if all(matches) and config.situational_evidence:
-                matches = _sharing_a_value(demos, matches)
+                matches, name, value = _sharing_a_value(demos, matches)
+                doubtful = (relation == "next_to" and name is not None
+                            and _held_elsewhere(demos, name, value, matches, excluded)
+                            and _by_chance(demos, name, value, [len(m) for m in matches],
+                                           excluded) > config.situational_chance)
             if all(matches):
-                found.append(SituationalGroup(
-                    name=f"c{number}", anchor=group.name, relation=relation,
-                    objects=tuple(m[0] for m in matches),
-                    alternatives=tuple(tuple(m[1:]) for m in matches)))
-                number += 1
+                candidates.append((group.name, relation, matches, doubtful))
+    keyframe_objects = [cast(tuple[str, ...], g.references) for g in object_groups]
+    sure = [tuple(m[0] for m in matches) for *_, matches, doubtful in candidates if not doubtful]
+    found: list[SituationalGroup] = []
+    number = len(groups) + 1
+    for anchor, relation, matches, doubtful in candidates:
+        objects = tuple(m[0] for m in matches)
+        if doubtful and not _linked(demos, objects, keyframe_objects + sure, excluded,
+                                    config.situational_chance):
+            continue  # a neighbour of no consequence: clutter
+        found.append(SituationalGroup(name=f"c{number}", anchor=anchor, relation=relation,
+                                      objects=objects,
+                                      alternatives=tuple(tuple(m[1:]) for m in matches)))
+        number += 1
     return found
