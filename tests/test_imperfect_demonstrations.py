@@ -238,6 +238,17 @@ def test_a_release_noise_left_nowhere_in_one_of_three_takes_the_nearest_object()
         learned(document, PAPER)  # every demonstration must agree
 
 
+def test_a_release_noise_left_nowhere_takes_the_object_most_like_the_others_references():
+    document = stacking(lift=0.06, shift=0.05)
+    # a grey ball right beside where demo 3's cube hangs: nearer than the cylinder B
+    ball = toy("P", 0.59, 0.2, color="grey", shape="ball", size=0.03)
+    for frame in document["demonstrations"][2]["keyframes"]:
+        frame["objects"].append(copy.deepcopy(ball))
+    model = learned(document)
+    assert model.group("c3").evidence["objects"] == ("B", "B", "B")  # a cylinder, like theirs
+    assert model.group("c3").evidence["adopted"] == (False, False, True)
+
+
 def test_two_demonstrations_that_disagree_are_not_settled_by_agreement():
     document = stacking(lift=0.06, shift=0.05)
     del document["demonstrations"][0]

@@ -43,6 +43,28 @@ def test_no_object_within_the_grasp_radius_means_nothing_held():
     assert not grasp_states(load_one(frames), CONFIG).any()
 
 
+def fruit_in_a_box():
+    """A small fruit in a box whose centre is a little nearer the closing hand than the
+    fruit's own: only the fruit goes where the hand goes."""
+    box = {**toy("BOX", 0.5, 0.0, color="brown", shape="box", size=0.08),
+           "extent": {"x": 0.2, "y": 0.15, "z": 0.08}}
+    fruit = toy("F", 0.5, 0.0, z=0.025, color="yellow", shape="sphere", size=0.05)
+    return [box, fruit]
+
+
+def test_the_grasped_object_is_the_one_that_moves_with_the_hand():
+    objects = fruit_in_a_box()
+    hand = (0.5, 0.0, 0.045)  # 2 cm above the fruit's centre, 0.5 cm from the box's
+    carried = moved(objects, "F", 0.9, 0.3, 0.025)
+    frames = [keyframe((0.3, 0.0, 0.4), "open", objects), keyframe(hand, "closed", objects),
+              keyframe((0.9, 0.3, 0.045), "open", carried)]
+    assert grasp_states(load_one(frames), CONFIG)[1].tolist() == [False, True]
+    # a hand that closes and opens in place: the nearest, as before
+    still = [keyframe((0.3, 0.0, 0.4), "open", objects), keyframe(hand, "closed", objects),
+             keyframe(hand, "open", objects)]
+    assert grasp_states(load_one(still), CONFIG)[1].tolist() == [True, False]
+
+
 def test_explicit_held_wins_over_the_gripper():
     frames = pick_and_place(scene_objects(), "A", "B")
     for frame in frames:

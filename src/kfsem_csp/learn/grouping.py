@@ -8,10 +8,13 @@ mean, orientations by Markley's method.
 
 A release that noise left "away from every object" in a minority of the
 demonstrations (at most ``1 - agreement`` of them), where the others released
-onto or next to an object, takes the object nearest the released one and the
-others' relation, marked as adopted (the learning report names it), when that
-object is within ``next_to_distance`` plus twice the noise margin; a release
-farther from everything is a real disagreement and stays an error.
+onto or next to an object, takes the others' relation and, among the objects
+within ``next_to_distance`` plus twice the noise margin of the released one, the
+one most like the others' references (most discrete values in common; then the
+nearest): a fruit put down beside the one already on the plate is on the plate,
+like the others, not on that fruit. It is marked as adopted (the learning report
+names it); a release farther from everything is a real disagreement and stays an
+error.
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ import numpy as np
 from ..config import LearningConfig
 from ..errors import InconsistentDemonstrationsError
 from ..geometry import NOISE_MARGIN, footprint_gaps, mean_pose, relative_pose, world_half_extents
+from ..model.constraints.base import same_value
 from ..records import DemonstrationSet
 from .reduction import KeptKeyframe
 
@@ -102,7 +106,8 @@ def _pose_samples(demos: DemonstrationSet, members: tuple[KeptKeyframe, ...]):
 def _by_agreement(demos: DemonstrationSet, members: tuple[KeptKeyframe, ...],
                   config: LearningConfig) -> tuple[KeptKeyframe, ...]:
     """Releases "away from every object" where enough others released onto or next to one:
-    each takes the object nearest the released one, and the others' relation."""
+    each takes the others' relation and the object within reach most like their
+    references (:func:`_likeliest_object`)."""
     stray = [m for m in members if m.action == "release" and m.reference is None]
     placed = [m for m in members if m.action == "release" and m.reference is not None]
     if (not stray or len(stray) + len(placed) != len(members)
@@ -113,17 +118,20 @@ def _by_agreement(demos: DemonstrationSet, members: tuple[KeptKeyframe, ...],
     adopted = []
     for member in members:
         if member.reference is None:
-            nearest = _nearest_object(demos, member)
-            if nearest is None or nearest[1] > reach:
+            likeliest = _likeliest_object(demos, member, placed, reach)
+            if likeliest is None:
                 return members  # released far from everything: a real disagreement
-            member = dataclasses.replace(member, reference=nearest[0], relation=relation,
+            member = dataclasses.replace(member, reference=likeliest, relation=relation,
                                          adopted=True)
         adopted.append(member)
     return tuple(adopted)
 
 
-def _nearest_object(demos: DemonstrationSet, member: KeptKeyframe) -> tuple[str, float] | None:
-    """The object whose footprint is nearest the released one's, and the gap between them."""
+def _likeliest_object(demos: DemonstrationSet, member: KeptKeyframe,
+                      placed: list[KeptKeyframe], reach: float) -> str | None:
+    """Of the objects whose footprints come within ``reach`` of the released one's, the one
+    sharing most discrete values with the references of the ``placed`` releases (then the
+    nearest, then the lowest id); None when no object is within reach."""
     demo = demos.demonstrations[member.demonstration]
     k, actor = member.keyframe, demo.object_ids.index(str(member.actor))
     others = np.array([i for i in range(demo.n_objects) if i != actor], dtype=np.int64)
@@ -131,8 +139,19 @@ def _nearest_object(demos: DemonstrationSet, member: KeptKeyframe) -> tuple[str,
         return None
     half = world_half_extents(demo.orientations[k], demo.extents[k])
     gaps = footprint_gaps(demo.positions[k], half, np.full(others.size, actor), others)
-    best = int(np.argmin(gaps))  # the first (lowest id) of a tie
-    return demo.object_ids[int(others[best])], float(gaps[best])
+    near = [(int(obj), float(gap)) for obj, gap in zip(others, gaps) if gap <= reach]
+    if not near:
+        return None
+    references = [(demos.demonstrations[m.demonstration], m.keyframe,
+                   demos.demonstrations[m.demonstration].object_ids.index(str(m.reference)))
+                  for m in placed]
+
+    def likeness(obj: int) -> int:
+        return sum(same_value(demo.attribute(name, k, obj), other.attribute(name, ok, ref))
+                   for name in demos.discrete_attributes for other, ok, ref in references)
+
+    best = min(near, key=lambda item: (-likeness(item[0]), item[1], item[0]))
+    return demo.object_ids[best[0]]
 
 
 def group_keyframes(demos: DemonstrationSet, kept: list[tuple[KeptKeyframe, ...]],

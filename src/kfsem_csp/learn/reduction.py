@@ -84,9 +84,12 @@ def grasp_states(demo: Demonstration, config: LearningConfig) -> np.ndarray:
     """(m, n) boolean: which object the robot holds in each keyframe.
 
     Taken from ``held`` when the demonstration gives it; otherwise derived
-    from the gripper: when it closes, the object nearest the end effector
-    within ``grasp_radius`` is held until the gripper opens. A gripper that is
-    already closed in the first keyframe holds nothing.
+    from the gripper: when it closes, of the objects within ``grasp_radius`` of
+    the end effector, the one that moves with the hand until the gripper opens
+    is held (a fruit in a box is about as near the hand as the box's centre,
+    but only the fruit goes where the hand goes); with no later keyframe, the
+    nearest. A gripper that is already closed in the first keyframe holds
+    nothing.
     """
     if demo.held is not None:
         return demo.held
@@ -95,9 +98,7 @@ def grasp_states(demo: Demonstration, config: LearningConfig) -> np.ndarray:
     for k in range(1, demo.n_keyframes):
         closed = demo.gripper_closed[k]
         if closed and not demo.gripper_closed[k - 1] and demo.n_objects:
-            distances = np.linalg.norm(demo.positions[k] - demo.ee_positions[k], axis=1)
-            nearest = int(np.argmin(distances))
-            held = nearest if distances[nearest] <= config.grasp_radius else None
+            held = _grasped(demo, k, config)
         elif not closed:
             held = None
         if held is not None:
@@ -163,6 +164,23 @@ def _support_below(positions: np.ndarray, orientations: np.ndarray, extents: np.
     if not under.any():
         return None
     return int(others[under][np.argmin(bottom - tops[under])])
+
+
+def _grasped(demo: Demonstration, k: int, config: LearningConfig) -> int | None:
+    """The object the gripper closing in keyframe k takes (:func:`grasp_states`)."""
+    distances = np.linalg.norm(demo.positions[k] - demo.ee_positions[k], axis=1)
+    near = np.flatnonzero(distances <= config.grasp_radius)
+    if near.size == 0:
+        return None
+    opened = [j for j in range(k + 1, demo.n_keyframes) if not demo.gripper_closed[j]]
+    last = opened[0] if opened else demo.n_keyframes - 1
+    if last == k:
+        return int(near[np.argmin(distances[near])])  # the first (lowest id) of a tie
+    hand = demo.ee_positions[last] - demo.ee_positions[k]
+    lag = np.linalg.norm(demo.positions[last, near] - demo.positions[k, near] - hand, axis=1)
+    # Lags within the noise of the least are alike (a hand that barely moved): then nearest.
+    alike = near[lag <= lag.min() + 2 * NOISE_MARGIN * config.sensor_noise + 1e-3]
+    return int(alike[np.argmin(distances[alike])])  # the first (lowest id) of a tie
 
 
 def reduce_demonstration(demo: Demonstration, index: int,

@@ -85,7 +85,8 @@ def _adopted_warnings(model: TaskModel) -> list[str]:
                 others = sum(1 for a in evidence["adopted"] if not a)
                 warnings.append(f"demonstration '{demo}', keyframe {keyframe}: {actor} was "
                                 f"released away from every object; {name} takes it as "
-                                f"{relation.replace('_', ' ')} {obj}, the nearest object, "
+                                f"{relation.replace('_', ' ')} {obj}, the object within "
+                                "reach most like the others' references, "
                                 f"as {others} of {len(evidence['adopted'])} demonstrations "
                                 "released it onto or next to one")
     return warnings
