@@ -53,11 +53,14 @@ def arc_consistency(candidates: dict[str, np.ndarray], pairs: Sequence[PairConst
 
     Pair constraints narrow in passes (``pruning_pass``: the mask kinds, then the
     identities; in each, the smallest domains first), repeated while any of them drops an
-    object.
+    object. A constraint whose two domains have not changed since it last narrowed them is
+    skipped: narrowing is idempotent, so it would drop nothing.
     """
     candidates = dict(candidates)
     narrowed_by: set[str] = set()
     passes = sorted({c.pruning_pass for c in pairs})
+    version = dict.fromkeys(candidates, 0)  # bumped whenever a group's domain shrinks
+    seen: dict[str, tuple[int, int]] = {}  # constraint id -> its groups' versions it saw
     changed = True
     while changed and all(v.size for v in candidates.values()):
         changed = False
@@ -65,12 +68,19 @@ def arc_consistency(candidates: dict[str, np.ndarray], pairs: Sequence[PairConst
             members = [c for c in pairs if c.pruning_pass == number]
             members.sort(key=lambda c: candidates[c.source].size * candidates[c.target].size)
             for c in members:
+                a, b = c.groups
+                if seen.get(c.id) == (version[a], version[b]):
+                    continue
                 if deadline is not None:
                     deadline.check()
-                a, b = c.groups
                 kept_a, kept_b = c.narrow(candidates[a], candidates[b], masks)
-                if kept_a.size < candidates[a].size or kept_b.size < candidates[b].size:
-                    candidates[a], candidates[b] = kept_a, kept_b
+                dropped = False
+                if kept_a.size < candidates[a].size:
+                    candidates[a], version[a], dropped = kept_a, version[a] + 1, True
+                if kept_b.size < candidates[b].size:
+                    candidates[b], version[b], dropped = kept_b, version[b] + 1, True
+                if dropped:
                     narrowed_by.add(c.id)
                     changed = True
+                seen[c.id] = (version[a], version[b])
     return candidates, narrowed_by
