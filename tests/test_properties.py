@@ -30,9 +30,11 @@ from kfsem_csp import (
     violations,
 )
 from kfsem_csp.deadline import Deadline
+from kfsem_csp.reproduce import propagation_search
 from kfsem_csp.reproduce.compiler import compile_problem, selecting_constraints
 from kfsem_csp.reproduce.explanation import _first_core
 from kfsem_csp.reproduce.masks import MaskCache
+from kfsem_csp.reproduce.propagation_search import Undecided, first_grouping
 from kfsem_csp.reproduce.pruning import propagate
 from kfsem_csp.verify.candidate_matrix import reference_groupings
 
@@ -177,12 +179,23 @@ def test_cp_sat_equals_the_reference_and_every_grouping_checks(seed):
         assert solution.explanation is not None and solution.explanation.reasons
 
 
-def _assert_minimal_core_from_cp_sat(kind, seed):
+def proved_by_propagation(model, scene):
+    """Whether the propagation search, within its budget, proves there is no grouping."""
+    try:
+        return first_grouping(compile_problem(model, scene)) is None
+    except Undecided:
+        return False
+
+
+def _assert_minimal_core_from_cp_sat(kind, seed, explanation=None, core_requests=None):
     model, scene = CASES[kind](seed)
-    explanation, core_requests = explained(kind, seed)
+    if explanation is None:
+        explanation, core_requests = explained(kind, seed)
     assert explanation.status is SolveStatus.INFEASIBLE and explanation.minimal
     if arc_consistency_leaves_every_group_an_object(model, scene):
-        assert core_requests >= 1  # the first core is CP-SAT's, not a guess
+        # the first core is CP-SAT's, or the propagation search proved none exists: never
+        # a guess
+        assert core_requests >= 1 or proved_by_propagation(model, scene)
     core = {c.id for c in explanation.core}
     assert core and explanation.reasons
     assert reference_groupings(restricted(model, core), scene) == []
@@ -196,7 +209,8 @@ def test_every_core_is_infeasible_and_minimal(seed):
     _assert_minimal_core_from_cp_sat("infeasible", seed)
 
 
-#: Twelve distinct models whose cores only CP-SAT can find: each case costs a search for it
+#: Twelve distinct models whose cores arc consistency alone cannot find (a search must:
+#: the propagation search, or CP-SAT when it gives up): each case costs a search for it
 #: (about 0.4 s); twelve give cores of three to seven members over domains, relations,
 #: linear relations and distinct objects.
 SEARCH_SEEDS = range(12)
@@ -206,6 +220,26 @@ SEARCH_SEEDS = range(12)
 def test_cores_that_need_a_search_are_cp_sat_cores_made_minimal(seed):
     explanation = _assert_minimal_core_from_cp_sat("search", seed)
     assert len(explanation.core) >= 2  # no single constraint can be the reason here
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_when_propagation_gives_up_the_first_core_is_cp_sat_s(seed, monkeypatch):
+    """The same cases with the propagation search given no budget: CP-SAT names the first
+    core, and the explanation is the same."""
+    monkeypatch.setattr(propagation_search, "DEAD_ENDS", -1)
+    calls = 0
+    original = cp_model.CpSolver.sufficient_assumptions_for_infeasibility
+
+    def counted(solver):
+        nonlocal calls
+        calls += 1
+        return original(solver)
+
+    monkeypatch.setattr(cp_model.CpSolver, "sufficient_assumptions_for_infeasibility", counted)
+    explanation = explain(*CASES["search"](seed))
+    assert calls >= 1
+    _assert_minimal_core_from_cp_sat("search", seed, explanation, calls)
+    assert [c.id for c in explanation.core] == [c.id for c in explained("search", seed)[0].core]
 
 
 def test_the_search_cases_are_undecided_by_arc_consistency_and_of_distinct_models():

@@ -2,7 +2,9 @@
 
 1. The first core: the problem is compiled once, its domains cut by arc
    consistency. When that leaves a group no object, the constraints that cut
-   the domains are the first core. Otherwise the problem is solved with every
+   the domains are the first core. When the propagation search
+   (:mod:`.propagation_search`) proves there is no grouping, every compiled
+   constraint is. Only when that search gives up is the problem solved with every
    guard literal as an assumption; CP-SAT's core
    (``sufficient_assumptions_for_infeasibility``), kept to assumption
    literals only (google/or-tools#5141: presolve may add others), together
@@ -17,7 +19,8 @@
 3. Each subset QuickXplain asks about is first checked by arc consistency
    over just those constraints (masks shared,
    :class:`~kfsem_csp.reproduce.masks.MaskCache`), which settles most subsets with no
-   CP-SAT model at all; only the others are compiled and solved. The final
+   CP-SAT model at all; the others are searched for one grouping, by propagation
+   first (CP-SAT only when it gives up). The final
    core is checked once more the same way to confirm it is infeasible
    (google/or-tools#2649: a reported core has been satisfiable). Minimal:
    dropping any one member makes the scene feasible.
@@ -41,6 +44,7 @@ from ..records import Scene
 from .compiler import compile_problem, selecting_constraints
 from .encoding import CompiledProblem, encode
 from .masks import MaskCache
+from .propagation_search import Undecided, first_grouping
 from .pruning import propagate
 from .results import (
     SHOWN_OBJECTS,
@@ -64,12 +68,20 @@ def _first_core(problem: CompiledProblem, deadline: Deadline) -> set[str] | None
     """A first infeasible set of constraint ids; ``None`` when the problem is feasible.
 
     When arc consistency alone left a group no object, the constraints that
-    pruned are such a set. Otherwise CP-SAT solves the compiled problem with
-    every literal as an assumption; its core, with the constraints that cut
-    the domains it was solved over, is.
+    pruned are such a set. When the propagation search proves there is no
+    grouping, every compiled constraint is (QuickXplain then shrinks it, its
+    checks decided by propagation too). Otherwise CP-SAT solves the compiled
+    problem with every literal as an assumption; its core, with the constraints
+    that cut the domains it was solved over, is.
     """
     if any(problem.candidates[g].size == 0 for g in problem.groups):
         return set(problem.pruned_by)
+    try:
+        if first_grouping(problem, deadline) is not None:
+            return None
+        return {c.id for c in problem.constraints}
+    except Undecided:
+        pass  # CP-SAT decides, and names a core
     solver = new_solver(deadline)
     assumed = problem.cp_model.clone()  # the compiled problem stays as it was
     assumed.add_assumptions(problem.literals)
