@@ -64,9 +64,11 @@ def assert_same_pairs(constraint, columns, rng):
         ia, ib = np.nonzero(sub)
         assert a.tolist() == rows[ia].tolist() and b.tolist() == cols[ib].tolist()
         assert pairs.contains(rows[ia], cols[ib]).all()
-        kept_rows, kept_cols = pairs.narrow(rows, cols)
-        assert kept_rows.tolist() == rows[sub.any(axis=1)].tolist()
-        assert kept_cols.tolist() == cols[sub.any(axis=0)].tolist()
+        for r, c in ((rows, cols), (rows[:1], cols), (rows, cols[:1])):  # also one chosen
+            part = dense[np.ix_(r, c)]
+            kept_rows, kept_cols = pairs.narrow(r, c)
+            assert kept_rows.tolist() == r[part.any(axis=1)].tolist()
+            assert kept_cols.tolist() == c[part.any(axis=0)].tolist()
     return dense
 
 

@@ -163,11 +163,25 @@ class KeyIntervals:
         return int((stop - start).sum())
 
     def narrow(self, rows: np.ndarray, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        if rows.size == 1 or cols.size == 1:  # one side chosen (a search step): no sorting
+            return self._narrow_to_one(rows, cols)
         by_key, start, stop = self._ranges(rows, cols)
         length = by_key.size + 1
         opened = np.bincount(start, minlength=length) - np.bincount(stop, minlength=length)
         reached = np.cumsum(opened[:-1]) > 0
         return rows[stop > start], np.sort(by_key[reached])
+
+    def _narrow_to_one(self, rows: np.ndarray, cols: np.ndarray
+                       ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`narrow` when one side holds a single object, by a direct comparison."""
+        if rows.size == 1:
+            keys = self.key[cols]
+            row = int(rows[0])
+            kept = cols[(self.low[row] <= keys) & (keys <= self.high[row]) & (keys >= 0)]
+            return (rows if kept.size else rows[:0]), kept
+        key = self.key[int(cols[0])]
+        kept = rows[(self.low[rows] <= key) & (key <= self.high[rows]) & (key >= 0)]
+        return kept, (cols if kept.size else cols[:0])
 
     def dense(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
         keys = self.key[cols][None, :]
