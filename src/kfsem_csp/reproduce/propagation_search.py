@@ -12,9 +12,10 @@ the documented order (groups in model order, objects in id order):
   from the pair sets, then checked against the others), vectorised over all partial
   groupings at once. It gives up when the partial groupings outgrow ``max_rows``.
 
-Neither builds the CP-SAT model: when they decide, the answer costs O(N + allowed
-pairs) numpy work. The property tests check both against CP-SAT's enumeration and the
-paper's candidate matrix.
+Neither builds the CP-SAT model: when they decide, the answer costs numpy work linear
+in the candidates, the allowed pairs and the groupings listed (times the dead ends, for
+the depth-first search). The property tests check both against CP-SAT's enumeration and
+the paper's candidate matrix.
 """
 
 from __future__ import annotations
