@@ -269,6 +269,8 @@ def run_child(kind: str, name: str, n: int, args: argparse.Namespace) -> Outcome
 
 
 def milliseconds(seconds: float) -> str:
+    if seconds < 0.01:  # paper-size solves differ in the second decimal
+        return f"{seconds * 1000:.2f} ms"
     return f"{seconds * 1000:,.1f} ms" if seconds < 10 else f"{seconds:,.2f} s"
 
 
