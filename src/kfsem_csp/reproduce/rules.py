@@ -33,6 +33,7 @@ A ruled model is not a model file: :meth:`RuledModel.to_dict` (and so
 from __future__ import annotations
 
 import difflib
+import functools
 import math
 import numbers
 from collections.abc import Iterable, Iterator, Mapping, Sequence
@@ -355,7 +356,7 @@ class Pinned(RuleConstraint):
 
     object_id: str
 
-    @property
+    @functools.cached_property
     def id(self) -> str:
         return f"rule:pin:{self.group}"
 
@@ -392,7 +393,7 @@ class Excluded(RuleConstraint):
         object.__setattr__(self, "object_ids",
                            tuple(sorted(set(self.object_ids), key=natural_key)))
 
-    @property
+    @functools.cached_property
     def id(self) -> str:
         return f"rule:exclude:{self.group}"
 
@@ -436,7 +437,7 @@ class InWorkspace(RuleConstraint):
     position: tuple[float, float, float]
     orientation: tuple[float, float, float, float]
 
-    @property
+    @functools.cached_property
     def id(self) -> str:
         return f"rule:workspace:{self.group}"
 
@@ -479,7 +480,7 @@ class FixedTargetOutside(RuleConstraint):
     target: tuple[float, float, float]
     workspace: Workspace
 
-    @property
+    @functools.cached_property
     def id(self) -> str:
         return f"rule:workspace:{self.fixed_group}"
 

@@ -24,6 +24,7 @@ model file iterate over kinds (:mod:`.registry`) and never switch on a kind's na
 
 from __future__ import annotations
 
+import functools
 import numbers
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -179,7 +180,7 @@ class ObjectConstraint(Constraint):
     def group(self) -> str:
         return self.groups[0]
 
-    @property
+    @functools.cached_property  # asked for at every step of a search
     def id(self) -> str:
         return f"unary:{self.group}:{self.attribute}"
 

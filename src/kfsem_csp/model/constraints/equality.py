@@ -10,6 +10,7 @@ A chain c2-c4-c6 is stored as the edges c2-c4 and c4-c6, each listing the whole 
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Mapping
 from dataclasses import dataclass
 from itertools import pairwise
@@ -62,7 +63,7 @@ class EqualityChain(PairConstraint):
         super().__post_init__()
         object.__setattr__(self, "chain", tuple(self.chain))
 
-    @property
+    @functools.cached_property
     def id(self) -> str:
         return _key(self.source, self.target, self.attribute)
 

@@ -10,6 +10,7 @@ The paper has neither; the candidate matrix can leave them out (``in_paper``).
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, ClassVar
@@ -39,7 +40,7 @@ class _Identity(PairConstraint):
     pruning_pass: ClassVar[int] = 1
     has_pair_set: ClassVar[bool] = False  # object indices compared, nothing to look up
 
-    @property
+    @functools.cached_property
     def id(self) -> str:
         return f"{self.prefix}:{self.source}-{self.target}"
 

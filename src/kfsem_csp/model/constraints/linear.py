@@ -12,6 +12,7 @@ The target's value ``a`` and the source's ``b`` satisfy ``|a - (slope b + interc
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, ClassVar
@@ -61,7 +62,7 @@ class LinearRelation(PairConstraint):
     matrix_stage: ClassVar[int] = 2
     edge_style: ClassVar[tuple[str, str] | None] = ("tab:orange", "-")
 
-    @property
+    @functools.cached_property
     def id(self) -> str:
         return _key(self.source, self.target, self.attribute)
 

@@ -13,6 +13,7 @@ orders the two groups' values the same way and no linear relation ties them.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, ClassVar
@@ -62,7 +63,7 @@ class OrderRelation(PairConstraint):
     in_paper: ClassVar[bool] = False
     edge_style: ClassVar[tuple[str, str] | None] = ("tab:brown", "-")
 
-    @property
+    @functools.cached_property
     def id(self) -> str:
         return _key(self.source, self.target, self.attribute)
 

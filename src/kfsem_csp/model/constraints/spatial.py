@@ -10,6 +10,7 @@ the source's; ``next_to``: they stand side by side (:mod:`kfsem_csp.geometry`).
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, ClassVar
@@ -62,7 +63,7 @@ class SpatialRelation(PairConstraint):
         """The id of the relation ``source -relation-> target``."""
         return f"relation:{source}-{relation}-{target}"
 
-    @property
+    @functools.cached_property
     def id(self) -> str:
         return self.key(self.source, self.relation, self.target)
 
