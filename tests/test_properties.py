@@ -139,10 +139,8 @@ def search_needed_case(seed):
 CASES = {"infeasible": infeasible_case, "search": search_needed_case}
 
 
-@functools.cache
-def explained(kind, seed):
-    """``explain`` of a case (``CASES[kind](seed)``), and how many unsat cores it asked
-    CP-SAT for."""
+def explain_counting_cores(model, scene):
+    """``explain`` of a scene, and how many unsat cores it asked CP-SAT for."""
     calls = 0
     original = cp_model.CpSolver.sufficient_assumptions_for_infeasibility
 
@@ -153,10 +151,16 @@ def explained(kind, seed):
 
     cp_model.CpSolver.sufficient_assumptions_for_infeasibility = counted
     try:
-        explanation = explain(*CASES[kind](seed))
+        explanation = explain(model, scene)
     finally:
         cp_model.CpSolver.sufficient_assumptions_for_infeasibility = original
     return explanation, calls
+
+
+@functools.cache
+def explained(kind, seed):
+    """:func:`explain_counting_cores` of a case (``CASES[kind](seed)``)."""
+    return explain_counting_cores(*CASES[kind](seed))
 
 
 @pytest.mark.parametrize("seed", SEEDS)
@@ -226,20 +230,12 @@ def test_cores_that_need_a_search_are_cp_sat_cores_made_minimal(seed):
 def test_when_propagation_gives_up_the_first_core_is_cp_sat_s(seed, monkeypatch):
     """The same cases with the propagation search given no budget: CP-SAT names the first
     core, and the explanation is the same."""
+    by_propagation = explained("search", seed)[0]  # before the budget is taken away
     monkeypatch.setattr(propagation_search, "DEAD_ENDS", -1)
-    calls = 0
-    original = cp_model.CpSolver.sufficient_assumptions_for_infeasibility
-
-    def counted(solver):
-        nonlocal calls
-        calls += 1
-        return original(solver)
-
-    monkeypatch.setattr(cp_model.CpSolver, "sufficient_assumptions_for_infeasibility", counted)
-    explanation = explain(*CASES["search"](seed))
+    explanation, calls = explain_counting_cores(*CASES["search"](seed))
     assert calls >= 1
     _assert_minimal_core_from_cp_sat("search", seed, explanation, calls)
-    assert [c.id for c in explanation.core] == [c.id for c in explained("search", seed)[0].core]
+    assert [c.id for c in explanation.core] == [c.id for c in by_propagation.core]
 
 
 def test_the_search_cases_are_undecided_by_arc_consistency_and_of_distinct_models():
