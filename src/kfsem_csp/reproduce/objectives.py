@@ -29,8 +29,9 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from ..errors import ObjectiveError
-from ..geometry import RELATIONS, relation_matrix
+from ..geometry import RELATIONS, relation_pairs
 from ..model.task_model import TaskModel
+from ..pair_sets import SparsePairs
 from ..records import Scene
 
 __all__ = ["RESOLUTION", "Travel", "BaseDistance", "NotInGoal", "Weights", "Objective",
@@ -296,9 +297,9 @@ def _already(relation: str, scene: Scene, model: TaskModel,
 
     def between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
         rows, cols = np.unique(a), np.unique(b)
-        mask = relation_matrix(relation, scene.positions, scene.orientations, scene.extents,
-                               rows, cols, config)
-        hit = mask[np.searchsorted(rows, a), np.searchsorted(cols, b)]
+        i, j = relation_pairs(relation, scene.positions, scene.orientations, scene.extents,
+                              rows, cols, config)
+        hit = SparsePairs.of(rows[i], cols[j]).contains(a, b)
         return np.where(hit, penalty, 0).astype(np.int64)
     return between
 
