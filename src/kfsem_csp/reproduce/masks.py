@@ -40,7 +40,10 @@ class MaskCache:
         self.columns = scene_columns(model, scene)
         self._config = model.config
         self._unary: dict[str, np.ndarray] = {}
-        self._pairs: dict[str, tuple[np.ndarray, np.ndarray, PairSet]] = {}
+        # constraint id -> (rows, cols, rows as an (N,) membership mask, the same for cols,
+        # pair set): the masks make "is this request within the cached one" one lookup
+        self._pairs: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                                     PairSet]] = {}
 
     def unary(self, constraint: ObjectConstraint) -> np.ndarray:
         """(N,) boolean mask of a domain."""
@@ -54,12 +57,18 @@ class MaskCache:
         ``cols`` (sorted object indices)."""
         rows, cols = np.asarray(rows, dtype=np.int64), np.asarray(cols, dtype=np.int64)
         cached = self._pairs.get(constraint.id)
-        if cached is None or not (_within(rows, cached[0]) and _within(cols, cached[1])):
+        if cached is None or not (cached[2][rows].all() and cached[3][cols].all()):
             if cached is not None:
                 rows, cols = np.union1d(rows, cached[0]), np.union1d(cols, cached[1])
             pairs = constraint.pair_set(self.columns, rows, cols, self._config)
-            cached = self._pairs[constraint.id] = (rows, cols, pairs)
-        return cached[2]
+            cached = self._pairs[constraint.id] = (rows, cols, self._members(rows),
+                                                   self._members(cols), pairs)
+        return cached[4]
+
+    def _members(self, indices: np.ndarray) -> np.ndarray:
+        members = np.zeros(self.columns.scene.n_objects, dtype=bool)
+        members[indices] = True
+        return members
 
     def pair(self, constraint: PairConstraint, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
         """(len(rows), len(cols)) dense mask of a pair constraint; rows, cols sorted indices.
@@ -76,14 +85,6 @@ class MaskCache:
         if not constraint.has_pair_set:
             return constraint.pair_mask(self.columns, rows, cols, self._config)
         return self.pair_set(constraint, rows, cols).dense(rows, cols)
-
-
-def _within(values: np.ndarray, known: np.ndarray) -> bool:
-    """Whether every one of the sorted ``values`` is among the sorted ``known``."""
-    if values.size == 0:
-        return True
-    at = np.searchsorted(known, values)
-    return bool((at < known.size).all() and (known[np.minimum(at, known.size - 1)] == values).all())
 
 
 def _refuse_if_too_large(scene: Scene, constraint: PairConstraint, rows: int, cols: int) -> None:
