@@ -165,11 +165,27 @@ class KeyIntervals:
     def narrow(self, rows: np.ndarray, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         if rows.size == 1 or cols.size == 1:  # one side chosen (a search step): no sorting
             return self._narrow_to_one(rows, cols)
+        if rows.size == 0 or cols.size == 0:
+            return rows[:0], cols[:0]
+        if self.low is self.high:
+            return self._narrow_equal(rows, cols)
         by_key, start, stop = self._ranges(rows, cols)
         length = by_key.size + 1
         opened = np.bincount(start, minlength=length) - np.bincount(stop, minlength=length)
         reached = np.cumsum(opened[:-1]) > 0
         return rows[stop > start], np.sort(by_key[reached])
+
+    def _narrow_equal(self, rows: np.ndarray, cols: np.ndarray
+                      ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`narrow` for a single key per source (codes): which codes each side holds,
+        by table lookup instead of sorting. Shifted by one so that slot 0 takes every
+        "no value" (key -1, bound -2) and matches nothing."""
+        keys, codes = self.key[cols] + 1, np.maximum(self.low[rows] + 1, 0)
+        size = int(max(keys.max(), codes.max())) + 1
+        wanted, offered = np.zeros(size, dtype=bool), np.zeros(size, dtype=bool)
+        wanted[codes], offered[keys] = True, True
+        wanted[0] = offered[0] = False
+        return rows[offered[codes]], cols[wanted[keys]]
 
     def _narrow_to_one(self, rows: np.ndarray, cols: np.ndarray
                        ) -> tuple[np.ndarray, np.ndarray]:

@@ -166,11 +166,11 @@ class TargetMaker:
         if missing:
             self._fill(missing)
 
-    def solution(self, indices: Sequence[int]) -> Solution:
+    def solution(self, indices: Sequence[int], decided_by: str | None = None) -> Solution:
         """The :class:`Solution` for object indices in ``model.object_groups`` order."""
-        return self.solution_of_ints([int(i) for i in indices])
+        return self.solution_of_ints([int(i) for i in indices], decided_by)
 
-    def solution_of_ints(self, indices: list[int]) -> Solution:
+    def solution_of_ints(self, indices: list[int], decided_by: str | None = None) -> Solution:
         """:meth:`solution` for a list of Python ints (enumeration's fast path)."""
         ids = self._scene.object_ids
         assignment = dict(zip(self._groups, [ids[i] for i in indices]))
@@ -183,7 +183,7 @@ class TargetMaker:
                     for name, column in self._plan]
             self._fill([key for key in keys if key not in cache])
             targets = tuple([cache[key] for key in keys])
-        return Solution(SolveStatus.FEASIBLE, assignment, targets)
+        return Solution(SolveStatus.FEASIBLE, assignment, targets, decided_by=decided_by)
 
 
 class Groupings(Iterator[Solution]):

@@ -73,8 +73,7 @@ def solve(model: TaskModel, scene: Scene, *, objective: Objective | None = None,
     except TimeLimitReached:
         return Solution(SolveStatus.UNKNOWN)
     if status is SolveStatus.FEASIBLE:
-        solution = dataclasses.replace(TargetMaker(model, scene).solution(rows[0]),
-                                       decided_by=decided_by)
+        solution = TargetMaker(model, scene).solution(rows[0], decided_by)
         if table is None:
             return solution
         return dataclasses.replace(solution, cost=table.metres(int(table.of(rows[:1])[0])))
