@@ -110,6 +110,12 @@ class Solution:
                 "cost": self.cost}
 
 
+def _pose(model: TaskModel, name: str) -> Pose:
+    pose = model.group(name).pose
+    assert pose is not None  # every keyframe group has one (the model file checks it)
+    return pose
+
+
 class TargetMaker:
     """Solutions for groupings of one model and scene, composing each pose once.
 
@@ -119,21 +125,25 @@ class TargetMaker:
     """
 
     def __init__(self, model: TaskModel, scene: Scene) -> None:
-        self._model, self._scene = model, scene
+        self._scene = scene
         self._groups = tuple(model.object_groups)
         column = {g: k for k, g in enumerate(self._groups)}
         # per keyframe group (a property that walks the graph, read once): its column
         self._plan = tuple((name, column.get(name)) for name in model.keyframe_groups)
+        # per keyframe group: its gripper and its pose relative to its reference
+        self._learned: dict[str, tuple[str, Pose]] = {
+            name: (model.group(name).gripper or "", _pose(model, name))
+            for name, _ in self._plan}
         self._cache: dict[tuple[str, int], Target] = {}
 
     def _fill(self, keys: list[tuple[str, int]]) -> None:
         """Compose the targets of (keyframe group, object index or -1) keys, in one batch:
         a pose composition per call, not per target, is what a solve pays for."""
-        cache, ids = self._cache, self._scene.object_ids
+        cache, ids, learned = self._cache, self._scene.object_ids, self._learned
         placed = [(name, index) for name, index in keys if index >= 0]
         if placed:
-            poses = [self._pose(name) for name, _ in placed]
-            objects = np.array([index for _, index in placed])
+            poses = [learned[name][1] for name, _ in placed]
+            objects = [index for _, index in placed]
             positions, orientations = compose_pose(
                 self._scene.positions[objects], self._scene.orientations[objects],
                 np.array([p.position for p in poses], dtype=float),
@@ -141,20 +151,14 @@ class TargetMaker:
             orientations = np.where(orientations[:, 3:] < 0, -orientations, orientations)
             for (name, index), (x, y, z), (qx, qy, qz, qw) in zip(
                     placed, positions.tolist(), orientations.tolist()):
-                cache[name, index] = Target(name, self._model.group(name).gripper or "",
-                                            (x, y, z), (qx, qy, qz, qw), ids[index])
+                cache[name, index] = Target(name, learned[name][0], (x, y, z),
+                                            (qx, qy, qz, qw), ids[index])
         for name, index in keys:
             if index < 0:
-                pose = self._pose(name)
+                gripper, pose = learned[name]
                 x, y, z = pose.position
                 qx, qy, qz, qw = pose.orientation
-                cache[name, index] = Target(name, self._model.group(name).gripper or "",
-                                            (x, y, z), (qx, qy, qz, qw), None)
-
-    def _pose(self, name: str) -> Pose:
-        pose = self._model.group(name).pose
-        assert pose is not None  # every keyframe group has one (the model file checks it)
-        return pose
+                cache[name, index] = Target(name, gripper, (x, y, z), (qx, qy, qz, qw), None)
 
     def prepare(self, rows: np.ndarray) -> None:
         """Compose, in one batch, every target the rows of object indices will need."""
