@@ -14,9 +14,13 @@ asserts nothing. The default grid (20 seeds x 20 scenes x 10 settings x 5 tasks,
 runs and 20,000 scenes) ran in 88 s on the 2-core reference machine with ``--jobs 2`` (the
 default), well under the 15-minute budget, so no scenes were cut. ``--jobs 1`` gives the same
 numbers: the results are collected in grid order and every draw comes from a seeded generator.
+``--variation V`` and ``--teacher varied`` (a teacher who varies what the intent leaves free,
+scripted_demonstrator.Settings.teacher) apply to every setting of the grid; the CSV gets a
+``teacher`` column only when it is not the default ``random``.
 
     python benchmarks/bench_generalization.py [--quick] [--seeds 20] [--scenes 20] [--jobs 2]
-        [--csv results.csv] [--plot docs/pictures/generalization.png]
+        [--variation V] [--teacher {random,varied}] [--csv results.csv]
+        [--plot docs/pictures/generalization.png]
 """
 
 from __future__ import annotations
@@ -38,6 +42,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))  # run as a script from
 
 from scripted_demonstrator import (  # noqa: E402
     TASKS,
+    TEACHERS,
     Settings,
     Task,
     demonstrations,
@@ -141,14 +146,16 @@ def run(task_name: str, setting: str, settings: Settings, seed: int, scene_count
     return result
 
 
-def run_unit(unit: tuple[str, str, int, int, float | None]) -> RunResult:
-    task_name, setting, seed, scene_count, variation = unit
-    return run(task_name, setting, varied(dict(GRID)[setting], variation), seed, scene_count)
+def run_unit(unit: tuple[str, str, int, int, float | None, str]) -> RunResult:
+    task_name, setting, seed, scene_count, variation, teacher = unit
+    return run(task_name, setting, adjusted(dict(GRID)[setting], variation, teacher), seed, scene_count)
 
 
-def varied(settings: Settings, variation: float | None) -> Settings:
-    """The grid's settings with ``variation`` replaced when one is given (``--variation``)."""
-    return settings if variation is None else replace(settings, variation=variation)
+def adjusted(settings: Settings, variation: float | None, teacher: str = "random") -> Settings:
+    """The grid's settings with ``variation`` replaced when one is given (``--variation``) and
+    the teacher (``--teacher``)."""
+    settings = settings if variation is None else replace(settings, variation=variation)
+    return replace(settings, teacher=teacher)
 
 
 # --------------------------------------------------------------------------- aggregation
@@ -206,11 +213,13 @@ def table(rows: Sequence[str], columns: Sequence[str], value: dict[tuple[str, st
     return "\n".join(lines)
 
 
-def write_csv(path: str, cells: Iterable[Cell], variation: float | None = None) -> None:
-    settings = {name: varied(value, variation) for name, value in GRID}
+def write_csv(path: str, cells: Iterable[Cell], variation: float | None = None,
+              teacher: str = "random") -> None:
+    settings = {name: adjusted(value, variation, teacher) for name, value in GRID}
     with open(path, "w", newline="", encoding="utf-8") as handle:
         writer = csv.writer(handle, lineterminator="\n")
-        knobs = [k for k in asdict(Settings()) if k != "sizes"]
+        # The teacher is a column only when it is not the default, so default CSVs keep their bytes.
+        knobs = [k for k in asdict(Settings()) if k != "sizes" and (k != "teacher" or teacher != "random")]
         writer.writerow(["task", "setting", *knobs, "runs", "scenes", "scene_exact", "learned_runs",
                          "inconsistent_runs", "error_runs", "structure_runs", "tp", "predicted",
                          "intended", "precision", "recall", "positive_scenes", "exact_positive"])
@@ -282,10 +291,14 @@ def main() -> None:
     parser.add_argument("--variation", type=float, default=None,
                         help="how much nuisance attributes vary, for every setting (default: "
                              "each setting's own, 0.5)")
+    parser.add_argument("--teacher", choices=TEACHERS, default="random",
+                        help="who draws the demonstrations, for every setting: random (default) or "
+                             "varied, a teacher who shows two values of every attribute the intent "
+                             "leaves free")
     args = parser.parse_args()
     seeds, scene_count = (3, 10) if args.quick else (args.seeds, args.scenes)
     # Task and seed outermost: the worker that runs a seed's settings reuses its scenes.
-    units = [(task, setting, seed, scene_count, args.variation) for task in args.tasks
+    units = [(task, setting, seed, scene_count, args.variation, args.teacher) for task in args.tasks
              for seed in range(seeds) for setting, _ in GRID]
     start = time.perf_counter()
     if args.jobs > 1:
@@ -300,7 +313,7 @@ def main() -> None:
     now = datetime.datetime.now(datetime.timezone.utc)
     print(f"machine: {platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}, "
           f"{now:%Y-%m-%d} (UTC); {seeds} seeds x {scene_count} scenes per cell, {args.jobs} jobs, "
-          f"{elapsed:.0f} s")
+          f"{elapsed:.0f} s" + ("" if args.teacher == "random" else f"; teacher {args.teacher}"))
     print("\nscene-exact (%):")
     print(table(args.tasks, names, {k: f"{c.exact_share * 100:.1f}" for k, c in cells.items()}))
     print("\nruns that learned (%) / with the roles' structure (learned, not 'structure'):")
@@ -319,7 +332,7 @@ def main() -> None:
     for line in examples(results):
         print("  " + line)
     if args.csv:
-        write_csv(args.csv, cells.values(), args.variation)
+        write_csv(args.csv, cells.values(), args.variation, args.teacher)
         print(f"\nwrote {args.csv}")
     if args.plot:
         plot(args.plot, cells)

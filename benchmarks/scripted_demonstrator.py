@@ -15,6 +15,15 @@ centre, a held object travels with the hand, objects said to be "next to" each o
 "near" excepted). Demonstrations are noisy (``Settings``); test scenes are exact, because
 they stand for what reproduction is asked to handle, not for a recording.
 
+``Settings.teacher`` says who chooses the demonstrations' worlds. ``"random"`` (the default,
+and what the benchmark's grid uses) draws every demonstration's world independently, so with
+three demonstrations an attribute the intent leaves free (stacking's colour, a sorting toy's
+shape) is often equal in all of them by chance, and the learner then fixes it. ``"varied"``
+models a teacher who knows the intent and deliberately varies what does not matter, as the
+paper's own demonstrations do: the worlds are drawn again (with fresh, labelled generators)
+until each free discrete attribute of each role object (``Task.free``) shows at least two
+values across the demonstrations. Sizes stay random; test scenes never depend on the teacher.
+
     from scripted_demonstrator import TASKS, Settings, demonstrations, test_scenes
     doc = demonstrations("stacking", Settings(demonstrations=3, position_noise=0.005), seed=1)
     for scene, intended in test_scenes("stacking", Settings(), seed=1, count=20): ...
@@ -45,6 +54,8 @@ NEAR_GAPS = (0.01, 0.04)  # gap range of a distractor placed near a task object
 TABLE_X, TABLE_Y = (0.15, 1.15), (-0.6, 0.6)
 DECIMALS = 5
 POINTING_DOWN = Rotation.from_euler("x", math.pi)
+TEACHERS = ("random", "varied")
+VARIED_ATTEMPTS = 1000   # draws of a run's demonstration worlds the varied teacher tries
 Attributes = dict[str, object]
 
 
@@ -62,6 +73,15 @@ class Settings:
     ``variation`` (else the task's nominal colour), in demonstrations and test scenes alike.
     ``sizes`` is the size ladder (metres) of the ordered tasks (sorting,
     increasing_tower); sorting needs consecutive steps of 0.01 m.
+
+    ``teacher`` is ``"random"`` (every demonstration's world drawn independently: the default
+    and the benchmark grid's) or ``"varied"``: a teacher who knows the intent and makes sure
+    that, across the demonstrations, each discrete attribute the intent leaves free shows at
+    least two values on each role object (``Task.free``; serving also counts the plate's
+    fruit), as the paper's demonstrations do. The worlds are redrawn until that holds (the
+    first draw is the random teacher's, kept when it already varies). Continuous sizes stay
+    random, the noise and the hand's moves are the random teacher's, and test scenes do not
+    depend on the teacher. It needs at least two demonstrations.
     """
 
     demonstrations: int = 3
@@ -73,6 +93,11 @@ class Settings:
     near_fraction: float = 0.5
     variation: float = 0.5
     sizes: tuple[float, ...] = (0.03, 0.04, 0.05, 0.06, 0.07)
+    teacher: str = "random"
+
+    def __post_init__(self) -> None:
+        if self.teacher not in TEACHERS:
+            raise ValueError(f"teacher must be one of {', '.join(TEACHERS)}, not {self.teacher!r}")
 
 
 def rng_for(seed: int, *labels: str) -> np.random.Generator:
@@ -176,6 +201,7 @@ class Layout:
         self.rng = rng
         self.bodies: list[Body] = []
         self.reserved: list[Body] = []
+        self.roles: dict[str, Body] = {}  # a demonstration's role objects, by role (Task.free)
 
     def clear(self, xy: np.ndarray, extent: Sequence[float], yaw: float, gap: float,
               ignore: Sequence[Body] = ()) -> bool:
@@ -444,6 +470,11 @@ def fruit_kind(obj: Mapping) -> tuple[object, object]:
 
 Unary = Callable[[str, Mapping], bool]
 Joint = Callable[[Mapping[str, Mapping], Sequence[Mapping]], bool]
+Free = Callable[[Settings], tuple[tuple[str, str], ...]]
+
+
+def nothing_free(s: Settings) -> tuple[tuple[str, str], ...]:
+    return ()
 
 
 @dataclass(frozen=True)
@@ -454,7 +485,10 @@ class Task:
     keyframe, in keyframe order (a role may recur: sorting releases onto the area three
     times); ``actions`` the expected action there. The intent predicate is
     ``all(unary(role, obj)) and joint(chosen, scene_objects)``; the unary part only lets the
-    brute force skip hopeless objects early.
+    brute force skip hopeless objects early. ``free(settings)`` lists the (role, attribute)
+    pairs the intent leaves free and the world varies, discrete attributes only: what the
+    varied teacher (``Settings.teacher``) shows two values of. Its roles are the keys of
+    ``Layout.roles``, which the demonstration fills.
     """
 
     name: str
@@ -466,6 +500,7 @@ class Task:
     demonstration: Callable[[Layout, Settings, Teaching], dict]
     scene: Callable[[Layout, Settings, bool], None]
     explicit_held: bool = True
+    free: Free = nothing_free
 
     @property
     def distinct_roles(self) -> tuple[str, ...]:
@@ -516,6 +551,7 @@ def stacking_demo(layout: Layout, s: Settings, teaching: Teaching) -> dict:
     color = pick(rng, PALETTE)  # the colour is free: only its equality is the intent
     cube = layout.place(toy(color, "cube", nuisance_size(rng, s, 0.04)))
     cylinder = layout.place(toy(color, "cylinder", nuisance_size(rng, s, 0.03)))
+    layout.roles.update(cube=cube, cylinder=cylinder)
     add_distractors(layout, s, [cube, cylinder])
     assign_ids(layout.bodies, rng)
     rec = Recorder(layout, teaching, explicit_held=True)
@@ -557,6 +593,10 @@ def stacking_joint(chosen: Mapping[str, Mapping], objects: Sequence[Mapping]) ->
     return attr(chosen["cube"], "color") == attr(chosen["cylinder"], "color")
 
 
+def stacking_free(s: Settings) -> tuple[tuple[str, str], ...]:
+    return (("cube", "color"), ("cylinder", "color"))  # one colour per demonstration, any colour
+
+
 # ---- sorting: three toys of one shape, each 0.01 m smaller, largest first, onto the red area
 
 AREA = (0.30, 0.12, 0.005)
@@ -580,6 +620,7 @@ def sorting_demo(layout: Layout, s: Settings, teaching: Teaching) -> dict:
     toys = [layout.place(toy(nuisance_color(rng, s, "blue"), shape, size)) for size in chain_sizes(rng, s)]
     for body, slot in zip(toys, SLOTS):
         layout.reserve(body.extent, local_to_world(area, (slot, 0.0)), area.yaw)
+    layout.roles.update(zip(("largest", "middle", "smallest"), toys), area=area)
     add_distractors(layout, s, [area, *toys])
     assign_ids(layout.bodies, rng)
     rec = Recorder(layout, teaching, explicit_held=True)
@@ -625,6 +666,12 @@ def sorting_joint(chosen: Mapping[str, Mapping], objects: Sequence[Mapping]) -> 
     large, middle, small = chosen["largest"], chosen["middle"], chosen["smallest"]
     return (attr(large, "shape") == attr(middle, "shape") == attr(small, "shape")
             and step_of(large, middle) and step_of(middle, small))
+
+
+def sorting_free(s: Settings) -> tuple[tuple[str, str], ...]:
+    """The toys' shape (one per demonstration) and, when nuisance colours vary, each toy's colour."""
+    toys = ("largest", "middle", "smallest")
+    return (*((role, "shape") for role in toys), *((role, "color") for role in toys if s.variation > 0))
 
 
 # ---- serving: take a fruit from the box that holds the plate's kind, put it next to the plate's fruit
@@ -679,6 +726,7 @@ def serving_demo(layout: Layout, s: Settings, teaching: Teaching) -> dict:
         fill_box(layout, container, picked, neighbour)
     else:
         fill_box(layout, container, neighbour, picked)
+    layout.roles.update({"fruit": picked, "plate": dish, "plate's fruit": on_dish})
     add_distractors(layout, s, [dish, container])
     assign_ids(layout.bodies, rng)
     target = beside_on_plate(dish, on_dish, picked)
@@ -719,6 +767,13 @@ def serving_unary(role: str, obj: Mapping) -> bool:
     return attr(obj, "category") == "fruit"
 
 
+def serving_free(s: Settings) -> tuple[tuple[str, str], ...]:
+    """The kinds of the served fruit and of the plate's fruit (the box's neighbour is of the
+    plate's kind): instance, colour and shape, so a banana (crescent) is shown in each role."""
+    return tuple((role, name) for role in ("fruit", "plate's fruit")
+                 for name in ("instance", "color", "shape"))
+
+
 def serving_joint(chosen: Mapping[str, Mapping], objects: Sequence[Mapping]) -> bool:
     item, dish = chosen["fruit"], chosen["plate"]
     on_dish = {fruit_kind(o) for o in objects if attr(o, "category") == "fruit" and lies_on(o, dish)}
@@ -757,6 +812,7 @@ def red_box_demo(layout: Layout, s: Settings, teaching: Teaching) -> dict:
         if layout.clear(xy, item.extent, container.yaw, UNRELATED_GAP, ignore=[container, item]):
             break
     layout.reserve(item.extent, xy, container.yaw)
+    layout.roles.update({"red object": item, "box": container})
     add_distractors(layout, s, [container, item])
     assign_ids(layout.bodies, rng)
     rec = Recorder(layout, teaching, explicit_held=True)
@@ -798,6 +854,13 @@ def no_joint(chosen: Mapping[str, Mapping], objects: Sequence[Mapping]) -> bool:
     return True
 
 
+def red_box_free(s: Settings) -> tuple[tuple[str, str], ...]:
+    """The red object's category, instance and shape: nuisance, so fixed when variation is 0."""
+    if s.variation == 0:
+        return ()
+    return tuple(("red object", name) for name in ("category", "instance", "shape"))
+
+
 # ---- increasing_tower: the middle cube onto the largest, then the smallest onto the middle
 
 def tower_demo(layout: Layout, s: Settings, teaching: Teaching) -> dict:
@@ -805,6 +868,7 @@ def tower_demo(layout: Layout, s: Settings, teaching: Teaching) -> dict:
     smallest, middle, largest = sorted(float(v) for v in rng.choice(s.sizes, 3, replace=False))
     cubes = {size: layout.place(toy(pick(rng, PALETTE), "cube", size))
              for size in (largest, middle, smallest)}
+    layout.roles.update(largest=cubes[largest], middle=cubes[middle], smallest=cubes[smallest])
     add_distractors(layout, s, list(cubes.values()))
     assign_ids(layout.bodies, rng)
     rec = Recorder(layout, teaching, explicit_held=True)
@@ -844,23 +908,28 @@ def tower_joint(chosen: Mapping[str, Mapping], objects: Sequence[Mapping]) -> bo
             and sizes[0] + 0.005 <= sizes[1] and sizes[1] + 0.005 <= sizes[2])
 
 
+def tower_free(s: Settings) -> tuple[tuple[str, str], ...]:
+    return tuple((role, "color") for role in ("largest", "middle", "smallest"))  # random colours
+
+
 TASKS: dict[str, Task] = {task.name: task for task in (
     Task("stacking", "pick a cube, place it on a cylinder of the same colour",
          ("cube", "cylinder"), ("grasp", "release"), stacking_unary, stacking_joint,
-         stacking_demo, stacking_scene),
+         stacking_demo, stacking_scene, free=stacking_free),
     Task("sorting", "three toys of one shape, each 0.01 m smaller, placed largest first on the red area",
          ("largest", "area", "middle", "area", "smallest", "area"), ("grasp", "release") * 3,
-         sorting_unary, sorting_joint, sorting_demo, sorting_scene),
+         sorting_unary, sorting_joint, sorting_demo, sorting_scene, free=sorting_free),
     Task("serving", "take a fruit from the box holding the same kind (instance and colour) of fruit as the "
          "plate's fruit, put it on the plate next to that fruit",
          ("fruit", "plate"), ("grasp", "release"), serving_unary, serving_joint, serving_demo,
-         serving_scene, explicit_held=False),
+         serving_scene, explicit_held=False, free=serving_free),
     Task("red_next_to_blue_box", "pick any red object (not furniture) and place it next to the blue box",
-         ("red object", "box"), ("grasp", "release"), red_box_unary, no_joint, red_box_demo, red_box_scene),
+         ("red object", "box"), ("grasp", "release"), red_box_unary, no_joint, red_box_demo, red_box_scene,
+         free=red_box_free),
     Task("increasing_tower", "three cubes of three sizes: put the middle one on the largest, then the "
          "smallest on the middle one (sizes only ordered, never fixed)",
          ("middle", "largest", "smallest", "middle"), ("grasp", "release") * 2, tower_unary, tower_joint,
-         tower_demo, tower_scene),
+         tower_demo, tower_scene, free=tower_free),
 )}
 
 
@@ -871,20 +940,60 @@ def demonstrations(task_name: str, settings: Settings, seed: int) -> dict:
 
     Demonstration k's world comes from its own generator (seed, task, k), so the first three
     of eight demonstrations are the three of a three-demonstration run; the noise comes from
-    another, so two noise levels share one noise pattern.
+    another, so two noise levels share one noise pattern. The varied teacher
+    (``Settings.teacher``) draws the worlds again, from generators labelled with the attempt,
+    until every free attribute shows two values; its first attempt is the random teacher's.
     """
     task = TASKS[task_name]
     regrasped = int(rng_for(seed, task_name, "regrasp").integers(settings.demonstrations))
-    demos = []
-    for k in range(settings.demonstrations):
-        motion = rng_for(seed, task_name, "motion", str(k))
-        slots = motion.integers(0, len(task.roles) + 1, settings.unimportant_keyframes)
-        hovers = [int(h) for h in np.bincount(slots, minlength=len(task.roles) + 1)]
-        teaching = Teaching(f"demo {k + 1}", Noise(rng_for(seed, task_name, "noise", str(k)), settings),
-                            motion, hovers, settings.regrasp and k == regrasped)
-        demos.append(task.demonstration(Layout(rng_for(seed, task_name, "demo", str(k))), settings, teaching))
+    if settings.teacher == "random":
+        demos, _ = draw_demonstrations(task, settings, seed, regrasped, attempt=0)
+    else:
+        demos = varied_demonstrations(task, settings, seed, regrasped)
     return {"format": DEMONSTRATIONS_FORMAT, "frame": "world", "attributes": dict(SCHEMA),
             "demonstrations": demos}
+
+
+def draw_demonstrations(task: Task, settings: Settings, seed: int, regrasped: int,
+                        attempt: int) -> tuple[list[dict], list[dict[str, Body]]]:
+    """One draw of a run's demonstrations, with each one's role objects. Attempt 0 is the
+    random teacher's; a later attempt draws the worlds from generators labelled with it, and
+    keeps the noise and the hand's moves (their generators start afresh at every attempt)."""
+    demos, roles = [], []
+    for k in range(settings.demonstrations):
+        motion = rng_for(seed, task.name, "motion", str(k))
+        slots = motion.integers(0, len(task.roles) + 1, settings.unimportant_keyframes)
+        hovers = [int(h) for h in np.bincount(slots, minlength=len(task.roles) + 1)]
+        teaching = Teaching(f"demo {k + 1}", Noise(rng_for(seed, task.name, "noise", str(k)), settings),
+                            motion, hovers, settings.regrasp and k == regrasped)
+        labels = ("demo", str(k)) if attempt == 0 else ("demo", str(k), "retry", str(attempt))
+        layout = Layout(rng_for(seed, task.name, *labels))
+        demos.append(task.demonstration(layout, settings, teaching))
+        roles.append(layout.roles)
+    return demos, roles
+
+
+def unvaried(task: Task, settings: Settings, roles: Sequence[Mapping[str, Body]]) -> list[tuple[str, str]]:
+    """The free (role, attribute) pairs that show a single value across the demonstrations."""
+    return [(role, name) for role, name in task.free(settings)
+            if len({str(r[role].attributes[name]) for r in roles}) < 2]
+
+
+def varied_demonstrations(task: Task, settings: Settings, seed: int, regrasped: int) -> list[dict]:
+    """The varied teacher: the first draw (of ``VARIED_ATTEMPTS``) whose demonstrations show
+    every free attribute of every role object with at least two values."""
+    if settings.demonstrations < 2 and task.free(settings):
+        raise ValueError(f"the varied teacher needs at least 2 demonstrations to vary {task.name}'s "
+                         f"free attributes, not {settings.demonstrations}")
+    for attempt in range(VARIED_ATTEMPTS):
+        demos, roles = draw_demonstrations(task, settings, seed, regrasped, attempt)
+        missing = unvaried(task, settings, roles)
+        if not missing:
+            return demos
+    raise RuntimeError(f"the varied teacher found no {settings.demonstrations} {task.name} demonstrations "
+                       f"(seed {seed}, variation {settings.variation}) in {VARIED_ATTEMPTS} draws that show "
+                       "two values of every free attribute; the last draw showed one value of "
+                       + ", ".join(f"{role}.{name}" for role, name in missing))
 
 
 def test_scenes(task_name: str, settings: Settings, seed: int,
@@ -893,7 +1002,8 @@ def test_scenes(task_name: str, settings: Settings, seed: int,
 
     Scene i is meant positive (at least one intended grouping) with probability 1/2; it is
     drawn again until the brute force agrees, so a near miss never turns a negative scene
-    positive by accident. Only ``variation`` and ``sizes`` of the settings matter here.
+    positive by accident. Only ``variation`` and ``sizes`` of the settings matter here (not
+    the teacher).
     """
     task = TASKS[task_name]
     for index in range(count):

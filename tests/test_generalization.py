@@ -6,11 +6,18 @@ eight test scenes each, scored scene-exact against the hand-written intent. With
 seeds the default rules get 24, 20 and 22 of 24 scenes exact; the paper's rules get none
 (noise and the regrasp stop learning). The floors leave two scenes of room for another
 CPU's last-bit differences, no more: a real regression fails.
+
+The demonstrator's varied teacher (``Settings.teacher``) is checked here too: it shows two
+values of every attribute the intent leaves free, deterministically, without touching the
+test scenes or the default (random) teacher's output.
 """
 
 from __future__ import annotations
 
+import hashlib
+import json
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -18,7 +25,8 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
 
 from bench_generalization import run  # noqa: E402
-from scripted_demonstrator import Settings  # noqa: E402
+from scripted_demonstrator import TASKS, Settings, demonstrations, lies_on  # noqa: E402
+from scripted_demonstrator import test_scenes as scenes_of  # noqa: E402  (not a test)
 
 NOISY_WITH_A_REGRASP = Settings(position_noise=0.005, regrasp=True)
 SEEDS, SCENES = range(3), 8
@@ -28,3 +36,102 @@ SEEDS, SCENES = range(3), 8
 def test_noisy_demonstrations_with_a_regrasp_still_teach_the_intent(task, floor):
     exact = [e for seed in SEEDS for e in run(task, "noisy", NOISY_WITH_A_REGRASP, seed, SCENES).exact]
     assert len(exact) == 24 and sum(exact) >= floor, f"{task}: {sum(exact)} of 24 scenes exact"
+
+
+# --------------------------------------------------------------------------- the varied teacher
+#
+# Settings.teacher = "varied" stands for a teacher who shows two values of everything the intent
+# leaves free. The role objects are found here from the demonstration dicts alone (no
+# distractors, no noise), independently of the demonstrator's own bookkeeping.
+
+FREE = {  # (role, attribute) pairs the intent leaves free, written from the intents
+    "stacking": [("cube", "color"), ("cylinder", "color")],
+    "sorting": [(role, name) for role in ("largest", "middle", "smallest") for name in ("shape", "color")],
+    "serving": [(role, name) for role in ("fruit", "plate's fruit")
+                for name in ("instance", "color", "shape")],
+    "red_next_to_blue_box": [("red object", name) for name in ("category", "instance", "shape")],
+    "increasing_tower": [(role, "color") for role in ("largest", "middle", "smallest")],
+}
+EXACT = Settings(position_noise=0.0)
+TEACHER_SEEDS, TEACHER_DEMOS = range(4), (2, 3)
+
+
+def roles_of(task: str, demo: dict) -> dict[str, dict]:
+    """The role objects of one demonstration, by role, from its first and last keyframes."""
+    first, last = demo["keyframes"][0]["objects"], demo["keyframes"][-1]["objects"]
+    toys = sorted((o for o in first if o["attributes"]["category"] == "toy"),
+                  key=lambda o: o["attributes"]["size"], reverse=True)
+    if task == "stacking":
+        return {o["attributes"]["shape"]: o for o in toys}
+    if task in ("sorting", "increasing_tower"):
+        return dict(zip(("largest", "middle", "smallest"), toys))
+    if task == "red_next_to_blue_box":
+        (item,) = [o for o in first if o["attributes"]["category"] != "furniture"]
+        return {"red object": item}
+    (plate,) = [o for o in first if o["attributes"]["instance"] == "plate"]
+    fruits = [o for o in first if o["attributes"]["category"] == "fruit"]
+    on_plate = {o["id"] for o in fruits if lies_on(o, plate)}
+    (served,) = [o for o in last if o["attributes"]["category"] == "fruit"
+                 and lies_on(o, plate) and o["id"] not in on_plate]
+    (plate_fruit,) = [o for o in fruits if o["id"] in on_plate]
+    return {"fruit": served, "plate's fruit": plate_fruit}
+
+
+def single_valued(task: str, doc: dict) -> list[tuple[str, str]]:
+    roles = [roles_of(task, demo) for demo in doc["demonstrations"]]
+    return [(role, name) for role, name in FREE[task]
+            if len({str(r[role]["attributes"][name]) for r in roles}) < 2]
+
+
+@pytest.mark.parametrize("task", list(TASKS))
+def test_the_varied_teacher_shows_two_values_of_every_free_attribute(task):
+    random_failed = 0
+    for seed in TEACHER_SEEDS:
+        for count in TEACHER_DEMOS:
+            settings = replace(EXACT, demonstrations=count)
+            varied = demonstrations(task, replace(settings, teacher="varied"), seed)
+            assert len(varied["demonstrations"]) == count
+            assert single_valued(task, varied) == [], (task, seed, count)
+            random_doc = demonstrations(task, settings, seed)
+            if single_valued(task, random_doc):
+                random_failed += 1
+            else:  # the first draw is the random teacher's, kept when it already varies
+                assert varied == random_doc
+    assert random_failed, f"{task}: the random teacher varied everything: these seeds test nothing"
+
+
+def test_the_varied_teacher_is_deterministic_and_leaves_test_scenes_alone():
+    varied = Settings(teacher="varied")
+    for task in TASKS:
+        first = json.dumps(demonstrations(task, varied, 1), sort_keys=True)
+        assert json.dumps(demonstrations(task, varied, 1), sort_keys=True) == first
+        assert list(scenes_of(task, varied, 1, 3)) == list(scenes_of(task, Settings(), 1, 3))
+
+
+# The default teacher's world (ids, attributes, extents, grippers, held flags) for seeds 0-1 of
+# every task, digested before the teacher existed: the default output must not move. Poses are
+# left out, so that another CPU's last-bit differences in sin/cos cannot fail this.
+DEFAULT_WORLDS = "f2a045193a31525047a54d34ebef87f4b7874a07415c7b24679cda84d8eb4f4c"
+
+
+def world_digest(settings: Settings) -> str:
+    worlds = [[[(o["id"], o["attributes"], o["extent"], o.get("held")) for o in keyframe["objects"]]
+               + [keyframe["gripper"]]
+               for demo in demonstrations(task, settings, seed)["demonstrations"]
+               for keyframe in demo["keyframes"]]
+              for task in TASKS for seed in range(2)]
+    return hashlib.sha256(json.dumps(worlds, sort_keys=True).encode()).hexdigest()
+
+
+def test_the_default_teacher_is_the_random_teacher_and_unchanged():
+    assert Settings().teacher == "random"
+    for task in TASKS:
+        assert demonstrations(task, Settings(), 2) == demonstrations(task, Settings(teacher="random"), 2)
+    assert world_digest(Settings()) == DEFAULT_WORLDS
+
+
+def test_teacher_errors():
+    with pytest.raises(ValueError, match="teacher must be one of random, varied"):
+        Settings(teacher="careful")
+    with pytest.raises(ValueError, match="at least 2 demonstrations"):
+        demonstrations("stacking", Settings(demonstrations=1, teacher="varied"), 0)
