@@ -137,16 +137,39 @@ def test_weak_correlation_and_zero_variance_give_no_relation():
     assert linear_constraints(observations, SCHEMA, [], LearningConfig()) == []
 
 
-def test_linear_tolerance_grows_with_the_residuals():
+@pytest.mark.parametrize("rule", ["tolerance", "sigmas"])
+def test_linear_tolerance_grows_with_the_residuals(rule):
     observations = obs(c2=(("a",) * 4, ("s",) * 4, (0.01, 0.02, 0.03, 0.04)),
                        c3=(("a",) * 4, ("s",) * 4, (0.02, 0.045, 0.06, 0.085)))
-    (found,) = linear_constraints(observations, SCHEMA, [], LearningConfig())
+    config = LearningConfig(linear_tolerance_rule=rule)
+    (found,) = linear_constraints(observations, SCHEMA, [], config)
     b, a = np.array([0.01, 0.02, 0.03, 0.04]), np.array([0.02, 0.045, 0.06, 0.085])
     slope, intercept = np.polyfit(b, a, 1)
-    residual_rms = np.sqrt(np.mean((a - slope * b - intercept) ** 2))
-    assert residual_rms > 0.0015  # so the tolerance is above the floor
+    residuals = a - slope * b - intercept
+    assert np.sqrt(np.mean(residuals ** 2)) > 0.0015  # so the tolerance is above the floor
     assert (found.slope, found.intercept) == pytest.approx((slope, intercept))
-    assert found.tolerance == pytest.approx(max(0.003, 2 * residual_rms))
+    if rule == "sigmas":  # the paper's: 2 x RMS, whatever n
+        expected = 2 * np.sqrt(np.mean(residuals ** 2))
+    else:  # Howe's k for n = 4 with the line's 2 degrees of freedom taken out
+        k = 1.959964 * np.sqrt(2 * (1 + 1 / 4) / 0.210721)  # chi2(0.1, 2 dof) = 0.210721
+        expected = k * np.sqrt(np.sum(residuals ** 2) / 2)
+    assert found.tolerance == pytest.approx(max(0.003, expected), rel=1e-5)
+
+
+def test_the_linear_tolerance_narrows_as_demonstrations_are_added():
+    rng = np.random.default_rng(7)
+    widths = []
+    for n in (3, 5, 10, 40):
+        b = np.linspace(0.03, 0.07, n)
+        a = 2 * b + 0.01 + rng.normal(0, 0.002, n)
+        observations = obs(c2=(("a",) * n, ("s",) * n, tuple(b)),
+                           c3=(("a",) * n, ("s",) * n, tuple(a)))
+        (found,) = linear_constraints(observations, SCHEMA, [], LearningConfig())
+        s = np.sqrt(np.sum((a - found.slope * b - found.intercept) ** 2) / (n - 2))
+        widths.append(found.tolerance / s)
+    assert widths == sorted(widths, reverse=True)  # fewer samples, a wider band per sigma
+    # n = 40: 1.96 x sqrt(38 x 1.025 / chi2(0.1, 38 dof) = 27.343), on its way to 1.96
+    assert widths[-1] == pytest.approx(2.339, abs=0.002)
 
 
 def test_two_demonstrations_never_correlate():

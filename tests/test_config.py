@@ -24,8 +24,9 @@ def test_paper_gives_the_papers_rules():
 def test_the_defaults_differ_from_the_paper_only_in_the_noise_rules():
     default, paper = LearningConfig().to_dict(), LearningConfig.paper().to_dict()
     assert {k for k in default if default[k] != paper[k]} == {
-        "range_rule", "sensor_noise", "relevance_ratio", "correlation_p_value", "order_margin",
-        "situational_evidence", "situational_chance", "regrasp", "agreement"}
+        "range_rule", "linear_tolerance_rule", "sensor_noise", "relevance_ratio",
+        "correlation_p_value", "order_margin", "situational_evidence", "situational_chance",
+        "regrasp", "agreement"}
 
 
 def test_a_stored_config_lacking_new_settings_takes_the_papers():
@@ -104,6 +105,8 @@ def test_settings_are_keywords_and_the_config_is_frozen():
 @pytest.mark.parametrize("change, message", [
     ({"range_rule": "median"}, r"range_rule is 'median'; use one of 'tolerance', 'two_sigma', 'min_max'"),
     ({"range_rule": None}, r"range_rule is None"),
+    ({"linear_tolerance_rule": "two_sigma"},
+     r"linear_tolerance_rule is 'two_sigma'; use one of 'tolerance', 'sigmas'"),
     ({"std_ddof": 2}, r"std_ddof is 2; use 0 or 1"),
     ({"min_correlation_samples": 2}, r"min_correlation_samples must be at least 3"),
     ({"w_max": -1.0}, r"LearningConfig.w_max is -1.0; it must be a number of at least 0"),

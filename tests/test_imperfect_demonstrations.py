@@ -136,8 +136,10 @@ def test_a_neighbour_sharing_only_what_the_clutter_shares_is_not_a_situational_g
 
 
 def sized(cube_sizes, cylinder_sizes) -> dict:
+    """One demonstration per pair of sizes, each in a colour of its own."""
     demos = []
-    for color, a, b in zip(COLORS, cube_sizes, cylinder_sizes):
+    colors = (*COLORS, "yellow", "purple", "orange", "white", "black")
+    for color, a, b in zip(colors[:len(cube_sizes)], cube_sizes, cylinder_sizes, strict=True):
         objects = [toy("A", 0.4, -0.2, color=color, shape="cube", size=a),
                    toy("B", 0.6, 0.2, color=color, shape="cylinder", size=b)]
         demos.append(pick_and_place(objects, "A", "B"))
@@ -158,6 +160,21 @@ def test_an_exact_linear_relation_is_still_learned():
     model = learned(sized((0.03, 0.05, 0.04), (0.04, 0.06, 0.05)))  # cylinder = cube + 0.01
     (line,) = [c for c in model.constraints() if isinstance(c, LinearRelation)]
     assert line.slope == pytest.approx(1.0) and line.intercept == pytest.approx(0.01)
+    assert OrderRelation not in pair_kinds(model)  # the line orders them already
+
+
+def test_an_ordering_is_kept_beside_a_line_too_loose_to_order_them():
+    # the cylinder is always larger, and its size follows the cube's only roughly
+    document = sized((0.03, 0.035, 0.04, 0.05, 0.06), (0.042, 0.039, 0.05, 0.053, 0.071))
+    model = learned(document)
+    (line,) = [c for c in model.constraints() if isinstance(c, LinearRelation)]
+    (order,) = [c for c in model.constraints() if isinstance(c, OrderRelation)]
+    assert line.tolerance > 0.01 and (order.groups, order.larger) == (("c2", "c3"), True)
+    reversed_sizes = scene_of(toy("O1", 0.0, 0.0, color="red", shape="cube", size=0.05),
+                              toy("O2", 0.3, 0.0, color="red", shape="cylinder", size=0.049))
+    assert line.holds(reversed_sizes, (0, 1), model.config)  # the line alone would take it
+    assert len(enumerate_groupings(model, reversed_sizes)) == 0
+    assert OrderRelation not in pair_kinds(learned(document, PAPER))
 
 
 def test_an_ordering_is_learned_when_no_line_fits_and_judges_scenes():

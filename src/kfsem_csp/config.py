@@ -15,6 +15,10 @@ __all__ = ["LearningConfig"]
 
 RangeRule = Literal["tolerance", "two_sigma", "min_max"]
 _RANGE_RULES = ("tolerance", "two_sigma", "min_max")
+LinearToleranceRule = Literal["tolerance", "sigmas"]
+_LINEAR_TOLERANCE_RULES = ("tolerance", "sigmas")
+#: Settings that name a rule: (the setting, the rules it may name).
+_RULES = (("range_rule", _RANGE_RULES), ("linear_tolerance_rule", _LINEAR_TOLERANCE_RULES))
 #: Settings that count things: a whole number is needed (3.0 is taken for 3).
 _WHOLE = ("std_ddof", "min_correlation_samples")
 #: Settings that are shares or probabilities: at most 1.
@@ -55,9 +59,17 @@ class LearningConfig:
     range_floor
         Smallest half-width of a learned range, so that an attribute seen with
         one value (sigma = 0) still admits measurement noise.
+    linear_tolerance_rule
+        How far a linear relation a = X*b + Y lets |a - (X*b + Y)| go.
+        ``"tolerance"`` (default): the normal tolerance interval of the fit's
+        residuals for n demonstrations and the fit's n - 2 degrees of freedom,
+        holding ``range_coverage`` of them with confidence ``range_confidence``
+        (wide for 3 demonstrations, narrowing as n grows, like a range).
+        ``"sigmas"`` (the paper's): ``linear_tolerance_sigmas`` times the RMS
+        of the residuals, whatever n. Never below ``linear_tolerance_floor``.
     linear_tolerance_sigmas, linear_tolerance_floor
-        A linear relation a = X*b + Y admits |a - (X*b + Y)| up to
-        max(floor, sigmas * RMS of the fit's residuals).
+        The width of a ``"sigmas"`` tolerance in RMS residuals, and the
+        smallest tolerance of either rule.
     min_correlation_samples
         Fewest demonstrations for a correlation to mean anything (with two,
         any two varying attributes correlate perfectly).
@@ -92,8 +104,10 @@ class LearningConfig:
         demonstrations is at most this (1: no test, the paper's rule).
     order_margin
         Two groups' continuous attribute is ordered when, in every
-        demonstration, one exceeds the other by more than this and no linear
-        relation ties them; the learned ordering demands the same margin.
+        demonstration, one exceeds the other by more than this, unless the
+        linear relations tying them (with their tolerances) already order them
+        so over the demonstrated values; the learned ordering demands the same
+        margin.
         Infinity: no orderings (the paper's rule).
     situational_evidence
         A situational object is learned only when the related objects share
@@ -132,6 +146,7 @@ class LearningConfig:
     range_sigmas: float = 2.0
     std_ddof: int = 1
     range_floor: float = 0.005
+    linear_tolerance_rule: LinearToleranceRule = "tolerance"
     linear_tolerance_sigmas: float = 2.0
     linear_tolerance_floor: float = 0.003
     min_correlation_samples: int = 3
@@ -155,7 +170,8 @@ class LearningConfig:
     ATTRIBUTE_SETTINGS: ClassVar[tuple[str, ...]] = (
         "w_max", "range_rule", "range_sigmas", "range_floor", "range_coverage",
         "range_confidence", "relevance_ratio", "correlation_threshold", "correlation_p_value",
-        "linear_tolerance_sigmas", "linear_tolerance_floor", "order_margin")
+        "linear_tolerance_rule", "linear_tolerance_sigmas", "linear_tolerance_floor",
+        "order_margin")
 
     def for_attribute(self, name: str) -> LearningConfig:
         """The settings that judge attribute ``name``: these, with its overrides."""
@@ -168,18 +184,18 @@ class LearningConfig:
     def paper(cls, **changes: Any) -> LearningConfig:
         """The paper's rules (Sen et al. 2024), which reproduce its tables."""
         rules: dict[str, Any] = {
-            "range_rule": "two_sigma", "sensor_noise": 0.0, "correlation_p_value": 1.0,
+            "range_rule": "two_sigma", "linear_tolerance_rule": "sigmas",
+            "sensor_noise": 0.0, "correlation_p_value": 1.0,
             "relevance_ratio": math.inf,
             "order_margin": math.inf, "situational_evidence": False,
             "situational_chance": 1.0, "regrasp": False, "agreement": 1.0}
         return cls(**{**rules, **changes})
 
     def __post_init__(self) -> None:
-        if self.range_rule not in _RANGE_RULES:
-            raise KfsemError(
-                f"LearningConfig.range_rule is {self.range_rule!r}; "
-                f"use one of {', '.join(map(repr, _RANGE_RULES))}"
-            )
+        for name, rules in _RULES:
+            if getattr(self, name) not in rules:
+                raise KfsemError(f"LearningConfig.{name} is {getattr(self, name)!r}; "
+                                 f"use one of {', '.join(map(repr, rules))}")
         if self.std_ddof not in (0, 1):
             raise KfsemError(f"LearningConfig.std_ddof is {self.std_ddof!r}; use 0 or 1")
         if self.min_correlation_samples < 3:
@@ -195,7 +211,7 @@ class LearningConfig:
         self._check_attributes()
         for field in dataclasses.fields(self):
             value = getattr(self, field.name)
-            if field.name in ("range_rule", "attributes"):
+            if field.name in ("range_rule", "linear_tolerance_rule", "attributes"):
                 continue
             if isinstance(field.default, bool):
                 if not isinstance(value, bool):

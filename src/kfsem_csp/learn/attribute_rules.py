@@ -23,9 +23,13 @@ being filled, is the group's effect, not its precondition).
   c2-c4-c6 keeps c2-c4 and c4-c6 but not c2-c6 (section 5.2).
   An attribute whose values span no more than ``continuous_change_tolerance``
   has zero variance and correlates with nothing.
+  Its tolerance is a normal tolerance interval of the residuals for n
+  demonstrations (``linear_tolerance_rule``), or the paper's 2 x RMS.
 * **Order**: a continuous attribute that, in every demonstration, is larger in
-  one group than in the other by more than ``order_margin``, with no linear
-  relation between them, gives an ordering (a tower of increasing cubes).
+  one group than in the other by more than ``order_margin`` gives an ordering
+  (a tower of increasing cubes), unless the linear relations tying the two
+  groups, tolerances included, already order them so wherever the earlier
+  group's value was demonstrated (sorting's exact 1 cm steps do).
 * **Identity**: groups whose objects are the same in every demonstration are
   one object; groups whose objects always differ are different objects.
   No attribute constraint is learned between groups that are one object.
@@ -79,18 +83,22 @@ def _std(values: np.ndarray, config: LearningConfig) -> float:
     return float(values.std(ddof=config.std_ddof)) if values.size > config.std_ddof else 0.0
 
 
-def tolerance_factor(n: int, coverage: float, confidence: float) -> float:
+def tolerance_factor(n: int, coverage: float, confidence: float,
+                     fitted: int = 1) -> float:
     """k of the two-sided normal tolerance interval mean +- k s (Howe 1969).
 
     With n samples, the interval holds ``coverage`` of the population with the
     given ``confidence``; k is large for few samples (6.97 for n = 3 at 95 %
     and 90 %, the defaults) and tends to the normal quantile (1.96) as n grows.
+    ``fitted``: the parameters estimated from the samples (1, the mean; 2 for
+    a line's residuals), so that s has n - ``fitted`` degrees of freedom.
     """
-    if n < 2:
-        return 0.0  # no spread to scale: the range floor decides
+    freedom = n - fitted
+    if freedom < 1:
+        return 0.0  # no spread to scale: the floor decides
     z = stats.norm.ppf((1.0 + coverage) / 2.0)
-    chi2 = stats.chi2.ppf(1.0 - confidence, n - 1)
-    return float(z * np.sqrt((n - 1) * (1.0 + 1.0 / n) / chi2))
+    chi2 = stats.chi2.ppf(1.0 - confidence, freedom)
+    return float(z * np.sqrt(freedom * (1.0 + 1.0 / n) / chi2))
 
 
 def correlation_p_value(r: float, n: int) -> float:
@@ -219,8 +227,14 @@ def _fit(name: str, b: str, a: str, vb: np.ndarray, va: np.ndarray, r: float,
     design = np.column_stack([vb, np.ones_like(vb)])
     (slope, intercept), *_ = np.linalg.lstsq(design, va, rcond=None)
     residuals = va - (slope * vb + intercept)
-    rms = float(np.sqrt(np.mean(residuals ** 2)))
-    tolerance = max(config.linear_tolerance_floor, config.linear_tolerance_sigmas * rms)
+    if config.linear_tolerance_rule == "tolerance":
+        # s with the line's two fitted parameters taken out, scaled for n like a range
+        s = float(np.sqrt(np.sum(residuals ** 2) / max(1, va.size - 2)))
+        width = tolerance_factor(va.size, config.range_coverage, config.range_confidence,
+                                 fitted=2) * s
+    else:
+        width = config.linear_tolerance_sigmas * float(np.sqrt(np.mean(residuals ** 2)))
+    tolerance = max(config.linear_tolerance_floor, width)
     return LinearRelation(groups=(b, a), attribute=name, slope=float(slope),
                           intercept=float(intercept), tolerance=tolerance, correlation=r,
                           evidence={"independent": vb.tolist(), "dependent": va.tolist()})
@@ -273,31 +287,69 @@ def linear_constraints(observations: Observations, schema: Mapping[str, str],
     return found
 
 
+def _composed(tied: nx.Graph, b: str, a: str) -> tuple[float, float, float] | None:
+    """The linear relations on the path from b to a composed: a = X*b + Y within T."""
+    if not (tied.has_node(a) and tied.has_node(b) and nx.has_path(tied, b, a)):
+        return None
+    slope, intercept, tolerance = 1.0, 0.0, 0.0
+    path = nx.shortest_path(tied, b, a)
+    for u, v in zip(path, path[1:]):
+        c = tied.edges[u, v]["relation"]
+        if c.groups == (u, v):  # v = X u + Y +- T
+            x, y, t = c.slope, c.intercept, c.tolerance
+        else:  # u = X v + Y +- T, so v = (u - Y) / X +- T / |X|
+            if c.slope == 0.0:
+                return None
+            x, y, t = 1.0 / c.slope, -c.intercept / c.slope, c.tolerance / abs(c.slope)
+        slope, intercept, tolerance = x * slope, x * intercept + y, abs(x) * tolerance + t
+    return slope, intercept, tolerance
+
+
+def _implied(tied: nx.Graph, b: str, a: str, values_b: np.ndarray, a_larger: bool,
+             margin: float) -> bool:
+    """Whether the linear relations tying a to b already order them by more than
+    ``margin`` wherever b took its demonstrated values (so an ordering says nothing more)."""
+    composed = _composed(tied, b, a)
+    if composed is None:
+        return False
+    slope, intercept, tolerance = composed
+    ends = np.array([values_b.min(), values_b.max()])  # the band is linear in b
+    if a_larger:
+        return bool((slope * ends + intercept - tolerance - ends > margin).all())
+    return bool((ends - (slope * ends + intercept + tolerance) > margin).all())
+
+
 def order_constraints(observations: Observations, schema: Mapping[str, str],
                       identities: Sequence[PairConstraint], linear: Sequence[LinearRelation],
                       config: LearningConfig) -> list[OrderRelation]:
-    """Orderings of continuous attributes between groups that no linear relation ties.
+    """Orderings of continuous attributes between groups, where linear relations do not
+    already order them.
 
     Two groups are ordered when, in every demonstration, the later group's value exceeds
-    (or falls short of) the earlier one's by more than ``config.order_margin``, and no
-    chain of linear relations ties them (it says more already). Each
+    (or falls short of) the earlier one's by more than ``config.order_margin``, unless a
+    chain of linear relations ties them and, tolerances included, orders them so over the
+    earlier group's demonstrated values (then it says as much already; a loose fit of a
+    tower's sizes does not). Each
     later group is linked to its nearest earlier ordered group that the orderings kept
     so far do not already order it with (c2 < c4 < c6 keeps c2-c4 and c4-c6).
     """
     found = []
     for name, settings, usable, pairs in _continuous_pairs(observations, schema, identities,
                                                            config):
-        tied = nx.Graph([c.groups for c in linear if c.attribute == name])  # linear chains
+        tied = nx.Graph()  # linear chains, each edge holding its relation
+        for c in linear:
+            if c.attribute == name:
+                tied.add_edge(*c.groups, relation=c)
         smaller_first = nx.DiGraph()  # an edge from the smaller group's value to the larger's
         for a, b in pairs:
-            if tied.has_node(a) and tied.has_node(b) and nx.has_path(tied, a, b):
-                continue
             lead = usable[a] - usable[b]
             if (lead > settings.order_margin).all():
                 small, large = b, a
             elif (lead < -settings.order_margin).all():
                 small, large = a, b
             else:
+                continue
+            if _implied(tied, b, a, usable[b], large == a, settings.order_margin):
                 continue
             if (smaller_first.has_node(small) and smaller_first.has_node(large)
                     and nx.has_path(smaller_first, small, large)):

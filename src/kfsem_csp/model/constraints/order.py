@@ -8,7 +8,8 @@ JSON form (an edge from the earlier group)::
 With ``larger`` true the target's value must exceed the source's by at least ``margin``
 (``target - source >= margin``, the bound inclusive with the shared slack); with
 ``larger`` false it must fall short of it by as much. Learned when every demonstration
-orders the two groups' values the same way and no linear relation ties them.
+orders the two groups' values the same way, unless the linear relations tying them already
+order them so (see :func:`kfsem_csp.learn.attribute_rules.order_constraints`).
 """
 
 from __future__ import annotations
