@@ -271,3 +271,29 @@ def test_two_demonstrations_that_disagree_are_not_settled_by_agreement():
     del document["demonstrations"][0]
     with pytest.raises(InconsistentDemonstrationsError, match="does not play one role"):
         learned(document)
+
+
+def beside_the_box(distractor_nearer: bool) -> list[dict]:
+    """A cube put 1.5 cm beside a box; a ball lying 5 mm beyond where it lands, or far off."""
+    box = toy("B", 0.6, 0.0, color="blue", shape="rectangle", size=0.2, z=0.04,
+              extent=(0.2, 0.15, 0.08), category="furniture", instance="box")
+    ball_x, ball_y = (0.78, 0.0) if distractor_nearer else (0.2, 0.5)
+    objects = [toy("A", 0.3, -0.3, color="red", shape="cube", size=0.04), box,
+               toy("D", ball_x, ball_y, color="green", shape="ball", size=0.04)]
+    return [keyframe((0.3, 0.0, 0.4), "open", objects),
+            keyframe((0.3, -0.3, 0.03), "closed", objects),
+            keyframe((0.735, 0.0, 0.03), "open", moved(objects, "A", 0.735, 0.0, 0.02))]
+
+
+def test_a_release_next_to_the_box_and_a_nearer_distractor_refers_to_the_box():
+    document = demonstrations(beside_the_box(False), beside_the_box(False), beside_the_box(True))
+    model = learned(document)
+    evidence = model.group("c3").evidence
+    assert evidence["objects"] == ("B", "B", "B")
+    assert evidence["reconsidered"] == (False, False, True)
+    (warning,) = learning_report(model).warnings
+    assert warning.startswith("demonstration 'demo 3', keyframe 3: A was released next to "
+                              "several objects; c3 takes it as next to B")
+    assert model.group("c3").domain("instance").value == "box"
+    # the paper's rule takes the nearest object: the ball, so c3 is no longer the box
+    assert learned(document, PAPER).group("c3").evidence["objects"] == ("B", "B", "D")

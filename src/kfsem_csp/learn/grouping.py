@@ -15,6 +15,11 @@ nearest): a fruit put down beside the one already on the plate is on the plate,
 like the others, not on that fruit. It is marked as adopted (the learning report
 names it); a release farther from everything is a real disagreement and stays an
 error.
+
+A release next to several objects (a distractor put down beside the box) refers to
+the neighbour most like the other demonstrations' references, not merely the nearest
+one; when that changes the reference it is marked as reconsidered, and the learning
+report names it too.
 """
 
 from __future__ import annotations
@@ -28,7 +33,14 @@ import numpy as np
 
 from ..config import LearningConfig
 from ..errors import InconsistentDemonstrationsError
-from ..geometry import NOISE_MARGIN, footprint_gaps, mean_pose, relative_pose, world_half_extents
+from ..geometry import (
+    NOISE_MARGIN,
+    footprint_gaps,
+    mean_pose,
+    relation_matrix,
+    relative_pose,
+    world_half_extents,
+)
 from ..model.constraints.base import same_value
 from ..records import DemonstrationSet
 from .reduction import KeptKeyframe
@@ -118,7 +130,8 @@ def _by_agreement(demos: DemonstrationSet, members: tuple[KeptKeyframe, ...],
     adopted = []
     for member in members:
         if member.reference is None:
-            likeliest = _likeliest_object(demos, member, placed, reach)
+            likeliest = _likeliest_object(demos, member, placed,
+                                          _within_reach(demos, member, reach))
             if likeliest is None:
                 return members  # released far from everything: a real disagreement
             member = dataclasses.replace(member, reference=likeliest, relation=relation,
@@ -127,21 +140,61 @@ def _by_agreement(demos: DemonstrationSet, members: tuple[KeptKeyframe, ...],
     return tuple(adopted)
 
 
-def _likeliest_object(demos: DemonstrationSet, member: KeptKeyframe,
-                      placed: list[KeptKeyframe], reach: float) -> str | None:
-    """Of the objects whose footprints come within ``reach`` of the released one's, the one
-    sharing most discrete values with the references of the ``placed`` releases (then the
-    nearest, then the lowest id); None when no object is within reach."""
+def _by_likeness(demos: DemonstrationSet, members: tuple[KeptKeyframe, ...],
+                 config: LearningConfig) -> tuple[KeptKeyframe, ...]:
+    """Releases next to several objects: each takes the neighbour most like the other
+    demonstrations' references (:func:`_likeliest_object`; the nearest on a tie, which is
+    what reduction chose)."""
+    placed = [m for m in members if m.action == "release" and m.reference is not None]
+    chosen = []
+    for member in members:
+        if member.action == "release" and member.relation == "next_to":
+            others = [m for m in placed if m is not member]
+            likeliest = _likeliest_object(demos, member, others, _next_to(demos, member, config))
+            if others and likeliest is not None and likeliest != member.reference:
+                member = dataclasses.replace(member, reference=likeliest, reconsidered=True)
+        chosen.append(member)
+    return tuple(chosen)
+
+
+def _actor_and_others(demos: DemonstrationSet, member: KeptKeyframe
+                      ) -> tuple[int, np.ndarray]:
     demo = demos.demonstrations[member.demonstration]
-    k, actor = member.keyframe, demo.object_ids.index(str(member.actor))
-    others = np.array([i for i in range(demo.n_objects) if i != actor], dtype=np.int64)
-    if others.size == 0:
-        return None
+    actor = demo.object_ids.index(str(member.actor))
+    return actor, np.array([i for i in range(demo.n_objects) if i != actor], dtype=np.int64)
+
+
+def _next_to(demos: DemonstrationSet, member: KeptKeyframe,
+             config: LearningConfig) -> list[tuple[int, float]]:
+    """The objects next to the released one, with their footprint gaps."""
+    demo, k = demos.demonstrations[member.demonstration], member.keyframe
+    actor, others = _actor_and_others(demos, member)
+    boxes = (demo.positions[k], demo.orientations[k], demo.extents[k])
+    beside = relation_matrix("next_to", *boxes, np.array([actor]), others, config)[0]
     half = world_half_extents(demo.orientations[k], demo.extents[k])
     gaps = footprint_gaps(demo.positions[k], half, np.full(others.size, actor), others)
-    near = [(int(obj), float(gap)) for obj, gap in zip(others, gaps) if gap <= reach]
+    return [(int(obj), float(gap)) for obj, gap, near in zip(others, gaps, beside) if near]
+
+
+def _within_reach(demos: DemonstrationSet, member: KeptKeyframe,
+                  reach: float) -> list[tuple[int, float]]:
+    """The objects whose footprints come within ``reach`` of the released one's, with
+    their footprint gaps."""
+    demo, k = demos.demonstrations[member.demonstration], member.keyframe
+    actor, others = _actor_and_others(demos, member)
+    half = world_half_extents(demo.orientations[k], demo.extents[k])
+    gaps = footprint_gaps(demo.positions[k], half, np.full(others.size, actor), others)
+    return [(int(obj), float(gap)) for obj, gap in zip(others, gaps) if gap <= reach]
+
+
+def _likeliest_object(demos: DemonstrationSet, member: KeptKeyframe,
+                      placed: list[KeptKeyframe], near: list[tuple[int, float]]) -> str | None:
+    """Of the ``near`` objects (index, gap), the one sharing most discrete values with the
+    references of the ``placed`` releases (then the nearest, then the lowest index); None
+    when there is none."""
     if not near:
         return None
+    demo, k = demos.demonstrations[member.demonstration], member.keyframe
     references = [(demos.demonstrations[m.demonstration], m.keyframe,
                    demos.demonstrations[m.demonstration].object_ids.index(str(m.reference)))
                   for m in placed]
@@ -172,6 +225,8 @@ def group_keyframes(demos: DemonstrationSet, kept: list[tuple[KeptKeyframe, ...]
             groups.append(KeyframeGroup(name, "initial", members[0].gripper, members, "base", None))
             continue
         members = _by_agreement(demos, members, config)
+        if config.agreement < 1:
+            members = _by_likeness(demos, members, config)
         _check_roles(demos, name, members)
         samples = _pose_samples(demos, members)
         pose = mean_pose(np.array([s[0] for s in samples]), np.array([s[1] for s in samples]))

@@ -74,6 +74,8 @@ def _keyframe_node(group: KeyframeGroup, order: int, names: list[str],
     }
     if any(m.adopted for m in group.members):  # by the others' agreement (see grouping)
         evidence["adopted"] = [m.adopted for m in group.members]
+    if any(m.reconsidered for m in group.members):  # likeness among neighbours (grouping)
+        evidence["reconsidered"] = [m.reconsidered for m in group.members]
     if group.name in observations:
         evidence["values"] = {k: list(v) for k, v in observations[group.name].items()}
     assert group.pose is not None  # only the initial group has no pose

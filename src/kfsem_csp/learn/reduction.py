@@ -65,6 +65,9 @@ class KeptKeyframe:
     relation: Relation = "base"
     changed_attributes: tuple[str, ...] = ()
     adopted: bool = False  # the reference was taken from the other demonstrations' agreement
+    #: released next to several objects, the reference is the one most like the other
+    #: demonstrations' references, not the nearest
+    reconsidered: bool = False
 
     def describe(self) -> str:
         """What this keyframe changed, in words."""

@@ -77,10 +77,12 @@ def _adopted_warnings(model: TaskModel) -> list[str]:
     warnings = []
     for name in model.keyframe_groups:
         evidence = model.group(name).evidence
-        for demo, keyframe, actor, obj, relation, adopted in zip(
+        n = len(evidence.get("demonstrations", ()))
+        for demo, keyframe, actor, obj, relation, adopted, reconsidered in zip(
                 evidence.get("demonstrations", ()), evidence.get("keyframes", ()),
                 evidence.get("actors", ()), evidence.get("objects", ()),
-                evidence.get("relations", ()), evidence.get("adopted", ())):
+                evidence.get("relations", ()), evidence.get("adopted", (False,) * n),
+                evidence.get("reconsidered", (False,) * n)):
             if adopted:
                 others = sum(1 for a in evidence["adopted"] if not a)
                 warnings.append(f"demonstration '{demo}', keyframe {keyframe}: {actor} was "
@@ -89,6 +91,11 @@ def _adopted_warnings(model: TaskModel) -> list[str]:
                                 "reach most like the others' references, "
                                 f"as {others} of {len(evidence['adopted'])} demonstrations "
                                 "released it onto or next to one")
+            if reconsidered:
+                warnings.append(f"demonstration '{demo}', keyframe {keyframe}: {actor} was "
+                                f"released next to several objects; {name} takes it as next "
+                                f"to {obj}, the one most like the other demonstrations' "
+                                "references, not the nearest")
     return warnings
 
 
