@@ -297,3 +297,33 @@ def test_a_release_next_to_the_box_and_a_nearer_distractor_refers_to_the_box():
     assert model.group("c3").domain("instance").value == "box"
     # the paper's rule takes the nearest object: the ball, so c3 is no longer the box
     assert learned(document, PAPER).group("c3").evidence["objects"] == ("B", "B", "D")
+
+
+def among_cylinders():
+    """Stacking where the cube has two neighbours in each demonstration: something
+    different each time, and a kitchen tool that, like the cylinder, is a cylinder; seven of
+    the twenty objects that are neither cube nor cylinder are cylinders."""
+    demos = []
+    for k, color in enumerate(COLORS):
+        objects = [toy("A", 0.4, -0.2, color=color, shape="cube", size=0.04),
+                   toy("B", 0.5, 0.2, color=color, shape="cylinder", size=0.03),
+                   toy("D1", 0.46, -0.2, color=("pink", "brown", "grey")[k],
+                       shape=("sphere", "leaf", "rectangle")[k], size=0.04,
+                       category=("fruit", "plant", "book")[k], instance=f"thing {k}"),
+                   toy("D2", 0.4, -0.26, color=("white", "black", "silver")[k], shape="cylinder",
+                       size=0.04, category="kitchen tool", instance=("cup", "jar", "bowl")[k])]
+        objects += [toy(f"E{j}", -0.6 + 0.07 * j, 0.6, color="white", shape="cylinder",
+                        size=0.05, category="kitchen tool", instance="cup") for j in range(6)]
+        objects += [toy(f"F{j}", -0.6 + 0.07 * j, -0.6, color="black", shape=f"shape {j}",
+                        size=0.05) for j in range(12)]
+        demos.append(pick_and_place(objects, "A", "B"))
+    return demonstrations(*demos)
+
+
+def test_a_neighbour_sharing_the_cylinders_shape_by_chance_is_not_a_situational_group():
+    # A cylinder next to the cube in all three demonstrations: likely by chance when each
+    # time one of two neighbours is picked from a table where 7 of 20 objects are cylinders
+    # (1 - 0.65^2)^3 = 0.19, though one object drawn each time would be one only 0.35^3 =
+    # 0.043 of the time; what it shares with the cylinder group is then no evidence.
+    assert learned(among_cylinders()).object_groups == ["c2", "c3"]
+    assert learned(among_cylinders(), PAPER).object_groups == ["c2", "c3", "c4"]

@@ -121,8 +121,8 @@ class LearningConfig:
         objects, as many as stood next to it) are clutter, unless they also
         share a value with another group's objects in every demonstration that
         is no coincidence (it varies between demonstrations, or is itself that
-        unlikely). "On" and "has" are never judged so: an object on another is
-        put there. 1: no such test.
+        unlikely for as many objects as stood next to it). "On" and "has" are
+        never judged so: an object on another is put there. 1: no such test.
     agreement
         The share of demonstrations that must release an object onto or next
         to another for a release group to be object-centric when the others

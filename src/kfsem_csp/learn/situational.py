@@ -164,12 +164,13 @@ def _sharing_a_value(demos: DemonstrationSet, matches: list[list[str]]
     return best[2], best[3], best[4]
 
 
-def _linked(demos: DemonstrationSet, objects: tuple[str, ...],
+def _linked(demos: DemonstrationSet, objects: tuple[str, ...], drawn: list[int],
             others: list[tuple[str, ...]], references: list[set[str]],
             chance_limit: float) -> bool:
     """Whether the objects share, in every demonstration, one attribute's value with one
     other group's objects, through a value that is not a coincidence: it differs between
-    demonstrations, or it is unlikely by chance (``chance_limit``)."""
+    demonstrations, or it is unlikely by chance (``chance_limit``) for objects picked from
+    ``drawn[i]`` candidates in demonstration i (those that stood in the relation)."""
     n = len(objects)
     for name in demos.discrete_attributes:
         for other in others:
@@ -179,7 +180,7 @@ def _linked(demos: DemonstrationSet, objects: tuple[str, ...],
                 continue
             if len({(type(v).__name__, v) for v in values}) > 1:
                 return True
-            if _by_chance(demos, name, values[0], [1] * n, references) <= chance_limit:
+            if _by_chance(demos, name, values[0], drawn, references) <= chance_limit:
                 return True
     return False
 
@@ -218,8 +219,8 @@ def find_situational_groups(demos: DemonstrationSet, groups: list[KeyframeGroup]
     number = len(groups) + 1
     for anchor, relation, matches, doubtful in candidates:
         objects = tuple(m[0] for m in matches)
-        if doubtful and not _linked(demos, objects, keyframe_objects + sure, excluded,
-                                    config.situational_chance):
+        if doubtful and not _linked(demos, objects, [len(m) for m in matches],
+                                    keyframe_objects + sure, excluded, config.situational_chance):
             continue  # a neighbour of no consequence: clutter
         found.append(SituationalGroup(name=f"c{number}", anchor=anchor, relation=relation,
                                       objects=objects,
