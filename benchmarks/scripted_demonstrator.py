@@ -21,8 +21,9 @@ three demonstrations an attribute the intent leaves free (stacking's colour, a s
 shape) is often equal in all of them by chance, and the learner then fixes it. ``"varied"``
 models a teacher who knows the intent and deliberately varies what does not matter, as the
 paper's own demonstrations do: the worlds are drawn again (with fresh, labelled generators)
-until each free discrete attribute of each role object (``Task.free``) shows at least two
-values across the demonstrations. Sizes stay random; test scenes never depend on the teacher.
+until each free attribute of each role object (``Task.free``: discrete ones, and the sizes of
+the ordered tasks, where only the order or the steps matter) shows at least two values across
+the demonstrations. Nuisance sizes stay random; test scenes never depend on the teacher.
 
     from scripted_demonstrator import TASKS, Settings, demonstrations, test_scenes
     doc = demonstrations("stacking", Settings(demonstrations=3, position_noise=0.005), seed=1)
@@ -76,12 +77,12 @@ class Settings:
 
     ``teacher`` is ``"random"`` (every demonstration's world drawn independently: the default
     and the benchmark grid's) or ``"varied"``: a teacher who knows the intent and makes sure
-    that, across the demonstrations, each discrete attribute the intent leaves free shows at
-    least two values on each role object (``Task.free``; serving also counts the plate's
-    fruit), as the paper's demonstrations do. The worlds are redrawn until that holds (the
-    first draw is the random teacher's, kept when it already varies). Continuous sizes stay
-    random, the noise and the hand's moves are the random teacher's, and test scenes do not
-    depend on the teacher. It needs at least two demonstrations.
+    that, across the demonstrations, each attribute the intent leaves free shows at least two
+    values on each role object (``Task.free``; serving also counts the plate's fruit), as the
+    paper's demonstrations do. The worlds are redrawn until that holds (the first draw is the
+    random teacher's, kept when it already varies). Nuisance sizes stay random, the noise and
+    the hand's moves are the random teacher's, and test scenes do not depend on the teacher.
+    It needs at least two demonstrations.
     """
 
     demonstrations: int = 3
@@ -486,7 +487,8 @@ class Task:
     times); ``actions`` the expected action there. The intent predicate is
     ``all(unary(role, obj)) and joint(chosen, scene_objects)``; the unary part only lets the
     brute force skip hopeless objects early. ``free(settings)`` lists the (role, attribute)
-    pairs the intent leaves free and the world varies, discrete attributes only: what the
+    pairs the intent leaves free and the world varies (discrete attributes, and the ladder
+    sizes of the ordered tasks): what the
     varied teacher (``Settings.teacher``) shows two values of. Its roles are the keys of
     ``Layout.roles``, which the demonstration fills.
     """
@@ -669,9 +671,11 @@ def sorting_joint(chosen: Mapping[str, Mapping], objects: Sequence[Mapping]) -> 
 
 
 def sorting_free(s: Settings) -> tuple[tuple[str, str], ...]:
-    """The toys' shape (one per demonstration) and, when nuisance colours vary, each toy's colour."""
+    """The toys' shape (one per demonstration), their sizes (only the 1 cm steps matter, not
+    where on the ladder the chain starts) and, when nuisance colours vary, each toy's colour."""
     toys = ("largest", "middle", "smallest")
-    return (*((role, "shape") for role in toys), *((role, "color") for role in toys if s.variation > 0))
+    return (*((role, "shape") for role in toys), *((role, "size") for role in toys),
+            *((role, "color") for role in toys if s.variation > 0))
 
 
 # ---- serving: take a fruit from the box that holds the plate's kind, put it next to the plate's fruit
@@ -909,7 +913,8 @@ def tower_joint(chosen: Mapping[str, Mapping], objects: Sequence[Mapping]) -> bo
 
 
 def tower_free(s: Settings) -> tuple[tuple[str, str], ...]:
-    return tuple((role, "color") for role in ("largest", "middle", "smallest"))  # random colours
+    """Each cube's colour and size: only the order of the sizes is the intent."""
+    return tuple((role, name) for role in ("largest", "middle", "smallest") for name in ("color", "size"))
 
 
 TASKS: dict[str, Task] = {task.name: task for task in (

@@ -46,11 +46,13 @@ def test_noisy_demonstrations_with_a_regrasp_still_teach_the_intent(task, floor)
 
 FREE = {  # (role, attribute) pairs the intent leaves free, written from the intents
     "stacking": [("cube", "color"), ("cylinder", "color")],
-    "sorting": [(role, name) for role in ("largest", "middle", "smallest") for name in ("shape", "color")],
+    "sorting": [(role, name) for role in ("largest", "middle", "smallest")
+                for name in ("shape", "color", "size")],
     "serving": [(role, name) for role in ("fruit", "plate's fruit")
                 for name in ("instance", "color", "shape")],
     "red_next_to_blue_box": [("red object", name) for name in ("category", "instance", "shape")],
-    "increasing_tower": [(role, "color") for role in ("largest", "middle", "smallest")],
+    "increasing_tower": [(role, name) for role in ("largest", "middle", "smallest")
+                         for name in ("color", "size")],
 }
 EXACT = Settings(position_noise=0.0)
 TEACHER_SEEDS, TEACHER_DEMOS = range(4), (2, 3)
