@@ -472,9 +472,14 @@ def fruit_kind(obj: Mapping) -> tuple[object, object]:
 Unary = Callable[[str, Mapping], bool]
 Joint = Callable[[Mapping[str, Mapping], Sequence[Mapping]], bool]
 Free = Callable[[Settings], tuple[tuple[str, str], ...]]
+Unlinked = Callable[[Settings], tuple[tuple[str, str, str], ...]]
 
 
 def nothing_free(s: Settings) -> tuple[tuple[str, str], ...]:
+    return ()
+
+
+def nothing_unlinked(s: Settings) -> tuple[tuple[str, str, str], ...]:
     return ()
 
 
@@ -489,8 +494,10 @@ class Task:
     brute force skip hopeless objects early. ``free(settings)`` lists the (role, attribute)
     pairs the intent leaves free and the world varies (discrete attributes, and the ladder
     sizes of the ordered tasks): what the
-    varied teacher (``Settings.teacher``) shows two values of. Its roles are the keys of
-    ``Layout.roles``, which the demonstration fills.
+    varied teacher (``Settings.teacher``) shows two values of. ``unlinked(settings)`` lists
+    (role, role, attribute) triples whose equality the intent leaves free (two sorting toys'
+    colours): the varied teacher shows them different in some demonstration. Their roles are
+    the keys of ``Layout.roles``, which the demonstration fills.
     """
 
     name: str
@@ -503,6 +510,7 @@ class Task:
     scene: Callable[[Layout, Settings, bool], None]
     explicit_held: bool = True
     free: Free = nothing_free
+    unlinked: Unlinked = nothing_unlinked
 
     @property
     def distinct_roles(self) -> tuple[str, ...]:
@@ -593,6 +601,18 @@ def stacking_unary(role: str, obj: Mapping) -> bool:
 
 def stacking_joint(chosen: Mapping[str, Mapping], objects: Sequence[Mapping]) -> bool:
     return attr(chosen["cube"], "color") == attr(chosen["cylinder"], "color")
+
+
+def sorting_unlinked(s: Settings) -> tuple[tuple[str, str, str], ...]:
+    """Two toys' colours: nuisance, each drawn on its own (none when colours never vary)."""
+    if s.variation == 0:
+        return ()
+    return tuple((a, b, "color") for a, b in itertools.combinations(("largest", "middle", "smallest"), 2))
+
+
+def tower_unlinked(s: Settings) -> tuple[tuple[str, str, str], ...]:
+    """Two cubes' colours, each random."""
+    return tuple((a, b, "color") for a, b in itertools.combinations(("largest", "middle", "smallest"), 2))
 
 
 def stacking_free(s: Settings) -> tuple[tuple[str, str], ...]:
@@ -923,7 +943,8 @@ TASKS: dict[str, Task] = {task.name: task for task in (
          stacking_demo, stacking_scene, free=stacking_free),
     Task("sorting", "three toys of one shape, each 0.01 m smaller, placed largest first on the red area",
          ("largest", "area", "middle", "area", "smallest", "area"), ("grasp", "release") * 3,
-         sorting_unary, sorting_joint, sorting_demo, sorting_scene, free=sorting_free),
+         sorting_unary, sorting_joint, sorting_demo, sorting_scene, free=sorting_free,
+         unlinked=sorting_unlinked),
     Task("serving", "take a fruit from the box holding the same kind (instance and colour) of fruit as the "
          "plate's fruit, put it on the plate next to that fruit",
          ("fruit", "plate"), ("grasp", "release"), serving_unary, serving_joint, serving_demo,
@@ -934,7 +955,7 @@ TASKS: dict[str, Task] = {task.name: task for task in (
     Task("increasing_tower", "three cubes of three sizes: put the middle one on the largest, then the "
          "smallest on the middle one (sizes only ordered, never fixed)",
          ("middle", "largest", "smallest", "middle"), ("grasp", "release") * 2, tower_unary, tower_joint,
-         tower_demo, tower_scene, free=tower_free),
+         tower_demo, tower_scene, free=tower_free, unlinked=tower_unlinked),
 )}
 
 
@@ -978,16 +999,23 @@ def draw_demonstrations(task: Task, settings: Settings, seed: int, regrasped: in
     return demos, roles
 
 
-def unvaried(task: Task, settings: Settings, roles: Sequence[Mapping[str, Body]]) -> list[tuple[str, str]]:
-    """The free (role, attribute) pairs that show a single value across the demonstrations."""
-    return [(role, name) for role, name in task.free(settings)
-            if len({str(r[role].attributes[name]) for r in roles}) < 2]
+def unvaried(task: Task, settings: Settings, roles: Sequence[Mapping[str, Body]]) -> list[str]:
+    """What the demonstrations fail to vary: free attributes showing a single value, and
+    unlinked pairs of roles that agree in every demonstration."""
+    def value(r: Mapping[str, Body], role: str, name: str) -> str:
+        return str(r[role].attributes[name])
+
+    single = [f"{role}.{name}" for role, name in task.free(settings)
+              if len({value(r, role, name) for r in roles}) < 2]
+    agreeing = [f"{a}.{name} = {b}.{name}" for a, b, name in task.unlinked(settings)
+                if all(value(r, a, name) == value(r, b, name) for r in roles)]
+    return single + agreeing
 
 
 def varied_demonstrations(task: Task, settings: Settings, seed: int, regrasped: int) -> list[dict]:
     """The varied teacher: the first draw (of ``VARIED_ATTEMPTS``) whose demonstrations show
     every free attribute of every role object with at least two values."""
-    if settings.demonstrations < 2 and task.free(settings):
+    if settings.demonstrations < 2 and (task.free(settings) or task.unlinked(settings)):
         raise ValueError(f"the varied teacher needs at least 2 demonstrations to vary {task.name}'s "
                          f"free attributes, not {settings.demonstrations}")
     for attempt in range(VARIED_ATTEMPTS):
@@ -997,8 +1025,8 @@ def varied_demonstrations(task: Task, settings: Settings, seed: int, regrasped: 
             return demos
     raise RuntimeError(f"the varied teacher found no {settings.demonstrations} {task.name} demonstrations "
                        f"(seed {seed}, variation {settings.variation}) in {VARIED_ATTEMPTS} draws that show "
-                       "two values of every free attribute; the last draw showed one value of "
-                       + ", ".join(f"{role}.{name}" for role, name in missing))
+                       "two values of every free attribute and unlinked roles that differ; the last "
+                       "draw failed " + ", ".join(missing))
 
 
 def test_scenes(task_name: str, settings: Settings, seed: int,

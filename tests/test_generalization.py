@@ -54,6 +54,12 @@ FREE = {  # (role, attribute) pairs the intent leaves free, written from the int
     "increasing_tower": [(role, name) for role in ("largest", "middle", "smallest")
                          for name in ("color", "size")],
 }
+UNLINKED = {  # (role, role, attribute): equalities the intent leaves free
+    "sorting": [("largest", "middle", "color"), ("largest", "smallest", "color"),
+                ("middle", "smallest", "color")],
+    "increasing_tower": [("largest", "middle", "color"), ("largest", "smallest", "color"),
+                         ("middle", "smallest", "color")],
+}
 EXACT = Settings(position_noise=0.0)
 TEACHER_SEEDS, TEACHER_DEMOS = range(4), (2, 3)
 
@@ -81,8 +87,11 @@ def roles_of(task: str, demo: dict) -> dict[str, dict]:
 
 def single_valued(task: str, doc: dict) -> list[tuple[str, str]]:
     roles = [roles_of(task, demo) for demo in doc["demonstrations"]]
-    return [(role, name) for role, name in FREE[task]
-            if len({str(r[role]["attributes"][name]) for r in roles}) < 2]
+    single = [(role, name) for role, name in FREE[task]
+              if len({str(r[role]["attributes"][name]) for r in roles}) < 2]
+    agreeing = [(f"{a}={b}", name) for a, b, name in UNLINKED.get(task, [])
+                if all(r[a]["attributes"][name] == r[b]["attributes"][name] for r in roles)]
+    return single + agreeing
 
 
 @pytest.mark.parametrize("task", list(TASKS))
