@@ -47,6 +47,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import bench_reproduction as bench  # noqa: E402  (found through the line above)
 
 import kfsem_csp as kf  # noqa: E402
+from kfsem_csp.reproduce.compiler import compile_problem  # noqa: E402
+from kfsem_csp.reproduce.masks import MaskCache  # noqa: E402
+from kfsem_csp.reproduce.search import search_by  # noqa: E402
 from kfsem_csp.verify.candidate_matrix import reference_groupings  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -352,6 +355,44 @@ def growth(results: Results) -> None:
             print(f"{label} {what:8s}: {exponent:5.2f} over N = {sizes}")
 
 
+def first_grouping_only(model: kf.TaskModel, scene: kf.Scene) -> Any:
+    """What solve() does before it composes the targets: type the scene, compile, search."""
+    return search_by(compile_problem(model, scene, masks=MaskCache(model, scene)), limit=1)
+
+
+def warm_median(function: Callable[[], Any]) -> float:
+    """Milliseconds: the least of three medians of 200 calls, after 300 warm-up calls."""
+    for _ in range(300):
+        function()
+    medians = []
+    for _ in range(3):
+        times = []
+        for _ in range(200):
+            start = time.perf_counter()
+            function()
+            times.append(time.perf_counter() - start)
+        medians.append(statistics.median(times))
+    return min(medians) * 1000
+
+
+def measure_start_up(args: argparse.Namespace) -> None:
+    """At N = 100, warm and in this one process: solve(), the grouping alone (solve without
+    composing the targets' poses) and python-constraint (which composes none)."""
+    if 100 not in args.sizes:
+        return
+    print("Start-up at N = 100, warm, in this process (least of 3 medians of 200 calls):")
+    for task in args.tasks:
+        model, scene = load(task), task_scene(task, 100)
+        ours = warm_median(lambda: kf.solve(model, scene))
+        grouping = warm_median(lambda: first_grouping_only(model, scene))
+        line = (f"  {task:8s} solve() {ours:.3f} ms, of which the grouping {grouping:.3f} ms "
+                f"and the targets' poses {ours - grouping:.3f} ms")
+        if bench.python_constraint is not None:
+            peer = warm_median(lambda: bench.python_constraint_solver(model, scene, every=False))
+            line += f"; python-constraint (a grouping, no poses) {peer:.3f} ms"
+        print(line)
+
+
 def measure_explain(args: argparse.Namespace) -> None:
     for task, what in EXPLAINED.items():
         for n in EXPLAIN_SIZES:
@@ -468,6 +509,7 @@ def main(argv: list[str] | None = None) -> None:
     print(f"machine: {title}")
     results = measure_solve(args)
     growth(results)
+    measure_start_up(args)
     measure_explain(args)
     measure_enumeration(args)
     if args.plot is not None:
