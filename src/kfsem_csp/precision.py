@@ -53,6 +53,8 @@ def rounded_tree(value: Any) -> Any:
     if isinstance(value, dict):
         return {key: rounded_tree(item) for key, item in value.items()}
     if isinstance(value, (list, tuple)):
+        if all(type(item) is float for item in value):  # a pose, a sample: no recursion
+            return [rounded(item) for item in value]
         return [rounded_tree(item) for item in value]
     return value
 

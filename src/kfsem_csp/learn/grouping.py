@@ -100,19 +100,27 @@ def _check_roles(demos: DemonstrationSet, name: str, members: tuple[KeptKeyframe
     )
 
 
-def _pose_samples(demos: DemonstrationSet, members: tuple[KeptKeyframe, ...]):
-    samples = []
-    for member in members:
-        demo = demos.demonstrations[member.demonstration]
-        k = member.keyframe
-        position, orientation = demo.ee_positions[k], demo.ee_orientations[k]
-        if member.reference is not None:
-            obj = demo.object_ids.index(member.reference)
-            position, orientation = relative_pose(demo.positions[k, obj],
-                                                  demo.orientations[k, obj],
-                                                  position, orientation)
-        samples.append((np.asarray(position).tolist(), np.asarray(orientation).tolist()))
-    return tuple(samples)
+def _pose_samples(demos: DemonstrationSet, members: tuple[KeptKeyframe, ...]
+                  ) -> tuple[tuple[list[float], list[float]], ...]:
+    """Each member's end-effector pose, in its reference object's frame when it has one.
+
+    The relative poses are composed in one batch: a pose per call is what learning from
+    many demonstrations paid for.
+    """
+    positions = np.array([demos.demonstrations[m.demonstration].ee_positions[m.keyframe]
+                          for m in members], dtype=float).reshape(len(members), 3)
+    orientations = np.array([demos.demonstrations[m.demonstration].ee_orientations[m.keyframe]
+                             for m in members], dtype=float).reshape(len(members), 4)
+    referenced = [i for i, m in enumerate(members) if m.reference is not None]
+    if referenced:
+        frames = [(demos.demonstrations[members[i].demonstration], members[i].keyframe,
+                   demos.demonstrations[members[i].demonstration].object_ids.index(
+                       str(members[i].reference))) for i in referenced]
+        positions[referenced], orientations[referenced] = relative_pose(
+            np.array([demo.positions[k, obj] for demo, k, obj in frames]),
+            np.array([demo.orientations[k, obj] for demo, k, obj in frames]),
+            positions[referenced], orientations[referenced])
+    return tuple(zip(positions.tolist(), orientations.tolist()))
 
 
 def _by_agreement(demos: DemonstrationSet, members: tuple[KeptKeyframe, ...],

@@ -194,7 +194,11 @@ def reduce_demonstration(demo: Demonstration, index: int,
     gripper: list[Literal["open", "closed"]] = ["closed" if c else "open"
                                                 for c in demo.gripper_closed]
     kept = [KeptKeyframe(index, 0, "initial", gripper[0])]
-    for k in range(1, demo.n_keyframes):
+    # Only keyframes where something is grasped, released or changed can be kept.
+    acting = (grasp[1:] != grasp[:-1]).any(axis=1)
+    for flags in changes.values():
+        acting |= flags.any(axis=1)
+    for k in (int(k) + 1 for k in np.flatnonzero(acting)):
         rose = np.flatnonzero(grasp[k] & ~grasp[k - 1])
         fell = np.flatnonzero(~grasp[k] & grasp[k - 1])
         changed = {name: np.flatnonzero(flags[k - 1]) for name, flags in changes.items()}

@@ -60,11 +60,16 @@ def number(value: float) -> str:
     return f"{round(value, 9) + 0.0:.4g}"  # no 1e-17 residue, no "-0"
 
 
+_LEAVES = (str, int, float, bool, type(None))
+
+
 def frozen(value: Any) -> Any:
     """A read-only deep copy of a JSON-like tree: mapping proxies and tuples."""
     if isinstance(value, Mapping):
         return MappingProxyType({key: frozen(item) for key, item in value.items()})
     if isinstance(value, (list, tuple)):
+        if all(type(item) in _LEAVES for item in value):  # a list of numbers: no recursion
+            return tuple(value)
         return tuple(frozen(item) for item in value)
     return value
 
