@@ -58,6 +58,10 @@ def synthetic_demonstration(rng: np.random.Generator, name: str, keyframes: int,
         continuous={"size": sizes})
 
 
+#: Seconds, by number of demonstrations (30 keyframes x 200 objects each).
+TARGETS = {100: 2, 1000: 5}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--demonstrations", type=int, default=100)
@@ -82,8 +86,9 @@ def main() -> None:
     print(f"learning {args.demonstrations} demonstrations x {args.keyframes} keyframes x "
           f"{args.objects} objects ({len(model.groups)} groups, "
           f"{sum(1 for _ in model.constraints())} constraints)")
+    target = TARGETS.get(args.demonstrations)
     print(f"  median {statistics.median(times):.3f} s, min {min(times):.3f} s over "
-          f"{args.repeat} runs (target < 2 s)")
+          f"{args.repeat} runs" + ("" if target is None else f" (target < {target} s)"))
 
 
 if __name__ == "__main__":
