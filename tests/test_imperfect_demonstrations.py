@@ -327,3 +327,45 @@ def test_a_neighbour_sharing_the_cylinders_shape_by_chance_is_not_a_situational_
     # 0.043 of the time; what it shares with the cylinder group is then no evidence.
     assert learned(among_cylinders()).object_groups == ["c2", "c3"]
     assert learned(among_cylinders(), PAPER).object_groups == ["c2", "c3", "c4"]
+
+
+def stacked_or_beside(beside: bool, other: tuple[str, str] = ("green", "ball")) -> list[dict]:
+    """The cube put on the cylinder, or (noise, a slip) 1 cm beside it with another object
+    (a green ball) 5 mm beyond: then that is the nearest object and the release is "next to"
+    both."""
+    color, shape = other
+    objects = [toy("A", 0.4, -0.2, color="red", shape="cube", size=0.04),
+               toy("B", 0.5, 0.2, color="red", shape="cylinder", size=0.03),
+               toy("D", 0.59, 0.2 if beside else 0.6, color=color, shape=shape, size=0.04)]
+    if not beside:
+        return pick_and_place(objects, "A", "B")
+    return [keyframe((0.3, 0.0, 0.4), "open", objects),
+            keyframe((0.4, -0.2, 0.03), "closed", objects),
+            keyframe((0.545, 0.2, 0.03), "open", moved(objects, "A", 0.545, 0.2, 0.02))]
+
+
+def test_a_release_beside_what_the_others_put_it_on_takes_their_relation():
+    document = demonstrations(stacked_or_beside(False), stacked_or_beside(False),
+                              stacked_or_beside(True))
+    model = learned(document)
+    evidence = model.group("c3").evidence
+    assert evidence["relations"] == ("on", "on", "on")
+    assert evidence["objects"] == ("B", "B", "B")
+    assert evidence["overruled"] == (None, None, ("next_to", "D"))
+    (warning,) = learning_report(model).warnings
+    assert warning == ("demonstration 'demo 3', keyframe 3: A was released next to D; c3 takes "
+                       "it as on B, the object within reach most like the others' references, "
+                       "as 2 of 3 demonstrations released it on one")
+    assert model.group("c3").domain("shape").value == "cylinder"
+    paper = learned(document, PAPER).group("c3").evidence
+    assert (paper["relations"], paper["objects"]) == (("on", "on", "next_to"), ("B", "B", "D"))
+
+
+def test_a_release_next_to_an_object_as_like_the_others_keeps_it():
+    twin = ("red", "cylinder")  # as like the other demonstrations' cylinders as B is
+    document = demonstrations(stacked_or_beside(False, twin), stacked_or_beside(False, twin),
+                              stacked_or_beside(True, twin))
+    evidence = learned(document).group("c3").evidence
+    assert (evidence["relations"], evidence["objects"]) == (("on", "on", "next_to"),
+                                                            ("B", "B", "D"))
+    assert "overruled" not in evidence

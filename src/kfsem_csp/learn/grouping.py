@@ -16,6 +16,12 @@ like the others, not on that fruit. It is marked as adopted (the learning report
 names it); a release farther from everything is a real disagreement and stays an
 error.
 
+A release whose relation differs from the one most demonstrations show (at least
+``agreement`` of them, and more than half), as when noise leaves a toy "next to" the toy
+before it instead of on the area below, takes that relation and the object within reach
+most like the agreeing references, if that object is more like them than its own reference;
+it is marked as overruled, with what was recorded, and the learning report names it.
+
 A release next to several objects (a distractor put down beside the box) refers to
 the neighbour most like the other demonstrations' references, not merely the nearest
 one; when that changes the reference it is marked as reconsidered, and the learning
@@ -27,6 +33,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 from collections import Counter
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -195,13 +202,10 @@ def _within_reach(demos: DemonstrationSet, member: KeptKeyframe,
     return [(int(obj), float(gap)) for obj, gap in zip(others, gaps) if gap <= reach]
 
 
-def _likeliest_object(demos: DemonstrationSet, member: KeptKeyframe,
-                      placed: list[KeptKeyframe], near: list[tuple[int, float]]) -> str | None:
-    """Of the ``near`` objects (index, gap), the one sharing most discrete values with the
-    references of the ``placed`` releases (then the nearest, then the lowest index); None
-    when there is none."""
-    if not near:
-        return None
+def _likeness(demos: DemonstrationSet, member: KeptKeyframe, placed: list[KeptKeyframe]
+              ) -> Callable[[int], int]:
+    """How many discrete values an object of ``member``'s keyframe shares with the
+    references of the ``placed`` releases, summed over them."""
     demo, k = demos.demonstrations[member.demonstration], member.keyframe
     references = [(demos.demonstrations[m.demonstration], m.keyframe,
                    demos.demonstrations[m.demonstration].object_ids.index(str(m.reference)))
@@ -211,8 +215,47 @@ def _likeliest_object(demos: DemonstrationSet, member: KeptKeyframe,
         return sum(same_value(demo.attribute(name, k, obj), other.attribute(name, ok, ref))
                    for name in demos.discrete_attributes for other, ok, ref in references)
 
+    return likeness
+
+
+def _likeliest_object(demos: DemonstrationSet, member: KeptKeyframe,
+                      placed: list[KeptKeyframe], near: list[tuple[int, float]]) -> str | None:
+    """Of the ``near`` objects (index, gap), the one sharing most discrete values with the
+    references of the ``placed`` releases (then the nearest, then the lowest index); None
+    when there is none."""
+    if not near:
+        return None
+    likeness = _likeness(demos, member, placed)
     best = min(near, key=lambda item: (-likeness(item[0]), item[1], item[0]))
-    return demo.object_ids[best[0]]
+    return demos.demonstrations[member.demonstration].object_ids[best[0]]
+
+
+def _by_majority_relation(demos: DemonstrationSet, members: tuple[KeptKeyframe, ...],
+                          config: LearningConfig) -> tuple[KeptKeyframe, ...]:
+    """Releases whose relation differs from the one at least ``agreement`` (and more than
+    half) of the demonstrations show: each takes that relation and the object within reach
+    most like the agreeing references, when that object is more like them than its own
+    reference is (noise left a toy "next to" the toy before it, not on the area below)."""
+    if any(m.action != "release" or m.reference is None for m in members):
+        return members
+    relation, support = Counter(m.relation for m in members).most_common(1)[0]
+    if support < config.agreement * len(members) or support <= len(members) / 2:
+        return members
+    agreeing = [m for m in members if m.relation == relation]
+    reach = config.next_to_distance + 2 * NOISE_MARGIN * config.sensor_noise
+    settled = []
+    for member in members:
+        if member.relation != relation:
+            likeliest = _likeliest_object(demos, member, agreeing,
+                                          _within_reach(demos, member, reach))
+            demo = demos.demonstrations[member.demonstration]
+            likeness = _likeness(demos, member, agreeing)
+            if likeliest is not None and (likeness(demo.object_ids.index(likeliest))
+                                          > likeness(demo.object_ids.index(str(member.reference)))):
+                member = dataclasses.replace(member, reference=likeliest, relation=relation,
+                                             overruled=(member.relation, str(member.reference)))
+        settled.append(member)
+    return tuple(settled)
 
 
 def group_keyframes(demos: DemonstrationSet, kept: list[tuple[KeptKeyframe, ...]],
@@ -234,6 +277,7 @@ def group_keyframes(demos: DemonstrationSet, kept: list[tuple[KeptKeyframe, ...]
             continue
         members = _by_agreement(demos, members, config)
         if config.agreement < 1:
+            members = _by_majority_relation(demos, members, config)
             members = _by_likeness(demos, members, config)
         _check_roles(demos, name, members)
         samples = _pose_samples(demos, members)

@@ -76,6 +76,9 @@ def _keyframe_node(group: KeyframeGroup, order: int, names: list[str],
         evidence["adopted"] = [m.adopted for m in group.members]
     if any(m.reconsidered for m in group.members):  # likeness among neighbours (grouping)
         evidence["reconsidered"] = [m.reconsidered for m in group.members]
+    if any(m.overruled for m in group.members):  # the majority's relation (grouping)
+        evidence["overruled"] = [None if m.overruled is None else list(m.overruled)
+                                 for m in group.members]
     if group.name in observations:
         evidence["values"] = {k: list(v) for k, v in observations[group.name].items()}
     assert group.pose is not None  # only the initial group has no pose

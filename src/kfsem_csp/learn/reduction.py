@@ -68,6 +68,8 @@ class KeptKeyframe:
     #: released next to several objects, the reference is the one most like the other
     #: demonstrations' references, not the nearest
     reconsidered: bool = False
+    #: the (relation, reference) recorded, when most demonstrations' agreement replaced it
+    overruled: tuple[str, str] | None = None
 
     def describe(self) -> str:
         """What this keyframe changed, in words."""

@@ -78,11 +78,12 @@ def _adopted_warnings(model: TaskModel) -> list[str]:
     for name in model.keyframe_groups:
         evidence = model.group(name).evidence
         n = len(evidence.get("demonstrations", ()))
-        for demo, keyframe, actor, obj, relation, adopted, reconsidered in zip(
+        for demo, keyframe, actor, obj, relation, adopted, reconsidered, overruled in zip(
                 evidence.get("demonstrations", ()), evidence.get("keyframes", ()),
                 evidence.get("actors", ()), evidence.get("objects", ()),
                 evidence.get("relations", ()), evidence.get("adopted", (False,) * n),
-                evidence.get("reconsidered", (False,) * n)):
+                evidence.get("reconsidered", (False,) * n),
+                evidence.get("overruled", (None,) * n)):
             if adopted:
                 others = sum(1 for a in evidence["adopted"] if not a)
                 warnings.append(f"demonstration '{demo}', keyframe {keyframe}: {actor} was "
@@ -91,6 +92,15 @@ def _adopted_warnings(model: TaskModel) -> list[str]:
                                 "reach most like the others' references, "
                                 f"as {others} of {len(evidence['adopted'])} demonstrations "
                                 "released it onto or next to one")
+            if overruled:
+                recorded, before = overruled
+                agreeing = sum(1 for r in evidence["relations"] if r == relation) - 1
+                warnings.append(f"demonstration '{demo}', keyframe {keyframe}: {actor} was "
+                                f"released {recorded.replace('_', ' ')} {before}; {name} takes "
+                                f"it as {relation.replace('_', ' ')} {obj}, the object within "
+                                "reach most like the others' references, as "
+                                f"{agreeing} of {n} demonstrations released it "
+                                f"{relation.replace('_', ' ')} one")
             if reconsidered:
                 warnings.append(f"demonstration '{demo}', keyframe {keyframe}: {actor} was "
                                 f"released next to several objects; {name} takes it as next "
