@@ -84,13 +84,14 @@ def test_a_regrasp_is_dropped_and_named_in_the_report():
         learned(document, PAPER)
 
 
-def with_distractor(colors=("yellow", "purple", "white"), shapes=("ball", "star", "torus")):
-    """Stacking with an object 2 cm beside the cube in each demonstration."""
+def with_distractor(colors=("yellow", "purple", "white"), shapes=("ball", "star", "torus"),
+                    gaps=(0.02, 0.02, 0.02)):
+    """Stacking with an object ``gaps`` (2 cm) beside the cube in each demonstration."""
     demos = []
-    for color, other_color, other_shape in zip(COLORS, colors, shapes):
+    for color, other_color, other_shape, gap in zip(COLORS, colors, shapes, gaps):
         objects = [toy("A", 0.4, -0.2, color=color, shape="cube", size=0.04),
                    toy("B", 0.5, 0.2, color=color, shape="cylinder", size=0.03),
-                   {**toy("D", 0.46, -0.2, color=other_color, shape=other_shape, size=0.04),
+                   {**toy("D", 0.44 + gap, -0.2, color=other_color, shape=other_shape, size=0.04),
                     "attributes": {"category": f"thing {other_shape}", "instance": other_shape,
                                    "color": other_color, "shape": other_shape, "size": 0.04}}]
         demos.append(pick_and_place(objects, "A", "B"))
@@ -369,3 +370,19 @@ def test_a_release_next_to_an_object_as_like_the_others_keeps_it():
     assert (evidence["relations"], evidence["objects"]) == (("on", "on", "next_to"),
                                                             ("B", "B", "D"))
     assert "overruled" not in evidence
+
+
+def test_a_situational_object_noise_moved_out_of_reach_in_one_demonstration_is_kept():
+    # the star stands 7 cm from the cube in demonstration 3: beyond "next to" with its noise
+    # margin (5 cm + 3 sigma = 6.5 cm), within reach (5 cm + 6 sigma = 8 cm), and the other
+    # two demonstrations agree
+    document = with_distractor(shapes=("star",) * 3, gaps=(0.02, 0.02, 0.07))
+    model = learned(document)
+    assert model.object_groups == ["c2", "c3", "c4"]
+    assert model.group("c4").evidence["adopted"] == (False, False, True)
+    assert model.group("c4").domain("shape").value == "star"
+    (warning,) = learning_report(model).warnings
+    assert warning == ("demonstration 'demo 3': no object stood next to c2's object; c4 "
+                       "takes D, the object within reach sharing the others' value, as 2 of 3 "
+                       "demonstrations showed one")
+    assert learned(document, PAPER).object_groups == ["c2", "c3"]  # the paper: unanimous

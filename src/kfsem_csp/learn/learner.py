@@ -88,11 +88,13 @@ def _keyframe_node(group: KeyframeGroup, order: int, names: list[str],
 
 
 def _situational_node(group: SituationalGroup, order: int, observations: Observations) -> dict:
+    evidence: dict[str, Any] = {"objects": list(group.objects),
+                                "alternatives": [list(a) for a in group.alternatives]}
+    if any(group.adopted):  # by the other demonstrations' agreement (see situational)
+        evidence["adopted"] = list(group.adopted)
+    evidence["values"] = {k: list(v) for k, v in observations[group.name].items()}
     return {"kind": "situational", "order": order, "anchor": group.anchor,
-            "relation": group.relation, "unary": {},
-            "evidence": {"objects": list(group.objects),
-                         "alternatives": [list(a) for a in group.alternatives],
-                         "values": {k: list(v) for k, v in observations[group.name].items()}}}
+            "relation": group.relation, "unary": {}, "evidence": evidence}
 
 
 def _rounded(graph: nx.MultiDiGraph) -> nx.MultiDiGraph:

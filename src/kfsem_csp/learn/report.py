@@ -106,6 +106,19 @@ def _adopted_warnings(model: TaskModel) -> list[str]:
                                 f"released next to several objects; {name} takes it as next "
                                 f"to {obj}, the one most like the other demonstrations' "
                                 "references, not the nearest")
+    names = model.demonstration_names
+    for name in model.object_groups:
+        group = model.group(name)
+        adopted = group.evidence.get("adopted", ()) if group.kind == "situational" else ()
+        for demo, obj, taken in zip(names, group.evidence.get("objects", ()), adopted):
+            if taken:
+                relation = str(group.relation).replace("_", " ")
+                where = {"on": "under", "next to": "next to", "has": "on"}.get(relation, relation)
+                warnings.append(f"demonstration '{demo}': no object stood {where} "
+                                f"{group.anchor}'s object; {name} takes {obj}, the object "
+                                "within reach sharing the others' value, as "
+                                f"{sum(1 for a in adopted if not a)} of {len(adopted)} "
+                                "demonstrations showed one")
     return warnings
 
 

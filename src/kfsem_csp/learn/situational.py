@@ -41,7 +41,14 @@ from typing import cast
 import numpy as np
 
 from ..config import LearningConfig
-from ..geometry import RELATIONS, SpatialRelationName, relation_matrix
+from ..geometry import (
+    NOISE_MARGIN,
+    RELATIONS,
+    SpatialRelationName,
+    footprint_gaps,
+    relation_matrix,
+    world_half_extents,
+)
 from ..model.constraints.base import same_value
 from ..records import DemonstrationSet
 from .grouping import KeyframeGroup
@@ -55,7 +62,9 @@ class SituationalGroup:
     """A group for an object related to ``anchor``'s reference object.
 
     ``objects[i]`` is the object chosen in demonstration i, ``alternatives[i]``
-    the other objects that matched there.
+    the other objects that matched there; ``adopted[i]`` is true where no object stood in
+    the relation (noise) and the object was taken from those within reach by the other
+    demonstrations' agreement.
     """
 
     name: str
@@ -63,6 +72,7 @@ class SituationalGroup:
     relation: SpatialRelationName
     objects: tuple[str, ...]
     alternatives: tuple[tuple[str, ...], ...]
+    adopted: tuple[bool, ...] = ()
 
 
 class _Relations:
@@ -106,6 +116,37 @@ class _Relations:
                     if others.size and rows.size else np.zeros((rows.size, others.size), bool))
             self._cache[key] = ({r: k for k, r in enumerate(refs)}, others, hits)
         return self._cache[key]
+
+
+def _within_reach(demos: DemonstrationSet, i: int, reference: str, excluded: set[str],
+                  reach: float) -> list[str]:
+    """The objects no group refers to whose footprints come within ``reach`` of the
+    reference's in demonstration i's first keyframe, nearest first."""
+    demo = demos.demonstrations[i]
+    ref = demo.object_ids.index(reference)
+    others = np.array([k for k, oid in enumerate(demo.object_ids) if oid not in excluded],
+                      dtype=np.int64)
+    if others.size == 0:
+        return []
+    half = world_half_extents(demo.orientations[0], demo.extents[0])
+    gaps = footprint_gaps(demo.positions[0], half, np.full(others.size, ref), others)
+    near = [(float(gap), int(k)) for gap, k in zip(gaps, others) if gap <= reach]
+    return [demo.object_ids[k] for _, k in sorted(near)]
+
+
+def _by_agreement(demos: DemonstrationSet, references: tuple[str | None, ...],
+                  matches: list[list[str]], excluded: list[set[str]],
+                  config: LearningConfig) -> tuple[list[list[str]], tuple[bool, ...]]:
+    """Where at least ``agreement`` (and more than half) of the demonstrations found objects
+    in the relation, the others take the objects within reach of their reference (noise
+    broke the relation there), marked as adopted; the matches unchanged otherwise."""
+    n, found = len(matches), sum(1 for m in matches if m)
+    if found == n or found < config.agreement * n or found <= n / 2:
+        return matches, ()
+    reach = config.next_to_distance + 2 * NOISE_MARGIN * config.sensor_noise
+    filled = [m or _within_reach(demos, i, cast(str, references[i]), excluded[i], reach)
+              for i, m in enumerate(matches)]
+    return filled, tuple(not m for m in matches)
 
 
 def _value(demos: DemonstrationSet, i: int, name: str, oid: str) -> object:
@@ -195,7 +236,8 @@ def find_situational_groups(demos: DemonstrationSet, groups: list[KeyframeGroup]
     relations = _Relations(demos, excluded, config)
     # (anchor, relation, matches, doubtful): doubtful when the shared value that made it
     # is one that objects standing next to the reference would show by chance.
-    candidates: list[tuple[str, SpatialRelationName, list[list[str]], bool]] = []
+    candidates: list[tuple[str, SpatialRelationName, list[list[str]], bool,
+                           tuple[bool, ...]]] = []
     seen: list[tuple[str | None, ...]] = []
     for group in object_groups:
         if group.references in seen:
@@ -204,6 +246,10 @@ def find_situational_groups(demos: DemonstrationSet, groups: list[KeyframeGroup]
         for relation in RELATIONS:
             matches = [relations.matches(i, cast(str, group.references[i]), relation)
                        for i in range(n)]
+            adopted: tuple[bool, ...] = ()
+            if config.agreement < 1:
+                matches, adopted = _by_agreement(demos, group.references, matches, excluded,
+                                                 config)
             doubtful = False
             if all(matches) and config.situational_evidence:
                 matches, name, value = _sharing_a_value(demos, matches)
@@ -212,18 +258,20 @@ def find_situational_groups(demos: DemonstrationSet, groups: list[KeyframeGroup]
                             and _by_chance(demos, name, value, [len(m) for m in matches],
                                            excluded) > config.situational_chance)
             if all(matches):
-                candidates.append((group.name, relation, matches, doubtful))
+                candidates.append((group.name, relation, matches, doubtful, adopted))
     keyframe_objects = [cast(tuple[str, ...], g.references) for g in object_groups]
-    sure = [tuple(m[0] for m in matches) for *_, matches, doubtful in candidates if not doubtful]
+    sure = [tuple(m[0] for m in matches) for _, _, matches, doubtful, _ in candidates
+            if not doubtful]
     found: list[SituationalGroup] = []
     number = len(groups) + 1
-    for anchor, relation, matches, doubtful in candidates:
+    for anchor, relation, matches, doubtful, adopted in candidates:
         objects = tuple(m[0] for m in matches)
         if doubtful and not _linked(demos, objects, [len(m) for m in matches],
                                     keyframe_objects + sure, excluded, config.situational_chance):
             continue  # a neighbour of no consequence: clutter
         found.append(SituationalGroup(name=f"c{number}", anchor=anchor, relation=relation,
                                       objects=objects,
-                                      alternatives=tuple(tuple(m[1:]) for m in matches)))
+                                      alternatives=tuple(tuple(m[1:]) for m in matches),
+                                      adopted=adopted))
         number += 1
     return found
