@@ -84,14 +84,13 @@ def test_a_regrasp_is_dropped_and_named_in_the_report():
         learned(document, PAPER)
 
 
-def with_distractor(colors=("yellow", "purple", "white"), shapes=("ball", "star", "torus"),
-                    gaps=(0.02, 0.02, 0.02)):
-    """Stacking with an object ``gaps`` (2 cm) beside the cube in each demonstration."""
+def with_distractor(colors=("yellow", "purple", "white"), shapes=("ball", "star", "torus")):
+    """Stacking with an object 2 cm beside the cube in each demonstration."""
     demos = []
-    for color, other_color, other_shape, gap in zip(COLORS, colors, shapes, gaps):
+    for color, other_color, other_shape in zip(COLORS, colors, shapes):
         objects = [toy("A", 0.4, -0.2, color=color, shape="cube", size=0.04),
                    toy("B", 0.5, 0.2, color=color, shape="cylinder", size=0.03),
-                   {**toy("D", 0.44 + gap, -0.2, color=other_color, shape=other_shape, size=0.04),
+                   {**toy("D", 0.46, -0.2, color=other_color, shape=other_shape, size=0.04),
                     "attributes": {"category": f"thing {other_shape}", "instance": other_shape,
                                    "color": other_color, "shape": other_shape, "size": 0.04}}]
         demos.append(pick_and_place(objects, "A", "B"))
@@ -372,17 +371,32 @@ def test_a_release_next_to_an_object_as_like_the_others_keeps_it():
     assert "overruled" not in evidence
 
 
+def on_a_mat(offsets=(0.0, 0.0, 0.0)) -> dict:
+    """Stacking where the cylinder stands on a mat, its centre recorded ``offsets`` (m) from
+    the mat's in each demonstration."""
+    demos = []
+    for color, offset in zip(COLORS, offsets):
+        objects = [toy("A", 0.4, -0.2, color=color, shape="cube", size=0.04),
+                   toy("B", 0.5 + offset, 0.2, color=color, shape="cylinder", size=0.03,
+                       z=0.025),
+                   toy("D", 0.5, 0.2, color="black", shape="square", size=0.1, z=0.005,
+                       extent=(0.1, 0.1, 0.01), category="furniture", instance="mat")]
+        demos.append(pick_and_place(objects, "A", "B"))
+    return demonstrations(*demos)
+
+
 def test_a_situational_object_noise_moved_out_of_reach_in_one_demonstration_is_kept():
-    # the star stands 7 cm from the cube in demonstration 3: beyond "next to" with its noise
-    # margin (5 cm + 3 sigma = 6.5 cm), within reach (5 cm + 6 sigma = 8 cm), and the other
-    # two demonstrations agree
-    document = with_distractor(shapes=("star",) * 3, gaps=(0.02, 0.02, 0.07))
-    model = learned(document)
+    # demonstration 3 records the cylinder 8 cm from the mat's centre: 3 cm beyond its edge,
+    # more than "on" allows for noise (3 sigma = 1.5 cm), its footprint 1.5 cm from the mat's
+    # (within reach, 5 cm + 6 sigma); the other two demonstrations have it on the mat
+    model = learned(on_a_mat((0.0, 0.0, 0.08)))
     assert model.object_groups == ["c2", "c3", "c4"]
+    assert model.group("c4").relation == "on"
     assert model.group("c4").evidence["adopted"] == (False, False, True)
-    assert model.group("c4").domain("shape").value == "star"
+    assert model.group("c4").domain("instance").value == "mat"
     (warning,) = learning_report(model).warnings
-    assert warning == ("demonstration 'demo 3': no object stood next to c2's object; c4 "
+    assert warning == ("demonstration 'demo 3': no object stood under c3's object; c4 "
                        "takes D, the object within reach sharing the others' value, as 2 of 3 "
                        "demonstrations showed one")
-    assert learned(document, PAPER).object_groups == ["c2", "c3"]  # the paper: unanimous
+    assert learned(on_a_mat((0.0, 0.0, 0.08)), PAPER).object_groups == ["c2", "c3"]
+    assert "adopted" not in learned(on_a_mat()).group("c4").evidence  # on the mat each time

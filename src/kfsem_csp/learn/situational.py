@@ -247,7 +247,9 @@ def find_situational_groups(demos: DemonstrationSet, groups: list[KeyframeGroup]
             matches = [relations.matches(i, cast(str, group.references[i]), relation)
                        for i in range(n)]
             adopted: tuple[bool, ...] = ()
-            if config.agreement < 1:
+            # "next to" is where clutter lands by chance: two demonstrations of three with a
+            # neighbour are no evidence for a third (measured: it made distractors required)
+            if config.agreement < 1 and relation != "next_to":
                 matches, adopted = _by_agreement(demos, group.references, matches, excluded,
                                                  config)
             doubtful = False
