@@ -7,6 +7,11 @@ seeds the default rules get 24, 20 and 22 of 24 scenes exact; the paper's rules 
 (noise and the regrasp stop learning). The floors leave two scenes of room for another
 CPU's last-bit differences, no more: a real regression fails.
 
+A second slice, 10 mm of noise with six distractors (half of them 1-4 cm from a task object),
+checks the rules for clutter and for disagreeing releases: 24, 20, 20 and 24 of 24 scenes
+exact (stacking, sorting, serving, red_next_to_blue_box) against 16, 20, 15 and 18 before
+the neighbour, link, relation and situational agreement rules.
+
 The demonstrator's varied teacher (``Settings.teacher``) is checked here too: it shows two
 values of every attribute the intent leaves free, deterministically, without touching the
 test scenes or the default (random) teacher's output.
@@ -29,12 +34,20 @@ from scripted_demonstrator import TASKS, Settings, demonstrations, lies_on  # no
 from scripted_demonstrator import test_scenes as scenes_of  # noqa: E402  (not a test)
 
 NOISY_WITH_A_REGRASP = Settings(position_noise=0.005, regrasp=True)
+NOISY_IN_CLUTTER = Settings(position_noise=0.010, distractors=6)
 SEEDS, SCENES = range(3), 8
 
 
 @pytest.mark.parametrize("task, floor", [("stacking", 22), ("sorting", 18), ("serving", 20)])
 def test_noisy_demonstrations_with_a_regrasp_still_teach_the_intent(task, floor):
     exact = [e for seed in SEEDS for e in run(task, "noisy", NOISY_WITH_A_REGRASP, seed, SCENES).exact]
+    assert len(exact) == 24 and sum(exact) >= floor, f"{task}: {sum(exact)} of 24 scenes exact"
+
+
+@pytest.mark.parametrize("task, floor", [("stacking", 22), ("sorting", 18), ("serving", 18),
+                                         ("red_next_to_blue_box", 22)])
+def test_very_noisy_demonstrations_among_distractors_still_teach_the_intent(task, floor):
+    exact = [e for seed in SEEDS for e in run(task, "cluttered", NOISY_IN_CLUTTER, seed, SCENES).exact]
     assert len(exact) == 24 and sum(exact) >= floor, f"{task}: {sum(exact)} of 24 scenes exact"
 
 
