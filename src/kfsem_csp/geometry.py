@@ -112,8 +112,8 @@ def _search_radius(reach: np.ndarray, widest: float, margin: float) -> np.ndarra
     return radius + 1e-6 * (1.0 + radius)
 
 
-#: Pairs below which every pair goes to the exact tests: building and querying a k-d tree
-#: costs more than testing them all (one released object against a scene's others).
+#: Pairs below which the centres' distances are compared directly: building and querying a
+#: k-d tree costs more (one released object against a scene's others).
 _ALL_PAIRS_UP_TO = 4096
 
 
@@ -128,12 +128,13 @@ def _near_pairs(positions: np.ndarray, half: np.ndarray, rows: np.ndarray, cols:
     """
     if rows.size == 0 or cols.size == 0:
         return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
-    if rows.size * cols.size <= _ALL_PAIRS_UP_TO:  # fewer pairs than a tree costs: all of them
-        i, j = np.divmod(np.arange(rows.size * cols.size, dtype=np.int64), cols.size)
-        return i, j
     reach = np.hypot(half[:, 0], half[:, 1])
-    tree = cKDTree(positions[cols, :2])
     radius = _search_radius(reach[rows], float(reach[cols].max()), margin)
+    if rows.size * cols.size <= _ALL_PAIRS_UP_TO:  # fewer pairs than a tree costs: test all
+        apart = np.hypot(*(positions[rows, None, :2] - positions[None, cols, :2]).transpose(2, 0, 1))
+        i, j = np.nonzero(apart <= radius[:, None])
+        return i.astype(np.int64), j.astype(np.int64)
+    tree = cKDTree(positions[cols, :2])
     found = tree.query_ball_point(positions[rows, :2], r=radius)
     lengths = np.fromiter(map(len, found), dtype=np.int64, count=len(found))
     i = np.repeat(np.arange(rows.size), lengths)
