@@ -52,7 +52,7 @@ from ..model.constraints.base import same_value
 from ..records import DemonstrationSet
 from .reduction import KeptKeyframe
 
-__all__ = ["KeyframeGroup", "group_keyframes"]
+__all__ = ["KeyframeGroup", "group_keyframes", "agreement_reach"]
 
 
 @dataclass(frozen=True)
@@ -130,6 +130,12 @@ def _pose_samples(demos: DemonstrationSet, members: tuple[KeptKeyframe, ...]
     return tuple(zip(positions.tolist(), orientations.tolist()))
 
 
+def agreement_reach(config: LearningConfig) -> float:
+    """How far from a released object another may be to be taken as its reference by the
+    other demonstrations' agreement: "next to", plus twice the noise margin."""
+    return config.next_to_distance + 2 * NOISE_MARGIN * config.sensor_noise
+
+
 def _by_agreement(demos: DemonstrationSet, members: tuple[KeptKeyframe, ...],
                   config: LearningConfig) -> tuple[KeptKeyframe, ...]:
     """Releases "away from every object" where enough others released onto or next to one:
@@ -141,7 +147,7 @@ def _by_agreement(demos: DemonstrationSet, members: tuple[KeptKeyframe, ...],
             or len(placed) < config.agreement * len(members) or len(placed) <= len(stray)):
         return members
     relation = Counter(m.relation for m in placed).most_common(1)[0][0]
-    reach = config.next_to_distance + 2 * NOISE_MARGIN * config.sensor_noise
+    reach = agreement_reach(config)
     adopted = []
     for member in members:
         if member.reference is None:
@@ -153,6 +159,34 @@ def _by_agreement(demos: DemonstrationSet, members: tuple[KeptKeyframe, ...],
                                          adopted=True)
         adopted.append(member)
     return tuple(adopted)
+
+
+def _by_majority_relation(demos: DemonstrationSet, members: tuple[KeptKeyframe, ...],
+                          config: LearningConfig) -> tuple[KeptKeyframe, ...]:
+    """Releases whose relation differs from the one at least ``agreement`` (and more than
+    half) of the demonstrations show: each takes that relation and the object within reach
+    most like the agreeing references, when that object is more like them than its own
+    reference is (noise left a toy "next to" the toy before it, not on the area below)."""
+    if any(m.action != "release" or m.reference is None for m in members):
+        return members
+    relation, support = Counter(m.relation for m in members).most_common(1)[0]
+    if support < config.agreement * len(members) or support <= len(members) / 2:
+        return members
+    agreeing = [m for m in members if m.relation == relation]
+    reach = agreement_reach(config)
+    settled = []
+    for member in members:
+        if member.relation != relation:
+            likeliest = _likeliest_object(demos, member, agreeing,
+                                          _within_reach(demos, member, reach))
+            demo = demos.demonstrations[member.demonstration]
+            likeness = _likeness(demos, member, agreeing)
+            if likeliest is not None and (likeness(demo.object_ids.index(likeliest))
+                                          > likeness(demo.object_ids.index(str(member.reference)))):
+                member = dataclasses.replace(member, reference=likeliest, relation=relation,
+                                             overruled=(member.relation, str(member.reference)))
+        settled.append(member)
+    return tuple(settled)
 
 
 def _by_likeness(demos: DemonstrationSet, members: tuple[KeptKeyframe, ...],
@@ -228,34 +262,6 @@ def _likeliest_object(demos: DemonstrationSet, member: KeptKeyframe,
     likeness = _likeness(demos, member, placed)
     best = min(near, key=lambda item: (-likeness(item[0]), item[1], item[0]))
     return demos.demonstrations[member.demonstration].object_ids[best[0]]
-
-
-def _by_majority_relation(demos: DemonstrationSet, members: tuple[KeptKeyframe, ...],
-                          config: LearningConfig) -> tuple[KeptKeyframe, ...]:
-    """Releases whose relation differs from the one at least ``agreement`` (and more than
-    half) of the demonstrations show: each takes that relation and the object within reach
-    most like the agreeing references, when that object is more like them than its own
-    reference is (noise left a toy "next to" the toy before it, not on the area below)."""
-    if any(m.action != "release" or m.reference is None for m in members):
-        return members
-    relation, support = Counter(m.relation for m in members).most_common(1)[0]
-    if support < config.agreement * len(members) or support <= len(members) / 2:
-        return members
-    agreeing = [m for m in members if m.relation == relation]
-    reach = config.next_to_distance + 2 * NOISE_MARGIN * config.sensor_noise
-    settled = []
-    for member in members:
-        if member.relation != relation:
-            likeliest = _likeliest_object(demos, member, agreeing,
-                                          _within_reach(demos, member, reach))
-            demo = demos.demonstrations[member.demonstration]
-            likeness = _likeness(demos, member, agreeing)
-            if likeliest is not None and (likeness(demo.object_ids.index(likeliest))
-                                          > likeness(demo.object_ids.index(str(member.reference)))):
-                member = dataclasses.replace(member, reference=likeliest, relation=relation,
-                                             overruled=(member.relation, str(member.reference)))
-        settled.append(member)
-    return tuple(settled)
 
 
 def group_keyframes(demos: DemonstrationSet, kept: list[tuple[KeptKeyframe, ...]],

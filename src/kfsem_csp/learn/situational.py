@@ -42,7 +42,6 @@ import numpy as np
 
 from ..config import LearningConfig
 from ..geometry import (
-    NOISE_MARGIN,
     RELATIONS,
     SpatialRelationName,
     footprint_gaps,
@@ -51,7 +50,7 @@ from ..geometry import (
 )
 from ..model.constraints.base import same_value
 from ..records import DemonstrationSet
-from .grouping import KeyframeGroup
+from .grouping import KeyframeGroup, agreement_reach
 
 __all__ = ["SituationalGroup", "RELATIONS", "find_situational_groups"]
 
@@ -143,7 +142,7 @@ def _by_agreement(demos: DemonstrationSet, references: tuple[str | None, ...],
     n, found = len(matches), sum(1 for m in matches if m)
     if found == n or found < config.agreement * n or found <= n / 2:
         return matches, ()
-    reach = config.next_to_distance + 2 * NOISE_MARGIN * config.sensor_noise
+    reach = agreement_reach(config)
     filled = [m or _within_reach(demos, i, cast(str, references[i]), excluded[i], reach)
               for i, m in enumerate(matches)]
     return filled, tuple(not m for m in matches)
