@@ -124,11 +124,14 @@ class LearningConfig:
         unlikely for as many objects as stood next to it). "On" and "has" are
         never judged so: an object on another is put there. 1: no such test.
     agreement
-        The share of demonstrations that must release an object onto or next
-        to another for a release group to be object-centric when the others
-        released it "away from every object" (measurement noise): those take,
-        with a warning, the object nearest the released one. 1: every
-        demonstration must agree (the paper's rule).
+        The share of demonstrations (and more than half) that must agree for the
+        others to be settled by them, with a warning naming each: a release
+        "away from every object" (measurement noise), or in another relation
+        than theirs, takes, of the objects within reach, the one most like
+        their references; a situational "on"/"has" object they show is taken
+        within reach where noise broke the relation. Below 1, a release next to
+        several objects also takes the one most like the other demonstrations'
+        references. 1: every demonstration must agree (the paper's rule).
     regrasp
         A put-down followed at once by a grasp of the same object, with
         nothing else changing, is a fumble, not part of the task: both
