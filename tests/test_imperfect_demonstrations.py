@@ -357,6 +357,11 @@ def test_a_release_beside_what_the_others_put_it_on_takes_their_relation():
                        "it as on B, the object within reach most like the others' references, "
                        "as 2 of 3 demonstrations released it on one")
     assert model.group("c3").domain("shape").value == "cylinder"
+    report = learning_report(model)
+    assert report.support["unary:c3:shape"] == report.support["distinct:c2-c3"] == 2
+    assert report.support["unary:c2:shape"] == 3  # the cube was grasped as recorded
+    assert ("supported by 2 of 3 demonstrations (the others settled by agreement): "
+            "distinct:c2-c3, unary:c3:category") in "\n".join(report.lines())
     paper = learned(document, PAPER).group("c3").evidence
     assert (paper["relations"], paper["objects"]) == (("on", "on", "next_to"), ("B", "B", "D"))
 

@@ -28,17 +28,23 @@ class LearningReport:
     """Support, warnings and suggestions of one learned model."""
 
     demonstrations: int
-    support: Mapping[str, int] = field(default_factory=dict)  # constraint id -> demonstrations
+    #: constraint id -> the demonstrations that showed it as recorded: all of them, less
+    #: those where one of its groups took its object by the others' agreement
+    support: Mapping[str, int] = field(default_factory=dict)
     warnings: tuple[str, ...] = ()
     suggestions: tuple[str, ...] = ()
 
     def lines(self) -> list[str]:
         """The report as lines for an operator."""
         lines = [f"warning: {w}" for w in self.warnings]
-        if self.support:
-            counts = sorted(set(self.support.values()))
-            lines.append(f"every constraint is supported by {' or '.join(map(str, counts))} of "
+        partial = {c: k for c, k in self.support.items() if k < self.demonstrations}
+        if self.support and not partial:
+            lines.append(f"every constraint is supported by {self.demonstrations} of "
                          f"{self.demonstrations} demonstrations")
+        for count in sorted(set(partial.values()), reverse=True):
+            ids = sorted(c for c, k in partial.items() if k == count)
+            lines.append(f"supported by {count} of {self.demonstrations} demonstrations (the "
+                         f"others settled by agreement): {', '.join(ids)}")
         lines += [f"to check: {s}" for s in self.suggestions]
         return lines
 
@@ -71,6 +77,17 @@ def _fumble_warnings(demonstrations: DemonstrationSet, config: LearningConfig) -
                             f"{grasp.keyframe + 1}: {release.actor} was put down and picked up "
                             "again at once; both keyframes were dropped as a fumbled grasp")
     return warnings
+
+
+def _settled_by_agreement(model: TaskModel) -> dict[str, set[int]]:
+    """Per group, the demonstrations where it took its object by the others' agreement
+    (adopted, overruled or reconsidered in its evidence) rather than as recorded."""
+    settled: dict[str, set[int]] = {}
+    for name in model.groups:
+        evidence = model.group(name).evidence
+        marks = [evidence.get(key, ()) for key in ("adopted", "overruled", "reconsidered")]
+        settled[name] = {i for mark in marks for i, value in enumerate(mark) if value}
+    return settled
 
 
 def _adopted_warnings(model: TaskModel) -> list[str]:
@@ -126,7 +143,9 @@ def learning_report(model: TaskModel,
                     demonstrations: DemonstrationSet | None = None) -> LearningReport:
     """The report of a model, learned (when given) from ``demonstrations``."""
     n = len(model.demonstration_names)
-    support = {c.id: n for c in model.constraints()}  # every rule so far is unanimous
+    settled = _settled_by_agreement(model)
+    support = {c.id: n - len(set().union(*(settled[g] for g in c.groups)))
+               for c in model.constraints()}
     suggestions = [s for c in model.constraints() if (s := _suggestion(c, n)) is not None]
     warnings = _adopted_warnings(model)
     if demonstrations is not None:
