@@ -44,6 +44,7 @@ __all__ = [
     "SpatialRelationName",
     "world_half_extents",
     "footprint_gaps",
+    "within_reach",
     "footprint_contains",
     "on_pairs",
     "on_matrix",
@@ -147,6 +148,16 @@ def footprint_gaps(positions: np.ndarray, half: np.ndarray, a: np.ndarray,
     """For object pairs (a[k], b[k]): the horizontal gap between their world rectangles."""
     gaps = np.maximum(0.0, np.abs(positions[a, :2] - positions[b, :2]) - (half[a, :2] + half[b, :2]))
     return np.hypot(gaps[:, 0], gaps[:, 1])
+
+
+def within_reach(positions: np.ndarray, orientations: np.ndarray, extents: np.ndarray,
+                 obj: int, others: np.ndarray, reach: float) -> list[tuple[int, float]]:
+    """Of ``others``, the objects whose world rectangles come within ``reach`` of object
+    ``obj``'s, with those gaps: nearest first, then by index."""
+    half = world_half_extents(orientations, extents)
+    gaps = footprint_gaps(positions, half, np.full(len(others), obj), others)
+    near = [(int(k), float(gap)) for k, gap in zip(others, gaps) if gap <= reach]
+    return sorted(near, key=lambda item: (item[1], item[0]))
 
 
 def footprint_contains(points: np.ndarray, centres: np.ndarray, orientations: np.ndarray,

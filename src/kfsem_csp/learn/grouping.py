@@ -40,14 +40,7 @@ import numpy as np
 
 from ..config import LearningConfig
 from ..errors import InconsistentDemonstrationsError
-from ..geometry import (
-    NOISE_MARGIN,
-    footprint_gaps,
-    mean_pose,
-    relation_matrix,
-    relative_pose,
-    world_half_extents,
-)
+from ..geometry import NOISE_MARGIN, mean_pose, relative_pose, within_reach
 from ..model.constraints.base import same_value
 from ..records import DemonstrationSet
 from .reduction import KeptKeyframe
@@ -189,51 +182,36 @@ def _by_majority_relation(demos: DemonstrationSet, members: tuple[KeptKeyframe, 
     return tuple(settled)
 
 
-def _by_likeness(demos: DemonstrationSet, members: tuple[KeptKeyframe, ...],
-                 config: LearningConfig) -> tuple[KeptKeyframe, ...]:
-    """Releases next to several objects: each takes the neighbour most like the other
-    demonstrations' references (:func:`_likeliest_object`; the nearest on a tie, which is
-    what reduction chose)."""
+def _by_likeness(demos: DemonstrationSet, members: tuple[KeptKeyframe, ...]
+                 ) -> tuple[KeptKeyframe, ...]:
+    """Releases recorded next to several objects (``KeptKeyframe.neighbours``): each takes
+    the neighbour most like the other demonstrations' references
+    (:func:`_likeliest_object`; the nearest on a tie, which is what reduction chose)."""
     placed = [m for m in members if m.action == "release" and m.reference is not None]
     chosen = []
     for member in members:
-        if member.action == "release" and member.relation == "next_to":
+        if member.action == "release" and member.relation == "next_to" and member.neighbours:
             others = [m for m in placed if m is not member]
-            likeliest = _likeliest_object(demos, member, others, _next_to(demos, member, config))
+            ids = demos.demonstrations[member.demonstration].object_ids
+            # reduction listed them nearest first: the rank stands for the gap
+            near = [(ids.index(oid), float(rank))
+                    for rank, oid in enumerate((str(member.reference), *member.neighbours))]
+            likeliest = _likeliest_object(demos, member, others, near)
             if others and likeliest is not None and likeliest != member.reference:
                 member = dataclasses.replace(member, reference=likeliest, reconsidered=True)
         chosen.append(member)
     return tuple(chosen)
 
 
-def _actor_and_others(demos: DemonstrationSet, member: KeptKeyframe
-                      ) -> tuple[int, np.ndarray]:
-    demo = demos.demonstrations[member.demonstration]
-    actor = demo.object_ids.index(str(member.actor))
-    return actor, np.array([i for i in range(demo.n_objects) if i != actor], dtype=np.int64)
-
-
-def _next_to(demos: DemonstrationSet, member: KeptKeyframe,
-             config: LearningConfig) -> list[tuple[int, float]]:
-    """The objects next to the released one, with their footprint gaps."""
-    demo, k = demos.demonstrations[member.demonstration], member.keyframe
-    actor, others = _actor_and_others(demos, member)
-    boxes = (demo.positions[k], demo.orientations[k], demo.extents[k])
-    beside = relation_matrix("next_to", *boxes, np.array([actor]), others, config)[0]
-    half = world_half_extents(demo.orientations[k], demo.extents[k])
-    gaps = footprint_gaps(demo.positions[k], half, np.full(others.size, actor), others)
-    return [(int(obj), float(gap)) for obj, gap, near in zip(others, gaps, beside) if near]
-
-
 def _within_reach(demos: DemonstrationSet, member: KeptKeyframe,
                   reach: float) -> list[tuple[int, float]]:
     """The objects whose footprints come within ``reach`` of the released one's, with
-    their footprint gaps."""
+    their footprint gaps, nearest first."""
     demo, k = demos.demonstrations[member.demonstration], member.keyframe
-    actor, others = _actor_and_others(demos, member)
-    half = world_half_extents(demo.orientations[k], demo.extents[k])
-    gaps = footprint_gaps(demo.positions[k], half, np.full(others.size, actor), others)
-    return [(int(obj), float(gap)) for obj, gap in zip(others, gaps) if gap <= reach]
+    actor = demo.object_ids.index(str(member.actor))
+    others = np.array([i for i in range(demo.n_objects) if i != actor], dtype=np.int64)
+    return within_reach(demo.positions[k], demo.orientations[k], demo.extents[k], actor,
+                        others, reach)
 
 
 def _likeness(demos: DemonstrationSet, member: KeptKeyframe, placed: list[KeptKeyframe]
@@ -284,7 +262,7 @@ def group_keyframes(demos: DemonstrationSet, kept: list[tuple[KeptKeyframe, ...]
         members = _by_agreement(demos, members, config)
         if config.agreement < 1:
             members = _by_majority_relation(demos, members, config)
-            members = _by_likeness(demos, members, config)
+            members = _by_likeness(demos, members)
         _check_roles(demos, name, members)
         samples = _pose_samples(demos, members)
         pose = mean_pose(np.array([s[0] for s in samples]), np.array([s[1] for s in samples]))

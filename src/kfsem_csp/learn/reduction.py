@@ -70,6 +70,8 @@ class KeptKeyframe:
     reconsidered: bool = False
     #: the (relation, reference) recorded, when most demonstrations' agreement replaced it
     overruled: tuple[str, str] | None = None
+    #: a release next to several objects: the others it was next to, nearest first
+    neighbours: tuple[str, ...] = ()
 
     def describe(self) -> str:
         """What this keyframe changed, in words."""
@@ -125,12 +127,14 @@ def _attribute_changes(demo: Demonstration, config: LearningConfig) -> dict[str,
     return changes
 
 
-def _release_reference(demo: Demonstration, k: int, actor: int,
-                       config: LearningConfig) -> tuple[str | None, Relation]:
+def _release_reference(demo: Demonstration, k: int, actor: int, config: LearningConfig
+                       ) -> tuple[str | None, Relation, tuple[str, ...]]:
+    """The object a release refers to, the relation, and (next to several objects) the
+    other neighbours, nearest first."""
     positions, orientations, extents = demo.positions[k], demo.orientations[k], demo.extents[k]
     others = np.array([i for i in range(demo.n_objects) if i != actor], dtype=int)
     if others.size == 0:
-        return None, "base"
+        return None, "base", ()
     boxes = (positions, orientations, extents)
     half = world_half_extents(orientations, extents)
     on = relation_matrix("on", *boxes, np.array([actor]), others, config)[0]
@@ -138,17 +142,18 @@ def _release_reference(demo: Demonstration, k: int, actor: int,
         bottom = positions[actor, 2] - half[actor, 2]
         gap = np.abs(bottom - (positions[others, 2] + half[others, 2]))
         candidates = others[on]
-        return demo.object_ids[int(candidates[np.argmin(gap[on])])], "on"
+        return demo.object_ids[int(candidates[np.argmin(gap[on])])], "on", ()
     near = relation_matrix("next_to", *boxes, np.array([actor]), others, config)[0]
     if near.any():
         gaps = footprint_gaps(positions, half, np.full(others.size, actor), others)
         candidates = others[near]
-        return demo.object_ids[int(candidates[np.argmin(gaps[near])])], "next_to"
+        ranked = [demo.object_ids[int(i)] for i in candidates[np.lexsort((candidates, gaps[near]))]]
+        return ranked[0], "next_to", tuple(ranked[1:])  # the first (lowest id) of a tie
     if config.sensor_noise > 0:
         below = _support_below(positions, orientations, extents, half, actor, others, config)
         if below is not None:
-            return demo.object_ids[below], "on"
-    return None, "base"
+            return demo.object_ids[below], "on", ()
+    return None, "base", ()
 
 
 def _support_below(positions: np.ndarray, orientations: np.ndarray, extents: np.ndarray,
@@ -216,9 +221,10 @@ def reduce_demonstration(demo: Demonstration, index: int,
                                      "changed", names))
         elif fell.size:
             actor_index = int(fell[0])
-            reference, relation = _release_reference(demo, k, actor_index, config)
+            reference, relation, neighbours = _release_reference(demo, k, actor_index, config)
             kept.append(KeptKeyframe(index, k, "release", gripper[k],
-                                     demo.object_ids[actor_index], reference, relation))
+                                     demo.object_ids[actor_index], reference, relation,
+                                     neighbours=neighbours))
     return tuple(_without_regrasps(kept)) if config.regrasp else tuple(kept)
 
 

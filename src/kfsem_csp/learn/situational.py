@@ -41,13 +41,7 @@ from typing import cast
 import numpy as np
 
 from ..config import LearningConfig
-from ..geometry import (
-    RELATIONS,
-    SpatialRelationName,
-    footprint_gaps,
-    relation_matrix,
-    world_half_extents,
-)
+from ..geometry import RELATIONS, SpatialRelationName, relation_matrix, within_reach
 from ..model.constraints.base import same_value
 from ..records import DemonstrationSet
 from .grouping import KeyframeGroup, agreement_reach
@@ -122,15 +116,11 @@ def _within_reach(demos: DemonstrationSet, i: int, reference: str, excluded: set
     """The objects no group refers to whose footprints come within ``reach`` of the
     reference's in demonstration i's first keyframe, nearest first."""
     demo = demos.demonstrations[i]
-    ref = demo.object_ids.index(reference)
     others = np.array([k for k, oid in enumerate(demo.object_ids) if oid not in excluded],
                       dtype=np.int64)
-    if others.size == 0:
-        return []
-    half = world_half_extents(demo.orientations[0], demo.extents[0])
-    gaps = footprint_gaps(demo.positions[0], half, np.full(others.size, ref), others)
-    near = [(float(gap), int(k)) for gap, k in zip(gaps, others) if gap <= reach]
-    return [demo.object_ids[k] for _, k in sorted(near)]
+    near = within_reach(demo.positions[0], demo.orientations[0], demo.extents[0],
+                        demo.object_ids.index(reference), others, reach)
+    return [demo.object_ids[k] for k, _ in near]
 
 
 def _by_agreement(demos: DemonstrationSet, references: tuple[str | None, ...],
