@@ -214,7 +214,7 @@ class LearningConfig:
         self._check_attributes()
         for field in dataclasses.fields(self):
             value = getattr(self, field.name)
-            if field.name in ("range_rule", "linear_tolerance_rule", "attributes"):
+            if field.name == "attributes" or field.name in dict(_RULES):
                 continue
             if isinstance(field.default, bool):
                 if not isinstance(value, bool):

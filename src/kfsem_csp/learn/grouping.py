@@ -170,13 +170,11 @@ def _by_majority_relation(demos: DemonstrationSet, members: tuple[KeptKeyframe, 
     settled = []
     for member in members:
         if member.relation != relation:
-            likeliest = _likeliest_object(demos, member, agreeing,
-                                          _within_reach(demos, member, reach))
-            demo = demos.demonstrations[member.demonstration]
+            ids = demos.demonstrations[member.demonstration].object_ids
             likeness = _likeness(demos, member, agreeing)
-            if likeliest is not None and (likeness(demo.object_ids.index(likeliest))
-                                          > likeness(demo.object_ids.index(str(member.reference)))):
-                member = dataclasses.replace(member, reference=likeliest, relation=relation,
+            best = _likeliest(_within_reach(demos, member, reach), likeness)
+            if best is not None and likeness(best) > likeness(ids.index(str(member.reference))):
+                member = dataclasses.replace(member, reference=ids[best], relation=relation,
                                              overruled=(member.relation, str(member.reference)))
         settled.append(member)
     return tuple(settled)
@@ -235,11 +233,16 @@ def _likeliest_object(demos: DemonstrationSet, member: KeptKeyframe,
     """Of the ``near`` objects (index, gap), the one sharing most discrete values with the
     references of the ``placed`` releases (then the nearest, then the lowest index); None
     when there is none."""
+    best = _likeliest(near, _likeness(demos, member, placed))
+    return None if best is None else demos.demonstrations[member.demonstration].object_ids[best]
+
+
+def _likeliest(near: list[tuple[int, float]], likeness: Callable[[int], int]) -> int | None:
+    """Of the ``near`` objects (index, gap), the most alike, then the nearest, then the
+    lowest index; None when there is none."""
     if not near:
         return None
-    likeness = _likeness(demos, member, placed)
-    best = min(near, key=lambda item: (-likeness(item[0]), item[1], item[0]))
-    return demos.demonstrations[member.demonstration].object_ids[best[0]]
+    return min(near, key=lambda item: (-likeness(item[0]), item[1], item[0]))[0]
 
 
 def group_keyframes(demos: DemonstrationSet, kept: list[tuple[KeptKeyframe, ...]],

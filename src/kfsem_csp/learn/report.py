@@ -130,7 +130,7 @@ def _adopted_warnings(model: TaskModel) -> list[str]:
         for demo, obj, taken in zip(names, group.evidence.get("objects", ()), adopted):
             if taken:
                 relation = str(group.relation).replace("_", " ")
-                where = {"on": "under", "next to": "next to", "has": "on"}.get(relation, relation)
+                where = {"on": "under", "has": "on"}.get(relation, relation)
                 warnings.append(f"demonstration '{demo}': no object stood {where} "
                                 f"{group.anchor}'s object; {name} takes {obj}, the object "
                                 "within reach sharing the others' value, as "

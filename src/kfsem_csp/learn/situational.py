@@ -223,8 +223,9 @@ def find_situational_groups(demos: DemonstrationSet, groups: list[KeyframeGroup]
     references = [{g.references[i] for g in object_groups} for i in range(n)]
     excluded = cast(list[set[str]], references)
     relations = _Relations(demos, excluded, config)
-    # (anchor, relation, matches, doubtful): doubtful when the shared value that made it
-    # is one that objects standing next to the reference would show by chance.
+    # (anchor, relation, matches, doubtful, adopted): doubtful when the shared value that
+    # made it is one that objects standing next to the reference would show by chance;
+    # adopted where the other demonstrations' agreement filled the matches in.
     candidates: list[tuple[str, SpatialRelationName, list[list[str]], bool,
                            tuple[bool, ...]]] = []
     seen: list[tuple[str | None, ...]] = []
