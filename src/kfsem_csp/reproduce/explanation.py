@@ -64,7 +64,8 @@ __all__ = ["explain", "explain_within", "minimal_core", "consistency", "quickxpl
 _PARTNERS_SHOWN = 3  # objects of a relation's first group whose partners a reason lists
 
 
-def _first_core(problem: CompiledProblem, deadline: Deadline) -> set[str] | None:
+def _first_core(problem: CompiledProblem, deadline: Deadline,
+                proven: bool = False) -> set[str] | None:
     """A first infeasible set of constraint ids; ``None`` when the problem is feasible.
 
     When arc consistency alone left a group no object, the constraints that
@@ -72,10 +73,13 @@ def _first_core(problem: CompiledProblem, deadline: Deadline) -> set[str] | None
     grouping, every compiled constraint is (QuickXplain then shrinks it, its
     checks decided by propagation too). Otherwise CP-SAT solves the compiled
     problem with every literal as an assumption; its core, with the constraints
-    that cut the domains it was solved over, is.
+    that cut the domains it was solved over, is. ``proven``: the propagation search has
+    already found no grouping of ``problem``.
     """
     if any(problem.candidates[g].size == 0 for g in problem.groups):
         return set(problem.pruned_by)
+    if proven:
+        return {c.id for c in problem.constraints}
     try:
         if first_grouping(problem, deadline) is not None:
             return None
@@ -135,7 +139,8 @@ def consistency(model: TaskModel, scene: Scene, masks: MaskCache,
 
 def minimal_core(model: TaskModel, scene: Scene, masks: MaskCache | None = None,
                  deadline: Deadline | None = None, problem: CompiledProblem | None = None,
-                 *, only: set[str] | None = None) -> tuple[list[Constraint], bool] | None:
+                 *, only: set[str] | None = None,
+                 proven: bool = False) -> tuple[list[Constraint], bool] | None:
     """A set of constraints no grouping meets, in model order, and whether it is minimal.
 
     ``None`` when a grouping exists. The set is minimal (dropping any member
@@ -143,6 +148,8 @@ def minimal_core(model: TaskModel, scene: Scene, masks: MaskCache | None = None,
     ``problem``: the scene already compiled with every constraint (as
     :func:`~kfsem_csp.solve` has it), so that it is not compiled twice.
     ``only``: look among the constraints with these ids alone (the others relaxed).
+    ``proven``: the propagation search has already found no grouping of ``problem``, so
+    it is not searched again.
 
     Raises
     ------
@@ -153,7 +160,7 @@ def minimal_core(model: TaskModel, scene: Scene, masks: MaskCache | None = None,
     deadline = deadline or Deadline()
     problem = problem or compile_problem(model, scene, only=only, masks=masks,
                                          deadline=deadline)
-    seed = _first_core(problem, deadline)
+    seed = _first_core(problem, deadline, proven)
     if seed is None:
         return None
     by_id = {c.id: c for c in selecting_constraints(model) if only is None or c.id in only}
@@ -330,10 +337,12 @@ _UNEXPLAINED = Explanation(SolveStatus.UNKNOWN, why=(Reason(
 
 
 def explain_within(model: TaskModel, scene: Scene, masks: MaskCache, deadline: Deadline,
-                   problem: CompiledProblem | None = None) -> Explanation:
+                   problem: CompiledProblem | None = None, *,
+                   proven: bool = False) -> Explanation:
     """:func:`explain` with masks already built for the scene and a running deadline.
 
-    ``problem``: the scene compiled with every constraint, when the caller has it.
+    ``problem``: the scene compiled with every constraint, when the caller has it;
+    ``proven``: the propagation search has already found no grouping of it.
     """
     groups = tuple(model.object_groups)
     if not groups:
@@ -343,7 +352,7 @@ def explain_within(model: TaskModel, scene: Scene, masks: MaskCache, deadline: D
             f"The scene has no objects, but the task needs one for each of "
             f"{', '.join(groups)}"),))
     try:
-        found = minimal_core(model, scene, masks, deadline, problem)
+        found = minimal_core(model, scene, masks, deadline, problem, proven=proven)
     except TimeLimitReached:
         return _UNEXPLAINED
     if found is None:

@@ -79,7 +79,8 @@ def solve(model: TaskModel, scene: Scene, *, objective: Objective | None = None,
         return dataclasses.replace(solution, cost=table.metres(int(table.of(rows[:1])[0])))
     if status is SolveStatus.INFEASIBLE:
         return Solution(SolveStatus.INFEASIBLE, decided_by=decided_by,
-                        explanation=explain_within(model, scene, masks, deadline, problem))
+                        explanation=explain_within(model, scene, masks, deadline, problem,
+                                                   proven=decided_by == PROPAGATION))
     return Solution(SolveStatus.UNKNOWN, decided_by=decided_by)
 
 
