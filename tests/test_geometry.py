@@ -10,6 +10,7 @@ from scipy.spatial.transform import Rotation
 from kfsem_csp import LearningConfig
 from kfsem_csp.geometry import (
     compose_pose,
+    compose_pose_floats,
     footprint_contains,
     mean_pose,
     next_to_matrix,
@@ -80,6 +81,20 @@ def test_relative_then_compose_is_identity():
     back_p, back_q = compose_pose(frame_p, frame_q, rel_p, rel_q)
     assert back_p == pytest.approx(pose_p)
     assert Rotation.from_quat(back_q).approx_equal(Rotation.from_quat(pose_q))
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_composing_one_pose_in_floats_agrees_with_scipy(seed):
+    rng = np.random.default_rng(seed)
+    frame_p, rel_p = rng.normal(size=(2, 20, 3))
+    frame_q, rel_q = Rotation.random(40, random_state=seed).as_quat().reshape(2, 20, 4)
+    frame_q[::3] *= 1.0 + 1e-7  # within the records' tolerance: normalised like scipy does
+    expected_p, expected_q = compose_pose(frame_p, frame_q, rel_p, rel_q)
+    for k in range(20):
+        position, orientation = compose_pose_floats(frame_p[k].tolist(), frame_q[k].tolist(),
+                                                    rel_p[k].tolist(), rel_q[k].tolist())
+        assert position == pytest.approx(expected_p[k], abs=1e-12)
+        assert orientation == pytest.approx(expected_q[k], abs=1e-12)  # scipy keeps the sign too
 
 
 def test_mean_pose_uses_markley_mean_and_reports_spread():

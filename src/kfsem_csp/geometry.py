@@ -29,6 +29,8 @@ bounds, so a tilted or yawed object is handled without special cases.
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
 from itertools import chain
 from typing import Literal, NamedTuple
 
@@ -54,6 +56,7 @@ __all__ = [
     "relation_matrix",
     "relative_pose",
     "compose_pose",
+    "compose_pose_floats",
     "mean_pose",
 ]
 
@@ -330,6 +333,38 @@ def compose_pose(frame_position: np.ndarray, frame_orientation: np.ndarray,
     position = np.asarray(frame_position) + frame.apply(rel_position)
     orientation = (frame * Rotation.from_quat(rel_orientation)).as_quat()
     return position, orientation
+
+
+def compose_pose_floats(frame_position: Sequence[float], frame_orientation: Sequence[float],
+                        rel_position: Sequence[float], rel_orientation: Sequence[float]
+                        ) -> tuple[tuple[float, float, float], tuple[float, float, float, float]]:
+    """:func:`compose_pose` for one pose in plain floats, for the few targets of a solve.
+
+    Each call of scipy's ``Rotation`` pays about 10 us on its array front end, and one
+    composition takes five of them: most of what a paper-size ``solve()`` spends on its
+    targets. This is the same arithmetic (the rotated offset ``v + w t + u x t`` with
+    ``t = 2 u x v``, and the Hamilton product), on normalised quaternions as scipy
+    normalises them; the tests hold it to :func:`compose_pose`.
+    """
+    px, py, pz = frame_position
+    ux, uy, uz, w = _unit(frame_orientation)
+    rx, ry, rz = rel_position
+    vx, vy, vz, vw = _unit(rel_orientation)
+    tx, ty, tz = 2.0 * (uy * rz - uz * ry), 2.0 * (uz * rx - ux * rz), 2.0 * (ux * ry - uy * rx)
+    position = (px + rx + w * tx + uy * tz - uz * ty,
+                py + ry + w * ty + uz * tx - ux * tz,
+                pz + rz + w * tz + ux * ty - uy * tx)
+    orientation = (w * vx + vw * ux + uy * vz - uz * vy,
+                   w * vy + vw * uy + uz * vx - ux * vz,
+                   w * vz + vw * uz + ux * vy - uy * vx,
+                   w * vw - ux * vx - uy * vy - uz * vz)
+    return position, orientation
+
+
+def _unit(quaternion: Sequence[float]) -> tuple[float, float, float, float]:
+    x, y, z, w = quaternion
+    norm = math.sqrt(x * x + y * y + z * z + w * w)
+    return x / norm, y / norm, z / norm, w / norm
 
 
 def mean_pose(positions: np.ndarray, orientations: np.ndarray) -> dict:

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from ..geometry import compose_pose
+from ..geometry import compose_pose_floats
 from ..model.constraints import Constraint
 from ..model.groups import Pose
 from ..model.task_model import TaskModel
@@ -137,31 +137,25 @@ class TargetMaker:
         self._cache: dict[tuple[str, int], Target] = {}
 
     def _fill(self, keys: list[tuple[str, int]]) -> None:
-        """Compose the targets of (keyframe group, object index or -1) keys, in one batch:
-        a pose composition per call, not per target, is what a solve pays for."""
+        """Compose the targets of (keyframe group, object index or -1) keys."""
         cache, ids, learned = self._cache, self._scene.object_ids, self._learned
-        placed = [(name, index) for name, index in keys if index >= 0]
-        if placed:
-            poses = [learned[name][1] for name, _ in placed]
-            objects = [index for _, index in placed]
-            positions, orientations = compose_pose(
-                self._scene.positions[objects], self._scene.orientations[objects],
-                np.array([p.position for p in poses], dtype=float),
-                np.array([p.orientation for p in poses], dtype=float))
-            orientations = np.where(orientations[:, 3:] < 0, -orientations, orientations)
-            for (name, index), (x, y, z), (qx, qy, qz, qw) in zip(
-                    placed, positions.tolist(), orientations.tolist()):
-                cache[name, index] = Target(name, learned[name][0], (x, y, z),
-                                            (qx, qy, qz, qw), ids[index])
+        positions, orientations = self._scene.positions, self._scene.orientations
         for name, index in keys:
-            if index < 0:
-                gripper, pose = learned[name]
+            gripper, pose = learned[name]
+            if index < 0:  # the base frame: the learned pose itself
                 x, y, z = pose.position
                 qx, qy, qz, qw = pose.orientation
                 cache[name, index] = Target(name, gripper, (x, y, z), (qx, qy, qz, qw), None)
+                continue
+            position, (qx, qy, qz, qw) = compose_pose_floats(
+                positions[index].tolist(), orientations[index].tolist(),
+                pose.position, pose.orientation)
+            if qw < 0:  # one sign per rotation, as the model file stores them
+                qx, qy, qz, qw = -qx, -qy, -qz, -qw
+            cache[name, index] = Target(name, gripper, position, (qx, qy, qz, qw), ids[index])
 
     def prepare(self, rows: np.ndarray) -> None:
-        """Compose, in one batch, every target the rows of object indices will need."""
+        """Compose every target the rows of object indices will need."""
         keys = [(name, -1) for name, column in self._plan if column is None]
         for name, column in self._plan:
             if column is not None:
