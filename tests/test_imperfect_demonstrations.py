@@ -135,6 +135,32 @@ def test_a_neighbour_sharing_only_what_the_clutter_shares_is_not_a_situational_g
     assert learned(in_clutter(False)).object_groups == ["c2", "c3", "c4"]
 
 
+def beside_one_toy_among_fruit() -> dict:
+    """Stacking with a toy 2 cm beside the cube in each demonstration (another colour and
+    shape each time, so it shares only 'toy' and 'geometric' with the cube), and away from
+    everything one more toy and four fruits: a neighbour is a toy with chance 1/3 in each
+    demonstration, 1/27 = 0.037 in all three."""
+    demos = []
+    for k, (color, other_color, other_shape) in enumerate(zip(
+            COLORS, ("yellow", "purple", "white"), ("ball", "star", "torus"))):
+        objects = [toy("A", 0.4, -0.2, color=color, shape="cube", size=0.04),
+                   toy("B", 0.5, 0.2, color=color, shape="cylinder", size=0.03),
+                   toy("D", 0.46, -0.2, color=other_color, shape=other_shape, size=0.04),
+                   toy("E", -0.6, 0.6, color="black", shape=f"shape {k}", size=0.05)]
+        objects += [toy(f"F{j}", -0.3 + 0.3 * j, 0.6, color="orange", shape="sphere",
+                        size=0.07, category="fruit", instance="orange") for j in range(4)]
+        demos.append(pick_and_place(objects, "A", "B"))
+    return demonstrations(*demos)
+
+
+def test_the_chance_test_counts_every_attribute_searched_for_a_shared_value():
+    # 0.037 is under the 5 % limit for one attribute, but four discrete attributes were
+    # searched for a value the neighbours share: 4 x 0.037 = 0.15 is no evidence
+    assert learned(beside_one_toy_among_fruit()).object_groups == ["c2", "c3"]
+    lenient = LearningConfig(situational_chance=0.2)
+    assert learned(beside_one_toy_among_fruit(), lenient).object_groups == ["c2", "c3", "c4"]
+
+
 def sized(cube_sizes, cylinder_sizes) -> dict:
     """One demonstration per pair of sizes, each in a colour of its own."""
     demos = []

@@ -23,7 +23,9 @@ Clutter shares values too (a toy beside the cube is a "toy" like every toy on th
 table). So for "next to", a shared value that unrelated objects of the scene also hold
 is evidence only when random objects would show it with probability below
 ``situational_chance`` (each demonstration's share of objects holding it, as many draws
-as objects stood next to the reference); otherwise the group is kept only when its
+as objects stood next to the reference), that chance multiplied by the number of discrete
+attributes searched for a shared value (Bonferroni: with four attributes to agree on, one
+often does by chance); otherwise the group is kept only when its
 objects share a value with another group's objects in every demonstration that is no
 coincidence either (it varies between demonstrations, or is that unlikely). "On" and
 "has" are never judged so: an object on another was put there.
@@ -156,6 +158,13 @@ def _by_chance(demos: DemonstrationSet, name: str, value: object, related: list[
     return chance
 
 
+def _unlikely(chance: float, demos: DemonstrationSet, limit: float) -> bool:
+    """Whether a chance is below the limit once every discrete attribute searched for a
+    shared value counts as a test of its own (Bonferroni): one of several attributes
+    often agrees by chance when none would alone."""
+    return min(1.0, chance * max(1, len(demos.discrete_attributes))) <= limit
+
+
 def _held_elsewhere(demos: DemonstrationSet, name: str, value: object,
                     matches: list[list[str]], references: list[set[str]]) -> bool:
     """Whether, in some demonstration, an object that no group references and that does not
@@ -210,7 +219,8 @@ def _linked(demos: DemonstrationSet, objects: tuple[str, ...], drawn: list[int],
                 continue
             if len({(type(v).__name__, v) for v in values}) > 1:
                 return True
-            if _by_chance(demos, name, values[0], drawn, references) <= chance_limit:
+            if _unlikely(_by_chance(demos, name, values[0], drawn, references), demos,
+                         chance_limit):
                 return True
     return False
 
@@ -247,8 +257,9 @@ def find_situational_groups(demos: DemonstrationSet, groups: list[KeyframeGroup]
                 matches, name, value = _sharing_a_value(demos, matches)
                 doubtful = (relation == "next_to" and name is not None
                             and _held_elsewhere(demos, name, value, matches, excluded)
-                            and _by_chance(demos, name, value, [len(m) for m in matches],
-                                           excluded) > config.situational_chance)
+                            and not _unlikely(_by_chance(demos, name, value,
+                                                         [len(m) for m in matches], excluded),
+                                              demos, config.situational_chance))
             if all(matches):
                 candidates.append((group.name, relation, matches, doubtful, adopted))
     keyframe_objects = [cast(tuple[str, ...], g.references) for g in object_groups]
