@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import copy
 
-from test_imperfect_demonstrations import learned, stacking, with_regrasp
+from test_imperfect_demonstrations import learned, sized, stacking, with_regrasp
 
 from kfsem_csp import demonstrations_from_dict, learning_report
 
@@ -35,3 +35,18 @@ def test_without_the_demonstrations_there_are_no_warnings_but_the_same_suggestio
     assert learning_report(model).warnings == ()
     assert learning_report(model).suggestions == learning_report(
         model, demonstrations_from_dict(document)).suggestions
+
+
+def test_the_report_says_which_demonstration_would_tell_whether_an_ordering_matters():
+    # the cylinder was larger than the cube every time, by no line: an ordering
+    model = learned(sized((0.03, 0.035, 0.04, 0.05, 0.06), (0.042, 0.039, 0.05, 0.053, 0.071)))
+    assert any(s.startswith("c3's size was larger than c2's in every demonstration")
+               and s.endswith("show one where it is smaller")
+               for s in learning_report(model).suggestions)
+
+
+def test_the_report_says_which_demonstration_would_tell_whether_a_line_matters():
+    model = learned(sized((0.03, 0.05, 0.04), (0.04, 0.06, 0.05)))  # cylinder = cube + 0.01
+    assert any(s.startswith("c3's size followed c2's in every demonstration (")
+               and s.endswith("show one where it does not")
+               for s in learning_report(model).suggestions)

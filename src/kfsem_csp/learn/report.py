@@ -14,7 +14,14 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 from ..config import LearningConfig
-from ..model.constraints import EqualityChain, RangeDomain, SpatialRelation, ValueDomain
+from ..model.constraints import (
+    EqualityChain,
+    LinearRelation,
+    OrderRelation,
+    RangeDomain,
+    SpatialRelation,
+    ValueDomain,
+)
 from ..model.constraints.base import number
 from ..model.task_model import TaskModel
 from ..records import DemonstrationSet
@@ -62,6 +69,15 @@ def _suggestion(constraint: object, n: int) -> str | None:
         return (f"{constraint.source} and {constraint.target} had the same "
                 f"{constraint.attribute} in every demonstration: if that does not matter, show "
                 "one where they differ")
+    if isinstance(constraint, OrderRelation):
+        word, other = ("larger", "smaller") if constraint.larger else ("smaller", "larger")
+        return (f"{constraint.target}'s {constraint.attribute} was {word} than "
+                f"{constraint.source}'s in every demonstration: if that does not matter, show "
+                f"one where it is {other}")
+    if isinstance(constraint, LinearRelation):
+        return (f"{constraint.target}'s {constraint.attribute} followed {constraint.source}'s "
+                f"in every demonstration ({constraint.sentence()}): if that does not matter, "
+                "show one where it does not")
     if isinstance(constraint, SpatialRelation):
         return (f"{constraint.target} ({constraint.sentence()}) was there in every "
                 "demonstration: if it does not matter, show one without it")
