@@ -9,8 +9,9 @@ learning error, or a model whose object-centric keyframe groups do not match the
 makes every scene of its run not exact. See docs/generalization.md.
 
 Prints the machine and date, a table (tasks x settings, scene-exact %), the share of runs
-that learned, micro-averaged precision/recall of groupings, and one example per failure kind;
-asserts nothing. The default grid (20 seeds x 20 scenes x 10 settings x 5 tasks, 1,000 learning
+that learned, micro-averaged precision/recall of groupings, how scene-exact changes with
+more demonstrations (paired by seed, with its standard error) and one example per failure
+kind; asserts nothing. The default grid (20 seeds x 20 scenes x 10 settings x 5 tasks, 1,000 learning
 runs and 20,000 scenes) ran in 88 s on the 2-core reference machine with ``--jobs 2`` (the
 default), well under the 15-minute budget, so no scenes were cut. ``--jobs 1`` gives the same
 numbers: the results are collected in grid order and every draw comes from a seeded generator.
@@ -203,6 +204,42 @@ def aggregate(results: Sequence[RunResult], task: str, setting: str) -> Cell:
                 sum(p for _, p in flat), sum(e and p for e, p in flat))
 
 
+#: (fewer, more): settings of the grid that differ only in the number of demonstrations.
+MORE_DEMONSTRATIONS = (("2 demos 1mm", "3 demos 1mm"), ("3 demos 5mm", "8 demos 5mm"))
+
+
+@dataclass(frozen=True)
+class Change:
+    """Scene-exact from one setting to another of one task, paired by seed."""
+
+    task: str
+    fewer: str
+    more: str
+    seeds: int
+    change: float  # percentage points, more - fewer
+    error: float  # its standard error (points), from the per-seed differences
+
+    @property
+    def lower_beyond_error(self) -> bool:
+        return self.change < -self.error
+
+
+def paired_change(results: Sequence[RunResult], task: str, fewer: str, more: str) -> Change:
+    """The change in scene-exact with its sampling error. A seed's scenes share one learned
+    model, so seeds, not scenes, are the independent samples; both settings of a seed are
+    scored on the same scenes, so the per-seed differences are paired."""
+    share = {(r.setting, r.seed): 100.0 * sum(r.exact) / max(1, len(r.exact))
+             for r in results if r.task == task and r.setting in (fewer, more)}
+    seeds = sorted({seed for setting, seed in share if setting == fewer}
+                   & {seed for setting, seed in share if setting == more})
+    differences = [share[more, s] - share[fewer, s] for s in seeds]
+    mean = sum(differences) / max(1, len(differences))
+    if len(differences) < 2:
+        return Change(task, fewer, more, len(seeds), mean, float("nan"))
+    variance = sum((d - mean) ** 2 for d in differences) / (len(differences) - 1)
+    return Change(task, fewer, more, len(seeds), mean, (variance / len(differences)) ** 0.5)
+
+
 def table(rows: Sequence[str], columns: Sequence[str], value: dict[tuple[str, str], str]) -> str:
     width = max(len(r) for r in rows)
     head = " | ".join([f"{'task':<{width}}", *columns])
@@ -328,6 +365,14 @@ def main() -> None:
         k: f"{c.exact_positive / max(1, c.positive_scenes) * 100:.0f}/"
            f"{(c.exact - c.exact_positive) / max(1, c.scenes - c.positive_scenes) * 100:.0f}"
         for k, c in cells.items()}))
+    print("\nmore demonstrations: change in scene-exact (points) +- its standard error over seeds "
+          "(paired):")
+    for task in args.tasks:
+        changes = [paired_change(results, task, fewer, more) for fewer, more in MORE_DEMONSTRATIONS]
+        print(f"  {task:20s} " + "; ".join(
+            f"{c.fewer} -> {c.more}: {c.change:+.1f} +- {c.error:.1f}"
+            + (" LOWER beyond its sampling error" if c.lower_beyond_error else "")
+            for c in changes))
     print("\nfirst example of each failure kind:")
     for line in examples(results):
         print("  " + line)
