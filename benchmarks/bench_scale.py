@@ -49,6 +49,7 @@ import bench_reproduction as bench  # noqa: E402  (found through the line above)
 import kfsem_csp as kf  # noqa: E402
 from kfsem_csp.reproduce.compiler import compile_problem  # noqa: E402
 from kfsem_csp.reproduce.masks import MaskCache  # noqa: E402
+from kfsem_csp.reproduce.results import TargetMaker  # noqa: E402
 from kfsem_csp.reproduce.search import search_by  # noqa: E402
 from kfsem_csp.verify.candidate_matrix import reference_groupings  # noqa: E402
 
@@ -377,7 +378,8 @@ def warm_median(function: Callable[[], Any]) -> float:
 
 def measure_start_up(args: argparse.Namespace) -> None:
     """At N = 100, warm and in this one process: solve(), the grouping alone (solve without
-    composing the targets' poses) and python-constraint (which composes none)."""
+    composing the targets' poses), composing the targets of that grouping alone, and
+    python-constraint (which composes none)."""
     if 100 not in args.sizes:
         return
     print("Start-up at N = 100, warm, in this process (least of 3 medians of 200 calls):")
@@ -385,8 +387,10 @@ def measure_start_up(args: argparse.Namespace) -> None:
         model, scene = load(task), task_scene(task, 100)
         ours = warm_median(lambda: kf.solve(model, scene))
         grouping = warm_median(lambda: first_grouping_only(model, scene))
-        line = (f"  {task:8s} solve() {ours:.3f} ms, of which the grouping {grouping:.3f} ms "
-                f"and the targets' poses {ours - grouping:.3f} ms")
+        rows = first_grouping_only(model, scene)[0]
+        targets = warm_median(lambda: TargetMaker(model, scene).solution(rows[0]))
+        line = (f"  {task:8s} solve() {ours:.3f} ms; the grouping alone {grouping:.3f} ms, "
+                f"composing its targets alone {targets:.3f} ms")
         if bench.python_constraint is not None:
             peer = warm_median(lambda: bench.python_constraint_solver(model, scene, every=False))
             line += f"; python-constraint (a grouping, no poses) {peer:.3f} ms"
