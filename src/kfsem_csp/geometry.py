@@ -52,8 +52,12 @@ __all__ = [
     "on_matrix",
     "next_to_pairs",
     "next_to_matrix",
+    "Boxes",
+    "boxes_of",
     "relation_pairs",
+    "relation_pairs_in",
     "relation_matrix",
+    "relation_matrix_in",
     "relative_pose",
     "compose_pose",
     "compose_pose_floats",
@@ -78,8 +82,9 @@ def _aligned_half(matrices: np.ndarray, extents: np.ndarray) -> np.ndarray:
     return np.einsum("nij,nj->ni", np.abs(matrices), extents / 2.0)
 
 
-class _Boxes(NamedTuple):
-    """Every object's box, with what the relations need computed once per call."""
+class Boxes(NamedTuple):
+    """Every object's box of one keyframe or scene, with what the relations need: built
+    once (:func:`boxes_of`) and handed to each relation asked of it."""
 
     positions: np.ndarray
     axes: np.ndarray  # (n, 3, 3), row i: local axis u_i in world coordinates
@@ -87,6 +92,7 @@ class _Boxes(NamedTuple):
     half: np.ndarray  # world-axis-aligned half-extents
     bottom: np.ndarray
     top: np.ndarray
+    reach: np.ndarray  # half-diagonal of each world rectangle
 
 
 def _rotation_matrices(orientations: np.ndarray) -> np.ndarray:
@@ -96,11 +102,13 @@ def _rotation_matrices(orientations: np.ndarray) -> np.ndarray:
     return Rotation.from_quat(orientations).as_matrix()
 
 
-def _boxes(positions: np.ndarray, orientations: np.ndarray, extents: np.ndarray) -> _Boxes:
+def boxes_of(positions: np.ndarray, orientations: np.ndarray, extents: np.ndarray) -> Boxes:
+    """The :class:`Boxes` of objects' centres, orientations (x, y, z, w) and full extents."""
     matrices = _rotation_matrices(orientations)
     half = _aligned_half(matrices, extents)
-    return _Boxes(positions, matrices.transpose(0, 2, 1), extents, half,
-                  positions[:, 2] - half[:, 2], positions[:, 2] + half[:, 2])
+    return Boxes(positions, matrices.transpose(0, 2, 1), extents, half,
+                 positions[:, 2] - half[:, 2], positions[:, 2] + half[:, 2],
+                 np.hypot(half[:, 0], half[:, 1]))
 
 
 def _search_radius(reach: np.ndarray, widest: float, margin: float) -> np.ndarray:
@@ -121,7 +129,7 @@ def _search_radius(reach: np.ndarray, widest: float, margin: float) -> np.ndarra
 _ALL_PAIRS_UP_TO = 4096
 
 
-def _near_pairs(positions: np.ndarray, half: np.ndarray, rows: np.ndarray, cols: np.ndarray,
+def _near_pairs(boxes: Boxes, rows: np.ndarray, cols: np.ndarray,
                 margin: float) -> tuple[np.ndarray, np.ndarray]:
     """Index pairs (into rows, cols) whose footprints may be within ``margin``.
 
@@ -132,7 +140,7 @@ def _near_pairs(positions: np.ndarray, half: np.ndarray, rows: np.ndarray, cols:
     """
     if rows.size == 0 or cols.size == 0:
         return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
-    reach = np.hypot(half[:, 0], half[:, 1])
+    positions, reach = boxes.positions, boxes.reach
     radius = _search_radius(reach[rows], float(reach[cols].max()), margin)
     if rows.size * cols.size <= _ALL_PAIRS_UP_TO:  # fewer pairs than a tree costs: test all
         apart = np.hypot(*(positions[rows, None, :2] - positions[None, cols, :2]).transpose(2, 0, 1))
@@ -153,12 +161,11 @@ def footprint_gaps(positions: np.ndarray, half: np.ndarray, a: np.ndarray,
     return np.hypot(gaps[:, 0], gaps[:, 1])
 
 
-def within_reach(positions: np.ndarray, orientations: np.ndarray, extents: np.ndarray,
-                 obj: int, others: np.ndarray, reach: float) -> list[tuple[int, float]]:
+def within_reach(boxes: Boxes, obj: int, others: np.ndarray,
+                 reach: float) -> list[tuple[int, float]]:
     """Of ``others``, the objects whose world rectangles come within ``reach`` of object
     ``obj``'s, with those gaps: nearest first, then by index."""
-    half = world_half_extents(orientations, extents)
-    gaps = footprint_gaps(positions, half, np.full(len(others), obj), others)
+    gaps = footprint_gaps(boxes.positions, boxes.half, np.full(len(others), obj), others)
     near = [(int(k), float(gap)) for k, gap in zip(others, gaps) if gap <= reach]
     return sorted(near, key=lambda item: (item[1], item[0]))
 
@@ -203,7 +210,7 @@ def _in_shadow(points: np.ndarray, centres: np.ndarray, axes: np.ndarray,
     return lowest.max(axis=1) <= highest.min(axis=1)
 
 
-def _on_pairs(boxes: _Boxes, a: np.ndarray, b: np.ndarray, tolerance: float,
+def _on_pairs(boxes: Boxes, a: np.ndarray, b: np.ndarray, tolerance: float,
               margin: float = 0.0) -> np.ndarray:
     """For object pairs (a[k], b[k]): is a on or in b? ``margin``: see :func:`on_matrix`."""
     positions, extents, bottom, top = boxes.positions, boxes.extents, boxes.bottom, boxes.top
@@ -228,9 +235,13 @@ def on_pairs(positions: np.ndarray, orientations: np.ndarray, extents: np.ndarra
     the footprint, and the bottom that much farther than ``tolerance`` from the
     top. An object is never on itself.
     """
+    return _on_in(boxes_of(positions, orientations, extents), rows, cols, tolerance, margin)
+
+
+def _on_in(boxes: Boxes, rows: np.ndarray, cols: np.ndarray, tolerance: float,
+           margin: float) -> tuple[np.ndarray, np.ndarray]:
     rows, cols = np.asarray(rows, dtype=np.int64), np.asarray(cols, dtype=np.int64)
-    boxes = _boxes(positions, orientations, extents)
-    i, j = _near_pairs(positions, boxes.half, rows, cols, 2.0 * margin)
+    i, j = _near_pairs(boxes, rows, cols, 2.0 * margin)
     if i.size:
         on = _on_pairs(boxes, rows[i], cols[j], tolerance, margin)
         i, j = i[on], j[on]
@@ -257,13 +268,18 @@ def next_to_pairs(positions: np.ndarray, orientations: np.ndarray, extents: np.n
     the heights miss overlapping by that much (and "on", which excludes "next
     to", allows it too).
     """
+    return _next_to_in(boxes_of(positions, orientations, extents), rows, cols, distance,
+                       tolerance, margin)
+
+
+def _next_to_in(boxes: Boxes, rows: np.ndarray, cols: np.ndarray, distance: float,
+                tolerance: float, margin: float) -> tuple[np.ndarray, np.ndarray]:
     distance += margin
     rows, cols = np.asarray(rows, dtype=np.int64), np.asarray(cols, dtype=np.int64)
-    boxes = _boxes(positions, orientations, extents)
     half, bottom, top = boxes.half, boxes.bottom, boxes.top
-    i, j = _near_pairs(positions, half, rows, cols, distance)
+    i, j = _near_pairs(boxes, rows, cols, distance)
     a, b = rows[i], cols[j]
-    close = (at_most(footprint_gaps(positions, half, a, b), distance)
+    close = (at_most(footprint_gaps(boxes.positions, half, a, b), distance)
              & (bottom[a] < top[b] + margin) & (bottom[b] < top[a] + margin) & (a != b))
     i, j, a, b = i[close], j[close], a[close], b[close]  # only these can be next to
     if i.size:
@@ -294,16 +310,23 @@ def relation_pairs(relation: str, positions: np.ndarray, orientations: np.ndarra
     come from ``config`` (a :class:`~kfsem_csp.LearningConfig`), with a margin
     of three times its ``sensor_noise`` for measurement noise.
     """
-    boxes = (positions, orientations, extents)
+    return relation_pairs_in(relation, boxes_of(positions, orientations, extents), rows, cols,
+                             config)
+
+
+def relation_pairs_in(relation: str, boxes: Boxes, rows: np.ndarray, cols: np.ndarray,
+                      config) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`relation_pairs` of boxes built once (:func:`boxes_of`), for a keyframe or
+    scene asked several relations."""
     margin = NOISE_MARGIN * config.sensor_noise
     if relation == "on":
-        return on_pairs(*boxes, rows, cols, tolerance=config.on_top_tolerance, margin=margin)
+        return _on_in(boxes, rows, cols, config.on_top_tolerance, margin)
     if relation == "has":
-        j, i = on_pairs(*boxes, cols, rows, tolerance=config.on_top_tolerance, margin=margin)
+        j, i = _on_in(boxes, cols, rows, config.on_top_tolerance, margin)
         return i, j
     if relation == "next_to":
-        return next_to_pairs(*boxes, rows, cols, distance=config.next_to_distance,
-                             tolerance=config.on_top_tolerance, margin=margin)
+        return _next_to_in(boxes, rows, cols, config.next_to_distance, config.on_top_tolerance,
+                           margin)
     raise ModelFileError(f"unknown spatial relation {relation!r}; "
                          "expected 'on', 'next_to' or 'has'")
 
@@ -312,8 +335,15 @@ def relation_matrix(relation: str, positions: np.ndarray, orientations: np.ndarr
                     extents: np.ndarray, rows: np.ndarray, cols: np.ndarray,
                     config) -> np.ndarray:
     """(len(rows), len(cols)) boolean for a task model's relation (:func:`relation_pairs`)."""
+    return relation_matrix_in(relation, boxes_of(positions, orientations, extents), rows, cols,
+                              config)
+
+
+def relation_matrix_in(relation: str, boxes: Boxes, rows: np.ndarray, cols: np.ndarray,
+                       config) -> np.ndarray:
+    """:func:`relation_matrix` of boxes built once (:func:`boxes_of`)."""
     mask = np.zeros((len(rows), len(cols)), dtype=bool)
-    mask[relation_pairs(relation, positions, orientations, extents, rows, cols, config)] = True
+    mask[relation_pairs_in(relation, boxes, rows, cols, config)] = True
     return mask
 
 

@@ -53,10 +53,16 @@ def rounded_tree(value: Any) -> Any:
     if isinstance(value, dict):
         return {key: rounded_tree(item) for key, item in value.items()}
     if isinstance(value, (list, tuple)):
-        if all(type(item) is float for item in value):  # a pose, a sample: no recursion
+        kinds = set(map(type, value))
+        if kinds <= {float}:  # a pose, a sample: no recursion
             return [rounded(item) for item in value]
+        if kinds <= _NO_FLOATS:  # ids, codes: nothing to round
+            return list(value)
         return [rounded_tree(item) for item in value]
     return value
+
+
+_NO_FLOATS = {str, int, bool, type(None)}
 
 
 def slack(bound: Any) -> Any:

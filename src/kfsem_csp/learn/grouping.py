@@ -40,7 +40,7 @@ import numpy as np
 
 from ..config import LearningConfig
 from ..errors import InconsistentDemonstrationsError
-from ..geometry import NOISE_MARGIN, mean_pose, relative_pose, within_reach
+from ..geometry import NOISE_MARGIN, boxes_of, mean_pose, relative_pose, within_reach
 from ..model.constraints.base import same_value
 from ..records import DemonstrationSet
 from .reduction import KeptKeyframe
@@ -207,9 +207,9 @@ def _within_reach(demos: DemonstrationSet, member: KeptKeyframe,
     their footprint gaps, nearest first."""
     demo, k = demos.demonstrations[member.demonstration], member.keyframe
     actor = demo.object_ids.index(str(member.actor))
-    others = np.array([i for i in range(demo.n_objects) if i != actor], dtype=np.int64)
-    return within_reach(demo.positions[k], demo.orientations[k], demo.extents[k], actor,
-                        others, reach)
+    others = np.delete(np.arange(demo.n_objects, dtype=np.int64), actor)
+    return within_reach(boxes_of(demo.positions[k], demo.orientations[k], demo.extents[k]),
+                        actor, others, reach)
 
 
 def _likeness(demos: DemonstrationSet, member: KeptKeyframe, placed: list[KeptKeyframe]

@@ -32,13 +32,7 @@ from typing import Literal
 import numpy as np
 
 from ..config import LearningConfig
-from ..geometry import (
-    NOISE_MARGIN,
-    footprint_contains,
-    footprint_gaps,
-    relation_matrix,
-    world_half_extents,
-)
+from ..geometry import NOISE_MARGIN, boxes_of, footprint_contains, footprint_gaps, relation_matrix_in
 from ..records import Demonstration
 
 __all__ = ["KeptKeyframe", "grasp_states", "reduce_demonstration", "fumbles"]
@@ -132,18 +126,18 @@ def _release_reference(demo: Demonstration, k: int, actor: int, config: Learning
     """The object a release refers to, the relation, and (next to several objects) the
     other neighbours, nearest first."""
     positions, orientations, extents = demo.positions[k], demo.orientations[k], demo.extents[k]
-    others = np.array([i for i in range(demo.n_objects) if i != actor], dtype=int)
+    others = np.delete(np.arange(demo.n_objects), actor)
     if others.size == 0:
         return None, "base", ()
-    boxes = (positions, orientations, extents)
-    half = world_half_extents(orientations, extents)
-    on = relation_matrix("on", *boxes, np.array([actor]), others, config)[0]
+    boxes = boxes_of(positions, orientations, extents)  # once for every relation asked
+    half = boxes.half
+    on = relation_matrix_in("on", boxes, np.array([actor]), others, config)[0]
     if on.any():
         bottom = positions[actor, 2] - half[actor, 2]
         gap = np.abs(bottom - (positions[others, 2] + half[others, 2]))
         candidates = others[on]
         return demo.object_ids[int(candidates[np.argmin(gap[on])])], "on", ()
-    near = relation_matrix("next_to", *boxes, np.array([actor]), others, config)[0]
+    near = relation_matrix_in("next_to", boxes, np.array([actor]), others, config)[0]
     if near.any():
         gaps = footprint_gaps(positions, half, np.full(others.size, actor), others)
         candidates = others[near]

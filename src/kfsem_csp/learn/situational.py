@@ -43,7 +43,7 @@ from typing import cast
 import numpy as np
 
 from ..config import LearningConfig
-from ..geometry import RELATIONS, SpatialRelationName, relation_matrix, within_reach
+from ..geometry import RELATIONS, Boxes, SpatialRelationName, boxes_of, relation_matrix_in, within_reach
 from ..model.constraints.base import same_value
 from ..records import DemonstrationSet
 from .grouping import KeyframeGroup, agreement_reach
@@ -83,6 +83,14 @@ class _Relations:
                  config: LearningConfig) -> None:
         self._demos, self._references, self._config = demos, references, config
         self._cache: dict[tuple[int, str], tuple[dict[str, int], np.ndarray, np.ndarray]] = {}
+        self._boxes: dict[int, Boxes] = {}
+
+    def boxes(self, i: int) -> Boxes:
+        """Demonstration i's first keyframe as boxes, built once for every relation asked."""
+        if i not in self._boxes:
+            demo = self._demos.demonstrations[i]
+            self._boxes[i] = boxes_of(demo.positions[0], demo.orientations[0], demo.extents[0])
+        return self._boxes[i]
 
     def matches(self, i: int, reference: str, relation: SpatialRelationName) -> list[str]:
         """The objects in ``relation`` to ``reference`` in demonstration i, nearest first."""
@@ -106,8 +114,7 @@ class _Relations:
             others = np.array([k for k, oid in enumerate(demo.object_ids) if oid not in excluded],
                               dtype=int)
             rows = np.array([demo.object_ids.index(r) for r in refs], dtype=int)
-            hits = (relation_matrix(relation, demo.positions[0], demo.orientations[0],
-                                    demo.extents[0], rows, others, self._config)
+            hits = (relation_matrix_in(relation, self.boxes(i), rows, others, self._config)
                     if others.size and rows.size else np.zeros((rows.size, others.size), bool))
             self._cache[key] = ({r: k for k, r in enumerate(refs)}, others, hits)
         return self._cache[key]
@@ -120,7 +127,7 @@ def _within_reach(demos: DemonstrationSet, i: int, reference: str, excluded: set
     demo = demos.demonstrations[i]
     others = np.array([k for k, oid in enumerate(demo.object_ids) if oid not in excluded],
                       dtype=np.int64)
-    near = within_reach(demo.positions[0], demo.orientations[0], demo.extents[0],
+    near = within_reach(boxes_of(demo.positions[0], demo.orientations[0], demo.extents[0]),
                         demo.object_ids.index(reference), others, reach)
     return [demo.object_ids[k] for k, _ in near]
 

@@ -7,12 +7,14 @@ wrong type for a continuous attribute is refused with the object and the attribu
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..errors import KfsemError, SceneError
+from ..geometry import Boxes, boxes_of
 from ..model.task_model import TaskModel
 from ..records import Scene
 
@@ -30,6 +32,12 @@ class SceneColumns:
     codes: dict[str, np.ndarray]  # discrete attribute -> (N,) int codes, -1 missing
     vocabulary: dict[str, dict]  # discrete attribute -> (type name, value) -> code
     numbers: dict[str, np.ndarray]  # continuous attribute -> (N,) floats, NaN missing
+
+    @functools.cached_property
+    def boxes(self) -> Boxes:
+        """The scene's objects as boxes, built once for every spatial relation compiled."""
+        scene = self.scene
+        return boxes_of(scene.positions, scene.orientations, scene.extents)
 
     def code_of(self, attribute: str, value: object) -> int:
         """The code of a value (-2, matching no object, when no object has it)."""

@@ -79,6 +79,8 @@ def thawed(value: Any) -> Any:
     if isinstance(value, Mapping):
         return {key: thawed(item) for key, item in value.items()}
     if isinstance(value, (list, tuple)):
+        if all(type(item) in _LEAVES for item in value):  # a list of numbers: no recursion
+            return list(value)
         return [thawed(item) for item in value]
     return value
 

@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
-from ...geometry import RELATIONS, relation_matrix, relation_pairs
+from ...geometry import RELATIONS, relation_matrix, relation_pairs_in
 from ...io.document_checks import (
     Place,
     check_between_objects,
@@ -106,13 +106,15 @@ class SpatialRelation(PairConstraint):
 
     def pair_set(self, columns: SceneColumns, rows: np.ndarray, cols: np.ndarray,
                  config: LearningConfig) -> SparsePairs:
-        scene = columns.scene
-        i, j = relation_pairs(self.relation, scene.positions, scene.orientations,
-                              scene.extents, rows, cols, config)
+        i, j = relation_pairs_in(self.relation, columns.boxes, rows, cols, config)
         return SparsePairs.of(rows[i], cols[j])
 
     def holds(self, scene: Scene, objects: tuple[int, ...], config: LearningConfig) -> bool:
         source, target = objects
-        return bool(relation_matrix(self.relation, scene.positions, scene.orientations,
-                                    scene.extents, np.array([source]), np.array([target]),
+        if source == target:
+            return False  # no object is on or next to itself
+        # a pair's relation depends on its two boxes only: build those, not the scene's
+        both = np.array([source, target])
+        return bool(relation_matrix(self.relation, scene.positions[both], scene.orientations[both],
+                                    scene.extents[both], np.array([0]), np.array([1]),
                                     config)[0, 0])
