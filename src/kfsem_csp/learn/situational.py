@@ -95,12 +95,12 @@ class _Relations:
     def matches(self, i: int, reference: str, relation: SpatialRelationName) -> list[str]:
         """The objects in ``relation`` to ``reference`` in demonstration i, nearest first."""
         rows, others, hits = self._matrix(i, relation)
-        if others.size == 0:
+        found = others[hits[rows[reference]]] if others.size else others
+        if found.size == 0:  # most objects stand in no relation: nothing to sort
             return []
         demo = self._demos.demonstrations[i]
         positions = demo.positions[0]
         ref = demo.object_ids.index(reference)
-        found = others[hits[rows[reference]]]
         distance = np.linalg.norm(positions[found] - positions[ref], axis=1)
         order = sorted(range(found.size), key=lambda k: (distance[k], k))  # ids sorted already
         return [demo.object_ids[int(found[k])] for k in order]
