@@ -134,7 +134,9 @@ class TargetMaker:
         self._learned: dict[str, tuple[str, Pose]] = {
             name: (model.group(name).gripper or "", _pose(model, name))
             for name, _ in self._plan}
-        self._cache: dict[tuple[str, int], Target] = {}
+        # per keyframe group: object index (-1: the base frame) -> its target, composed once
+        self._cache: dict[str, dict[int, Target]] = {name: {} for name, _ in self._plan}
+        self._tables = tuple((self._cache[name], column) for name, column in self._plan)
 
     def _fill(self, keys: list[tuple[str, int]]) -> None:
         """Compose the targets of (keyframe group, object index or -1) keys."""
@@ -145,14 +147,17 @@ class TargetMaker:
             if index < 0:  # the base frame: the learned pose itself
                 x, y, z = pose.position
                 qx, qy, qz, qw = pose.orientation
-                cache[name, index] = Target(name, gripper, (x, y, z), (qx, qy, qz, qw), None)
+                cache[name][index] = Target(name, gripper, (x, y, z), (qx, qy, qz, qw), None)
                 continue
             position, (qx, qy, qz, qw) = compose_pose_floats(
                 positions[index].tolist(), orientations[index].tolist(),
                 pose.position, pose.orientation)
             if qw < 0:  # one sign per rotation, as the model file stores them
                 qx, qy, qz, qw = -qx, -qy, -qz, -qw
-            cache[name, index] = Target(name, gripper, position, (qx, qy, qz, qw), ids[index])
+            cache[name][index] = Target(name, gripper, position, (qx, qy, qz, qw), ids[index])
+
+    def _missing(self, keys: list[tuple[str, int]]) -> list[tuple[str, int]]:
+        return [(name, index) for name, index in keys if index not in self._cache[name]]
 
     def prepare(self, rows: np.ndarray) -> None:
         """Compose every target the rows of object indices will need."""
@@ -160,7 +165,7 @@ class TargetMaker:
         for name, column in self._plan:
             if column is not None:
                 keys += [(name, int(i)) for i in np.unique(rows[:, column])]
-        missing = [key for key in keys if key not in self._cache]
+        missing = self._missing(keys)
         if missing:
             self._fill(missing)
 
@@ -169,19 +174,19 @@ class TargetMaker:
         return self.solution_of_ints([int(i) for i in indices], decided_by)
 
     def solution_of_ints(self, indices: list[int], decided_by: str | None = None) -> Solution:
-        """:meth:`solution` for a list of Python ints (enumeration's fast path)."""
+        """:meth:`solution` for a list of Python ints (enumeration's fast path: built
+        millions of times, so positional arguments and one int-keyed lookup per target)."""
         ids = self._scene.object_ids
         assignment = dict(zip(self._groups, [ids[i] for i in indices]))
-        cache = self._cache
         try:
-            targets = tuple([cache[name, -1 if column is None else indices[column]]
-                             for name, column in self._plan])
+            targets = tuple([table[-1 if column is None else indices[column]]
+                             for table, column in self._tables])
         except KeyError:  # a target not composed yet: compose the solution's missing ones
-            keys = [(name, -1 if column is None else indices[column])
-                    for name, column in self._plan]
-            self._fill([key for key in keys if key not in cache])
-            targets = tuple([cache[key] for key in keys])
-        return Solution(SolveStatus.FEASIBLE, assignment, targets, decided_by=decided_by)
+            self._fill(self._missing([(name, -1 if column is None else indices[column])
+                                      for name, column in self._plan]))
+            targets = tuple([table[-1 if column is None else indices[column]]
+                             for table, column in self._tables])
+        return Solution(SolveStatus.FEASIBLE, assignment, targets, None, None, decided_by)
 
 
 class Groupings(Iterator[Solution]):
