@@ -19,8 +19,13 @@ are the candidate matrix of section 3.6 (``kfsem_csp.verify.candidate_matrix``) 
 python-constraint (``pip install python-constraint``, optional), given the same CSP as
 in ``bench_reproduction.py``, whose scene generators this script reuses.
 
+``--cheapest`` also times the cost-optimal grouping (``solve(objective=Travel())``, which
+always uses CP-SAT) on the same scenes, with no target: what it costs, or the error it
+gives, at each size.
+
     python benchmarks/bench_scale.py [--sizes 100,1000,10000,100000] [--tasks stacking,sorting]
         [--repeat 5] [--timeout 300] [--peers-up-to 10000] [--plot scale.png] [--quick]
+        [--cheapest]
 """
 
 from __future__ import annotations
@@ -186,6 +191,9 @@ JOBS = {
                   lambda found: describe_count(len(found))),
     "pc": Job(task_scene, lambda m, s, c: bench.python_constraint_solver(m, s, every=False),
               lambda found: ("a grouping" if found else "none", True, None)),
+    "cheapest": Job(task_scene,
+                    lambda m, s, c: kf.solve(m, s, objective=kf.Travel(), time_limit=c.left()),
+                    describe_solution),
     "explain": Job(hopeless_scene,
                    lambda m, s, c: kf.explain(m, s, time_limit=c.left()), describe_explanation),
     "enumerate-rows": Job(lambda task, n: red_scene(n),
@@ -397,6 +405,17 @@ def measure_start_up(args: argparse.Namespace) -> None:
         print(line)
 
 
+def measure_cheapest(args: argparse.Namespace) -> None:
+    """The cost-optimal grouping (CP-SAT) on the solve() scenes, when asked for."""
+    if not args.cheapest:
+        return
+    for task in args.tasks:
+        for n in args.sizes:
+            outcome = run_child("cheapest", task, n, args)
+            print(f"solve(objective=Travel()) {task:8s} N={n:<7,}: {outcome_text(outcome)}",
+                  flush=True)
+
+
 def measure_explain(args: argparse.Namespace) -> None:
     for task, what in EXPLAINED.items():
         for n in EXPLAIN_SIZES:
@@ -491,6 +510,8 @@ def parse_arguments(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--quick", action="store_true",
                         help="a smoke run: sizes 100,1000, explain at 2,000 objects only, "
                         "enumeration of 10,000 groupings only")
+    parser.add_argument("--cheapest", action="store_true",
+                        help="also time the cost-optimal grouping, solve(objective=Travel())")
     parser.add_argument("--child", nargs=3, metavar=("KIND", "TASK", "N"), help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.sizes is None:
@@ -514,6 +535,7 @@ def main(argv: list[str] | None = None) -> None:
     results = measure_solve(args)
     growth(results)
     measure_start_up(args)
+    measure_cheapest(args)
     measure_explain(args)
     measure_enumeration(args)
     if args.plot is not None:
