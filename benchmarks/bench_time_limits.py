@@ -4,6 +4,10 @@ Prints, for 2,000-object infeasible scenes, the wall time of ``solve``, ``explai
 ``enumerate_groupings`` under a 0.05 s time limit (target: back within 0.5 s) and what each
 answered (status unknown, or a core marked not minimal). Asserts nothing.
 
+Then the CP-SAT fallback: a 10,001-object sorting scene with the propagation search switched
+off, so that CP-SAT decides, under ``time_limit=1`` (target: back within about 1 s, though
+CP-SAT spends longer loading the model; ``reproduce.search.run_solver``).
+
     python benchmarks/bench_time_limits.py
 """
 
@@ -13,9 +17,10 @@ import platform
 import time
 from pathlib import Path
 
-from bench_reproduction import COLORS, serving_scene, stacking_scene
+from bench_reproduction import COLORS, serving_scene, sorting_scene, stacking_scene
 
 import kfsem_csp as kf
+from kfsem_csp.reproduce import search
 
 ROOT = Path(__file__).resolve().parent.parent
 LIMIT = 0.05
@@ -54,5 +59,20 @@ def main() -> None:
               f"{seconds * 1000:.0f} ms ({_answer(result)})")
 
 
+def fallback() -> None:
+    """solve() of a large sorting scene when propagation is switched off and CP-SAT decides."""
+    model = kf.load_model(ROOT / "models" / "sorting.json")
+    scene = sorting_scene(10_000)
+    original = search._by_propagation
+    search._by_propagation = lambda *args, **kwargs: None  # what happens when it gives up
+    try:
+        seconds, result = _timed(lambda: kf.solve(model, scene, time_limit=1.0))
+    finally:
+        search._by_propagation = original
+    print(f"{scene.n_objects:,}-object sorting scene, CP-SAT deciding, solve(time_limit=1): "
+          f"{seconds * 1000:.0f} ms ({_answer(result)}, decided by {result.decided_by})")
+
+
 if __name__ == "__main__":
     main()
+    fallback()

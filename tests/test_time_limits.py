@@ -8,13 +8,15 @@ truthful wherever that happens.
 
 import itertools
 import math
+import threading
 
 import pytest
+from ortools.sat.python import cp_model
 from random_tasks import restricted
 
 import kfsem_csp.deadline as deadline
 from kfsem_csp import SolveStatus, enumerate_groupings, explain, solve, violations
-from kfsem_csp.reproduce import compiler, explanation, solving
+from kfsem_csp.reproduce import compiler, explanation, search, solving
 from kfsem_csp.verify.candidate_matrix import reference_groupings
 
 STEP = 1e-3  # seconds the fake clock advances per reading
@@ -111,3 +113,71 @@ def test_an_infeasible_solve_compiles_once_and_checks_a_bounded_number_of_subset
     quickxplain = 2 * core * math.ceil(math.log2(max(2, universe))) + 2 * core
     assert counts["compile"] == 1 and counts["masks"] == 1
     assert 1 <= counts["encode"] <= 1 + quickxplain + 2
+
+
+# --------------------------------------------------------------------------- CP-SAT left behind
+#
+# Loading a large element encoding happens inside one CP-SAT call, before CP-SAT's own clock
+# runs, and nothing interrupts it. A stand-in solver that cannot return until released stands
+# for that load: a call must still answer once the deadline (and the grace) has passed.
+
+
+class _Loading(cp_model.CpSolver):
+    """A CP-SAT solver stuck in a call until released; it records being told to stop."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.release, self.stopped = threading.Event(), threading.Event()
+
+    def solve(self, model, solution_callback=None):
+        if not self.release.wait(60):
+            raise AssertionError("never released: the caller waited for CP-SAT")
+        return cp_model.UNKNOWN
+
+    def stop_search(self) -> None:
+        self.stopped.set()
+        super().stop_search()
+
+
+def test_a_cp_sat_call_that_outlasts_the_deadline_is_stopped_and_left_behind():
+    loading = _Loading()
+    try:
+        with pytest.raises(deadline.TimeLimitReached):
+            search.run_solver(loading, cp_model.CpModel(), deadline.Deadline(0.01))
+        assert loading.stopped.is_set()
+    finally:
+        loading.release.set()
+
+
+def test_cp_sat_answers_and_failures_come_back_through_its_thread():
+    model = cp_model.CpModel()
+    x = model.new_int_var(0, 3, "x")
+    model.add(x >= 2)
+    assert search.run_solver(cp_model.CpSolver(), model, deadline.Deadline(60)) == cp_model.OPTIMAL
+
+    class Failing(cp_model.CpSolver):
+        def solve(self, model, solution_callback=None):
+            raise ValueError("from CP-SAT's thread")
+
+    with pytest.raises(ValueError, match="from CP-SAT's thread"):
+        search.run_solver(Failing(), model, deadline.Deadline(60))
+
+
+def test_solve_and_enumerate_answer_unknown_while_cp_sat_is_still_loading(case, monkeypatch):
+    model, scene = case("stacking", "two_pairs")
+    monkeypatch.setattr(search, "_by_propagation", lambda *args, **kwargs: None)  # CP-SAT decides
+    solvers = []
+
+    def loading(_deadline):
+        solvers.append(_Loading())
+        return solvers[-1]
+
+    monkeypatch.setattr(search, "new_solver", loading)
+    try:
+        assert solve(model, scene, time_limit=0.05).status is SolveStatus.UNKNOWN
+        groupings = enumerate_groupings(model, scene, time_limit=0.05)
+        assert groupings.status is SolveStatus.UNKNOWN and not groupings.complete
+        assert len(solvers) == 2 and all(s.stopped.is_set() for s in solvers)
+    finally:
+        for stuck in solvers:
+            stuck.release.set()

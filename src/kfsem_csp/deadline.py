@@ -4,7 +4,8 @@ A public function (``solve``, ``enumerate_groupings``, ``explain``) makes a
 :class:`Deadline` from its ``time_limit`` and hands it down. Stages ask it
 between steps (:meth:`Deadline.check`) and give CP-SAT what is left
 (:meth:`Deadline.remaining`), so typing a large scene or building its masks
-counts against the limit as much as the search does.
+counts against the limit as much as the search does; CP-SAT's calls themselves
+are cut at the deadline by ``reproduce.search.run_solver``.
 """
 
 from __future__ import annotations

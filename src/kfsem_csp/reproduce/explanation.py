@@ -57,7 +57,7 @@ from .results import (
     SolveStatus,
 )
 from .rules import Rules, apply_rules
-from .search import new_solver, search
+from .search import new_solver, run_solver, search
 
 __all__ = ["explain", "explain_within", "minimal_core", "consistency", "quickxplain"]
 
@@ -89,7 +89,7 @@ def _first_core(problem: CompiledProblem, deadline: Deadline,
     solver = new_solver(deadline)
     assumed = problem.cp_model.clone()  # the compiled problem stays as it was
     assumed.add_assumptions(problem.literals)
-    status = solver.solve(assumed)
+    status = run_solver(solver, assumed, deadline)
     if status in (cp_model.OPTIMAL, cp_model.FEASIBLE):
         return None
     if status == cp_model.UNKNOWN:

@@ -46,7 +46,7 @@ from .objectives import CostTable, Objective, cost_table
 from .optimizing import add_cost
 from .results import RepetitionPlan, Solution, SolveStatus, TargetMaker
 from .rules import Rules, apply_rules
-from .search import check_limit, new_solver, optimum, search
+from .search import check_limit, new_solver, optimum, run_solver, search
 
 __all__ = ["plan_repetitions", "shared_groups", "MAX_PACKED_GROUPINGS"]
 
@@ -256,7 +256,7 @@ def _pack(model: TaskModel, scene: Scene, problem: CompiledProblem, masks: MaskC
     else:
         cp.maximize(count)
     solver = new_solver(deadline)
-    status = solver.solve(cp)
+    status = run_solver(solver, cp, deadline)
     if status not in (cp_model.OPTIMAL, cp_model.FEASIBLE):
         raise TimeLimitReached  # (the greedy plan is a hint, so this is rare)
     maker = TargetMaker(model, scene)

@@ -17,10 +17,11 @@ determined by the group variables, so each grouping is reported once.
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Callable
 
 import numpy as np
-from ortools.sat.python import cp_model
+from ortools.sat.python import cp_model, cp_model_helper
 
 from ..deadline import Deadline, TimeLimitReached
 from ..errors import KfsemError
@@ -31,8 +32,11 @@ from .results import SolveStatus
 #: What decided a search (:func:`search_by`, ``Solution.decided_by``).
 PROPAGATION, CP_SAT = "propagation", "cp-sat"
 
-__all__ = ["search", "search_by", "PROPAGATION", "CP_SAT", "new_solver", "optimum", "check_limit",
-           "guarded_copy"]
+__all__ = ["search", "search_by", "PROPAGATION", "CP_SAT", "new_solver", "run_solver", "optimum",
+           "check_limit", "guarded_copy"]
+
+#: Seconds a CP-SAT call may run past the deadline it was given before it is left behind.
+GRACE = 0.1
 
 
 class _Collector(cp_model.CpSolverSolutionCallback):
@@ -42,8 +46,12 @@ class _Collector(cp_model.CpSolverSolutionCallback):
         self._limit = limit
         self._progress = progress
         self.rows: list[tuple[int, ...]] = []
+        self.left_behind = False  # the caller has answered: record nothing more
 
     def on_solution_callback(self) -> None:
+        if self.left_behind:
+            self.stop_search()
+            return
         value = self.SolutionIntegerValue
         self.rows.append(tuple(value(i) for i in self._indices))
         if self._progress is not None and len(self.rows) % 1000 == 0:
@@ -71,6 +79,50 @@ def new_solver(deadline: Deadline | None) -> cp_model.CpSolver:
     return solver
 
 
+def run_solver(solver: cp_model.CpSolver, model: cp_model.CpModel, deadline: Deadline | None,
+               callback: cp_model.CpSolverSolutionCallback | None = None
+               ) -> cp_model_helper.CpSolverStatus:
+    """``solver.solve(model, callback)``, back by the deadline whatever CP-SAT does.
+
+    CP-SAT's own time limit runs from the end of loading the model, and loading a large
+    element encoding takes seconds that nothing interrupts (a 10,000-object sorting scene:
+    1.5 s). So with a deadline the call runs in a thread of its own; if it has not returned
+    :data:`GRACE` seconds after the deadline, its search is stopped and
+    :class:`TimeLimitReached` raised at once. The thread then finishes loading, stops at
+    the first step of its search and ends (it is not a daemon: the interpreter waits for
+    it at exit rather than tear CP-SAT down mid-call).
+
+    Raises
+    ------
+    TimeLimitReached
+        When the deadline has passed (plus the grace) with CP-SAT still running.
+    """
+    remaining = None if deadline is None else deadline.remaining()
+    if remaining is None:
+        return solver.solve(model, callback)
+    outcome: list[cp_model_helper.CpSolverStatus] = []
+    failure: list[BaseException] = []
+
+    def call() -> None:
+        try:
+            outcome.append(solver.solve(model, callback))
+        except BaseException as error:  # handed to the caller's thread
+            failure.append(error)
+
+    thread = threading.Thread(target=call, name="kfsem CP-SAT")
+    thread.start()
+    try:
+        thread.join(remaining + GRACE)
+    finally:
+        if thread.is_alive():  # the deadline, or the caller interrupted: stop, leave it behind
+            solver.stop_search()
+    if thread.is_alive():
+        raise TimeLimitReached
+    if failure:
+        raise failure[0]
+    return outcome[0]
+
+
 def optimum(model: cp_model.CpModel, deadline: Deadline | None, *,
             presolve: bool = True, own_strategy: bool = False) -> cp_model.CpSolver | None:
     """The solver holding a proven optimum of ``model``, or None when it has no solution.
@@ -91,7 +143,7 @@ def optimum(model: cp_model.CpModel, deadline: Deadline | None, *,
         parameters.search_branching = cp_model.FIXED_SEARCH
         parameters.cp_model_probing_level = 0
         parameters.linearization_level = 0
-    status = solver.solve(model)
+    status = run_solver(solver, model, deadline)
     if status in (cp_model.UNKNOWN, cp_model.FEASIBLE):  # stopped before a proof
         raise TimeLimitReached
     return solver if status == cp_model.OPTIMAL else None
@@ -189,7 +241,12 @@ def search_by(problem: CompiledProblem, *, limit: int | None = None,
     parameters.enumerate_all_solutions = True
     parameters.cp_model_presolve = False
     collector = _Collector([v.index for v in variables], limit, progress)
-    status = solver.solve(model, collector)
+    try:
+        status = run_solver(solver, model, deadline, collector)
+    except TimeLimitReached:  # left behind while loading: what it found so far, not complete
+        collector.left_behind = True
+        rows = np.array(collector.rows[:], dtype=np.int64).reshape(-1, width)
+        return rows, SolveStatus.UNKNOWN, CP_SAT
     if status == cp_model.MODEL_INVALID:
         raise RuntimeError(f"CP-SAT rejected the compiled model: {model.validate()}; "
                            "please report this as a bug")
