@@ -80,12 +80,13 @@ def scene_columns(model: TaskModel, scene: Scene, *, strict: bool = True) -> Sce
     n = scene.n_objects
     for name, kind in model.attributes.items():
         raw = scene.attributes.get(name, (None,) * n)
-        if kind == "discrete" and set(map(type, raw)) <= {str, type(None)}:
+        distinct = dict.fromkeys(raw) if kind == "discrete" else {}
+        if kind == "discrete" and set(map(type, distinct)) <= {str, type(None)}:
             # strings only (the usual case): a string never equals another type's value
-            order = [v for v in dict.fromkeys(raw) if v is not None]
+            order = [v for v in distinct if v is not None]
             lookup: dict = {v: code for code, v in enumerate(order)}
             lookup[None] = -1
-            codes[name] = np.array([lookup[v] for v in raw], dtype=np.int64).reshape(n)
+            codes[name] = np.fromiter(map(lookup.__getitem__, raw), dtype=np.int64, count=n)
             vocabulary[name] = {("str", v): code for code, v in enumerate(order)}
         elif kind == "discrete":
             keys = [None if v is None else (type(v).__name__, v) for v in raw]
