@@ -46,6 +46,8 @@ __all__ = [
 
 #: Objects listed by name in one part of a sentence; the rest are counted.
 SHOWN_OBJECTS = 6
+#: Solutions an enumeration builds at a time while it is iterated.
+_CHUNK = 1024
 
 
 class SolveStatus(enum.Enum):
@@ -188,6 +190,16 @@ class TargetMaker:
                              for table, column in self._tables])
         return Solution(SolveStatus.FEASIBLE, assignment, targets, None, None, decided_by)
 
+    def solutions_of_ints(self, rows: list[list[int]]) -> list[Solution]:
+        """:meth:`solution_of_ints` of many rows whose targets :meth:`prepare` composed, in
+        one comprehension (an enumeration hands out millions)."""
+        ids, groups, tables = self._scene.object_ids, self._groups, self._tables
+        feasible = SolveStatus.FEASIBLE
+        return [Solution(feasible, dict(zip(groups, [ids[i] for i in row])),
+                         tuple([table[-1 if column is None else row[column]]
+                                for table, column in tables]), None, None, None)
+                for row in rows]
+
 
 class Groupings(Iterator[Solution]):
     """The groupings of one enumeration, as an iterator of :class:`Solution`.
@@ -205,7 +217,8 @@ class Groupings(Iterator[Solution]):
         self._listed: list[list[int]] | None = None  # rows as Python ints, once iterated
         self._costs = costs
         self._maker = TargetMaker(model, scene)
-        self._next = 0
+        self._next = 0  # the first row not built into a Solution yet
+        self._built: list[Solution] = []  # built, not handed out yet, last first
         self.status = status
         self.complete = complete
         #: "propagation" (the numpy join, no CP-SAT) or "cp-sat": what listed them.
@@ -223,18 +236,32 @@ class Groupings(Iterator[Solution]):
         return rows
 
     def __next__(self) -> Solution:
-        k = self._next
-        if k >= len(self._rows):
-            raise StopIteration
-        self._next = k + 1
-        return self._solution(k)
+        if not self._built:
+            self._build()
+        return self._built.pop()
 
-    def _solution(self, k: int) -> Solution:
+    def _build(self) -> None:
+        """The next chunk of Solutions (composing every target the rows need, once)."""
+        start = self._next
+        if start >= len(self._rows):
+            raise StopIteration
+        rows = self._rows_as_ints()[start:start + _CHUNK]
+        self._next = start + len(rows)
+        built = self._maker.solutions_of_ints(rows)
+        if self._costs is not None:
+            built = [dataclasses.replace(solution, cost=self._costs[k])
+                     for k, solution in enumerate(built, start)]
+        self._built = built[::-1]
+
+    def _rows_as_ints(self) -> list[list[int]]:
         if self._listed is None:
             rows = np.asarray(self._rows, dtype=np.int64)
             self._maker.prepare(rows)
             self._listed = rows.tolist()
-        solution = self._maker.solution_of_ints(self._listed[k])
+        return self._listed
+
+    def _solution(self, k: int) -> Solution:
+        solution = self._maker.solution_of_ints(self._rows_as_ints()[k])
         if self._costs is None:
             return solution
         return dataclasses.replace(solution, cost=self._costs[k])
