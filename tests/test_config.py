@@ -25,8 +25,8 @@ def test_the_defaults_differ_from_the_paper_only_in_the_noise_rules():
     default, paper = LearningConfig().to_dict(), LearningConfig.paper().to_dict()
     assert {k for k in default if default[k] != paper[k]} == {
         "range_rule", "linear_tolerance_rule", "sensor_noise", "relevance_ratio",
-        "correlation_p_value", "order_margin", "situational_evidence", "situational_chance",
-        "regrasp", "agreement"}
+        "correlation_p_value", "order_margin", "order_p_value", "situational_evidence",
+        "situational_chance", "regrasp", "agreement"}
 
 
 def test_a_stored_config_lacking_new_settings_takes_the_papers():

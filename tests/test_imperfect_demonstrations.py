@@ -190,8 +190,10 @@ def test_an_exact_linear_relation_is_still_learned():
 
 
 def test_an_ordering_is_kept_beside_a_line_too_loose_to_order_them():
-    # the cylinder is always larger, and its size follows the cube's only roughly
-    document = sized((0.03, 0.035, 0.04, 0.05, 0.06), (0.042, 0.039, 0.05, 0.053, 0.071))
+    # the cylinder is always larger, and its size follows the cube's only roughly; six
+    # demonstrations, so that one pair's order is no chance (2^-5)
+    document = sized((0.03, 0.035, 0.04, 0.05, 0.06, 0.045),
+                     (0.042, 0.039, 0.05, 0.053, 0.071, 0.06))
     model = learned(document)
     (line,) = [c for c in model.constraints() if isinstance(c, LinearRelation)]
     (order,) = [c for c in model.constraints() if isinstance(c, OrderRelation)]
@@ -203,18 +205,50 @@ def test_an_ordering_is_kept_beside_a_line_too_loose_to_order_them():
     assert OrderRelation not in pair_kinds(learned(document, PAPER))
 
 
+ALWAYS_LARGER = sized((0.03, 0.05, 0.04, 0.035, 0.045, 0.055),  # the cylinder always larger
+                     (0.09, 0.055, 0.06, 0.08, 0.05, 0.07))  # and no line fits
+
+
 def test_an_ordering_is_learned_when_no_line_fits_and_judges_scenes():
-    model = learned(sized((0.03, 0.05, 0.04), (0.09, 0.055, 0.06)))  # cylinder always larger
+    model = learned(ALWAYS_LARGER)
     (order,) = [c for c in model.constraints() if isinstance(c, OrderRelation)]
     assert (order.groups, order.larger) == (("c2", "c3"), True)
-    assert OrderRelation not in pair_kinds(learned(sized((0.03, 0.05, 0.04),
-                                                         (0.09, 0.055, 0.06)), PAPER))
+    assert OrderRelation not in pair_kinds(learned(ALWAYS_LARGER, PAPER))
     fits = scene_of(toy("O1", 0.0, 0.0, color="red", shape="cube", size=0.04),
                     toy("O2", 0.3, 0.0, color="red", shape="cylinder", size=0.07))
     too_small = scene_of(toy("O1", 0.0, 0.0, color="red", shape="cube", size=0.05),
                          toy("O2", 0.3, 0.0, color="red", shape="cylinder", size=0.045))
     assert len(enumerate_groupings(model, fits)) == 1
     assert len(enumerate_groupings(model, too_small)) == 0
+
+
+def test_one_pair_ordered_alike_in_three_demonstrations_is_chance():
+    document = sized((0.03, 0.05, 0.04), (0.09, 0.055, 0.06))  # one time in four by chance
+    assert OrderRelation not in pair_kinds(learned(document))
+    every = LearningConfig(order_p_value=1.0)  # every consistent ordering, as before the test
+    assert OrderRelation in pair_kinds(learned(document, every))
+
+
+def tower(middle: float, largest: float, smallest: float, color: str) -> list[dict]:
+    """The middle cube put on the largest, then the smallest on the middle one."""
+    objects = [toy("A", 0.4, -0.2, color=color, shape="cube", size=middle),
+               toy("B", 0.6, 0.2, color="white", shape="cube", size=largest),
+               toy("C", 0.3, 0.3, color="black", shape="cube", size=smallest)]
+    first = pick_and_place(objects, "A", "B")
+    return first + pick_and_place(first[-1]["objects"], "C", "A")[1:]
+
+
+def test_a_tower_of_three_ordered_alike_in_three_demonstrations_is_no_chance():
+    document = demonstrations(tower(0.05, 0.06, 0.03, "red"), tower(0.04, 0.07, 0.02, "blue"),
+                              tower(0.06, 0.07, 0.035, "green"))  # no line fits (p > 0.1)
+    model = learned(document)
+    orders = {(c.groups, c.larger) for c in model.constraints() if isinstance(c, OrderRelation)}
+    assert not [c for c in model.constraints() if isinstance(c, LinearRelation)]
+    # a chain of three in one order three times: 1/36 by chance, so all are kept
+    assert {(("c2", "c3"), True), (("c2", "c4"), False)} <= orders
+    every = learned(document, LearningConfig(order_p_value=1.0))
+    assert orders == {(c.groups, c.larger) for c in every.constraints()
+                      if isinstance(c, OrderRelation)}
 
 
 def test_a_range_from_three_samples_admits_what_they_suggest():

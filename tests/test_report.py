@@ -38,8 +38,9 @@ def test_without_the_demonstrations_there_are_no_warnings_but_the_same_suggestio
 
 
 def test_the_report_says_which_demonstration_would_tell_whether_an_ordering_matters():
-    # the cylinder was larger than the cube every time, by no line: an ordering
-    model = learned(sized((0.03, 0.035, 0.04, 0.05, 0.06), (0.042, 0.039, 0.05, 0.053, 0.071)))
+    # the cylinder was larger than the cube in all six, by no line: an ordering
+    model = learned(sized((0.03, 0.035, 0.04, 0.05, 0.06, 0.045),
+                          (0.042, 0.039, 0.05, 0.053, 0.071, 0.06)))
     assert any(s.startswith("c3's size was larger than c2's in every demonstration")
                and s.endswith("show one where it is smaller")
                for s in learning_report(model).suggestions)

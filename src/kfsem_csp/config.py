@@ -22,7 +22,8 @@ _RULES = (("range_rule", _RANGE_RULES), ("linear_tolerance_rule", _LINEAR_TOLERA
 #: Settings that count things: a whole number is needed (3.0 is taken for 3).
 _WHOLE = ("std_ddof", "min_correlation_samples")
 #: Settings that are shares or probabilities: at most 1.
-_SHARES = ("correlation_threshold", "correlation_p_value", "agreement", "situational_chance")
+_SHARES = ("correlation_threshold", "correlation_p_value", "order_p_value", "agreement",
+           "situational_chance")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -109,6 +110,13 @@ class LearningConfig:
         so over the demonstrated values; the learned ordering demands the same
         margin.
         Infinity: no orderings (the paper's rule).
+    order_p_value
+        Orderings are kept only where so consistent an order is unlikely by
+        chance: were the values of the k groups a chain of orderings connects
+        exchangeable, n demonstrations would all show one order of them with
+        probability (k!)^(1 - n), which must be at most this (one pair in
+        three demonstrations: 0.25, a chain of three: 1/36). 1: every
+        consistent ordering is kept.
     situational_evidence
         A situational object is learned only when the related objects share
         a discrete attribute value in every demonstration (true), not merely
@@ -163,6 +171,7 @@ class LearningConfig:
     relevance_ratio: float = 0.5
     correlation_p_value: float = 0.05
     order_margin: float = 0.002
+    order_p_value: float = 0.05
     situational_evidence: bool = True
     situational_chance: float = 0.05
     agreement: float = 0.6
@@ -174,7 +183,7 @@ class LearningConfig:
         "w_max", "range_rule", "range_sigmas", "range_floor", "range_coverage",
         "range_confidence", "relevance_ratio", "correlation_threshold", "correlation_p_value",
         "linear_tolerance_rule", "linear_tolerance_sigmas", "linear_tolerance_floor",
-        "order_margin")
+        "order_margin", "order_p_value")
 
     def for_attribute(self, name: str) -> LearningConfig:
         """The settings that judge attribute ``name``: these, with its overrides."""
@@ -190,7 +199,7 @@ class LearningConfig:
             "range_rule": "two_sigma", "linear_tolerance_rule": "sigmas",
             "sensor_noise": 0.0, "correlation_p_value": 1.0,
             "relevance_ratio": math.inf,
-            "order_margin": math.inf, "situational_evidence": False,
+            "order_margin": math.inf, "order_p_value": 1.0, "situational_evidence": False,
             "situational_chance": 1.0, "regrasp": False, "agreement": 1.0}
         return cls(**{**rules, **changes})
 

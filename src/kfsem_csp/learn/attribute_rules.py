@@ -29,7 +29,11 @@ being filled, is the group's effect, not its precondition).
   one group than in the other by more than ``order_margin`` gives an ordering
   (a tower of increasing cubes), unless the linear relations tying the two
   groups, tolerances included, already order them so wherever the earlier
-  group's value was demonstrated (sorting's exact 1 cm steps do).
+  group's value was demonstrated (sorting's exact 1 cm steps do). Orderings
+  are kept only where so consistent an order is unlikely by chance
+  (``order_p_value``): a chain of k groups ordered alike in n demonstrations
+  has chance (k!)^(1 - n) for exchangeable values, so three demonstrations
+  order a pair of free sizes by chance (0.25) but not a tower of three (1/36).
 * **Identity**: groups whose objects are the same in every demonstration are
   one object; groups whose objects always differ are different objects.
   No attribute constraint is learned between groups that are one object.
@@ -331,7 +335,9 @@ def order_constraints(observations: Observations, schema: Mapping[str, str],
     earlier group's demonstrated values (then it says as much already; a loose fit of a
     tower's sizes does not). Each
     later group is linked to its nearest earlier ordered group that the orderings kept
-    so far do not already order it with (c2 < c4 < c6 keeps c2-c4 and c4-c6).
+    so far do not already order it with (c2 < c4 < c6 keeps c2-c4 and c4-c6). The
+    orderings of groups whose order the demonstrations could show by chance
+    (``config.order_p_value``, :func:`_beyond_chance`) are dropped.
     """
     found = []
     for name, settings, usable, pairs in _continuous_pairs(observations, schema, identities,
@@ -341,6 +347,7 @@ def order_constraints(observations: Observations, schema: Mapping[str, str],
             if c.attribute == name:
                 tied.add_edge(*c.groups, relation=c)
         smaller_first = nx.DiGraph()  # an edge from the smaller group's value to the larger's
+        ordered: list[OrderRelation] = []
         for a, b in pairs:
             lead = usable[a] - usable[b]
             if (lead > settings.order_margin).all():
@@ -350,13 +357,33 @@ def order_constraints(observations: Observations, schema: Mapping[str, str],
             else:
                 continue
             if _implied(tied, b, a, usable[b], large == a, settings.order_margin):
+                smaller_first.add_edge(small, large)  # no constraint, but part of the order
                 continue
             if (smaller_first.has_node(small) and smaller_first.has_node(large)
                     and nx.has_path(smaller_first, small, large)):
                 continue
             smaller_first.add_edge(small, large)
-            found.append(OrderRelation(
+            ordered.append(OrderRelation(
                 groups=(b, a), attribute=name, larger=bool(large == a),
                 margin=settings.order_margin,
                 evidence={"source": usable[b].tolist(), "target": usable[a].tolist()}))
+        demonstrations = len(next(iter(usable.values()))) if usable else 0
+        found += _beyond_chance(ordered, smaller_first, demonstrations, settings.order_p_value)
     return found
+
+
+def _beyond_chance(ordered: list[OrderRelation], smaller_first: nx.DiGraph, n: int,
+                   limit: float) -> list[OrderRelation]:
+    """The orderings among groups whose order n demonstrations show beyond chance.
+
+    Were the values of k groups exchangeable, n demonstrations would all show one order of
+    them with probability (k!)^(1 - n): one pair in three demonstrations 0.25, a chain of
+    three 1/36. Each set of groups that orderings and ordering lines connect is judged by
+    its longest chain (a lower bound on the evidence of a partial order).
+    """
+    kept: set[str] = set()
+    for component in nx.weakly_connected_components(smaller_first):
+        chain = nx.dag_longest_path_length(smaller_first.subgraph(component)) + 1
+        if float(math.factorial(chain)) ** (1 - n) <= limit:
+            kept |= component
+    return [c for c in ordered if c.source in kept]
