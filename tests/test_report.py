@@ -6,7 +6,7 @@ import copy
 
 from test_imperfect_demonstrations import learned, sized, stacking, with_regrasp
 
-from kfsem_csp import demonstrations_from_dict, learning_report
+from kfsem_csp import LearningConfig, demonstrations_from_dict, learning_report
 
 
 def test_the_report_says_which_demonstration_would_tell_whether_colour_matters():
@@ -51,3 +51,18 @@ def test_the_report_says_which_demonstration_would_tell_whether_a_line_matters()
     assert any(s.startswith("c3's size followed c2's in every demonstration (")
                and s.endswith("show one where it does not")
                for s in learning_report(model).suggestions)
+
+
+def test_the_report_says_when_an_ordering_was_left_to_chance():
+    document = sized((0.03, 0.05, 0.04), (0.09, 0.055, 0.06))  # the cylinder larger, thrice
+    (left,) = [s for s in learning_report(learned(document)).suggestions if "chance" in s]
+    assert left == ("c3's size was larger than c2's in all 3 demonstrations, which chance does "
+                    "one time in 4, so no ordering was learned: if the order matters, show 3 more")
+    kept = learned(document, LearningConfig(order_p_value=1.0))  # learned: nothing left out
+    assert not [s for s in learning_report(kept).suggestions if "chance" in s]
+
+
+def test_no_ordering_is_reported_missing_where_the_ranges_order_the_groups():
+    # a 30 cm area and 3-7 cm toys: their ranges order them, whatever the chance test says
+    document = sized((0.03, 0.05, 0.04), (0.3, 0.3, 0.3))
+    assert not [s for s in learning_report(learned(document)).suggestions if "chance" in s]

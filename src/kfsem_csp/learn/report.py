@@ -10,8 +10,12 @@ for c2, show one of another color". ``kfsem learn`` prints it.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping
+import math
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
+from itertools import combinations
+
+import networkx as nx
 
 from ..config import LearningConfig
 from ..model.constraints import (
@@ -19,6 +23,7 @@ from ..model.constraints import (
     LinearRelation,
     OrderRelation,
     RangeDomain,
+    SameObject,
     SpatialRelation,
     ValueDomain,
 )
@@ -82,6 +87,68 @@ def _suggestion(constraint: object, n: int) -> str | None:
         return (f"{constraint.target} ({constraint.sentence()}) was there in every "
                 "demonstration: if it does not matter, show one without it")
     return None
+
+
+def _orderings_left_to_chance(model: TaskModel) -> Iterator[str]:
+    """Pairs of groups that every demonstration ordered alike on a continuous attribute, but
+    too few demonstrations for that to be told from chance (``order_p_value``): no ordering
+    was learned, and the operator may want one."""
+    config = model.config
+    groups = model.object_groups
+    same = nx.Graph()
+    same.add_nodes_from(groups)
+    same.add_edges_from(c.groups for c in model.constraints() if isinstance(c, SameObject))
+    firsts = [min(c, key=groups.index) for c in nx.connected_components(same)]
+    shown = [g for g in groups if g in firsts]  # one group per object
+    for name in (a for a, kind in model.attributes.items() if kind == "continuous"):
+        settings = config.for_attribute(name)
+        if not (math.isfinite(settings.order_margin) and settings.order_p_value < 1):
+            continue
+        tied = nx.Graph()  # groups an ordering or a line on this attribute relates already
+        tied.add_edges_from(c.groups for c in model.constraints()
+                            if isinstance(c, (OrderRelation, LinearRelation))
+                            and c.attribute == name)
+        for a, b in combinations(shown, 2):
+            lead = _lead(model, a, b, name)
+            n = len(lead)
+            if n < config.min_correlation_samples or (
+                    a in tied and b in tied and nx.has_path(tied, a, b)):
+                continue
+            larger = all(d > settings.order_margin for d in lead)
+            if not (larger or all(d < -settings.order_margin for d in lead)) or _ranged_apart(
+                    model, a, b, name, settings.order_margin):
+                continue
+            chance = 2.0 ** (1 - n)  # a pair, ordered alike in n demonstrations
+            if chance > settings.order_p_value:
+                needed = 1 + math.ceil(math.log2(1 / settings.order_p_value))
+                yield (f"{b}'s {name} was {'larger' if larger else 'smaller'} than {a}'s in all "
+                       f"{n} demonstrations, which chance does one time in {round(1 / chance)}, "
+                       f"so no ordering was learned: if the order matters, show "
+                       f"{needed - n} more")
+
+
+def _ranged_apart(model: TaskModel, a: str, b: str, name: str, margin: float) -> bool:
+    """Whether the groups' learned ranges of an attribute order them already (a 30 cm
+    table under a toy of 3 to 7 cm): no ordering is missing there."""
+    range_a, range_b = _range(model, a, name), _range(model, b, name)
+    if range_a is None or range_b is None:
+        return False
+    return range_b[0] > range_a[1] + margin or range_b[1] < range_a[0] - margin
+
+
+def _range(model: TaskModel, group: str, name: str) -> tuple[float, float] | None:
+    """A group's learned range of an attribute, or None when it has none."""
+    domain = next((d for d in model.group(group).domains if d.attribute == name), None)
+    return (domain.low, domain.high) if isinstance(domain, RangeDomain) else None
+
+
+def _lead(model: TaskModel, a: str, b: str, name: str) -> list[float]:
+    """By how much group b's values of an attribute exceed group a's, per demonstration
+    (empty when either misses one)."""
+    values = [model.group(g).evidence.get("values", {}).get(name) for g in (a, b)]
+    if any(v is None or any(x is None for x in v) for v in values):
+        return []
+    return [y - x for x, y in zip(*values)]
 
 
 def _fumble_warnings(demonstrations: DemonstrationSet, config: LearningConfig) -> list[str]:
@@ -163,6 +230,7 @@ def learning_report(model: TaskModel,
     support = {c.id: n - len(set().union(*(settled[g] for g in c.groups)))
                for c in model.constraints()}
     suggestions = [s for c in model.constraints() if (s := _suggestion(c, n)) is not None]
+    suggestions += _orderings_left_to_chance(model)
     warnings = _adopted_warnings(model)
     if demonstrations is not None:
         warnings += _fumble_warnings(demonstrations, model.config)
