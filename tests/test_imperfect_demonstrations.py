@@ -465,3 +465,15 @@ def test_a_situational_object_noise_moved_out_of_reach_in_one_demonstration_is_k
                        "demonstrations showed one")
     assert learned(on_a_mat((0.0, 0.0, 0.08)), PAPER).object_groups == ["c2", "c3"]
     assert "adopted" not in learned(on_a_mat()).group("c4").evidence  # on the mat each time
+
+
+def test_a_tower_whose_smallest_cube_never_changed_size_keeps_its_orderings():
+    # the smallest cube is 2 cm each time, so it has a range and no ordering of its own; its
+    # place in the chain still counts: three cubes in one order three times (1/36)
+    document = demonstrations(tower(0.04, 0.05, 0.02, "red"), tower(0.05, 0.07, 0.02, "blue"),
+                              tower(0.04, 0.06, 0.02, "green"))
+    model = learned(document)
+    every = learned(document, LearningConfig(order_p_value=1.0))
+    orders = {c.id for c in model.constraints() if isinstance(c, OrderRelation)}
+    assert orders and orders == {c.id for c in every.constraints()
+                                 if isinstance(c, OrderRelation)}

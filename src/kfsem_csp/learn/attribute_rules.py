@@ -325,7 +325,8 @@ def _implied(tied: nx.Graph, b: str, a: str, values_b: np.ndarray, a_larger: boo
 
 def order_constraints(observations: Observations, schema: Mapping[str, str],
                       identities: Sequence[PairConstraint], linear: Sequence[LinearRelation],
-                      config: LearningConfig) -> list[OrderRelation]:
+                      config: LearningConfig,
+                      unary: Sequence[ObjectConstraint] = ()) -> list[OrderRelation]:
     """Orderings of continuous attributes between groups, where linear relations do not
     already order them.
 
@@ -367,9 +368,43 @@ def order_constraints(observations: Observations, schema: Mapping[str, str],
                 groups=(b, a), attribute=name, larger=bool(large == a),
                 margin=settings.order_margin,
                 evidence={"source": usable[b].tolist(), "target": usable[a].tolist()}))
+        _add_fixed_sizes(smaller_first, observations, name, identities, unary, settings)
         demonstrations = len(next(iter(usable.values()))) if usable else 0
         found += _beyond_chance(ordered, smaller_first, demonstrations, settings.order_p_value)
     return found
+
+
+def _add_fixed_sizes(smaller_first: nx.DiGraph, observations: Observations, name: str,
+                     identities: Sequence[PairConstraint], unary: Sequence[ObjectConstraint],
+                     settings: LearningConfig) -> None:
+    """Add to the order the chance test judges the groups whose value never varied (a tower's
+    cube seen at one size: no ordering of its own, its range holds it), where every
+    demonstration ordered them alike with another group whose range overlaps theirs (a
+    30 cm table under 3-7 cm toys is ordered by the ranges, not by the demonstrations)."""
+    ranges = {c.group: (c.low, c.high) for c in unary
+              if isinstance(c, RangeDomain) and c.attribute == name}
+    complete = {g: np.asarray(v[name], dtype=float) for g, v in observations.items()
+                if _complete(v[name]) and len(v[name]) >= settings.min_correlation_samples}
+    fixed = [g for g, v in complete.items() if not _varies(v, settings)]
+    one_object = _one_object(identities)
+    for a in fixed:
+        for b in complete:
+            if b == a or frozenset((a, b)) in one_object or _apart(ranges, a, b, settings):
+                continue
+            lead = complete[b] - complete[a]
+            if (lead > settings.order_margin).all():
+                smaller_first.add_edge(a, b)
+            elif (lead < -settings.order_margin).all():
+                smaller_first.add_edge(b, a)
+
+
+def _apart(ranges: Mapping[str, tuple[float, float]], a: str, b: str,
+           settings: LearningConfig) -> bool:
+    """Whether two groups' learned ranges order them already, by the margin."""
+    if a not in ranges or b not in ranges:
+        return False
+    (low_a, high_a), (low_b, high_b) = ranges[a], ranges[b]
+    return low_b > high_a + settings.order_margin or high_b < low_a - settings.order_margin
 
 
 def _beyond_chance(ordered: list[OrderRelation], smaller_first: nx.DiGraph, n: int,

@@ -156,7 +156,8 @@ def _add_constraints(graph: nx.MultiDiGraph, demos: DemonstrationSet, config: Le
     identities = identity_constraints(objects)
     linear = linear_constraints(observations, demos.attributes, identities, config)
     pairs = [*equality_constraints(observations, demos.attributes, unary, identities),
-             *linear, *order_constraints(observations, demos.attributes, identities, linear, config),
+             *linear, *order_constraints(observations, demos.attributes, identities, linear, config,
+                                         unary),
              *identities]
     for pair in pairs:
         _add_edge(graph, pair)
