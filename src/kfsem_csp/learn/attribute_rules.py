@@ -33,7 +33,9 @@ being filled, is the group's effect, not its precondition).
   are kept only where so consistent an order is unlikely by chance
   (``order_p_value``): a chain of k groups ordered alike in n demonstrations
   has chance (k!)^(1 - n) for exchangeable values, so three demonstrations
-  order a pair of free sizes by chance (0.25) but not a tower of three (1/36).
+  order a pair of free sizes by chance (0.25) but not a tower of three (1/36);
+  pairs the lines order, and groups whose value never varied (a cube seen at
+  one size), count toward the chain.
 * **Identity**: groups whose objects are the same in every demonstration are
   one object; groups whose objects always differ are different objects.
   No attribute constraint is learned between groups that are one object.
@@ -72,6 +74,7 @@ __all__ = [
     "linear_constraints",
     "order_constraints",
     "tolerance_factor",
+    "ordered_by_ranges",
     "correlation_p_value",
 ]
 
@@ -389,7 +392,8 @@ def _add_fixed_sizes(smaller_first: nx.DiGraph, observations: Observations, name
     one_object = _one_object(identities)
     for a in fixed:
         for b in complete:
-            if b == a or frozenset((a, b)) in one_object or _apart(ranges, a, b, settings):
+            if b == a or frozenset((a, b)) in one_object or ordered_by_ranges(
+                    ranges.get(a), ranges.get(b), settings.order_margin):
                 continue
             lead = complete[b] - complete[a]
             if (lead > settings.order_margin).all():
@@ -398,13 +402,12 @@ def _add_fixed_sizes(smaller_first: nx.DiGraph, observations: Observations, name
                 smaller_first.add_edge(b, a)
 
 
-def _apart(ranges: Mapping[str, tuple[float, float]], a: str, b: str,
-           settings: LearningConfig) -> bool:
-    """Whether two groups' learned ranges order them already, by the margin."""
-    if a not in ranges or b not in ranges:
+def ordered_by_ranges(range_a: tuple[float, float] | None, range_b: tuple[float, float] | None,
+                      margin: float) -> bool:
+    """Whether two groups' learned ranges (low, high; None: none) order them already."""
+    if range_a is None or range_b is None:
         return False
-    (low_a, high_a), (low_b, high_b) = ranges[a], ranges[b]
-    return low_b > high_a + settings.order_margin or high_b < low_a - settings.order_margin
+    return range_b[0] > range_a[1] + margin or range_b[1] < range_a[0] - margin
 
 
 def _beyond_chance(ordered: list[OrderRelation], smaller_first: nx.DiGraph, n: int,

@@ -30,6 +30,7 @@ from ..model.constraints import (
 from ..model.constraints.base import number
 from ..model.task_model import TaskModel
 from ..records import DemonstrationSet
+from .attribute_rules import ordered_by_ranges
 from .reduction import fumbles, reduce_demonstration
 
 __all__ = ["LearningReport", "learning_report"]
@@ -115,8 +116,8 @@ def _orderings_left_to_chance(model: TaskModel) -> Iterator[str]:
                     a in tied and b in tied and nx.has_path(tied, a, b)):
                 continue
             larger = all(d > settings.order_margin for d in lead)
-            if not (larger or all(d < -settings.order_margin for d in lead)) or _ranged_apart(
-                    model, a, b, name, settings.order_margin):
+            if not (larger or all(d < -settings.order_margin for d in lead)) or ordered_by_ranges(
+                    _range(model, a, name), _range(model, b, name), settings.order_margin):
                 continue
             chance = 2.0 ** (1 - n)  # a pair, ordered alike in n demonstrations
             if chance > settings.order_p_value:
@@ -125,15 +126,6 @@ def _orderings_left_to_chance(model: TaskModel) -> Iterator[str]:
                        f"{n} demonstrations, which chance does one time in {round(1 / chance)}, "
                        f"so no ordering was learned: if the order matters, show "
                        f"{needed - n} more")
-
-
-def _ranged_apart(model: TaskModel, a: str, b: str, name: str, margin: float) -> bool:
-    """Whether the groups' learned ranges of an attribute order them already (a 30 cm
-    table under a toy of 3 to 7 cm): no ordering is missing there."""
-    range_a, range_b = _range(model, a, name), _range(model, b, name)
-    if range_a is None or range_b is None:
-        return False
-    return range_b[0] > range_a[1] + margin or range_b[1] < range_a[0] - margin
 
 
 def _range(model: TaskModel, group: str, name: str) -> tuple[float, float] | None:
