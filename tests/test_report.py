@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 
+import pytest
 from test_imperfect_demonstrations import learned, sized, stacking, with_regrasp
 
 from kfsem_csp import LearningConfig, demonstrations_from_dict, learning_report
@@ -62,7 +63,8 @@ def test_the_report_says_when_an_ordering_was_left_to_chance():
     assert not [s for s in learning_report(kept).suggestions if "chance" in s]
 
 
-def test_no_ordering_is_reported_missing_where_the_ranges_order_the_groups():
-    # a 30 cm area and 3-7 cm toys: their ranges order them, whatever the chance test says
-    document = sized((0.03, 0.05, 0.04), (0.3, 0.3, 0.3))
+@pytest.mark.parametrize("large", [(0.3, 0.31, 0.305),  # their ranges order them already
+                                   (0.06, 0.06, 0.06)])  # never varied: its range holds it
+def test_no_ordering_is_reported_missing_where_none_could_be_learned(large):
+    document = sized((0.03, 0.05, 0.04), large)
     assert not [s for s in learning_report(learned(document)).suggestions if "chance" in s]

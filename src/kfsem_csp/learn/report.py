@@ -103,8 +103,8 @@ def _orderings_left_to_chance(model: TaskModel) -> Iterator[str]:
     shown = [g for g in groups if g in firsts]  # one group per object
     for name in (a for a, kind in model.attributes.items() if kind == "continuous"):
         settings = config.for_attribute(name)
-        if not (math.isfinite(settings.order_margin) and settings.order_p_value < 1):
-            continue
+        if not (math.isfinite(settings.order_margin) and 0 < settings.order_p_value < 1):
+            continue  # no orderings, every consistent one kept, or none ever
         tied = nx.Graph()  # groups an ordering or a line on this attribute relates already
         tied.add_edges_from(c.groups for c in model.constraints()
                             if isinstance(c, (OrderRelation, LinearRelation))
@@ -136,9 +136,11 @@ def _range(model: TaskModel, group: str, name: str) -> tuple[float, float] | Non
 
 def _lead(model: TaskModel, a: str, b: str, name: str) -> list[float]:
     """By how much group b's values of an attribute exceed group a's, per demonstration
-    (empty when either misses one)."""
+    (empty when either misses one, or never varied: its range holds it, never an ordering)."""
     values = [model.group(g).evidence.get("values", {}).get(name) for g in (a, b)]
     if any(v is None or any(x is None for x in v) for v in values):
+        return []
+    if any(max(v) - min(v) <= model.config.continuous_change_tolerance for v in values):
         return []
     return [y - x for x, y in zip(*values)]
 
