@@ -75,6 +75,8 @@ __all__ = [
     "order_constraints",
     "tolerance_factor",
     "ordered_by_ranges",
+    "consistent_order",
+    "varies",
     "correlation_p_value",
 ]
 
@@ -225,7 +227,9 @@ def equality_constraints(observations: Observations, schema: Mapping[str, str],
     return found
 
 
-def _varies(values: np.ndarray, config: LearningConfig) -> bool:
+def varies(values: np.ndarray, config: LearningConfig) -> bool:
+    """Whether a group's values of a continuous attribute span more than measurement noise
+    (``continuous_change_tolerance``): only then can they be related or ordered."""
     return float(np.ptp(values)) > config.continuous_change_tolerance
 
 
@@ -253,7 +257,7 @@ def _varying(observations: Observations, name: str,
     demonstration, seen often enough to relate, and varies beyond measurement noise."""
     usable = {g: np.asarray(values[name], dtype=float) for g, values in observations.items()
               if _complete(values[name]) and len(values[name]) >= config.min_correlation_samples}
-    return {g: v for g, v in usable.items() if _varies(v, config)}
+    return {g: v for g, v in usable.items() if varies(v, config)}
 
 
 def _continuous_pairs(observations: Observations, schema: Mapping[str, str],
@@ -353,13 +357,10 @@ def order_constraints(observations: Observations, schema: Mapping[str, str],
         smaller_first = nx.DiGraph()  # an edge from the smaller group's value to the larger's
         ordered: list[OrderRelation] = []
         for a, b in pairs:
-            lead = usable[a] - usable[b]
-            if (lead > settings.order_margin).all():
-                small, large = b, a
-            elif (lead < -settings.order_margin).all():
-                small, large = a, b
-            else:
+            order = consistent_order(b, a, usable[b], usable[a], settings.order_margin)
+            if order is None:
                 continue
+            small, large = order
             if _implied(tied, b, a, usable[b], large == a, settings.order_margin):
                 smaller_first.add_edge(small, large)  # no constraint, but part of the order
                 continue
@@ -388,18 +389,28 @@ def _add_fixed_sizes(smaller_first: nx.DiGraph, observations: Observations, name
               if isinstance(c, RangeDomain) and c.attribute == name}
     complete = {g: np.asarray(v[name], dtype=float) for g, v in observations.items()
                 if _complete(v[name]) and len(v[name]) >= settings.min_correlation_samples}
-    fixed = [g for g, v in complete.items() if not _varies(v, settings)]
+    fixed = [g for g, v in complete.items() if not varies(v, settings)]
     one_object = _one_object(identities)
     for a in fixed:
         for b in complete:
             if b == a or frozenset((a, b)) in one_object or ordered_by_ranges(
                     ranges.get(a), ranges.get(b), settings.order_margin):
                 continue
-            lead = complete[b] - complete[a]
-            if (lead > settings.order_margin).all():
-                smaller_first.add_edge(a, b)
-            elif (lead < -settings.order_margin).all():
-                smaller_first.add_edge(b, a)
+            order = consistent_order(a, b, complete[a], complete[b], settings.order_margin)
+            if order is not None:
+                smaller_first.add_edge(*order)
+
+
+def consistent_order(a: str, b: str, values_a: np.ndarray, values_b: np.ndarray,
+                     margin: float) -> tuple[str, str] | None:
+    """(smaller, larger) when every demonstration shows one of the two groups' values
+    larger than the other's by more than ``margin``; None otherwise."""
+    lead = np.asarray(values_b, dtype=float) - np.asarray(values_a, dtype=float)
+    if (lead > margin).all():
+        return a, b
+    if (lead < -margin).all():
+        return b, a
+    return None
 
 
 def ordered_by_ranges(range_a: tuple[float, float] | None, range_b: tuple[float, float] | None,

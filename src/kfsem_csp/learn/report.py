@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 from itertools import combinations
 
 import networkx as nx
+import numpy as np
 
 from ..config import LearningConfig
 from ..model.constraints import (
@@ -30,7 +31,7 @@ from ..model.constraints import (
 from ..model.constraints.base import number
 from ..model.task_model import TaskModel
 from ..records import DemonstrationSet
-from .attribute_rules import ordered_by_ranges
+from .attribute_rules import consistent_order, ordered_by_ranges, varies
 from .reduction import fumbles, reduce_demonstration
 
 __all__ = ["LearningReport", "learning_report"]
@@ -110,15 +111,16 @@ def _orderings_left_to_chance(model: TaskModel) -> Iterator[str]:
                             if isinstance(c, (OrderRelation, LinearRelation))
                             and c.attribute == name)
         for a, b in combinations(shown, 2):
-            lead = _lead(model, a, b, name)
-            n = len(lead)
-            if n < config.min_correlation_samples or (
+            values_a, values_b = _varying_values(model, a, name), _varying_values(model, b, name)
+            if values_a is None or values_b is None or (
                     a in tied and b in tied and nx.has_path(tied, a, b)):
                 continue
-            larger = all(d > settings.order_margin for d in lead)
-            if not (larger or all(d < -settings.order_margin for d in lead)) or ordered_by_ranges(
+            n = len(values_a)
+            order = consistent_order(a, b, values_a, values_b, settings.order_margin)
+            if n < config.min_correlation_samples or order is None or ordered_by_ranges(
                     _range(model, a, name), _range(model, b, name), settings.order_margin):
                 continue
+            larger = order == (a, b)  # b is the larger
             chance = 2.0 ** (1 - n)  # a pair, ordered alike in n demonstrations
             if chance > settings.order_p_value:
                 needed = 1 + math.ceil(math.log2(1 / settings.order_p_value))
@@ -134,15 +136,14 @@ def _range(model: TaskModel, group: str, name: str) -> tuple[float, float] | Non
     return (domain.low, domain.high) if isinstance(domain, RangeDomain) else None
 
 
-def _lead(model: TaskModel, a: str, b: str, name: str) -> list[float]:
-    """By how much group b's values of an attribute exceed group a's, per demonstration
-    (empty when either misses one, or never varied: its range holds it, never an ordering)."""
-    values = [model.group(g).evidence.get("values", {}).get(name) for g in (a, b)]
-    if any(v is None or any(x is None for x in v) for v in values):
-        return []
-    if any(max(v) - min(v) <= model.config.continuous_change_tolerance for v in values):
-        return []
-    return [y - x for x, y in zip(*values)]
+def _varying_values(model: TaskModel, group: str, name: str) -> np.ndarray | None:
+    """A group's values of an attribute, or None when one is missing or they never varied
+    (its range holds such a group: the learner never orders it)."""
+    values = model.group(group).evidence.get("values", {}).get(name)
+    if values is None or any(v is None for v in values):
+        return None
+    array = np.asarray(values, dtype=float)
+    return array if varies(array, model.config) else None
 
 
 def _fumble_warnings(demonstrations: DemonstrationSet, config: LearningConfig) -> list[str]:
