@@ -176,28 +176,22 @@ class TargetMaker:
         return self.solution_of_ints([int(i) for i in indices], decided_by)
 
     def solution_of_ints(self, indices: list[int], decided_by: str | None = None) -> Solution:
-        """:meth:`solution` for a list of Python ints (enumeration's fast path: built
-        millions of times, so positional arguments and one int-keyed lookup per target)."""
-        ids = self._scene.object_ids
-        assignment = dict(zip(self._groups, [ids[i] for i in indices]))
-        try:
-            targets = tuple([table[-1 if column is None else indices[column]]
-                             for table, column in self._tables])
-        except KeyError:  # a target not composed yet: compose the solution's missing ones
-            self._fill(self._missing([(name, -1 if column is None else indices[column])
-                                      for name, column in self._plan]))
-            targets = tuple([table[-1 if column is None else indices[column]]
-                             for table, column in self._tables])
-        return Solution(SolveStatus.FEASIBLE, assignment, targets, None, None, decided_by)
+        """:meth:`solution` for a list of Python ints, composing its targets if need be."""
+        missing = self._missing([(name, -1 if column is None else indices[column])
+                                 for name, column in self._plan])
+        if missing:
+            self._fill(missing)
+        return self.solutions_of_ints([indices], decided_by)[0]
 
-    def solutions_of_ints(self, rows: list[list[int]]) -> list[Solution]:
-        """:meth:`solution_of_ints` of many rows whose targets :meth:`prepare` composed, in
-        one comprehension (an enumeration hands out millions)."""
+    def solutions_of_ints(self, rows: list[list[int]],
+                          decided_by: str | None = None) -> list[Solution]:
+        """The Solutions of rows whose targets are composed (:meth:`prepare`), in one
+        comprehension with positional arguments: an enumeration hands out millions."""
         ids, groups, tables = self._scene.object_ids, self._groups, self._tables
         feasible = SolveStatus.FEASIBLE
         return [Solution(feasible, dict(zip(groups, [ids[i] for i in row])),
                          tuple([table[-1 if column is None else row[column]]
-                                for table, column in tables]), None, None, None)
+                                for table, column in tables]), None, None, decided_by)
                 for row in rows]
 
 
