@@ -54,7 +54,6 @@ __all__ = [
     "next_to_matrix",
     "Boxes",
     "boxes_of",
-    "relation_pairs",
     "relation_pairs_in",
     "relation_matrix",
     "relation_matrix_in",
@@ -300,24 +299,17 @@ def next_to_matrix(positions: np.ndarray, orientations: np.ndarray, extents: np.
     return mask
 
 
-def relation_pairs(relation: str, positions: np.ndarray, orientations: np.ndarray,
-                   extents: np.ndarray, rows: np.ndarray, cols: np.ndarray,
-                   config) -> tuple[np.ndarray, np.ndarray]:
+def relation_pairs_in(relation: str, boxes: Boxes, rows: np.ndarray, cols: np.ndarray,
+                      config) -> tuple[np.ndarray, np.ndarray]:
     """Index pairs (k, l) into rows, cols in a task model's relation, rows its source.
 
     ``"on"``: ``rows[k]`` is on or in ``cols[l]``; ``"next_to"``: they are next
     to each other; ``"has"``: ``cols[l]`` is on or in ``rows[k]``. Thresholds
     come from ``config`` (a :class:`~kfsem_csp.LearningConfig`), with a margin
-    of three times its ``sensor_noise`` for measurement noise.
+    of three times its ``sensor_noise`` for measurement noise. ``boxes``
+    (:func:`boxes_of`) are built once for a keyframe or scene asked several
+    relations.
     """
-    return relation_pairs_in(relation, boxes_of(positions, orientations, extents), rows, cols,
-                             config)
-
-
-def relation_pairs_in(relation: str, boxes: Boxes, rows: np.ndarray, cols: np.ndarray,
-                      config) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`relation_pairs` of boxes built once (:func:`boxes_of`), for a keyframe or
-    scene asked several relations."""
     margin = NOISE_MARGIN * config.sensor_noise
     if relation == "on":
         return _on_in(boxes, rows, cols, config.on_top_tolerance, margin)
@@ -334,7 +326,7 @@ def relation_pairs_in(relation: str, boxes: Boxes, rows: np.ndarray, cols: np.nd
 def relation_matrix(relation: str, positions: np.ndarray, orientations: np.ndarray,
                     extents: np.ndarray, rows: np.ndarray, cols: np.ndarray,
                     config) -> np.ndarray:
-    """(len(rows), len(cols)) boolean for a task model's relation (:func:`relation_pairs`)."""
+    """(len(rows), len(cols)) boolean for a task model's relation (:func:`relation_pairs_in`)."""
     return relation_matrix_in(relation, boxes_of(positions, orientations, extents), rows, cols,
                               config)
 

@@ -29,7 +29,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from ..errors import ObjectiveError
-from ..geometry import RELATIONS, relation_pairs
+from ..geometry import RELATIONS, boxes_of, relation_pairs_in
 from ..model.task_model import TaskModel
 from ..pair_sets import SparsePairs
 from ..records import Scene
@@ -294,11 +294,11 @@ def _already(relation: str, scene: Scene, model: TaskModel,
              weight: float) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
     penalty = int(_units(np.array(1.0), weight))
     config = model.config
+    boxes = boxes_of(scene.positions, scene.orientations, scene.extents)  # once, not per call
 
     def between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
         rows, cols = np.unique(a), np.unique(b)
-        i, j = relation_pairs(relation, scene.positions, scene.orientations, scene.extents,
-                              rows, cols, config)
+        i, j = relation_pairs_in(relation, boxes, rows, cols, config)
         hit = SparsePairs.of(rows[i], cols[j]).contains(a, b)
         return np.where(hit, penalty, 0).astype(np.int64)
     return between
