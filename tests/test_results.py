@@ -142,3 +142,25 @@ def test_a_target_is_also_a_4x4_transform(bundled_models, bundled_scene):
         x, y, z, w = target.orientation  # the rotation matrix of the quaternion, by hand
         assert np.allclose(m[0, :3], [1 - 2 * (y * y + z * z), 2 * (x * y - z * w),
                                       2 * (x * z + y * w)], atol=1e-9)
+
+
+def test_enumerated_solutions_are_ordinary_frozen_solutions(bundled_models, bundled_scene):
+    import dataclasses
+
+    import kfsem_csp as kf
+
+    model, scene = bundled_models["stacking"], bundled_scene("stacking", "two_pairs")
+    listed = list(kf.enumerate_groupings(model, scene))
+    assert len(listed) == 2
+    for solution in listed:
+        fields = {f.name: getattr(solution, f.name) for f in dataclasses.fields(Solution)}
+        assert solution == Solution(**fields)
+        assert repr(solution) == repr(Solution(**fields))
+        assert fields["status"] is SolveStatus.FEASIBLE and fields["explanation"] is None
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            solution.cost = 1.0  # type: ignore[misc]
+    # solve's grouping is among them, target for target
+    solved = kf.solve(model, scene)
+    same = [s for s in listed if s.assignment == solved.assignment]
+    assert [[t.to_dict() for t in s.targets] for s in same] == [
+        [t.to_dict() for t in solved.targets]]

@@ -27,7 +27,6 @@ copies, by the solver's (deterministic) choice.
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Collection
 
 import networkx as nx
@@ -184,8 +183,7 @@ def _pack_groupings(model: TaskModel, scene: Scene, problem: CompiledProblem, ro
     picked = [k for k in range(len(rows)) if solver.boolean_value(chosen[k])]
     picked.sort(key=lambda k: int(rows[k][groups.index(consumed[0])]))
     maker = TargetMaker(model, scene)
-    repetitions = [maker.solution(rows[k]) if table is None
-                   else _with_cost(maker.solution(rows[k]), table, rows[k].tolist())
+    repetitions = [maker.solution(rows[k], cost=_cost(table, rows[k].tolist()))
                    for k in picked]
     total = None if table is None else sum(s.cost or 0.0 for s in repetitions)
     return RepetitionPlan(SolveStatus.FEASIBLE, tuple(repetitions), shared, True, total)
@@ -265,10 +263,7 @@ def _pack(model: TaskModel, scene: Scene, problem: CompiledProblem, masks: MaskC
         if not solver.boolean_value(active[r]):
             break
         row = [solver.value(copies[r].variables[g]) for g in groups]
-        solution = maker.solution(row)
-        if table is not None:
-            solution = _with_cost(solution, table, row)
-        repetitions.append(solution)
+        repetitions.append(maker.solution(row, cost=_cost(table, row)))
     total = None if table is None else sum(s.cost or 0.0 for s in repetitions)
     return RepetitionPlan(SolveStatus.FEASIBLE if status == cp_model.OPTIMAL
                           else SolveStatus.UNKNOWN, tuple(repetitions), shared,
@@ -316,8 +311,9 @@ def _one_per_object(model: TaskModel, consumed: list[str]) -> list[str]:
     return [g for g in consumed if g in firsts]
 
 
-def _with_cost(solution: Solution, table: CostTable, row: list[int]) -> Solution:
-    return dataclasses.replace(solution, cost=table.metres(int(table.of(np.array([row]))[0])))
+def _cost(table: CostTable | None, row: list[int]) -> float | None:
+    """A grouping's cost in metres under the objective's table, or None without one."""
+    return None if table is None else table.metres(int(table.of(np.array([row]))[0]))
 
 
 def _highest(table: CostTable | None, problem: CompiledProblem) -> int:

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import enum
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -171,28 +171,62 @@ class TargetMaker:
         if missing:
             self._fill(missing)
 
-    def solution(self, indices: Sequence[int], decided_by: str | None = None) -> Solution:
-        """The :class:`Solution` for object indices in ``model.object_groups`` order."""
-        return self.solution_of_ints([int(i) for i in indices], decided_by)
-
-    def solution_of_ints(self, indices: list[int], decided_by: str | None = None) -> Solution:
-        """:meth:`solution` for a list of Python ints, composing its targets if need be."""
-        missing = self._missing([(name, -1 if column is None else indices[column])
+    def solution(self, indices: Sequence[int], decided_by: str | None = None,
+                 cost: float | None = None) -> Solution:
+        """The :class:`Solution` for object indices in ``model.object_groups`` order,
+        composing its targets if need be."""
+        row = [int(i) for i in indices]
+        missing = self._missing([(name, -1 if column is None else row[column])
                                  for name, column in self._plan])
         if missing:
             self._fill(missing)
-        return self.solutions_of_ints([indices], decided_by)[0]
+        ids = self._scene.object_ids
+        targets = tuple([table[-1 if column is None else row[column]]
+                         for table, column in self._tables])
+        return _feasible(self._groups, [[ids[i] for i in row]], [targets], decided_by,
+                         [cost])[0]
 
-    def solutions_of_ints(self, rows: list[list[int]],
-                          decided_by: str | None = None) -> list[Solution]:
-        """The Solutions of rows whose targets are composed (:meth:`prepare`), in one
-        comprehension with positional arguments: an enumeration hands out millions."""
-        ids, groups, tables = self._scene.object_ids, self._groups, self._tables
-        feasible = SolveStatus.FEASIBLE
-        return [Solution(feasible, dict(zip(groups, [ids[i] for i in row])),
-                         tuple([table[-1 if column is None else row[column]]
-                                for table, column in tables]), None, None, decided_by)
-                for row in rows]
+    def solutions_of_rows(self, rows: np.ndarray, decided_by: str | None = None,
+                          costs: Sequence[float] | None = None) -> list[Solution]:
+        """The Solutions of a (count, groups) array of object indices whose targets are
+        composed (:meth:`prepare`): an enumeration hands out millions.
+
+        Ids and targets are looked up a column at a time, so that what remains per
+        row is building the Solution.
+        """
+        ids, count = self._scene.object_ids, len(rows)
+        columns = rows.T.tolist()
+        chosen = _transposed([[ids[i] for i in column] for column in columns], count)
+        targets = _transposed([[table[-1]] * count if column is None
+                               else [table[i] for i in columns[column]]
+                               for table, column in self._tables], count)
+        return _feasible(self._groups, chosen, targets, decided_by,
+                         [None] * count if costs is None else costs)
+
+
+def _transposed(columns: list[list[Any]], count: int) -> Iterator[tuple[Any, ...]]:
+    """Rows of columns of ``count`` values each (``count`` empty rows when none)."""
+    return zip(*columns) if columns else iter([()] * count)
+
+
+def _feasible(groups: tuple[str, ...], chosen: Iterable[Sequence[str]],
+              targets: Iterable[tuple[Target, ...]], decided_by: str | None,
+              costs: Iterable[float | None]) -> list[Solution]:
+    """Feasible Solutions: per row, the objects chosen for ``groups``, the targets, the cost."""
+    feasible = SolveStatus.FEASIBLE
+    # A frozen dataclass's __init__ sets each field through object.__setattr__, which
+    # was a third of a Solution's cost. These fields need no check, so each Solution
+    # gets its finished __dict__ in one call: equal to Solution(...), and as frozen.
+    new, set_fields = object.__new__, object.__setattr__
+    built = []
+    for objects, row_targets, cost in zip(chosen, targets, costs):
+        solution = new(Solution)
+        set_fields(solution, "__dict__", {
+            "status": feasible, "assignment": dict(zip(groups, objects)),
+            "targets": row_targets, "explanation": None, "cost": cost,
+            "decided_by": decided_by})
+        built.append(solution)
+    return built
 
 
 class Groupings(Iterator[Solution]):
@@ -208,7 +242,7 @@ class Groupings(Iterator[Solution]):
                  status: SolveStatus, complete: bool,
                  costs: Sequence[float] | None = None, decided_by: str | None = None) -> None:
         self._rows = rows
-        self._listed: list[list[int]] | None = None  # rows as Python ints, once iterated
+        self._prepared = False  # every target the rows need composed
         self._costs = costs
         self._maker = TargetMaker(model, scene)
         self._next = 0  # the first row not built into a Solution yet
@@ -239,26 +273,17 @@ class Groupings(Iterator[Solution]):
         start = self._next
         if start >= len(self._rows):
             raise StopIteration
-        rows = self._rows_as_ints()[start:start + _CHUNK]
+        if not self._prepared:
+            self._maker.prepare(np.asarray(self._rows, dtype=np.int64))
+            self._prepared = True
+        rows = np.asarray(self._rows[start:start + _CHUNK], dtype=np.int64)
         self._next = start + len(rows)
-        built = self._maker.solutions_of_ints(rows)
-        if self._costs is not None:
-            built = [dataclasses.replace(solution, cost=self._costs[k])
-                     for k, solution in enumerate(built, start)]
-        self._built = built[::-1]
-
-    def _rows_as_ints(self) -> list[list[int]]:
-        if self._listed is None:
-            rows = np.asarray(self._rows, dtype=np.int64)
-            self._maker.prepare(rows)
-            self._listed = rows.tolist()
-        return self._listed
+        costs = None if self._costs is None else self._costs[start:self._next]
+        self._built = self._maker.solutions_of_rows(rows, costs=costs)[::-1]
 
     def _solution(self, k: int) -> Solution:
-        solution = self._maker.solution_of_ints(self._rows_as_ints()[k])
-        if self._costs is None:
-            return solution
-        return dataclasses.replace(solution, cost=self._costs[k])
+        return self._maker.solution(self._rows[k],
+                                    cost=None if self._costs is None else self._costs[k])
 
     def to_dict(self) -> dict[str, Any]:
         """Every grouping found, JSON-ready, with how complete the list is."""
