@@ -9,6 +9,8 @@ from scipy.spatial.transform import Rotation
 
 from kfsem_csp import LearningConfig
 from kfsem_csp.geometry import (
+    boxes_of,
+    centre_over,
     compose_pose,
     compose_pose_floats,
     footprint_contains,
@@ -218,6 +220,21 @@ def test_footprint_of_a_tilted_box_is_its_shadow():
     inside = footprint_contains(points, np.zeros((4, 3)), np.tile(rotation.as_quat(), (4, 1)),
                                 np.tile([0.2, 0.2, 0.02], (4, 1)))
     assert inside.tolist() == [True, False, True, False]
+
+
+def test_a_centre_over_grown_footprints_is_the_footprint_test_on_grown_boxes():
+    rng = np.random.default_rng(7)
+    n, margin = 60, 0.015
+    positions = rng.uniform(-0.1, 0.1, (n, 3))
+    orientations = Rotation.random(n, random_state=11).as_quat()
+    extents = rng.uniform(0.02, 0.2, (n, 3))
+    boxes = boxes_of(positions, orientations, extents)
+    others = np.arange(1, n)
+    for grow in (0.0, margin):
+        expected = footprint_contains(np.repeat(positions[[0]], n - 1, axis=0), positions[1:],
+                                      orientations[1:], extents[1:] + 2 * grow)
+        assert centre_over(boxes, 0, others, grow).tolist() == expected.tolist()
+    assert 0 < centre_over(boxes, 0, others).sum() < centre_over(boxes, 0, others, margin).sum()
 
 
 @pytest.mark.parametrize("yaw", [0.0, 30.0, 90.0])

@@ -48,6 +48,7 @@ __all__ = [
     "footprint_gaps",
     "within_reach",
     "footprint_contains",
+    "centre_over",
     "on_pairs",
     "on_matrix",
     "next_to_pairs",
@@ -184,6 +185,14 @@ def footprint_contains(points: np.ndarray, centres: np.ndarray, orientations: np
     axes = _rotation_matrices(orientations).transpose(0, 2, 1)
     return _in_shadow(np.asarray(points, dtype=float), np.asarray(centres, dtype=float), axes,
                       np.asarray(extents, dtype=float))
+
+
+def centre_over(boxes: Boxes, obj: int, others: np.ndarray, margin: float = 0.0) -> np.ndarray:
+    """For each of ``others``: does object ``obj``'s centre lie inside its footprint, each
+    footprint grown by ``margin`` along its box's own axes (:func:`footprint_contains`)?"""
+    points = np.repeat(boxes.positions[[obj]], others.size, axis=0)
+    return _in_shadow(points, boxes.positions[others], boxes.axes[others],
+                      boxes.extents[others], margin)
 
 
 def _in_shadow(points: np.ndarray, centres: np.ndarray, axes: np.ndarray,

@@ -32,7 +32,7 @@ from typing import Literal
 import numpy as np
 
 from ..config import LearningConfig
-from ..geometry import NOISE_MARGIN, boxes_of, footprint_contains, footprint_gaps, relation_matrix_in
+from ..geometry import NOISE_MARGIN, Boxes, boxes_of, centre_over, footprint_gaps, relation_matrix_in
 from ..records import Demonstration
 
 __all__ = ["KeptKeyframe", "grasp_states", "reduce_demonstration", "fumbles"]
@@ -125,33 +125,30 @@ def _release_reference(demo: Demonstration, k: int, actor: int, config: Learning
                        ) -> tuple[str | None, Relation, tuple[str, ...]]:
     """The object a release refers to, the relation, and (next to several objects) the
     other neighbours, nearest first."""
-    positions, orientations, extents = demo.positions[k], demo.orientations[k], demo.extents[k]
     others = np.delete(np.arange(demo.n_objects), actor)
     if others.size == 0:
         return None, "base", ()
-    boxes = boxes_of(positions, orientations, extents)  # once for every relation asked
-    half = boxes.half
+    # once for every relation asked
+    boxes = boxes_of(demo.positions[k], demo.orientations[k], demo.extents[k])
     on = relation_matrix_in("on", boxes, np.array([actor]), others, config)[0]
     if on.any():
-        bottom = positions[actor, 2] - half[actor, 2]
-        gap = np.abs(bottom - (positions[others, 2] + half[others, 2]))
+        gap = np.abs(boxes.bottom[actor] - boxes.top[others])
         candidates = others[on]
         return demo.object_ids[int(candidates[np.argmin(gap[on])])], "on", ()
     near = relation_matrix_in("next_to", boxes, np.array([actor]), others, config)[0]
     if near.any():
-        gaps = footprint_gaps(positions, half, np.full(others.size, actor), others)
+        gaps = footprint_gaps(boxes.positions, boxes.half, np.full(others.size, actor), others)
         candidates = others[near]
         ranked = [demo.object_ids[int(i)] for i in candidates[np.lexsort((candidates, gaps[near]))]]
         return ranked[0], "next_to", tuple(ranked[1:])  # the first (lowest id) of a tie
     if config.sensor_noise > 0:
-        below = _support_below(positions, orientations, extents, half, actor, others, config)
+        below = _support_below(boxes, actor, others, config)
         if below is not None:
             return demo.object_ids[below], "on", ()
     return None, "base", ()
 
 
-def _support_below(positions: np.ndarray, orientations: np.ndarray, extents: np.ndarray,
-                   half: np.ndarray, actor: int, others: np.ndarray,
+def _support_below(boxes: Boxes, actor: int, others: np.ndarray,
                    config: LearningConfig) -> int | None:
     """The object right under a released one (the nearest top below its bottom).
 
@@ -159,11 +156,8 @@ def _support_below(positions: np.ndarray, orientations: np.ndarray, extents: np.
     what is under it: a recording's noise must not turn "on" into "nowhere".
     """
     margin = NOISE_MARGIN * config.sensor_noise
-    grown = extents[others] + 2.0 * margin
-    under = footprint_contains(np.repeat(positions[[actor]], others.size, axis=0),
-                               positions[others], orientations[others], grown)
-    bottom = positions[actor, 2] - half[actor, 2]
-    tops = positions[others, 2] + half[others, 2]
+    under = centre_over(boxes, actor, others, margin)
+    bottom, tops = boxes.bottom[actor], boxes.top[others]
     under &= tops <= bottom + config.on_top_tolerance + margin
     if not under.any():
         return None
