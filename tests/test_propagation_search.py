@@ -38,6 +38,18 @@ def test_the_join_lists_cp_sat_s_enumeration_in_its_order(seed):
 
 
 @pytest.mark.parametrize("seed", SEEDS)
+def test_the_join_s_first_rows_are_cp_sat_s_first_rows(seed):
+    """With a limit the join lists the first group's candidates a block at a time: the same
+    rows, in the same order, as the whole join cut short and CP-SAT's limited enumeration."""
+    model, scene = clean_case(seed)
+    problem = compile_problem(model, scene)
+    every = all_groupings(problem)
+    for limit in (1, 2, 3, 7, len(every), len(every) + 5):
+        assert np.array_equal(all_groupings(problem, limit=limit), every[:limit])
+    assert np.array_equal(all_groupings(problem, limit=3), cp_sat_rows(problem, limit=3))
+
+
+@pytest.mark.parametrize("seed", SEEDS)
 def test_depth_first_gives_cp_sat_s_first_grouping(seed):
     model, scene = clean_case(seed)
     problem = compile_problem(model, scene)
@@ -86,6 +98,11 @@ def test_the_join_gives_up_past_its_row_limit(stacking):
     assert all_groupings(problem).shape == (100, 2)
     with pytest.raises(Undecided):
         all_groupings(problem, max_rows=50)
+    # the first rows fit: blocks of the first group's candidates, each within the limit
+    first = all_groupings(problem, max_rows=50, limit=25)
+    assert np.array_equal(first, all_groupings(problem)[:25])
+    with pytest.raises(Undecided):  # one cube's ten cylinders are more than 5 rows
+        all_groupings(problem, max_rows=5, limit=25)
     # and the public entry points still answer, through CP-SAT
     with pytest.MonkeyPatch.context() as patch:
         patch.setattr(propagation_search, "MAX_JOIN_ROWS", 50)

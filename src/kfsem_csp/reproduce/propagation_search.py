@@ -160,20 +160,54 @@ def _allows(link: tuple[PairConstraint, int, bool], rows: np.ndarray, new: np.nd
 
 
 def all_groupings(problem: CompiledProblem, deadline: Deadline | None = None,
-                  max_rows: int | None = None) -> np.ndarray:
-    """Every grouping as rows of object indices, in lexicographic order.
+                  max_rows: int | None = None, limit: int | None = None) -> np.ndarray:
+    """Every grouping as rows of object indices, in lexicographic order (the first
+    ``limit`` of them, when given).
+
+    With a limit, the first group's candidates are joined a block at a time, smallest
+    first, growing the block while the groupings found fall short: the first rows of a
+    scene with millions of groupings are listed without joining them all.
 
     Raises
     ------
     Undecided
         When the partial groupings would outgrow ``max_rows`` (default
-        :data:`MAX_JOIN_ROWS`).
+        :data:`MAX_JOIN_ROWS`), for the whole join or, with a limit, for the
+        groupings of one candidate of the first group.
     """
     max_rows = MAX_JOIN_ROWS if max_rows is None else max_rows
+    if limit is None:
+        return _join(problem, problem.candidates, deadline, max_rows)
+    first = problem.groups[0] if problem.groups else None
+    if first is None:
+        return _join(problem, problem.candidates, deadline, max_rows)[:limit]
+    pending = np.sort(problem.candidates[first])
+    found: list[np.ndarray] = []
+    count, size = 0, 1
+    while pending.size and count < limit:
+        block, rest = pending[:size], pending[size:]
+        try:
+            rows = _join(problem, {**problem.candidates, first: block}, deadline, max_rows)
+        except Undecided:
+            if size == 1:
+                raise
+            size //= 2
+            continue
+        found.append(rows)
+        count += len(rows)
+        pending = rest
+        size *= 2
+    if not found:
+        return np.zeros((0, len(problem.groups)), dtype=np.int64)
+    return np.concatenate(found)[:limit]
+
+
+def _join(problem: CompiledProblem, candidates: dict[str, np.ndarray],
+          deadline: Deadline | None, max_rows: int) -> np.ndarray:
+    """The groupings of ``problem`` with the groups' candidates as given, sorted."""
     groups = problem.groups
     pairs = _pair_constraints(problem)
     sets = problem.pair_sets
-    candidates = problem.candidates
     rows = np.zeros((1, 0), dtype=np.int64)
     for level, group in enumerate(groups):
         if deadline is not None:

@@ -186,7 +186,7 @@ def _by_propagation(problem: CompiledProblem, limit: int | None,
         if limit == 1:
             row = first_grouping(problem, deadline)
             return np.zeros((0, len(problem.groups)), dtype=np.int64) if row is None else row[None]
-        return all_groupings(problem, deadline)[:limit]
+        return all_groupings(problem, deadline, limit=limit)
     except Undecided:
         return None
 
