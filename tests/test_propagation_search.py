@@ -101,8 +101,8 @@ def test_the_join_gives_up_past_its_row_limit(stacking):
     # the first rows fit: blocks of the first group's candidates, each within the limit
     first = all_groupings(problem, max_rows=50, limit=25)
     assert np.array_equal(first, all_groupings(problem)[:25])
-    with pytest.raises(Undecided):  # one cube's ten cylinders are more than 5 rows
-        all_groupings(problem, max_rows=5, limit=25)
+    # one cube's ten cylinders are more than 5 rows: that cube is split by its cylinders
+    assert np.array_equal(all_groupings(problem, max_rows=5, limit=25), first)
     # and the public entry points still answer, through CP-SAT
     with pytest.MonkeyPatch.context() as patch:
         patch.setattr(propagation_search, "MAX_JOIN_ROWS", 50)

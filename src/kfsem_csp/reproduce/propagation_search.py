@@ -166,40 +166,51 @@ def all_groupings(problem: CompiledProblem, deadline: Deadline | None = None,
 
     With a limit, the first group's candidates are joined a block at a time, smallest
     first, growing the block while the groupings found fall short: the first rows of a
-    scene with millions of groupings are listed without joining them all.
+    scene with millions of groupings are listed without joining them all. A candidate
+    whose groupings alone are too many to join is split by the next group's candidates
+    in the same way.
 
     Raises
     ------
     Undecided
-        When the partial groupings would outgrow ``max_rows`` (default
-        :data:`MAX_JOIN_ROWS`), for the whole join or, with a limit, for the
-        groupings of one candidate of the first group.
+        Without a limit, when the partial groupings would outgrow ``max_rows``
+        (default :data:`MAX_JOIN_ROWS`). With one, the blocks get small enough.
     """
     max_rows = MAX_JOIN_ROWS if max_rows is None else max_rows
-    if limit is None:
-        return _join(problem, problem.candidates, deadline, max_rows)
-    first = problem.groups[0] if problem.groups else None
-    if first is None:
+    if limit is None or not problem.groups:
         return _join(problem, problem.candidates, deadline, max_rows)[:limit]
-    pending = np.sort(problem.candidates[first])
-    found: list[np.ndarray] = []
-    count, size = 0, 1
-    while pending.size and count < limit:
-        block, rest = pending[:size], pending[size:]
-        try:
-            rows = _join(problem, {**problem.candidates, first: block}, deadline, max_rows)
-        except Undecided:
-            if size == 1:
-                raise
-            size //= 2
-            continue
-        found.append(rows)
-        count += len(rows)
-        pending = rest
-        size *= 2
+    found = _first_rows(problem, problem.candidates, 0, limit, deadline, max_rows)
     if not found:
         return np.zeros((0, len(problem.groups)), dtype=np.int64)
     return np.concatenate(found)[:limit]
+
+
+def _first_rows(problem: CompiledProblem, candidates: dict[str, np.ndarray], level: int,
+                limit: int, deadline: Deadline | None, max_rows: int) -> list[np.ndarray]:
+    """At least ``limit`` first groupings (or all), as sorted blocks in order: joined a
+    block of group ``level``'s candidates at a time, the groups before it fixed to one
+    object each; a single candidate too many to join is split by the next group."""
+    group = problem.groups[level]
+    pending = np.sort(candidates[group])
+    found: list[np.ndarray] = []
+    count, size = 0, 1
+    while pending.size and count < limit:
+        narrowed = {**candidates, group: pending[:size]}
+        try:
+            blocks = [_join(problem, narrowed, deadline, max_rows)]
+        except Undecided:
+            if size > 1:
+                size //= 2
+                continue
+            if level + 1 == len(problem.groups):
+                raise
+            blocks = _first_rows(problem, narrowed, level + 1, limit - count, deadline,
+                                 max_rows)
+        found += blocks
+        count += sum(len(rows) for rows in blocks)
+        pending = pending[size:]
+        size *= 2
+    return found
 
 
 def _join(problem: CompiledProblem, candidates: dict[str, np.ndarray],
