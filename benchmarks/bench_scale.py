@@ -21,11 +21,13 @@ in ``bench_reproduction.py``, whose scene generators this script reuses.
 
 ``--cheapest`` also times the cost-optimal grouping (``solve(objective=Travel())``, which
 always uses CP-SAT) on the same scenes, with no target: what it costs, or the error it
-gives, at each size.
+gives, at each size. ``--helpers`` also times, with no target, what an operator asks of a
+failed scene, ``corrections()`` and ``repairs()`` on the explain scenes, and
+``plan_repetitions()`` on the solve() scenes, at each size.
 
     python benchmarks/bench_scale.py [--sizes 100,1000,10000,100000] [--tasks stacking,sorting]
         [--repeat 5] [--timeout 300] [--peers-up-to 10000] [--plot scale.png] [--quick]
-        [--cheapest]
+        [--cheapest] [--helpers]
 """
 
 from __future__ import annotations
@@ -171,6 +173,23 @@ def describe_explanation(explanation: kf.Explanation) -> Described:
             explanation.status is not kf.SolveStatus.UNKNOWN, None)
 
 
+def describe_fixes(found: kf.Corrections | kf.Repairs) -> Described:
+    if found.status is kf.SolveStatus.UNKNOWN:
+        return "unknown (the time limit came first)", False, None
+    if not found.items:
+        return found.status.value, True, None
+    first = found.items[0]
+    shown = ([c.id for c in first.relaxed] if isinstance(first, kf.Correction)
+             else list(first.sentences()[:-1]))
+    return f"first {shown}" + ("" if found.complete else ", not complete (time limit)"), True, None
+
+
+def describe_plan(plan: kf.RepetitionPlan) -> Described:
+    proven = "proven the most" if plan.optimal else "not proven the most (time limit)"
+    return (f"{len(plan)} repetitions, {proven}",
+            plan.status is not kf.SolveStatus.UNKNOWN or len(plan) > 0, None)
+
+
 def describe_count(count: int) -> Described:
     return f"{count:,} groupings", True, count
 
@@ -196,6 +215,14 @@ JOBS = {
                     describe_solution),
     "explain": Job(hopeless_scene,
                    lambda m, s, c: kf.explain(m, s, time_limit=c.left()), describe_explanation),
+    "corrections": Job(hopeless_scene,
+                       lambda m, s, c: kf.corrections(m, s, time_limit=c.left()),
+                       describe_fixes),
+    "repairs": Job(hopeless_scene, lambda m, s, c: kf.repairs(m, s, time_limit=c.left()),
+                   describe_fixes),
+    "repetitions": Job(task_scene,
+                       lambda m, s, c: kf.plan_repetitions(m, s, time_limit=c.left()),
+                       describe_plan),
     "enumerate-rows": Job(lambda task, n: red_scene(n),
                           lambda m, s, c: len(kf.enumerate_groupings(m, s).indices()),
                           describe_count),
@@ -416,6 +443,22 @@ def measure_cheapest(args: argparse.Namespace) -> None:
                   flush=True)
 
 
+def measure_helpers(args: argparse.Namespace) -> None:
+    """What an operator asks of a failed scene, and the most repetitions, when asked for."""
+    if not args.helpers:
+        return
+    for kind in ("corrections", "repairs"):
+        for task, what in EXPLAINED.items():
+            for n in args.sizes:
+                outcome = run_child(kind, task, n, args)
+                print(f"{kind}() {task}, {n:,} objects, {what}: {outcome_text(outcome)}",
+                      flush=True)
+    for task in args.tasks:
+        for n in args.sizes:
+            outcome = run_child("repetitions", task, n, args)
+            print(f"plan_repetitions() {task:8s} N={n:<7,}: {outcome_text(outcome)}", flush=True)
+
+
 def measure_explain(args: argparse.Namespace) -> None:
     for task, what in EXPLAINED.items():
         for n in EXPLAIN_SIZES:
@@ -512,6 +555,8 @@ def parse_arguments(argv: list[str] | None = None) -> argparse.Namespace:
                         "enumeration of 10,000 groupings only")
     parser.add_argument("--cheapest", action="store_true",
                         help="also time the cost-optimal grouping, solve(objective=Travel())")
+    parser.add_argument("--helpers", action="store_true",
+                        help="also time corrections(), repairs() and plan_repetitions()")
     parser.add_argument("--child", nargs=3, metavar=("KIND", "TASK", "N"), help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.sizes is None:
@@ -536,6 +581,7 @@ def main(argv: list[str] | None = None) -> None:
     growth(results)
     measure_start_up(args)
     measure_cheapest(args)
+    measure_helpers(args)
     measure_explain(args)
     measure_enumeration(args)
     if args.plot is not None:

@@ -89,6 +89,54 @@ def test_packing_copies_of_the_task_finds_as_many_as_packing_groupings(seed, mon
     check_plan(model, scene, by_copies)
 
 
+def greedy_by_search(model, scene, shared):
+    """The greedy plan spelled out: each repetition the first grouping of the objects left."""
+    consumed = [g for g in model.object_groups if g not in shared]
+    used, gone, plan = set(), set(), []
+    for assignment in reference_groupings(model, scene):  # the documented order
+        if any(assignment[g] in used for g in consumed) or any(
+                assignment[g] in gone for g in shared):
+            continue
+        plan.append(assignment)
+        used.update(assignment.values())
+        gone.update(assignment[g] for g in consumed)
+    return sorted(plan, key=lambda a: scene.index_of(a[consumed[0]]))
+
+
+@pytest.mark.parametrize("seed", small_cases(10))
+def test_a_packing_out_of_time_leaves_the_greedy_plan(seed, monkeypatch):
+    model, scene = seeded_case(seed)
+
+    def out_of_time(*args, **kwargs):
+        raise repetitions.TimeLimitReached
+
+    monkeypatch.setattr(repetitions, "optimum", out_of_time)  # packing groupings
+    monkeypatch.setattr(repetitions, "run_solver", out_of_time)  # packing copies
+    for max_packed in (repetitions.MAX_PACKED_GROUPINGS, 0):  # from the rows; by searches
+        monkeypatch.setattr(repetitions, "MAX_PACKED_GROUPINGS", max_packed)
+        plan = plan_repetitions(model, scene, objective=kf.BaseDistance())
+        assert plan.status is kf.SolveStatus.UNKNOWN and not plan.optimal
+        assert [r.assignment for r in plan.repetitions] == greedy_by_search(model, scene,
+                                                                             plan.shared)
+        assert plan.cost == pytest.approx(sum(r.cost for r in plan.repetitions))
+        check_plan(model, scene, plan)
+
+
+@pytest.mark.parametrize("seed", small_cases(10))
+def test_too_many_copies_to_pack_give_the_greedy_plan_proven_only_at_the_bound(
+        seed, monkeypatch):
+    model, scene = seeded_case(seed)
+    most = len(plan_repetitions(model, scene))
+    monkeypatch.setattr(repetitions, "MAX_PACKED_GROUPINGS", 0)
+    monkeypatch.setattr(repetitions, "MAX_PACKED_COPIES", 0)
+    plan = plan_repetitions(model, scene)
+    assert plan.status is kf.SolveStatus.FEASIBLE
+    assert [r.assignment for r in plan.repetitions] == greedy_by_search(model, scene,
+                                                                         plan.shared)
+    assert len(plan) <= most and (len(plan) == most or not plan.optimal)
+    check_plan(model, scene, plan)
+
+
 def test_stacking_makes_one_tower_per_pair(bundled_models, bundled_scene):
     model, scene = bundled_models["stacking"], bundled_scene("stacking", "two_pairs")
     plan = plan_repetitions(model, scene)

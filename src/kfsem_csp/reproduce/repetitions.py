@@ -6,8 +6,10 @@ per consumed object (a set packing, whose LP relaxation CP-SAT bounds well). Bey
 the compiled task is copied once per possible repetition, each copy switched on by its own
 literal (every guard of the copy equals it), the copies' consumed objects kept apart (an
 all-different over those that differ within a repetition, pairwise otherwise), and the
-number of copies switched on is maximised, starting from a greedy plan. Objects are
-consumed or shared by group:
+number of copies switched on is maximised, starting from a greedy plan (each repetition
+the first grouping of the objects left), which is also what a time limit, or a scene of
+more than :data:`MAX_PACKED_COPIES` possible repetitions, returns. Objects are consumed or
+shared by group:
 
 * a group is **shared** when the task reuses its object anyway, so that more repetitions
   may use it too: a group that is the same object as another group of the task (sorting's
@@ -27,6 +29,7 @@ copies, by the solver's (deterministic) choice.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Collection
 
 import networkx as nx
@@ -43,15 +46,24 @@ from .encoding import CompiledProblem, encode
 from .masks import MaskCache
 from .objectives import CostTable, Objective, cost_table
 from .optimizing import add_cost
-from .results import RepetitionPlan, Solution, SolveStatus, TargetMaker
+from .propagation_search import Undecided, first_grouping
+from .results import RepetitionPlan, SolveStatus, TargetMaker
 from .rules import Rules, apply_rules
 from .search import check_limit, new_solver, optimum, run_solver, search
 
-__all__ = ["plan_repetitions", "shared_groups", "MAX_PACKED_GROUPINGS"]
+__all__ = ["plan_repetitions", "shared_groups", "MAX_PACKED_GROUPINGS", "MAX_PACKED_COPIES"]
 
 #: Up to this many groupings, the plan packs the groupings themselves (one Boolean each);
 #: beyond, it packs copies of the task's variables.
 MAX_PACKED_GROUPINGS = 200_000
+#: Beyond, at most this many copies of the task are packed; a scene that could hold more
+#: repetitions gets the greedy plan, proven the most only when consumed objects allow no
+#: more (a model of thousands of copies would not fit in memory).
+MAX_PACKED_COPIES = 64
+#: Dead ends a greedy repetition's numpy search may meet before CP-SAT is asked instead:
+#: more than a single solve's, since at 10,000 objects one CP-SAT search costs about a
+#: second and a dead end about a millisecond.
+GREEDY_DEAD_ENDS = 1024
 
 
 def shared_groups(model: TaskModel) -> tuple[str, ...]:
@@ -89,14 +101,17 @@ def plan_repetitions(model: TaskModel, scene: Scene, *, max_repetitions: int | N
     shared
         The groups whose objects repetitions may share (default: :func:`shared_groups`).
     time_limit
-        Seconds for the whole call; when it runs out, the best plan found so far is
-        returned with ``optimal`` false (status ``UNKNOWN`` if none was found).
+        Seconds for the whole call; when it runs out, the best plan found so far (at
+        least the greedy one, once a grouping is found) is returned with status
+        ``UNKNOWN`` and ``optimal`` false.
 
     Returns
     -------
     RepetitionPlan
         Each repetition a :class:`Solution` (its grouping and targets, and its
-        ``cost`` under ``objective``).
+        ``cost`` under ``objective``). Past :data:`MAX_PACKED_GROUPINGS` groupings a
+        scene that could hold more than :data:`MAX_PACKED_COPIES` repetitions gets the
+        greedy plan, ``optimal`` only when consumed objects allow no more.
     """
     check_limit(max_repetitions)
     model = apply_rules(model, rules, scene)
@@ -107,6 +122,8 @@ def plan_repetitions(model: TaskModel, scene: Scene, *, max_repetitions: int | N
         raise KfsemError("every group of the task may share its object, so it could be "
                          "repeated without end; give shared= without at least one group")
     deadline = Deadline(time_limit)
+    greedy: list[list[int]] = []  # the plan a time limit falls back on
+    table = None
     try:
         table = None if objective is None else cost_table(model, scene, objective)
         masks = MaskCache(model, scene)
@@ -120,12 +137,31 @@ def plan_repetitions(model: TaskModel, scene: Scene, *, max_repetitions: int | N
         bound = _most(problem, model, consumed)
         if max_repetitions is not None:
             bound = min(bound, max_repetitions)
-        if len(rows) <= MAX_PACKED_GROUPINGS:
+        greedy = _greedy(problem, rows, masks, consumed, shared, bound, deadline)
+        deadline.check()
+        listed = len(rows) <= MAX_PACKED_GROUPINGS
+        # As many as consumed objects allow: proven. Packing listed groupings would pick
+        # another plan of as many only for ties in its order, none with one repetition.
+        if len(greedy) == bound and table is None and (bound == 1 or not listed):
+            return _plan(model, scene, greedy, table, shared, SolveStatus.FEASIBLE, True)
+        if listed:
             return _pack_groupings(model, scene, problem, rows, table, consumed, shared, bound,
                                    deadline)
-        return _pack(model, scene, problem, masks, table, consumed, shared, bound, deadline)
+        if bound > MAX_PACKED_COPIES:  # too many copies of the task to pack: unproven
+            return _plan(model, scene, greedy, table, shared, SolveStatus.FEASIBLE, False)
+        return _pack(model, scene, problem, masks, table, consumed, shared, bound, greedy,
+                     deadline)
     except TimeLimitReached:
-        return RepetitionPlan(SolveStatus.UNKNOWN, shared=shared, optimal=False)
+        return _plan(model, scene, greedy, table, shared, SolveStatus.UNKNOWN, False)
+
+
+def _plan(model: TaskModel, scene: Scene, rows: list[list[int]], table: CostTable | None,
+          shared: tuple[str, ...], status: SolveStatus, optimal: bool) -> RepetitionPlan:
+    """A plan of the given groupings, in execution order as given."""
+    maker = TargetMaker(model, scene)
+    repetitions = tuple(maker.solution(row, cost=_cost(table, row)) for row in rows)
+    total = None if table is None else sum(s.cost or 0.0 for s in repetitions)
+    return RepetitionPlan(status, repetitions, shared, optimal, total)
 
 
 def _checked(shared: Collection[str], groups: tuple[str, ...]) -> tuple[str, ...]:
@@ -182,16 +218,14 @@ def _pack_groupings(model: TaskModel, scene: Scene, problem: CompiledProblem, ro
         raise RuntimeError("no repetition plan although a grouping exists; please report this")
     picked = [k for k in range(len(rows)) if solver.boolean_value(chosen[k])]
     picked.sort(key=lambda k: int(rows[k][groups.index(consumed[0])]))
-    maker = TargetMaker(model, scene)
-    repetitions = [maker.solution(rows[k], cost=_cost(table, rows[k].tolist()))
-                   for k in picked]
-    total = None if table is None else sum(s.cost or 0.0 for s in repetitions)
-    return RepetitionPlan(SolveStatus.FEASIBLE, tuple(repetitions), shared, True, total)
+    return _plan(model, scene, [rows[k].tolist() for k in picked], table, shared,
+                 SolveStatus.FEASIBLE, True)
 
 
 def _pack(model: TaskModel, scene: Scene, problem: CompiledProblem, masks: MaskCache,
           table: CostTable | None, consumed: list[str], shared: tuple[str, ...], bound: int,
-          deadline: Deadline) -> RepetitionPlan:
+          greedy: list[list[int]], deadline: Deadline) -> RepetitionPlan:
+    """Copies of the task, one per possible repetition, packed from the greedy plan."""
     cp = cp_model.CpModel()
     constraints = selecting_constraints(model)
     groups = problem.groups
@@ -245,8 +279,7 @@ def _pack(model: TaskModel, scene: Scene, problem: CompiledProblem, masks: MaskC
                     if np.intersect1d(problem.candidates[g], problem.candidates[h]).size:
                         cp.add(copies[r].variables[g] != copies[s].variables[h]
                                ).only_enforce_if([active[r], active[s]])
-    _hint(cp, _greedy(problem, constraints, masks, consumed, shared, bound, deadline),
-          active, copies)
+    _hint(cp, greedy, active, copies)
     count = sum(active)
     if costs:
         spread = (_highest(table, problem) - min(0, _lowest(table, problem)) + 1) * bound
@@ -257,40 +290,87 @@ def _pack(model: TaskModel, scene: Scene, problem: CompiledProblem, masks: MaskC
     status = run_solver(solver, cp, deadline)
     if status not in (cp_model.OPTIMAL, cp_model.FEASIBLE):
         raise TimeLimitReached  # (the greedy plan is a hint, so this is rare)
-    maker = TargetMaker(model, scene)
-    repetitions: list[Solution] = []
+    rows = []
     for r in range(bound):
         if not solver.boolean_value(active[r]):
             break
-        row = [solver.value(copies[r].variables[g]) for g in groups]
-        repetitions.append(maker.solution(row, cost=_cost(table, row)))
-    total = None if table is None else sum(s.cost or 0.0 for s in repetitions)
-    return RepetitionPlan(SolveStatus.FEASIBLE if status == cp_model.OPTIMAL
-                          else SolveStatus.UNKNOWN, tuple(repetitions), shared,
-                          optimal=status == cp_model.OPTIMAL, cost=total)
+        rows.append([solver.value(copies[r].variables[g]) for g in groups])
+    if status != cp_model.OPTIMAL and len(rows) < len(greedy):
+        raise TimeLimitReached  # stopped short of the greedy plan it was handed
+    return _plan(model, scene, rows, table, shared,
+                 SolveStatus.FEASIBLE if status == cp_model.OPTIMAL else SolveStatus.UNKNOWN,
+                 status == cp_model.OPTIMAL)
 
 
-def _greedy(problem: CompiledProblem, constraints: list, masks: MaskCache,
+def _greedy(problem: CompiledProblem, rows: np.ndarray, masks: MaskCache,
             consumed: list[str], shared: tuple[str, ...], bound: int,
             deadline: Deadline) -> list[list[int]]:
-    """Repetitions found one at a time, each the first grouping of what is left: a plan
-    to start the packing from (a hint), so that a time limit still leaves one."""
-    candidates = dict(problem.candidates)
-    rows: list[list[int]] = []
+    """Repetitions found one at a time, each the first grouping (in the documented order) of
+    the objects left: the plan a time limit falls back on, and the packing's hint.
+
+    ``rows`` are the first groupings in that order (all of them, unless there are more than
+    :data:`MAX_PACKED_GROUPINGS`): the first repetitions are read off them, each the first
+    row whose objects the repetitions before left free; the rest, if the rows ran out, by
+    a search each. Ends early, with what it has, at the deadline.
+    """
     groups = problem.groups
-    while len(rows) < bound and all(candidates[g].size for g in groups):
-        found, status = search(encode(groups, constraints, candidates, masks, deadline),
-                               limit=1, deadline=deadline)
-        if status is not SolveStatus.FEASIBLE:
+    consuming = [groups.index(g) for g in consumed]
+    sharing = [groups.index(g) for g in shared]
+    used: set[int] = set()  # every object of a repetition: no consumed group takes it
+    gone: set[int] = set()  # the consumed objects: no group at all takes them
+    plan: list[list[int]] = []
+    for row in rows.tolist():
+        if len(plan) >= bound:
             break
-        row = found[0].tolist()
-        rows.append(row)
-        gone = np.array(sorted({row[groups.index(g)] for g in consumed}))
-        used = np.array(sorted(set(row)))
-        for g in groups:  # no consumed object again; a shared group keeps the shared ones
-            candidates[g] = np.setdiff1d(candidates[g], used if g not in shared else gone)
-    rows.sort(key=lambda row: row[groups.index(consumed[0])])
-    return rows
+        if any(row[c] in used for c in consuming) or any(row[c] in gone for c in sharing):
+            continue
+        plan.append(row)
+        used.update(row)
+        gone.update(row[c] for c in consuming)
+    if len(rows) > MAX_PACKED_GROUPINGS:
+        _extend(plan, problem, masks, shared, consuming, bound, used, gone, deadline)
+    return sorted(plan, key=lambda row: row[consuming[0]])  # in execution order
+
+
+def _extend(plan: list[list[int]], problem: CompiledProblem, masks: MaskCache,
+            shared: tuple[str, ...], consuming: list[int], bound: int, used: set[int],
+            gone: set[int], deadline: Deadline) -> None:
+    """:func:`_greedy` past its rows: each repetition the first grouping a search finds."""
+    groups = problem.groups
+    constraints = list(problem.constraints)
+    n = problem.columns.scene.n_objects
+    unused, kept = np.ones(n, dtype=bool), np.ones(n, dtype=bool)  # free of used / gone
+    unused[list(used)] = False
+    kept[list(gone)] = False
+    try:
+        while len(plan) < bound:
+            left = {g: c[(kept if g in shared else unused)[c]]
+                    for g, c in problem.candidates.items()}
+            if not all(left[g].size for g in groups):
+                break
+            row = _first_of(problem, left, constraints, masks, deadline)
+            if row is None:
+                break
+            plan.append(row)
+            unused[row] = False
+            kept[[row[c] for c in consuming]] = False
+    except TimeLimitReached:
+        pass
+
+
+def _first_of(problem: CompiledProblem, candidates: dict[str, np.ndarray], constraints: list,
+              masks: MaskCache, deadline: Deadline) -> list[int] | None:
+    """The first grouping of ``problem`` with its groups' candidates narrowed as given."""
+    try:  # numpy search over the compiled pair sets, which the narrowed candidates keep valid
+        row = first_grouping(dataclasses.replace(problem, candidates=candidates), deadline,
+                             budget=GREEDY_DEAD_ENDS)
+        return None if row is None else row.tolist()
+    except Undecided:
+        found, status = search(encode(problem.groups, constraints, candidates, masks, deadline),
+                               limit=1, deadline=deadline)
+        if status is SolveStatus.UNKNOWN:
+            raise TimeLimitReached from None
+        return found[0].tolist() if len(found) else None
 
 
 def _hint(cp: cp_model.CpModel, rows: list[list[int]], active: list, copies: list) -> None:

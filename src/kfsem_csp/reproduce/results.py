@@ -299,7 +299,9 @@ class RepetitionPlan:
     ``status``: ``FEASIBLE`` (at least one repetition), ``INFEASIBLE`` (not even one:
     ``solve`` explains why) or ``UNKNOWN`` (the time limit came first; ``repetitions``
     then holds the best plan found, if any). ``optimal``: the number of repetitions is
-    proven the largest (and, with an objective, the cost the lowest for it). ``shared``:
+    proven the largest (and, with an objective, the cost the lowest for it); false also
+    for the greedy plan of a scene too large to pack (``feasible``, see
+    :func:`~kfsem_csp.plan_repetitions`). ``shared``:
     the groups whose objects several repetitions may use; every other group's object is
     used by one repetition only.
     """
