@@ -489,6 +489,26 @@ def test_solve_repeat_plans_every_repetition(capsys):
     assert code == 0 and data["optimal"] and len(data["repetitions"]) == 1
 
 
+def test_solve_repeat_says_why_a_plan_is_not_proven(capsys, monkeypatch):
+    from kfsem_csp.reproduce import repetitions
+
+    two = scene("stacking", "two_pairs")
+    # as if the scene had more groupings and room for more repetitions than are packed
+    monkeypatch.setattr(repetitions, "MAX_PACKED_GROUPINGS", 0)
+    monkeypatch.setattr(repetitions, "MAX_PACKED_COPIES", 0)
+    monkeypatch.setattr(repetitions, "_most", lambda *args: 3)
+    code, out, _ = run(capsys, "solve", STACKING, two, "--repeat")
+    assert code == 0 and "2 repetition(s) (too many to prove the most: a greedy plan" in out
+
+    def out_of_time(*args, **kwargs):
+        raise repetitions.TimeLimitReached
+
+    monkeypatch.setattr(repetitions, "MAX_PACKED_COPIES", 64)
+    monkeypatch.setattr(repetitions, "run_solver", out_of_time)
+    code, out, _ = run(capsys, "solve", STACKING, two, "--repeat")  # exit 0: some to do
+    assert code == 0 and "2 repetition(s) (the time limit came first" in out
+
+
 def test_show_3d_writes_one_html_file(capsys, tmp_path):
     pytest.importorskip("plotly")
     out = tmp_path / "scene.html"

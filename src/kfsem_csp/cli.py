@@ -379,11 +379,16 @@ def _repeat(args: argparse.Namespace, model: TaskModel, scene: Scene) -> int:
     plan = plan_repetitions(model, scene, max_repetitions=args.repeat or None,
                             objective=_objective(args), rules=_rules(args),
                             time_limit=args.time_limit)
+    # a plan cut short by the time limit still has repetitions to carry out
+    code = EXIT_OK if plan.status is SolveStatus.UNKNOWN and len(plan) else _EXIT_OF[plan.status]
     with _reader_may_close():
         if args.json:
             print(json.dumps(plan.to_dict(), indent=1))
-            return _EXIT_OF[plan.status]
-        proven = "" if plan.optimal else " (the time limit came first: there may be more)"
+            return code
+        proven = ("" if plan.optimal
+                  else " (the time limit came first: there may be more)"
+                  if plan.status is SolveStatus.UNKNOWN
+                  else " (too many to prove the most: a greedy plan, there may be more)")
         shared = f"; {', '.join(plan.shared)} may be shared" if plan.shared else ""
         total = "" if plan.cost is None else f", cost {plan.cost:.4f} m in all"
         print(f"{args.scene}: {len(plan)} repetition(s){proven}{shared}{total}")
@@ -391,7 +396,7 @@ def _repeat(args: argparse.Namespace, model: TaskModel, scene: Scene) -> int:
             cost = "" if solution.cost is None else f" (cost {solution.cost:.4f} m)"
             print(f" repetition {k}{cost}:")
             _print_solution(model, scene, solution)
-    return _EXIT_OF[plan.status]
+    return code
 
 
 def _solve(args: argparse.Namespace) -> int:
