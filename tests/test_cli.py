@@ -496,7 +496,7 @@ def test_solve_repeat_says_why_a_plan_is_not_proven(capsys, monkeypatch):
     # as if the scene had more groupings and room for more repetitions than are packed
     monkeypatch.setattr(repetitions, "MAX_PACKED_GROUPINGS", 0)
     monkeypatch.setattr(repetitions, "MAX_PACKED_COPIES", 0)
-    monkeypatch.setattr(repetitions, "_most", lambda *args: 3)
+    monkeypatch.setattr(repetitions, "_most_by_values", lambda *args: 3)
     code, out, _ = run(capsys, "solve", STACKING, two, "--repeat")
     assert code == 0 and "2 repetition(s) (too many to prove the most: a greedy plan" in out
 

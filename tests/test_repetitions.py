@@ -137,6 +137,21 @@ def test_too_many_copies_to_pack_give_the_greedy_plan_proven_only_at_the_bound(
     check_plan(model, scene, plan)
 
 
+def test_an_equality_bounds_the_repetitions_by_each_value_s_objects(bundled_models,
+                                                                    monkeypatch):
+    # three red cubes and one red cylinder, one blue cube and two blue cylinders: the
+    # candidates allow three repetitions, the colours two (one red tower, one blue)
+    model = bundled_models["stacking"]
+    room = scene_of(*(cube(f"R{i}", "red", x=0.2 * i) for i in range(3)),
+                    cylinder("S0", "red", y=0.5), cube("B0", "blue", x=0.8),
+                    *(cylinder(f"T{i}", "blue", x=0.2 * i, y=0.9) for i in range(2)))
+    monkeypatch.setattr(repetitions, "MAX_PACKED_GROUPINGS", 0)  # no packing of groupings
+    monkeypatch.setattr(repetitions, "MAX_PACKED_COPIES", 0)  # nor of copies: the bound
+    plan = plan_repetitions(model, room)  # alone can prove the greedy plan the most
+    assert len(plan) == 2 and plan.optimal and plan.status is kf.SolveStatus.FEASIBLE
+    check_plan(model, room, plan)
+
+
 def test_stacking_makes_one_tower_per_pair(bundled_models, bundled_scene):
     model, scene = bundled_models["stacking"], bundled_scene("stacking", "two_pairs")
     plan = plan_repetitions(model, scene)

@@ -38,7 +38,7 @@ from ortools.sat.python import cp_model
 
 from ..deadline import Deadline, TimeLimitReached
 from ..errors import KfsemError
-from ..model.constraints import DistinctObject, SameObject
+from ..model.constraints import DistinctObject, EqualityChain, SameObject
 from ..model.task_model import TaskModel
 from ..records import Scene
 from .compiler import compile_problem, selecting_constraints
@@ -137,19 +137,20 @@ def plan_repetitions(model: TaskModel, scene: Scene, *, max_repetitions: int | N
         bound = _most(problem, model, consumed)
         if max_repetitions is not None:
             bound = min(bound, max_repetitions)
-        greedy = _greedy(problem, rows, masks, consumed, shared, bound, deadline)
+        most = _most_by_values(problem, consumed, bound)  # no plan has more
+        greedy = _greedy(problem, rows, masks, consumed, shared, most, deadline)
         deadline.check()
         listed = len(rows) <= MAX_PACKED_GROUPINGS
         # As many as consumed objects allow: proven. Packing listed groupings would pick
         # another plan of as many only for ties in its order, none with one repetition.
-        if len(greedy) == bound and table is None and (bound == 1 or not listed):
+        if len(greedy) == most and table is None and (most == 1 or not listed):
             return _plan(model, scene, greedy, table, shared, SolveStatus.FEASIBLE, True)
-        if listed:
+        if listed:  # (its model as measured: with the bound of candidates alone)
             return _pack_groupings(model, scene, problem, rows, table, consumed, shared, bound,
                                    deadline)
-        if bound > MAX_PACKED_COPIES:  # too many copies of the task to pack: unproven
+        if most > MAX_PACKED_COPIES:  # too many copies of the task to pack: unproven
             return _plan(model, scene, greedy, table, shared, SolveStatus.FEASIBLE, False)
-        return _pack(model, scene, problem, masks, table, consumed, shared, bound, greedy,
+        return _pack(model, scene, problem, masks, table, consumed, shared, most, greedy,
                      deadline)
     except TimeLimitReached:
         return _plan(model, scene, greedy, table, shared, SolveStatus.UNKNOWN, False)
@@ -184,6 +185,21 @@ def _most(problem: CompiledProblem, model: TaskModel, consumed: list[str]) -> in
     pool = np.unique(np.concatenate([problem.candidates[g] for g in consumed]))
     fewest = min(int(problem.candidates[g].size) for g in consumed)
     return max(1, min(fewest, int(pool.size) // len(classes)))
+
+
+def _most_by_values(problem: CompiledProblem, consumed: list[str], bound: int) -> int:
+    """``bound``, tightened by the equalities between consumed groups: each repetition
+    takes objects of its own for them, so a value's repetitions need one object of that
+    value in each of the two groups."""
+    for c in problem.constraints:
+        if isinstance(c, EqualityChain) and set(c.groups) <= set(consumed):
+            codes = problem.columns.codes[c.attribute]
+            a, b = (codes[problem.candidates[g]] for g in c.groups)
+            a, b = a[a >= 0], b[b >= 0]  # an object with no value equals none
+            size = int(max(a.max(initial=-1), b.max(initial=-1))) + 1
+            bound = min(bound, int(np.minimum(np.bincount(a, minlength=size),
+                                              np.bincount(b, minlength=size)).sum()))
+    return max(1, bound)
 
 
 def _pack_groupings(model: TaskModel, scene: Scene, problem: CompiledProblem, rows: np.ndarray,
