@@ -185,7 +185,9 @@ def describe_fixes(found: kf.Corrections | kf.Repairs) -> Described:
 
 
 def describe_plan(plan: kf.RepetitionPlan) -> Described:
-    proven = "proven the most" if plan.optimal else "not proven the most (time limit)"
+    proven = ("proven the most" if plan.optimal
+              else "not proven the most (time limit)" if plan.status is kf.SolveStatus.UNKNOWN
+              else "not proven the most (a greedy plan: too many to pack)")
     return (f"{len(plan)} repetitions, {proven}",
             plan.status is not kf.SolveStatus.UNKNOWN or len(plan) > 0, None)
 
