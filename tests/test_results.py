@@ -146,6 +146,7 @@ def test_a_target_is_also_a_4x4_transform(bundled_models, bundled_scene):
 
 def test_enumerated_solutions_are_ordinary_frozen_solutions(bundled_models, bundled_scene):
     import dataclasses
+    import pickle
 
     import kfsem_csp as kf
 
@@ -159,6 +160,7 @@ def test_enumerated_solutions_are_ordinary_frozen_solutions(bundled_models, bund
         assert fields["status"] is SolveStatus.FEASIBLE and fields["explanation"] is None
         with pytest.raises(dataclasses.FrozenInstanceError):
             solution.cost = 1.0  # type: ignore[misc]
+        assert pickle.loads(pickle.dumps(solution)) == solution  # batches send them across
     # solve's grouping is among them, target for target
     solved = kf.solve(model, scene)
     same = [s for s in listed if s.assignment == solved.assignment]
