@@ -83,14 +83,27 @@ class _Relations:
                  config: LearningConfig) -> None:
         self._demos, self._references, self._config = demos, references, config
         self._cache: dict[tuple[int, str], tuple[dict[str, int], np.ndarray, np.ndarray]] = {}
-        self._boxes: dict[int, Boxes] = {}
+        self._scenes: dict[int, tuple[Boxes, np.ndarray]] = {}
 
-    def boxes(self, i: int) -> Boxes:
-        """Demonstration i's first keyframe as boxes, built once for every relation asked."""
-        if i not in self._boxes:
+    def _scene(self, i: int) -> tuple[Boxes, np.ndarray]:
+        """Demonstration i's first keyframe as boxes, and the indices of the objects no
+        group refers to: built once for every relation and reach asked."""
+        if i not in self._scenes:
             demo = self._demos.demonstrations[i]
-            self._boxes[i] = boxes_of(demo.positions[0], demo.orientations[0], demo.extents[0])
-        return self._boxes[i]
+            excluded = self._references[i]
+            others = np.array([k for k, oid in enumerate(demo.object_ids) if oid not in excluded],
+                              dtype=np.int64)
+            self._scenes[i] = (boxes_of(demo.positions[0], demo.orientations[0],
+                                        demo.extents[0]), others)
+        return self._scenes[i]
+
+    def within_reach(self, i: int, reference: str, reach: float) -> list[str]:
+        """The objects no group refers to whose footprints come within ``reach`` of the
+        reference's in demonstration i's first keyframe, nearest first."""
+        demo = self._demos.demonstrations[i]
+        boxes, others = self._scene(i)
+        near = within_reach(boxes, demo.object_ids.index(reference), others, reach)
+        return [demo.object_ids[k] for k, _ in near]
 
     def matches(self, i: int, reference: str, relation: SpatialRelationName) -> list[str]:
         """The objects in ``relation`` to ``reference`` in demonstration i, nearest first."""
@@ -109,31 +122,17 @@ class _Relations:
         key = (i, relation)
         if key not in self._cache:
             demo = self._demos.demonstrations[i]
-            excluded = self._references[i]
-            refs = sorted(excluded, key=demo.object_ids.index)
-            others = np.array([k for k, oid in enumerate(demo.object_ids) if oid not in excluded],
-                              dtype=int)
+            refs = sorted(self._references[i], key=demo.object_ids.index)
+            boxes, others = self._scene(i)
             rows = np.array([demo.object_ids.index(r) for r in refs], dtype=int)
-            hits = (relation_matrix_in(relation, self.boxes(i), rows, others, self._config)
+            hits = (relation_matrix_in(relation, boxes, rows, others, self._config)
                     if others.size and rows.size else np.zeros((rows.size, others.size), bool))
             self._cache[key] = ({r: k for k, r in enumerate(refs)}, others, hits)
         return self._cache[key]
 
 
-def _within_reach(demos: DemonstrationSet, i: int, reference: str, excluded: set[str],
-                  reach: float) -> list[str]:
-    """The objects no group refers to whose footprints come within ``reach`` of the
-    reference's in demonstration i's first keyframe, nearest first."""
-    demo = demos.demonstrations[i]
-    others = np.array([k for k, oid in enumerate(demo.object_ids) if oid not in excluded],
-                      dtype=np.int64)
-    near = within_reach(boxes_of(demo.positions[0], demo.orientations[0], demo.extents[0]),
-                        demo.object_ids.index(reference), others, reach)
-    return [demo.object_ids[k] for k, _ in near]
-
-
-def _by_agreement(demos: DemonstrationSet, references: tuple[str | None, ...],
-                  matches: list[list[str]], excluded: list[set[str]],
+def _by_agreement(relations: _Relations, references: tuple[str | None, ...],
+                  matches: list[list[str]],
                   config: LearningConfig) -> tuple[list[list[str]], tuple[bool, ...]]:
     """Where at least ``agreement`` (and more than half) of the demonstrations found objects
     in the relation, the others take the objects within reach of their reference (noise
@@ -142,7 +141,7 @@ def _by_agreement(demos: DemonstrationSet, references: tuple[str | None, ...],
     if found == n or found < config.agreement * n or found <= n / 2:
         return matches, ()
     reach = agreement_reach(config)
-    filled = [m or _within_reach(demos, i, cast(str, references[i]), excluded[i], reach)
+    filled = [m or relations.within_reach(i, cast(str, references[i]), reach)
               for i, m in enumerate(matches)]
     return filled, tuple(not m for m in matches)
 
@@ -257,8 +256,7 @@ def find_situational_groups(demos: DemonstrationSet, groups: list[KeyframeGroup]
             # "next to" is where clutter lands by chance: two demonstrations of three with a
             # neighbour are no evidence for a third (measured: it made distractors required)
             if config.agreement < 1 and relation != "next_to":
-                matches, adopted = _by_agreement(demos, group.references, matches, excluded,
-                                                 config)
+                matches, adopted = _by_agreement(relations, group.references, matches, config)
             doubtful = False
             if all(matches) and config.situational_evidence:
                 matches, name, value = _sharing_a_value(demos, matches)
