@@ -331,47 +331,38 @@ def _greedy(problem: CompiledProblem, rows: np.ndarray, masks: MaskCache,
     """
     groups = problem.groups
     consuming = [groups.index(g) for g in consumed]
-    sharing = [groups.index(g) for g in shared]
-    used: set[int] = set()  # every object of a repetition: no consumed group takes it
-    gone: set[int] = set()  # the consumed objects: no group at all takes them
+    n = problem.columns.scene.n_objects
+    # what each group may still take: a consumed group no object of a repetition, a shared
+    # group no consumed one
+    unused, kept = np.ones(n, dtype=bool), np.ones(n, dtype=bool)
+    free = [kept if g in shared else unused for g in groups]
     plan: list[list[int]] = []
+
+    def take(row: list[int]) -> None:
+        plan.append(row)
+        unused[row] = False
+        kept[[row[c] for c in consuming]] = False
+
     for row in rows.tolist():
         if len(plan) >= bound:
             break
-        if any(row[c] in used for c in consuming) or any(row[c] in gone for c in sharing):
-            continue
-        plan.append(row)
-        used.update(row)
-        gone.update(row[c] for c in consuming)
-    if len(rows) > MAX_PACKED_GROUPINGS:
-        _extend(plan, problem, masks, shared, consuming, bound, used, gone, deadline)
+        if all(free[k][o] for k, o in enumerate(row)):
+            take(row)
+    if len(rows) > MAX_PACKED_GROUPINGS:  # the rows ran out: a search per repetition
+        constraints = list(problem.constraints)
+        try:
+            while len(plan) < bound:
+                left = {g: problem.candidates[g][free[k][problem.candidates[g]]]
+                        for k, g in enumerate(groups)}
+                if not all(c.size for c in left.values()):
+                    break
+                found = _first_of(problem, left, constraints, masks, deadline)
+                if found is None:
+                    break
+                take(found)
+        except TimeLimitReached:
+            pass
     return sorted(plan, key=lambda row: row[consuming[0]])  # in execution order
-
-
-def _extend(plan: list[list[int]], problem: CompiledProblem, masks: MaskCache,
-            shared: tuple[str, ...], consuming: list[int], bound: int, used: set[int],
-            gone: set[int], deadline: Deadline) -> None:
-    """:func:`_greedy` past its rows: each repetition the first grouping a search finds."""
-    groups = problem.groups
-    constraints = list(problem.constraints)
-    n = problem.columns.scene.n_objects
-    unused, kept = np.ones(n, dtype=bool), np.ones(n, dtype=bool)  # free of used / gone
-    unused[list(used)] = False
-    kept[list(gone)] = False
-    try:
-        while len(plan) < bound:
-            left = {g: c[(kept if g in shared else unused)[c]]
-                    for g, c in problem.candidates.items()}
-            if not all(left[g].size for g in groups):
-                break
-            row = _first_of(problem, left, constraints, masks, deadline)
-            if row is None:
-                break
-            plan.append(row)
-            unused[row] = False
-            kept[[row[c] for c in consuming]] = False
-    except TimeLimitReached:
-        pass
 
 
 def _first_of(problem: CompiledProblem, candidates: dict[str, np.ndarray], constraints: list,
