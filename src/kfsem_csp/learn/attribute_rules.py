@@ -76,6 +76,7 @@ __all__ = [
     "tolerance_factor",
     "ordered_by_ranges",
     "consistent_order",
+    "order_chance",
     "varies",
     "correlation_p_value",
 ]
@@ -433,6 +434,12 @@ def _beyond_chance(ordered: list[OrderRelation], smaller_first: nx.DiGraph, n: i
     kept: set[str] = set()
     for component in nx.weakly_connected_components(smaller_first):
         chain = nx.dag_longest_path_length(smaller_first.subgraph(component)) + 1
-        if float(math.factorial(chain)) ** (1 - n) <= limit:
+        if order_chance(chain, n) <= limit:
             kept |= component
     return [c for c in ordered if c.source in kept]
+
+
+def order_chance(chain: int, n: int) -> float:
+    """The chance that n demonstrations all show one order of ``chain`` groups whose values
+    are exchangeable: (chain!)^(1 - n)."""
+    return float(math.factorial(chain)) ** (1 - n)

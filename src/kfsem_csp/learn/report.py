@@ -31,7 +31,7 @@ from ..model.constraints import (
 from ..model.constraints.base import number
 from ..model.task_model import TaskModel
 from ..records import DemonstrationSet
-from .attribute_rules import consistent_order, ordered_by_ranges, varies
+from .attribute_rules import consistent_order, order_chance, ordered_by_ranges, varies
 from .reduction import fumbles, reduce_demonstration
 
 __all__ = ["LearningReport", "learning_report"]
@@ -121,7 +121,7 @@ def _orderings_left_to_chance(model: TaskModel) -> Iterator[str]:
                     _range(model, a, name), _range(model, b, name), settings.order_margin):
                 continue
             larger = order == (a, b)  # b is the larger
-            chance = 2.0 ** (1 - n)  # a pair, ordered alike in n demonstrations
+            chance = order_chance(2, n)  # a pair, ordered alike in n demonstrations
             if chance > settings.order_p_value:
                 needed = 1 + math.ceil(math.log2(1 / settings.order_p_value))
                 yield (f"{b}'s {name} was {'larger' if larger else 'smaller'} than {a}'s in all "
