@@ -87,6 +87,11 @@ def first_grouping(problem: CompiledProblem, deadline: Deadline | None = None,
             # grouping: the first is the answer.
             return np.array([domains[g][0] for g in groups], dtype=np.int64)
         group = groups[level]
+        only = domains[group][0] if domains[group].size == 1 else None
+        if level and only is not None and not any(only in domains[o] for o in differ[group]):
+            # (a shared area) the domains are arc consistent after the choice before, and
+            # no group that must differ holds the object: choosing it narrows nothing
+            return extend(domains, level + 1)
         for obj in domains[group]:
             if deadline is not None:
                 deadline.check()

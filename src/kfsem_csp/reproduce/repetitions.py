@@ -350,16 +350,20 @@ def _greedy(problem: CompiledProblem, rows: np.ndarray, masks: MaskCache,
             take(row)
     if len(rows) > MAX_PACKED_GROUPINGS:  # the rows ran out: a search per repetition
         constraints = list(problem.constraints)
+        left = dict(problem.candidates)
         try:
             while len(plan) < bound:
-                left = {g: problem.candidates[g][free[k][problem.candidates[g]]]
-                        for k, g in enumerate(groups)}
+                left = {g: left[g][free[k][left[g]]] for k, g in enumerate(groups)}
                 if not all(c.size for c in left.values()):
                     break
                 found = _first_of(problem, left, constraints, masks, deadline)
                 if found is None:
                     break
                 take(found)
+                # The first group's objects before the one found have no grouping left,
+                # and fewer objects give none either: never try them again.
+                first = left[groups[0]]
+                left[groups[0]] = first[first >= found[0]]
         except TimeLimitReached:
             pass
     return sorted(plan, key=lambda row: row[consuming[0]])  # in execution order
