@@ -150,8 +150,8 @@ def test_linear_tolerance_grows_with_the_residuals(rule):
     assert (found.slope, found.intercept) == pytest.approx((slope, intercept))
     if rule == "sigmas":  # the paper's: 2 x RMS, whatever n
         expected = 2 * np.sqrt(np.mean(residuals ** 2))
-    else:  # Howe's k for n = 4 with the line's 2 degrees of freedom taken out
-        k = 1.959964 * np.sqrt(2 * (1 + 1 / 4) / 0.210721)  # chi2(0.1, 2 dof) = 0.210721
+    else:  # Howe's k for n = 4 with the line's 2 degrees of freedom taken out, 99 % sure
+        k = 1.959964 * np.sqrt(2 * (1 + 1 / 4) / 0.0201007)  # chi2(0.01, 2 dof) = 0.0201007
         expected = k * np.sqrt(np.sum(residuals ** 2) / 2)
     assert found.tolerance == pytest.approx(max(0.003, expected), rel=1e-5)
 
@@ -168,8 +168,30 @@ def test_the_linear_tolerance_narrows_as_demonstrations_are_added():
         s = np.sqrt(np.sum((a - found.slope * b - found.intercept) ** 2) / (n - 2))
         widths.append(found.tolerance / s)
     assert widths == sorted(widths, reverse=True)  # fewer samples, a wider band per sigma
-    # n = 40: 1.96 x sqrt(38 x 1.025 / chi2(0.1, 38 dof) = 27.343), on its way to 1.96
-    assert widths[-1] == pytest.approx(2.339, abs=0.002)
+    # n = 40: 1.96 x sqrt(38 x 1.025 / chi2(0.01, 38 dof) = 20.691), on its way to 1.96
+    assert widths[-1] == pytest.approx(2.689, abs=0.002)
+
+
+def test_three_points_nearly_on_a_line_give_a_line_99_percent_sure():
+    """Two fruits of one kind (sizes within 5 mm of each other) in three demonstrations
+    whose sizes happen to lie 0.1 mm from a line: at a range's 90 % confidence the line
+    would allow its 3 mm floor and refuse two fruits of a kind 4 mm apart; at 99 % it
+    allows 22 mm."""
+    b, a = (0.0475, 0.055, 0.0625), (0.04755, 0.0549, 0.06255)
+    observations = obs(c5=(("f",) * 3, ("s",) * 3, b), c6=(("f",) * 3, ("s",) * 3, a))
+
+    def off_the_line(line, larger, smaller):
+        return abs(larger - (line.slope * smaller + line.intercept))
+
+    (line,) = linear_constraints(observations, SCHEMA, [], LearningConfig())
+    residuals = np.array(a) - (line.slope * np.array(b) + line.intercept)
+    s = np.sqrt(np.sum(residuals ** 2))  # one degree of freedom
+    assert line.tolerance == pytest.approx(180.570 * s, rel=1e-4)  # chi2(0.01, 1) = 0.000157
+    assert off_the_line(line, 0.059, 0.055) <= line.tolerance
+    ninety = LearningConfig(linear_tolerance_confidence=0.9)
+    (tight,) = linear_constraints(observations, SCHEMA, [], ninety)
+    assert 18.010 * s < tight.tolerance == pytest.approx(0.003)  # the floor
+    assert off_the_line(tight, 0.059, 0.055) > tight.tolerance
 
 
 def test_two_demonstrations_never_correlate():

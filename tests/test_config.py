@@ -36,6 +36,17 @@ def test_a_stored_config_lacking_new_settings_takes_the_papers():
     assert LearningConfig.from_stored(LearningConfig().to_dict()) == LearningConfig()
 
 
+def test_a_stored_config_from_before_a_line_s_own_confidence_takes_the_ranges():
+    old = LearningConfig(range_confidence=0.8).to_dict()
+    del old["linear_tolerance_confidence"]
+    assert LearningConfig.from_stored(old).linear_tolerance_confidence == 0.8
+
+
+def test_a_line_s_confidence_lies_strictly_between_0_and_1():
+    with pytest.raises(KfsemError, match="linear_tolerance_confidence is 1.0; it must lie"):
+        LearningConfig(linear_tolerance_confidence=1.0)
+
+
 def test_a_switch_must_be_true_or_false():
     with pytest.raises(KfsemError, match="regrasp is 1; it must be true or false"):
         LearningConfig(regrasp=1)  # type: ignore[arg-type]

@@ -64,10 +64,18 @@ class LearningConfig:
         How far a linear relation a = X*b + Y lets |a - (X*b + Y)| go.
         ``"tolerance"`` (default): the normal tolerance interval of the fit's
         residuals for n demonstrations and the fit's n - 2 degrees of freedom,
-        holding ``range_coverage`` of them with confidence ``range_confidence``
-        (wide for 3 demonstrations, narrowing as n grows, like a range).
-        ``"sigmas"`` (the paper's): ``linear_tolerance_sigmas`` times the RMS
-        of the residuals, whatever n. Never below ``linear_tolerance_floor``.
+        holding ``range_coverage`` of them with confidence
+        ``linear_tolerance_confidence`` (wide for 3 demonstrations, narrowing as
+        n grows, like a range). ``"sigmas"`` (the paper's):
+        ``linear_tolerance_sigmas`` times the RMS of the residuals, whatever n.
+        Never below ``linear_tolerance_floor``.
+    linear_tolerance_confidence
+        How sure a ``"tolerance"`` line's tolerance is to hold ``range_coverage``
+        of the residuals: 0.99, not a range's 0.9, because three demonstrations
+        leave a line's spread one degree of freedom, so three points that
+        happen to lie almost on a line would otherwise give one run in ten a
+        tolerance tighter than the objects really vary (measured: serving's two
+        fruits of one kind, 97.2 -> 99.8 % scene-exact at three demonstrations).
     linear_tolerance_sigmas, linear_tolerance_floor
         The width of a ``"sigmas"`` tolerance in RMS residuals, and the
         smallest tolerance of either rule.
@@ -160,6 +168,7 @@ class LearningConfig:
     linear_tolerance_rule: LinearToleranceRule = "tolerance"
     linear_tolerance_sigmas: float = 2.0
     linear_tolerance_floor: float = 0.003
+    linear_tolerance_confidence: float = 0.99
     min_correlation_samples: int = 3
     next_to_distance: float = 0.05
     on_top_tolerance: float = 0.01
@@ -183,7 +192,7 @@ class LearningConfig:
         "w_max", "range_rule", "range_sigmas", "range_floor", "range_coverage",
         "range_confidence", "relevance_ratio", "correlation_threshold", "correlation_p_value",
         "linear_tolerance_rule", "linear_tolerance_sigmas", "linear_tolerance_floor",
-        "order_margin", "order_p_value")
+        "linear_tolerance_confidence", "order_margin", "order_p_value")
 
     def for_attribute(self, name: str) -> LearningConfig:
         """The settings that judge attribute ``name``: these, with its overrides."""
@@ -215,7 +224,7 @@ class LearningConfig:
                 "LearningConfig.min_correlation_samples must be at least 3: "
                 "with two demonstrations every correlation is +-1"
             )
-        for name in ("range_coverage", "range_confidence"):
+        for name in ("range_coverage", "range_confidence", "linear_tolerance_confidence"):
             value = getattr(self, name)
             if isinstance(value, (int, float)) and not 0 < value < 1:
                 raise KfsemError(f"LearningConfig.{name} is {value!r}; it must lie between 0 "
@@ -303,6 +312,9 @@ class LearningConfig:
         """The configuration a model was learned with, from its file.
 
         A setting the file lacks was learned before that setting existed, with
-        the paper's rule, so it takes the :meth:`paper` value.
+        the paper's rule, so it takes the :meth:`paper` value; except a line's
+        confidence, which was the ranges' (``range_confidence``) until it had its own.
         """
-        return cls.from_dict({**cls.paper().to_dict(), **data})
+        earlier = {"linear_tolerance_confidence": data["range_confidence"]} if (
+            "range_confidence" in data and "linear_tolerance_confidence" not in data) else {}
+        return cls.from_dict({**cls.paper().to_dict(), **earlier, **data})

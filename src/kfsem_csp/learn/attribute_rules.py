@@ -242,8 +242,8 @@ def _fit(name: str, b: str, a: str, vb: np.ndarray, va: np.ndarray, r: float,
     if config.linear_tolerance_rule == "tolerance":
         # s with the line's two fitted parameters taken out, scaled for n like a range
         s = float(np.sqrt(np.sum(residuals ** 2) / max(1, va.size - 2)))
-        width = tolerance_factor(va.size, config.range_coverage, config.range_confidence,
-                                 fitted=2) * s
+        width = s * tolerance_factor(va.size, config.range_coverage,
+                                     config.linear_tolerance_confidence, fitted=2)
     else:
         width = config.linear_tolerance_sigmas * float(np.sqrt(np.mean(residuals ** 2)))
     tolerance = max(config.linear_tolerance_floor, width)
