@@ -4,6 +4,8 @@ The depth-first search must give CP-SAT's first grouping and the join CP-SAT's w
 enumeration, row for row, in the same order; when either gives up, CP-SAT answers.
 """
 
+import dataclasses
+
 import numpy as np
 import pytest
 from test_properties import clean_case, infeasible_case, search_needed_case
@@ -59,6 +61,27 @@ def test_depth_first_gives_cp_sat_s_first_grouping(seed):
         assert expected.shape[0] == 0
     else:
         assert expected.tolist() == [row.tolist()]
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_depth_first_on_candidates_cut_afterwards_gives_the_first_grouping_left(seed):
+    """A repetition plan searches candidates it has cut since compiling (the objects
+    repetitions took), which arc consistency has not seen: the first grouping must still be
+    the first of all groupings that use only the candidates left."""
+    model, scene = clean_case(seed)
+    problem = compile_problem(model, scene)
+    every = all_groupings(problem)
+    rng = np.random.default_rng(seed)
+    for _ in range(4):
+        left = {g: c[rng.random(c.size) < 0.7] for g, c in problem.candidates.items()}
+        allowed = np.ones(len(every), dtype=bool)
+        for k, g in enumerate(problem.groups):
+            allowed &= np.isin(every[:, k], left[g])
+        row = first_grouping(dataclasses.replace(problem, candidates=left))
+        if allowed.any():
+            assert row is not None and row.tolist() == every[allowed][0].tolist()
+        else:
+            assert row is None
 
 
 @pytest.mark.parametrize("kind", ["infeasible", "search"])
