@@ -97,17 +97,17 @@ def first_grouping(problem: CompiledProblem, deadline: Deadline | None = None,
                 deadline.check()
             trial = dict(domains)
             trial[group] = np.array([obj])
-            changed = [group]
+            cut = [group]
             for other in differ[group]:
                 kept = trial[other][trial[other] != obj]
                 if kept.size < trial[other].size:
                     trial[other] = kept
-                    changed.append(other)
+                    cut.append(other)
             # Below the first level the domains are arc consistent (the choice before
             # re-established it), so only the constraints on what changed need narrowing;
             # the first level's may not be (a repetition plan narrows them), so all do.
             trial, _ = arc_consistency(trial, pairs, sets, deadline,
-                                       changed=changed if level else None)
+                                       cut=cut if level else None)
             if all(v.size for v in trial.values()):
                 found = extend(trial, level + 1)
                 if found is not None:

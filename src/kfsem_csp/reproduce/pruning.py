@@ -47,7 +47,7 @@ def propagate(groups: Sequence[str], constraints: Sequence[Constraint], masks: M
 
 def arc_consistency(candidates: dict[str, np.ndarray], pairs: Sequence[PairConstraint],
                     masks: PairMasks, deadline: Deadline | None = None, *,
-                    changed: Collection[str] | None = None
+                    cut: Collection[str] | None = None
                     ) -> tuple[dict[str, np.ndarray], set[str]]:
     """The candidates narrowed by the pair constraints until nothing changes, and the ids
     of those that dropped an object; stops early when a group is left none.
@@ -55,18 +55,17 @@ def arc_consistency(candidates: dict[str, np.ndarray], pairs: Sequence[PairConst
     Pair constraints narrow in passes (``pruning_pass``: the mask kinds, then the
     identities; in each, the smallest domains first), repeated while any of them drops an
     object. A constraint whose two domains have not changed since it last narrowed them is
-    skipped: narrowing is idempotent, so it would drop nothing. ``changed``: the
-    candidates were arc consistent before these groups' domains were cut, so only the
-    constraints on them need narrowing at first.
+    skipped: narrowing is idempotent, so it would drop nothing. ``cut``: the candidates
+    were arc consistent before these groups' domains were cut, so only the constraints on
+    them need narrowing at first.
     """
     candidates = dict(candidates)
     narrowed_by: set[str] = set()
     passes = sorted({c.pruning_pass for c in pairs})
     version = dict.fromkeys(candidates, 0)  # bumped whenever a group's domain shrinks
     seen: dict[str, tuple[int, int]] = {}  # constraint id -> its groups' versions it saw
-    if changed is not None:
-        seen = {c.id: (0, 0) for c in pairs if c.source not in changed
-                and c.target not in changed}
+    if cut is not None:
+        seen = {c.id: (0, 0) for c in pairs if c.source not in cut and c.target not in cut}
     changed = True
     while changed and all(v.size for v in candidates.values()):
         changed = False
