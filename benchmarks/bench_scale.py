@@ -398,39 +398,50 @@ def first_grouping_only(model: kf.TaskModel, scene: kf.Scene) -> Any:
     return search_by(compile_problem(model, scene, masks=MaskCache(model, scene)), limit=1)
 
 
-def warm_median(function: Callable[[], Any]) -> float:
-    """Milliseconds: the least of three medians of 200 calls, after 300 warm-up calls."""
-    for _ in range(300):
-        function()
-    medians = []
-    for _ in range(3):
-        times = []
-        for _ in range(200):
-            start = time.perf_counter()
+def warm_medians(functions: dict[str, Callable[[], Any]]) -> dict[str, float]:
+    """Milliseconds per function: the least of three medians of 200 calls, after 300
+    warm-up calls. The functions take turns in each round, so that the machine's changes
+    of speed (it varies about 2x within minutes) fall on all of them alike."""
+    for function in functions.values():
+        for _ in range(300):
             function()
-            times.append(time.perf_counter() - start)
-        medians.append(statistics.median(times))
-    return min(medians) * 1000
+    medians: dict[str, list[float]] = {name: [] for name in functions}
+    for _ in range(3):
+        for name, function in functions.items():
+            times = []
+            for _ in range(200):
+                start = time.perf_counter()
+                function()
+                times.append(time.perf_counter() - start)
+            medians[name].append(statistics.median(times))
+    return {name: min(values) * 1000 for name, values in medians.items()}
 
 
 def measure_start_up(args: argparse.Namespace) -> None:
     """At N = 100, warm and in this one process: solve(), the grouping alone (solve without
-    composing the targets' poses), composing the targets of that grouping alone, and
-    python-constraint (which composes none)."""
+    composing the targets' poses), composing the targets of that grouping alone, and the
+    peers (which compose none): the candidate matrix (every grouping) and python-constraint
+    (one grouping)."""
     if 100 not in args.sizes:
         return
-    print("Start-up at N = 100, warm, in this process (least of 3 medians of 200 calls):")
+    print("Start-up at N = 100, warm, in this process (least of 3 medians of 200 calls, "
+          "taking turns):")
     for task in args.tasks:
         model, scene = load(task), task_scene(task, 100)
-        ours = warm_median(lambda: kf.solve(model, scene))
-        grouping = warm_median(lambda: first_grouping_only(model, scene))
         rows = first_grouping_only(model, scene)[0]
-        targets = warm_median(lambda: TargetMaker(model, scene).solution(rows[0]))
-        line = (f"  {task:8s} solve() {ours:.3f} ms; the grouping alone {grouping:.3f} ms, "
-                f"composing its targets alone {targets:.3f} ms")
+        functions: dict[str, Callable[[], Any]] = {
+            "solve": lambda: kf.solve(model, scene),
+            "grouping": lambda: first_grouping_only(model, scene),
+            "targets": lambda: TargetMaker(model, scene).solution(rows[0]),
+            "matrix": lambda: reference_groupings(model, scene)}
         if bench.python_constraint is not None:
-            peer = warm_median(lambda: bench.python_constraint_solver(model, scene, every=False))
-            line += f"; python-constraint (a grouping, no poses) {peer:.3f} ms"
+            functions["pc"] = lambda: bench.python_constraint_solver(model, scene, every=False)
+        ms = warm_medians(functions)
+        line = (f"  {task:8s} solve() {ms['solve']:.3f} ms; the grouping alone "
+                f"{ms['grouping']:.3f} ms, composing its targets alone {ms['targets']:.3f} ms; "
+                f"candidate matrix (every grouping, no poses) {ms['matrix']:.3f} ms")
+        if "pc" in ms:
+            line += f"; python-constraint (a grouping, no poses) {ms['pc']:.3f} ms"
         print(line)
 
 
