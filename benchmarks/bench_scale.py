@@ -131,8 +131,11 @@ class Child:
         self.repeat, self.timeout = repeat, timeout
 
     def left(self) -> float:
-        """Seconds until the parent's timeout, less a margin to report in."""
-        return max(1.0, self.timeout - (time.perf_counter() - self.started) - 5.0)
+        """Seconds until the parent's timeout, less a margin to report in: 5 % of it, at
+        least 5 s (a call answers a second or so after its limit when it then builds
+        tens of thousands of Solutions, and the interpreter's start is not counted here)."""
+        margin = max(5.0, 0.05 * self.timeout)
+        return max(1.0, self.timeout - (time.perf_counter() - self.started) - margin)
 
     def measure(self, n: int, function: Callable[[], Any]) -> tuple[float, int, Any]:
         repeat = self.repeat if n <= REPEATED_UP_TO else 1
