@@ -137,6 +137,21 @@ def test_too_many_copies_to_pack_give_the_greedy_plan_proven_only_at_the_bound(
     check_plan(model, scene, plan)
 
 
+@pytest.mark.parametrize("seed", small_cases(10))
+def test_a_greedy_plan_stops_in_time_to_build_its_solutions(seed, monkeypatch):
+    """Past the listed groupings, the greedy plan keeps free the time its Solutions take
+    to build; made to take forever, it stops after the first repetition, as cut short."""
+    model, scene = seeded_case(seed)
+    monkeypatch.setattr(repetitions, "MAX_PACKED_GROUPINGS", 0)
+    monkeypatch.setattr(repetitions, "MAX_PACKED_COPIES", 0)
+    whole = greedy_by_search(model, scene, shared_groups(model))
+    monkeypatch.setattr(repetitions, "SOLUTION_SECONDS", 1e9)
+    plan = plan_repetitions(model, scene, time_limit=1000)
+    assert plan.status is kf.SolveStatus.UNKNOWN and not plan.optimal
+    assert [r.assignment for r in plan.repetitions] == [kf.solve(model, scene).assignment]
+    assert len(plan_repetitions(model, scene)) == len(whole)  # no limit, no reserve
+
+
 def test_an_equality_bounds_the_repetitions_by_each_value_s_objects(bundled_models,
                                                                     monkeypatch):
     # three red cubes and one red cylinder, one blue cube and two blue cylinders: the

@@ -64,6 +64,9 @@ MAX_PACKED_COPIES = 64
 #: more than a single solve's, since at 10,000 objects one CP-SAT search costs about a
 #: second and a dead end about a millisecond.
 GREEDY_DEAD_ENDS = 1024
+#: Seconds a greedy plan keeps free before the deadline for each repetition it has, to
+#: build their Solutions in (measured about 50 us each: 1.5 s for 28,000 repetitions).
+SOLUTION_SECONDS = 1e-4
 
 
 def shared_groups(model: TaskModel) -> tuple[str, ...]:
@@ -140,6 +143,8 @@ def plan_repetitions(model: TaskModel, scene: Scene, *, max_repetitions: int | N
         most = _most_by_values(problem, consumed, bound)  # no plan has more
         greedy = _greedy(problem, rows, masks, consumed, shared, most, deadline)
         deadline.check()
+        if _building_time_only(deadline, len(greedy)):
+            raise TimeLimitReached  # the greedy plan stopped to leave time to build it
         listed = len(rows) <= MAX_PACKED_GROUPINGS
         # As many as consumed objects allow: proven. Packing listed groupings would pick
         # another plan of as many only for ties in its order, none with one repetition.
@@ -352,7 +357,7 @@ def _greedy(problem: CompiledProblem, rows: np.ndarray, masks: MaskCache,
         constraints = list(problem.constraints)
         left = dict(problem.candidates)
         try:
-            while len(plan) < bound:
+            while len(plan) < bound and not _building_time_only(deadline, len(plan)):
                 left = {g: left[g][free[k][left[g]]] for k, g in enumerate(groups)}
                 if not all(c.size for c in left.values()):
                     break
@@ -367,6 +372,12 @@ def _greedy(problem: CompiledProblem, rows: np.ndarray, masks: MaskCache,
         except TimeLimitReached:
             pass
     return sorted(plan, key=lambda row: row[consuming[0]])  # in execution order
+
+
+def _building_time_only(deadline: Deadline, repetitions: int) -> bool:
+    """Whether what is left of the time limit is needed to build the plan found so far."""
+    remaining = deadline.remaining()
+    return remaining is not None and remaining < SOLUTION_SECONDS * repetitions
 
 
 def _first_of(problem: CompiledProblem, candidates: dict[str, np.ndarray], constraints: list,
