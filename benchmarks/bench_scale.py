@@ -132,8 +132,8 @@ class Child:
 
     def left(self) -> float:
         """Seconds until the parent's timeout, less a margin to report in: 5 % of it, at
-        least 5 s (a call answers a second or so after its limit when it then builds
-        tens of thousands of Solutions, and the interpreter's start is not counted here)."""
+        least 5 s (a call may answer shortly after its limit, a child's exit frees a large
+        scene, and the interpreter's start is not counted here)."""
         margin = max(5.0, 0.05 * self.timeout)
         return max(1.0, self.timeout - (time.perf_counter() - self.started) - margin)
 
