@@ -137,10 +137,21 @@ def test_too_many_copies_to_pack_give_the_greedy_plan_proven_only_at_the_bound(
     check_plan(model, scene, plan)
 
 
-@pytest.mark.parametrize("seed", small_cases(10))
+def repeated_cases(count):
+    """Small cases whose greedy plan has two repetitions or more."""
+    found = []
+    for seed in small_cases(40):
+        model, scene = seeded_case(seed)
+        if len(greedy_by_search(model, scene, shared_groups(model))) >= 2:
+            found.append(seed)
+    return found[:count]
+
+
+@pytest.mark.parametrize("seed", repeated_cases(8))
 def test_a_greedy_plan_stops_in_time_to_build_its_solutions(seed, monkeypatch):
     """Past the listed groupings, the greedy plan keeps free the time its Solutions take
-    to build; made to take forever, it stops after the first repetition, as cut short."""
+    to build; made to take forever, it stops after the first repetition, as cut short
+    (one repetition of a plan that has more cannot reach the bound)."""
     model, scene = seeded_case(seed)
     monkeypatch.setattr(repetitions, "MAX_PACKED_GROUPINGS", 0)
     monkeypatch.setattr(repetitions, "MAX_PACKED_COPIES", 0)

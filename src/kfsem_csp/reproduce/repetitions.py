@@ -143,13 +143,13 @@ def plan_repetitions(model: TaskModel, scene: Scene, *, max_repetitions: int | N
         most = _most_by_values(problem, consumed, bound)  # no plan has more
         greedy = _greedy(problem, rows, masks, consumed, shared, most, deadline)
         deadline.check()
-        if _building_time_only(deadline, len(greedy)):
-            raise TimeLimitReached  # the greedy plan stopped to leave time to build it
         listed = len(rows) <= MAX_PACKED_GROUPINGS
         # As many as consumed objects allow: proven. Packing listed groupings would pick
         # another plan of as many only for ties in its order, none with one repetition.
         if len(greedy) == most and table is None and (most == 1 or not listed):
             return _plan(model, scene, greedy, table, shared, SolveStatus.FEASIBLE, True)
+        if _building_time_only(deadline, len(greedy)):
+            raise TimeLimitReached  # the greedy plan stopped to leave time to build it
         if listed:  # (its model as measured: with the bound of candidates alone)
             return _pack_groupings(model, scene, problem, rows, table, consumed, shared, bound,
                                    deadline)
