@@ -165,8 +165,11 @@ def _plan(model: TaskModel, scene: Scene, rows: list[list[int]], table: CostTabl
           shared: tuple[str, ...], status: SolveStatus, optimal: bool) -> RepetitionPlan:
     """A plan of the given groupings, in execution order as given."""
     maker = TargetMaker(model, scene)
-    repetitions = tuple(maker.solution(row, cost=_cost(table, row)) for row in rows)
-    total = None if table is None else sum(s.cost or 0.0 for s in repetitions)
+    array = np.array(rows, dtype=np.int64).reshape(len(rows), len(model.object_groups))
+    maker.prepare(array)
+    costs = None if table is None else [table.metres(int(c)) for c in table.of(array)]
+    repetitions = tuple(maker.solutions_of_rows(array, costs=costs))
+    total = None if costs is None else sum(costs)
     return RepetitionPlan(status, repetitions, shared, optimal, total)
 
 
@@ -354,14 +357,13 @@ def _greedy(problem: CompiledProblem, rows: np.ndarray, masks: MaskCache,
         if all(free[k][o] for k, o in enumerate(row)):
             take(row)
     if len(rows) > MAX_PACKED_GROUPINGS:  # the rows ran out: a search per repetition
-        constraints = list(problem.constraints)
         left = dict(problem.candidates)
         try:
             while len(plan) < bound and not _building_time_only(deadline, len(plan)):
                 left = {g: left[g][free[k][left[g]]] for k, g in enumerate(groups)}
                 if not all(c.size for c in left.values()):
                     break
-                found = _first_of(problem, left, constraints, masks, deadline)
+                found = _first_of(problem, left, masks, deadline)
                 if found is None:
                     break
                 take(found)
@@ -380,15 +382,16 @@ def _building_time_only(deadline: Deadline, repetitions: int) -> bool:
     return remaining is not None and remaining < SOLUTION_SECONDS * repetitions
 
 
-def _first_of(problem: CompiledProblem, candidates: dict[str, np.ndarray], constraints: list,
-              masks: MaskCache, deadline: Deadline) -> list[int] | None:
+def _first_of(problem: CompiledProblem, candidates: dict[str, np.ndarray], masks: MaskCache,
+              deadline: Deadline) -> list[int] | None:
     """The first grouping of ``problem`` with its groups' candidates narrowed as given."""
     try:  # numpy search over the compiled pair sets, which the narrowed candidates keep valid
         row = first_grouping(dataclasses.replace(problem, candidates=candidates), deadline,
                              budget=GREEDY_DEAD_ENDS)
         return None if row is None else row.tolist()
     except Undecided:
-        found, status = search(encode(problem.groups, constraints, candidates, masks, deadline),
+        found, status = search(encode(problem.groups, problem.constraints, candidates, masks,
+                                      deadline),
                                limit=1, deadline=deadline)
         if status is SolveStatus.UNKNOWN:
             raise TimeLimitReached from None
@@ -411,11 +414,6 @@ def _one_per_object(model: TaskModel, consumed: list[str]) -> list[str]:
                         if isinstance(c, SameObject) and set(c.groups) <= set(consumed))
     firsts = {min(component, key=consumed.index) for component in nx.connected_components(same)}
     return [g for g in consumed if g in firsts]
-
-
-def _cost(table: CostTable | None, row: list[int]) -> float | None:
-    """A grouping's cost in metres under the objective's table, or None without one."""
-    return None if table is None else table.metres(int(table.of(np.array([row]))[0]))
 
 
 def _highest(table: CostTable | None, problem: CompiledProblem) -> int:
