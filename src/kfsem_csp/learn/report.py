@@ -10,6 +10,7 @@ for c2, show one of another color". ``kfsem learn`` prints it.
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
@@ -123,7 +124,8 @@ def _orderings_left_to_chance(model: TaskModel) -> Iterator[str]:
             larger = order == (a, b)  # b is the larger
             chance = order_chance(2, n)  # a pair, ordered alike in n demonstrations
             if chance > settings.order_p_value:
-                needed = 1 + math.ceil(math.log2(1 / settings.order_p_value))
+                needed = next(m for m in itertools.count(n + 1)
+                              if order_chance(2, m) <= settings.order_p_value)
                 yield (f"{b}'s {name} was {'larger' if larger else 'smaller'} than {a}'s in all "
                        f"{n} demonstrations, which chance does one time in {round(1 / chance)}, "
                        f"so no ordering was learned: if the order matters, show "
