@@ -9,9 +9,11 @@ learning error, or a model whose object-centric keyframe groups do not match the
 makes every scene of its run not exact. See docs/generalization.md.
 
 Prints the machine and date, a table (tasks x settings, scene-exact %), the share of runs
-that learned, micro-averaged precision/recall of groupings, how scene-exact changes with
-more demonstrations (paired by seed, with its standard error) and one example per failure
-kind; asserts nothing. The default grid (20 seeds x 20 scenes x 10 settings x 5 tasks, 1,000 learning
+that learned, micro-averaged precision/recall of groupings, the scenes a learner keeping the
+paper's discrete rule can reach at most (the intent narrowed by what every demonstration
+showed alike, scripted_demonstrator.Shared), how scene-exact changes with more
+demonstrations (paired by seed, with its standard error) and one example per failure kind;
+asserts nothing. The default grid (20 seeds x 20 scenes x 10 settings x 5 tasks, 1,000 learning
 runs and 20,000 scenes) ran in 88 s on the 2-core reference machine with ``--jobs 2`` (the
 default), well under the 15-minute budget, so no scenes were cut. ``--jobs 1`` gives the same
 numbers: the results are collected in grid order and every draw comes from a seeded generator.
@@ -45,9 +47,12 @@ from scripted_demonstrator import (  # noqa: E402
     TASKS,
     TEACHERS,
     Settings,
+    Shared,
     Task,
-    demonstrations,
+    demonstrations_and_roles,
+    intended_groupings,
     scene_settings,
+    shared_by_all,
     test_scenes,
 )
 
@@ -80,6 +85,7 @@ class RunResult:
     message: str = ""
     exact: list[bool] = field(default_factory=list)
     positive: list[bool] = field(default_factory=list)
+    reachable: list[bool] = field(default_factory=list)  # exact for the intent narrowed by Shared
     tp: int = 0
     predicted: int = 0
     intended: int = 0
@@ -107,22 +113,38 @@ def projected_groupings(model: kf.TaskModel, scene: kf.Scene, groups: Sequence[s
     return projected
 
 
+@dataclass(frozen=True)
+class ScoredScene:
+    scene: kf.Scene
+    objects: tuple[dict, ...]  # as in the scene dict, for the brute force
+    intended: frozenset[tuple[str, ...]]
+
+
 @functools.lru_cache(maxsize=64)
-def scenes_for(task_name: str, settings: Settings, seed: int,
-               count: int) -> tuple[tuple[kf.Scene, frozenset[tuple[str, ...]]], ...]:
+def scenes_for(task_name: str, settings: Settings, seed: int, count: int) -> tuple[ScoredScene, ...]:
     """The test scenes of one task and seed, shared by every setting (and cached per process)."""
-    return tuple((kf.scene_from_dict(doc), frozenset(intended))
+    return tuple(ScoredScene(kf.scene_from_dict(doc), tuple(doc["objects"]), frozenset(intended))
                  for doc, intended in test_scenes(task_name, settings, seed, count))
+
+
+def reachable(task: Task, shared: Shared, scenes: Sequence[ScoredScene]) -> list[bool]:
+    """Per scene, whether a learner that keeps the paper's discrete rule can get it exact: the
+    intent narrowed by what every demonstration showed alike still finds every intended
+    grouping. A scene that fails here fails for any such learner that keeps the roles' objects,
+    since it refuses an intended grouping the narrowed intent refuses."""
+    return [intended_groupings(task, t.objects, shared) == t.intended for t in scenes]
 
 
 def run(task_name: str, setting: str, settings: Settings, seed: int, scene_count: int) -> RunResult:
     task = TASKS[task_name]
     scenes = scenes_for(task_name, scene_settings(settings), seed, scene_count)
     result = RunResult(task_name, setting, seed, "learned")
-    result.positive = [bool(intended) for _, intended in scenes]
-    result.intended = sum(len(intended) for _, intended in scenes)
+    result.positive = [bool(t.intended) for t in scenes]
+    result.intended = sum(len(t.intended) for t in scenes)
+    doc, roles = demonstrations_and_roles(task_name, settings, seed)
+    result.reachable = reachable(task, shared_by_all(task, roles), scenes)
     try:
-        model = kf.learn(kf.demonstrations_from_dict(demonstrations(task_name, settings, seed)))
+        model = kf.learn(kf.demonstrations_from_dict(doc))
     except kf.InconsistentDemonstrationsError as error:
         result.outcome, result.message = "inconsistent", str(error)
     except kf.KfsemError as error:
@@ -137,8 +159,9 @@ def run(task_name: str, setting: str, settings: Settings, seed: int, scene_count
         result.exact = [False] * len(scenes)
         return result
     assert groups is not None
-    for index, (scene, intended) in enumerate(scenes):
-        predicted = projected_groupings(model, scene, groups)
+    for index, test in enumerate(scenes):
+        intended = test.intended
+        predicted = projected_groupings(model, test.scene, groups)
         result.exact.append(predicted == intended)
         result.tp += len(predicted & intended)
         result.predicted += len(predicted)
@@ -180,6 +203,7 @@ class Cell:
     intended: int
     positive_scenes: int
     exact_positive: int
+    reachable: int  # scenes a learner keeping the paper's discrete rule can get exact
 
     @property
     def exact_share(self) -> float:
@@ -197,11 +221,12 @@ class Cell:
 def aggregate(results: Sequence[RunResult], task: str, setting: str) -> Cell:
     rs = [r for r in results if r.task == task and r.setting == setting]
     flat = [(e, p) for r in rs for e, p in zip(r.exact, r.positive)]
+    reachable_scenes = sum(sum(r.reachable) for r in rs)
     return Cell(task, setting, len(rs), len(flat), sum(e for e, _ in flat),
                 sum(r.outcome == "learned" for r in rs), sum(r.outcome == "inconsistent" for r in rs),
                 sum(r.outcome == "error" for r in rs), sum(r.outcome == "structure" for r in rs),
                 sum(r.tp for r in rs), sum(r.predicted for r in rs), sum(r.intended for r in rs),
-                sum(p for _, p in flat), sum(e and p for e, p in flat))
+                sum(p for _, p in flat), sum(e and p for e, p in flat), reachable_scenes)
 
 
 #: (fewer, more): settings of the grid that differ only in the number of demonstrations.
@@ -259,13 +284,14 @@ def write_csv(path: str, cells: Iterable[Cell], variation: float | None = None,
         knobs = [k for k in asdict(Settings()) if k != "sizes" and (k != "teacher" or teacher != "random")]
         writer.writerow(["task", "setting", *knobs, "runs", "scenes", "scene_exact", "learned_runs",
                          "inconsistent_runs", "error_runs", "structure_runs", "tp", "predicted",
-                         "intended", "precision", "recall", "positive_scenes", "exact_positive"])
+                         "intended", "precision", "recall", "positive_scenes", "exact_positive",
+                         "reachable"])
         for c in cells:
             s = asdict(settings[c.setting])
             writer.writerow([c.task, c.setting, *(s[k] for k in knobs), c.runs, c.scenes,
                              f"{c.exact_share:.4f}", c.learned, c.inconsistent, c.errors, c.structure,
                              c.tp, c.predicted, c.intended, f"{c.precision:.4f}", f"{c.recall:.4f}",
-                             c.positive_scenes, c.exact_positive])
+                             c.positive_scenes, c.exact_positive, c.reachable])
 
 
 def plot(path: str, cells: dict[tuple[str, str], Cell]) -> None:
@@ -365,6 +391,11 @@ def main() -> None:
         k: f"{c.exact_positive / max(1, c.positive_scenes) * 100:.0f}/"
            f"{(c.exact - c.exact_positive) / max(1, c.scenes - c.positive_scenes) * 100:.0f}"
         for k, c in cells.items()}))
+    print("\nreachable (%): scenes a learner keeping the paper's discrete rule can get exact at most "
+          "(the intent narrowed by the discrete values and equalities every demonstration showed "
+          "alike on the roles):")
+    print(table(args.tasks, names, {k: f"{c.reachable / max(1, c.scenes) * 100:.1f}"
+                                    for k, c in cells.items()}))
     print("\nmore demonstrations: change in scene-exact (points) +- its standard error over seeds "
           "(paired):")
     for task in args.tasks:

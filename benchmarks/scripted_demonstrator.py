@@ -6,7 +6,10 @@ plain dicts and ``numpy.random.default_rng`` only. Every task has a written-down
 hand-written **intent predicate** over a scene's objects (plain Python over the scene dict,
 independent of kfsem's learned model) and a **brute-force scorer**: the intended groupings of
 a scene are every assignment of distinct scene objects to the task's roles that satisfies
-the predicate. docs/generalization.md describes the tasks, the parameters and the scoring.
+the predicate. ``shared_by_all`` lists the discrete values and equalities a run's
+demonstrations all showed on the role objects (``Shared``); the intent narrowed by them is the
+most a learner keeping the paper's discrete rule can find. docs/generalization.md describes
+the tasks, the parameters and the scoring.
 
 World conventions follow instances/generate.py: metres, table at z = 0, objects lie flat
 (yaw only, before noise), the hand points down and grasps or releases 1 cm above the object's
@@ -469,8 +472,31 @@ def fruit_kind(obj: Mapping) -> tuple[object, object]:
 
 # --------------------------------------------------------------------------- tasks
 
+@dataclass(frozen=True)
+class Shared:
+    """What every demonstration of a run showed alike on the task's roles, in discrete
+    attributes: the values and equalities the paper's discrete rule (section 3.5, Eq. 11-13)
+    must learn whether the intent asks for them or not.
+
+    ``values``: (role, attribute, value) where the role's object had that value in every
+    demonstration. ``equal``: (role, role, attribute) where neither role's value is fixed but
+    the two objects agreed within every demonstration.
+    """
+
+    values: tuple[tuple[str, str, object], ...] = ()
+    equal: tuple[tuple[str, str, str], ...] = ()
+
+    def admits(self, role: str, obj: Mapping) -> bool:
+        return all(attr(obj, name) == value for r, name, value in self.values if r == role)
+
+    def agree(self, chosen: Mapping[str, Mapping]) -> bool:
+        """The equalities among the roles ``chosen`` names."""
+        return all(attr(chosen[a], name) == attr(chosen[b], name) for a, b, name in self.equal
+                   if a in chosen and b in chosen)
+
+
 Unary = Callable[[str, Mapping], bool]
-Joint = Callable[[Mapping[str, Mapping], Sequence[Mapping]], bool]
+Joint = Callable[[Mapping[str, Mapping], Sequence[Mapping], Shared], bool]
 Free = Callable[[Settings], tuple[tuple[str, str], ...]]
 Unlinked = Callable[[Settings], tuple[tuple[str, str, str], ...]]
 
@@ -490,7 +516,7 @@ class Task:
     ``roles`` name the object the hand grasps or releases onto at each object-centric
     keyframe, in keyframe order (a role may recur: sorting releases onto the area three
     times); ``actions`` the expected action there. The intent predicate is
-    ``all(unary(role, obj)) and joint(chosen, scene_objects)``; the unary part only lets the
+    ``all(unary(role, obj)) and joint(chosen, scene_objects, Shared())``; the unary part only lets the
     brute force skip hopeless objects early. ``free(settings)`` lists the (role, attribute)
     pairs the intent leaves free and the world varies (discrete attributes, and the ladder
     sizes of the ordered tasks): what the
@@ -517,17 +543,41 @@ class Task:
         return tuple(dict.fromkeys(self.roles))
 
 
-def intended_groupings(task: Task, objects: Sequence[Mapping]) -> set[tuple[str, ...]]:
+def shared_by_all(task: Task, roles: Sequence[Mapping[str, Body]]) -> Shared:
+    """The discrete values and equalities a run's demonstrations all showed on the objects of
+    ``Layout.roles``: the task's roles, and serving's plate fruit, which its joint test reads."""
+    discrete = [name for name, kind in SCHEMA.items() if kind == "discrete"]
+    names = list(roles[0])
+
+    def seen(role: str, name: str) -> set[str]:
+        return {repr(r[role].attributes[name]) for r in roles}
+
+    values = tuple((role, name, roles[0][role].attributes[name]) for role in names for name in discrete
+                   if len(seen(role, name)) == 1)
+    fixed = {(role, name) for role, name, _ in values}
+    equal = tuple((a, b, name) for a, b in itertools.combinations(names, 2) for name in discrete
+                  if (a, name) not in fixed and (b, name) not in fixed
+                  and all(r[a].attributes[name] == r[b].attributes[name] for r in roles))
+    return Shared(values, equal)
+
+
+def intended_groupings(task: Task, objects: Sequence[Mapping],
+                       shared: Shared | None = None) -> set[tuple[str, ...]]:
     """Brute force: every assignment of distinct objects to the roles that meets the intent,
-    as a tuple of object ids over ``task.roles`` (a recurring role repeats its object)."""
+    as a tuple of object ids over ``task.roles`` (a recurring role repeats its object).
+
+    ``shared`` narrows the intent by what the demonstrations all showed alike: the most a
+    learner keeping the paper's discrete rule can find.
+    """
+    shared = shared or Shared()
     roles = task.distinct_roles
-    candidates = [[o for o in objects if task.unary(role, o)] for role in roles]
+    candidates = [[o for o in objects if task.unary(role, o) and shared.admits(role, o)] for role in roles]
     found: set[tuple[str, ...]] = set()
     for combo in itertools.product(*candidates):
         if len({o["id"] for o in combo}) < len(combo):
             continue
         chosen = dict(zip(roles, combo))
-        if task.joint(chosen, objects):
+        if shared.agree(chosen) and task.joint(chosen, objects, shared):
             found.add(tuple(chosen[role]["id"] for role in task.roles))
     return found
 
@@ -599,7 +649,8 @@ def stacking_unary(role: str, obj: Mapping) -> bool:
     return attr(obj, "category") == "toy" and attr(obj, "shape") == role
 
 
-def stacking_joint(chosen: Mapping[str, Mapping], objects: Sequence[Mapping]) -> bool:
+def stacking_joint(chosen: Mapping[str, Mapping], objects: Sequence[Mapping],
+                   shared: Shared) -> bool:
     return attr(chosen["cube"], "color") == attr(chosen["cylinder"], "color")
 
 
@@ -684,7 +735,8 @@ def step_of(larger: Mapping, smaller: Mapping) -> bool:
     return isinstance(size_a, float) and isinstance(size_b, float) and abs(size_a - size_b - 0.01) <= 0.002
 
 
-def sorting_joint(chosen: Mapping[str, Mapping], objects: Sequence[Mapping]) -> bool:
+def sorting_joint(chosen: Mapping[str, Mapping], objects: Sequence[Mapping],
+                  shared: Shared) -> bool:
     large, middle, small = chosen["largest"], chosen["middle"], chosen["smallest"]
     return (attr(large, "shape") == attr(middle, "shape") == attr(small, "shape")
             and step_of(large, middle) and step_of(middle, small))
@@ -798,9 +850,11 @@ def serving_free(s: Settings) -> tuple[tuple[str, str], ...]:
                  for name in ("instance", "color", "shape"))
 
 
-def serving_joint(chosen: Mapping[str, Mapping], objects: Sequence[Mapping]) -> bool:
+def serving_joint(chosen: Mapping[str, Mapping], objects: Sequence[Mapping],
+                  shared: Shared) -> bool:
     item, dish = chosen["fruit"], chosen["plate"]
-    on_dish = {fruit_kind(o) for o in objects if attr(o, "category") == "fruit" and lies_on(o, dish)}
+    on_dish = {fruit_kind(o) for o in objects if attr(o, "category") == "fruit" and lies_on(o, dish)
+               and shared.admits("plate's fruit", o) and shared.agree({**chosen, "plate's fruit": o})}
     for container in objects:
         if attr(container, "instance") != "box" or not lies_in(item, container):
             continue
@@ -874,7 +928,8 @@ def red_box_unary(role: str, obj: Mapping) -> bool:
     return attr(obj, "color") == "red" and attr(obj, "category") != "furniture"
 
 
-def no_joint(chosen: Mapping[str, Mapping], objects: Sequence[Mapping]) -> bool:
+def no_joint(chosen: Mapping[str, Mapping], objects: Sequence[Mapping],
+             shared: Shared) -> bool:
     return True
 
 
@@ -926,7 +981,8 @@ def tower_unary(role: str, obj: Mapping) -> bool:
     return attr(obj, "category") == "toy" and attr(obj, "shape") == "cube"
 
 
-def tower_joint(chosen: Mapping[str, Mapping], objects: Sequence[Mapping]) -> bool:
+def tower_joint(chosen: Mapping[str, Mapping], objects: Sequence[Mapping],
+                shared: Shared) -> bool:
     sizes = [attr(chosen[role], "size") for role in ("smallest", "middle", "largest")]
     return (all(isinstance(v, float) for v in sizes)
             and sizes[0] + 0.005 <= sizes[1] and sizes[1] + 0.005 <= sizes[2])
@@ -970,14 +1026,20 @@ def demonstrations(task_name: str, settings: Settings, seed: int) -> dict:
     (``Settings.teacher``) draws the worlds again, from generators labelled with the attempt,
     until every free attribute shows two values; its first attempt is the random teacher's.
     """
+    return demonstrations_and_roles(task_name, settings, seed)[0]
+
+
+def demonstrations_and_roles(task_name: str, settings: Settings,
+                             seed: int) -> tuple[dict, list[dict[str, Body]]]:
+    """``demonstrations()`` with each demonstration's role objects (``Layout.roles``)."""
     task = TASKS[task_name]
     regrasped = int(rng_for(seed, task_name, "regrasp").integers(settings.demonstrations))
     if settings.teacher == "random":
-        demos, _ = draw_demonstrations(task, settings, seed, regrasped, attempt=0)
+        demos, roles = draw_demonstrations(task, settings, seed, regrasped, attempt=0)
     else:
-        demos = varied_demonstrations(task, settings, seed, regrasped)
-    return {"format": DEMONSTRATIONS_FORMAT, "frame": "world", "attributes": dict(SCHEMA),
-            "demonstrations": demos}
+        demos, roles = varied_demonstrations(task, settings, seed, regrasped)
+    return ({"format": DEMONSTRATIONS_FORMAT, "frame": "world", "attributes": dict(SCHEMA),
+             "demonstrations": demos}, roles)
 
 
 def draw_demonstrations(task: Task, settings: Settings, seed: int, regrasped: int,
@@ -1012,7 +1074,8 @@ def unvaried(task: Task, settings: Settings, roles: Sequence[Mapping[str, Body]]
     return single + agreeing
 
 
-def varied_demonstrations(task: Task, settings: Settings, seed: int, regrasped: int) -> list[dict]:
+def varied_demonstrations(task: Task, settings: Settings, seed: int,
+                          regrasped: int) -> tuple[list[dict], list[dict[str, Body]]]:
     """The varied teacher: the first draw (of ``VARIED_ATTEMPTS``) whose demonstrations show
     every free attribute of every role object with at least two values."""
     if settings.demonstrations < 2 and (task.free(settings) or task.unlinked(settings)):
@@ -1022,7 +1085,7 @@ def varied_demonstrations(task: Task, settings: Settings, seed: int, regrasped: 
         demos, roles = draw_demonstrations(task, settings, seed, regrasped, attempt)
         missing = unvaried(task, settings, roles)
         if not missing:
-            return demos
+            return demos, roles
     raise RuntimeError(f"the varied teacher found no {settings.demonstrations} {task.name} demonstrations "
                        f"(seed {seed}, variation {settings.variation}) in {VARIED_ATTEMPTS} draws that show "
                        "two values of every free attribute and unlinked roles that differ; the last "

@@ -14,7 +14,9 @@ the neighbour, link, relation and situational agreement rules.
 
 The demonstrator's varied teacher (``Settings.teacher``) is checked here too: it shows two
 values of every attribute the intent leaves free, deterministically, without touching the
-test scenes or the default (random) teacher's output.
+test scenes or the default (random) teacher's output. So is the benchmark's bound on what a
+learner keeping the paper's discrete rule can reach: no learned model is exact on a scene
+that the intent narrowed by the demonstrations' shared values refuses.
 """
 
 from __future__ import annotations
@@ -30,7 +32,17 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
 
 from bench_generalization import run  # noqa: E402
-from scripted_demonstrator import TASKS, Settings, demonstrations, lies_on  # noqa: E402
+from scripted_demonstrator import (  # noqa: E402
+    TASKS,
+    Body,
+    Settings,
+    area_body,
+    demonstrations,
+    intended_groupings,
+    lies_on,
+    shared_by_all,
+    toy,
+)
 from scripted_demonstrator import test_scenes as scenes_of  # noqa: E402  (not a test)
 
 NOISY_WITH_A_REGRASP = Settings(position_noise=0.005, regrasp=True)
@@ -159,3 +171,54 @@ def test_teacher_errors():
         Settings(teacher="careful")
     with pytest.raises(ValueError, match="at least 2 demonstrations"):
         demonstrations("stacking", Settings(demonstrations=1, teacher="varied"), 0)
+
+
+# --------------------------------------------------------------------------- what any learner can reach
+#
+# The paper's discrete rule (kept by the issue) fixes a value every demonstration showed and an
+# equality every demonstration showed, wanted or not; scripted_demonstrator.Shared is that, and
+# bench_generalization's "reachable" table scores the intent narrowed by it.
+
+def toy_object(ident: str, color: str, shape: str, size: float) -> dict:
+    return {"id": ident, "attributes": {"category": "toy", "instance": "geometric", "color": color,
+                                        "shape": shape, "size": size}}
+
+
+def sorting_roles(colors: list[str], shape: str = "cube") -> dict[str, Body]:
+    return {"largest": toy(colors[0], shape, 0.05), "middle": toy(colors[1], shape, 0.04),
+            "smallest": toy(colors[2], shape, 0.03), "area": area_body("red")}
+
+
+def test_what_every_demonstration_shared_narrows_the_intent():
+    task = TASKS["sorting"]
+    all_blue = shared_by_all(task, [sorting_roles(["blue"] * 3, shape) for shape in ("cube", "cone", "cube")])
+    assert ("largest", "color", "blue") in all_blue.values
+    assert ("area", "color", "red") in all_blue.values
+    assert not any(role != "area" and name == "shape" for role, name, _ in all_blue.values)
+    assert ("largest", "middle", "shape") in all_blue.equal  # one shape per demonstration
+    assert ("largest", "middle", "color") not in all_blue.equal  # fixed, so not an equality too
+
+    area = {"id": "A", "attributes": {"category": "furniture", "instance": "table", "color": "red",
+                                      "shape": "rectangle", "size": 0.3}}
+    green_chain = [area, toy_object("T1", "green", "cone", 0.05), toy_object("T2", "green", "cone", 0.04),
+                   toy_object("T3", "green", "cone", 0.03)]
+    assert intended_groupings(task, green_chain) == {("T1", "A", "T2", "A", "T3", "A")}
+    assert intended_groupings(task, green_chain, all_blue) == set()
+
+    varied = shared_by_all(task, [sorting_roles(["blue", "red", "blue"], "cube"),
+                                  sorting_roles(["green", "red", "blue"], "cone"),
+                                  sorting_roles(["red", "green", "yellow"], "cylinder")])
+    assert not any(name in ("color", "shape") and role != "area" for role, name, _ in varied.values)
+    assert varied.equal == (("largest", "middle", "shape"), ("largest", "smallest", "shape"),
+                            ("middle", "smallest", "shape"))
+    assert intended_groupings(task, green_chain, varied) == intended_groupings(task, green_chain)
+
+
+@pytest.mark.parametrize("task", ["stacking", "sorting", "serving"])
+def test_no_learned_model_beats_what_the_shared_values_leave_reachable(task):
+    runs = [run(task, "1 mm", Settings(), seed, SCENES) for seed in range(6)]
+    beaten = [(r.seed, i) for r in runs for i, (exact, ok) in enumerate(zip(r.exact, r.reachable))
+              if exact and not ok]
+    assert beaten == [], f"{task}: scenes exact although what the demonstrations shared refuses them"
+    if task != "stacking":  # the random teacher fixes sorting's colours and serving's shapes
+        assert not all(ok for r in runs for ok in r.reachable), f"{task}: every scene reachable"
