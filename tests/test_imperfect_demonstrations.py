@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import copy
 
+import numpy as np
 import pytest
 from builders import demonstrations, keyframe, moved, pick_and_place, scene_of, toy
 
@@ -180,6 +181,18 @@ def test_a_chance_correlation_of_three_sizes_is_not_learned():
     document = sized((0.03, 0.05, 0.04), (0.035, 0.045, 0.05))  # r = 0.65, p = 0.55
     assert LinearRelation not in pair_kinds(learned(document))
     assert LinearRelation in pair_kinds(learned(document, PAPER))
+
+
+def test_independent_sizes_seldom_give_a_linear_relation():
+    # The bound: at most 5 % of runs of three demonstrations. 120 seeded draws of
+    # independent whole-millimetre sizes (0.02-0.06 m); the paper's rule (|r| >= 0.65 alone)
+    # relates about half of them. benchmarks/bench_chance_relations.py measures the share.
+    rng = np.random.default_rng(7)
+    runs = [sized(*np.round(rng.uniform(0.02, 0.06, (2, 3)), 3)) for _ in range(120)]
+    default = sum(LinearRelation in pair_kinds(learned(document)) for document in runs)
+    paper = sum(LinearRelation in pair_kinds(learned(document, PAPER)) for document in runs)
+    assert default <= 10, f"{default} of 120 runs related independent sizes"
+    assert paper >= 40, f"the paper's rule related only {paper} of 120: the draws test nothing"
 
 
 def test_an_exact_linear_relation_is_still_learned():
