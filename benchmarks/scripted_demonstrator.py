@@ -60,6 +60,7 @@ DECIMALS = 5
 POINTING_DOWN = Rotation.from_euler("x", math.pi)
 TEACHERS = ("random", "varied")
 VARIED_ATTEMPTS = 1000   # draws of a run's demonstration worlds the varied teacher tries
+LINE_RESIDUAL = 0.0005   # sizes this close to one line lie on it (ladder sizes: 0 or >= 2.9 mm off)
 Attributes = dict[str, object]
 
 
@@ -521,8 +522,9 @@ class Task:
     pairs the intent leaves free and the world varies (discrete attributes, and the ladder
     sizes of the ordered tasks): what the
     varied teacher (``Settings.teacher``) shows two values of. ``unlinked(settings)`` lists
-    (role, role, attribute) triples whose equality the intent leaves free (two sorting toys'
-    colours): the varied teacher shows them different in some demonstration. Their roles are
+    (role, role, attribute) triples whose tie the intent leaves free (two sorting toys'
+    colours, equal or not; two tower cubes' sizes, on a line or not): the varied teacher shows
+    them untied (``linked``) in some demonstration. Their roles are
     the keys of ``Layout.roles``, which the demonstration fills.
     """
 
@@ -662,8 +664,10 @@ def sorting_unlinked(s: Settings) -> tuple[tuple[str, str, str], ...]:
 
 
 def tower_unlinked(s: Settings) -> tuple[tuple[str, str, str], ...]:
-    """Two cubes' colours, each random."""
-    return tuple((a, b, "color") for a, b in itertools.combinations(("largest", "middle", "smallest"), 2))
+    """Two cubes' colours, each random, and two cubes' sizes: only their order is the intent, so
+    no line relates them (ladder sizes 1 cm apart in every demonstration look like sorting's)."""
+    pairs = list(itertools.combinations(("largest", "middle", "smallest"), 2))
+    return (*((a, b, "color") for a, b in pairs), *((a, b, "size") for a, b in pairs))
 
 
 def stacking_free(s: Settings) -> tuple[tuple[str, str], ...]:
@@ -1061,17 +1065,28 @@ def draw_demonstrations(task: Task, settings: Settings, seed: int, regrasped: in
     return demos, roles
 
 
+def linked(roles: Sequence[Mapping[str, Body]], a: str, b: str, name: str) -> bool:
+    """Whether two roles' attribute is tied in every demonstration: equal, for a discrete one;
+    for a continuous one, lying on one line (within ``LINE_RESIDUAL``), which takes three
+    demonstrations to show."""
+    if SCHEMA[name] == "discrete":
+        return all(str(r[a].attributes[name]) == str(r[b].attributes[name]) for r in roles)
+    xs = np.array([float(r[a].attributes[name]) for r in roles])
+    ys = np.array([float(r[b].attributes[name]) for r in roles])
+    if len(roles) < 3 or np.ptp(xs) == 0 or np.ptp(ys) == 0:
+        return False
+    residuals = ys - np.polyval(np.polyfit(xs, ys, 1), xs)
+    return float(np.abs(residuals).max()) <= LINE_RESIDUAL
+
+
 def unvaried(task: Task, settings: Settings, roles: Sequence[Mapping[str, Body]]) -> list[str]:
     """What the demonstrations fail to vary: free attributes showing a single value, and
-    unlinked pairs of roles that agree in every demonstration."""
-    def value(r: Mapping[str, Body], role: str, name: str) -> str:
-        return str(r[role].attributes[name])
-
+    unlinked pairs of roles tied in every demonstration."""
     single = [f"{role}.{name}" for role, name in task.free(settings)
-              if len({value(r, role, name) for r in roles}) < 2]
-    agreeing = [f"{a}.{name} = {b}.{name}" for a, b, name in task.unlinked(settings)
-                if all(value(r, a, name) == value(r, b, name) for r in roles)]
-    return single + agreeing
+              if len({str(r[role].attributes[name]) for r in roles}) < 2]
+    tied = [f"{a}.{name} ~ {b}.{name}" for a, b, name in task.unlinked(settings)
+            if linked(roles, a, b, name)]
+    return single + tied
 
 
 def varied_demonstrations(task: Task, settings: Settings, seed: int,

@@ -83,7 +83,8 @@ UNLINKED = {  # (role, role, attribute): equalities the intent leaves free
     "sorting": [("largest", "middle", "color"), ("largest", "smallest", "color"),
                 ("middle", "smallest", "color")],
     "increasing_tower": [("largest", "middle", "color"), ("largest", "smallest", "color"),
-                         ("middle", "smallest", "color")],
+                         ("middle", "smallest", "color"), ("largest", "middle", "size"),
+                         ("largest", "smallest", "size"), ("middle", "smallest", "size")],
 }
 EXACT = Settings(position_noise=0.0)
 TEACHER_SEEDS, TEACHER_DEMOS = range(4), (2, 3)
@@ -115,8 +116,23 @@ def single_valued(task: str, doc: dict) -> list[tuple[str, str]]:
     single = [(role, name) for role, name in FREE[task]
               if len({str(r[role]["attributes"][name]) for r in roles}) < 2]
     agreeing = [(f"{a}={b}", name) for a, b, name in UNLINKED.get(task, [])
-                if all(r[a]["attributes"][name] == r[b]["attributes"][name] for r in roles)]
-    return single + agreeing
+                if name != "size" and all(r[a]["attributes"][name] == r[b]["attributes"][name]
+                                          for r in roles)]
+    on_a_line = [(f"{a}~{b}", name) for a, b, name in UNLINKED.get(task, [])
+                 if name == "size" and len(roles) >= 3 and collinear(
+                     [(r[a]["attributes"][name], r[b]["attributes"][name]) for r in roles])]
+    return single + agreeing + on_a_line
+
+
+def collinear(points: list[tuple[float, float]]) -> bool:
+    """Whether every point lies within 0.5 mm of the line through the first two distinct ones
+    (one x only: no line, as learning relates nothing that does not vary)."""
+    other = [p for p in points if p[0] != points[0][0]]
+    if not other:
+        return False
+    (x0, y0), (x1, y1) = points[0], other[0]
+    slope = (y1 - y0) / (x1 - x0)
+    return all(abs(y - (y0 + slope * (x - x0))) <= 0.0005 for x, y in points)
 
 
 @pytest.mark.parametrize("task", list(TASKS))
