@@ -9,6 +9,7 @@ from kfsem_csp.learn.attribute_rules import (
     equality_constraints,
     identity_constraints,
     linear_constraints,
+    range_factor,
     tolerance_factor,
     unary_constraints,
 )
@@ -228,6 +229,28 @@ def test_the_tolerance_range_widens_with_few_samples_and_keeps_the_floor():
     assert three[("c2", "size")].low == pytest.approx(0.075 - k * 0.005, abs=1e-6)
     same = unary(obs(c2=(("r",) * 3, ("s",) * 3, (0.04,) * 3)), range_rule="tolerance")
     assert (same[("c2", "size")].low, same[("c2", "size")].high) == pytest.approx((0.035, 0.045))
+
+
+SEVEN_OF_ONE_SIZE = np.array([0.07] * 7 + [0.06])  # the top of a size ladder, mostly
+
+
+def test_a_sample_normality_rejects_gets_chebyshevs_factor():
+    k = range_factor(SEVEN_OF_ONE_SIZE, LearningConfig())
+    # sqrt((1 + 1/8) / 0.05) x the 90 % upper bound of sigma, sqrt(7 / chi2(0.1, 7))
+    assert k == pytest.approx(7.4560, abs=1e-4) and k > tolerance_factor(8, 0.95, 0.9)
+    ranges = {rule: unary(obs(c2=(("r",) * 8, ("s",) * 8, tuple(SEVEN_OF_ONE_SIZE))),
+                          range_rule="tolerance", range_normality_p_value=p)[("c2", "size")]
+              for rule, p in (("normal", 0.0), ("tested", 0.05))}
+    assert not ranges["normal"].low <= 0.05  # seven 7 cm cubes and a 6 cm one refuse 5 cm
+    assert ranges["tested"].low <= 0.05 <= 0.07 <= ranges["tested"].high
+
+
+@pytest.mark.parametrize("values", [(0.04, 0.04, 0.055),  # three: a near tie, never tested
+                                    (0.03, 0.035, 0.04, 0.045, 0.05, 0.055, 0.06, 0.065),
+                                    (0.05,) * 5])  # no spread: the floor decides
+def test_normal_looking_samples_and_three_values_keep_howes_factor(values):
+    array = np.array(values)
+    assert range_factor(array, LearningConfig()) == tolerance_factor(array.size, 0.95, 0.9)
 
 
 @pytest.mark.parametrize("r, n, expected", [(1.0, 3, 0.0), (0.99, 3, 0.0901), (0.65, 3, 0.5496),

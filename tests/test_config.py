@@ -26,7 +26,7 @@ def test_the_defaults_differ_from_the_paper_only_in_the_noise_rules():
     assert {k for k in default if default[k] != paper[k]} == {
         "range_rule", "linear_tolerance_rule", "sensor_noise", "relevance_ratio",
         "correlation_p_value", "order_margin", "order_p_value", "situational_evidence",
-        "situational_chance", "regrasp", "agreement"}
+        "situational_chance", "regrasp", "agreement", "range_normality_p_value"}
 
 
 def test_a_stored_config_lacking_new_settings_takes_the_papers():
@@ -40,6 +40,12 @@ def test_a_stored_config_from_before_a_line_s_own_confidence_takes_the_ranges():
     old = LearningConfig(range_confidence=0.8).to_dict()
     del old["linear_tolerance_confidence"]
     assert LearningConfig.from_stored(old).linear_tolerance_confidence == 0.8
+
+
+def test_a_stored_config_from_before_the_normality_test_takes_normal_ranges():
+    old = LearningConfig().to_dict()
+    del old["range_normality_p_value"]
+    assert LearningConfig.from_stored(old).range_normality_p_value == 0.0  # as it was learned
 
 
 def test_a_line_s_confidence_lies_strictly_between_0_and_1():
@@ -146,6 +152,7 @@ def test_the_edge_values_are_accepted(change):
     ({"min_correlation_samples": 3.5}, "min_correlation_samples is 3.5; give a whole number"),
     ({"correlation_threshold": 1.2}, "correlation_threshold is 1.2; it is a share"),
     ({"correlation_p_value": 2}, "correlation_p_value is 2; it is a share"),
+    ({"range_normality_p_value": 1.5}, "range_normality_p_value is 1.5; it is a share"),
     ({"w_max": math.inf}, "w_max is infinite; give a finite number"),
 ])
 def test_counts_shares_and_infinities_are_checked(change, message):

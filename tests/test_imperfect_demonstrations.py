@@ -264,6 +264,21 @@ def test_a_tower_of_three_ordered_alike_in_three_demonstrations_is_no_chance():
                       if isinstance(c, OrderRelation)}
 
 
+def test_more_towers_on_the_same_base_size_do_not_narrow_the_base_to_it():
+    # Eight towers, seven on a 7 cm base: a normal range from them ends above 5.7 cm, but the
+    # sample is lumpy (Shapiro-Wilk rejects it), so the range takes Chebyshev's factor.
+    sizes = [(0.05, 0.07, 0.03), (0.06, 0.07, 0.04), (0.05, 0.07, 0.04), (0.06, 0.07, 0.03),
+             (0.04, 0.07, 0.03), (0.05, 0.06, 0.03), (0.06, 0.07, 0.05), (0.05, 0.07, 0.04)]
+    colors = ("red", "green", "blue", "yellow", "purple", "orange", "pink", "grey")
+    document = demonstrations(*(tower(*size, color) for size, color in zip(sizes, colors)))
+    low_tower = scene_of(toy("O1", 0.0, 0.0, color="red", shape="cube", size=0.04),
+                         toy("O2", 0.3, 0.0, color="white", shape="cube", size=0.05),
+                         toy("O3", 0.0, 0.3, color="black", shape="cube", size=0.03))
+    assert len(enumerate_groupings(learned(document), low_tower)) == 1
+    normal = learned(document, LearningConfig(range_normality_p_value=0.0))
+    assert len(enumerate_groupings(normal, low_tower)) == 0
+
+
 def test_a_range_from_three_samples_admits_what_they_suggest():
     document = sized((0.07, 0.075, 0.08), (0.03, 0.03, 0.03))
     wide, tight = learned(document).group("c2").domain("size"), \

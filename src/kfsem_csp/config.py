@@ -23,7 +23,7 @@ _RULES = (("range_rule", _RANGE_RULES), ("linear_tolerance_rule", _LINEAR_TOLERA
 _WHOLE = ("std_ddof", "min_correlation_samples")
 #: Settings that are shares or probabilities: at most 1.
 _SHARES = ("correlation_threshold", "correlation_p_value", "order_p_value", "agreement",
-           "situational_chance")
+           "situational_chance", "range_normality_p_value")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -52,6 +52,17 @@ class LearningConfig:
         as the paper's tables read for Figure 2.
     range_coverage, range_confidence
         The share of values a ``"tolerance"`` range holds, and how sure it is.
+    range_normality_p_value
+        A ``"tolerance"`` range of four values or more is taken as normal only
+        when Shapiro-Wilk's p-value is at least this. A sample it rejects (most
+        values one size and a few others: an object shown again and again, the
+        top of a size ladder) gets the distribution-free factor instead:
+        Chebyshev's 1 / sqrt(1 - ``range_coverage``) times the same upper
+        confidence bound on sigma, so more demonstrations of one object do not
+        shrink the range below the other objects seen. Three values are always
+        taken as normal: the test can then only reject a near tie, and a
+        distribution-free range from three admits almost anything. 0: always
+        normal (the rule before this setting).
     range_sigmas
         Width of the ``two_sigma`` range in standard deviations (paper: 2).
     std_ddof
@@ -176,6 +187,7 @@ class LearningConfig:
     continuous_change_tolerance: float = 0.001
     range_coverage: float = 0.95
     range_confidence: float = 0.9
+    range_normality_p_value: float = 0.05
     sensor_noise: float = 0.005
     relevance_ratio: float = 0.5
     correlation_p_value: float = 0.05
@@ -190,7 +202,8 @@ class LearningConfig:
     #: The settings an entry of ``attributes`` may override.
     ATTRIBUTE_SETTINGS: ClassVar[tuple[str, ...]] = (
         "w_max", "range_rule", "range_sigmas", "range_floor", "range_coverage",
-        "range_confidence", "relevance_ratio", "correlation_threshold", "correlation_p_value",
+        "range_confidence", "range_normality_p_value", "relevance_ratio",
+        "correlation_threshold", "correlation_p_value",
         "linear_tolerance_rule", "linear_tolerance_sigmas", "linear_tolerance_floor",
         "linear_tolerance_confidence", "order_margin", "order_p_value")
 
@@ -209,7 +222,8 @@ class LearningConfig:
             "sensor_noise": 0.0, "correlation_p_value": 1.0,
             "relevance_ratio": math.inf,
             "order_margin": math.inf, "order_p_value": 1.0, "situational_evidence": False,
-            "situational_chance": 1.0, "regrasp": False, "agreement": 1.0}
+            "situational_chance": 1.0, "regrasp": False, "agreement": 1.0,
+            "range_normality_p_value": 0.0}
         return cls(**{**rules, **changes})
 
     def __post_init__(self) -> None:

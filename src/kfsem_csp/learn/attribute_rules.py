@@ -10,8 +10,10 @@ being filled, is the group's effect, not its precondition).
   ``relevance_ratio`` times the attribute's spread over every object of the
   demonstrations (a fruit of 7-8 cm among plates and boxes; not a toy of 3-8 cm
   among toys of 3-8 cm), gives a range:
-  a normal tolerance interval for the number of demonstrations (default), the
-  paper's mean +- 2 sigma, or the observed min-max; never narrower than the floor.
+  a normal tolerance interval for the number of demonstrations (default; from
+  four values on, a sample Shapiro-Wilk rejects as not normal gets Chebyshev's
+  distribution-free factor instead), the paper's mean +- 2 sigma, or the
+  observed min-max; never narrower than the floor.
 * **Equality** (Eq. 12-13): an attribute fixed in neither group but equal
   between the two within every demonstration. Equalities on one attribute are
   merged into chains (c2-c4-c6) kept as consecutive pairs.
@@ -74,6 +76,7 @@ __all__ = [
     "linear_constraints",
     "order_constraints",
     "tolerance_factor",
+    "range_factor",
     "ordered_by_ranges",
     "consistent_order",
     "order_chance",
@@ -111,6 +114,29 @@ def tolerance_factor(n: int, coverage: float, confidence: float,
     return float(z * np.sqrt(freedom * (1.0 + 1.0 / n) / chi2))
 
 
+#: Fewest values whose normality is tested: three can only be rejected as a near tie.
+NORMALITY_MIN_SAMPLES = 4
+
+
+def range_factor(array: np.ndarray, config: LearningConfig) -> float:
+    """k of a ``"tolerance"`` range mean +- k s for these values.
+
+    Howe's normal k, unless Shapiro-Wilk rejects normality
+    (``range_normality_p_value``): then Chebyshev's inequality, which holds for
+    any distribution, with sigma at its upper confidence bound, so that the
+    range holds ``range_coverage`` of a skewed or lumpy population too (8
+    values, seven of one size, give 7.5 instead of 3.3).
+    """
+    n, coverage, confidence = array.size, config.range_coverage, config.range_confidence
+    normal = tolerance_factor(n, coverage, confidence)
+    if n < NORMALITY_MIN_SAMPLES or not np.ptp(array) > 0:
+        return normal
+    if not stats.shapiro(array).pvalue < config.range_normality_p_value:
+        return normal
+    sigma_bound = np.sqrt((n - 1) / stats.chi2.ppf(1.0 - confidence, n - 1))
+    return max(normal, float(np.sqrt((1.0 + 1.0 / n) / (1.0 - coverage)) * sigma_bound))
+
+
 def correlation_p_value(r: float, n: int) -> float:
     """The two-sided p-value of Pearson's r for n samples (t test, n - 2 degrees of freedom)."""
     if n < 3:
@@ -132,7 +158,7 @@ def _range(array: np.ndarray, mean: float, std: float,
     if config.range_rule == "two_sigma":
         low, high = mean - config.range_sigmas * std, mean + config.range_sigmas * std
     elif config.range_rule == "tolerance":
-        k = tolerance_factor(array.size, config.range_coverage, config.range_confidence)
+        k = range_factor(array, config)
         low, high = mean - k * std, mean + k * std
         if array.min() >= 0.0:  # a size, a weight: what was never negative stays so
             low = max(low, 0.0)
