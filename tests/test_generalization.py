@@ -12,6 +12,9 @@ checks the rules for clutter and for disagreeing releases: 24, 20, 20 and 24 of 
 exact (stacking, sorting, serving, red_next_to_blue_box) against 16, 20, 15 and 18 before
 the neighbour, link, relation and situational agreement rules.
 
+A third slice, the increasing tower from eight demonstrations at 5 mm with the varied
+teacher, checks that more demonstrations do not narrow a size range below what the task takes.
+
 The demonstrator's varied teacher (``Settings.teacher``) is checked here too: it shows two
 values of every attribute the intent leaves free, deterministically, without touching the
 test scenes or the default (random) teacher's output. So is the benchmark's bound on what a
@@ -61,6 +64,17 @@ def test_noisy_demonstrations_with_a_regrasp_still_teach_the_intent(task, floor)
 def test_very_noisy_demonstrations_among_distractors_still_teach_the_intent(task, floor):
     exact = [e for seed in SEEDS for e in run(task, "cluttered", NOISY_IN_CLUTTER, seed, SCENES).exact]
     assert len(exact) == 24 and sum(exact) >= floor, f"{task}: {sum(exact)} of 24 scenes exact"
+
+
+MANY_TOWERS = Settings(demonstrations=8, position_noise=0.005, teacher="varied")
+
+
+def test_eight_towers_teach_no_more_than_three_do():
+    # Eight demonstrations mostly put the tower on the ladder's largest cube: a normal size
+    # range from them refused lower towers (39 of 48 scenes exact); ranges a normality test
+    # rejects now take Chebyshev's factor (48 of 48), as three demonstrations (48 of 48) do.
+    exact = [e for seed in range(6) for e in run("increasing_tower", "many", MANY_TOWERS, seed, SCENES).exact]
+    assert len(exact) == 48 and sum(exact) >= 46, f"{sum(exact)} of 48 scenes exact"
 
 
 # --------------------------------------------------------------------------- the varied teacher
