@@ -550,16 +550,11 @@ def shared_by_all(task: Task, roles: Sequence[Mapping[str, Body]]) -> Shared:
     ``Layout.roles``: the task's roles, and serving's plate fruit, which its joint test reads."""
     discrete = [name for name, kind in SCHEMA.items() if kind == "discrete"]
     names = list(roles[0])
-
-    def seen(role: str, name: str) -> set[str]:
-        return {repr(r[role].attributes[name]) for r in roles}
-
     values = tuple((role, name, roles[0][role].attributes[name]) for role in names for name in discrete
-                   if len(seen(role, name)) == 1)
+                   if len(values_shown(roles, role, name)) == 1)
     fixed = {(role, name) for role, name, _ in values}
     equal = tuple((a, b, name) for a, b in itertools.combinations(names, 2) for name in discrete
-                  if (a, name) not in fixed and (b, name) not in fixed
-                  and all(r[a].attributes[name] == r[b].attributes[name] for r in roles))
+                  if (a, name) not in fixed and (b, name) not in fixed and linked(roles, a, b, name))
     return Shared(values, equal)
 
 
@@ -1065,6 +1060,11 @@ def draw_demonstrations(task: Task, settings: Settings, seed: int, regrasped: in
     return demos, roles
 
 
+def values_shown(roles: Sequence[Mapping[str, Body]], role: str, name: str) -> set[str]:
+    """The values (as text) a role's object showed of an attribute across the demonstrations."""
+    return {str(r[role].attributes[name]) for r in roles}
+
+
 def linked(roles: Sequence[Mapping[str, Body]], a: str, b: str, name: str) -> bool:
     """Whether two roles' attribute is tied in every demonstration: equal, for a discrete one;
     for a continuous one, lying on one line (within ``LINE_RESIDUAL``), which takes three
@@ -1083,7 +1083,7 @@ def unvaried(task: Task, settings: Settings, roles: Sequence[Mapping[str, Body]]
     """What the demonstrations fail to vary: free attributes showing a single value, and
     unlinked pairs of roles tied in every demonstration."""
     single = [f"{role}.{name}" for role, name in task.free(settings)
-              if len({str(r[role].attributes[name]) for r in roles}) < 2]
+              if len(values_shown(roles, role, name)) < 2]
     tied = [f"{a}.{name} ~ {b}.{name}" for a, b, name in task.unlinked(settings)
             if linked(roles, a, b, name)]
     return single + tied
