@@ -75,7 +75,7 @@ def add_cost(cp: cp_model.CpModel, variables: dict[str, cp_model.IntVar],
             pairs.append((pair, a, b, pair.between(a, b)))
     least = table.constant + sum(int(v.min()) for _, v in unary.values()) \
         + sum(int(c.min()) for *_, c in pairs)
-    terms: list = []
+    terms: list[cp_model.IntVar] = []
     for group, (costs, values) in unary.items():
         if bound is not None:
             keep = problem.candidates[group][values + (least - int(values.min())) <= bound]
@@ -92,7 +92,7 @@ def add_cost(cp: cp_model.CpModel, variables: dict[str, cp_model.IntVar],
         cp.add_allowed_assignments([variables[pair.source], variables[pair.target], cost],
                                    np.column_stack([a, b, costs]).tolist())
         terms.append(cost)
-    return table.constant + sum(terms), terms
+    return cp_model.LinearExpr.sum(terms) + table.constant, terms
 
 
 def cheapest(problem: CompiledProblem, table: CostTable, deadline: Deadline | None
