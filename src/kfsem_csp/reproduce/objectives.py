@@ -34,11 +34,16 @@ from ..model.task_model import TaskModel
 from ..pair_sets import SparsePairs
 from ..records import Scene
 
-__all__ = ["RESOLUTION", "Travel", "BaseDistance", "NotInGoal", "Weights", "Objective",
+__all__ = ["RESOLUTION", "MAX_COST_METRES", "Travel", "BaseDistance", "NotInGoal", "Weights", "Objective",
            "CostTable", "PairCost", "cost_table", "ObjectiveError"]
 
 #: Metres per integer cost unit (0.1 mm): costs are rounded to this before they are summed.
 RESOLUTION = 1e-4
+#: The most cost units one grouping may add up to, whatever its objects: sums stay exact in
+#: int64 (and in CP-SAT) and as floats (2**53). An objective that could pass it is refused.
+MAX_COST_UNITS = 2**53
+#: :data:`MAX_COST_UNITS` in metres (about 9e11 m).
+MAX_COST_METRES = MAX_COST_UNITS * RESOLUTION
 
 
 def _point(value: Any, name: str) -> tuple[float, float, float]:
@@ -133,11 +138,15 @@ Objective = Term | Sequence[Term]
 
 @dataclass(frozen=True)
 class PairCost:
-    """The cost of two groups' objects together: ``between(a, b)`` elementwise (ints)."""
+    """The cost of two groups' objects together: ``between(a, b)`` elementwise (ints).
+
+    ``bound`` is at least ``abs(between(a, b))`` for every pair of objects.
+    """
 
     source: str
     target: str
     between: Callable[[np.ndarray, np.ndarray], np.ndarray]
+    bound: int
 
 
 @dataclass(frozen=True)
@@ -165,8 +174,31 @@ class CostTable:
         return cost / round(1 / RESOLUTION)
 
 
-def _units(metres: np.ndarray | np.floating | float, weight: float) -> np.ndarray:
-    return np.rint(np.asarray(metres) * (weight / RESOLUTION)).astype(np.int64)
+def _units(metres: np.ndarray | np.floating | float, weight: float, what: str) -> np.ndarray:
+    """``metres * weight`` in whole cost units; refused past :data:`MAX_COST_UNITS`."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        units = np.asarray(metres, dtype=float) * (weight / RESOLUTION)
+    _check_units(float(np.abs(units).max(initial=0.0)), what)
+    return np.rint(units).astype(np.int64)
+
+
+def _check_units(units: float, what: str) -> None:
+    # Compared as floats: a NaN or inf from overflowing coordinates fails the test too.
+    if not units <= MAX_COST_UNITS:
+        reached = "overflows" if not math.isfinite(units) else f"reaches {units * RESOLUTION:.3g} m"
+        raise ObjectiveError(f"{what}: a grouping's cost {reached}, past the "
+                             f"{MAX_COST_METRES:.3g} m that costs are counted exactly to; give "
+                             "smaller weights or coordinates (costs are metres of travel)")
+
+
+def _describe(term: Term) -> str:
+    if isinstance(term, Travel):
+        return f"Travel(start={term.start}, weight={term.weight:g})"
+    if isinstance(term, BaseDistance):
+        return f"BaseDistance(base={term.base}, weight={term.weight:g})"
+    if isinstance(term, NotInGoal):
+        return f"NotInGoal(weight={term.weight:g})"
+    return "Weights"
 
 
 def _terms(objective: Objective) -> list[Term]:
@@ -221,18 +253,26 @@ def cost_table(model: TaskModel, scene: Scene, objective: Objective) -> CostTabl
     targets = _Targets(model, scene)
     handled = [g for g in model.keyframe_groups if targets.selects(g)]
     for term in _terms(objective):
-        if isinstance(term, Travel):
-            constant += _travel(term, model, targets, add_unary, pairs)
-        elif isinstance(term, BaseDistance):
-            base = np.asarray(term.base)
-            for g in handled:
-                add_unary(g, _units(np.linalg.norm(scene.positions - base, axis=1), term.weight))
-        elif isinstance(term, NotInGoal):
-            pairs.extend(_not_in_goal(term, model, scene, targets))
-        else:
-            costs = _weights(term, scene)
-            for g in groups:
-                add_unary(g, costs)
+        what = _describe(term)
+        # Far-off coordinates overflow distances to inf, which _units then refuses by name.
+        with np.errstate(over="ignore", invalid="ignore"):
+            if isinstance(term, Travel):
+                constant += _travel(term, model, targets, add_unary, pairs)
+            elif isinstance(term, BaseDistance):
+                base = np.asarray(term.base)
+                for g in handled:
+                    add_unary(g, _units(np.linalg.norm(scene.positions - base, axis=1),
+                                        term.weight, what))
+            elif isinstance(term, NotInGoal):
+                pairs.extend(_not_in_goal(term, model, scene, targets))
+            else:
+                costs = _weights(term, scene)
+                for g in groups:
+                    add_unary(g, costs)
+        # Each table entry fits; their sum over a grouping must fit too.
+        _check_units(float(abs(constant)) + sum(float(np.abs(c).max(initial=0))
+                                                for c in unary.values())
+                     + sum(float(p.bound) for p in pairs), f"the objective up to {what}")
     return CostTable(constant, unary, tuple(pairs), groups)
 
 
@@ -242,6 +282,7 @@ def _travel(term: Travel, model: TaskModel, targets: _Targets,
     constant = 0
     previous: str | None = None  # None: the start
     start = np.asarray(term.start)
+    what = _describe(term)
     for group in model.keyframe_groups:
         here = targets.selects(group)
         there = previous is not None and targets.selects(previous)
@@ -249,26 +290,30 @@ def _travel(term: Travel, model: TaskModel, targets: _Targets,
             point = start if previous is None else targets.fixed(previous)
             if here:
                 add_unary(group, _units(np.linalg.norm(targets.of(group) - point, axis=1),
-                                        term.weight))
+                                        term.weight, what))
             else:
                 constant += int(_units(np.linalg.norm(targets.fixed(group) - point),
-                                       term.weight))
+                                       term.weight, what))
         elif here:
-            pairs.append(PairCost(previous, group, _leg(targets.of(previous), targets.of(group),
-                                                        term.weight)))
+            pairs.append(_leg(previous, group, targets, term.weight, what))
         else:
             add_unary(previous, _units(np.linalg.norm(targets.of(previous)
                                                       - targets.fixed(group), axis=1),
-                                       term.weight))
+                                       term.weight, what))
         previous = group
     return constant
 
 
-def _leg(start: np.ndarray, end: np.ndarray,
-         weight: float) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
+def _leg(source: str, target: str, targets: _Targets, weight: float, what: str) -> PairCost:
+    start, end = targets.of(source), targets.of(target)
+    both = np.concatenate([start, end])
+    longest = np.linalg.norm(both.max(axis=0, initial=0.0) - both.min(axis=0, initial=0.0))
+    # No leg is longer than the diagonal of the box around both groups' targets.
+    bound = int(_units(longest, weight, what)) if both.size else 0
+
     def between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        return _units(np.linalg.norm(start[a] - end[b], axis=1), weight)
-    return between
+        return _units(np.linalg.norm(start[a] - end[b], axis=1), weight, what)
+    return PairCost(source, target, between, abs(bound) + 1)
 
 
 def _not_in_goal(term: NotInGoal, model: TaskModel, scene: Scene,
@@ -284,15 +329,15 @@ def _not_in_goal(term: NotInGoal, model: TaskModel, scene: Scene,
             if relations:
                 counts = Counter(relations)
                 relation = max(RELATIONS, key=lambda r: (counts[r], -RELATIONS.index(r)))
-                found.append(PairCost(held, group, _already(relation, scene, model,
-                                                            term.weight)))
+                between, penalty = _already(relation, scene, model, term.weight)
+                found.append(PairCost(held, group, between, abs(penalty)))
             held = None
     return found
 
 
-def _already(relation: str, scene: Scene, model: TaskModel,
-             weight: float) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
-    penalty = int(_units(np.array(1.0), weight))
+def _already(relation: str, scene: Scene, model: TaskModel, weight: float
+             ) -> tuple[Callable[[np.ndarray, np.ndarray], np.ndarray], int]:
+    penalty = int(_units(np.array(1.0), weight, f"NotInGoal(weight={weight:g})"))
     config = model.config
     boxes = boxes_of(scene.positions, scene.orientations, scene.extents)  # once, not per call
 
@@ -301,7 +346,7 @@ def _already(relation: str, scene: Scene, model: TaskModel,
         i, j = relation_pairs_in(relation, boxes, rows, cols, config)
         hit = SparsePairs.of(rows[i], cols[j]).contains(a, b)
         return np.where(hit, penalty, 0).astype(np.int64)
-    return between
+    return between, penalty
 
 
 def _weights(term: Weights, scene: Scene) -> np.ndarray:
@@ -310,6 +355,7 @@ def _weights(term: Weights, scene: Scene) -> np.ndarray:
         if object_id not in scene.object_ids:
             raise ObjectiveError(f"Weights names object {object_id!r}, which scene "
                                  f"'{scene.source or '<memory>'}' does not have")
+        _units(cost, 1.0, f"Weights: the weight of object {object_id!r} ({cost:g})")
         costs[scene.index_of(object_id)] += cost
     for attribute, by_value in term.values.items():
         column = scene.attributes.get(attribute, (None,) * scene.n_objects)
@@ -317,4 +363,7 @@ def _weights(term: Weights, scene: Scene) -> np.ndarray:
             for wanted, cost in by_value.items():
                 if value is not None and type(value) is type(wanted) and value == wanted:
                     costs[k] += cost
-    return _units(costs, 1.0)
+    for attribute, by_value in term.values.items():
+        for wanted, cost in by_value.items():
+            _units(cost, 1.0, f"Weights: the weight of {attribute} {wanted!r} ({cost:g})")
+    return _units(costs, 1.0, "Weights: an object's weights added up")
