@@ -4,16 +4,23 @@ Objective costs must be exact or refused by name, never wrapped around int64; ev
 returned must repair the scene it describes.
 """
 
+import copy
+import json
 from pathlib import Path
 
 import pytest
+from random_tasks import failing_seeds, seeded_case
 
 import kfsem_csp as kf
+from kfsem_csp import cli
 from kfsem_csp.reproduce.objectives import MAX_COST_METRES, RESOLUTION, cost_table
 
 ROOT = Path(__file__).resolve().parent.parent
 STACKING = ROOT / "models" / "stacking.json"
 TWO_PAIRS = ROOT / "instances" / "stacking" / "scenes" / "two_pairs.json"
+#: A scene of the issue's differential campaign: object 28 has no extent and size 0.065,
+#: and the first repair had shrunk it to 0.03 while keeping its old box.
+IMPLICIT_EXTENT = Path(__file__).resolve().parent / "data" / "repair-implicit-extent.json"
 
 
 @pytest.fixture(scope="module")
@@ -72,6 +79,61 @@ def test_the_largest_allowed_costs_are_exact(stacking):
 
 
 def test_cli_refuses_a_huge_weight_with_exit_2(stacking, capsys):
-    assert kf.cli.main(["solve", str(STACKING), str(TWO_PAIRS), "--weight", "O1=1e15"]) == 2
+    assert cli.main(["solve", str(STACKING), str(TWO_PAIRS), "--weight", "O1=1e15"]) == 2
     err = capsys.readouterr().err
     assert "the weight of object 'O1'" in err and "Traceback" not in err
+
+
+def as_a_user_would(document: dict, repair: kf.Repair) -> kf.Scene:
+    """The scene file edited by hand as the repair says, then loaded."""
+    edited = copy.deepcopy(document)
+    by_id = {str(o["id"]): o for o in edited["objects"]}
+    for change in repair.changes:
+        by_id[change.object_id].setdefault("attributes", {})[change.attribute] = change.wanted
+    for added in repair.to_dict()["additions"]:
+        edited["objects"].append({k: added[k] for k in ("id", "pose", "extent", "attributes")})
+    return kf.scene_from_dict(edited)
+
+
+def assert_every_repair_repairs(model: kf.TaskModel, document: dict, limit: int) -> int:
+    found = kf.repairs(model, kf.scene_from_dict(document), limit=limit)
+    for repair in found.items:
+        repaired = as_a_user_would(document, repair)
+        assert kf.violations(model, repaired, repair.solution.assignment) == [], \
+            repair.sentences()
+        assert kf.solve(model, repaired).assignment == repair.solution.assignment
+    return len(found.items)
+
+
+def test_a_size_change_of_an_object_without_extent_changes_its_box():
+    model = kf.load_model(ROOT / "models" / "figure2.json")
+    document = json.loads(IMPLICIT_EXTENT.read_text())
+    assert not any("extent" in o for o in document["objects"] if o["id"] == "28")
+    assert assert_every_repair_repairs(model, document, limit=4) >= 1
+
+
+def implicit_document(scene: kf.Scene) -> dict:
+    """The scene as a file in which every object with a positive size has no extent."""
+    objects = []
+    for k, object_id in enumerate(scene.object_ids):
+        values = {a: v[k] for a, v in scene.attributes.items() if v[k] is not None}
+        x, y, z = scene.positions[k].tolist()
+        qx, qy, qz, qw = scene.orientations[k].tolist()
+        entry = {"id": object_id, "pose": {"position": {"x": x, "y": y, "z": z},
+                                           "orientation": {"x": qx, "y": qy, "z": qz, "w": qw}},
+                 "attributes": values}
+        size = values.get("size")
+        if not (isinstance(size, (int, float)) and size > 0):
+            ex, ey, ez = scene.extents[k].tolist()
+            entry["extent"] = {"x": ex, "y": ey, "z": ez}
+        objects.append(entry)
+    return {"format": "kfsem.scene/1", "frame": scene.frame, "objects": objects}
+
+
+@pytest.mark.parametrize("seed", failing_seeds(8))
+def test_every_repair_of_a_scene_without_extents_repairs_it_as_edited(seed):
+    model, scene = seeded_case(seed)
+    document = implicit_document(scene)
+    if kf.solve(model, kf.scene_from_dict(document)).feasible:
+        pytest.skip("the cubes the sizes stand for already give a grouping")
+    assert_every_repair_repairs(model, document, limit=3)

@@ -52,6 +52,16 @@ CONTINUOUS_LIMIT = 1e12
 DISCRETE_INTEGER_LIMIT = 2**53 - 1
 #: A quaternion is accepted when its length is within this of 1, then normalised.
 QUATERNION_TOLERANCE = 1e-3
+#: Edge (m) of the cube assumed for an object with neither extent nor size.
+DEFAULT_EXTENT = 0.05
+
+
+def implied_extent(size: Any) -> tuple[float, float, float]:
+    """The box of an object whose file gives no extent: a cube of its ``size`` when that is
+    a positive number, else :data:`DEFAULT_EXTENT` on every side."""
+    if isinstance(size, bool) or not isinstance(size, (int, float)) or not size > 0:
+        return (DEFAULT_EXTENT,) * 3
+    return (float(size),) * 3
 
 # Only ASCII digits: '\d' also matches e.g. '²', which int() cannot read.
 _DIGITS = re.compile(r"([0-9]+)")
@@ -457,6 +467,17 @@ class Demonstration:
         return None if np.isnan(value) else value
 
 
+def _flags(value: Any, n: int, record: str, field: str) -> np.ndarray:
+    """One bool per object, all True when ``value`` is None (read-only)."""
+    if value is None:
+        return _frozen(np.ones(n, dtype=bool))
+    array = np.asarray(value)
+    if array.shape != (n,) or array.dtype != bool:
+        raise _fail(record, field, f"has shape {array.shape} and dtype {array.dtype}",
+                    f"Expected {n} bools, one per object")
+    return _frozen(array.copy())
+
+
 def _permuted(fields: dict[str, Any], order: np.ndarray, axis: int) -> dict[str, Any]:
     """Every per-object array of ``fields`` reordered along ``axis`` (read-only copies)."""
     def take(value: Any) -> Any:
@@ -564,6 +585,9 @@ class Scene:
     attributes: Mapping[str, tuple]  # name -> n raw values
     frame: str = "world"
     source: str | None = None
+    #: (n,) bool: False where the file gave no extent, so the box follows the object's
+    #: ``size`` (:func:`implied_extent`) and changes with it. None: every extent given.
+    extent_given: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         record = "Scene" if self.source is None else f"Scene '{self.source}'"
@@ -577,6 +601,7 @@ class Scene:
             "orientations": _orientations(self.orientations, (n, 4), record, "orientations",
                                           ids, False),
             "extents": _extents(self.extents, (n, 3), record, ids, False),
+            "extent_given": _flags(self.extent_given, n, record, "extent_given"),
         }
         columns = {}
         for name, column in _mapping(self.attributes, record, "attributes").items():

@@ -34,6 +34,7 @@ from ..errors import InputFormatError, location
 from ..records import (
     CONTINUOUS_LIMIT,
     COORDINATE_LIMIT,
+    DEFAULT_EXTENT,
     DISCRETE_INTEGER_LIMIT,
     QUATERNION_TOLERANCE,
     AttributeKind,
@@ -64,9 +65,6 @@ __all__ = [
 
 DEMONSTRATIONS_FORMAT = "kfsem.demonstrations/1"
 SCENE_FORMAT = "kfsem.scene/1"
-#: Edge (m) of the cube assumed for an object with neither extent nor size.
-DEFAULT_EXTENT = 0.05
-
 _OBJECT_KEYS = {"id", "pose", "extent", "held", "attributes"}
 _NO_ATTRIBUTES: dict = {}
 
@@ -315,6 +313,7 @@ class _Columns:
     positions: np.ndarray  # (n, 3)
     orientations: np.ndarray  # (n, 4) as written
     extents: np.ndarray  # (n, 3)
+    extent_given: np.ndarray  # (n,) bool: False where the box follows the size
     held: list[bool | None]
     attributes: dict[str, list]  # name (sorted) -> n values, None where missing
 
@@ -357,6 +356,7 @@ def _checked_objects(value: Any, where: _Where, schema: Mapping[str, AttributeKi
         positions=np.array([o["position"] for o in objects], dtype=float).reshape(n, 3),
         orientations=np.array([o["orientation"] for o in objects], dtype=float).reshape(n, 4),
         extents=np.array([o["extent"] for o in objects], dtype=float).reshape(n, 3),
+        extent_given=np.array(["extent" in item for item in value], dtype=bool).reshape(n),
         held=[o["held"] for o in objects],
         attributes={name: [o["attributes"].get(name) for o in objects] for name in names},
     )
@@ -463,20 +463,20 @@ def _bulk_objects(value: Any, schema: Mapping[str, AttributeKind] | None) -> _Co
         if column is None:
             return None
         columns[name] = column
+    given = np.array(["extent" in o for o in objects], dtype=bool).reshape(len(objects))
     return _Columns(ids=ids, positions=position_array, orientations=quaternion_array,
-                    extents=_bulk_extents(objects, box_array, columns.get("size")),
-                    held=held, attributes=columns)
+                    extents=_bulk_extents(given, box_array, columns.get("size")),
+                    extent_given=given, held=held, attributes=columns)
 
 
-def _bulk_extents(objects: list[dict], boxes: np.ndarray, sizes: list | None) -> np.ndarray:
+def _bulk_extents(given: np.ndarray, boxes: np.ndarray, sizes: list | None) -> np.ndarray:
     """Given extents, else a cube of a positive ``size``, else the default (vectorised).
 
     A ``size`` beyond the coordinate limit is kept: the record refuses it, and
     the per-object reading then names it.
     """
-    n = len(objects)
+    n = len(given)
     extents = np.full((n, 3), DEFAULT_EXTENT)
-    given = np.array(["extent" in o for o in objects], dtype=bool).reshape(n)
     extents[given] = boxes
     if sizes is not None:
         size = np.array([v if type(v) is float or type(v) is int else np.nan for v in sizes],
@@ -719,6 +719,7 @@ def _scene_fields(columns: _Columns, frame: str, source: str | None,
         "attributes": {name: tuple(values) for name, values in columns.attributes.items()},
         "frame": frame,
         "source": source,
+        "extent_given": columns.extent_given,
     }
 
 

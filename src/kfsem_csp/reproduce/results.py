@@ -20,7 +20,7 @@ from ..geometry import compose_pose_floats
 from ..model.constraints import Constraint
 from ..model.groups import Pose
 from ..model.task_model import TaskModel
-from ..records import Scene
+from ..records import Scene, implied_extent
 
 __all__ = [
     "SolveStatus",
@@ -587,11 +587,21 @@ class Repair:
     solution: Solution | None
 
     def applied(self, scene: Scene) -> Scene:
-        """The scene with these changes made (the original is not changed)."""
+        """The scene with these changes made, as a user editing its file would make them.
+
+        An object whose file gives no extent is a cube of its ``size``
+        (:func:`~kfsem_csp.records.implied_extent`), so changing its size changes its box
+        too. The original scene is not changed.
+        """
         columns = {name: list(values) for name, values in scene.attributes.items()}
+        boxes, given = scene.extents.copy(), scene.extent_given
+        assert given is not None  # the record fills it in
         for change in self.changes:
             column = columns.setdefault(change.attribute, [None] * scene.n_objects)
-            column[scene.index_of(change.object_id)] = change.wanted
+            k = scene.index_of(change.object_id)
+            column[k] = change.wanted
+            if change.attribute == "size" and not given[k]:
+                boxes[k] = implied_extent(change.wanted)
         for added in self.additions:
             values = dict(added.attributes)
             for name in values:
@@ -605,8 +615,8 @@ class Repair:
             if extra else scene.positions,
             orientations=np.vstack([scene.orientations, [a.orientation for a in extra]])
             if extra else scene.orientations,
-            extents=np.vstack([scene.extents, [a.extent for a in extra]])
-            if extra else scene.extents,
+            extents=np.vstack([boxes, [a.extent for a in extra]]) if extra else boxes,
+            extent_given=np.concatenate([given, np.ones(len(extra), dtype=bool)]),
             attributes={k: tuple(v) for k, v in columns.items()})
 
     def sentences(self) -> tuple[str, ...]:
