@@ -263,3 +263,17 @@ def test_a_tolerance_range_of_values_never_negative_stops_at_zero():
     wide = unary(obs(c2=(("r",) * 3, ("s",) * 3, (0.02, 0.05, 0.08))), range_rule="tolerance",
                  w_max=1.0)
     assert wide[("c2", "size")].low == 0.0 and wide[("c2", "size")].high > 0.08
+
+
+def test_a_correlation_exactly_at_the_threshold_is_kept():
+    """The threshold is inclusive (|r| >= threshold), as the paper's "0.65 or more"."""
+    small = (0.03, 0.04, 0.05, 0.06, 0.07)
+    large = (0.05, 0.09, 0.06, 0.10, 0.11)
+    observations = obs(c2=(("a",) * 5, ("s",) * 5, small), c3=(("a",) * 5, ("s",) * 5, large))
+    r = float(np.corrcoef(np.array(small), np.array(large))[0, 1])
+    assert 0.65 < r < 0.99
+    at = LearningConfig.paper(correlation_threshold=r)
+    above = LearningConfig.paper(correlation_threshold=float(np.nextafter(r, 1.0)))
+    (line,) = linear_constraints(observations, SCHEMA, [], at)
+    assert line.groups == ("c2", "c3")
+    assert linear_constraints(observations, SCHEMA, [], above) == []

@@ -329,3 +329,16 @@ def test_the_noise_margin_moves_the_on_bounds_by_three_sigma(noise):
                       ((edge, 0.0, 0.12), True), ((edge + 1e-6, 0.0, 0.12), False)]:
         on = relation_matrix("on", *_pair(xyz), one, two, config)[0, 0]
         assert on == held, (noise, xyz)
+
+
+def test_next_to_allows_the_noise_margin_beyond_the_distance():
+    """The gap may exceed next_to_distance by the sensor-noise margin, and no more."""
+    tolerance, distance, margin = 0.01, 0.05, 0.015
+    reach = distance + margin
+    for gap, given, holds in [(reach, margin, True), (distance + margin / 2, margin, True),
+                              (distance + margin / 2, 0.0, False),
+                              (reach + 3 * slack(reach), margin, False)]:
+        p, q, e = arrays(upright(0, 0, 0.02, 0.04, 0.04, 0.04),
+                         upright(0.04 + gap, 0, 0.02, 0.04, 0.04, 0.04))
+        assert next_to_matrix(p, q, e, [0], [1], distance=distance, tolerance=tolerance,
+                              margin=given)[0, 0] == holds, (gap, given)

@@ -59,3 +59,13 @@ def test_has_relation_for_an_object_on_the_reference():
     relations = {(model.group(g).anchor, model.group(g).relation) for g in model.groups
                  if model.group(g).kind == "situational"}
     assert relations == {("c3", "has")}
+
+
+def test_agreement_never_fills_in_a_missing_next_to_neighbour():
+    """In demonstration 2 the marker stands within the agreement's reach (7.2 cm, under
+    8 cm) but not next to the pick (beyond 5 cm plus the 1.5 cm noise margin). "On" and
+    "has" are filled in by the other demonstrations' agreement; "next to" is not, since
+    it is where clutter lands by chance."""
+    model = learned(demo(0), demo(1, marker_gap=0.072), demo(2))
+    assert model.groups == ["c1", "c2", "c3"]
+    assert learned(demo(0), demo(1), demo(2)).groups == ["c1", "c2", "c3", "c4"]
