@@ -317,7 +317,11 @@ def test_the_demo_finds_the_instances_shipped_in_an_installed_package(tmp_path, 
     monkeypatch.setattr(cli, "__file__", str(installed / "cli.py"))
     assert cli.bundled_instances() == installed / "instances"
     monkeypatch.undo()
-    assert cli.bundled_instances() == ROOT / "instances"
+    # From the work tree (an editable install) they are the repository's; .ci/newest runs
+    # the suite against a regular install, whose package ships its own copy.
+    here = Path(cli.__file__).resolve().parent
+    shipped = ROOT / "instances" if here == ROOT / "src" / "kfsem_csp" else here / "instances"
+    assert cli.bundled_instances() == shipped
 
 
 def test_show_writes_the_picture_and_guards_existing_files(capsys, tmp_path):
