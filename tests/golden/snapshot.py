@@ -3,7 +3,9 @@
 ``snapshot()`` collects, as one JSON tree: every learned model's document and its
 summary; per scene, the first grouping with its targets, every grouping in order (the
 first ``SHOWN`` of them, and their count), the explanation when there is none, the
-paper's candidate-matrix groupings, the checker's verdict on a few assignments, and the
+paper's candidate-matrix groupings, the checker's verdict on a few assignments, the
+cheapest grouping by travel and the groupings in order of cost, the repetition plan, and
+for a scene with no grouping every core, three corrections and three repairs; and the
 text ``kfsem demo`` prints. ``tests/test_golden.py`` compares it with ``outputs.json``,
 floats within a relative 1e-9 (numbers printed in text within their printed digits).
 
@@ -28,11 +30,16 @@ from random_tasks import seeded_case
 
 from kfsem_csp import (
     KfsemError,
+    Travel,
+    all_cores,
+    corrections,
     enumerate_groupings,
     explain,
     learn,
     load_demonstrations,
     load_scene,
+    plan_repetitions,
+    repairs,
     solve,
 )
 from kfsem_csp.cli import main
@@ -75,7 +82,23 @@ def _answers(model, scene) -> dict:
         "explain": explain(model, scene).to_dict(),
         "reference": reference_groupings(model, scene)[:SHOWN],
         "checked": _checked(model, scene),
+        **_beyond(model, scene, groupings.status.value == "feasible"),
     }
+
+
+def _beyond(model, scene, feasible: bool) -> dict:
+    """The cheapest grouping, groupings by cost, the repetition plan, and for a scene with
+    no grouping its cores, corrections and repairs."""
+    travel = Travel(start=(0.3, 0.0, 0.3))
+    by_cost = enumerate_groupings(model, scene, order="cost", objective=travel)
+    answers = {"cheapest": solve(model, scene, objective=travel).to_dict(),
+               "by_cost": [s.to_dict() for s in itertools.islice(by_cost, SHOWN)],
+               "plan": plan_repetitions(model, scene).to_dict()}
+    if not feasible:
+        answers |= {"cores": all_cores(model, scene).to_dict(),
+                    "corrections": corrections(model, scene, limit=3).to_dict(),
+                    "repairs": repairs(model, scene, limit=3).to_dict()}
+    return answers
 
 
 def _bundled() -> dict:
