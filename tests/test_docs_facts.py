@@ -93,7 +93,7 @@ def test_the_stated_size_of_the_suite_is_the_suite_s(request):
     if {Path(str(i.fspath)).name for i in items} != every or request.config.option.keyword \
             or request.config.option.markexpr:
         pytest.skip("only part of the suite was collected")
-    (stated,) = re.findall(r"The suite \(about ([\d,]+) tests\)",
+    (stated,) = re.findall(r"The suite \(about ([\d,]+) tests[;)]",
                            (ROOT / "docs" / "testing.md").read_text())
     stated_count = int(stated.replace(",", ""))
     assert abs(len(items) - stated_count) <= 0.05 * stated_count, len(items)
