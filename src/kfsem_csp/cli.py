@@ -36,9 +36,9 @@ from .io.inputs import (
     parse_document,
     scene_from_dict,
 )
+from .io.json_text import JsonTextProblem, read_input_text
 from .io.model_file import load_model, model_from_dict, model_from_text, save_model
 from .io.outputs import write_bytes_atomically
-from .io.yaml_text import YAML_SUFFIXES, parse_yaml
 from .learn.learner import learn
 from .learn.report import learning_report
 from .model.describe import model_summary
@@ -110,11 +110,9 @@ def _config(setting: str | None) -> LearningConfig | None:
         return None
     inline = setting.lstrip().startswith("{")
     where = "the learning settings given to --config" if inline else f"learning settings '{setting}'"
-    try:
-        text = setting if inline else Path(setting).read_text(encoding="utf-8")
-        yaml = not inline and setting.lower().endswith(YAML_SUFFIXES)
-        settings = parse_yaml(text, setting) if yaml else json.loads(text)
-    except (OSError, UnicodeDecodeError, ValueError, RecursionError) as error:
+    try:  # a file is read as every input is: bounded, strict JSON or YAML
+        settings = json.loads(setting) if inline else _read_json(setting)[0]
+    except (ValueError, RecursionError) as error:  # InputFormatError is a ValueError
         raise KfsemError(f"cannot read {where}: {error}; give a JSON object such as "
                          "'{\"range_rule\": \"min_max\"}' or the path of a file holding one"
                          ) from None
@@ -247,14 +245,16 @@ def _read(path: str, from_path: Callable[[str], T], from_text: Callable[[str], T
     """Load ``path`` with a loader, or standard input when the path is ``-``.
 
     Standard input is parsed by the same readers as files, so it is held to the
-    same rules (a key written twice, deep nesting, over-long numbers).
+    same rules (a key written twice, deep nesting, over-long numbers, the size limit).
     """
     if path == "-":
-        try:
-            text = sys.stdin.read()
-        except UnicodeDecodeError as error:
-            raise KfsemError(f"standard input is not UTF-8 text ({error}); pipe in a kfsem "
-                             "JSON file") from None
+        try:  # bytes, bounded as files are (a test may give text without a buffer)
+            text = read_input_text(getattr(sys.stdin, "buffer", sys.stdin))
+        except JsonTextProblem as problem:
+            what = (f"is not UTF-8 text (byte 0x{problem.byte:02x} at line {problem.line}, "
+                    f"column {problem.column})" if problem.kind == "encoding"
+                    else f"is {problem.detail}")
+            raise KfsemError(f"standard input {what}; pipe in a kfsem JSON file") from None
         return from_text(text)
     return from_path(path)
 
@@ -285,13 +285,14 @@ def _model_and_scene(args: argparse.Namespace) -> tuple[TaskModel, Scene]:
 
 
 def _format_of(path: str) -> object:
-    """The ``format`` field of a JSON file, or None when there is none to read."""
+    """The ``format`` field of a JSON or YAML file, or None when there is none to read."""
     if path == "-":
         return None
     try:
-        return json.loads(Path(path).read_text(encoding="utf-8")).get("format")
-    except (OSError, UnicodeDecodeError, ValueError, RecursionError, AttributeError):
+        data = _read_json(path)[0]
+    except KfsemError:
         return None
+    return data.get("format") if isinstance(data, dict) else None
 
 
 def _count_line(groupings: Groupings) -> str:
@@ -646,13 +647,8 @@ def _add_objective(command: argparse.ArgumentParser) -> None:
 
 
 def _mapping_file(path: str, what: str) -> dict[str, Any]:
-    """A JSON or YAML file holding one mapping (a sidecar, a schema)."""
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as error:
-        raise KfsemError(f"{what} file '{path}' cannot be read: {error}") from None
-    data = (parse_yaml(text, path) if path.lower().endswith(YAML_SUFFIXES)
-            else parse_document(text, path))
+    """A JSON or YAML file holding one mapping (a sidecar, a schema), read as every input is."""
+    data = _read_json(path)[0]
     if not isinstance(data, dict):
         raise KfsemError(f"{what} file '{path}' holds {type(data).__name__}, not a mapping")
     return data

@@ -30,7 +30,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from ..errors import InputFormatError, location
+from ..errors import InputFormatError, KfsemError, location
 from ..records import (
     CONTINUOUS_LIMIT,
     COORDINATE_LIMIT,
@@ -45,7 +45,7 @@ from ..records import (
     natural_key,
     quaternion_norms,
 )
-from .json_text import JsonTextProblem, decode_utf8, parse_json
+from .json_text import JsonTextProblem, parse_json, read_input_text
 from .yaml_text import YAML_SUFFIXES, parse_yaml, yaml_line
 
 __all__ = [
@@ -134,12 +134,19 @@ def _unreadable(problem: JsonTextProblem, source: str) -> InputFormatError:
                   "plausible numbers (see the format's limits)",
         "encoding": f"is not UTF-8 text: byte 0x{problem.byte:02x}{at} cannot be decoded. "
                     "Save the file as UTF-8",
+        "size": f"is {problem.detail}. Check that it is the right file",
     }
     return InputFormatError(f"file '{source}' {messages[problem.kind]}")
 
 
 def _read_json(path: str | os.PathLike) -> tuple[Any, str]:
     """The document of a file: JSON, or YAML for a ``.yaml`` / ``.yml`` file."""
+    data, source, _ = _read_document(path)
+    return data, source
+
+
+def _read_document(path: str | os.PathLike) -> tuple[Any, str, str]:
+    """The document of a file, its name and its text (read once: it may be a pipe)."""
     if not isinstance(path, (str, os.PathLike)):
         raise InputFormatError(f"expected a file path (str or pathlib.Path), got "
                                f"{type(path).__name__}. Pass the file's path; for an "
@@ -147,23 +154,23 @@ def _read_json(path: str | os.PathLike) -> tuple[Any, str]:
     source = str(path)
     shown = _printable(source)
     try:
-        raw = Path(path).read_bytes()
+        text = read_input_text(path)
     except FileNotFoundError:
         raise InputFormatError(f"file '{shown}' does not exist. Check the path.") from None
+    except KfsemError:  # a bad input limit in the environment
+        raise
     except (OSError, ValueError) as error:  # ValueError: e.g. a NUL in the path
         raise InputFormatError(f"file '{shown}' cannot be read: {error}. Check the path "
                                "and its permissions.") from None
-    try:
-        text = decode_utf8(raw)
     except JsonTextProblem as problem:
         raise _unreadable(problem, shown) from None
     if Path(path).suffix.lower() in YAML_SUFFIXES:
-        return parse_yaml(text, shown), source
-    return parse_document(text, shown), source
+        return parse_yaml(text, shown), source, text
+    return parse_document(text, shown), source, text
 
 
 @contextlib.contextmanager
-def _yaml_lines(path: str | os.PathLike) -> Iterator[None]:
+def _yaml_lines(path: str | os.PathLike, text: str) -> Iterator[None]:
     """For a YAML file, add to an error the line of the demonstration, keyframe or object
     it names (JSON files are read by position-free parsing: their errors name the place)."""
     try:
@@ -172,8 +179,8 @@ def _yaml_lines(path: str | os.PathLike) -> Iterator[None]:
         parts = getattr(error, "parts", None)
         if not parts or Path(path).suffix.lower() not in YAML_SUFFIXES:
             raise
-        line = yaml_line(Path(path).read_text(encoding="utf-8"), parts.get("demonstration"),
-                         parts.get("keyframe"), parts.get("object_id"))
+        line = yaml_line(text, parts.get("demonstration"), parts.get("keyframe"),
+                         parts.get("object_id"))
         if line is None:
             raise
         raise InputFormatError(f"{error} (line {line} of the YAML file)") from None
@@ -657,8 +664,8 @@ def load_demonstrations(path: str | os.PathLike) -> DemonstrationSet:
         When the file is unreadable or breaks the format; the message names
         the file, demonstration, keyframe and object, and how to fix it.
     """
-    data, source = _read_json(path)
-    with _yaml_lines(path):
+    data, source, text = _read_document(path)
+    with _yaml_lines(path, text):
         return demonstrations_from_dict(data, source=source)
 
 
@@ -731,6 +738,6 @@ def load_scene(path: str | os.PathLike) -> Scene:
     InputFormatError
         When the file is unreadable or breaks the format (``docs/formats.md``).
     """
-    data, source = _read_json(path)
-    with _yaml_lines(path):
+    data, source, text = _read_document(path)
+    with _yaml_lines(path, text):
         return scene_from_dict(data, source=source)

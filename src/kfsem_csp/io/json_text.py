@@ -1,21 +1,35 @@
-"""Reading JSON text strictly, for every file kfsem-csp reads.
+"""Reading input text strictly, for every file kfsem-csp reads.
 
-One parser for demonstrations, scenes and model files: a key written twice in one object
-is refused (JSON readers differ on which one wins), and every way the text can fail to
-be JSON (bad syntax, a byte-order mark, nesting too deep, an integer of more digits than
-Python converts, bytes that are not UTF-8) is raised as one :class:`JsonTextProblem`
-whose fields each file reader words in its own error.
+One bounded reader for every input file and standard input (:func:`read_input_text`: at
+most :func:`max_input_bytes` bytes, so ``/dev/zero`` is refused, not read until memory
+runs out) and one parser for demonstrations, scenes and model files: a key written twice
+in one object is refused (JSON readers differ on which one wins), and every way the text
+can fail to be JSON (bad syntax, a byte-order mark, nesting too deep, an integer of more
+digits than Python converts, bytes that are not UTF-8, too many bytes) is raised as one
+:class:`JsonTextProblem` whose fields each file reader words in its own error.
 """
 
 from __future__ import annotations
 
 import json
+import os
 import re
+import stat
 import sys
 from dataclasses import dataclass
-from typing import Any
+from typing import IO, Any
 
-__all__ = ["JsonTextProblem", "parse_json", "decode_utf8", "line_column"]
+from ..errors import KfsemError
+
+__all__ = ["INPUT_LIMIT_VARIABLE", "MAX_INPUT_BYTES", "JsonTextProblem", "decode_utf8",
+           "line_column", "max_input_bytes", "parse_json", "read_input", "read_input_text"]
+
+#: The largest input read by default, in bytes: 128 MiB, over three times a 100,000-object
+#: scene written as indented JSON (40 MB; 22 MB without indentation).
+MAX_INPUT_BYTES = 128 * 2**20
+#: The environment variable that sets another limit (a whole number of bytes).
+INPUT_LIMIT_VARIABLE = "KFSEM_MAX_INPUT_BYTES"
+_CHUNK = 2**24
 
 
 @dataclass
@@ -23,9 +37,10 @@ class JsonTextProblem(Exception):
     """Why a text is not a JSON document we read.
 
     ``kind`` is ``"syntax"`` (``detail`` the parser's message), ``"bom"``,
-    ``"repeated_key"`` (``key``, and ``keys`` of that object), ``"depth"``, ``"digits"``
-    (``detail`` Python's message) or ``"encoding"`` (``byte``, the offending value, at ``offset``);
-    ``line`` and ``column`` count from 1 and are 0 when unknown.
+    ``"repeated_key"`` (``key``, and ``keys`` of that object), ``"depth"``, ``"digits"`` (``detail`` Python's
+    message), ``"encoding"`` (``byte``, the offending value, at ``offset``) or ``"size"``
+    (``detail`` the limit passed, said for a message); ``line`` and ``column`` count from 1
+    and are 0 when unknown.
     """
 
     kind: str
@@ -75,3 +90,71 @@ def parse_json(text: str) -> Any:
         run = re.search(f"[0-9]{{{sys.get_int_max_str_digits() + 1},}}", text)
         line, column = (0, 0) if run is None else line_column(text[:run.start()])
         raise JsonTextProblem("digits", str(error), line, column) from None
+
+
+def max_input_bytes() -> int:
+    """The most bytes read from one input: :data:`MAX_INPUT_BYTES`, or the environment
+    variable :data:`INPUT_LIMIT_VARIABLE` when it is set."""
+    setting = os.environ.get(INPUT_LIMIT_VARIABLE)
+    if setting is None:
+        return MAX_INPUT_BYTES
+    try:
+        limit = int(setting.strip().replace("_", ""))
+    except ValueError:
+        limit = 0
+    if limit < 1:
+        raise KfsemError(f"the environment variable {INPUT_LIMIT_VARIABLE} is {setting!r}; set "
+                         "it to a positive whole number of bytes (or unset it for the default "
+                         f"{MAX_INPUT_BYTES:,})")
+    return limit
+
+
+def _too_large(limit: int) -> JsonTextProblem:
+    return JsonTextProblem("size", f"larger than {limit:,} bytes, the most kfsem-csp reads from "
+                                   f"one input (set the environment variable "
+                                   f"{INPUT_LIMIT_VARIABLE} to read larger ones)")
+
+
+def read_input(source: str | os.PathLike | IO[Any]) -> bytes:
+    """The bytes of a file (a path) or of an open stream (standard input), read to its end.
+
+    At most one byte past the limit is read, in chunks, whatever the input is (a FIFO, a
+    device, a pipe); a regular file larger than the limit is refused before reading it.
+
+    Raises
+    ------
+    JsonTextProblem
+        ``"size"`` when the input holds more than :func:`max_input_bytes` bytes.
+    OSError, ValueError
+        When a path cannot be opened (ValueError: e.g. a NUL in it).
+    """
+    limit = max_input_bytes()
+    if not isinstance(source, (str, os.PathLike)):
+        return _bounded(source, limit)
+    with open(source, "rb") as stream:
+        status = os.fstat(stream.fileno())
+        if stat.S_ISREG(status.st_mode) and status.st_size > limit:
+            raise _too_large(limit)
+        return _bounded(stream, limit)
+
+
+def _bounded(stream: IO[Any], limit: int) -> bytes:
+    chunks: list[bytes] = []
+    total = 0
+    while total <= limit:
+        chunk = stream.read(min(_CHUNK, limit + 1 - total))
+        if not chunk:
+            break
+        if isinstance(chunk, str):  # a text stream (standard input replaced by text)
+            chunk = chunk.encode("utf-8", "surrogatepass")
+        chunks.append(chunk)
+        total += len(chunk)
+    if total > limit:
+        raise _too_large(limit)
+    return b"".join(chunks)
+
+
+def read_input_text(source: str | os.PathLike | IO[Any]) -> str:
+    """The UTF-8 text of :func:`read_input`; :class:`JsonTextProblem` ``"encoding"`` if it
+    is not UTF-8."""
+    return decode_utf8(read_input(source))

@@ -61,7 +61,7 @@ from .document_checks import (
     wrong,
 )
 from .inputs import DEMONSTRATIONS_FORMAT, QUATERNION_TOLERANCE, SCENE_FORMAT
-from .json_text import JsonTextProblem, decode_utf8, parse_json
+from .json_text import JsonTextProblem, parse_json, read_input_text
 from .outputs import write_text_atomically
 
 __all__ = [
@@ -513,6 +513,7 @@ def _unreadable(problem: JsonTextProblem, place: Place) -> ModelFileError:
         "repeated_key": f"one of its JSON objects has the key {show(problem.key)} twice",
         "digits": f"it is not valid JSON here ({problem.detail})",
         "encoding": f"it is not UTF-8 text (byte {problem.offset} cannot be decoded)",
+        "size": f"it is {problem.detail}",
     }
     return place.fail(messages[problem.kind])
 
@@ -529,12 +530,10 @@ def load_model(path: str | Path) -> TaskModel:
     """
     source = str(path)
     try:
-        raw = Path(path).read_bytes()
+        text = read_input_text(path)
     except OSError as error:
         raise ModelFileError(f"cannot read model file '{source}': "
                              f"{error.strerror or error}") from None
-    try:
-        text = decode_utf8(raw)
     except JsonTextProblem as problem:
         raise _unreadable(problem, _loading(source)) from None
     return model_from_text(text, source=source)
