@@ -1,5 +1,9 @@
-"""Hostile inputs, issue 24 item 5.
+"""Hostile inputs, issue 24 items 4 and 5.
 
+Item 4: YAML that stands for a huge or endless document (an alias bomb, an alias cycle,
+nesting thousands deep, an integer too long to convert), and JSON nested 100,000 deep, is
+refused with a KfsemError naming the line, by every loader that reads YAML: scenes,
+demonstrations, sidecars, ``--config``, ``--schema`` and batch folders; exit 2 on the CLI.
 Item 5: no input is read past a byte limit (``KFSEM_MAX_INPUT_BYTES``), whether it is a
 file, a device, a FIFO or standard input.
 """
@@ -7,6 +11,7 @@ file, a device, a FIFO or standard input.
 from __future__ import annotations
 
 import io
+import json
 import os
 import threading
 from pathlib import Path
@@ -16,7 +21,7 @@ import pytest
 import kfsem_csp as kf
 from kfsem_csp import InputFormatError, KfsemError, ModelFileError
 from kfsem_csp.cli import main
-from kfsem_csp.io import json_text
+from kfsem_csp.io import json_text, yaml_text
 
 ROOT = Path(__file__).resolve().parent.parent
 STACKING = ROOT / "models" / "stacking.json"
@@ -29,14 +34,58 @@ def run(capsys, *args) -> tuple[int, str]:
     return code, capsys.readouterr().err
 
 
-# ---------------------------------------------------------------- CLI readers
+# ---------------------------------------------------------------- hostile YAML texts
+
+def alias_bomb(lines: int = 7) -> str:
+    """The issue's bomb: each line a list of nine aliases of the line before."""
+    names = "abcdefghij"
+    rows = ["- &a [lol, lol, lol, lol, lol, lol, lol, lol, lol]"]
+    rows += [f"- &{names[i]} [" + ", ".join([f"*{names[i - 1]}"] * 9) + "]"
+             for i in range(1, lines)]
+    return "\n".join(rows) + "\n"
+
+
+HOSTILE_YAML = {
+    # name: (text, what the refusal says, its line)
+    "alias_bomb": (alias_bomb(), "up to the alias *e, aliases repeat 141,148 nodes", 6),
+    "alias_cycle": ("&a [*a]\n", "the alias *a is inside the node &a", 1),
+    # the 100th list (line 101) is the 101st level under the mapping; one bracket a line
+    # keeps ruamel's scanner fast (see the one-line case below)
+    "deep_nesting": ("x: 1\ny: " + "[\n" * 5000 + "]\n" * 5000, "it nests more than 100 levels",
+                     101),
+    "long_integer": ("format: kfsem.scene/1\nobjects: []\nn: " + "7" * 5000 + "\n",
+                     "an integer of 5,000 digits", 3),
+}
+
+
+@pytest.fixture(params=sorted(HOSTILE_YAML))
+def hostile_yaml(request, tmp_path) -> tuple[Path, str]:
+    """A hostile .yaml file and the pattern its refusal matches (with its line)."""
+    pytest.importorskip("ruamel.yaml")
+    text, what, line = HOSTILE_YAML[request.param]
+    path = tmp_path / f"{request.param}.yaml"
+    path.write_text(text, encoding="utf-8")
+    return path, f"refused at line {line} of the YAML: {what}"
+
+
+def test_hostile_yaml_is_refused_with_its_line_by_load_scene(hostile_yaml):
+    path, message = hostile_yaml
+    with pytest.raises(InputFormatError, match=message.replace("*", r"\*")):
+        kf.load_scene(path)
+
+
+def test_hostile_yaml_is_refused_with_its_line_by_load_demonstrations(hostile_yaml):
+    path, message = hostile_yaml
+    with pytest.raises(InputFormatError, match=message.replace("*", r"\*")):
+        kf.load_demonstrations(path)
+
 
 CLI_PATHS = ("validate", "solve_scene", "learn_demonstrations", "learn_config",
              "import_bag_sidecar", "import_bag_per_bag_sidecars", "import_bag_schema")
 
 
 def cli_cases(path: Path, tmp_path: Path) -> dict[str, list]:
-    """Every CLI path that reads a JSON or YAML file, with ``path`` as that file."""
+    """Every CLI path that reads a YAML file, with ``path`` as that file."""
     sidecar = tmp_path / "sidecar.json"
     sidecar.write_text('{"O1": {"attributes": {"color": "red"}}}', encoding="utf-8")
     bag = tmp_path / "never-read.mcap"  # refused before the bag is opened
@@ -54,6 +103,127 @@ def cli_cases(path: Path, tmp_path: Path) -> dict[str, list]:
                               "world", "--attributes", sidecar, "--schema", path,
                               "--gripper-topic", "/g"],
     }
+
+
+@pytest.mark.parametrize("command", CLI_PATHS)
+def test_hostile_yaml_exits_2_with_its_line_on_every_cli_path(capsys, tmp_path, hostile_yaml,
+                                                              command):
+    path, message = hostile_yaml
+    code, err = run(capsys, *cli_cases(path, tmp_path)[command])
+    assert code == 2, err
+    assert message in err and "internal error" not in err
+
+
+def test_hostile_yaml_scene_in_a_batch_folder_is_an_error_record(capsys, tmp_path,
+                                                                 hostile_yaml):
+    path, message = hostile_yaml
+    folder = tmp_path / "scenes"
+    folder.mkdir()
+    path.rename(folder / "hostile.yaml")
+    (folder / "fine.json").write_bytes(SCENE.read_bytes())
+    output = tmp_path / "out.jsonl"
+    code, err = run(capsys, "batch", STACKING, "--scenes", folder, "-o", output, "--jobs", "1")
+    assert code == 2 and "internal error" not in err
+    records = {Path(r["scene"]).name: r for r in map(json.loads, output.read_text().splitlines())}
+    assert records["fine.json"]["status"] == "feasible"
+    assert records["hostile.yaml"]["status"] == "error"
+    assert message in records["hostile.yaml"]["error"]
+
+
+# ---------------------------------------------------------------- what is not refused
+
+def identity_scene(n: int) -> str:
+    """A scene whose first object names its orientation and every other one repeats it."""
+    rows = ["format: kfsem.scene/1", "objects:"]
+    for i in range(n):
+        orientation = "&identity {x: 0, y: 0, z: 0, w: 1}" if i == 0 else "*identity"
+        rows += [f"  - id: O{i}",
+                 f"    pose: {{position: {{x: {i}, y: 0, z: 0}}, orientation: {orientation}}}"]
+    return "\n".join(rows) + "\n"
+
+
+def test_aliases_that_repeat_less_than_the_file_writes_are_read(tmp_path, monkeypatch):
+    pytest.importorskip("ruamel.yaml")
+    path = tmp_path / "scene.yaml"
+    path.write_text(identity_scene(300), encoding="utf-8")
+    # 299 aliases repeat 9 nodes each, fewer than the file writes out: read even with no
+    # allowance beyond that
+    monkeypatch.setattr(yaml_text, "ALIAS_ALLOWANCE", 0)
+    scene = kf.load_scene(path)
+    assert scene.n_objects == 300 and (scene.orientations[:, 3] == 1).all()
+
+
+def test_an_alias_bomb_is_refused_at_the_first_alias_past_the_allowance(tmp_path,
+                                                                        monkeypatch):
+    pytest.importorskip("ruamel.yaml")
+    path = tmp_path / "bomb.yaml"
+    path.write_text(alias_bomb(), encoding="utf-8")
+    # lines 2 and 3 repeat 9 x 10 = 90 and 9 x 91 = 819 nodes; line 4's first alias adds
+    # 820: 1,729 passes 1,000 plus the 12 nodes written out so far, and 909 did not
+    monkeypatch.setattr(yaml_text, "ALIAS_ALLOWANCE", 1000)
+    with pytest.raises(InputFormatError, match=r"line 4 of the YAML: up to the alias \*c, "
+                                               r"aliases repeat 1,729 nodes but the file "
+                                               r"writes out only 12"):
+        kf.load_scene(path)
+
+
+def test_aliases_nesting_deeper_than_the_limit_are_refused(tmp_path):
+    pytest.importorskip("ruamel.yaml")
+    rows = ["a0: &a0 [x]"] + [f"a{i}: &a{i} [*a{i - 1}]" for i in range(1, 150)]
+    path = tmp_path / "chain.yaml"
+    path.write_text("\n".join(rows) + "\n", encoding="utf-8")
+    # line k nests k lists and a scalar under the document's mapping, k + 2 levels: line 99
+    # is the first past the limit
+    line = yaml_text.MAX_YAML_DEPTH - 1
+    with pytest.raises(InputFormatError, match=f"line {line} of the YAML: it nests more than"):
+        kf.load_scene(path)
+
+
+def test_5000_deep_nesting_on_one_line_is_refused(tmp_path):
+    pytest.importorskip("ruamel.yaml")
+    path = tmp_path / "scene.yaml"
+    path.write_text("[" * 5000 + "]" * 5000 + "\n", encoding="utf-8")
+    with pytest.raises(InputFormatError, match="line 1 of the YAML: it nests more than 100"):
+        kf.load_scene(path)
+
+
+def test_a_mapping_that_contains_its_own_alias_is_a_cycle(tmp_path):
+    pytest.importorskip("ruamel.yaml")
+    path = tmp_path / "scene.yaml"
+    path.write_text("format: kfsem.scene/1\nobjects: &o\n  - id: O1\n    pose: *o\n",
+                    encoding="utf-8")
+    with pytest.raises(InputFormatError, match=r"line 4 of the YAML: the alias \*o is inside"):
+        kf.load_scene(path)
+
+
+def test_an_undefined_alias_still_names_its_line(tmp_path):
+    pytest.importorskip("ruamel.yaml")
+    path = tmp_path / "scene.yaml"
+    path.write_text("format: kfsem.scene/1\nobjects: *nothing\n", encoding="utf-8")
+    with pytest.raises(InputFormatError, match="at line 2, column 10: found undefined alias"):
+        kf.load_scene(path)
+
+
+# ---------------------------------------------------------------- hostile JSON
+
+def test_json_nested_100000_deep_names_the_depth_and_place(tmp_path, capsys):
+    path = tmp_path / "scene.json"
+    path.write_text('{"format": "kfsem.scene/1",\n "objects": ' + "[" * 100_000
+                    + "]" * 100_000 + "}", encoding="utf-8")
+    with pytest.raises(InputFormatError, match="too deeply to read "
+                                               r"\(100,001 levels at line 2, column 100012\)"):
+        kf.load_scene(path)
+    with pytest.raises(ModelFileError, match="100,001 levels at line 2, column 100012"):
+        kf.load_model(path)
+    code, err = run(capsys, "solve", STACKING, path)
+    assert code == 2 and "too deeply" in err
+
+
+def test_json_integer_of_5000_digits_exits_2_with_its_place(tmp_path, capsys):
+    path = tmp_path / "scene.json"
+    path.write_text('{"format": "kfsem.scene/1",\n "n": ' + "7" * 5000 + "}", encoding="utf-8")
+    code, err = run(capsys, "validate", path)
+    assert code == 2 and "too many digits at line 2, column 7" in err
 
 
 # ---------------------------------------------------------------- input size (item 5)

@@ -39,6 +39,14 @@ def test_nesting_too_deep_to_read_is_named():
     assert problem("[" * 100_000 + "]" * 100_000).kind == "depth"
 
 
+def test_nesting_too_deep_has_its_depth_and_where_it_is_first_reached():
+    # brackets inside strings (one escaped quote among them) are not nesting
+    text = '{"a": "[[\\"{",\n "b": [' + "[" * 5000 + "]" * 5000 + '], "c": [[[]]]}'
+    found = problem(text)
+    assert (found.kind, found.detail, found.line, found.column) == ("depth", "5,002 levels", 2,
+                                                                   5007)
+
+
 def test_an_integer_beyond_pythons_digit_limit_has_its_place():
     digits = "9" * (sys.get_int_max_str_digits() + 1)
     found = problem(f'{{"a":\n {digits}}}')

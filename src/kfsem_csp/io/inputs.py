@@ -128,8 +128,9 @@ def _unreadable(problem: JsonTextProblem, source: str) -> InputFormatError:
                         f"{_show(list(problem.keys))}). Keep one of them",
         "bom": "starts with a byte-order mark. Save it as UTF-8 without BOM",
         "syntax": f"is not valid JSON: {problem.detail}{at}. Fix the JSON syntax there.",
-        "depth": "nests JSON arrays or objects too deeply to read. Demonstration and scene "
-                 "files nest at most 9 levels; check the file's structure",
+        "depth": f"nests JSON arrays or objects too deeply to read ({problem.detail}{at}). "
+                 "Demonstration and scene files nest at most 9 levels; check the file's "
+                 "structure",
         "digits": f"has a number with too many digits{at} ({problem.detail}). Write "
                   "plausible numbers (see the format's limits)",
         "encoding": f"is not UTF-8 text: byte 0x{problem.byte:02x}{at} cannot be decoded. "

@@ -37,7 +37,8 @@ class JsonTextProblem(Exception):
     """Why a text is not a JSON document we read.
 
     ``kind`` is ``"syntax"`` (``detail`` the parser's message), ``"bom"``,
-    ``"repeated_key"`` (``key``, and ``keys`` of that object), ``"depth"``, ``"digits"`` (``detail`` Python's
+    ``"repeated_key"`` (``key``, and ``keys`` of that object), ``"depth"`` (``detail`` how
+    deep; the place is where that depth is first reached), ``"digits"`` (``detail`` Python's
     message), ``"encoding"`` (``byte``, the offending value, at ``offset``) or ``"size"``
     (``detail`` the limit passed, said for a message); ``line`` and ``column`` count from 1
     and are 0 when unknown.
@@ -85,11 +86,32 @@ def parse_json(text: str) -> Any:
         kind = "bom" if error.msg.startswith("Unexpected UTF-8 BOM") else "syntax"
         raise JsonTextProblem(kind, error.msg, error.lineno, error.colno) from None
     except RecursionError:
-        raise JsonTextProblem("depth") from None
+        depth, line, column = _deepest(text)
+        raise JsonTextProblem("depth", f"{depth:,} levels", line, column) from None
     except ValueError as error:  # an integer literal beyond Python's digit limit
         run = re.search(f"[0-9]{{{sys.get_int_max_str_digits() + 1},}}", text)
         line, column = (0, 0) if run is None else line_column(text[:run.start()])
         raise JsonTextProblem("digits", str(error), line, column) from None
+
+
+#: A string (its closing quote optional, so that no text makes the search backtrack) or a
+#: bracket.
+_BRACKETS = re.compile(r'"(?:[^"\\]|\\.)*"?|[\[\]{}]')
+
+
+def _deepest(text: str) -> tuple[int, int, int]:
+    """The deepest nesting of arrays and objects in ``text`` (strings skipped), and the line
+    and column where it is first reached."""
+    depth = deepest = at = 0
+    for match in _BRACKETS.finditer(text):
+        bracket = match.group()
+        if bracket in "[{":
+            depth += 1
+            if depth > deepest:
+                deepest, at = depth, match.start()
+        elif bracket in "]}":
+            depth -= 1
+    return (deepest, *line_column(text[:at]))
 
 
 def max_input_bytes() -> int:

@@ -508,7 +508,8 @@ def _unreadable(problem: JsonTextProblem, place: Place) -> ModelFileError:
                   f"{problem.column})",
         "bom": f"it is not valid JSON ({problem.detail} at line {problem.line}, column "
                f"{problem.column}); save it as UTF-8 without a byte-order mark",
-        "depth": "it is not valid JSON here: its arrays or objects nest too deeply (a task "
+        "depth": "it is not valid JSON here: its arrays or objects nest too deeply "
+                 f"({problem.detail} at line {problem.line}, column {problem.column}; a task "
                  f"model nests at most {MAX_DEPTH} levels)",
         "repeated_key": f"one of its JSON objects has the key {show(problem.key)} twice",
         "digits": f"it is not valid JSON here ({problem.detail})",

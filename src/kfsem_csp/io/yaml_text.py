@@ -5,20 +5,36 @@ YAML 1.2 (ruamel.yaml's default), not PyYAML's 1.1: ``on`` and ``no`` stay strin
 not converted: a date or time (``2024-01-01``), binary data, a set, a key that is not a
 string; and a key repeated in one mapping. Syntax errors name the line and column.
 
+The node graph is checked as it is composed, before any Python object is built, so that a
+small file cannot stand for a huge or endless document: nesting deeper than
+:data:`MAX_YAML_DEPTH` levels (aliases expanded), an alias inside the node it names (a
+cycle), aliases that repeat more nodes than the file writes out plus
+:data:`ALIAS_ALLOWANCE` (a "billion laughs" alias bomb), and an integer of more digits
+than Python converts are refused with the line of the alias or node.
+
 ruamel.yaml is an optional extra (``pip install "kfsem-csp[yaml]"``), imported only when
 a YAML file is read.
 """
 
 from __future__ import annotations
 
-from typing import Any
+import functools
+import sys
+from typing import TYPE_CHECKING, Any
 
 from ..errors import InputFormatError
 
-__all__ = ["parse_yaml", "yaml_line", "YAML_SUFFIXES"]
+if TYPE_CHECKING:
+    from ruamel.yaml.composer import Composer
+
+__all__ = ["ALIAS_ALLOWANCE", "MAX_YAML_DEPTH", "parse_yaml", "yaml_line", "YAML_SUFFIXES"]
 
 #: File name endings read as YAML; every other file is read as JSON.
 YAML_SUFFIXES = (".yaml", ".yml")
+#: The deepest nesting of a YAML document, aliases expanded (the formats need at most 9).
+MAX_YAML_DEPTH = 100
+#: Nodes that aliases may repeat beyond as many as the file writes out itself.
+ALIAS_ALLOWANCE = 100_000
 
 _PLAIN = (str, int, float, bool, type(None))
 
@@ -40,8 +56,12 @@ def parse_yaml(text: str, source: str) -> Any:
                                "pip install \"kfsem-csp[yaml]\" (or write the file as JSON)"
                                ) from None
     reader = YAML(typ="safe", pure=True)
+    reader.Composer = _bounded_composer()
     try:
         data = reader.load(text)
+    except _Refused as refused:
+        raise InputFormatError(f"file '{source}' is refused at line {refused.line} of the "
+                               f"YAML: {refused.problem}. {refused.fix}") from None
     except MarkedYAMLError as error:
         mark = error.problem_mark or error.context_mark
         at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
@@ -52,6 +72,98 @@ def parse_yaml(text: str, source: str) -> Any:
         raise InputFormatError(f"file '{source}' is not valid YAML: {error}. Fix the YAML"
                                ) from None
     return _plain(data, source, "the document")
+
+
+class _Refused(Exception):
+    """A YAML document beyond the limits, found at ``line`` (from 1)."""
+
+    def __init__(self, line: int, problem: str, fix: str) -> None:
+        super().__init__(problem)
+        self.line, self.problem, self.fix = line, problem, fix
+
+
+@functools.cache
+def _bounded_composer() -> type[Composer]:
+    """ruamel.yaml's Composer, counting as it composes (see the module's docstring).
+
+    Every node adds its expanded size and height to the collection it is in; an anchored
+    node keeps them, so an alias costs what it names without being walked again.
+    """
+    from ruamel.yaml.composer import Composer
+    from ruamel.yaml.events import AliasEvent
+    from ruamel.yaml.nodes import ScalarNode
+
+    class BoundedComposer(Composer):
+        def __init__(self, loader: Any = None) -> None:
+            super().__init__(loader)
+            self.open: list[list[int]] = []  # per open collection: expanded nodes, height
+            self.named: dict[int, tuple[int, int]] = {}  # id of an anchored node: the same
+            self.written = self.repeated = 0
+
+        def compose_node(self, parent: Any, index: Any) -> Any:
+            event = self.parser.peek_event()
+            line = event.start_mark.line + 1
+            if isinstance(event, AliasEvent):
+                target = self.anchors.get(event.anchor)
+                if target is not None:  # else ruamel refuses the undefined alias
+                    self.repeat(target, event.anchor, line)
+                return super().compose_node(parent, index)
+            if len(self.open) >= MAX_YAML_DEPTH:
+                raise _too_deep(line)
+            self.open.append([1, 0])
+            node = super().compose_node(parent, index)
+            nodes, height = self.open.pop()
+            if isinstance(node, ScalarNode):
+                _check_integer(node, line)
+            if node.anchor is not None:
+                self.named[id(node)] = (nodes, height + 1)
+            self.written += 1
+            self.count(nodes, height + 1)
+            return node
+
+        def repeat(self, target: Any, anchor: str, line: int) -> None:
+            size = self.named.get(id(target))
+            if size is None:
+                raise _Refused(line, f"the alias *{anchor} is inside the node &{anchor} it "
+                               "names, which would make the document endless",
+                               "Write the data out instead of the alias")
+            nodes, height = size
+            if len(self.open) + height > MAX_YAML_DEPTH:
+                raise _too_deep(line)
+            self.repeated += nodes
+            if self.repeated > self.written + ALIAS_ALLOWANCE:
+                raise _Refused(line, f"up to the alias *{anchor}, aliases repeat "
+                               f"{self.repeated:,} nodes but the file writes out only "
+                               f"{self.written:,} (at most {ALIAS_ALLOWANCE:,} more are "
+                               "allowed)", "Write the data out instead of nesting aliases "
+                               "(this is how an alias bomb looks)")
+            self.count(nodes, height)
+
+        def count(self, nodes: int, height: int) -> None:
+            if self.open:
+                total = self.open[-1]
+                total[0] += nodes
+                total[1] = max(total[1], height)
+
+    return BoundedComposer
+
+
+def _too_deep(line: int) -> _Refused:
+    return _Refused(line, f"it nests more than {MAX_YAML_DEPTH} levels deep (aliases "
+                    "expanded)", "Demonstration, scene and sidecar files nest at most 9 "
+                    "levels; check the file's structure")
+
+
+def _check_integer(node: Any, line: int) -> None:
+    """Refuse a decimal integer of more digits than Python converts (0 is no limit)."""
+    limit = sys.get_int_max_str_digits()
+    if not limit or str(node.tag) != "tag:yaml.org,2002:int":
+        return
+    digits = node.value.lstrip("+-").replace("_", "")
+    if digits[:2].lower() not in ("0x", "0o", "0b") and len(digits) > limit:
+        raise _Refused(line, f"an integer of {len(digits):,} digits is more than the "
+                       f"{limit:,} Python reads", "Write plausible numbers (see the format's "
+                       "limits)")
 
 
 def _plain(value: Any, source: str, where: str) -> Any:
