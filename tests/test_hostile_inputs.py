@@ -1,17 +1,19 @@
-"""Hostile inputs, issue 24 items 4 and 5.
+"""Hostile inputs, issue 24 items 4, 5 and the NaN gripper of item 11.
 
 Item 4: YAML that stands for a huge or endless document (an alias bomb, an alias cycle,
 nesting thousands deep, an integer too long to convert), and JSON nested 100,000 deep, is
 refused with a KfsemError naming the line, by every loader that reads YAML: scenes,
 demonstrations, sidecars, ``--config``, ``--schema`` and batch folders; exit 2 on the CLI.
 Item 5: no input is read past a byte limit (``KFSEM_MAX_INPUT_BYTES``), whether it is a
-file, a device, a FIFO or standard input.
+file, a device, a FIFO or standard input. Item 11: a NaN or infinite gripper position in a
+bag is refused, not read as "open".
 """
 
 from __future__ import annotations
 
 import io
 import json
+import math
 import os
 import threading
 from pathlib import Path
@@ -331,3 +333,24 @@ def test_a_bad_limit_in_the_environment_is_named(capsys, monkeypatch, setting):
         kf.load_scene(SCENE)
     code, err = run(capsys, "solve", STACKING, SCENE)
     assert code == 2 and "set it to a positive whole number of bytes" in err
+
+
+# ---------------------------------------------------------------- NaN gripper (item 11)
+
+@pytest.mark.parametrize("position", [math.nan, math.inf, -math.inf])
+def test_nan_or_infinite_gripper_position_in_a_bag_is_refused(tmp_path, position):
+    pytest.importorskip("rosbags")
+    from test_bags import CHAIN, SECOND, BagWriter, pose
+
+    from kfsem_csp.io.bags import demonstration_from_bag
+
+    path = tmp_path / "nan"
+    with BagWriter(path, "mcap") as bag:
+        for k in range(3):
+            bag.tf(k * SECOND, [("world", "tool", pose(0.1 * k, 0.0, 0.5)),
+                                ("world", "cube", pose(0.5, 0.5, 0.02))])
+            bag.joint(k * SECOND, position if k == 1 else 0.08)
+    with pytest.raises(InputFormatError, match=rf"bag '{path}', topic '/gripper': the "
+                                               r"JointState at 1\.000000000 s has the position "
+                                               f"{position!r}"):
+        demonstration_from_bag(path, **CHAIN)

@@ -580,6 +580,10 @@ def demonstration_from_bag(
             raise bag.fail(f"the JointState at {_seconds(when)} has no position",
                            "Record the gripper joint's position", topic=gripper_topic)
         value = float(message.position[0])
+        if not math.isfinite(value):  # NaN compares false: it would read as a state
+            raise bag.fail(f"the JointState at {_seconds(when)} has the position {value!r}",
+                           "Record a finite gripper position, or drop that message",
+                           topic=gripper_topic)
         return value < gripper_threshold if gripper_closed_below else value > gripper_threshold
 
     states = [(when, closed(m, when)) for when, m in grippers]
