@@ -6,7 +6,11 @@ import stat
 import pytest
 
 from kfsem_csp import KfsemError
-from kfsem_csp.io.outputs import write_bytes_atomically, write_text_atomically
+from kfsem_csp.io.outputs import (
+    new_folder_atomically,
+    write_bytes_atomically,
+    write_text_atomically,
+)
 
 OLD = b"old content\n"
 NEW = b'{\n "format": "new"\n}\n' * 1000  # long enough to be written in several pieces
@@ -128,3 +132,42 @@ def test_a_target_that_cannot_be_a_file_is_an_error(tmp_path):
     with pytest.raises(KfsemError, match="cannot write '.*folder'"):
         write_bytes_atomically(tmp_path / "folder", b"x")
     assert os.listdir(tmp_path) == ["folder"] and os.listdir(tmp_path / "folder") == []
+
+
+def _fill(folder):
+    folder.mkdir()
+    (folder / "data.bin").write_bytes(NEW)
+
+
+def test_a_new_folder_appears_whole_with_its_own_name(tmp_path):
+    with new_folder_atomically(tmp_path / "bag") as building:
+        assert building.name == "bag" and not (tmp_path / "bag").exists()
+        _fill(building)
+        assert not (tmp_path / "bag").exists()  # not there until it is complete
+    assert os.listdir(tmp_path) == ["bag"] and (tmp_path / "bag" / "data.bin").read_bytes() == NEW
+
+
+def test_a_failing_folder_write_leaves_nothing(tmp_path):
+    with pytest.raises(RuntimeError), new_folder_atomically(tmp_path / "bag") as building:
+        _fill(building)
+        raise RuntimeError("the writer failed half way")
+    assert os.listdir(tmp_path) == []
+
+
+def test_a_folder_is_never_overwritten(tmp_path):
+    (tmp_path / "bag").mkdir()
+    with pytest.raises(KfsemError, match="'.*bag' exists already; it is never overwritten"):
+        with new_folder_atomically(tmp_path / "bag"):
+            pass
+    with pytest.raises(KfsemError, match="exists already"):  # one that appears meanwhile
+        with new_folder_atomically(tmp_path / "late") as building:
+            _fill(building)
+            (tmp_path / "late").mkdir()
+    assert sorted(os.listdir(tmp_path)) == ["bag", "late"] and os.listdir(tmp_path / "late") == []
+
+
+def test_a_folder_block_that_writes_nothing_is_an_error(tmp_path):
+    with pytest.raises(KfsemError, match="nothing was written"):
+        with new_folder_atomically(tmp_path / "bag"):
+            pass
+    assert os.listdir(tmp_path) == []

@@ -41,6 +41,7 @@ from scipy.spatial.transform import Rotation
 from ..errors import InputFormatError, KfsemError
 from ..records import DemonstrationSet, Scene
 from ..reproduce.results import Solution
+from .outputs import new_folder_atomically
 
 __all__ = [
     "demonstration_from_bag",
@@ -877,7 +878,9 @@ def write_targets_bag(solution: Solution, path: str | os.PathLike, *, frame: str
     target, at ``start_time_ns``), ``/kfsem/target`` (``geometry_msgs/msg/PoseStamped``, one
     per target, ``step_ns`` apart from ``start_time_ns``) and ``/kfsem/gripper``
     (``std_msgs/msg/String``, ``"open"`` or ``"close"`` per target, at the same stamps). All
-    poses are in ``frame``. An existing ``path`` is refused, never overwritten.
+    poses are in ``frame``. An existing ``path`` is refused, never overwritten. The bag is
+    built in a temporary folder beside ``path`` and renamed into place when complete, so an
+    interrupted write leaves no half bag at ``path`` (:func:`~.outputs.new_folder_atomically`).
     """
     targets = _targets_of(solution)
     if not isinstance(frame, str) or not frame:
@@ -886,10 +889,6 @@ def write_targets_bag(solution: Solution, path: str | os.PathLike, *, frame: str
         raise KfsemError("start_time_ns must be >= 0 and step_ns > 0")
     if not isinstance(path, (str, os.PathLike)):
         raise KfsemError(f"expected a bag path, got {type(path).__name__}")
-    out = Path(path)
-    if out.exists() or out.is_symlink():
-        raise KfsemError(f"'{out}' exists already; a bag is never overwritten. Choose another "
-                         "path or remove it first")
     rosbags = _rosbags()
     store = rosbags.typesys.get_typestore(rosbags.typesys.Stores.ROS2_HUMBLE)
     types = store.types
@@ -907,7 +906,8 @@ def write_targets_bag(solution: Solution, path: str | os.PathLike, *, frame: str
         return Pose(position=Point(x=x, y=y, z=z), orientation=Quaternion(x=qx, y=qy, z=qz, w=qw))
 
     writer_type = rosbags.rosbag2.Writer
-    with writer_type(out, version=9, storage_plugin=rosbags.rosbag2.StoragePlugin.MCAP) as writer:
+    with new_folder_atomically(path) as out, writer_type(
+            out, version=9, storage_plugin=rosbags.rosbag2.StoragePlugin.MCAP) as writer:
         array = writer.add_connection(TARGETS_TOPIC, _POSE_ARRAY, typestore=store)
         single = writer.add_connection(TARGET_TOPIC, _POSE_STAMPED, typestore=store)
         gripper = writer.add_connection(GRIPPER_COMMAND_TOPIC, _STRING, typestore=store)

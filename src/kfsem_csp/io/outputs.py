@@ -1,19 +1,27 @@
-"""Writing output files so that an interrupted or failing write never loses data.
+"""Writing outputs so that an interrupted or failing write never loses data.
 
-Every file kfsem-csp writes (model files, pictures) goes through here: a
-temporary file beside the target, flushed to disk, then renamed over it.
+Every file kfsem-csp writes (model files, pictures, imported documents) goes
+through here: a temporary file beside the target, flushed to disk, then renamed
+over it. A new folder (a ROS 2 bag) is built inside a temporary folder beside
+its target and renamed into place whole. A run killed half way leaves at most a
+hidden ``.NAME.*.tmp`` beside the target, which never blocks a rerun and may be
+deleted.
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
+import shutil
 import stat
+import tempfile
 import uuid
+from collections.abc import Iterator
 from pathlib import Path
 
 from ..errors import KfsemError
 
-__all__ = ["write_bytes_atomically", "write_text_atomically"]
+__all__ = ["new_folder_atomically", "write_bytes_atomically", "write_text_atomically"]
 
 
 def _temporary_beside(target: Path) -> tuple[Path, int]:
@@ -90,4 +98,66 @@ def write_bytes_atomically(path: str | Path, data: bytes) -> None:
                 os.unlink(temporary)
             except OSError:
                 pass
+    _sync_directory(target.parent)
+
+
+def _sync_tree(folder: Path) -> None:
+    """Flush every file and folder under ``folder`` to disk (best effort), deepest first."""
+    for parent, _, files in os.walk(folder, topdown=False):
+        for name in files:
+            try:
+                fd = os.open(os.path.join(parent, name), os.O_RDONLY)
+            except OSError:
+                continue
+            try:
+                os.fsync(fd)
+            except OSError:
+                pass
+            finally:
+                os.close(fd)
+        _sync_directory(Path(parent))
+
+
+def _refuse_existing(target: Path, shown: str | os.PathLike[str]) -> None:
+    if target.exists() or target.is_symlink():
+        raise KfsemError(f"'{shown}' exists already; it is never overwritten. Choose another "
+                         "path or remove it first")
+
+
+@contextlib.contextmanager
+def new_folder_atomically(path: str | os.PathLike[str]) -> Iterator[Path]:
+    """Build a new folder at ``path`` whole, or not at all.
+
+    Yields a path, not yet created, inside a temporary folder beside ``path``
+    and with ``path``'s name, for the caller to create and fill. When the block
+    ends without an error, everything in it is flushed to disk and the folder is
+    renamed to ``path``; on an error the temporary folder is removed and
+    ``path`` is left as it was. An existing ``path`` (or a link of that name)
+    is refused, before and again just before the rename: a folder is never
+    overwritten.
+
+    Raises
+    ------
+    KfsemError
+        When ``path`` exists already or the folder cannot be written.
+    """
+    target = Path(os.path.abspath(path))
+    _refuse_existing(target, path)
+    try:
+        staging = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp",
+                                        dir=target.parent))
+    except OSError as error:
+        raise KfsemError(f"cannot write '{path}': {error.strerror or error}") from None
+    try:
+        built = staging / target.name
+        yield built
+        if not built.is_dir():
+            raise KfsemError(f"cannot write '{path}': nothing was written")
+        _sync_tree(built)
+        _refuse_existing(target, path)  # appeared while we wrote: still never overwritten
+        os.rename(built, target)
+    except OSError as error:
+        raise KfsemError(f"cannot write '{path}': {error.strerror or error}") from None
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
     _sync_directory(target.parent)
