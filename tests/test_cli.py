@@ -519,8 +519,7 @@ def test_show_3d_writes_one_html_file(capsys, tmp_path):
     code, text, _ = run(capsys, "show", STACKING, "--scene", scene("stacking", "two_pairs"),
                         "--3d", "-o", out)
     assert code == 0 and "Plotly.newPlot" in out.read_text(encoding="utf-8")
-    code, _, err = run(capsys, "show", STACKING, "--3d", "-o", tmp_path / "m.html")
-    assert code == 2 and "give --scene" in err
+    # --3d without --scene: test_hostile_outputs.py, a usage error
 
 
 def test_learn_reads_its_settings_from_a_yaml_file(capsys, tmp_path):

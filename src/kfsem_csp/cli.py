@@ -8,7 +8,7 @@ Progress on long runs goes to standard error, and only on a terminal. A
 reader that closes standard output early (``kfsem demo | head``) ends the
 output quietly. Outputs are written to a temporary file and renamed, are
 never one of the command's inputs, and replace an existing file only with
-``--force``.
+``--force``. An option combination that a command would ignore is a usage error.
 """
 
 from __future__ import annotations
@@ -38,7 +38,7 @@ from .io.inputs import (
 )
 from .io.json_text import JsonTextProblem, read_input_text
 from .io.model_file import load_model, model_from_dict, model_from_text, save_model
-from .io.outputs import write_bytes_atomically
+from .io.outputs import refuse_existing, write_bytes_atomically
 from .learn.learner import learn
 from .learn.report import learning_report
 from .model.describe import model_summary
@@ -350,20 +350,26 @@ def _point(text: str, option: str) -> tuple[float, float, float]:
     return x, y, z
 
 
+_ORIGIN = "0,0,0"
+
+
 def _objective(args: argparse.Namespace) -> list | None:
     """The objective terms of --objective (summed) and --weight; None if none."""
     terms: list = []
     for name in args.objective or ():
         if name == "travel":
-            terms.append(Travel(_point(args.start, "--start")))
+            terms.append(Travel(_point(args.start or _ORIGIN, "--start")))
         elif name == "base-distance":
-            terms.append(BaseDistance(_point(args.base, "--base")))
+            terms.append(BaseDistance(_point(args.base or _ORIGIN, "--base")))
         else:
             terms.append(NotInGoal())
     if args.weight:
         weights: dict[str, float] = {}
         for text in args.weight:
             obj, sign, cost = text.partition("=")
+            if obj.strip() in weights:
+                raise ObjectiveError(f"--weight {text!r}: {obj.strip()} has a weight already; "
+                                     "give each object one --weight")
             try:
                 weights[obj.strip()] = float(cost)
             except ValueError:
@@ -402,6 +408,8 @@ def _repeat(args: argparse.Namespace, model: TaskModel, scene: Scene) -> int:
 
 def _solve(args: argparse.Namespace) -> int:
     from .reproduce.solving import solve
+    if args.bag is not None:
+        refuse_existing(args.bag)  # before the solve, not after it
     model, scene = _model_and_scene(args)
     if args.repeat is not None:
         return _repeat(args, model, scene)
@@ -412,6 +420,9 @@ def _solve(args: argparse.Namespace) -> int:
     if args.bag is not None and solution.feasible:
         from .io.bags import write_targets_bag  # rosbags is an optional extra
         write_targets_bag(solution, args.bag, frame=scene.frame)
+    elif args.bag is not None:
+        print(f"kfsem: no bag written to '{args.bag}': there are no targets (exit "
+              f"{_EXIT_OF[solution.status]})", file=sys.stderr)
     with _reader_may_close():
         if args.format == "ros" and solution.feasible:
             from .io.bags import ros_messages
@@ -515,12 +526,9 @@ def _show(args: argparse.Namespace) -> int:
     scene = load_scene(args.scene) if args.scene else None
     if args.three_d:
         from .view3d import write_scene_html  # plotly is an optional extra
-        if scene is None:
-            raise KfsemError("--3d shows a scene: give --scene SCENE")
-        write_scene_html(model, scene, args.output)
+        assert scene is not None  # --3d needs --scene (_OPTION_RULES)
+        write_scene_html(model, scene, args.output, grouping=args.grouping)
     else:
-        if args.grouping is not None and scene is None:
-            raise KfsemError("--grouping draws a scene's grouping: give --scene SCENE")
         draw(model, args.output, scene=scene, grouping=args.grouping)
     with _reader_may_close():
         print(f"wrote {args.output}")
@@ -613,6 +621,75 @@ def _validate(args: argparse.Namespace) -> int:
     return EXIT_BAD_INPUT if invalid else EXIT_OK
 
 
+# Every option combination a command would otherwise ignore is refused as a usage error
+# (exit 2) before any file is read. Options are written as the user writes them:
+# "--bag", or "--format ros" for one value of an option.
+_ONE_BAG = "the bag holds the targets of one grouping"
+_ONE_PRINT = "the messages printed are those of one grouping"
+_SCENE_ONLY = "a scene is read from the object poses alone"
+_CONFLICTS: dict[str, tuple[tuple[str, str, str], ...]] = {
+    "solve": (
+        ("--repeat", "--all", "--repeat plans repetitions, --all lists groupings"),
+        ("--repeat", "--limit", "--repeat plans repetitions, --limit lists groupings"),
+        ("--bag", "--all", _ONE_BAG),
+        ("--bag", "--limit", _ONE_BAG),
+        ("--bag", "--repeat", _ONE_BAG),
+        ("--format ros", "--all", _ONE_PRINT),
+        ("--format ros", "--limit", _ONE_PRINT),
+        ("--format ros", "--repeat", _ONE_PRINT),
+        ("--format ros", "--json", "each chooses what is printed"),
+    ),
+    "import-bag": tuple((option, "--scene", _SCENE_ONLY) for option in (
+        "--tool-frame", "--ee-topic", "--gripper-topic", "--gripper-threshold",
+        "--gripper-closed-above", "--keyframes", "--keyframe-topic", "--rest-seconds",
+        "--schema", "--bag-attributes")),
+}
+_NEEDS: dict[str, tuple[tuple[str, str, str], ...]] = {
+    "solve": (
+        ("--start", "--objective travel", "it is where the travel starts"),
+        ("--base", "--objective base-distance", "it is where the distances are measured from"),
+    ),
+    "show": (
+        ("--3d", "--scene", "the 3-D view shows a scene"),
+        ("--grouping", "--scene", "it picks a grouping of the scene"),
+    ),
+    "import-bag": (
+        ("--time", "--scene", "it is the instant of the scene"),
+        ("--keyframe-topic", "--keyframes topic", "it is read for --keyframes topic only"),
+        ("--keyframes topic", "--keyframe-topic", "each of its messages is a keyframe"),
+        ("--rest-seconds", "--keyframes rest", "it is read for --keyframes rest only"),
+    ),
+}
+#: The option naming each command's output file or folder (never standard output).
+_OUTPUT_OPTION = {"learn": "-o", "show": "-o", "import-bag": "-o", "batch": "-o",
+                  "solve": "--bag"}
+_DESTINATION = {"-o": "output", "--3d": "three_d"}
+
+
+def _given(args: argparse.Namespace, option: str) -> bool:
+    """Whether ``option`` ("--bag", or "--format ros" for one value) is on the command line."""
+    flag, _, value = option.partition(" ")
+    held = getattr(args, _DESTINATION.get(flag, flag.lstrip("-").replace("-", "_")))
+    if value:
+        return held == value or (isinstance(held, list) and value in held)
+    return held is not None and held is not False and held != []
+
+
+def _option_problem(args: argparse.Namespace) -> str | None:
+    """Why this combination of options cannot be carried out as given; None when it can."""
+    for option, other, why in _CONFLICTS.get(args.command, ()):
+        if _given(args, option) and _given(args, other):
+            return f"{option} cannot be combined with {other}: {why}; drop one of them"
+    for option, needed, why in _NEEDS.get(args.command, ()):
+        if _given(args, option) and not _given(args, needed):
+            return f"{option} needs {needed}: {why}"
+    output = _OUTPUT_OPTION.get(args.command)
+    if output is not None and getattr(args, _DESTINATION.get(output, output[2:])) == "-":
+        return (f"{output} -: outputs are written to files, not to standard output; give a "
+                "file name (./- for a file called '-')")
+    return None
+
+
 def _add_rules(command: argparse.ArgumentParser) -> None:
     rules = command.add_argument_group("operator rules")
     rules.add_argument("--pin", action="append", default=[], metavar="GROUP=OBJECT",
@@ -638,10 +715,10 @@ def _add_objective(command: argparse.ArgumentParser) -> None:
                            "objects handled, from --base), not-in-goal (avoid objects "
                            "already where the task puts them); with --all, list cheapest "
                            "first")
-    cost.add_argument("--start", default="0,0,0", metavar="X,Y,Z",
-                      help="where the hand starts, for travel (default 0,0,0)")
-    cost.add_argument("--base", default="0,0,0", metavar="X,Y,Z",
-                      help="the robot base, for base-distance (default 0,0,0)")
+    cost.add_argument("--start", metavar="X,Y,Z",
+                      help=f"where the hand starts, for travel (default {_ORIGIN})")
+    cost.add_argument("--base", metavar="X,Y,Z",
+                      help=f"the robot base, for base-distance (default {_ORIGIN})")
     cost.add_argument("--weight", action="append", metavar="OBJECT=COST",
                       help="a cost (metres of travel) for selecting this object (repeatable)")
 
@@ -670,27 +747,28 @@ def _schema_option(values: list[str]) -> dict[str, Any]:
 def _import_bag(args: argparse.Namespace) -> int:
     from .io.bags import demonstrations_document_from_bags, scene_document_from_bag
 
+    if not args.scene and not (args.schema and args.gripper_topic):
+        raise KfsemError("importing demonstrations needs --schema and --gripper-topic")
     _check_output(args.output, [args.bag], args.force)
     sidecar = _mapping_file(args.attributes, "sidecar") if args.attributes else None
     per_bag = _mapping_file(args.bag_attributes, "sidecar") if args.bag_attributes else None
     if args.scene:
-        if sidecar is None:
-            raise KfsemError("--scene needs --attributes SIDECAR")
+        assert sidecar is not None  # --bag-attributes is refused with --scene
         document = scene_document_from_bag(
             args.bag, time=args.time, base_frame=args.base_frame,
             object_frames=args.object_frame, object_topic=args.object_topic,
             attributes=sidecar, clock=args.clock)
         scene_from_dict(document, source=args.bag)  # validated before it is written
     else:
-        if not args.schema or not args.gripper_topic:
-            raise KfsemError("importing demonstrations needs --schema and --gripper-topic")
         document = demonstrations_document_from_bags(
             args.bag, schema=_schema_option(args.schema), attributes=sidecar,
             bag_attributes=per_bag, base_frame=args.base_frame, tool_frame=args.tool_frame,
             ee_topic=args.ee_topic, gripper_topic=args.gripper_topic,
-            gripper_threshold=args.gripper_threshold,
-            gripper_closed_below=not args.gripper_closed_above, keyframes=args.keyframes,
-            keyframe_topic=args.keyframe_topic, rest_seconds=args.rest_seconds,
+            gripper_threshold=_GRIPPER_THRESHOLD if args.gripper_threshold is None
+            else args.gripper_threshold,
+            gripper_closed_below=not args.gripper_closed_above,
+            keyframes=args.keyframes or "gripper", keyframe_topic=args.keyframe_topic,
+            rest_seconds=_REST_SECONDS if args.rest_seconds is None else args.rest_seconds,
             object_frames=args.object_frame, object_topic=args.object_topic, clock=args.clock)
         demonstrations_from_dict(document, source=args.bag)  # validated before it is written
     write_bytes_atomically(args.output, (json.dumps(document, indent=1) + "\n").encode())
@@ -698,6 +776,9 @@ def _import_bag(args: argparse.Namespace) -> int:
     with _reader_may_close():
         print(f"imported {args.bag} -> {args.output} ({kind})")
     return EXIT_OK
+
+
+_GRIPPER_THRESHOLD, _REST_SECONDS = 0.5, 1.0
 
 
 def _add_import_bag(commands: Any) -> None:
@@ -713,13 +794,17 @@ def _add_import_bag(commands: Any) -> None:
     ee.add_argument("--ee-topic", help="a geometry_msgs/PoseStamped topic in the base frame")
     bag_cmd.add_argument("--gripper-topic", help="a sensor_msgs/JointState or std_msgs/Bool "
                          "topic")
-    bag_cmd.add_argument("--gripper-threshold", type=float, default=0.5)
+    bag_cmd.add_argument("--gripper-threshold", type=float,
+                         help=f"a JointState gripper's closing position (default "
+                              f"{_GRIPPER_THRESHOLD})")
     bag_cmd.add_argument("--gripper-closed-above", action="store_true",
                          help="the gripper is closed above the threshold (default: below)")
-    bag_cmd.add_argument("--keyframes", choices=("gripper", "topic", "rest"), default="gripper")
+    bag_cmd.add_argument("--keyframes", choices=("gripper", "topic", "rest"),
+                         help="where the keyframes are (default: gripper)")
     bag_cmd.add_argument("--keyframe-topic", help="with --keyframes topic: one keyframe per "
                          "message")
-    bag_cmd.add_argument("--rest-seconds", type=float, default=1.0)
+    bag_cmd.add_argument("--rest-seconds", type=float, help="with --keyframes rest: how "
+                         f"long the end effector stays still (default {_REST_SECONDS})")
     objects = bag_cmd.add_mutually_exclusive_group()
     objects.add_argument("--object-frame", action="append", default=[], metavar="FRAME",
                          help="an object's /tf frame (repeatable; default: every sidecar id)")
@@ -897,12 +982,17 @@ def _parser() -> argparse.ArgumentParser:
     demo.add_argument("--limit", type=_positive_int, default=10_000,
                       help="count at most this many alternatives per scene")
     demo.set_defaults(run=_demo)
+    for command in commands.choices.values():  # for usage errors found after parsing
+        command.set_defaults(command_parser=command)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     """Run ``kfsem`` with ``argv`` (default: the process's arguments); return the exit code."""
     args = _parser().parse_args(argv)
+    problem = _option_problem(args)
+    if problem is not None:
+        args.command_parser.error(problem)
     try:
         return int(args.run(args))
     except KfsemError as error:

@@ -17,6 +17,7 @@ from scipy.spatial.transform import Rotation
 from .errors import KfsemError
 from .io.outputs import write_bytes_atomically
 from .model.task_model import TaskModel
+from .plot import _solution as nth_grouping  # the N-th grouping, as draw() finds it
 from .plot import object_colour
 from .records import Scene
 from .reproduce.results import Solution, Target
@@ -120,11 +121,19 @@ def scene_figure(model: TaskModel, scene: Scene, solution: Solution | None = Non
 
 
 def write_scene_html(model: TaskModel, scene: Scene, output: str | Path, *,
-                     solution: Solution | None = None) -> None:
-    """Write the 3-D view to one self-contained HTML file (written whole, never half)."""
+                     solution: Solution | None = None, grouping: int | None = None) -> None:
+    """Write the 3-D view to one self-contained HTML file (written whole, never half).
+
+    The scene is shown with ``solution``, or solved with ``model``: its ``grouping``-th
+    grouping in the documented order (default: the first, as ``solve`` gives it).
+    """
     if Path(output).suffix.lower() not in (".html", ".htm"):
         raise KfsemError(f"cannot write the 3-D view to '{output}': give a file name ending "
                          "in .html")
+    if solution is not None and grouping is not None:
+        raise KfsemError("give a solution or a grouping number to show, not both")
+    if grouping is not None:
+        solution = nth_grouping(model, scene, grouping)
     figure = scene_figure(model, scene, solution)
     html = figure.to_html(include_plotlyjs=True, full_html=True)
     write_bytes_atomically(output, html.encode("utf-8"))

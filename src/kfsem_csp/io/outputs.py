@@ -21,7 +21,8 @@ from pathlib import Path
 
 from ..errors import KfsemError
 
-__all__ = ["new_folder_atomically", "write_bytes_atomically", "write_text_atomically"]
+__all__ = ["new_folder_atomically", "refuse_existing", "write_bytes_atomically",
+           "write_text_atomically"]
 
 
 def _temporary_beside(target: Path) -> tuple[Path, int]:
@@ -118,10 +119,11 @@ def _sync_tree(folder: Path) -> None:
         _sync_directory(Path(parent))
 
 
-def _refuse_existing(target: Path, shown: str | os.PathLike[str]) -> None:
-    if target.exists() or target.is_symlink():
-        raise KfsemError(f"'{shown}' exists already; it is never overwritten. Choose another "
-                         "path or remove it first")
+def refuse_existing(path: str | os.PathLike[str]) -> None:
+    """Raise a :class:`KfsemError` when ``path`` (or a link of that name) exists already."""
+    if Path(path).exists() or Path(path).is_symlink():
+        raise KfsemError(f"'{os.fspath(path)}' exists already; it is never overwritten. "
+                         "Choose another path or remove it first")
 
 
 @contextlib.contextmanager
@@ -142,7 +144,7 @@ def new_folder_atomically(path: str | os.PathLike[str]) -> Iterator[Path]:
         When ``path`` exists already or the folder cannot be written.
     """
     target = Path(os.path.abspath(path))
-    _refuse_existing(target, path)
+    refuse_existing(path)
     try:
         staging = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp",
                                         dir=target.parent))
@@ -154,7 +156,7 @@ def new_folder_atomically(path: str | os.PathLike[str]) -> Iterator[Path]:
         if not built.is_dir():
             raise KfsemError(f"cannot write '{path}': nothing was written")
         _sync_tree(built)
-        _refuse_existing(target, path)  # appeared while we wrote: still never overwritten
+        refuse_existing(target)  # appeared while we wrote: still never overwritten
         os.rename(built, target)
     except OSError as error:
         raise KfsemError(f"cannot write '{path}': {error.strerror or error}") from None
