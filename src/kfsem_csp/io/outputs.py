@@ -36,10 +36,11 @@ def _temporary_beside(target: Path) -> tuple[Path, int]:
     raise FileExistsError(f"no free temporary name beside '{target}'")
 
 
-def _sync_directory(directory: Path) -> None:
-    """Make the rename itself durable where the platform allows (best effort)."""
+def _sync(path: str | Path) -> None:
+    """Flush a file, or a folder's entries (a rename), to disk where the platform allows
+    (best effort)."""
     try:
-        fd = os.open(directory, os.O_RDONLY)
+        fd = os.open(path, os.O_RDONLY)
     except OSError:
         return
     try:
@@ -99,24 +100,15 @@ def write_bytes_atomically(path: str | Path, data: bytes) -> None:
                 os.unlink(temporary)
             except OSError:
                 pass
-    _sync_directory(target.parent)
+    _sync(target.parent)
 
 
 def _sync_tree(folder: Path) -> None:
     """Flush every file and folder under ``folder`` to disk (best effort), deepest first."""
     for parent, _, files in os.walk(folder, topdown=False):
         for name in files:
-            try:
-                fd = os.open(os.path.join(parent, name), os.O_RDONLY)
-            except OSError:
-                continue
-            try:
-                os.fsync(fd)
-            except OSError:
-                pass
-            finally:
-                os.close(fd)
-        _sync_directory(Path(parent))
+            _sync(os.path.join(parent, name))
+        _sync(parent)
 
 
 def refuse_existing(path: str | os.PathLike[str]) -> None:
@@ -162,4 +154,4 @@ def new_folder_atomically(path: str | os.PathLike[str]) -> Iterator[Path]:
         raise KfsemError(f"cannot write '{path}': {error.strerror or error}") from None
     finally:
         shutil.rmtree(staging, ignore_errors=True)
-    _sync_directory(target.parent)
+    _sync(target.parent)
