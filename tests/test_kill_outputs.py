@@ -24,6 +24,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Callable
 from concurrent.futures import Future, ThreadPoolExecutor
@@ -161,10 +162,16 @@ def _listing(folder: Path) -> dict[str, int]:
     return seen
 
 
+# One thread at a time starts a process: once in about ten runs, two threads starting
+# processes together here made one exec fail with EFAULT ("Bad address").
+_SPAWNING = threading.Lock()
+
+
 def _start(scenario: Scenario, folder: Path) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "kfsem_csp.cli", *scenario.arguments],
-                            cwd=folder, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE)
+    with _SPAWNING:
+        return subprocess.Popen([sys.executable, "-m", "kfsem_csp.cli", *scenario.arguments],
+                                cwd=folder, stdin=subprocess.DEVNULL,
+                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
 
 
 def _kill(process: subprocess.Popen) -> None:
