@@ -526,7 +526,7 @@ def _show(args: argparse.Namespace) -> int:
     scene = load_scene(args.scene) if args.scene else None
     if args.three_d:
         from .view3d import write_scene_html  # plotly is an optional extra
-        assert scene is not None  # --3d needs --scene (_OPTION_RULES)
+        assert scene is not None  # --3d needs --scene (_NEEDS)
         write_scene_html(model, scene, args.output, grouping=args.grouping)
     else:
         draw(model, args.output, scene=scene, grouping=args.grouping)
