@@ -9,7 +9,8 @@ The jobs run in this process (``jobs=1``), in ``jobs`` worker processes of this 
 (``concurrent.futures.ProcessPoolExecutor``, "spawn" start method; CP-SAT releases the GIL
 but the Python around it does not, so threads would not help), or on a Dask cluster
 (``dask=ADDRESS``, the ``distributed`` extra). Each worker loads a model file once. A
-record is the same whichever way it ran, except its ``seconds``.
+record is the same whichever way it ran, except its ``seconds``. Worker processes end
+when this process dies, even by ``kill -9``.
 
 Neither ortools nor dask is imported with this module: ortools when a job is solved,
 distributed when ``dask=`` is given.
@@ -24,6 +25,8 @@ import json
 import multiprocessing
 import os
 import signal
+import sys
+import threading
 import time
 from collections.abc import Callable, Collection, Iterable, Iterator, Sequence
 from dataclasses import dataclass
@@ -229,8 +232,12 @@ def _serial(todo: Sequence[Job], time_limit: float | None,
 def _processes(todo: Sequence[Job], time_limit: float | None, workers: int,
                progress: Callable[[int, int], None] | None) -> Iterator[dict[str, Any]]:
     context = multiprocessing.get_context("spawn")
-    pool = concurrent.futures.ProcessPoolExecutor(max_workers=workers, mp_context=context,
-                                                  initializer=_ignore_interrupts)
+    # The workers are started by the thread that submits, this one: told so, a worker
+    # started from the main thread asks the kernel to end it with this process.
+    from_main = threading.current_thread() is threading.main_thread()
+    pool = concurrent.futures.ProcessPoolExecutor(
+        max_workers=workers, mp_context=context, initializer=_start_worker,
+        initargs=(os.getpid(), from_main))
     finished = False
     try:
         def submit(chunk: Sequence[Job]) -> list[Any]:
@@ -252,9 +259,39 @@ def _processes(todo: Sequence[Job], time_limit: float | None, workers: int,
         pool.shutdown(wait=finished, cancel_futures=True)
 
 
-def _ignore_interrupts() -> None:
-    """Workers leave Ctrl-C to the batch's own process, which stops them."""
+#: prctl(2) option: the signal a process gets when the thread that started it ends.
+_PR_SET_PDEATHSIG = 1
+#: Seconds between a worker's checks that the batch's process is still its parent.
+_PARENT_CHECK_SECONDS = 0.5
+
+
+def _start_worker(parent: int, kernel_watch: bool) -> None:
+    """A worker's set-up: Ctrl-C is left to the batch's own process, which stops the
+    workers, and the worker ends when that process dies, even by ``kill -9``.
+
+    Nothing else would end it: a worker waits on a queue whose write end it holds
+    itself, and a batch killed on this machine left 69 such processes behind. On Linux
+    the kernel sends SIGKILL when the parent dies (``kernel_watch``: only for workers
+    started by the main thread, since the signal follows the starting thread); a thread
+    that sees the parent change ends the worker everywhere else, and covers a parent
+    that died before the kernel was asked.
+    """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if kernel_watch and sys.platform.startswith("linux"):
+        import ctypes
+
+        with contextlib.suppress(OSError, AttributeError):
+            ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL))
+    if os.getppid() != parent:
+        os._exit(1)
+    threading.Thread(target=_end_with, args=(parent,), name="kfsem-parent-watch",
+                     daemon=True).start()
+
+
+def _end_with(parent: int) -> None:
+    while os.getppid() == parent:
+        time.sleep(_PARENT_CHECK_SECONDS)
+    os._exit(1)
 
 
 def _distributed() -> Any:
@@ -315,7 +352,8 @@ def solve_many(models: Iterable[str | os.PathLike[str]], scenes: str | os.PathLi
         Seconds for each :func:`~kfsem_csp.solve` call (None: no limit).
     jobs
         Worker processes on this machine; 1 runs the jobs in this process. The workers are
-        started with "spawn", so a script calling this needs ``if __name__ == "__main__":``.
+        started with "spawn", so a script calling this needs ``if __name__ == "__main__":``;
+        they end when this process does, even when it is killed.
     dask
         A Dask scheduler address (``"tcp://host:8786"``) or a ``distributed.Client``: run
         the jobs on that cluster instead (needs the ``distributed`` extra; the model and
