@@ -18,7 +18,7 @@ import pytest
 
 import kfsem_csp
 from kfsem_csp import KfsemError
-from kfsem_csp.batch import STATUSES, Job, job_list, recorded_jobs, run_batch, solve_many
+from kfsem_csp.batch import STATUSES, Job, job_list, run_batch, solve_many
 
 ROOT = Path(__file__).resolve().parent.parent
 TASKS = ("figure2", "serving", "sorting", "stacking")
@@ -95,8 +95,8 @@ def test_serial_records_are_the_solutions_in_job_order(serial, scenes):
     assert [(r["model"], r["scene"]) for r in serial] == [(j.model, j.scene) for j in jobs]
     assert json.loads(json.dumps(serial)) == serial  # JSON-ready as it is
     for record in serial:
-        assert set(record) == {"job", "model", "scene", "status", "solution", "error",
-                               "seconds"}
+        assert set(record) == {"job", "model", "scene", "input_sha256", "status", "solution",
+                               "error", "seconds"}
         assert record["seconds"] >= 0
     own = {(r["model"], r["scene"]): r for r in serial
            if Path(r["scene"]).name.startswith(Path(r["model"]).stem + "-")}
@@ -122,7 +122,7 @@ def test_a_dask_cluster_gives_the_serial_records(serial, scenes):
                                   dashboard_address=None) as cluster:
         by_address = list(solve_many(MODELS, scenes, dask=cluster.scheduler_address))
         with distributed.Client(cluster) as client:
-            done = {r["job"] for r in serial[:5]}
+            done = {r["input_sha256"] for r in serial[:5]}
             by_client = list(solve_many(MODELS, scenes, dask=client, done=done))
             assert client.status == "running"  # a client passed in is left open
     assert _without_seconds(by_address) == _without_seconds(serial)
@@ -130,13 +130,13 @@ def test_a_dask_cluster_gives_the_serial_records(serial, scenes):
 
 
 def test_done_jobs_are_skipped_and_progress_counts_the_rest(serial, scenes):
-    done = [r["job"] for r in serial[::2]]
+    done = [r["input_sha256"] for r in serial[::2]]
     seen = []
     records = list(solve_many(MODELS, scenes, done=done,
                               progress=lambda k, total: seen.append((k, total))))
     assert _without_seconds(records) == _without_seconds(serial[1::2])
     assert seen == [(k, len(records)) for k in range(len(records) + 1)]
-    assert list(solve_many(MODELS, scenes, done=[r["job"] for r in serial])) == []
+    assert list(solve_many(MODELS, scenes, done=[r["input_sha256"] for r in serial])) == []
 
 
 def test_bad_input_of_one_job_is_its_record_only(tmp_path):
@@ -159,6 +159,7 @@ def test_bad_input_of_one_job_is_its_record_only(tmp_path):
     assert len(errors) == 6  # the broken model's four, and the two bad scenes'
     for record in errors:
         assert record["solution"] is None and isinstance(record["error"], str)
+        assert "kfsem-batch-" not in record["error"]  # the paths as given, not the copies
     assert all("broken.json" in r["error"] for r in records[:4])
     for name in ("b_broken.json", "c_not_a_scene.yaml"):
         assert status[f"stacking.json::{name}"] == "error"
@@ -197,7 +198,6 @@ def test_a_batch_file_resumes_after_a_kill(serial, scenes, tmp_path):
     # A kill after three records, in the middle of writing the fourth:
     killed = tmp_path / "killed.jsonl"
     killed.write_bytes(b"".join(complete[:3]) + complete[3][:25])
-    assert recorded_jobs(killed) == {r["job"]: r["status"] for r in serial[:3]}
     assert run_batch(MODELS, scenes, killed) == (len(serial) - 3, 3)
     lines = _lines(killed)
     assert lines[:3] == complete[:3]  # never rewritten
@@ -231,7 +231,7 @@ def test_a_batch_never_appends_to_another_file_or_writes_over_an_input(scenes, t
     with pytest.raises(KfsemError, match="would be read as a scene"):
         run_batch(MODELS, scenes, scenes / "results.json")
     assert not (scenes / "results.json").exists()
-    with pytest.raises(TypeError, match="done="):
+    with pytest.raises(TypeError, match="done"):
         run_batch(MODELS, scenes, tmp_path / "r.jsonl", done=())
 
 

@@ -3,14 +3,17 @@
 :func:`solve_many` runs every model against every scene file of a folder (a *job* each)
 and yields one JSON-ready record per job, in job order whatever order they finish in;
 :func:`run_batch` appends those records to a JSON Lines file and, run again on the same
-file, skips the jobs already there, so that a killed batch resumes where it stopped.
+file, skips the jobs already there with the same inputs, so that a killed batch resumes
+where it stopped and a changed model or scene is solved again.
 
 The jobs run in this process (``jobs=1``), in ``jobs`` worker processes of this machine
 (``concurrent.futures.ProcessPoolExecutor``, "spawn" start method; CP-SAT releases the GIL
 but the Python around it does not, so threads would not help), or on a Dask cluster
-(``dask=ADDRESS``, the ``distributed`` extra). Each worker loads a model file once. A
-record is the same whichever way it ran, except its ``seconds``. Worker processes end
-when this process dies, even by ``kill -9``.
+(``dask=ADDRESS``, the ``distributed`` extra). This process reads every file; a worker is
+sent the bytes of its model (once) and of each scene, never a path, so a Dask cluster
+needs no file system shared with this machine. A record is the same whichever way it
+ran, except its ``seconds``. Worker processes end when this process dies, even by
+``kill -9``.
 
 Neither ortools nor dask is imported with this module: ortools when a job is solved,
 distributed when ``dask=`` is given.
@@ -20,18 +23,21 @@ from __future__ import annotations
 
 import concurrent.futures
 import contextlib
+import hashlib
 import importlib
 import json
 import multiprocessing
 import os
 import signal
+import stat
 import sys
+import tempfile
 import threading
 import time
-from collections.abc import Callable, Collection, Iterable, Iterator, Sequence
+from collections.abc import Callable, Collection, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, Any, TypeVar
 
 from .errors import KfsemError
 from .io.inputs import load_scene
@@ -39,8 +45,8 @@ from .io.model_file import load_model
 from .io.yaml_text import YAML_SUFFIXES
 from .model.task_model import TaskModel
 
-__all__ = ["Job", "SCENE_SUFFIXES", "job_list", "solve_many", "run_batch", "recorded_jobs",
-           "STATUSES"]
+__all__ = ["Job", "SCENE_SUFFIXES", "job_list", "solve_many", "run_batch", "STATUSES",
+           "DASK_CONNECT_TIMEOUT"]
 
 #: The scene files of a scenes folder: these suffixes (any case), not hidden, not in subfolders.
 SCENE_SUFFIXES = (".json",) + YAML_SUFFIXES
@@ -48,9 +54,17 @@ SCENE_SUFFIXES = (".json",) + YAML_SUFFIXES
 STATUSES = ("feasible", "infeasible", "unknown", "error")
 #: Between the model's file name and the scene's in a job key.
 KEY_SEPARATOR = "::"
+#: Seconds to reach a Dask scheduler given by address before the batch is refused.
+DASK_CONNECT_TIMEOUT = 5.0
+#: The Dask address schemes an address alone can reach (TLS needs certificates); inproc://
+#: is a cluster in this very process (``LocalCluster(processes=False)``).
+_DASK_SCHEMES = ("tcp", "inproc")
 
 #: Anything with the API of ``distributed.Client`` (not imported here).
 DaskClient = Any
+#: A document as sent to a worker: its bytes, or why this process could not read it.
+Content = bytes | str
+_Loaded = TypeVar("_Loaded")
 
 
 @dataclass(frozen=True)
@@ -64,9 +78,10 @@ class Job:
     def key(self) -> str:
         """``"<model file name>::<scene file name>"``: the same from any working folder.
 
-        Stable across runs, so it is what a resumed batch recognises a finished job by.
         Model file names are unique within a batch and hold no ``::`` (:func:`job_list`
-        refuses them otherwise), so a key names one job only.
+        refuses them otherwise), so a key names one job only. A resumed batch recognises
+        a finished job by its record's ``input_sha256``, which holds the key and the
+        job's inputs together.
         """
         return f"{Path(self.model).name}{KEY_SEPARATOR}{Path(self.scene).name}"
 
@@ -128,42 +143,136 @@ def job_list(models: Iterable[str | os.PathLike[str]],
     return [Job(m, s) for m in model_files for s in scene_files]
 
 
+# ------------------------------------------------------------------ documents
+
+
+def _content(path: str, what: str) -> Content:
+    """The bytes of a file, or why they cannot be read (a job's error, not the batch's).
+
+    Opened without blocking and read only when it is a regular file: a FIFO or a device
+    named as a model would otherwise hang the batch or fill its memory.
+    """
+    try:
+        descriptor = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    except OSError as error:
+        return f"cannot read the {what} '{path}': {error.strerror or error}"
+    with open(descriptor, "rb") as handle:
+        if not stat.S_ISREG(os.fstat(descriptor).st_mode):
+            return f"the {what} '{path}' is not a regular file; give the file itself"
+        try:
+            return handle.read()
+        except OSError as error:
+            return f"cannot read the {what} '{path}': {error.strerror or error}"
+
+
+def _fingerprint(content: Content) -> str:
+    """The SHA-256 of a document's bytes (or of why it could not be read)."""
+    tagged = b"bytes:" + content if isinstance(content, bytes) else \
+        b"unreadable:" + content.encode("utf-8", "surrogateescape")
+    return hashlib.sha256(tagged).hexdigest()
+
+
+def _input_sha256(key: str, model: str, scene: str, time_limit: float | None) -> str:
+    """A record's ``input_sha256``: what its answer depends on, as one SHA-256.
+
+    Made of the job's key, the fingerprints (SHA-256) of its model's and scene's bytes
+    and the time limit per job, so that a resumed batch keeps a record only when its
+    model file, its scene file and the time limit are the same bytes and value as then.
+    """
+    limit = None if time_limit is None else float(time_limit)  # 30 and 30.0 alike
+    parts = json.dumps([key, model, scene, limit], allow_nan=False)
+    return hashlib.sha256(parts.encode("utf-8", "surrogateescape")).hexdigest()
+
+
+@dataclass(frozen=True)
+class _Plan:
+    """A batch's jobs with what they read: every model's bytes, each job's input."""
+
+    models: Mapping[str, Content]
+    model_sha256: Mapping[str, str]
+    inputs: tuple[tuple[Job, str], ...]  # every job with its input_sha256, in job order
+    time_limit: float | None
+
+
+def _plan(models: Iterable[str | os.PathLike[str]], scenes: str | os.PathLike[str],
+          time_limit: float | None) -> _Plan:
+    jobs = job_list(models, scenes)
+    contents = {job.model: _content(job.model, "model file") for job in jobs}
+    shas = {path: _fingerprint(content) for path, content in contents.items()}
+    scene_shas: dict[str, str] = {}
+    for job in jobs:
+        if job.scene not in scene_shas:
+            scene_shas[job.scene] = _fingerprint(_content(job.scene, "scene file"))
+    return _Plan(contents, shas, tuple(
+        (job, _input_sha256(job.key, shas[job.model], scene_shas[job.scene], time_limit))
+        for job in jobs), time_limit)
+
+
+@dataclass(frozen=True)
+class _Task:
+    """What a worker is sent for one job, with its model's bytes beside it: no path."""
+
+    job: Job
+    input_sha256: str
+    model_sha256: str
+    scene: Content
+    time_limit: float | None
+
+
+def _task(plan: _Plan, job: Job) -> _Task:
+    """The job's task, its scene read now: the record's input is what was solved."""
+    scene = _content(job.scene, "scene file")
+    model_sha = plan.model_sha256[job.model]
+    return _Task(job, _input_sha256(job.key, model_sha, _fingerprint(scene), plan.time_limit),
+                 model_sha, scene, plan.time_limit)
+
+
 # --------------------------------------------------------------------- one job
 
 
-class _Unloadable:
-    """A model file that failed to load, remembered with its message."""
+def _loaded(load: Callable[[str], _Loaded], content: Content, given: str,
+            name: str) -> tuple[_Loaded, str]:
+    """What ``load`` makes of a document sent for the file ``given``, and the private
+    file it was read from (named in later messages in place of ``given``).
 
-    def __init__(self, message: str) -> None:
-        self.message = message
-
-
-#: This process's models, by (resolved path, modification time, size): one load per worker,
-#: and a file changed on disk between two batches of a long-lived (Dask) worker is reread.
-_MODELS: dict[tuple[str, int, int], TaskModel | _Unloadable] = {}
-_MODELS_KEPT = 64
-
-
-def _model(path: str) -> TaskModel:
-    try:
-        status = os.stat(path)
-    except OSError:
-        return load_model(path)  # raises the loader's own message
-    stamp = (os.path.realpath(path), status.st_mtime_ns, status.st_size)
-    if stamp not in _MODELS:
-        if len(_MODELS) >= _MODELS_KEPT:
-            _MODELS.pop(next(iter(_MODELS)))
+    The bytes go to a private file called ``name`` (its suffix tells JSON from YAML), so
+    that every check the loader makes of a user's file applies; messages name ``given``.
+    """
+    if isinstance(content, str):
+        raise KfsemError(content)
+    with tempfile.TemporaryDirectory(prefix="kfsem-batch-") as folder:
+        private = os.path.join(folder, name)
+        Path(private).write_bytes(content)
         try:
-            _MODELS[stamp] = load_model(path)
+            return load(private), private
         except KfsemError as error:
-            _MODELS[stamp] = _Unloadable(str(error))
-    loaded = _MODELS[stamp]
-    if isinstance(loaded, _Unloadable):
-        raise KfsemError(loaded.message)
+            raise KfsemError(str(error).replace(private, given)) from None
+
+
+#: This process's models, by (SHA-256 of their bytes, path as given): each loaded once per
+#: worker, the model or its loading error's message.
+_MODELS: dict[tuple[str, str], tuple[TaskModel, str] | str] = {}
+_MODELS_KEPT = 64
+_MODELS_LOCK = threading.Lock()  # a Dask worker runs jobs in several threads
+
+
+def _model(sha: str, content: Content, given: str) -> tuple[TaskModel, str]:
+    loaded = _MODELS.get((sha, given))
+    if loaded is None:
+        try:
+            loaded = _loaded(load_model, content, given, "model.json")
+        except KfsemError as error:
+            loaded = str(error)
+        with _MODELS_LOCK:
+            if len(_MODELS) >= _MODELS_KEPT:
+                _MODELS.pop(next(iter(_MODELS)))
+            _MODELS[sha, given] = loaded
+    if isinstance(loaded, str):
+        raise KfsemError(loaded)
     return loaded
 
 
-def run_job(job: Job, time_limit: float | None = None) -> dict[str, Any]:
+def _run(task: _Task, model: Content) -> dict[str, Any]:
     """The record of one job (what :func:`solve_many` yields); a job's bad input, a model or
     scene that does not load or does not fit, is an ``"error"`` record, never raised.
 
@@ -172,18 +281,25 @@ def run_job(job: Job, time_limit: float | None = None) -> dict[str, Any]:
     """
     from .reproduce.solving import solve  # ortools, loaded by the first job
 
+    job = task.job
     started = time.perf_counter()
     solution: dict[str, Any] | None = None
     error: str | None = None
+    private: dict[str, str] = {}
     try:
-        found = solve(_model(job.model), load_scene(job.scene), time_limit=time_limit)
+        loaded, private[job.model] = _model(task.model_sha256, model, job.model)
+        scene, private[job.scene] = _loaded(load_scene, task.scene, job.scene,
+                                            "scene" + Path(job.scene).suffix)
+        found = solve(loaded, scene, time_limit=task.time_limit)
     except KfsemError as problem:
         status, error = "error", str(problem)
+        for given, path in private.items():
+            error = error.replace(path, given)
     else:
         status, solution = found.status.value, found.to_dict()
-    return {"job": job.key, "model": job.model, "scene": job.scene, "status": status,
-            "solution": solution, "error": error,
-            "seconds": round(time.perf_counter() - started, 6)}
+    return {"job": job.key, "model": job.model, "scene": job.scene,
+            "input_sha256": task.input_sha256, "status": status, "solution": solution,
+            "error": error, "seconds": round(time.perf_counter() - started, 6)}
 
 
 # -------------------------------------------------------------------- scheduling
@@ -220,16 +336,16 @@ def _in_order(todo: Sequence[Job], submit: Callable[[Sequence[Job]], list[Any]],
             cancel(list(pending))
 
 
-def _serial(todo: Sequence[Job], time_limit: float | None,
+def _serial(plan: _Plan, todo: Sequence[Job],
             progress: Callable[[int, int], None] | None) -> Iterator[dict[str, Any]]:
     for completed, job in enumerate(todo, start=1):
-        record = run_job(job, time_limit)
+        record = _run(_task(plan, job), plan.models[job.model])
         if progress is not None:
             progress(completed, len(todo))
         yield record
 
 
-def _processes(todo: Sequence[Job], time_limit: float | None, workers: int,
+def _processes(plan: _Plan, todo: Sequence[Job], workers: int,
                progress: Callable[[int, int], None] | None) -> Iterator[dict[str, Any]]:
     context = multiprocessing.get_context("spawn")
     # The workers are started by the thread that submits, this one: told so, a worker
@@ -241,7 +357,8 @@ def _processes(todo: Sequence[Job], time_limit: float | None, workers: int,
     finished = False
     try:
         def submit(chunk: Sequence[Job]) -> list[Any]:
-            return [pool.submit(run_job, job, time_limit) for job in chunk]
+            return [pool.submit(_run, _task(plan, job), plan.models[job.model])
+                    for job in chunk]
 
         def first_done(futures: list[Any]) -> Iterable[Any]:
             return concurrent.futures.wait(
@@ -302,30 +419,86 @@ def _distributed() -> Any:
                          "pip install 'kfsem-csp[distributed]'") from None
 
 
-def _on_dask(todo: Sequence[Job], time_limit: float | None, dask: str | DaskClient,
+def _check_dask_address(address: str) -> None:
+    """Refuse an address no Dask client can reach as given (tls:// needs certificates)."""
+    scheme, _, place = address.rpartition("://")
+    if scheme and scheme not in _DASK_SCHEMES:
+        raise KfsemError(f"--dask '{address}': kfsem reaches a scheduler at tcp://HOST:PORT "
+                         f"only, not {scheme}:// (tls:// needs certificates: in Python, make "
+                         "a distributed.Client with its security settings and pass it as "
+                         "solve_many(dask=client))")
+    host, _, port = place.rpartition(":")
+    if scheme == "inproc":
+        return
+    if not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise KfsemError(f"--dask '{address}' is not a scheduler address: give "
+                         "tcp://HOST:PORT, e.g. tcp://127.0.0.1:8786")
+
+
+def _dask_client(distributed: Any, address: str) -> Any:
+    try:
+        return distributed.Client(address, timeout=f"{DASK_CONNECT_TIMEOUT}s",
+                                  set_as_default=False)
+    except (OSError, ValueError) as error:  # OSError: nobody answers in time
+        raise KfsemError(f"cannot reach the Dask scheduler at '{address}' within "
+                         f"{DASK_CONNECT_TIMEOUT:g} s ({error}); check that it runs and "
+                         "listens there") from None
+
+
+def _on_dask(plan: _Plan, todo: Sequence[Job], dask: str | DaskClient,
              progress: Callable[[int, int], None] | None) -> Iterator[dict[str, Any]]:
     distributed = _distributed()
     with contextlib.ExitStack() as stack:
         if isinstance(dask, str):
-            try:
-                client = stack.enter_context(distributed.Client(dask, timeout="20s"))
-            except OSError as error:
-                raise KfsemError(f"cannot reach the Dask scheduler at '{dask}': {error}") from None
+            client = stack.enter_context(_dask_client(distributed, dask))
         else:
             client = dask
         threads = sum(client.nthreads().values()) or 1
+        # Each model's bytes go to the cluster once; a worker fetches them once.
+        models = {path: client.scatter(content) for path, content in plan.models.items()
+                  if any(job.model == path for job in todo)}
 
         def submit(chunk: Sequence[Job]) -> list[Any]:
-            return list(client.map(run_job, list(chunk), [time_limit] * len(chunk), pure=False))
+            return list(client.map(_run, [_task(plan, job) for job in chunk],
+                                   [models[job.model] for job in chunk], pure=False))
 
         def first_done(futures: list[Any]) -> Iterable[Any]:
-            return distributed.wait(futures, return_when="FIRST_COMPLETED").done
+            with client.as_current():  # a client from an address is no one's default
+                return distributed.wait(futures, return_when="FIRST_COMPLETED").done
 
         def cancel(futures: list[Any]) -> None:
             with contextlib.suppress(Exception):  # the client may be closing already
                 client.cancel(futures)
 
         yield from _in_order(todo, submit, first_done, max(4 * threads, 64), cancel, progress)
+
+
+def _check_options(time_limit: float | None, jobs: int, dask: str | DaskClient | None) -> None:
+    if not isinstance(jobs, int) or isinstance(jobs, bool) or jobs < 1:
+        raise KfsemError(f"jobs must be a whole number of processes, at least 1 (got {jobs!r})")
+    if time_limit is not None and not 0 < time_limit < float("inf"):
+        raise KfsemError(f"the time limit per job must be a positive number of seconds "
+                         f"(got {time_limit!r})")
+    if dask is not None and jobs != 1:
+        raise KfsemError("give jobs (processes on this machine) or dask (a cluster), not both")
+    if dask is not None:
+        _distributed()
+        if isinstance(dask, str):
+            _check_dask_address(dask)
+
+
+def _records(plan: _Plan, skip: Collection[str], jobs: int, dask: str | DaskClient | None,
+             progress: Callable[[int, int], None] | None) -> Iterator[dict[str, Any]]:
+    todo = [job for job, sha in plan.inputs if sha not in skip]
+    if progress is not None:
+        progress(0, len(todo))
+    if not todo:
+        return iter(())
+    if dask is not None:
+        return _on_dask(plan, todo, dask, progress)
+    if jobs == 1 or len(todo) == 1:
+        return _serial(plan, todo, progress)
+    return _processes(plan, todo, min(jobs, len(todo)), progress)
 
 
 def solve_many(models: Iterable[str | os.PathLike[str]], scenes: str | os.PathLike[str], *,
@@ -337,14 +510,20 @@ def solve_many(models: Iterable[str | os.PathLike[str]], scenes: str | os.PathLi
     The records come in job order (:func:`job_list`), however the jobs are run, each::
 
         {"job": "stacking.json::case1.json", "model": "models/stacking.json",
-         "scene": "instances/stacking/scenes/case1.json", "status": "infeasible",
-         "solution": Solution.to_dict(), "error": None, "seconds": 0.0132}
+         "scene": "instances/stacking/scenes/case1.json", "input_sha256": "9f2c...",
+         "status": "infeasible", "solution": Solution.to_dict(), "error": None,
+         "seconds": 0.0132}
 
     ``status`` is the solution's (``feasible``, ``infeasible``, ``unknown``) or ``error``:
     the job's model or scene did not load, or the scene does not fit the model; ``error``
     is then the :class:`KfsemError` message and ``solution`` None. Such a job never stops
-    the others. ``seconds`` is the only field that differs between runs (and ``jobs`` or
-    ``dask`` settings); with a time limit, whether a search ended before it may differ too.
+    the others. ``input_sha256`` is one SHA-256 of the job's key, the bytes of its model
+    and scene files and the time limit: what the answer depends on. ``seconds`` is the
+    only field that differs between runs (and ``jobs`` or ``dask`` settings); with a time
+    limit, whether a search ended before it may differ too.
+
+    This process reads the files (the models at the start, each scene when its job is
+    sent) and sends their bytes to the workers, which open no path of their own.
 
     Parameters
     ----------
@@ -355,41 +534,27 @@ def solve_many(models: Iterable[str | os.PathLike[str]], scenes: str | os.PathLi
         started with "spawn", so a script calling this needs ``if __name__ == "__main__":``;
         they end when this process does, even when it is killed.
     dask
-        A Dask scheduler address (``"tcp://host:8786"``) or a ``distributed.Client``: run
-        the jobs on that cluster instead (needs the ``distributed`` extra; the model and
-        scene paths must be readable by the workers as given). A client passed in is left
-        open; one made from an address is closed at the end.
+        A Dask scheduler address (``"tcp://host:8786"``, reached within
+        :data:`DASK_CONNECT_TIMEOUT` seconds) or a ``distributed.Client``: run the jobs on
+        that cluster instead (needs the ``distributed`` extra, and kfsem-csp on its
+        workers). A client passed in is left open; one made from an address is closed at
+        the end. Dask unpickles what its scheduler and workers send back: use only a
+        cluster you trust as you trust this process.
     done
-        Job keys (:attr:`Job.key`) to skip, e.g. those already in an output file.
+        ``input_sha256`` values to skip, e.g. those of the records already in an output.
     progress
         Called with (jobs finished, jobs to run) after each job finishes, in this process.
 
     Raises
     ------
     KfsemError
-        At once, for a batch that cannot start (see :func:`job_list`; bad ``jobs`` or time
-        limit; ``dask`` without the extra). A bug in a job is raised when its record is due.
+        At once, for a batch that cannot start (see :func:`job_list`; bad ``jobs``, time
+        limit or Dask address; ``dask`` without the extra); when the iteration starts, for
+        a Dask scheduler that does not answer. A bug in a job is raised when its record is
+        due.
     """
-    if not isinstance(jobs, int) or isinstance(jobs, bool) or jobs < 1:
-        raise KfsemError(f"jobs must be a whole number of processes, at least 1 (got {jobs!r})")
-    if time_limit_per_job is not None and not 0 < time_limit_per_job < float("inf"):
-        raise KfsemError(f"the time limit per job must be a positive number of seconds "
-                         f"(got {time_limit_per_job!r})")
-    if dask is not None and jobs != 1:
-        raise KfsemError("give jobs (processes on this machine) or dask (a cluster), not both")
-    if dask is not None:
-        _distributed()
-    skip = set(done)
-    todo = [job for job in job_list(models, scenes) if job.key not in skip]
-    if progress is not None:
-        progress(0, len(todo))
-    if not todo:
-        return iter(())
-    if dask is not None:
-        return _on_dask(todo, time_limit_per_job, dask, progress)
-    if jobs == 1 or len(todo) == 1:
-        return _serial(todo, time_limit_per_job, progress)
-    return _processes(todo, time_limit_per_job, min(jobs, len(todo)), progress)
+    _check_options(time_limit_per_job, jobs, dask)
+    return _records(_plan(models, scenes, time_limit_per_job), set(done), jobs, dask, progress)
 
 
 # ------------------------------------------------------------------ JSONL output
@@ -410,10 +575,12 @@ def _lock(handle: IO[bytes], output: str) -> None:
                          "or choose another output file") from None
 
 
-def _read_records(handle: IO[bytes], output: str) -> tuple[dict[str, str], int]:
-    """Job key -> status of each complete line, and where the complete lines end."""
+def _read_records(handle: IO[bytes], output: str) -> tuple[dict[str, tuple[str, str]], int]:
+    """``input_sha256`` -> (job key, status) of each complete line that has one, and where
+    the complete lines end. Records without it (written before there was one) are
+    checked but not returned: their jobs run again."""
     handle.seek(0)
-    statuses: dict[str, str] = {}
+    records: dict[str, tuple[str, str]] = {}
     end = 0
     for number, line in enumerate(handle, start=1):
         if not line.endswith(b"\n"):  # the last line, cut by a kill: its job runs again
@@ -433,23 +600,9 @@ def _read_records(handle: IO[bytes], output: str) -> tuple[dict[str, str], int]:
             raise KfsemError(f"'{output}' line {number} is no kfsem batch record (a JSON "
                              "object with 'job' and 'status'); give a file written by a "
                              "batch, or another output file")
-        statuses[record["job"]] = record["status"]
-    return statuses, end
-
-
-def recorded_jobs(output: str | os.PathLike[str]) -> dict[str, str]:
-    """Job key -> status of the records in a batch output file ({} when there is none yet).
-
-    A last line without its newline (a batch killed while writing it) is not counted.
-    """
-    try:
-        handle = open(output, "rb")  # noqa: SIM115 (closed below)
-    except FileNotFoundError:
-        return {}
-    except OSError as error:
-        raise KfsemError(f"cannot read '{os.fspath(output)}': {error.strerror or error}") from None
-    with handle:
-        return _read_records(handle, os.fspath(output))[0]
+        if isinstance(record.get("input_sha256"), str):
+            records[record["input_sha256"]] = (record["job"], record["status"])
+    return records, end
 
 
 def _refuse_inputs(output: str, models: list[str], scenes: str | os.PathLike[str]) -> None:
@@ -463,17 +616,24 @@ def _refuse_inputs(output: str, models: list[str], scenes: str | os.PathLike[str
 
 
 def run_batch(models: Sequence[str | os.PathLike[str]], scenes: str | os.PathLike[str],
-              output: str | os.PathLike[str], *,
+              output: str | os.PathLike[str], *, time_limit_per_job: float | None = None,
+              jobs: int = 1, dask: str | DaskClient | None = None,
+              progress: Callable[[int, int], None] | None = None,
               on_record: Callable[[dict[str, Any]], None] | None = None,
-              **options: Any) -> tuple[int, int]:
+              on_kept: Callable[[str, str], None] | None = None) -> tuple[int, int]:
     """Append the records of :func:`solve_many` to a JSON Lines file, one line per job.
 
-    The jobs whose key is already in ``output`` are skipped; each new record is written
-    and flushed as soon as it is due (in job order), so a killed batch loses only the jobs
-    it was running, and run again it does the rest. Lines already there are never
-    rewritten; a last line cut short by a kill (no newline) is removed and its job run
-    again. ``on_record`` is called with each record after it is written; ``options`` are
-    those of :func:`solve_many` (``done`` excepted).
+    A job is skipped when ``output`` holds a record of it with the same ``input_sha256``:
+    the same job key, model and scene bytes and time limit. A job whose model or scene
+    changed since, and one whose record has no ``input_sha256`` (an output written
+    before records had one), runs again and its new record is appended: the last record of a
+    job key is the current one. Each new record is written and flushed as soon as it is
+    due (in job order), so a killed batch loses only the jobs it was running, and run
+    again it does the rest. Lines already there are never rewritten; a last line cut short
+    by a kill (no newline) is removed and its job run again. ``on_kept`` is called with
+    the job key and status of each job skipped, before any job runs; ``on_record`` with
+    each new record after it is written. The other options are those of
+    :func:`solve_many`.
 
     Returns
     -------
@@ -486,22 +646,24 @@ def run_batch(models: Sequence[str | os.PathLike[str]], scenes: str | os.PathLik
         For a batch that cannot start (:func:`solve_many`), an output that is an input or
         is not a batch output, or is being written by another batch.
     """
-    if "done" in options:
-        raise TypeError("run_batch() reads the jobs done from the output; do not pass done=")
+    _check_options(time_limit_per_job, jobs, dask)
     shown = os.fspath(output)
-    all_jobs = job_list(models, scenes)
-    _refuse_inputs(shown, sorted({j.model for j in all_jobs}), scenes)
+    plan = _plan(models, scenes, time_limit_per_job)
+    _refuse_inputs(shown, sorted(plan.models), scenes)
     try:
         handle = open(output, "ab+")  # noqa: SIM115 (closed below)
     except OSError as error:
         raise KfsemError(f"cannot write '{shown}': {error.strerror or error}") from None
     with handle:
         _lock(handle, shown)
-        statuses, end = _read_records(handle, shown)
+        recorded, end = _read_records(handle, shown)
         handle.truncate(end)  # only a cut last line lies beyond
-        skipped = sum(job.key in statuses for job in all_jobs)
+        kept = [recorded[sha] for _, sha in plan.inputs if sha in recorded]
+        if on_kept is not None:
+            for key, status in kept:
+                on_kept(key, status)
         written = 0
-        for record in solve_many(models, scenes, done=statuses.keys(), **options):
+        for record in _records(plan, recorded.keys(), jobs, dask, progress):
             handle.write(json.dumps(record).encode("utf-8") + b"\n")
             handle.flush()
             written += 1
@@ -509,4 +671,4 @@ def run_batch(models: Sequence[str | os.PathLike[str]], scenes: str | os.PathLik
                 on_record(record)
         with contextlib.suppress(OSError):
             os.fsync(handle.fileno())
-    return written, skipped
+    return written, len(kept)

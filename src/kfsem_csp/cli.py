@@ -837,15 +837,17 @@ def _batch(args: argparse.Namespace) -> int:
     """Every MODEL x every scene of --scenes, appended to a JSONL file; resumable."""
     from . import batch
 
-    jobs = batch.job_list(args.models, args.scenes)
-    keys = {job.key for job in jobs}
-    before = {key: status for key, status in batch.recorded_jobs(args.output).items()
-              if key in keys}
-    bad = [key for key, status in before.items() if status == "error"]
+    bad: list[str] = []
+    kept: list[str] = []
     progress = _Progress()
-    earlier = f" ({len(before):,} done before)" if before else ""
+
+    def keep(key: str, status: str) -> None:
+        kept.append(key)
+        if status == "error":
+            bad.append(key)
 
     def note(finished: int, total: int) -> None:
+        earlier = f" ({len(kept):,} done before)" if kept else ""
         progress.note(f"batch: {finished:,}/{total:,} jobs{earlier} -> {args.output}")
 
     def record(done: dict[str, Any]) -> None:
@@ -859,7 +861,7 @@ def _batch(args: argparse.Namespace) -> int:
         written, skipped = batch.run_batch(
             args.models, args.scenes, args.output, jobs=processes,
             time_limit_per_job=args.time_limit_per_job, dask=args.dask, progress=note,
-            on_record=record)
+            on_record=record, on_kept=keep)
     finally:
         progress.done()
     with _reader_may_close():
@@ -867,8 +869,8 @@ def _batch(args: argparse.Namespace) -> int:
               f"{len(bad)} with bad input")
     if bad:
         sys.stdout.flush()
-        print(f"kfsem: {len(bad)} of {len(jobs)} jobs had bad input (status \"error\" in "
-              f"{args.output})", file=sys.stderr)
+        print(f"kfsem: {len(bad)} of {written + skipped} jobs had bad input (status "
+              f"\"error\" in {args.output})", file=sys.stderr)
         return EXIT_BAD_INPUT
     return EXIT_OK
 
@@ -881,15 +883,17 @@ def _add_batch(commands: Any) -> None:
     batch_cmd.add_argument("--scenes", required=True, metavar="DIR", help="the folder of "
                            "scene files (*.json, *.yaml, *.yml; not its subfolders)")
     batch_cmd.add_argument("-o", "--output", required=True, metavar="FILE.jsonl",
-                           help="one JSON record per job, appended; jobs already in it are "
-                                "skipped, so a stopped batch resumes")
+                           help="one JSON record per job, appended; jobs already in it with the "
+                                "same model, scene and time limit are skipped, so a stopped "
+                                "batch resumes")
     where = batch_cmd.add_mutually_exclusive_group()
     where.add_argument("--jobs", type=_positive_int, metavar="N",
                        help="worker processes on this machine (default: the CPUs available; "
                             "1 solves in this process)")
-    where.add_argument("--dask", metavar="ADDRESS", help="run the jobs on this Dask "
-                       "scheduler (tcp://host:8786; needs the distributed extra; the paths "
-                       "must be readable by its workers)")
+    where.add_argument("--dask", metavar="ADDRESS", help="run the jobs on the Dask "
+                       "scheduler at tcp://HOST:PORT (needs the distributed extra; the files' "
+                       "bytes are sent, no shared file system is needed; only a cluster you "
+                       "trust: Dask unpickles what it sends back)")
     batch_cmd.add_argument("--time-limit-per-job", type=_positive_seconds, metavar="SECONDS",
                            help="seconds for each job's solve (its status is then 'unknown' "
                                 "when reached)")
