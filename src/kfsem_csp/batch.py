@@ -423,15 +423,15 @@ def _check_dask_address(address: str) -> None:
     """Refuse an address no Dask client can reach as given (tls:// needs certificates)."""
     scheme, _, place = address.rpartition("://")
     if scheme and scheme not in _DASK_SCHEMES:
-        raise KfsemError(f"--dask '{address}': kfsem reaches a scheduler at tcp://HOST:PORT "
-                         f"only, not {scheme}:// (tls:// needs certificates: in Python, make "
-                         "a distributed.Client with its security settings and pass it as "
-                         "solve_many(dask=client))")
+        raise KfsemError(f"the Dask address '{address}': kfsem reaches a scheduler at "
+                         f"tcp://HOST:PORT only, not {scheme}:// (tls:// needs certificates: "
+                         "in Python, make a distributed.Client with its security settings "
+                         "and pass it as solve_many(dask=client))")
     host, _, port = place.rpartition(":")
     if scheme == "inproc":
         return
     if not host or not port.isdigit() or not 0 < int(port) < 65536:
-        raise KfsemError(f"--dask '{address}' is not a scheduler address: give "
+        raise KfsemError(f"the Dask address '{address}' is not a scheduler address: give "
                          "tcp://HOST:PORT, e.g. tcp://127.0.0.1:8786")
 
 
@@ -481,10 +481,10 @@ def _check_options(time_limit: float | None, jobs: int, dask: str | DaskClient |
                          f"(got {time_limit!r})")
     if dask is not None and jobs != 1:
         raise KfsemError("give jobs (processes on this machine) or dask (a cluster), not both")
+    if isinstance(dask, str):
+        _check_dask_address(dask)
     if dask is not None:
         _distributed()
-        if isinstance(dask, str):
-            _check_dask_address(dask)
 
 
 def _records(plan: _Plan, skip: Collection[str], jobs: int, dask: str | DaskClient | None,
