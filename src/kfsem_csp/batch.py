@@ -41,6 +41,7 @@ from typing import IO, Any, TypeVar
 
 from .errors import KfsemError
 from .io.inputs import load_scene
+from .io.json_text import JsonTextProblem, read_input
 from .io.model_file import load_model
 from .io.yaml_text import YAML_SUFFIXES
 from .model.task_model import TaskModel
@@ -149,20 +150,19 @@ def job_list(models: Iterable[str | os.PathLike[str]],
 def _content(path: str, what: str) -> Content:
     """The bytes of a file, or why they cannot be read (a job's error, not the batch's).
 
-    Opened without blocking and read only when it is a regular file: a FIFO or a device
-    named as a model would otherwise hang the batch or fill its memory.
+    Only a regular file is opened (a FIFO or a device named as a model would hang the
+    batch or fill its memory), and one past the input limit is refused, as the loaders do.
     """
     try:
-        descriptor = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
-    except OSError as error:
-        return f"cannot read the {what} '{path}': {error.strerror or error}"
-    with open(descriptor, "rb") as handle:
-        if not stat.S_ISREG(os.fstat(descriptor).st_mode):
+        if not stat.S_ISREG(os.stat(path).st_mode):
             return f"the {what} '{path}' is not a regular file; give the file itself"
-        try:
-            return handle.read()
-        except OSError as error:
-            return f"cannot read the {what} '{path}': {error.strerror or error}"
+        return read_input(path)
+    except JsonTextProblem as problem:  # "size": past the input limit
+        return f"the {what} '{path}' is {problem.detail}"
+    except KfsemError:  # a bad limit in the environment: the whole batch's error
+        raise
+    except (OSError, ValueError) as error:  # ValueError: e.g. a NUL in the path
+        return f"cannot read the {what} '{path}': {getattr(error, 'strerror', None) or error}"
 
 
 def _fingerprint(content: Content) -> str:
