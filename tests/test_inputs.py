@@ -507,3 +507,20 @@ class loading_object_by_object:
 
     def __exit__(self, *exc):
         inputs._bulk_objects = self.bulk
+
+
+def test_a_scene_s_bytes_read_as_its_file_is_read(tmp_path):
+    """scene_from_bytes (what a batch worker is sent) reads JSON or YAML by the name it is
+    given, and names that file in its errors."""
+    from kfsem_csp.io.inputs import scene_from_bytes
+
+    pytest.importorskip("ruamel.yaml")
+    text = ("format: kfsem.scene/1\nobjects:\n- id: O1\n  pose: {position: {x: 0, y: 0, z: 0}, "
+            "orientation: {x: 0, y: 0, z: 0, w: 1}}\n")
+    (tmp_path / "s.yaml").write_text(text)
+    from_file = load_scene(tmp_path / "s.yaml")
+    from_bytes = scene_from_bytes(text.encode(), source="elsewhere/s.yaml")
+    assert from_bytes.object_ids == from_file.object_ids == ("O1",)
+    assert from_bytes.source == "elsewhere/s.yaml"
+    with pytest.raises(InputFormatError, match="file 'elsewhere/s.json' is not UTF-8"):
+        scene_from_bytes(b"\xff{}", source="elsewhere/s.json")

@@ -31,7 +31,6 @@ import os
 import signal
 import stat
 import sys
-import tempfile
 import threading
 import time
 from collections.abc import Callable, Collection, Iterable, Iterator, Mapping, Sequence
@@ -40,9 +39,9 @@ from pathlib import Path
 from typing import IO, Any, TypeVar
 
 from .errors import KfsemError
-from .io.inputs import load_scene
+from .io.inputs import scene_from_bytes
 from .io.json_text import JsonTextProblem, read_input
-from .io.model_file import load_model
+from .io.model_file import model_from_bytes
 from .io.yaml_text import YAML_SUFFIXES
 from .model.task_model import TaskModel
 
@@ -230,37 +229,27 @@ def _task(plan: _Plan, job: Job) -> _Task:
 # --------------------------------------------------------------------- one job
 
 
-def _loaded(load: Callable[[str], _Loaded], content: Content, given: str,
-            name: str) -> tuple[_Loaded, str]:
-    """What ``load`` makes of a document sent for the file ``given``, and the private
-    file it was read from (named in later messages in place of ``given``).
-
-    The bytes go to a private file called ``name`` (its suffix tells JSON from YAML), so
-    that every check the loader makes of a user's file applies; messages name ``given``.
-    """
+def _document(content: Content, given: str, read: Callable[..., _Loaded]) -> _Loaded:
+    """What ``read`` (``scene_from_bytes``, ``model_from_bytes``) makes of a document sent
+    for the file ``given``: every check the loader makes of a user's file applies, and its
+    messages name the file as the user gave it."""
     if isinstance(content, str):
         raise KfsemError(content)
-    with tempfile.TemporaryDirectory(prefix="kfsem-batch-") as folder:
-        private = os.path.join(folder, name)
-        Path(private).write_bytes(content)
-        try:
-            return load(private), private
-        except KfsemError as error:
-            raise KfsemError(str(error).replace(private, given)) from None
+    return read(content, source=given)
 
 
 #: This process's models, by (SHA-256 of their bytes, path as given): each loaded once per
 #: worker, the model or its loading error's message.
-_MODELS: dict[tuple[str, str], tuple[TaskModel, str] | str] = {}
+_MODELS: dict[tuple[str, str], TaskModel | str] = {}
 _MODELS_KEPT = 64
 _MODELS_LOCK = threading.Lock()  # a Dask worker runs jobs in several threads
 
 
-def _model(sha: str, content: Content, given: str) -> tuple[TaskModel, str]:
+def _model(sha: str, content: Content, given: str) -> TaskModel:
     loaded = _MODELS.get((sha, given))
     if loaded is None:
         try:
-            loaded = _loaded(load_model, content, given, "model.json")
+            loaded = _document(content, given, model_from_bytes)
         except KfsemError as error:
             loaded = str(error)
         with _MODELS_LOCK:
@@ -285,16 +274,12 @@ def _run(task: _Task, model: Content) -> dict[str, Any]:
     started = time.perf_counter()
     solution: dict[str, Any] | None = None
     error: str | None = None
-    private: dict[str, str] = {}
     try:
-        loaded, private[job.model] = _model(task.model_sha256, model, job.model)
-        scene, private[job.scene] = _loaded(load_scene, task.scene, job.scene,
-                                            "scene" + Path(job.scene).suffix)
-        found = solve(loaded, scene, time_limit=task.time_limit)
+        found = solve(_model(task.model_sha256, model, job.model),
+                      _document(task.scene, job.scene, scene_from_bytes),
+                      time_limit=task.time_limit)
     except KfsemError as problem:
         status, error = "error", str(problem)
-        for given, path in private.items():
-            error = error.replace(path, given)
     else:
         status, solution = found.status.value, found.to_dict()
     return {"job": job.key, "model": job.model, "scene": job.scene,

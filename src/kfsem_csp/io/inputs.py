@@ -45,7 +45,7 @@ from ..records import (
     natural_key,
     quaternion_norms,
 )
-from .json_text import JsonTextProblem, parse_json, read_input_text
+from .json_text import JsonTextProblem, decode_utf8, parse_json, read_input_text
 from .yaml_text import YAML_SUFFIXES, parse_yaml, yaml_line
 
 __all__ = [
@@ -60,6 +60,7 @@ __all__ = [
     "load_scene",
     "demonstrations_from_dict",
     "parse_document",
+    "scene_from_bytes",
     "scene_from_dict",
 ]
 
@@ -165,9 +166,27 @@ def _read_document(path: str | os.PathLike) -> tuple[Any, str, str]:
                                "and its permissions.") from None
     except JsonTextProblem as problem:
         raise _unreadable(problem, shown) from None
+    return _parsed(text, source, shown), source, text
+
+
+def _parsed(text: str, path: str, shown: str) -> Any:
+    """A file's text as a document: YAML for a ``.yaml`` / ``.yml`` path, else JSON."""
     if Path(path).suffix.lower() in YAML_SUFFIXES:
-        return parse_yaml(text, shown), source, text
-    return parse_document(text, shown), source, text
+        return parse_yaml(text, shown)
+    return parse_document(text, shown)
+
+
+def scene_from_bytes(data: bytes, *, source: str) -> Scene:
+    """A scene file's bytes, read as :func:`load_scene` reads the file ``source`` (JSON,
+    or YAML when its name ends so); for a file read elsewhere, as a batch worker is sent."""
+    shown = _printable(source)
+    try:
+        text = decode_utf8(data)
+    except JsonTextProblem as problem:
+        raise _unreadable(problem, shown) from None
+    document = _parsed(text, source, shown)
+    with _yaml_lines(source, text):
+        return scene_from_dict(document, source=source)
 
 
 @contextlib.contextmanager

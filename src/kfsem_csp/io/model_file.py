@@ -61,7 +61,7 @@ from .document_checks import (
     wrong,
 )
 from .inputs import DEMONSTRATIONS_FORMAT, QUATERNION_TOLERANCE, SCENE_FORMAT
-from .json_text import JsonTextProblem, parse_json, read_input_text
+from .json_text import JsonTextProblem, decode_utf8, parse_json, read_input
 from .outputs import write_text_atomically
 
 __all__ = [
@@ -69,6 +69,7 @@ __all__ = [
     "NODE_CHECKS",
     "load_model",
     "model_from_dict",
+    "model_from_bytes",
     "model_from_text",
     "save_model",
 ]
@@ -531,10 +532,19 @@ def load_model(path: str | Path) -> TaskModel:
     """
     source = str(path)
     try:
-        text = read_input_text(path)
+        data = read_input(path)
     except OSError as error:
         raise ModelFileError(f"cannot read model file '{source}': "
                              f"{error.strerror or error}") from None
+    except JsonTextProblem as problem:
+        raise _unreadable(problem, _loading(source)) from None
+    return model_from_bytes(data, source=source)
+
+
+def model_from_bytes(data: bytes, *, source: str = "<memory>") -> TaskModel:
+    """A model file's bytes, read as :func:`load_model` reads the file ``source``."""
+    try:
+        text = decode_utf8(data)
     except JsonTextProblem as problem:
         raise _unreadable(problem, _loading(source)) from None
     return model_from_text(text, source=source)
