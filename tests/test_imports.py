@@ -1,7 +1,9 @@
-"""The package's imports: learning runs without the solver; ortools loads only when solving is looked up.
+"""The package's imports: learning runs without the solver; ortools loads only when CP-SAT runs.
 
 One real subprocess (a fresh interpreter is the only place where sys.modules shows what
-an import loads) learns, saves and loads a model, then looks up ``kfsem_csp.solve``; it
+an import loads) learns, saves and loads a model, looks up ``kfsem_csp.solve``, solves an
+infeasible and a feasible scene that propagation decides, lists every grouping of one and
+explains the infeasible one, and only then asks for the cheapest grouping (CP-SAT); it
 starts before the first test of the session (``start_early``, see conftest.Early).
 """
 
@@ -27,7 +29,17 @@ save_model(model, sys.argv[1])
 assert load_model(sys.argv[1]) == model
 print("after learning:", loaded())
 solve = kfsem_csp.solve
-print("after looking up solve:", "ortools" in sys.modules, solve.__module__)
+print("after looking up solve:", loaded(), solve.__module__)
+model = load_model({str(ROOT / "models/stacking.json")!r})
+def scene(name):
+    return kfsem_csp.load_scene({str(ROOT / "instances/stacking/scenes")!r} + "/" + name)
+none, two = scene("case1.json"), scene("two_pairs.json")
+answers = [solve(model, none, time_limit=60).status.value, solve(model, two).decided_by,
+           kfsem_csp.enumerate_groupings(model, two).decided_by,
+           kfsem_csp.explain(model, none).status.value]
+print("after solving by propagation:", answers, loaded())
+cheapest = solve(model, two, objective=kfsem_csp.Travel())
+print("after the cheapest grouping:", cheapest.status.value, "ortools" in sys.modules)
 """
 
 
@@ -49,8 +61,19 @@ def test_learning_and_the_model_file_leave_ortools_unloaded(lines):
     assert lines[0] == "after learning: []"
 
 
-def test_looking_up_solve_loads_ortools(lines):
-    assert lines[1] == "after looking up solve: True kfsem_csp.reproduce.solving"
+def test_looking_up_solve_leaves_ortools_unloaded(lines):
+    assert lines[1] == "after looking up solve: [] kfsem_csp.reproduce.solving"
+
+
+def test_a_solve_decided_by_propagation_leaves_ortools_unloaded(lines):
+    """Importing ortools (and the pandas it loads) took 1-3.6 s in a fresh process, paid by
+    a solve(time_limit=0.05) that never ran CP-SAT (issue 24, item 10)."""
+    assert lines[2] == ("after solving by propagation: ['infeasible', 'propagation', "
+                        "'propagation', 'infeasible'] []")
+
+
+def test_ortools_loads_when_cp_sat_runs(lines):
+    assert lines[3] == "after the cheapest grouping: feasible True"
 
 
 def test_the_public_names_are_explicit():

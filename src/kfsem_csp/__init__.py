@@ -11,8 +11,9 @@ scene, :func:`all_cores` for every independent reason, and :func:`plan_repetitio
 the most repetitions of the task in one scene. ``objective=`` (:class:`Travel`,
 :class:`BaseDistance`, :class:`NotInGoal`, :class:`Weights`) picks the cheapest grouping;
 ``rules=`` (:class:`Rules`) adds an operator's pins, exclusions, relaxations and
-workspace. ortools is imported the first time one of these functions is looked up, so that
-a program that only learns never loads it.
+workspace. Their modules are imported the first time one of these functions is looked up,
+and ortools (which loads pandas, seconds in a fresh process) only when CP-SAT is to run:
+a program that only learns, or a scene the propagation search decides, never loads it.
 """
 
 from __future__ import annotations
@@ -69,7 +70,7 @@ if TYPE_CHECKING:
     from .reproduce.repetitions import plan_repetitions
     from .reproduce.solving import enumerate_groupings, solve
 
-#: Public functions that need ortools, and the modules they are imported from when used.
+#: Public functions that may run CP-SAT, and the modules they are imported from when used.
 _SOLVING = {"solve": ".reproduce.solving", "enumerate_groupings": ".reproduce.solving",
             "explain": ".reproduce.explanation", "corrections": ".reproduce.corrections",
             "repairs": ".reproduce.repairs", "all_cores": ".reproduce.cores",

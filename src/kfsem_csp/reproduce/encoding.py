@@ -26,11 +26,10 @@ import functools
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from itertools import combinations
+from typing import TYPE_CHECKING
 
 import networkx as nx
 import numpy as np
-from ortools.sat.python import cp_model
-from ortools.sat.python.cp_model_helper import IntVar
 
 from ..deadline import Deadline
 from ..errors import ProblemTooLargeError
@@ -38,6 +37,10 @@ from ..model.constraints import Constraint, ObjectConstraint, PairConstraint
 from ..pair_sets import KeyIntervals, PairSet
 from .masks import MaskCache
 from .scene_typing import SceneColumns
+
+if TYPE_CHECKING:  # ortools (and the pandas it loads) only once a CP-SAT model is built
+    from ortools.sat.python import cp_model
+    from ortools.sat.python.cp_model_helper import IntVar
 
 __all__ = ["Guard", "CompiledProblem", "encode", "MAX_ALLOWED_PAIRS", "LISTED_PAIRS"]
 
@@ -99,6 +102,8 @@ class CompiledProblem:
 
 def _domain(values: np.ndarray) -> cp_model.Domain:
     """A CP-SAT domain from sorted integers, as runs of consecutive values."""
+    from ortools.sat.python import cp_model
+
     values = np.asarray(values, dtype=np.int64)
     if values.size == 0:
         return cp_model.Domain.from_values([])
@@ -114,6 +119,8 @@ class _Encoder:
     def __init__(self, groups: tuple[str, ...], candidates: dict[str, np.ndarray],
                  masks: MaskCache, pair_sets: dict[str, PairSet],
                  into: cp_model.CpModel | None = None, prefix: str = "") -> None:
+        from ortools.sat.python import cp_model
+
         self.problem = into if into is not None else cp_model.CpModel()
         self.prefix = prefix
         self.variables = {g: self.problem.new_int_var_from_domain(_domain(candidates[g]),

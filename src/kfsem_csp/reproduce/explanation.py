@@ -35,7 +35,6 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
-from ortools.sat.python import cp_model
 
 from ..deadline import Deadline, TimeLimitReached
 from ..model.constraints import Constraint, ObjectConstraint, PairConstraint
@@ -86,6 +85,8 @@ def _first_core(problem: CompiledProblem, deadline: Deadline,
         return {c.id for c in problem.constraints}
     except Undecided:
         pass  # CP-SAT decides, and names a core
+    from ortools.sat.python import cp_model
+
     solver = new_solver(deadline)
     assumed = problem.cp_model.clone()  # the compiled problem stays as it was
     assumed.add_assumptions(problem.literals)

@@ -10,8 +10,9 @@ lexicographically first of several equally cheap groupings, on every machine.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-from ortools.sat.python import cp_model
 
 from ..deadline import Deadline, TimeLimitReached
 from ..errors import ProblemTooLargeError
@@ -19,6 +20,9 @@ from .encoding import CompiledProblem
 from .objectives import CostTable
 from .results import SolveStatus
 from .search import guarded_copy, optimum, search
+
+if TYPE_CHECKING:
+    from ortools.sat.python import cp_model
 
 __all__ = ["add_cost", "cheapest", "MAX_COST_PAIRS"]
 
@@ -66,6 +70,8 @@ def add_cost(cp: cp_model.CpModel, variables: dict[str, cp_model.IntVar],
     own cost plus the least every other term can cost exceeds it is in no grouping that
     costs as little, so it is left out (the tables shrink; the optimum stays).
     """
+    from ortools.sat.python import cp_model
+
     unary = {g: (c, c[problem.candidates[g]]) for g, c in table.unary.items()
              if problem.candidates[g].size}
     pairs = []
@@ -112,6 +118,8 @@ def cheapest(problem: CompiledProblem, table: CostTable, deadline: Deadline | No
         if status is SolveStatus.UNKNOWN:
             raise TimeLimitReached
         return np.zeros((0, width), dtype=np.int64), SolveStatus.INFEASIBLE, None
+    from ortools.sat.python import cp_model
+
     cp, variables = guarded_copy(problem)
     total, costs = add_cost(cp, variables, problem, table, bound=int(table.of(first)[0]))
     cp.minimize(total)

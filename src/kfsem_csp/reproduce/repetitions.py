@@ -31,10 +31,10 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Collection
+from typing import TYPE_CHECKING
 
 import networkx as nx
 import numpy as np
-from ortools.sat.python import cp_model
 
 from ..deadline import Deadline, TimeLimitReached
 from ..errors import KfsemError
@@ -50,6 +50,9 @@ from .propagation_search import Undecided, first_grouping
 from .results import RepetitionPlan, SolveStatus, TargetMaker
 from .rules import Rules, apply_rules
 from .search import check_limit, new_solver, optimum, run_solver, search
+
+if TYPE_CHECKING:  # ortools only when the packing runs CP-SAT
+    from ortools.sat.python import cp_model
 
 __all__ = ["plan_repetitions", "shared_groups", "MAX_PACKED_GROUPINGS", "MAX_PACKED_COPIES"]
 
@@ -220,6 +223,8 @@ def _pack_groupings(model: TaskModel, scene: Scene, problem: CompiledProblem, ro
     for k, objects in enumerate(mine):
         for o in objects:
             consuming.setdefault(o, []).append(k)
+    from ortools.sat.python import cp_model
+
     cp = cp_model.CpModel()
     chosen = [cp.new_bool_var(f"grouping {k}") for k in range(len(rows))]
     for users in consuming.values():
@@ -250,6 +255,8 @@ def _pack(model: TaskModel, scene: Scene, problem: CompiledProblem, masks: MaskC
           table: CostTable | None, consumed: list[str], shared: tuple[str, ...], bound: int,
           greedy: list[list[int]], deadline: Deadline) -> RepetitionPlan:
     """Copies of the task, one per possible repetition, packed from the greedy plan."""
+    from ortools.sat.python import cp_model
+
     cp = cp_model.CpModel()
     constraints = selecting_constraints(model)
     groups = problem.groups

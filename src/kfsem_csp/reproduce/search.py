@@ -19,15 +19,18 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
-from ortools.sat.python import cp_model, cp_model_helper
 
 from ..deadline import Deadline, TimeLimitReached
 from ..errors import KfsemError
 from .encoding import CompiledProblem
 from .propagation_search import Undecided, all_groupings, first_grouping
 from .results import SolveStatus
+
+if TYPE_CHECKING:  # ortools (and the pandas it loads) only once CP-SAT has to search
+    from ortools.sat.python import cp_model, cp_model_helper
 
 #: What decided a search (:func:`search_by`, ``Solution.decided_by``).
 PROPAGATION, CP_SAT = "propagation", "cp-sat"
@@ -39,27 +42,6 @@ __all__ = ["search", "search_by", "PROPAGATION", "CP_SAT", "new_solver", "run_so
 GRACE = 0.1
 
 
-class _Collector(cp_model.CpSolverSolutionCallback):
-    def __init__(self, indices: list[int], limit: int | None, progress) -> None:
-        super().__init__()
-        self._indices = indices
-        self._limit = limit
-        self._progress = progress
-        self.rows: list[tuple[int, ...]] = []
-        self.left_behind = False  # the caller has answered: record nothing more
-
-    def on_solution_callback(self) -> None:
-        if self.left_behind:
-            self.stop_search()
-            return
-        value = self.SolutionIntegerValue
-        self.rows.append(tuple(value(i) for i in self._indices))
-        if self._progress is not None and len(self.rows) % 1000 == 0:
-            self._progress(len(self.rows))
-        if self._limit is not None and len(self.rows) >= self._limit:
-            self.stop_search()
-
-
 def new_solver(deadline: Deadline | None) -> cp_model.CpSolver:
     """A CP-SAT solver with one worker, a fixed seed and the deadline's time left.
 
@@ -68,6 +50,8 @@ def new_solver(deadline: Deadline | None) -> cp_model.CpSolver:
     TimeLimitReached
         When the deadline has passed already.
     """
+    from ortools.sat.python import cp_model
+
     solver = cp_model.CpSolver()
     solver.parameters.num_workers = 1
     solver.parameters.random_seed = 0
@@ -136,6 +120,8 @@ def optimum(model: cp_model.CpModel, deadline: Deadline | None, *,
     TimeLimitReached
         When the deadline came before the optimum was proven.
     """
+    from ortools.sat.python import cp_model
+
     solver = new_solver(deadline)
     parameters = solver.parameters
     parameters.cp_model_presolve = presolve and not own_strategy
@@ -173,6 +159,8 @@ def guarded_copy(problem: CompiledProblem) -> tuple[cp_model.CpModel,
 
 def _prepared(problem: CompiledProblem) -> tuple[cp_model.CpModel, list[cp_model.IntVar]]:
     """A guarded copy with the search order set (groups in order, smallest object first)."""
+    from ortools.sat.python import cp_model
+
     model, by_group = guarded_copy(problem)
     variables = list(by_group.values())
     model.add_decision_strategy(variables, cp_model.CHOOSE_FIRST, cp_model.SELECT_MIN_VALUE)
@@ -231,19 +219,35 @@ def search_by(problem: CompiledProblem, *, limit: int | None = None,
             progress(len(rows))
         found = SolveStatus.FEASIBLE if len(rows) else SolveStatus.INFEASIBLE
         return rows, found, PROPAGATION
+    return _by_cp_sat(problem, limit, deadline, progress)
+
+
+def _by_cp_sat(problem: CompiledProblem, limit: int | None, deadline: Deadline | None,
+               progress: Callable[[int], None] | None) -> tuple[np.ndarray, SolveStatus, str]:
+    """:func:`search_by` when propagation could not decide: CP-SAT enumerates.
+
+    The model is built (and ortools imported) here, under the deadline, before the solver
+    is given what is left of it; the deadline passing anywhere gives the rows found so far
+    and ``UNKNOWN``.
+    """
+    from ortools.sat.python import cp_model
+
+    from .collecting import Collector
+
+    width = len(problem.groups)
+    collector = None
     try:
+        model, variables = _prepared(problem)
         solver = new_solver(deadline)
-    except TimeLimitReached:
-        return np.zeros((0, width), dtype=np.int64), SolveStatus.UNKNOWN, CP_SAT
-    model, variables = _prepared(problem)
-    parameters = solver.parameters
-    parameters.search_branching = cp_model.FIXED_SEARCH
-    parameters.enumerate_all_solutions = True
-    parameters.cp_model_presolve = False
-    collector = _Collector([v.index for v in variables], limit, progress)
-    try:
+        parameters = solver.parameters
+        parameters.search_branching = cp_model.FIXED_SEARCH
+        parameters.enumerate_all_solutions = True
+        parameters.cp_model_presolve = False
+        collector = Collector([v.index for v in variables], limit, progress)
         status = run_solver(solver, model, deadline, collector)
     except TimeLimitReached:  # left behind while loading: what it found so far, not complete
+        if collector is None:
+            return np.zeros((0, width), dtype=np.int64), SolveStatus.UNKNOWN, CP_SAT
         collector.left_behind = True
         rows = np.array(collector.rows[:], dtype=np.int64).reshape(-1, width)
         return rows, SolveStatus.UNKNOWN, CP_SAT
