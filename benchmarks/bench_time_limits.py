@@ -13,9 +13,10 @@ warm, ``limit + 0.5 s`` cold. The scenes (issue 24, item 10):
 * a 4,000-object infeasible stacking scene, ``solve(time_limit=0.05)``, which propagation
   decides: cold, it must not pay for importing ortools.
 
-The scenes come from ``bench_scale.py``'s generators and are built before the clock starts.
-A scene is built once per process: the warm figures are the second call of each function
-(after a first call on the same scene), the cold ones one child process per call. Then the
+The scenes come from ``bench_scale.py``'s generators and are built before the clock starts,
+once, in this process: the warm figures are the second call of each function (after a first
+call on the same scene); each cold figure is a child process that imports nothing but
+``kfsem_csp`` and unpickles the scene before its one timed call. Then the
 CP-SAT fallback: a 10,001-object sorting scene with the propagation search switched off, so
 that CP-SAT decides, under ``time_limit=1``. Asserts nothing.
 
@@ -26,29 +27,37 @@ that CP-SAT decides, under ``time_limit=1``. Asserts nothing.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
+import pickle
 import subprocess
 import sys
+import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-import bench_scale  # noqa: E402  (found through the line above)
-from bench_reproduction import sorting_scene  # noqa: E402
-
-import kfsem_csp as kf  # noqa: E402
+import kfsem_csp as kf
 
 ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "benchmarks"))
+# A cold child imports nothing but kfsem_csp before its call: the generators (which import
+# the compiler) are imported by the parent alone, which hands each scene over pickled.
+
+
+def _scene(kind: str, n: int) -> kf.Scene:
+    import bench_scale
+
+    return bench_scale.red_scene(n) if kind == "identical" else bench_scale.hopeless_scene(kind, n)
+
 
 #: name -> (task, scene builder, limits in seconds)
 CASES: dict[str, tuple[str, Callable[[], kf.Scene], tuple[float, ...]]] = {
-    "stacking": ("stacking", lambda: bench_scale.hopeless_scene("stacking", 100_000), (0.5,)),
-    "serving": ("serving", lambda: bench_scale.hopeless_scene("serving", 100_000), (0.5,)),
-    "identical": ("stacking", lambda: bench_scale.red_scene(20_000), (0.5,)),
-    "small": ("stacking", lambda: bench_scale.hopeless_scene("stacking", 4_000), (0.05,)),
+    "stacking": ("stacking", lambda: _scene("stacking", 100_000), (0.5,)),
+    "serving": ("serving", lambda: _scene("serving", 100_000), (0.5,)),
+    "identical": ("stacking", lambda: _scene("identical", 20_000), (0.5,)),
+    "small": ("stacking", lambda: _scene("stacking", 4_000), (0.05,)),
 }
 #: Extra limits for some calls (the issue's repairs with 2 s).
 EXTRA_LIMITS = {"repairs": (2.0,)}
@@ -120,11 +129,20 @@ def limits(case: str, name: str) -> tuple[float, ...]:
     return CASES[case][2] + (EXTRA_LIMITS.get(name, ()) if case != "small" else ())
 
 
-def warm(cases: list[str], calls: list[str]) -> list[str]:
+def _fields(scene: kf.Scene) -> dict[str, Any]:
+    """What makes the scene again, picklable (its attributes are a read-only view)."""
+    fields = {f.name: getattr(scene, f.name) for f in dataclasses.fields(scene)}
+    return {**fields, "attributes": dict(scene.attributes)}
+
+
+def warm(cases: list[str], calls: list[str], folder: Path) -> list[str]:
+    """Each case's scene built (and pickled into ``folder`` for the cold children), then
+    every call twice, the second one timed."""
     missed = []
     for case in cases:
         task, build, _ = CASES[case]
         scene = build()
+        (folder / f"{case}.pickle").write_bytes(pickle.dumps(_fields(scene)))
         for name in calls:
             for limit in limits(case, name):
                 timed_call(name, task, scene, limit)  # the first call: imports, caches
@@ -134,13 +152,14 @@ def warm(cases: list[str], calls: list[str]) -> list[str]:
     return missed
 
 
-def cold(cases: list[str], calls: list[str]) -> list[str]:
+def cold(cases: list[str], calls: list[str], folder: Path) -> list[str]:
     missed = []
     for case in cases:
         for name in calls:
             for limit in limits(case, name):
                 done = subprocess.run([sys.executable, __file__, "--child", case, name,
-                                       str(limit)], capture_output=True, text=True, check=False)
+                                       str(limit), str(folder / f"{case}.pickle")],
+                                      capture_output=True, text=True, check=False)
                 lines = [line for line in done.stdout.splitlines() if line.startswith("{")]
                 if done.returncode or not lines:
                     print(f"{case} cold {name}: child failed: {done.stderr.strip()[-300:]}")
@@ -153,17 +172,19 @@ def cold(cases: list[str], calls: list[str]) -> list[str]:
     return missed
 
 
-def child(case: str, name: str, limit: float) -> None:
-    """One cold call in this fresh process: the scene built first, then the call timed."""
-    task, build, _ = CASES[case]
-    scene = build()
-    seconds, result = timed_call(name, task, scene, limit)
+def child(case: str, name: str, limit: float, pickled: Path) -> None:
+    """One cold call in this fresh process: the scene unpickled first, then the call timed."""
+    scene = kf.Scene(**pickle.loads(pickled.read_bytes()))
+    assert "ortools" not in sys.modules, "a cold child must not have ortools loaded yet"
+    seconds, result = timed_call(name, CASES[case][0], scene, limit)
     print(json.dumps({"seconds": seconds, "result": result,
                       "ortools": "ortools" in sys.modules}), flush=True)
 
 
 def fallback() -> None:
     """solve() of a large sorting scene when propagation is switched off and CP-SAT decides."""
+    from bench_reproduction import sorting_scene
+
     from kfsem_csp.reproduce import search
 
     model = kf.load_model(ROOT / "models" / "sorting.json")
@@ -182,26 +203,29 @@ def fallback() -> None:
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--child", nargs=3, help=argparse.SUPPRESS)
-    parser.add_argument("--cases", default=",".join(CASES), type=bench_scale.comma_list)
-    parser.add_argument("--calls", default=",".join(CALLS), type=bench_scale.comma_list)
+    parser.add_argument("--child", nargs=4, help=argparse.SUPPRESS)
+    parser.add_argument("--cases", default=",".join(CASES), type=lambda t: t.split(","))
+    parser.add_argument("--calls", default=",".join(CALLS), type=lambda t: t.split(","))
     parser.add_argument("--no-cold", action="store_true")
     parser.add_argument("--no-fallback", action="store_true")
     args = parser.parse_args(argv)
     if args.child:
-        case, name, limit = args.child
-        child(case, name, float(limit))
+        case, name, limit, pickled = args.child
+        child(case, name, float(limit), Path(pickled))
         return
+    import bench_scale
+
     print(f"machine: {bench_scale.machine()}, {time.strftime('%Y-%m-%d')}", flush=True)
     small_calls = [c for c in args.calls if c == "solve"]
     big = [c for c in args.cases if c != "small"]
-    missed = warm(big, args.calls)
-    if "small" in args.cases:
-        missed += warm(["small"], small_calls)
-    if not args.no_cold:
-        missed += cold(big, args.calls)
+    with tempfile.TemporaryDirectory() as folder:
+        missed = warm(big, args.calls, Path(folder))
         if "small" in args.cases:
-            missed += cold(["small"], small_calls)
+            missed += warm(["small"], small_calls, Path(folder))
+        if not args.no_cold:
+            missed += cold(big, args.calls, Path(folder))
+            if "small" in args.cases:
+                missed += cold(["small"], small_calls, Path(folder))
     if not args.no_fallback:
         fallback()
     print(f"bound missed by {len(missed)} case(s)" + (": " + "; ".join(missed) if missed else ""))

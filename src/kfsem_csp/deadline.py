@@ -6,6 +6,9 @@ between steps (:meth:`Deadline.check`) and give CP-SAT what is left
 (:meth:`Deadline.remaining`), so typing a large scene or building its masks
 counts against the limit as much as the search does; CP-SAT's calls themselves
 are cut at the deadline by ``reproduce.search.run_solver``.
+
+Every reading of the clock goes through :func:`now`, so that a test can stand a fake clock
+in for it (one that runs out at the n-th reading, for every n) without waiting.
 """
 
 from __future__ import annotations
@@ -15,6 +18,11 @@ import time
 from .errors import KfsemError
 
 __all__ = ["Deadline", "TimeLimitReached", "check_time_limit"]
+
+
+def now() -> float:
+    """The clock every Deadline reads: ``time.monotonic()``."""
+    return time.monotonic()
 
 
 class TimeLimitReached(Exception):
@@ -37,7 +45,7 @@ class Deadline:
 
     def __init__(self, time_limit: float | None = None) -> None:
         seconds = check_time_limit(time_limit)
-        self._end = None if seconds is None else time.monotonic() + seconds
+        self._end = None if seconds is None else now() + seconds
 
     @property
     def limited(self) -> bool:
@@ -47,10 +55,10 @@ class Deadline:
         """Seconds left (at least 0.0), or ``None`` without a limit."""
         if self._end is None:
             return None
-        return max(0.0, self._end - time.monotonic())
+        return max(0.0, self._end - now())
 
     def expired(self) -> bool:
-        return self._end is not None and time.monotonic() >= self._end
+        return self._end is not None and now() >= self._end
 
     def check(self) -> None:
         """Raise :class:`TimeLimitReached` when the time is up."""

@@ -42,8 +42,8 @@ def all_cores(model: TaskModel, scene: Scene, *, limit: int = 10, rules: Rules |
     member, so each is an independent reason. ``complete`` is true when there are no others.
     """
     check_limit(limit)
-    model = apply_rules(model, rules, scene)
     deadline = Deadline(time_limit)
+    model = apply_rules(model, rules, scene)
     masks = MaskCache(model, scene)
     constraints = selecting_constraints(model)
     order = [c.id for c in constraints]

@@ -85,8 +85,8 @@ def corrections(model: TaskModel, scene: Scene, *, limit: int = 1,
         targets) of the model without them.
     """
     check_limit(limit)
-    model = apply_rules(model, rules, scene)
     deadline = Deadline(time_limit)
+    model = apply_rules(model, rules, scene)
     masks = MaskCache(model, scene)
     try:
         as_it_is = first_grouping(model, scene, masks=masks, deadline=deadline)

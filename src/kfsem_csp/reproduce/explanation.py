@@ -221,9 +221,13 @@ def _partners(constraint: PairConstraint, allowed: dict[str, np.ndarray], masks:
         return ()
     scene = masks.columns.scene
     everything = np.arange(scene.n_objects)
+    listed = allowed[constraint.source][:_PARTNERS_SHOWN]
+    # One mask for all the listed objects: each row apart grew the cached pair set anew
+    # (seconds per row on a 100,000-object scene).
+    mask = masks.pair(constraint, listed, everything)
     found = []
-    for obj in allowed[constraint.source][:_PARTNERS_SHOWN]:
-        partners = everything[masks.pair(constraint, np.array([obj]), everything)[0]]
+    for row, obj in enumerate(listed):
+        partners = everything[mask[row]]
         found.append(Partners(scene.object_ids[int(obj)],
                               _labels(scene, partners, shown[constraint.target]),
                               int(partners.size), form))
@@ -242,7 +246,10 @@ def _domain_reason(constraint: ObjectConstraint, alone: bool, masks: MaskCache) 
     return None  # it shows as a condition in the reasons of the pair constraints
 
 
-def _reasons(core: list[Constraint], groups: Sequence[str], masks: MaskCache) -> tuple[Reason, ...]:
+def _reasons(core: list[Constraint], groups: Sequence[str], masks: MaskCache,
+             deadline: Deadline) -> tuple[Reason, ...]:
+    """The core's reasons; the objects in each relation (``partners``, a mask over the
+    whole scene each) only while the deadline has not passed."""
     scene = masks.columns.scene
     domains = _domains_by_group(core, groups)
     allowed = _allowed(domains, masks)
@@ -259,8 +266,9 @@ def _reasons(core: list[Constraint], groups: Sequence[str], masks: MaskCache) ->
                  for g in constraint.groups}
         options = tuple(_options(g, domains[g], allowed[g], scene, shown[g])
                         for g in constraint.groups)
+        partners = () if deadline.expired() else _partners(constraint, allowed, masks, shown)
         reasons.append(Reason(constraint.sentence(), constraint.id, options=options,
-                              partners=_partners(constraint, allowed, masks, shown)))
+                              partners=partners))
     return tuple(reasons) or tuple(Reason(c.sentence(), c.id) for c in core)
 
 
@@ -326,8 +334,8 @@ def explain(model: TaskModel, scene: Scene, *, rules: Rules | None = None,
         came closest and the constraints that rejected each. Empty (status
         ``FEASIBLE``) when a grouping exists.
     """
-    model = apply_rules(model, rules, scene)
     deadline = Deadline(time_limit)
+    model = apply_rules(model, rules, scene)
     masks = MaskCache(model, scene)  # checks the arguments' types first
     return explain_within(model, scene, masks, deadline)
 
@@ -359,7 +367,8 @@ def explain_within(model: TaskModel, scene: Scene, masks: MaskCache, deadline: D
     if found is None:
         return Explanation(SolveStatus.FEASIBLE)
     core, minimal = found
+    why = _reasons(core, groups, masks, deadline)  # the reasons before the closest objects
     closest = {} if deadline.expired() else _closest(selecting_constraints(model), core,
                                                      groups, masks)
-    return Explanation(SolveStatus.INFEASIBLE, why=_reasons(core, groups, masks),
-                       core=tuple(core), closest=closest, minimal=minimal)
+    return Explanation(SolveStatus.INFEASIBLE, why=why, core=tuple(core), closest=closest,
+                       minimal=minimal)

@@ -35,6 +35,8 @@ def propagate(groups: Sequence[str], constraints: Sequence[Constraint], masks: M
     pruned_by: set[str] = set()
     for c in constraints:
         if isinstance(c, ObjectConstraint):
+            if deadline is not None:
+                deadline.check()  # each mask reads the whole scene
             mask = masks.unary(c)
             if not mask[alive[c.group]].all():
                 pruned_by.add(c.id)

@@ -107,7 +107,10 @@ def repairs(model: TaskModel, scene: Scene, *, limit: int = 1, additions: bool =
                 break  # no (further) repair gives a grouping
             repair = problem.read(solver)
             problem.forbid(solver)
-            solution = solve(model, repair.applied(scene), time_limit=deadline.remaining())
+            left = deadline.remaining()  # read once: 0.0 is no time limit solve() takes
+            if left == 0.0:
+                raise TimeLimitReached
+            solution = solve(model, repair.applied(scene), time_limit=left)
             if solution.status is SolveStatus.UNKNOWN:
                 raise TimeLimitReached
             if solution.feasible:

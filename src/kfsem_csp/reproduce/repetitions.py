@@ -120,6 +120,7 @@ def plan_repetitions(model: TaskModel, scene: Scene, *, max_repetitions: int | N
         greedy plan, ``optimal`` only when consumed objects allow no more.
     """
     check_limit(max_repetitions)
+    deadline = Deadline(time_limit)
     model = apply_rules(model, rules, scene)
     groups = tuple(model.object_groups)
     shared = _checked(shared_groups(model) if shared is None else shared, groups)
@@ -127,11 +128,11 @@ def plan_repetitions(model: TaskModel, scene: Scene, *, max_repetitions: int | N
     if not consumed:
         raise KfsemError("every group of the task may share its object, so it could be "
                          "repeated without end; give shared= without at least one group")
-    deadline = Deadline(time_limit)
     greedy: list[list[int]] = []  # the plan a time limit falls back on
     table = None
     try:
         table = None if objective is None else cost_table(model, scene, objective)
+        deadline.check()
         masks = MaskCache(model, scene)
         problem = compile_problem(model, scene, masks=masks, deadline=deadline)
         # One search both tells whether there is a grouping and lists them for packing.

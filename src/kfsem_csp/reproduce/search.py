@@ -39,7 +39,7 @@ __all__ = ["search", "search_by", "PROPAGATION", "CP_SAT", "new_solver", "run_so
            "check_limit", "guarded_copy"]
 
 #: Seconds a CP-SAT call may run past the deadline it was given before it is left behind.
-GRACE = 0.1
+GRACE = 0.05  # (the call's answer is built after it: 0.1 s left no margin for that)
 
 
 def new_solver(deadline: Deadline | None) -> cp_model.CpSolver:

@@ -59,10 +59,11 @@ def solve(model: TaskModel, scene: Scene, *, objective: Objective | None = None,
         Feasible with ``assignment`` and ``targets``; or infeasible with an
         ``explanation`` (a minimal set of constraints no grouping can meet).
     """
-    model = apply_rules(model, rules, scene)
     deadline = Deadline(time_limit)
+    model = apply_rules(model, rules, scene)
     try:
         table = None if objective is None else cost_table(model, scene, objective)
+        deadline.check()
         masks = MaskCache(model, scene)
         problem = compile_problem(model, scene, masks=masks, deadline=deadline)
         if table is None:
@@ -85,17 +86,18 @@ def solve(model: TaskModel, scene: Scene, *, objective: Objective | None = None,
 
 
 def grouping_indices(model: TaskModel, scene: Scene, *, limit: int | None = None,
-                     time_limit: float | None = None,
+                     deadline: Deadline | None = None,
                      progress: Callable[[int], None] | None = None
                      ) -> tuple[np.ndarray, SolveStatus, bool, str]:
     """Groupings as rows of object indices (``model.object_groups`` order).
 
     Returns the rows, the status, whether they are every grouping (a search for
     one more than ``limit`` tells whether the limit cut the list) and what decided
-    them (:func:`~kfsem_csp.reproduce.search.search_by`).
+    them (:func:`~kfsem_csp.reproduce.search.search_by`). The ``deadline`` passing
+    anywhere gives the rows found so far and ``UNKNOWN``.
     """
     check_limit(limit)
-    deadline = Deadline(time_limit)
+    deadline = deadline or Deadline()
     try:
         problem = compile_problem(model, scene, deadline=deadline)
     except TimeLimitReached:
@@ -142,18 +144,19 @@ def enumerate_groupings(model: TaskModel, scene: Scene, *, limit: int | None = N
         with their targets; empty when no grouping exists (:func:`explain`
         says why).
     """
+    deadline = Deadline(time_limit)
     model = apply_rules(model, rules, scene)
     if order not in ("lexicographic", "cost"):
         raise KfsemError(f"order is {order!r}; give 'lexicographic' or 'cost'")
     if order == "lexicographic":
         rows, status, complete, decided_by = grouping_indices(
-            model, scene, limit=limit, time_limit=time_limit, progress=progress)
+            model, scene, limit=limit, deadline=deadline, progress=progress)
         return Groupings(model, scene, rows, status, complete, decided_by=decided_by)
     if objective is None:
         raise KfsemError("order='cost' needs an objective, e.g. objective=Travel()")
     check_limit(limit)
     table = cost_table(model, scene, objective)
-    rows, status, complete, decided_by = grouping_indices(model, scene, time_limit=time_limit,
+    rows, status, complete, decided_by = grouping_indices(model, scene, deadline=deadline,
                                                           progress=progress)
     costs = table.of(rows)
     ranked = np.argsort(costs, kind="stable")[:limit]  # stable: ties stay lexicographic
