@@ -1,6 +1,7 @@
 """kfsem_csp.deadline: time-limit checking and the Deadline clock (a fake clock, no waiting)."""
 
 import math
+import threading
 
 import pytest
 
@@ -72,3 +73,42 @@ def test_running_out_is_internal_not_a_kfsem_error():
     """The public functions catch it and answer with status unknown instead."""
     assert not issubclass(TimeLimitReached, KfsemError)
     assert "TimeLimitReached" not in kfsem_csp.__all__
+
+
+def test_within_without_a_limit_runs_the_step_in_the_callers_thread():
+    assert Deadline().within(threading.current_thread) is threading.current_thread()
+
+
+def test_within_runs_no_step_once_the_deadline_has_passed(clock):
+    deadline = Deadline(1.0)
+    clock.now += 1.0
+    ran = []
+    with pytest.raises(TimeLimitReached):
+        deadline.within(lambda: ran.append(True))
+    assert ran == []
+
+
+def test_within_hands_back_the_steps_answer_and_what_it_raises():
+    deadline = Deadline(60)
+    assert deadline.within(lambda: 42) == 42
+
+    def failing():
+        raise ValueError("from the step's thread")
+
+    with pytest.raises(ValueError, match="from the step's thread"):
+        deadline.within(failing)
+
+
+def test_within_leaves_a_step_that_outlasts_the_deadline_behind_and_asks_it_to_stop():
+    release, stopped = threading.Event(), threading.Event()
+
+    def stuck():
+        if not release.wait(60):
+            raise AssertionError("never released: within waited for the step")
+
+    try:
+        with pytest.raises(TimeLimitReached):
+            Deadline(0.01).within(stuck, stop=stopped.set)
+        assert stopped.is_set()
+    finally:
+        release.set()

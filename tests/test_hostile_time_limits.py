@@ -17,6 +17,7 @@ tests/test_imports.py, which needs a fresh interpreter.
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Callable
 from typing import Any
 
@@ -25,6 +26,7 @@ import pytest
 import kfsem_csp as kf
 from kfsem_csp import SolveStatus, violations
 from kfsem_csp import deadline as deadline_module
+from kfsem_csp.model.constraints.equality import EqualityChain
 from kfsem_csp.reproduce import search
 from kfsem_csp.reproduce.compiler import selecting_constraints
 from kfsem_csp.reproduce.masks import MaskCache
@@ -45,20 +47,23 @@ class RunsOut:
         return 0.0 if self.after is None or self.readings <= self.after else 1e12
 
 
-CALLS: dict[str, Callable[[kf.TaskModel, kf.Scene], Any]] = {
-    "solve": lambda m, s: kf.solve(m, s, time_limit=LIMIT),
-    "solve(objective)": lambda m, s: kf.solve(m, s, objective=kf.Travel(), time_limit=LIMIT),
-    "enumerate_groupings": lambda m, s: kf.enumerate_groupings(m, s, time_limit=LIMIT),
-    "enumerate_groupings(order='cost')": lambda m, s: kf.enumerate_groupings(
-        m, s, order="cost", objective=kf.Travel(), time_limit=LIMIT),
-    "explain": lambda m, s: kf.explain(m, s, time_limit=LIMIT),
-    "all_cores": lambda m, s: kf.all_cores(m, s, limit=3, time_limit=LIMIT),
-    "corrections": lambda m, s: kf.corrections(m, s, time_limit=LIMIT),
-    "repairs": lambda m, s: kf.repairs(m, s, time_limit=LIMIT),
-    "plan_repetitions": lambda m, s: kf.plan_repetitions(m, s, time_limit=LIMIT),
+#: Each public call, given a model, a scene and a time limit.
+CALLS: dict[str, Callable[[kf.TaskModel, kf.Scene, float], Any]] = {
+    "solve": lambda m, s, t: kf.solve(m, s, time_limit=t),
+    "solve(objective)": lambda m, s, t: kf.solve(m, s, objective=kf.Travel(), time_limit=t),
+    "enumerate_groupings": lambda m, s, t: kf.enumerate_groupings(m, s, time_limit=t),
+    "enumerate_groupings(order='cost')": lambda m, s, t: kf.enumerate_groupings(
+        m, s, order="cost", objective=kf.Travel(), time_limit=t),
+    "explain": lambda m, s, t: kf.explain(m, s, time_limit=t),
+    "all_cores": lambda m, s, t: kf.all_cores(m, s, limit=3, time_limit=t),
+    "corrections": lambda m, s, t: kf.corrections(m, s, time_limit=t),
+    "repairs": lambda m, s, t: kf.repairs(m, s, time_limit=t),
+    "plan_repetitions": lambda m, s, t: kf.plan_repetitions(m, s, time_limit=t),
 }
 SCENES = [("stacking", "case1"), ("stacking", "two_pairs"), ("serving", "banana_on_plate")]
-MOST_RUNS = 24  # clock readings tried per call: every one up to this, then spread out
+MOST_RUNS = 16  # clock readings tried per call at its start and at its end
+#: Calls that re-solve the serving scene hundreds of times (0.1 s a run): stacking alone.
+SLOW_ON_SERVING = {"all_cores", "corrections", "repairs"}
 
 
 def _explained(why: kf.Explanation | None) -> Any:
@@ -103,8 +108,11 @@ def truthful(model: kf.TaskModel, scene: kf.Scene, result: Any, full: Any) -> bo
 
 
 def readings_to_try(total: int) -> list[int]:
+    """Every reading up to MOST_RUNS, the last MOST_RUNS (the explanation's reasons, the
+    answer being built) and a dozen spread between."""
     spread = range(MOST_RUNS, total + 1, max(1, (total - MOST_RUNS) // 12 + 1))
-    return sorted({*range(1, min(total, MOST_RUNS) + 1), *spread, total})
+    last = range(max(1, total - MOST_RUNS), total + 1)
+    return sorted({*range(1, min(total, MOST_RUNS) + 1), *spread, *last})
 
 
 @pytest.fixture
@@ -118,12 +126,12 @@ def clock(monkeypatch):
 
 def _runs_out_everywhere(model, scene, call, clock) -> None:
     counting = clock(None)
-    full = call(model, scene)
+    full = call(model, scene, LIMIT)
     reference, total = answer(full), counting.readings
     for after in readings_to_try(total):
         clock(after)
         try:
-            result = call(model, scene)
+            result = call(model, scene, LIMIT)
         except deadline_module.TimeLimitReached:  # pragma: no cover  (what this test catches)
             pytest.fail(f"TimeLimitReached escaped when the time ran out at reading {after} "
                         f"of {total}")
@@ -134,8 +142,9 @@ def _runs_out_everywhere(model, scene, call, clock) -> None:
             assert cut_short(result), got
 
 
-@pytest.mark.parametrize("task, name", SCENES)
-@pytest.mark.parametrize("call", list(CALLS))
+@pytest.mark.parametrize("task, name, call", [
+    (task, name, call) for task, name in SCENES for call in CALLS
+    if task == "stacking" or call not in SLOW_ON_SERVING])
 def test_time_running_out_at_any_reading_never_escapes(bundled_models, bundled_scene, clock,
                                                        call, task, name):
     _runs_out_everywhere(bundled_models[task], bundled_scene(task, name), CALLS[call], clock)
@@ -165,3 +174,31 @@ def test_a_deadline_passed_before_the_domains_computes_none_of_their_masks(
     with pytest.raises(deadline_module.TimeLimitReached):
         propagate(tuple(model.object_groups), selecting_constraints(model), masks, deadline)
     assert computed == []
+
+
+class Stuck:
+    """Stands for one constraint's pairs among 100,000 objects (a relation's: 0.3-0.4 s that
+    nothing interrupts): does not return until released, and records being called."""
+
+    def __init__(self) -> None:
+        self.release, self.called = threading.Event(), threading.Event()
+
+    def __call__(self, *args, **kwargs):
+        self.called.set()
+        if not self.release.wait(60):
+            raise AssertionError("never released: the caller waited for the step")
+        raise AssertionError("its result must be dropped")
+
+
+@pytest.mark.parametrize("call", list(CALLS))
+def test_pairs_among_all_objects_that_outlast_the_limit_are_left_behind(
+        bundled_models, bundled_scene, monkeypatch, call):
+    stuck = Stuck()
+    monkeypatch.setattr(EqualityChain, "pair_set", stuck)  # stacking's equal colours
+    try:
+        result = CALLS[call](bundled_models["stacking"], bundled_scene("stacking", "two_pairs"),
+                             0.05)
+        assert stuck.called.is_set() and cut_short(result)
+        assert result.status is SolveStatus.UNKNOWN
+    finally:
+        stuck.release.set()

@@ -4,8 +4,9 @@ A public function (``solve``, ``enumerate_groupings``, ``explain``) makes a
 :class:`Deadline` from its ``time_limit`` and hands it down. Stages ask it
 between steps (:meth:`Deadline.check`) and give CP-SAT what is left
 (:meth:`Deadline.remaining`), so typing a large scene or building its masks
-counts against the limit as much as the search does; CP-SAT's calls themselves
-are cut at the deadline by ``reproduce.search.run_solver``.
+counts against the limit as much as the search does. A step that nothing can interrupt
+(a CP-SAT call, one relation's pairs among 100,000 objects) runs through
+:meth:`Deadline.within`: in a thread of its own, left behind once the deadline has passed.
 
 Every reading of the clock goes through :func:`now`, so that a test can stand a fake clock
 in for it (one that runs out at the n-th reading, for every n) without waiting.
@@ -13,11 +14,20 @@ in for it (one that runs out at the n-th reading, for every n) without waiting.
 
 from __future__ import annotations
 
+import threading
 import time
+from collections.abc import Callable
+from typing import TypeVar
 
 from .errors import KfsemError
 
-__all__ = ["Deadline", "TimeLimitReached", "check_time_limit"]
+__all__ = ["Deadline", "TimeLimitReached", "check_time_limit", "GRACE"]
+
+#: Seconds a step run through :meth:`Deadline.within` may take past the deadline before it
+#: is left behind (the call's answer is still to be built after it).
+GRACE = 0.05
+
+_T = TypeVar("_T")
 
 
 def now() -> float:
@@ -64,3 +74,44 @@ class Deadline:
         """Raise :class:`TimeLimitReached` when the time is up."""
         if self.expired():
             raise TimeLimitReached
+
+    def within(self, step: Callable[[], _T], *, stop: Callable[[], None] | None = None) -> _T:
+        """``step()``, back by the deadline (plus :data:`GRACE`) whatever the step does.
+
+        With a limit the step runs in a thread of its own; if it has not returned by then,
+        ``stop`` (if given) asks it to end and :class:`TimeLimitReached` is raised at once.
+        The thread finishes on its own and its result is dropped (it is not a daemon: the
+        interpreter waits for it at exit rather than tear a native call down midway). What
+        the step raises is raised here.
+
+        Raises
+        ------
+        TimeLimitReached
+            When the deadline has passed, before the step or (plus the grace) during it.
+        """
+        remaining = self.remaining()
+        if remaining is None:
+            return step()
+        if remaining <= 0:
+            raise TimeLimitReached
+        outcome: list[_T] = []
+        failure: list[BaseException] = []
+
+        def call() -> None:
+            try:
+                outcome.append(step())
+            except BaseException as error:  # handed to the caller's thread
+                failure.append(error)
+
+        thread = threading.Thread(target=call, name="kfsem step")
+        thread.start()
+        try:
+            thread.join(remaining + GRACE)
+        finally:
+            if thread.is_alive() and stop is not None:  # the deadline, or an interrupt
+                stop()
+        if thread.is_alive():
+            raise TimeLimitReached
+        if failure:
+            raise failure[0]
+        return outcome[0]

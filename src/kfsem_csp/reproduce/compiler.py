@@ -53,7 +53,7 @@ def compile_problem(model: TaskModel, scene: Scene, *, only: set[str] | None = N
         Checked between masks; :class:`~kfsem_csp.deadline.TimeLimitReached`
         when it passes.
     """
-    masks = masks or MaskCache(model, scene)
+    masks = masks or MaskCache(model, scene, deadline)
     if deadline is not None:
         deadline.check()
     constraints = [c for c in selecting_constraints(model) if only is None or c.id in only]

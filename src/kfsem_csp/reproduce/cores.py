@@ -44,14 +44,14 @@ def all_cores(model: TaskModel, scene: Scene, *, limit: int = 10, rules: Rules |
     check_limit(limit)
     deadline = Deadline(time_limit)
     model = apply_rules(model, rules, scene)
-    masks = MaskCache(model, scene)
     constraints = selecting_constraints(model)
     order = [c.id for c in constraints]
     by_id = {c.id: c for c in constraints}
-    consistent = consistency(model, scene, masks, deadline)
     cores: list[list[str]] = []
     corrections: list[list[str]] = []
     try:
+        masks = MaskCache(model, scene, deadline)
+        consistent = consistency(model, scene, masks, deadline)
         if consistent(order):
             return Cores(SolveStatus.FEASIBLE)
         explored = cp_model.CpModel()

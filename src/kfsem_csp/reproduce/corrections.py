@@ -87,8 +87,8 @@ def corrections(model: TaskModel, scene: Scene, *, limit: int = 1,
     check_limit(limit)
     deadline = Deadline(time_limit)
     model = apply_rules(model, rules, scene)
-    masks = MaskCache(model, scene)
     try:
+        masks = MaskCache(model, scene, deadline)
         as_it_is = first_grouping(model, scene, masks=masks, deadline=deadline)
         if as_it_is[2] is SolveStatus.FEASIBLE:
             return Corrections(SolveStatus.FEASIBLE, needed=False)

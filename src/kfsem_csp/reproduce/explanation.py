@@ -32,7 +32,9 @@ members to spare); when it runs out before, the status is ``UNKNOWN``.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Mapping, Sequence
+from typing import TypeVar
 
 import numpy as np
 
@@ -60,6 +62,7 @@ from .search import new_solver, run_solver, search
 
 __all__ = ["explain", "explain_within", "minimal_core", "consistency", "quickxplain"]
 
+_T = TypeVar("_T")
 _PARTNERS_SHOWN = 3  # objects of a relation's first group whose partners a reason lists
 
 
@@ -157,8 +160,8 @@ def minimal_core(model: TaskModel, scene: Scene, masks: MaskCache | None = None,
     TimeLimitReached
         When the deadline passes before any infeasible set is known.
     """
-    masks = masks or MaskCache(model, scene)
     deadline = deadline or Deadline()
+    masks = masks or MaskCache(model, scene, deadline)
     problem = problem or compile_problem(model, scene, only=only, masks=masks,
                                          deadline=deadline)
     seed = _first_core(problem, deadline, proven)
@@ -246,6 +249,17 @@ def _domain_reason(constraint: ObjectConstraint, alone: bool, masks: MaskCache) 
     return None  # it shows as a condition in the reasons of the pair constraints
 
 
+def _unless_out_of_time(deadline: Deadline, detail: Callable[[], _T]) -> _T | None:
+    """A detail of an explanation found already (its closest objects, a relation's
+    partners): ``detail()``, or None once the deadline has passed."""
+    if deadline.expired():
+        return None
+    try:
+        return detail()
+    except TimeLimitReached:
+        return None
+
+
 def _reasons(core: list[Constraint], groups: Sequence[str], masks: MaskCache,
              deadline: Deadline) -> tuple[Reason, ...]:
     """The core's reasons; the objects in each relation (``partners``, a mask over the
@@ -266,7 +280,8 @@ def _reasons(core: list[Constraint], groups: Sequence[str], masks: MaskCache,
                  for g in constraint.groups}
         options = tuple(_options(g, domains[g], allowed[g], scene, shown[g])
                         for g in constraint.groups)
-        partners = () if deadline.expired() else _partners(constraint, allowed, masks, shown)
+        partners = _unless_out_of_time(deadline, functools.partial(
+            _partners, constraint, allowed, masks, shown)) or ()
         reasons.append(Reason(constraint.sentence(), constraint.id, options=options,
                               partners=partners))
     return tuple(reasons) or tuple(Reason(c.sentence(), c.id) for c in core)
@@ -336,7 +351,10 @@ def explain(model: TaskModel, scene: Scene, *, rules: Rules | None = None,
     """
     deadline = Deadline(time_limit)
     model = apply_rules(model, rules, scene)
-    masks = MaskCache(model, scene)  # checks the arguments' types first
+    try:
+        masks = MaskCache(model, scene, deadline)  # checks the arguments' types first
+    except TimeLimitReached:
+        return _UNEXPLAINED
     return explain_within(model, scene, masks, deadline)
 
 
@@ -368,7 +386,7 @@ def explain_within(model: TaskModel, scene: Scene, masks: MaskCache, deadline: D
         return Explanation(SolveStatus.FEASIBLE)
     core, minimal = found
     why = _reasons(core, groups, masks, deadline)  # the reasons before the closest objects
-    closest = {} if deadline.expired() else _closest(selecting_constraints(model), core,
-                                                     groups, masks)
+    closest = _unless_out_of_time(deadline, lambda: _closest(selecting_constraints(model),
+                                                             core, groups, masks)) or {}
     return Explanation(SolveStatus.INFEASIBLE, why=why, core=tuple(core), closest=closest,
                        minimal=minimal)

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..deadline import Deadline
 from ..errors import ProblemTooLargeError
 from ..model.constraints import ObjectConstraint, PairConstraint
 from ..model.task_model import TaskModel
@@ -34,10 +35,15 @@ class MaskCache:
     rows and columns asked for and kept; a later request within them reuses it,
     one outside them recomputes over the union. Compiling many constraint
     subsets of one scene (explanations) shares one cache.
+
+    With a ``deadline``, typing the scene and each pair set or dense mask (one relation's
+    pairs among 100,000 objects: 0.3 s and more, nothing to interrupt inside) run through
+    :meth:`~kfsem_csp.deadline.Deadline.within`: left behind once it has passed.
     """
 
-    def __init__(self, model: TaskModel, scene: Scene) -> None:
-        self.columns = scene_columns(model, scene)
+    def __init__(self, model: TaskModel, scene: Scene, deadline: Deadline | None = None) -> None:
+        self._deadline = deadline or Deadline()
+        self.columns = self._deadline.within(lambda: scene_columns(model, scene))
         self._config = model.config
         self._unary: dict[str, np.ndarray] = {}
         # constraint id -> (rows, cols, rows as an (N,) membership mask, the same for cols,
@@ -60,7 +66,8 @@ class MaskCache:
         if cached is None or not (cached[2][rows].all() and cached[3][cols].all()):
             if cached is not None:
                 rows, cols = np.union1d(rows, cached[0]), np.union1d(cols, cached[1])
-            pairs = constraint.pair_set(self.columns, rows, cols, self._config)
+            pairs = self._deadline.within(
+                lambda: constraint.pair_set(self.columns, rows, cols, self._config))
             cached = self._pairs[constraint.id] = (rows, cols, self._members(rows),
                                                    self._members(cols), pairs)
         return cached[4]
@@ -83,8 +90,10 @@ class MaskCache:
             return np.zeros((rows.size, cols.size), dtype=bool)
         _refuse_if_too_large(self.columns.scene, constraint, rows.size, cols.size)
         if not constraint.has_pair_set:
-            return constraint.pair_mask(self.columns, rows, cols, self._config)
-        return self.pair_set(constraint, rows, cols).dense(rows, cols)
+            return self._deadline.within(
+                lambda: constraint.pair_mask(self.columns, rows, cols, self._config))
+        pairs = self.pair_set(constraint, rows, cols)
+        return self._deadline.within(lambda: pairs.dense(rows, cols))
 
 
 def _refuse_if_too_large(scene: Scene, constraint: PairConstraint, rows: int, cols: int) -> None:

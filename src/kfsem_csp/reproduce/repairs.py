@@ -94,7 +94,7 @@ def repairs(model: TaskModel, scene: Scene, *, limit: int = 1, additions: bool =
     model = apply_rules(model, rules, scene)
     deadline = Deadline(time_limit)
     try:
-        masks = MaskCache(model, scene)  # is there a grouping as it is? (no explanation needed)
+        masks = MaskCache(model, scene, deadline)  # is there a grouping as it is? (no explanation needed)
         if first_grouping(model, scene, masks=masks, deadline=deadline)[2] is SolveStatus.FEASIBLE:
             return Repairs(SolveStatus.FEASIBLE, needed=False)
         problem = _RepairProblem(model, masks, additions, addition_cost)

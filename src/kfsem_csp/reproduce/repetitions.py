@@ -131,9 +131,9 @@ def plan_repetitions(model: TaskModel, scene: Scene, *, max_repetitions: int | N
     greedy: list[list[int]] = []  # the plan a time limit falls back on
     table = None
     try:
-        table = None if objective is None else cost_table(model, scene, objective)
-        deadline.check()
-        masks = MaskCache(model, scene)
+        table = None if objective is None else deadline.within(
+            lambda: cost_table(model, scene, objective))
+        masks = MaskCache(model, scene, deadline)
         problem = compile_problem(model, scene, masks=masks, deadline=deadline)
         # One search both tells whether there is a grouping and lists them for packing.
         rows, status = search(problem, limit=MAX_PACKED_GROUPINGS + 1, deadline=deadline)

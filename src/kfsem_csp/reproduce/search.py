@@ -17,7 +17,6 @@ determined by the group variables, so each grouping is reported once.
 
 from __future__ import annotations
 
-import threading
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
@@ -38,8 +37,6 @@ PROPAGATION, CP_SAT = "propagation", "cp-sat"
 __all__ = ["search", "search_by", "PROPAGATION", "CP_SAT", "new_solver", "run_solver", "optimum",
            "check_limit", "guarded_copy"]
 
-#: Seconds a CP-SAT call may run past the deadline it was given before it is left behind.
-GRACE = 0.05  # (the call's answer is built after it: 0.1 s left no margin for that)
 
 
 def new_solver(deadline: Deadline | None) -> cp_model.CpSolver:
@@ -70,41 +67,19 @@ def run_solver(solver: cp_model.CpSolver, model: cp_model.CpModel, deadline: Dea
 
     CP-SAT's own time limit runs from the end of loading the model, and loading a large
     element encoding takes seconds that nothing interrupts (a 10,000-object sorting scene:
-    1.5 s). So with a deadline the call runs in a thread of its own; if it has not returned
-    :data:`GRACE` seconds after the deadline, its search is stopped and
-    :class:`TimeLimitReached` raised at once. The thread then finishes loading, stops at
-    the first step of its search and ends (it is not a daemon: the interpreter waits for
-    it at exit rather than tear CP-SAT down mid-call).
+    1.5 s). So with a deadline the call runs through :meth:`Deadline.within`, in a thread
+    of its own; if it has not returned :data:`~kfsem_csp.deadline.GRACE` seconds after the
+    deadline, its search is stopped and :class:`TimeLimitReached` raised at once. The
+    thread then finishes loading, stops at the first step of its search and ends.
 
     Raises
     ------
     TimeLimitReached
         When the deadline has passed (plus the grace) with CP-SAT still running.
     """
-    remaining = None if deadline is None else deadline.remaining()
-    if remaining is None:
+    if deadline is None:
         return solver.solve(model, callback)
-    outcome: list[cp_model_helper.CpSolverStatus] = []
-    failure: list[BaseException] = []
-
-    def call() -> None:
-        try:
-            outcome.append(solver.solve(model, callback))
-        except BaseException as error:  # handed to the caller's thread
-            failure.append(error)
-
-    thread = threading.Thread(target=call, name="kfsem CP-SAT")
-    thread.start()
-    try:
-        thread.join(remaining + GRACE)
-    finally:
-        if thread.is_alive():  # the deadline, or the caller interrupted: stop, leave it behind
-            solver.stop_search()
-    if thread.is_alive():
-        raise TimeLimitReached
-    if failure:
-        raise failure[0]
-    return outcome[0]
+    return deadline.within(lambda: solver.solve(model, callback), stop=solver.stop_search)
 
 
 def optimum(model: cp_model.CpModel, deadline: Deadline | None, *,

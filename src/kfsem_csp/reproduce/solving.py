@@ -62,9 +62,9 @@ def solve(model: TaskModel, scene: Scene, *, objective: Objective | None = None,
     deadline = Deadline(time_limit)
     model = apply_rules(model, rules, scene)
     try:
-        table = None if objective is None else cost_table(model, scene, objective)
-        deadline.check()
-        masks = MaskCache(model, scene)
+        table = None if objective is None else deadline.within(
+            lambda: cost_table(model, scene, objective))
+        masks = MaskCache(model, scene, deadline)
         problem = compile_problem(model, scene, masks=masks, deadline=deadline)
         if table is None:
             rows, status, decided_by = search_by(problem, limit=1, deadline=deadline)
@@ -155,7 +155,11 @@ def enumerate_groupings(model: TaskModel, scene: Scene, *, limit: int | None = N
     if objective is None:
         raise KfsemError("order='cost' needs an objective, e.g. objective=Travel()")
     check_limit(limit)
-    table = cost_table(model, scene, objective)
+    try:
+        table = deadline.within(lambda: cost_table(model, scene, objective))
+    except TimeLimitReached:
+        return Groupings(model, scene, np.zeros((0, len(model.object_groups)), dtype=np.int64),
+                         SolveStatus.UNKNOWN, False, costs=[], decided_by=PROPAGATION)
     rows, status, complete, decided_by = grouping_indices(model, scene, deadline=deadline,
                                                           progress=progress)
     costs = table.of(rows)
