@@ -23,8 +23,8 @@ from .errors import KfsemError
 
 __all__ = ["Deadline", "TimeLimitReached", "check_time_limit", "GRACE"]
 
-#: Seconds a step run through :meth:`Deadline.within` may take past the deadline before it
-#: is left behind (the call's answer is still to be built after it).
+#: Seconds a CP-SAT call may run past the deadline before it is left behind, time for
+#: CP-SAT to stop at its own limit (the call's answer is still to be built after it).
 GRACE = 0.05
 
 _T = TypeVar("_T")
@@ -75,8 +75,9 @@ class Deadline:
         if self.expired():
             raise TimeLimitReached
 
-    def within(self, step: Callable[[], _T], *, stop: Callable[[], None] | None = None) -> _T:
-        """``step()``, back by the deadline (plus :data:`GRACE`) whatever the step does.
+    def within(self, step: Callable[[], _T], *, stop: Callable[[], None] | None = None,
+               grace: float = 0.0) -> _T:
+        """``step()``, back by the deadline (plus ``grace`` seconds) whatever the step does.
 
         With a limit the step runs in a thread of its own; if it has not returned by then,
         ``stop`` (if given) asks it to end and :class:`TimeLimitReached` is raised at once.
@@ -87,7 +88,7 @@ class Deadline:
         Raises
         ------
         TimeLimitReached
-            When the deadline has passed, before the step or (plus the grace) during it.
+            When the deadline has passed, before the step or (plus ``grace``) during it.
         """
         remaining = self.remaining()
         if remaining is None:
@@ -106,7 +107,7 @@ class Deadline:
         thread = threading.Thread(target=call, name="kfsem step")
         thread.start()
         try:
-            thread.join(remaining + GRACE)
+            thread.join(remaining + grace)
         finally:
             if thread.is_alive() and stop is not None:  # the deadline, or an interrupt
                 stop()

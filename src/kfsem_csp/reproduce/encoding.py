@@ -260,8 +260,10 @@ def encode(groups: tuple[str, ...], constraints: Sequence[Constraint],
         encoder.add_all_different()
         return encoder.problem, encoder.variables, tuple(guards)
 
+    # An element constraint over 20,000 objects is one CP-SAT call: left behind at the deadline.
+    bounded = build if deadline is None else functools.partial(deadline.within, build)
     problem = CompiledProblem(groups, candidates, masks.columns, tuple(constraints), pair_sets,
-                              pruned_by, build)
+                              pruned_by, bounded)
     if into is not None:
         problem.cp_model  # noqa: B018  (built now, into the caller's model)
     return problem

@@ -97,7 +97,8 @@ def repairs(model: TaskModel, scene: Scene, *, limit: int = 1, additions: bool =
         masks = MaskCache(model, scene, deadline)  # is there a grouping as it is? (no explanation needed)
         if first_grouping(model, scene, masks=masks, deadline=deadline)[2] is SolveStatus.FEASIBLE:
             return Repairs(SolveStatus.FEASIBLE, needed=False)
-        problem = _RepairProblem(model, masks, additions, addition_cost)
+        problem = deadline.within(  # (its CP-SAT model grows with the scene)
+            lambda: _RepairProblem(model, masks, additions, addition_cost))
         found: list[Repair] = []
         while len(found) < limit:
             deadline.check()

@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..deadline import Deadline, TimeLimitReached
+from ..deadline import GRACE, Deadline, TimeLimitReached
 from ..errors import KfsemError
 from .encoding import CompiledProblem
 from .propagation_search import Undecided, all_groupings, first_grouping
@@ -79,7 +79,8 @@ def run_solver(solver: cp_model.CpSolver, model: cp_model.CpModel, deadline: Dea
     """
     if deadline is None:
         return solver.solve(model, callback)
-    return deadline.within(lambda: solver.solve(model, callback), stop=solver.stop_search)
+    return deadline.within(lambda: solver.solve(model, callback), stop=solver.stop_search,
+                           grace=GRACE)
 
 
 def optimum(model: cp_model.CpModel, deadline: Deadline | None, *,
