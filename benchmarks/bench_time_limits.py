@@ -15,7 +15,8 @@ warm, ``limit + 0.5 s`` cold. The scenes (issue 24, item 10):
 
 The scenes come from ``bench_scale.py``'s generators and are built before the clock starts,
 once, in this process: the warm figures are the second call of each function (after a first
-call on the same scene); each cold figure is a child process that imports nothing but
+call on the same scene, and after the steps it left running at its deadline have ended:
+``Deadline.within``); each cold figure is a child process that imports nothing but
 ``kfsem_csp`` and unpickles the scene before its one timed call. Then the
 CP-SAT fallback: a 10,001-object sorting scene with the propagation search switched off, so
 that CP-SAT decides, under ``time_limit=1``. Asserts nothing.
@@ -33,6 +34,7 @@ import pickle
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -135,6 +137,14 @@ def _fields(scene: kf.Scene) -> dict[str, Any]:
     return {**fields, "attributes": dict(scene.attributes)}
 
 
+def _steps_left_behind_finish() -> None:
+    """Wait for the steps a call left running at its deadline (Deadline.within): the next
+    call would share the two cores with them."""
+    for thread in threading.enumerate():
+        if thread.name == "kfsem step":
+            thread.join()
+
+
 def warm(cases: list[str], calls: list[str], folder: Path) -> list[str]:
     """Each case's scene built (and pickled into ``folder`` for the cold children), then
     every call twice, the second one timed."""
@@ -146,6 +156,7 @@ def warm(cases: list[str], calls: list[str], folder: Path) -> list[str]:
         for name in calls:
             for limit in limits(case, name):
                 timed_call(name, task, scene, limit)  # the first call: imports, caches
+                _steps_left_behind_finish()
                 seconds, result = timed_call(name, task, scene, limit)
                 if not report(case, name, limit, seconds, result, cold=False):
                     missed.append(f"{case} warm {name}({limit:g})")
