@@ -2,8 +2,9 @@
 
 One real subprocess (a fresh interpreter is the only place where sys.modules shows what
 an import loads) learns, saves and loads a model, looks up ``kfsem_csp.solve``, solves an
-infeasible and a feasible scene that propagation decides, lists every grouping of one and
-explains the infeasible one, and only then asks for the cheapest grouping (CP-SAT); it
+infeasible and a feasible scene that propagation decides, lists every grouping of one,
+explains the infeasible one, asks for the cores and corrections of the feasible one (none
+needed), and only then asks for the cheapest grouping (CP-SAT); it
 starts before the first test of the session (``start_early``, see conftest.Early).
 """
 
@@ -36,7 +37,9 @@ def scene(name):
 none, two = scene("case1.json"), scene("two_pairs.json")
 answers = [solve(model, none, time_limit=60).status.value, solve(model, two).decided_by,
            kfsem_csp.enumerate_groupings(model, two).decided_by,
-           kfsem_csp.explain(model, none).status.value]
+           kfsem_csp.explain(model, none).status.value,
+           kfsem_csp.all_cores(model, two).status.value,
+           kfsem_csp.corrections(model, two).needed]
 print("after solving by propagation:", answers, loaded())
 cheapest = solve(model, two, objective=kfsem_csp.Travel())
 print("after the cheapest grouping:", cheapest.status.value, "ortools" in sys.modules)
@@ -69,7 +72,7 @@ def test_a_solve_decided_by_propagation_leaves_ortools_unloaded(lines):
     """Importing ortools (and the pandas it loads) took 1-3.6 s in a fresh process, paid by
     a solve(time_limit=0.05) that never ran CP-SAT (issue 24, item 10)."""
     assert lines[2] == ("after solving by propagation: ['infeasible', 'propagation', "
-                        "'propagation', 'infeasible'] []")
+                        "'propagation', 'infeasible', 'feasible', False] []")
 
 
 def test_ortools_loads_when_cp_sat_runs(lines):

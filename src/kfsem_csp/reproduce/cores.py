@@ -17,8 +17,6 @@ meets every minimal core (hitting-set duality), which the tests check.
 
 from __future__ import annotations
 
-from ortools.sat.python import cp_model
-
 from ..deadline import Deadline, TimeLimitReached
 from ..model.constraints import Constraint
 from ..model.task_model import TaskModel
@@ -54,6 +52,8 @@ def all_cores(model: TaskModel, scene: Scene, *, limit: int = 10, rules: Rules |
         consistent = consistency(model, scene, masks, deadline)
         if consistent(order):
             return Cores(SolveStatus.FEASIBLE)
+        from ortools.sat.python import cp_model  # (not needed for a feasible scene)
+
         explored = cp_model.CpModel()
         chosen = {i: explored.new_bool_var(i) for i in order}
         explored.maximize(sum(chosen.values()))

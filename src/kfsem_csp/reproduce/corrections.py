@@ -28,7 +28,6 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
-from ortools.sat.python import cp_model
 
 from ..deadline import Deadline, TimeLimitReached
 from ..errors import KfsemError
@@ -167,6 +166,8 @@ class _HittingSets:
         """The lightest allowed set, in model order; None when there is none."""
         ids = sorted({i for core in self._cores for i in core}
                      | {i for block in self._blocked for i in block}, key=self._position.__getitem__)
+        from ortools.sat.python import cp_model  # (not needed for a feasible scene)
+
         cp = cp_model.CpModel()
         relax = {i: cp.new_bool_var(i) for i in ids}
         for core in self._cores:
