@@ -17,8 +17,11 @@ tests/test_imports.py, which needs a fresh interpreter.
 
 from __future__ import annotations
 
+import subprocess
+import sys
 import threading
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import pytest
@@ -32,6 +35,7 @@ from kfsem_csp.reproduce.compiler import selecting_constraints
 from kfsem_csp.reproduce.masks import MaskCache
 from kfsem_csp.reproduce.pruning import propagate
 
+ROOT = Path(__file__).resolve().parent.parent
 LIMIT = 1.0  # seconds; the fake clock decides when they are up
 
 
@@ -202,3 +206,52 @@ def test_pairs_among_all_objects_that_outlast_the_limit_are_left_behind(
         assert result.status is SolveStatus.UNKNOWN
     finally:
         stuck.release.set()
+
+
+SLOW_IMPORT = f"""
+import importlib.abc, importlib.machinery, sys, threading
+import kfsem_csp as k
+
+events, release = [], threading.Event()
+
+class Slow(importlib.abc.MetaPathFinder):
+    # ortools' CP-SAT, imported only once release is set: its first import took 1-3.6 s
+    def find_spec(self, name, path, target=None):
+        if name != "ortools.sat.python.cp_model":
+            return None
+        spec = importlib.machinery.PathFinder.find_spec(name, path)
+        execute = spec.loader.exec_module
+        def exec_module(module):
+            release.wait(10)
+            events.append("import finished")
+            execute(module)
+        spec.loader.exec_module = exec_module
+        return spec
+
+sys.meta_path.insert(0, Slow())
+model = k.load_model({str(ROOT / "models/stacking.json")!r})
+if sys.argv[1] == "solve(objective)":  # CP-SAT builds the compiled problem's model
+    scene = k.load_scene({str(ROOT / "instances/stacking/scenes/two_pairs.json")!r})
+    answer = k.solve(model, scene, objective=k.Travel(), time_limit=0.05)
+else:  # propagation proves there is none, then CP-SAT explores the subsets
+    scene = k.load_scene({str(ROOT / "instances/stacking/scenes/case1.json")!r})
+    answer = k.all_cores(model, scene, time_limit=0.05)
+events.append("answered " + answer.status.value)
+release.set()
+for thread in threading.enumerate():
+    if thread is not threading.current_thread():
+        thread.join()
+print(events)
+"""
+
+
+def test_a_first_import_of_ortools_that_outlasts_the_limit_is_left_behind(tmp_path):
+    """Fresh processes (the only place where ortools is not imported yet), run side by side."""
+    calls = ["solve(objective)", "all_cores"]
+    running = [subprocess.Popen([sys.executable, "-c", SLOW_IMPORT, call], cwd=tmp_path,
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+               for call in calls]
+    for call, process in zip(calls, running):
+        out, err = process.communicate(timeout=120)
+        assert process.returncode == 0, err
+        assert out.strip() == "['answered unknown', 'import finished']", call

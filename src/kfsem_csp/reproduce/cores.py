@@ -26,7 +26,7 @@ from .explanation import consistency, quickxplain
 from .masks import MaskCache
 from .results import Cores, SolveStatus
 from .rules import Rules, apply_rules
-from .search import check_limit, optimum
+from .search import check_limit, load_cp_sat, optimum
 
 __all__ = ["all_cores"]
 
@@ -52,7 +52,8 @@ def all_cores(model: TaskModel, scene: Scene, *, limit: int = 10, rules: Rules |
         consistent = consistency(model, scene, masks, deadline)
         if consistent(order):
             return Cores(SolveStatus.FEASIBLE)
-        from ortools.sat.python import cp_model  # (not needed for a feasible scene)
+        load_cp_sat(deadline)  # (not needed for a feasible scene)
+        from ortools.sat.python import cp_model
 
         explored = cp_model.CpModel()
         chosen = {i: explored.new_bool_var(i) for i in order}

@@ -40,7 +40,7 @@ from .explanation import minimal_core
 from .masks import MaskCache
 from .results import Correction, Corrections, SolveStatus, TargetMaker
 from .rules import Rules, apply_rules
-from .search import check_limit, optimum
+from .search import check_limit, load_cp_sat, optimum
 
 __all__ = ["corrections"]
 
@@ -166,7 +166,8 @@ class _HittingSets:
         """The lightest allowed set, in model order; None when there is none."""
         ids = sorted({i for core in self._cores for i in core}
                      | {i for block in self._blocked for i in block}, key=self._position.__getitem__)
-        from ortools.sat.python import cp_model  # (not needed for a feasible scene)
+        load_cp_sat(deadline)  # (not needed for a feasible scene)
+        from ortools.sat.python import cp_model
 
         cp = cp_model.CpModel()
         relax = {i: cp.new_bool_var(i) for i in ids}

@@ -58,7 +58,7 @@ from .results import (
     SolveStatus,
 )
 from .rules import Rules, apply_rules
-from .search import new_solver, run_solver, search
+from .search import load_cp_sat, new_solver, run_solver, search
 
 __all__ = ["explain", "explain_within", "minimal_core", "consistency", "quickxplain"]
 
@@ -88,6 +88,7 @@ def _first_core(problem: CompiledProblem, deadline: Deadline,
         return {c.id for c in problem.constraints}
     except Undecided:
         pass  # CP-SAT decides, and names a core
+    load_cp_sat(deadline)
     from ortools.sat.python import cp_model
 
     solver = new_solver(deadline)

@@ -19,7 +19,7 @@ from ..errors import ProblemTooLargeError
 from .encoding import CompiledProblem
 from .objectives import CostTable
 from .results import SolveStatus
-from .search import guarded_copy, optimum, search
+from .search import guarded_copy, load_cp_sat, optimum, search
 
 if TYPE_CHECKING:
     from ortools.sat.python import cp_model
@@ -118,6 +118,7 @@ def cheapest(problem: CompiledProblem, table: CostTable, deadline: Deadline | No
         if status is SolveStatus.UNKNOWN:
             raise TimeLimitReached
         return np.zeros((0, width), dtype=np.int64), SolveStatus.INFEASIBLE, None
+    load_cp_sat(deadline)
     from ortools.sat.python import cp_model
 
     cp, variables = guarded_copy(problem)

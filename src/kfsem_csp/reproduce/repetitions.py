@@ -49,7 +49,7 @@ from .optimizing import add_cost
 from .propagation_search import Undecided, first_grouping
 from .results import RepetitionPlan, SolveStatus, TargetMaker
 from .rules import Rules, apply_rules
-from .search import check_limit, new_solver, optimum, run_solver, search
+from .search import check_limit, load_cp_sat, new_solver, optimum, run_solver, search
 
 if TYPE_CHECKING:  # ortools only when the packing runs CP-SAT
     from ortools.sat.python import cp_model
@@ -224,6 +224,7 @@ def _pack_groupings(model: TaskModel, scene: Scene, problem: CompiledProblem, ro
     for k, objects in enumerate(mine):
         for o in objects:
             consuming.setdefault(o, []).append(k)
+    load_cp_sat(deadline)
     from ortools.sat.python import cp_model
 
     cp = cp_model.CpModel()
@@ -256,6 +257,7 @@ def _pack(model: TaskModel, scene: Scene, problem: CompiledProblem, masks: MaskC
           table: CostTable | None, consumed: list[str], shared: tuple[str, ...], bound: int,
           greedy: list[list[int]], deadline: Deadline) -> RepetitionPlan:
     """Copies of the task, one per possible repetition, packed from the greedy plan."""
+    load_cp_sat(deadline)
     from ortools.sat.python import cp_model
 
     cp = cp_model.CpModel()

@@ -17,6 +17,8 @@ determined by the group variables, so each grouping is reported once.
 
 from __future__ import annotations
 
+import importlib
+import sys
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
@@ -35,8 +37,25 @@ if TYPE_CHECKING:  # ortools (and the pandas it loads) only once CP-SAT has to s
 PROPAGATION, CP_SAT = "propagation", "cp-sat"
 
 __all__ = ["search", "search_by", "PROPAGATION", "CP_SAT", "new_solver", "run_solver", "optimum",
-           "check_limit", "guarded_copy"]
+           "check_limit", "guarded_copy", "load_cp_sat"]
 
+
+
+def load_cp_sat(deadline: Deadline | None) -> None:
+    """Import CP-SAT (ortools, and the pandas it loads) within the deadline, if not yet done.
+
+    Its first import in a process took 0.3-3.6 s on the 2-core machine, paid by the first
+    call that runs CP-SAT; through :meth:`Deadline.within` a call whose time runs out
+    meanwhile answers at its limit while the import finishes in the background. Call it
+    before ``from ortools.sat.python import cp_model`` wherever a deadline is at hand.
+
+    Raises
+    ------
+    TimeLimitReached
+        When the deadline passes before the import has finished.
+    """
+    if deadline is not None and "ortools.sat.python.cp_model" not in sys.modules:
+        deadline.within(lambda: importlib.import_module("ortools.sat.python.cp_model"))
 
 
 def new_solver(deadline: Deadline | None) -> cp_model.CpSolver:
@@ -47,6 +66,7 @@ def new_solver(deadline: Deadline | None) -> cp_model.CpSolver:
     TimeLimitReached
         When the deadline has passed already.
     """
+    load_cp_sat(deadline)
     from ortools.sat.python import cp_model
 
     solver = cp_model.CpSolver()
@@ -96,6 +116,7 @@ def optimum(model: cp_model.CpModel, deadline: Deadline | None, *,
     TimeLimitReached
         When the deadline came before the optimum was proven.
     """
+    load_cp_sat(deadline)
     from ortools.sat.python import cp_model
 
     solver = new_solver(deadline)
@@ -206,13 +227,14 @@ def _by_cp_sat(problem: CompiledProblem, limit: int | None, deadline: Deadline |
     is given what is left of it; the deadline passing anywhere gives the rows found so far
     and ``UNKNOWN``.
     """
-    from ortools.sat.python import cp_model
-
-    from .collecting import Collector
-
     width = len(problem.groups)
     collector = None
     try:
+        load_cp_sat(deadline)
+        from ortools.sat.python import cp_model
+
+        from .collecting import Collector
+
         model, variables = _prepared(problem)
         solver = new_solver(deadline)
         parameters = solver.parameters
