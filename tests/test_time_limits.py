@@ -16,7 +16,7 @@ from random_tasks import restricted
 
 import kfsem_csp.deadline as deadline
 from kfsem_csp import SolveStatus, enumerate_groupings, explain, solve, violations
-from kfsem_csp.reproduce import compiler, explanation, search, solving
+from kfsem_csp.reproduce import compiler, explanation, search, session
 from kfsem_csp.verify.candidate_matrix import reference_groupings
 
 STEP = 1e-3  # seconds the fake clock advances per reading
@@ -100,12 +100,12 @@ def test_an_infeasible_solve_compiles_once_and_checks_a_bounded_number_of_subset
             return function(*args, **kwargs)
         return wrapper
 
-    monkeypatch.setattr(solving, "compile_problem", counting("compile", solving.compile_problem))
+    monkeypatch.setattr(session, "compile_problem", counting("compile", session.compile_problem))
     monkeypatch.setattr(explanation, "compile_problem",
                         counting("compile", explanation.compile_problem))
     monkeypatch.setattr(compiler, "encode", counting("encode", compiler.encode))
     monkeypatch.setattr(explanation, "encode", counting("encode", explanation.encode))
-    monkeypatch.setattr(solving, "MaskCache", counting("masks", solving.MaskCache))
+    monkeypatch.setattr(session, "MaskCache", counting("masks", session.MaskCache))
     solution = solve(model, scene)
     assert solution.status is SolveStatus.INFEASIBLE and solution.explanation.minimal
     universe = len(compiler.selecting_constraints(model))

@@ -68,13 +68,15 @@ if TYPE_CHECKING:
     from .reproduce.explanation import explain
     from .reproduce.repairs import repairs
     from .reproduce.repetitions import plan_repetitions
+    from .reproduce.session import Reproduction
     from .reproduce.solving import enumerate_groupings, solve
 
 #: Public functions that may run CP-SAT, and the modules they are imported from when used.
 _SOLVING = {"solve": ".reproduce.solving", "enumerate_groupings": ".reproduce.solving",
             "explain": ".reproduce.explanation", "corrections": ".reproduce.corrections",
             "repairs": ".reproduce.repairs", "all_cores": ".reproduce.cores",
-            "plan_repetitions": ".reproduce.repetitions", "solve_many": ".batch"}
+            "plan_repetitions": ".reproduce.repetitions", "solve_many": ".batch",
+            "Reproduction": ".reproduce.session"}
 
 __all__ = [
     "AddedObject",
@@ -107,6 +109,7 @@ __all__ = [
     "Repair",
     "Repairs",
     "RepetitionPlan",
+    "Reproduction",
     "Rules",
     "RulesError",
     "Scene",

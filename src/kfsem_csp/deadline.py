@@ -54,6 +54,12 @@ class Deadline:
     """The moment a call must have answered by (monotonic clock); ``None``: no limit."""
 
     def __init__(self, time_limit: float | None = None) -> None:
+        self._end: float | None = None
+        self.restart(time_limit)
+
+    def restart(self, time_limit: float | None) -> None:
+        """Run again, ``time_limit`` seconds from now: the next call of a session that keeps
+        one Deadline, which its caches and lazily built parts read."""
         seconds = check_time_limit(time_limit)
         self._end = None if seconds is None else now() + seconds
 

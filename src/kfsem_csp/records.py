@@ -18,10 +18,10 @@ from __future__ import annotations
 
 import math
 import re
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Hashable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from types import MappingProxyType
-from typing import Any, Literal
+from typing import Any, Literal, TypeVar
 
 import numpy as np
 
@@ -40,6 +40,7 @@ __all__ = [
 ]
 
 AttributeKind = Literal["discrete", "continuous"]
+_T = TypeVar("_T")
 
 #: Largest plausible magnitude (m) of a position coordinate or an extent. Far
 #: beyond any robot cell; larger values are recording errors, and values near
@@ -631,10 +632,19 @@ class Scene:
             object.__setattr__(self, key, value)
         object.__setattr__(self, "attributes", MappingProxyType(columns))
         object.__setattr__(self, "frame", _text(self.frame, record, "frame"))
+        object.__setattr__(self, "_derived", {})
 
     @property
     def n_objects(self) -> int:
         return len(self.object_ids)
+
+    def derived(self, key: Hashable, make: Callable[[], _T]) -> _T:
+        """``make()``, made once per ``key`` for this scene and kept: what depends on the
+        scene's values alone (its columns typed by a schema), which a scene never changes."""
+        kept: dict[Hashable, Any] = self._derived  # type: ignore[attr-defined]
+        if key not in kept:
+            kept[key] = make()
+        return kept[key]
 
     def index_of(self, object_id: str) -> int:
         return self.object_ids.index(object_id)

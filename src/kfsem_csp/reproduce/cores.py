@@ -17,16 +17,20 @@ meets every minimal core (hitting-set duality), which the tests check.
 
 from __future__ import annotations
 
-from ..deadline import Deadline, TimeLimitReached
+from typing import TYPE_CHECKING
+
+from ..deadline import TimeLimitReached
 from ..model.constraints import Constraint
 from ..model.task_model import TaskModel
 from ..records import Scene
 from .compiler import selecting_constraints
 from .explanation import consistency, quickxplain
-from .masks import MaskCache
 from .results import Cores, SolveStatus
-from .rules import Rules, apply_rules
+from .rules import Rules
 from .search import check_limit, load_cp_sat, optimum
+
+if TYPE_CHECKING:
+    from .session import Reproduction
 
 __all__ = ["all_cores"]
 
@@ -39,17 +43,22 @@ def all_cores(model: TaskModel, scene: Scene, *, limit: int = 10, rules: Rules |
     minimal (dropping any member leaves a grouping); two cores differ in at least one
     member, so each is an independent reason. ``complete`` is true when there are no others.
     """
+    from .session import Reproduction
+
+    return Reproduction(model, scene, rules=rules).cores(limit=limit, time_limit=time_limit)
+
+
+def cores_in(session: Reproduction, limit: int) -> Cores:
+    """:meth:`Reproduction.cores <kfsem_csp.reproduce.session.Reproduction.cores>`."""
     check_limit(limit)
-    deadline = Deadline(time_limit)
-    model = apply_rules(model, rules, scene)
+    deadline, model, scene = session.deadline, session.model, session.scene
     constraints = selecting_constraints(model)
     order = [c.id for c in constraints]
     by_id = {c.id: c for c in constraints}
     cores: list[list[str]] = []
     corrections: list[list[str]] = []
     try:
-        masks = MaskCache(model, scene, deadline)
-        consistent = consistency(model, scene, masks, deadline)
+        consistent = consistency(model, scene, session.masks(), deadline)
         if consistent(order):
             return Cores(SolveStatus.FEASIBLE)
         load_cp_sat(deadline)  # (not needed for a feasible scene)

@@ -26,6 +26,7 @@ answer is the same on every machine.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -39,8 +40,11 @@ from .encoding import CompiledProblem
 from .explanation import minimal_core
 from .masks import MaskCache
 from .results import Correction, Corrections, SolveStatus, TargetMaker
-from .rules import Rules, apply_rules
+from .rules import Rules
 from .search import check_limit, load_cp_sat, optimum
+
+if TYPE_CHECKING:
+    from .session import Reproduction
 
 __all__ = ["corrections"]
 
@@ -83,15 +87,23 @@ def corrections(model: TaskModel, scene: Scene, *, limit: int = 1,
         With, per correction, the relaxed constraints and the first grouping (with its
         targets) of the model without them.
     """
+    from .session import Reproduction
+
+    return Reproduction(model, scene, rules=rules).corrections(
+        limit=limit, weights=weights, time_limit=time_limit)
+
+
+def corrections_in(session: Reproduction, limit: int, weights: Mapping[str, float]
+                   | Callable[[Constraint], float] | None) -> Corrections:
+    """:meth:`Reproduction.corrections
+    <kfsem_csp.reproduce.session.Reproduction.corrections>`."""
     check_limit(limit)
-    deadline = Deadline(time_limit)
-    model = apply_rules(model, rules, scene)
+    deadline, model, scene = session.deadline, session.model, session.scene
     try:
-        masks = MaskCache(model, scene, deadline)
-        as_it_is = first_grouping(model, scene, masks=masks, deadline=deadline)
+        as_it_is = session.first()
         if as_it_is[2] is SolveStatus.FEASIBLE:
             return Corrections(SolveStatus.FEASIBLE, needed=False)
-        return _find(model, scene, masks, deadline, limit, weights, as_it_is)
+        return _find(model, scene, session.masks(), deadline, limit, weights, as_it_is)
     except TimeLimitReached:
         return Corrections(SolveStatus.UNKNOWN, complete=False)
 

@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Callable, Mapping, Sequence
-from typing import TypeVar
+from typing import TYPE_CHECKING, TypeVar
 
 import numpy as np
 
@@ -57,8 +57,11 @@ from .results import (
     Reason,
     SolveStatus,
 )
-from .rules import Rules, apply_rules
+from .rules import Rules
 from .search import load_cp_sat, new_solver, run_solver, search
+
+if TYPE_CHECKING:
+    from .session import Reproduction
 
 __all__ = ["explain", "explain_within", "minimal_core", "consistency", "quickxplain"]
 
@@ -350,13 +353,19 @@ def explain(model: TaskModel, scene: Scene, *, rules: Rules | None = None,
         came closest and the constraints that rejected each. Empty (status
         ``FEASIBLE``) when a grouping exists.
     """
-    deadline = Deadline(time_limit)
-    model = apply_rules(model, rules, scene)
+    from .session import Reproduction
+
+    return Reproduction(model, scene, rules=rules).explain(time_limit=time_limit)
+
+
+def explain_in(session: Reproduction) -> Explanation:
+    """:meth:`Reproduction.explain <kfsem_csp.reproduce.session.Reproduction.explain>`."""
+    session.model  # noqa: B018  (the rules applied first, as they are checked first)
     try:
-        masks = MaskCache(model, scene, deadline)  # checks the arguments' types first
+        session.masks()  # checks the arguments' types first
     except TimeLimitReached:
         return _UNEXPLAINED
-    return explain_within(model, scene, masks, deadline)
+    return explain_within(session)
 
 
 _UNEXPLAINED = Explanation(SolveStatus.UNKNOWN, why=(Reason(
@@ -364,14 +373,15 @@ _UNEXPLAINED = Explanation(SolveStatus.UNKNOWN, why=(Reason(
     "with a longer time limit"),))
 
 
-def explain_within(model: TaskModel, scene: Scene, masks: MaskCache, deadline: Deadline,
-                   problem: CompiledProblem | None = None, *,
+def explain_within(session: Reproduction, problem: CompiledProblem | None = None, *,
                    proven: bool = False) -> Explanation:
-    """:func:`explain` with masks already built for the scene and a running deadline.
+    """:func:`explain` in a session whose call has started (its masks may be built).
 
     ``problem``: the scene compiled with every constraint, when the caller has it;
     ``proven``: the propagation search has already found no grouping of it.
     """
+    model, scene, deadline = session.model, session.scene, session.deadline
+    masks = session.masks()
     groups = tuple(model.object_groups)
     if not groups:
         return Explanation(SolveStatus.FEASIBLE)
@@ -380,7 +390,8 @@ def explain_within(model: TaskModel, scene: Scene, masks: MaskCache, deadline: D
             f"The scene has no objects, but the task needs one for each of "
             f"{', '.join(groups)}"),))
     try:
-        found = minimal_core(model, scene, masks, deadline, problem, proven=proven)
+        found = minimal_core(model, scene, masks, deadline, problem or session.problem(),
+                             proven=proven)
     except TimeLimitReached:
         return _UNEXPLAINED
     if found is None:

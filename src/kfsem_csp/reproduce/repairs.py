@@ -32,25 +32,28 @@ tight) is forbidden and the next is looked for.
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from ortools.sat.python import cp_model
 
 from ..config import LearningConfig
-from ..deadline import Deadline, TimeLimitReached
+from ..deadline import TimeLimitReached
 from ..errors import KfsemError
 from ..geometry import world_half_extents
 from ..model.constraints import Constraint, ObjectConstraint, PairConstraint
 from ..model.task_model import TaskModel
 from ..records import Scene, natural_key
-from .compiler import first_grouping, selecting_constraints
+from .compiler import selecting_constraints
 from .masks import MaskCache
 from .results import AddedObject, AttributeChange, Repair, Repairs, SolveStatus
-from .rules import Rules, apply_rules
+from .rules import Rules
 from .scene_typing import SceneColumns
 from .search import check_limit, optimum
 from .solving import solve
+
+if TYPE_CHECKING:
+    from .session import Reproduction
 
 __all__ = ["repairs"]
 
@@ -88,15 +91,23 @@ def repairs(model: TaskModel, scene: Scene, *, limit: int = 1, additions: bool =
         it adds (with their attributes and place), its cost, and the grouping the
         repaired scene then has.
     """
+    from .session import Reproduction
+
+    return Reproduction(model, scene, rules=rules).repairs(
+        limit=limit, additions=additions, addition_cost=addition_cost, time_limit=time_limit)
+
+
+def repairs_in(session: Reproduction, limit: int, additions: bool,
+               addition_cost: int) -> Repairs:
+    """:meth:`Reproduction.repairs <kfsem_csp.reproduce.session.Reproduction.repairs>`."""
     check_limit(limit)
     if isinstance(addition_cost, bool) or not isinstance(addition_cost, int) or addition_cost < 1:
         raise KfsemError(f"addition_cost is {addition_cost!r}; give a positive whole number")
-    model = apply_rules(model, rules, scene)
-    deadline = Deadline(time_limit)
+    deadline, model, scene = session.deadline, session.model, session.scene
     try:
-        masks = MaskCache(model, scene, deadline)  # is there a grouping as it is? (no explanation needed)
-        if first_grouping(model, scene, masks=masks, deadline=deadline)[2] is SolveStatus.FEASIBLE:
+        if session.first()[2] is SolveStatus.FEASIBLE:  # (no explanation needed)
             return Repairs(SolveStatus.FEASIBLE, needed=False)
+        masks = session.masks()
         problem = deadline.within(  # (its CP-SAT model grows with the scene)
             lambda: _RepairProblem(model, masks, additions, addition_cost))
         found: list[Repair] = []

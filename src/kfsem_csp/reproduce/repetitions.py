@@ -41,18 +41,20 @@ from ..errors import KfsemError
 from ..model.constraints import DistinctObject, EqualityChain, SameObject
 from ..model.task_model import TaskModel
 from ..records import Scene
-from .compiler import compile_problem, selecting_constraints
+from .compiler import selecting_constraints
 from .encoding import CompiledProblem, encode
 from .masks import MaskCache
 from .objectives import CostTable, Objective, cost_table
 from .optimizing import add_cost
 from .propagation_search import Undecided, first_grouping
 from .results import RepetitionPlan, SolveStatus, TargetMaker
-from .rules import Rules, apply_rules
+from .rules import Rules
 from .search import check_limit, load_cp_sat, new_solver, optimum, run_solver, search
 
 if TYPE_CHECKING:  # ortools only when the packing runs CP-SAT
     from ortools.sat.python import cp_model
+
+    from .session import Reproduction
 
 __all__ = ["plan_repetitions", "shared_groups", "MAX_PACKED_GROUPINGS", "MAX_PACKED_COPIES"]
 
@@ -119,9 +121,19 @@ def plan_repetitions(model: TaskModel, scene: Scene, *, max_repetitions: int | N
         scene that could hold more than :data:`MAX_PACKED_COPIES` repetitions gets the
         greedy plan, ``optimal`` only when consumed objects allow no more.
     """
+    from .session import Reproduction
+
+    return Reproduction(model, scene, rules=rules).plan_repetitions(
+        max_repetitions=max_repetitions, objective=objective, shared=shared,
+        time_limit=time_limit)
+
+
+def plan_in(session: Reproduction, max_repetitions: int | None, objective: Objective | None,
+            shared: Collection[str] | None) -> RepetitionPlan:
+    """:meth:`Reproduction.plan_repetitions
+    <kfsem_csp.reproduce.session.Reproduction.plan_repetitions>`."""
     check_limit(max_repetitions)
-    deadline = Deadline(time_limit)
-    model = apply_rules(model, rules, scene)
+    deadline, model, scene = session.deadline, session.model, session.scene
     groups = tuple(model.object_groups)
     shared = _checked(shared_groups(model) if shared is None else shared, groups)
     consumed = [g for g in groups if g not in shared]
@@ -133,8 +145,8 @@ def plan_repetitions(model: TaskModel, scene: Scene, *, max_repetitions: int | N
     try:
         table = None if objective is None else deadline.within(
             lambda: cost_table(model, scene, objective))
-        masks = MaskCache(model, scene, deadline)
-        problem = compile_problem(model, scene, masks=masks, deadline=deadline)
+        masks = session.masks()
+        problem = session.problem()
         # One search both tells whether there is a grouping and lists them for packing.
         rows, status = search(problem, limit=MAX_PACKED_GROUPINGS + 1, deadline=deadline)
         if status is SolveStatus.UNKNOWN:

@@ -76,9 +76,15 @@ def scene_columns(model: TaskModel, scene: Scene, *, strict: bool = True) -> Sce
         raise SceneError(
             f"scene '{scene.source or '<memory>'}' is in frame '{scene.frame}' but the model "
             f"was learned in frame '{model.frame}'; express the scene in '{model.frame}'")
+    schema = tuple(model.attributes.items())
+    # A scene's values never change: typed once per schema, for every call and session.
+    return scene.derived(("columns", schema, strict), lambda: _typed(scene, schema, strict))
+
+
+def _typed(scene: Scene, schema: tuple[tuple[str, str], ...], strict: bool) -> SceneColumns:
     codes, vocabulary, numbers = {}, {}, {}
     n = scene.n_objects
-    for name, kind in model.attributes.items():
+    for name, kind in schema:
         raw = scene.attributes.get(name, (None,) * n)
         distinct = dict.fromkeys(raw) if kind == "discrete" else {}
         if kind == "discrete" and set(map(type, distinct)) <= {str, type(None)}:

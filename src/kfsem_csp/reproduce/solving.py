@@ -10,21 +10,23 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..deadline import Deadline, TimeLimitReached
+from ..deadline import TimeLimitReached
 from ..errors import KfsemError
 from ..model.task_model import TaskModel
 from ..records import Scene
-from .compiler import compile_problem
 from .explanation import explain_within
-from .masks import MaskCache
 from .objectives import Objective, cost_table
 from .optimizing import cheapest
 from .results import Groupings, Solution, SolveStatus, TargetMaker
-from .rules import Rules, apply_rules
+from .rules import Rules
 from .search import CP_SAT, PROPAGATION, check_limit, search_by
+
+if TYPE_CHECKING:
+    from .session import Reproduction
 
 __all__ = ["solve", "enumerate_groupings", "grouping_indices"]
 
@@ -59,13 +61,22 @@ def solve(model: TaskModel, scene: Scene, *, objective: Objective | None = None,
         Feasible with ``assignment`` and ``targets``; or infeasible with an
         ``explanation`` (a minimal set of constraints no grouping can meet).
     """
-    deadline = Deadline(time_limit)
-    model = apply_rules(model, rules, scene)
+    return _session(model, scene, rules).solve(objective=objective, time_limit=time_limit)
+
+
+def _session(model: TaskModel, scene: Scene, rules: Rules | None) -> Reproduction:
+    from .session import Reproduction
+
+    return Reproduction(model, scene, rules=rules)
+
+
+def solve_in(session: Reproduction, objective: Objective | None) -> Solution:
+    """:meth:`Reproduction.solve <kfsem_csp.reproduce.session.Reproduction.solve>`."""
+    deadline, model, scene = session.deadline, session.model, session.scene
     try:
         table = None if objective is None else deadline.within(
             lambda: cost_table(model, scene, objective))
-        masks = MaskCache(model, scene, deadline)
-        problem = compile_problem(model, scene, masks=masks, deadline=deadline)
+        problem = session.problem()
         if table is None:
             rows, status, decided_by = search_by(problem, limit=1, deadline=deadline)
         else:
@@ -80,29 +91,28 @@ def solve(model: TaskModel, scene: Scene, *, objective: Objective | None = None,
         return dataclasses.replace(solution, cost=table.metres(int(table.of(rows[:1])[0])))
     if status is SolveStatus.INFEASIBLE:
         return Solution(SolveStatus.INFEASIBLE, decided_by=decided_by,
-                        explanation=explain_within(model, scene, masks, deadline, problem,
+                        explanation=explain_within(session, problem,
                                                    proven=decided_by == PROPAGATION))
     return Solution(SolveStatus.UNKNOWN, decided_by=decided_by)
 
 
-def grouping_indices(model: TaskModel, scene: Scene, *, limit: int | None = None,
-                     deadline: Deadline | None = None,
+def grouping_indices(session: Reproduction, *, limit: int | None = None,
                      progress: Callable[[int], None] | None = None
                      ) -> tuple[np.ndarray, SolveStatus, bool, str]:
     """Groupings as rows of object indices (``model.object_groups`` order).
 
     Returns the rows, the status, whether they are every grouping (a search for
     one more than ``limit`` tells whether the limit cut the list) and what decided
-    them (:func:`~kfsem_csp.reproduce.search.search_by`). The ``deadline`` passing
+    them (:func:`~kfsem_csp.reproduce.search.search_by`). The session's deadline passing
     anywhere gives the rows found so far and ``UNKNOWN``.
     """
     check_limit(limit)
-    deadline = deadline or Deadline()
+    deadline = session.deadline
     try:
-        problem = compile_problem(model, scene, deadline=deadline)
+        problem = session.problem()
     except TimeLimitReached:
-        return (np.zeros((0, len(model.object_groups)), dtype=np.int64), SolveStatus.UNKNOWN,
-                False, PROPAGATION)
+        return (np.zeros((0, len(session.model.object_groups)), dtype=np.int64),
+                SolveStatus.UNKNOWN, False, PROPAGATION)
     rows, status, decided_by = search_by(problem, limit=None if limit is None else limit + 1,
                                          deadline=deadline, progress=progress)
     if limit is not None and len(rows) > limit:
@@ -144,13 +154,20 @@ def enumerate_groupings(model: TaskModel, scene: Scene, *, limit: int | None = N
         with their targets; empty when no grouping exists (:func:`explain`
         says why).
     """
-    deadline = Deadline(time_limit)
-    model = apply_rules(model, rules, scene)
+    return _session(model, scene, rules).groupings(
+        limit=limit, order=order, objective=objective, time_limit=time_limit, progress=progress)
+
+
+def groupings_in(session: Reproduction, limit: int | None, order: str,
+                 objective: Objective | None,
+                 progress: Callable[[int], None] | None) -> Groupings:
+    """:meth:`Reproduction.groupings <kfsem_csp.reproduce.session.Reproduction.groupings>`."""
+    deadline, model, scene = session.deadline, session.model, session.scene
     if order not in ("lexicographic", "cost"):
         raise KfsemError(f"order is {order!r}; give 'lexicographic' or 'cost'")
     if order == "lexicographic":
-        rows, status, complete, decided_by = grouping_indices(
-            model, scene, limit=limit, deadline=deadline, progress=progress)
+        rows, status, complete, decided_by = grouping_indices(session, limit=limit,
+                                                              progress=progress)
         return Groupings(model, scene, rows, status, complete, decided_by=decided_by)
     if objective is None:
         raise KfsemError("order='cost' needs an objective, e.g. objective=Travel()")
@@ -160,8 +177,7 @@ def enumerate_groupings(model: TaskModel, scene: Scene, *, limit: int | None = N
     except TimeLimitReached:
         return Groupings(model, scene, np.zeros((0, len(model.object_groups)), dtype=np.int64),
                          SolveStatus.UNKNOWN, False, costs=[], decided_by=PROPAGATION)
-    rows, status, complete, decided_by = grouping_indices(model, scene, deadline=deadline,
-                                                          progress=progress)
+    rows, status, complete, decided_by = grouping_indices(session, progress=progress)
     costs = table.of(rows)
     ranked = np.argsort(costs, kind="stable")[:limit]  # stable: ties stay lexicographic
     kept = complete and (limit is None or len(rows) <= limit)

@@ -1,0 +1,169 @@
+"""One reproduction session: a task model and a scene, and what every call on them shares.
+
+A :class:`Reproduction` owns the operator's rules applied to the model, one
+:class:`~kfsem_csp.deadline.Deadline` restarted by each call, the scene's typed columns
+(kept by the :class:`~kfsem_csp.Scene` itself), the constraint masks and the compiled
+problem. Each is built by the first call that needs it and reused by the calls after, so
+``explain`` after ``solve`` on the same session builds no mask again. The module-level
+functions (:func:`~kfsem_csp.solve`, :func:`~kfsem_csp.enumerate_groupings`, ...) are
+one-line conveniences over a session of their own.
+
+Nothing here imports ortools: the calls load it where CP-SAT runs.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Collection, Mapping
+
+import numpy as np
+
+from ..deadline import Deadline, TimeLimitReached, check_time_limit
+from ..model.constraints import Constraint
+from ..model.task_model import TaskModel
+from ..records import Scene
+from . import cores, corrections, explanation, repetitions, solving
+from .compiler import compile_problem
+from .encoding import CompiledProblem
+from .masks import MaskCache
+from .objectives import Objective
+from .results import (
+    Cores,
+    Corrections,
+    Explanation,
+    Groupings,
+    Repairs,
+    RepetitionPlan,
+    Solution,
+    SolveStatus,
+)
+from .rules import Rules, apply_rules
+from .search import search
+
+__all__ = ["Reproduction"]
+
+
+class Reproduction:
+    """Reproduce ``model`` in ``scene``: solve, list groupings, explain, repair, plan.
+
+    Parameters
+    ----------
+    model, scene
+        The learned task model and the scene to reproduce it in.
+    rules
+        The operator's :class:`~kfsem_csp.Rules` (pins, exclusions, relaxed constraints,
+        a workspace), applied to the model once, for every call.
+    time_limit
+        Seconds for each call, set-up included (a call's own ``time_limit`` overrides it);
+        None: no limit.
+
+    Examples
+    --------
+    >>> import kfsem_csp as kf
+    >>> session = kf.Reproduction(kf.load_model("models/stacking.json"),
+    ...                           kf.load_scene("instances/stacking/scenes/case1.json"))
+    >>> session.solve().status
+    <SolveStatus.INFEASIBLE: 'infeasible'>
+    >>> session.repairs().items[0].sentences()[0]  # the masks of solve() reused
+    "if O2 had color 'green' (it has 'blue')"
+    """
+
+    def __init__(self, model: TaskModel, scene: Scene, *, rules: Rules | None = None,
+                 time_limit: float | None = None) -> None:
+        self.scene = scene
+        self.time_limit = check_time_limit(time_limit)
+        self.deadline = Deadline()
+        self._learned, self._rules = model, rules
+        self._model: TaskModel | None = None
+        self._masks: MaskCache | None = None
+        self._problem: CompiledProblem | None = None
+
+    # ------------------------------------------------------------ what calls share
+
+    def start(self, time_limit: float | None) -> Deadline:
+        """The session's deadline, restarted for a call (``None``: the session's limit)."""
+        self.deadline.restart(self.time_limit if time_limit is None else time_limit)
+        return self.deadline
+
+    @property
+    def model(self) -> TaskModel:
+        """The task model with the session's rules applied (once, by the first call)."""
+        if self._model is None:
+            self._model = apply_rules(self._learned, self._rules, self.scene)
+        return self._model
+
+    def masks(self) -> MaskCache:
+        """The constraints' masks over the scene, built on demand and kept."""
+        if self._masks is None:
+            self._masks = MaskCache(self.model, self.scene, self.deadline)
+        return self._masks
+
+    def problem(self) -> CompiledProblem:
+        """The scene compiled with every constraint (domains cut, CP-SAT model on use)."""
+        if self._problem is None:
+            self._problem = compile_problem(self.model, self.scene, masks=self.masks(),
+                                            deadline=self.deadline)
+        return self._problem
+
+    def first(self) -> tuple[CompiledProblem, np.ndarray, SolveStatus]:
+        """:func:`~.compiler.first_grouping` of the whole problem: the problem, its first
+        grouping as a row of object indices, and whether there is one.
+
+        Raises
+        ------
+        TimeLimitReached
+            When the deadline comes before the search ends.
+        """
+        problem = self.problem()
+        rows, status = search(problem, limit=1, deadline=self.deadline)
+        if status is SolveStatus.UNKNOWN:
+            raise TimeLimitReached
+        return problem, rows, status
+
+    # ------------------------------------------------------------------ the calls
+
+    def solve(self, *, objective: Objective | None = None,
+              time_limit: float | None = None) -> Solution:
+        """The first grouping with its targets, or why there is none
+        (:func:`~kfsem_csp.solve`)."""
+        self.start(time_limit)
+        return solving.solve_in(self, objective)
+
+    def groupings(self, *, limit: int | None = None, order: str = "lexicographic",
+                  objective: Objective | None = None, time_limit: float | None = None,
+                  progress: Callable[[int], None] | None = None) -> Groupings:
+        """Every grouping in order (:func:`~kfsem_csp.enumerate_groupings`)."""
+        self.start(time_limit)
+        return solving.groupings_in(self, limit, order, objective, progress)
+
+    def explain(self, *, time_limit: float | None = None) -> Explanation:
+        """Why the scene has no grouping (:func:`~kfsem_csp.explain`)."""
+        self.start(time_limit)
+        return explanation.explain_in(self)
+
+    def cores(self, *, limit: int = 10, time_limit: float | None = None) -> Cores:
+        """Independent minimal reasons (:func:`~kfsem_csp.all_cores`)."""
+        self.start(time_limit)
+        return cores.cores_in(self, limit)
+
+    def corrections(self, *, limit: int = 1,
+                    weights: Mapping[str, float] | Callable[[Constraint], float] | None = None,
+                    time_limit: float | None = None) -> Corrections:
+        """The fewest constraints to relax (:func:`~kfsem_csp.corrections`)."""
+        self.start(time_limit)
+        return corrections.corrections_in(self, limit, weights)
+
+    def repairs(self, *, limit: int = 1, additions: bool = True, addition_cost: int = 2,
+                time_limit: float | None = None) -> Repairs:
+        """The fewest changes to the scene (:func:`~kfsem_csp.repairs`)."""
+        from . import repairs  # ortools: its model is CP-SAT's from the start
+
+        self.start(time_limit)
+        return repairs.repairs_in(self, limit, additions, addition_cost)
+
+    def plan_repetitions(self, *, max_repetitions: int | None = None,
+                         objective: Objective | None = None,
+                         shared: Collection[str] | None = None,
+                         time_limit: float | None = None) -> RepetitionPlan:
+        """The most repetitions of the task (:func:`~kfsem_csp.plan_repetitions`)."""
+        self.start(time_limit)
+        return repetitions.plan_in(self, max_repetitions, objective, shared)
