@@ -1,0 +1,188 @@
+"""Where a robot's recording keeps what a demonstration needs: the bag layout record.
+
+One :class:`BagLayout` describes a recording setup (its frames, topics, how the gripper and the
+keyframes are read) and serves every bag recorded with it, for demonstrations and scenes
+alike. It checks itself on construction; what only a demonstration needs (an end effector and
+a gripper topic) is checked when one is read (:meth:`BagLayout.check_demonstration`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+from typing import Any
+
+from ..errors import InputFormatError
+from .document_checks import is_number
+
+__all__ = ["BagLayout", "KEYFRAME_MODES", "CLOCKS"]
+
+KEYFRAME_MODES = ("gripper", "topic", "rest")
+CLOCKS = ("header", "bag")
+
+#: Each field's ``kfsem import-bag`` option, named beside the field in every error.
+_CLI_OPTIONS = {
+    "base_frame": "--base-frame", "tool_frame": "--tool-frame", "ee_topic": "--ee-topic",
+    "gripper_topic": "--gripper-topic", "gripper_threshold": "--gripper-threshold",
+    "gripper_closed_below": "--gripper-closed-above inverts it", "keyframes": "--keyframes",
+    "keyframe_topic": "--keyframe-topic", "rest_seconds": "--rest-seconds",
+    "rest_tolerance": "no option: Python only", "rest_angle": "no option: Python only",
+    "object_frames": "--object-frame", "object_topic": "--object-topic", "clock": "--clock",
+}
+_NAMES = ("base_frame", "tool_frame", "ee_topic", "gripper_topic", "keyframe_topic",
+          "object_topic")
+
+
+def _option(name: str) -> str:
+    """A field as both its users know it: ``tool_frame (--tool-frame)``."""
+    return f"{name} ({_CLI_OPTIONS[name]})"
+
+
+@dataclass(frozen=True)
+class BagLayout:
+    """The frames, topics and reading options of the bags of one recording setup.
+
+    Parameters
+    ----------
+    base_frame
+        The fixed frame of every pose (the demonstrations or scene file's ``frame``).
+    tool_frame, ee_topic
+        The end effector: the ``/tf`` frame ``tool_frame``, or a ``geometry_msgs/PoseStamped``
+        topic in ``base_frame``. A demonstration needs exactly one; a scene neither.
+    gripper_topic, gripper_threshold, gripper_closed_below
+        A ``sensor_msgs/JointState`` topic (its first position; closed when below the
+        threshold, or above it with ``gripper_closed_below=False``) or a ``std_msgs/Bool``
+        topic (``True`` = closed). A demonstration needs the topic; a scene does not read it.
+    keyframes
+        ``"gripper"``: at the start (the first instant at which everything is known), at every
+        change of the gripper and at the end; ``"topic"``: at every message of
+        ``keyframe_topic`` (any type); ``"rest"``: every time the end effector has stayed
+        within ``rest_tolerance`` metres and ``rest_angle`` radians for ``rest_seconds``.
+    object_frames, object_topic
+        The objects: ``/tf`` frames (default: every object of the sidecar, by its id), or a
+        ``geometry_msgs/PoseArray`` topic in ``base_frame`` whose i-th pose is the i-th object
+        of the sidecar (in the sidecar's order). At most one of them.
+    clock
+        ``"header"`` or ``"bag"`` (see :mod:`kfsem_csp.io.bags`).
+
+    Raises
+    ------
+    InputFormatError
+        On construction, for a field of the wrong type or value, or fields that do not go
+        together; the message names the field and its ``kfsem import-bag`` option.
+    """
+
+    base_frame: str
+    tool_frame: str | None = None
+    ee_topic: str | None = None
+    gripper_topic: str | None = None
+    gripper_threshold: float = 0.5
+    gripper_closed_below: bool = True
+    keyframes: str = "gripper"
+    keyframe_topic: str | None = None
+    rest_seconds: float = 1.0
+    rest_tolerance: float = 0.002
+    rest_angle: float = 0.01
+    object_frames: tuple[str, ...] = ()
+    object_topic: str | None = None
+    clock: str = "header"
+
+    def __post_init__(self) -> None:
+        _check_names(self)
+        _check_gripper(self)
+        _check_keyframes(self)
+        object.__setattr__(self, "object_frames", _object_frames(self.object_frames))
+        _check_together(self)
+        if self.clock not in CLOCKS:
+            raise InputFormatError(f"clock is {self.clock!r} ({_CLI_OPTIONS['clock']}). Use "
+                                   "\"header\" or \"bag\"")
+
+    def check_demonstration(self, source: str) -> None:
+        """Refuse a layout that cannot give a demonstration of bag ``source``."""
+        if self.tool_frame is None and self.ee_topic is None:
+            raise InputFormatError(f"bag '{source}': {_ONE_END_EFFECTOR}")
+        if self.gripper_topic is None:
+            raise InputFormatError(f"bag '{source}': {_option('gripper_topic')} is required "
+                                   "for a demonstration: a sensor_msgs/JointState or "
+                                   "std_msgs/Bool topic")
+
+
+_ONE_END_EFFECTOR = (f"give exactly one of {_option('tool_frame')}: the end effector from /tf, "
+                     f"and {_option('ee_topic')}: a PoseStamped topic")
+_FIELDS = frozenset(f.name for f in fields(BagLayout))
+
+
+def _check_names(layout: BagLayout) -> None:
+    for name in _NAMES:
+        value = getattr(layout, name)
+        if (value is not None or name == "base_frame") and (not isinstance(value, str)
+                                                            or not value):
+            raise InputFormatError(f"{_option(name)} is {value!r}. Give a non-empty frame or "
+                                   "topic name")
+
+
+def _check_gripper(layout: BagLayout) -> None:
+    threshold = layout.gripper_threshold
+    if not is_number(threshold) or not math.isfinite(threshold):
+        raise InputFormatError(f"{_option('gripper_threshold')} is {threshold!r}. Give a "
+                               "finite number: the JointState position at which the gripper "
+                               "changes state")
+    if not isinstance(layout.gripper_closed_below, bool):
+        raise InputFormatError(f"{_option('gripper_closed_below')} is "
+                               f"{layout.gripper_closed_below!r}. Give True or False")
+
+
+def _check_keyframes(layout: BagLayout) -> None:
+    if layout.keyframes not in KEYFRAME_MODES:
+        raise InputFormatError(f"keyframes is {layout.keyframes!r} "
+                               f"({_CLI_OPTIONS['keyframes']}). Use one of "
+                               f"{', '.join(KEYFRAME_MODES)}")
+    if (layout.keyframes == "topic") != (layout.keyframe_topic is not None):
+        raise InputFormatError(f"{_option('keyframe_topic')} goes with keyframes=\"topic\" "
+                               "(--keyframes topic), and only with it")
+    rest = (layout.rest_seconds, layout.rest_tolerance, layout.rest_angle)
+    if not all(is_number(value) for value in rest) or not (
+            rest[0] > 0 and rest[1] >= 0 and rest[2] >= 0):
+        raise InputFormatError(f"{_option('rest_seconds')} must be > 0, rest_tolerance and "
+                               f"rest_angle >= 0 (got {rest[0]!r}, {rest[1]!r}, {rest[2]!r})")
+
+
+def _object_frames(frames: Any) -> tuple[str, ...]:
+    if isinstance(frames, str):
+        raise InputFormatError(f"{_option('object_frames')} is the string {frames!r}. Pass a "
+                               "list of frame names")
+    try:
+        listed = tuple(frames)
+    except TypeError:
+        raise InputFormatError(f"{_option('object_frames')} is {type(frames).__name__}. Pass "
+                               "a list of frame names") from None
+    for frame in listed:
+        if not isinstance(frame, str) or not frame:
+            raise InputFormatError(f"{_option('object_frames')} holds {frame!r}. Give "
+                                   "non-empty frame names")
+    return listed
+
+
+def _check_together(layout: BagLayout) -> None:
+    if layout.tool_frame is not None and layout.ee_topic is not None:
+        raise InputFormatError(_ONE_END_EFFECTOR)
+    if layout.object_frames and layout.object_topic is not None:
+        raise InputFormatError(f"both {_option('object_frames')} and {_option('object_topic')} "
+                               "are given. Read the objects from one of them")
+
+
+def layout_of(layout: BagLayout | None, keywords: dict[str, Any],
+              allowed: frozenset[str] = _FIELDS) -> BagLayout:
+    """``layout``, or the one its fields given as keywords make (the older call form)."""
+    if layout is None:
+        unknown = sorted(set(keywords) - allowed)
+        if unknown:
+            raise TypeError(f"unexpected keyword argument(s) {', '.join(unknown)}")
+        return BagLayout(**keywords)
+    if not isinstance(layout, BagLayout):
+        raise InputFormatError(f"the layout is {type(layout).__name__}, not a BagLayout. Pass "
+                               "kfsem_csp.io.bags.BagLayout(base_frame=..., ...)")
+    if keywords:
+        raise InputFormatError(f"both a BagLayout and its field(s) {', '.join(sorted(keywords))}"
+                               " are given. Put them in the layout")
+    return layout

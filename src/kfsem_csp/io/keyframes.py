@@ -1,0 +1,156 @@
+"""Keyframes of a bag: the gripper's states, and the instants a demonstration keeps.
+
+:func:`closed_states` is the one place a gripper signal becomes open or closed;
+:func:`keyframe_times` finds the keyframes by the layout's ``keyframes`` mode.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+from scipy.spatial.transform import Rotation
+
+from .bag_layout import BagLayout
+from .bag_reading import BOOL, TF, RawPose, Recording, ee_pose, frame_name, raw_pose, seconds
+
+__all__ = ["GripperStates", "closed_states", "gripper_states", "state_at", "keyframe_times",
+           "rest_times"]
+
+GripperStates = list[tuple[int, bool]]  # (time, closed), in time order
+
+
+def closed_states(positions: Sequence[float], layout: BagLayout) -> list[bool]:
+    """Whether the gripper is closed at each of its (finite) joint positions."""
+    threshold = layout.gripper_threshold
+    if layout.gripper_closed_below:
+        return [value < threshold for value in positions]
+    return [value > threshold for value in positions]
+
+
+def gripper_states(rec: Recording) -> GripperStates:
+    """The gripper's state at every message of the layout's gripper topic."""
+    topic = rec.layout.gripper_topic
+    assert topic is not None  # BagLayout.check_demonstration
+    messages = rec.bag.messages[topic]
+    if not messages:
+        raise rec.bag.fail("has no gripper messages", "Record the gripper state, or name its "
+                           "topic with gripper_topic", topic=topic)
+    times = [when for when, _ in messages]
+    if rec.bag.topics[topic] == BOOL:
+        return list(zip(times, (bool(m.data) for _, m in messages)))
+    positions = [_joint_position(rec, topic, m, when) for when, m in messages]
+    return list(zip(times, closed_states(positions, rec.layout)))
+
+
+def _joint_position(rec: Recording, topic: str, message: Any, when: int) -> float:
+    if len(message.position) == 0:
+        raise rec.bag.fail(f"the JointState at {seconds(when)} has no position",
+                           "Record the gripper joint's position", topic=topic)
+    value = float(message.position[0])
+    if not math.isfinite(value):  # NaN compares false: it would read as a state
+        raise rec.bag.fail(f"the JointState at {seconds(when)} has the position {value!r}",
+                           "Record a finite gripper position, or drop that message", topic=topic)
+    return value
+
+
+def state_at(rec: Recording, states: GripperStates, when: int) -> bool:
+    """The gripper's latest state at or before ``when``."""
+    closed = next((c for w, c in reversed(states) if w <= when), None)
+    if closed is None:
+        raise rec.bag.fail(f"has no gripper message at or before the keyframe at "
+                           f"{seconds(when)}", "Start recording the gripper earlier",
+                           topic=rec.layout.gripper_topic)
+    return closed
+
+
+# --------------------------------------------------------------------------- times
+
+
+def keyframe_times(rec: Recording, states: GripperStates) -> list[int]:
+    """The keyframes' times, in order, by the layout's ``keyframes`` mode."""
+    end = max(when for messages in rec.bag.messages.values() for when, _ in messages)
+    if rec.layout.keyframes == "gripper":
+        times = _gripper_times(states, _start(rec, states, end), end)
+    elif rec.layout.keyframes == "topic":
+        times = _topic_times(rec)
+    else:
+        times = _rest_keyframes(rec, states, end)
+    return sorted(set(times))
+
+
+def _start(rec: Recording, states: GripperStates, end: int) -> int:
+    """The first instant at which the gripper, end effector and objects are all known."""
+    firsts = [states[0][0]]
+    for topic in (rec.layout.ee_topic, rec.layout.object_topic):
+        if topic is not None and rec.bag.messages[topic]:
+            firsts.append(rec.bag.messages[topic][0][0])
+    if rec.tree is not None:
+        tool = [frame_name(rec.layout.tool_frame)] if rec.layout.tool_frame else []
+        for frame in tool + list(rec.frames):
+            since = rec.tree.needed_since(rec.base, frame, end) if frame in rec.tree.frames \
+                else None
+            if since is not None:
+                firsts.append(since)
+    return max(firsts)
+
+
+def _gripper_times(states: GripperStates, first: int, end: int) -> list[int]:
+    """The start, every change of the gripper after it, and the end."""
+    changes = (w for (w, c), (_, before) in zip(states[1:], states) if c != before and w > first)
+    return [first, *changes, end]
+
+
+def _topic_times(rec: Recording) -> list[int]:
+    topic = rec.layout.keyframe_topic
+    assert topic is not None  # BagLayout: keyframes="topic" goes with it
+    times = [when for when, _ in rec.bag.messages[topic]]
+    if not times:
+        raise rec.bag.fail("has no messages, so no keyframes", "Record one message per "
+                           "keyframe", topic=topic)
+    return times
+
+
+def _rest_keyframes(rec: Recording, states: GripperStates, end: int) -> list[int]:
+    layout = rec.layout
+    times = rest_times(_ee_samples(rec, states, end), int(layout.rest_seconds * 1e9),
+                       layout.rest_tolerance, layout.rest_angle)
+    if not times:
+        raise rec.bag.fail(f"the end effector never rests for {layout.rest_seconds} s",
+                           "Lower rest_seconds, raise rest_tolerance, or use "
+                           "keyframes=\"gripper\" or \"topic\"", topic=layout.ee_topic or TF)
+    return times
+
+
+def _ee_samples(rec: Recording, states: GripperStates, end: int) -> list[tuple[int, RawPose]]:
+    """The end effector's poses: its topic's messages, or one per change of its TF chain."""
+    if rec.layout.ee_topic is not None:
+        return [(w, raw_pose(m.pose)) for w, m in rec.bag.messages[rec.layout.ee_topic]]
+    assert rec.tree is not None and rec.layout.tool_frame is not None
+    first = _start(rec, states, end)
+    chain = [child for child, _ in (*rec.tree.chain(frame_name(rec.layout.tool_frame), end),
+                                    *rec.tree.chain(rec.base, end))]
+    stamps = sorted({w for child in chain for w in rec.tree.stamps.get(child, [])
+                     if w >= first} | {first})
+    return [(w, ee_pose(rec, w)) for w in stamps]
+
+
+def rest_times(samples: list[tuple[int, RawPose]], rest_ns: int, tolerance: float,
+               angle: float) -> list[int]:
+    """The times at which the pose has stayed within the tolerances for ``rest_ns``."""
+    times: list[int] = []
+    anchor: tuple[int, RawPose] | None = None
+    emitted = False
+    for when, pose in samples:
+        if anchor is not None:
+            moved = math.dist(pose[0], anchor[1][0])
+            turned = (Rotation.from_quat(anchor[1][1]).inv() * Rotation.from_quat(pose[1])
+                      ).magnitude()
+            if moved <= tolerance and turned <= angle:
+                if not emitted and when - anchor[0] >= rest_ns:
+                    times.append(when)
+                    emitted = True
+                continue
+        anchor, emitted = (when, pose), False
+    return times
