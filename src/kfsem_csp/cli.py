@@ -745,7 +745,7 @@ def _schema_option(values: list[str]) -> dict[str, Any]:
 
 
 def _import_bag(args: argparse.Namespace) -> int:
-    from .io.bags import demonstrations_document_from_bags, scene_document_from_bag
+    from .io.bags import BagLayout, demonstrations_document_from_bags, scene_document_from_bag
 
     if not args.scene and not (args.schema and args.gripper_topic):
         raise KfsemError("importing demonstrations needs --schema and --gripper-topic")
@@ -754,22 +754,24 @@ def _import_bag(args: argparse.Namespace) -> int:
     per_bag = _mapping_file(args.bag_attributes, "sidecar") if args.bag_attributes else None
     if args.scene:
         assert sidecar is not None  # --bag-attributes is refused with --scene
-        document = scene_document_from_bag(
-            args.bag, time=args.time, base_frame=args.base_frame,
-            object_frames=args.object_frame, object_topic=args.object_topic,
-            attributes=sidecar, clock=args.clock)
+        layout = BagLayout(base_frame=args.base_frame, object_frames=args.object_frame,
+                           object_topic=args.object_topic, clock=args.clock)
+        document = scene_document_from_bag(args.bag, layout, time=args.time, attributes=sidecar)
         scene_from_dict(document, source=args.bag)  # validated before it is written
     else:
-        document = demonstrations_document_from_bags(
-            args.bag, schema=_schema_option(args.schema), attributes=sidecar,
-            bag_attributes=per_bag, base_frame=args.base_frame, tool_frame=args.tool_frame,
-            ee_topic=args.ee_topic, gripper_topic=args.gripper_topic,
+        schema = _schema_option(args.schema)
+        layout = BagLayout(
+            base_frame=args.base_frame, tool_frame=args.tool_frame, ee_topic=args.ee_topic,
+            gripper_topic=args.gripper_topic,
             gripper_threshold=_GRIPPER_THRESHOLD if args.gripper_threshold is None
             else args.gripper_threshold,
             gripper_closed_below=not args.gripper_closed_above,
             keyframes=args.keyframes or "gripper", keyframe_topic=args.keyframe_topic,
             rest_seconds=_REST_SECONDS if args.rest_seconds is None else args.rest_seconds,
             object_frames=args.object_frame, object_topic=args.object_topic, clock=args.clock)
+        document = demonstrations_document_from_bags(
+            args.bag, layout, schema=schema, attributes=sidecar,
+            bag_attributes=per_bag)
         demonstrations_from_dict(document, source=args.bag)  # validated before it is written
     write_bytes_atomically(args.output, (json.dumps(document, indent=1) + "\n").encode())
     kind = "a scene" if args.scene else f"{len(document['demonstrations'])} demonstration(s)"

@@ -107,8 +107,8 @@ class BagLayout:
                                    "std_msgs/Bool topic")
 
 
-_ONE_END_EFFECTOR = (f"give exactly one of {_option('tool_frame')}: the end effector from /tf, "
-                     f"and {_option('ee_topic')}: a PoseStamped topic")
+_ONE_END_EFFECTOR = (f"give exactly one of {_option('tool_frame')}, the end effector's /tf "
+                     f"frame, and {_option('ee_topic')}, a PoseStamped topic")
 _FIELDS = frozenset(f.name for f in fields(BagLayout))
 
 
