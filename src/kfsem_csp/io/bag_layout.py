@@ -20,13 +20,12 @@ __all__ = ["BagLayout", "KEYFRAME_MODES", "CLOCKS"]
 KEYFRAME_MODES = ("gripper", "topic", "rest")
 CLOCKS = ("header", "bag")
 
-#: Each field's ``kfsem import-bag`` option, named beside the field in every error.
+#: The ``kfsem import-bag`` option of each field that has one, named beside it in errors.
 _CLI_OPTIONS = {
     "base_frame": "--base-frame", "tool_frame": "--tool-frame", "ee_topic": "--ee-topic",
     "gripper_topic": "--gripper-topic", "gripper_threshold": "--gripper-threshold",
     "gripper_closed_below": "--gripper-closed-above inverts it", "keyframes": "--keyframes",
     "keyframe_topic": "--keyframe-topic", "rest_seconds": "--rest-seconds",
-    "rest_tolerance": "no option: Python only", "rest_angle": "no option: Python only",
     "object_frames": "--object-frame", "object_topic": "--object-topic", "clock": "--clock",
 }
 _NAMES = ("base_frame", "tool_frame", "ee_topic", "gripper_topic", "keyframe_topic",

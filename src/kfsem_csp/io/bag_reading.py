@@ -30,7 +30,7 @@ _SIDECAR_KEYS = {"attributes", "extent"}
 
 RawPose = tuple[tuple[float, float, float], tuple[float, float, float, float]]
 Edge = tuple[str, tuple[float, float, float], tuple[float, float, float, float]]
-Sidecar = list[tuple[str, dict, 'dict | None']]  # (object id, attributes, extent or None)
+Sidecar = list[tuple[str, dict, dict | None]]  # (object id, attributes, extent or None)
 Wanted = Mapping[str, tuple[tuple[str, ...], bool, str]]
 
 
@@ -326,35 +326,38 @@ def latest_in(bag: Bag, topic: str, when: int, base: str, what: str) -> Any:
 
 def read_sidecar(attributes: Any, source: str) -> Sidecar:
     """The sidecar's objects in their order: (id, attributes, extent or None)."""
-    fix = ("Give the sidecar as a mapping: object id -> {\"attributes\": {...}, "
-           "\"extent\": {\"x\": .., \"y\": .., \"z\": ..}}")
     if not isinstance(attributes, Mapping):
         raise InputFormatError(f"{source}: the sidecar (attributes) is "
-                               f"{type(attributes).__name__}. {fix}")
-    objects = []
-    for object_id, entry in attributes.items():
-        if isinstance(object_id, bool) or not isinstance(object_id, (str, int)) or object_id == "":
-            raise InputFormatError(f"{source}: sidecar object id {object_id!r} is not a "
-                                   f"non-empty string. {fix}")
-        where = f"{source}: sidecar object '{object_id}'"
-        if entry is None:
-            entry = {}
-        if not isinstance(entry, Mapping):
-            raise InputFormatError(f"{where} is {type(entry).__name__}. {fix}")
-        unknown = sorted(set(entry) - _SIDECAR_KEYS)
-        if unknown:
-            raise InputFormatError(f"{where} has unknown key(s) {unknown}. Use only "
-                                   "\"attributes\" and \"extent\"")
-        values = entry.get("attributes", {})
-        if not isinstance(values, Mapping):
-            raise InputFormatError(f"{where}: attributes is {type(values).__name__}, not a "
-                                   "mapping. Write attribute name -> value")
-        extent = entry.get("extent")
-        if extent is not None and not isinstance(extent, Mapping):
-            raise InputFormatError(f"{where}: extent is {type(extent).__name__}. Write "
-                                   "{\"x\": .., \"y\": .., \"z\": ..} in metres")
-        objects.append((str(object_id), dict(values), None if extent is None else dict(extent)))
-    return objects
+                               f"{type(attributes).__name__}. {_SIDECAR_FIX}")
+    return [_sidecar_entry(object_id, entry, source) for object_id, entry in attributes.items()]
+
+
+_SIDECAR_FIX = ("Give the sidecar as a mapping: object id -> {\"attributes\": {...}, "
+                "\"extent\": {\"x\": .., \"y\": .., \"z\": ..}}")
+
+
+def _sidecar_entry(object_id: Any, entry: Any, source: str) -> tuple[str, dict, dict | None]:
+    if isinstance(object_id, bool) or not isinstance(object_id, (str, int)) or object_id == "":
+        raise InputFormatError(f"{source}: sidecar object id {object_id!r} is not a "
+                               f"non-empty string. {_SIDECAR_FIX}")
+    where = f"{source}: sidecar object '{object_id}'"
+    if entry is None:
+        entry = {}
+    if not isinstance(entry, Mapping):
+        raise InputFormatError(f"{where} is {type(entry).__name__}. {_SIDECAR_FIX}")
+    unknown = sorted(set(entry) - _SIDECAR_KEYS)
+    if unknown:
+        raise InputFormatError(f"{where} has unknown key(s) {unknown}. Use only "
+                               "\"attributes\" and \"extent\"")
+    values = entry.get("attributes", {})
+    if not isinstance(values, Mapping):
+        raise InputFormatError(f"{where}: attributes is {type(values).__name__}, not a "
+                               "mapping. Write attribute name -> value")
+    extent = entry.get("extent")
+    if extent is not None and not isinstance(extent, Mapping):
+        raise InputFormatError(f"{where}: extent is {type(extent).__name__}. Write "
+                               "{\"x\": .., \"y\": .., \"z\": ..} in metres")
+    return str(object_id), dict(values), None if extent is None else dict(extent)
 
 
 # ----------------------------------------------------------------------- objects
