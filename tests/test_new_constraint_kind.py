@@ -25,8 +25,10 @@ from kfsem_csp import (
     enumerate_groupings,
     explain,
     learn,
+    learning_report,
     load_model,
     model_from_dict,
+    plan_repetitions,
     precision,
     save_model,
     scene_from_dict,
@@ -70,6 +72,10 @@ class FarApart(PairConstraint):
 
     def sentence(self) -> str:
         return f"{self.target} must stand at least {self.distance} m from {self.source}"
+
+    def suggestion(self, demonstrations: int) -> str:
+        return (f"{self.target} stood at least {self.distance} m from {self.source} in all "
+                f"{demonstrations} demonstrations: if that does not matter, show one nearer")
 
     def pair_mask(self, columns, rows, cols, config) -> np.ndarray:
         xy = columns.scene.positions[:, :2]
@@ -156,6 +162,23 @@ def test_a_registered_kind_saves_loads_summarises_and_draws(far_apart, tmp_path)
 
     draw(model, tmp_path / "model.png", scene=two_pairs())
     assert (tmp_path / "model.png").stat().st_size > 0
+
+
+def test_a_registered_kind_gives_its_advice_in_the_learning_report(far_apart):
+    model = model_from_dict(with_far_apart(0.52))
+    n = len(model.demonstration_names)
+    assert (f"c3 stood at least 0.52 m from c2 in all {n} demonstrations: if that does not "
+            "matter, show one nearer") in learning_report(model).suggestions
+
+
+def test_a_registered_kind_is_kept_in_every_repetition_of_a_plan(far_apart):
+    model, room = model_from_dict(with_far_apart(0.52)), two_pairs()
+    plan = plan_repetitions(model, room)
+    # Two repetitions, each a diagonal: a cube and the cylinder on its side stand 0.5 m
+    # apart, nearer than 0.52.
+    assert [s.assignment for s in plan.repetitions] == [{"c2": "O1", "c3": "O4"},
+                                                        {"c2": "O3", "c3": "O2"}]
+    assert all(violations(model, room, s.assignment) == [] for s in plan.repetitions)
 
 
 def test_its_own_field_checks_name_the_place(far_apart):

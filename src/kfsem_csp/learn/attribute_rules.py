@@ -226,14 +226,14 @@ def identity_constraints(objects: Mapping[str, tuple[str, ...]]) -> list[PairCon
 
 
 def _one_object(identities: Sequence[PairConstraint]) -> set[frozenset[str]]:
-    return {frozenset(c.groups) for c in identities if isinstance(c, SameObject)}
+    return {frozenset(c.groups) for c in identities if c.identity == "same"}
 
 
 def equality_constraints(observations: Observations, schema: Mapping[str, str],
                          unary: Sequence[ObjectConstraint],
                          identities: Sequence[PairConstraint]) -> list[EqualityChain]:
     """Discrete equalities between groups, merged into chains per attribute."""
-    fixed = {(c.group, c.attribute) for c in unary if isinstance(c, ValueDomain)}
+    fixed = {(c.group, c.attribute) for c in unary if c.attribute_kind == "discrete"}
     one_object = _one_object(identities)
     order = list(observations)
     found = []
@@ -412,8 +412,8 @@ def _add_fixed_sizes(smaller_first: nx.DiGraph, observations: Observations, name
     cube seen at one size: no ordering of its own, its range holds it), where every
     demonstration ordered them alike with another group whose range overlaps theirs (a
     30 cm table under 3-7 cm toys is ordered by the ranges, not by the demonstrations)."""
-    ranges = {c.group: (c.low, c.high) for c in unary
-              if isinstance(c, RangeDomain) and c.attribute == name}
+    ranges = {c.group: bounds for c in unary
+              if c.attribute == name and (bounds := c.value_range()) is not None}
     complete = {g: np.asarray(v[name], dtype=float) for g, v in observations.items()
                 if _complete(v[name]) and len(v[name]) >= settings.min_correlation_samples}
     fixed = [g for g, v in complete.items() if not varies(v, settings)]

@@ -20,16 +20,6 @@ import networkx as nx
 import numpy as np
 
 from ..config import LearningConfig
-from ..model.constraints import (
-    EqualityChain,
-    LinearRelation,
-    OrderRelation,
-    RangeDomain,
-    SameObject,
-    SpatialRelation,
-    ValueDomain,
-)
-from ..model.constraints.base import number
 from ..model.task_model import TaskModel
 from ..records import DemonstrationSet
 from .attribute_rules import consistent_order, order_chance, ordered_by_ranges, varies
@@ -64,34 +54,6 @@ class LearningReport:
         return lines
 
 
-def _suggestion(constraint: object, n: int) -> str | None:
-    if isinstance(constraint, ValueDomain):
-        return (f"all {n} demonstrations' {constraint.group} had {constraint.attribute} "
-                f"{constraint.value!r}: if {constraint.attribute} does not matter for "
-                f"{constraint.group}, show one of another {constraint.attribute}")
-    if isinstance(constraint, RangeDomain) and constraint.std == 0:
-        return (f"{constraint.group}'s {constraint.attribute} was {number(constraint.mean)} in "
-                f"every demonstration: if it does not matter, show one of another "
-                f"{constraint.attribute}")
-    if isinstance(constraint, EqualityChain):
-        return (f"{constraint.source} and {constraint.target} had the same "
-                f"{constraint.attribute} in every demonstration: if that does not matter, show "
-                "one where they differ")
-    if isinstance(constraint, OrderRelation):
-        word, other = ("larger", "smaller") if constraint.larger else ("smaller", "larger")
-        return (f"{constraint.target}'s {constraint.attribute} was {word} than "
-                f"{constraint.source}'s in every demonstration: if that does not matter, show "
-                f"one where it is {other}")
-    if isinstance(constraint, LinearRelation):
-        return (f"{constraint.target}'s {constraint.attribute} followed {constraint.source}'s "
-                f"in every demonstration ({constraint.sentence()}): if that does not matter, "
-                "show one where it does not")
-    if isinstance(constraint, SpatialRelation):
-        return (f"{constraint.target} ({constraint.sentence()}) was there in every "
-                "demonstration: if it does not matter, show one without it")
-    return None
-
-
 def _orderings_left_to_chance(model: TaskModel) -> Iterator[str]:
     """Pairs of groups that every demonstration ordered alike on a continuous attribute, but
     too few demonstrations for that to be told from chance (``order_p_value``): no ordering
@@ -100,7 +62,7 @@ def _orderings_left_to_chance(model: TaskModel) -> Iterator[str]:
     groups = model.object_groups
     same = nx.Graph()
     same.add_nodes_from(groups)
-    same.add_edges_from(c.groups for c in model.constraints() if isinstance(c, SameObject))
+    same.add_edges_from(c.groups for c in model.constraints() if c.identity == "same")
     firsts = [min(c, key=groups.index) for c in nx.connected_components(same)]
     shown = [g for g in groups if g in firsts]  # one group per object
     for name in (a for a, kind in model.attributes.items() if kind == "continuous"):
@@ -109,8 +71,7 @@ def _orderings_left_to_chance(model: TaskModel) -> Iterator[str]:
             continue  # no orderings, every consistent one kept, or none ever
         tied = nx.Graph()  # groups an ordering or a line on this attribute relates already
         tied.add_edges_from(c.groups for c in model.constraints()
-                            if isinstance(c, (OrderRelation, LinearRelation))
-                            and c.attribute == name)
+                            if c.ordered_values_of() == name)
         for a, b in combinations(shown, 2):
             values_a, values_b = _varying_values(model, a, name), _varying_values(model, b, name)
             if values_a is None or values_b is None or (
@@ -135,7 +96,7 @@ def _orderings_left_to_chance(model: TaskModel) -> Iterator[str]:
 def _range(model: TaskModel, group: str, name: str) -> tuple[float, float] | None:
     """A group's learned range of an attribute, or None when it has none."""
     domain = next((d for d in model.group(group).domains if d.attribute == name), None)
-    return (domain.low, domain.high) if isinstance(domain, RangeDomain) else None
+    return None if domain is None else domain.value_range()
 
 
 def _varying_values(model: TaskModel, group: str, name: str) -> np.ndarray | None:
@@ -226,7 +187,7 @@ def learning_report(model: TaskModel,
     settled = _settled_by_agreement(model)
     support = {c.id: n - len(set().union(*(settled[g] for g in c.groups)))
                for c in model.constraints()}
-    suggestions = [s for c in model.constraints() if (s := _suggestion(c, n)) is not None]
+    suggestions = [s for c in model.constraints() if (s := c.suggestion(n)) is not None]
     suggestions += _orderings_left_to_chance(model)
     warnings = _adopted_warnings(model)
     if demonstrations is not None:

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..deadline import Deadline
-from ..model.constraints import DistinctObject, PairConstraint, SameObject
+from ..model.constraints import PairConstraint
 from ..pair_sets import KeyIntervals, PairSet, SparsePairs
 from .encoding import CompiledProblem
 from .pruning import arc_consistency
@@ -74,7 +74,7 @@ def first_grouping(problem: CompiledProblem, deadline: Deadline | None = None,
     sets = _CompiledSets(problem.pair_sets)
     differ: dict[str, list[str]] = {g: [] for g in groups}
     for c in pairs:
-        if isinstance(c, DistinctObject):
+        if c.identity == "distinct":
             differ[c.source].append(c.target)
             differ[c.target].append(c.source)
     dead_ends = 0
@@ -144,7 +144,7 @@ def _extension(link: tuple[PairConstraint, int, bool], rows: np.ndarray,
     list them (a key interval read backwards; distinct objects)."""
     constraint, column, forward = link
     placed = rows[:, column]
-    if isinstance(constraint, SameObject):
+    if constraint.identity == "same":
         keep = np.isin(placed, candidates)
         return np.flatnonzero(keep), placed[keep]
     pairs = sets.get(constraint.id)
@@ -164,9 +164,9 @@ def _allows(link: tuple[PairConstraint, int, bool], rows: np.ndarray, new: np.nd
     """Elementwise: does the link allow the placed group's object with ``new``?"""
     constraint, column, forward = link
     placed = rows[:, column]
-    if isinstance(constraint, SameObject):
+    if constraint.identity == "same":
         return placed == new
-    if isinstance(constraint, DistinctObject):
+    if constraint.identity == "distinct":
         return placed != new
     pairs = sets[constraint.id]
     return pairs.contains(placed, new) if forward else pairs.contains(new, placed)
@@ -267,7 +267,7 @@ def _listing_rank(link: tuple[PairConstraint, int, bool], sets: dict[str, PairSe
     """Which link to list an extension from: same object first, then spatial (listed
     pairs), then key intervals."""
     constraint = link[0]
-    if isinstance(constraint, SameObject):
+    if constraint.identity == "same":
         return 0
     pairs = sets.get(constraint.id)
     if isinstance(pairs, SparsePairs):

@@ -38,7 +38,6 @@ import numpy as np
 
 from ..deadline import Deadline, TimeLimitReached
 from ..errors import KfsemError
-from ..model.constraints import DistinctObject, EqualityChain, SameObject
 from ..model.task_model import TaskModel
 from ..records import Scene
 from .compiler import selecting_constraints
@@ -79,7 +78,7 @@ def shared_groups(model: TaskModel) -> tuple[str, ...]:
     groups = model.object_groups
     same = nx.Graph()
     same.add_nodes_from(groups)
-    same.add_edges_from(c.groups for c in model.constraints() if isinstance(c, SameObject))
+    same.add_edges_from(c.groups for c in model.constraints() if c.identity == "same")
     moved = {g for g in groups if model.group(g).action == "grasp"}
     shared = []
     for component in nx.connected_components(same):
@@ -204,7 +203,7 @@ def _most(problem: CompiledProblem, model: TaskModel, consumed: list[str]) -> in
     same = nx.Graph()
     same.add_nodes_from(consumed)
     same.add_edges_from(c.groups for c in model.constraints()
-                        if isinstance(c, SameObject) and set(c.groups) <= set(consumed))
+                        if c.identity == "same" and set(c.groups) <= set(consumed))
     classes = list(nx.connected_components(same))
     pool = np.unique(np.concatenate([problem.candidates[g] for g in consumed]))
     fewest = min(int(problem.candidates[g].size) for g in consumed)
@@ -216,8 +215,9 @@ def _most_by_values(problem: CompiledProblem, consumed: list[str], bound: int) -
     takes objects of its own for them, so a value's repetitions need one object of that
     value in each of the two groups."""
     for c in problem.constraints:
-        if isinstance(c, EqualityChain) and set(c.groups) <= set(consumed):
-            codes = problem.columns.codes[c.attribute]
+        attribute = c.equal_values_of()
+        if attribute is not None and set(c.groups) <= set(consumed):
+            codes = problem.columns.codes[attribute]
             a, b = (codes[problem.candidates[g]] for g in c.groups)
             a, b = a[a >= 0], b[b >= 0]  # an object with no value equals none
             size = int(max(a.max(initial=-1), b.max(initial=-1))) + 1
@@ -299,7 +299,7 @@ def _pack(model: TaskModel, scene: Scene, problem: CompiledProblem, masks: MaskC
     # repetition's consumed objects (an inactive one takes a value of its own instead),
     # and no shared group of another repetition may take one.
     owners = _one_per_object(model, consumed)
-    apart = {frozenset(c.groups) for c in model.constraints() if isinstance(c, DistinctObject)}
+    apart = {frozenset(c.groups) for c in model.constraints() if c.identity == "distinct"}
     clique: list[str] = []  # consumed groups that are different objects in one repetition
     for g in owners:
         if all(frozenset((g, h)) in apart for h in clique):
@@ -433,7 +433,7 @@ def _one_per_object(model: TaskModel, consumed: list[str]) -> list[str]:
     same = nx.Graph()
     same.add_nodes_from(consumed)
     same.add_edges_from(c.groups for c in model.constraints()
-                        if isinstance(c, SameObject) and set(c.groups) <= set(consumed))
+                        if c.identity == "same" and set(c.groups) <= set(consumed))
     firsts = {min(component, key=consumed.index) for component in nx.connected_components(same)}
     return [g for g in consumed if g in firsts]
 

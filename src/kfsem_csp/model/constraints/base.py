@@ -29,7 +29,7 @@ import numbers
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import TYPE_CHECKING, Any, ClassVar, Protocol
+from typing import TYPE_CHECKING, Any, ClassVar, Literal, Protocol
 
 import numpy as np
 
@@ -126,6 +126,10 @@ class Constraint:
     #: (relaxing "different objects" would let a robot place a cube on itself) and for
     #: operator rules (:mod:`kfsem_csp.reproduce.rules`: the operator's, not learned).
     relaxable: ClassVar[bool] = True
+    #: Its identity trait (a pair kind's), which the propagation search and the repetition
+    #: planner ask: "same" (both groups select one object), "distinct" (two different
+    #: objects) or None (neither).
+    identity: ClassVar[Literal["same", "distinct"] | None] = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "groups", tuple(self.groups))
@@ -163,6 +167,22 @@ class Constraint:
     def shown_attributes(self) -> tuple[str, ...]:
         """Attributes worth showing beside the objects an explanation lists."""
         return ()
+
+    def suggestion(self, demonstrations: int) -> str | None:
+        """The learning report's advice: which demonstration would tell whether it matters,
+        after ``demonstrations`` that all showed it (None: no advice)."""
+        return None
+
+    # ------------------------------------------------------------------ identity
+    def equal_values_of(self) -> str | None:
+        """The discrete attribute whose value source and target must share (a link of an
+        equality chain), or None."""
+        return None
+
+    def ordered_values_of(self) -> str | None:
+        """The continuous attribute whose values it ties between its groups (an ordering or
+        a line), or None."""
+        return None
 
     # ------------------------------------------------------------------ judging
     def holds(self, scene: Scene, objects: tuple[int, ...], config: LearningConfig) -> bool:
@@ -208,6 +228,10 @@ class ObjectConstraint(Constraint):
     def object_mask(self, columns: SceneColumns) -> np.ndarray:
         """(N,) boolean over the scene's objects: which satisfy it."""
         raise NotImplementedError
+
+    def value_range(self) -> tuple[float, float] | None:
+        """The (low, high) bounds it puts on a continuous attribute; None when it puts none."""
+        return None
 
 
 class PairMasks(Protocol):

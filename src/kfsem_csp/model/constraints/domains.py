@@ -74,6 +74,11 @@ class ValueDomain(ObjectConstraint):
     def domain_text(self) -> str:
         return f"{self.attribute} = {self.value}"
 
+    def suggestion(self, demonstrations: int) -> str | None:
+        return (f"all {demonstrations} demonstrations' {self.group} had {self.attribute} "
+                f"{self.value!r}: if {self.attribute} does not matter for {self.group}, show "
+                f"one of another {self.attribute}")
+
     def object_mask(self, columns: SceneColumns) -> np.ndarray:
         return columns.codes[self.attribute] == columns.code_of(self.attribute, self.value)
 
@@ -122,6 +127,15 @@ class RangeDomain(ObjectConstraint):
 
     def domain_text(self) -> str:
         return f"{self.attribute} in [{number(self.low)}, {number(self.high)}]"
+
+    def suggestion(self, demonstrations: int) -> str | None:
+        if self.std != 0:
+            return None  # the demonstrations varied it already
+        return (f"{self.group}'s {self.attribute} was {number(self.mean)} in every "
+                f"demonstration: if it does not matter, show one of another {self.attribute}")
+
+    def value_range(self) -> tuple[float, float] | None:
+        return self.low, self.high
 
     def object_mask(self, columns: SceneColumns) -> np.ndarray:
         return within(columns.numbers[self.attribute], self.low, self.high)

@@ -114,6 +114,13 @@ class EqualityChain(PairConstraint):
     def shown_attributes(self) -> tuple[str, ...]:
         return (self.attribute,)
 
+    def suggestion(self, demonstrations: int) -> str | None:
+        return (f"{self.source} and {self.target} had the same {self.attribute} in every "
+                "demonstration: if that does not matter, show one where they differ")
+
+    def equal_values_of(self) -> str | None:
+        return self.attribute
+
     def pair_set(self, columns: SceneColumns, rows: np.ndarray, cols: np.ndarray,
                  config: LearningConfig) -> KeyIntervals:
         code = columns.codes[self.attribute]

@@ -13,7 +13,7 @@ from __future__ import annotations
 import functools
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar, Literal
 
 import numpy as np
 
@@ -70,6 +70,7 @@ class SameObject(_Identity):
     kind: ClassVar[str] = "same_object"
     tag: ClassVar[str] = "same_object"
     prefix: ClassVar[str] = "same"
+    identity: ClassVar[Literal["same", "distinct"] | None] = "same"
     opposite: ClassVar[str] = "distinct_object"
     informative: ClassVar[int] = 1
     matrix_stage: ClassVar[int] = 3
@@ -108,6 +109,7 @@ class DistinctObject(_Identity):
     kind: ClassVar[str] = "distinct_object"
     tag: ClassVar[str] = "distinct_object"
     prefix: ClassVar[str] = "distinct"
+    identity: ClassVar[Literal["same", "distinct"] | None] = "distinct"
     opposite: ClassVar[str] = "same_object"
     informative: ClassVar[int] = 0
     matrix_stage: ClassVar[int] = 4

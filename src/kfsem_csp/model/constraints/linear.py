@@ -108,6 +108,14 @@ class LinearRelation(PairConstraint):
     def shown_attributes(self) -> tuple[str, ...]:
         return (self.attribute,)
 
+    def suggestion(self, demonstrations: int) -> str | None:
+        return (f"{self.target}'s {self.attribute} followed {self.source}'s in every "
+                f"demonstration ({self.sentence()}): if that does not matter, show one where "
+                "it does not")
+
+    def ordered_values_of(self) -> str | None:
+        return self.attribute
+
     def pair_set(self, columns: SceneColumns, rows: np.ndarray, cols: np.ndarray,
                  config: LearningConfig) -> KeyIntervals:
         values = columns.numbers[self.attribute]

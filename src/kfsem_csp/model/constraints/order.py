@@ -102,6 +102,14 @@ class OrderRelation(PairConstraint):
     def shown_attributes(self) -> tuple[str, ...]:
         return (self.attribute,)
 
+    def suggestion(self, demonstrations: int) -> str | None:
+        word, other = ("larger", "smaller") if self.larger else ("smaller", "larger")
+        return (f"{self.target}'s {self.attribute} was {word} than {self.source}'s in every "
+                f"demonstration: if that does not matter, show one where it is {other}")
+
+    def ordered_values_of(self) -> str | None:
+        return self.attribute
+
     def _lead(self, source: Any, target: Any) -> Any:
         """By how much the target leads the source in the demanded direction."""
         return target - source if self.larger else source - target

@@ -98,6 +98,10 @@ class SpatialRelation(PairConstraint):
     def partner_form(self) -> str | None:
         return _PARTNERS[self.relation]
 
+    def suggestion(self, demonstrations: int) -> str | None:
+        return (f"{self.target} ({self.sentence()}) was there in every demonstration: if it "
+                "does not matter, show one without it")
+
     def placement(self, added_is_source: bool) -> str | None:
         # An added object can be put on or beside one that is there, never slid under it.
         if self.relation == "next_to":
