@@ -35,18 +35,28 @@ from kfsem_csp import (
     solve,
     violations,
 )
-from kfsem_csp.io.document_checks import check_between_objects, check_keys, number_field
-from kfsem_csp.model.constraints import ObjectConstraint, PairConstraint, register, unregister
+from kfsem_csp.model.constraints import (
+    JsonField,
+    ObjectConstraint,
+    PairConstraint,
+    StoredDomain,
+    StoredEdge,
+    register,
+    unregister,
+)
+from kfsem_csp.model.constraints import stored as stored_form
+from kfsem_csp.model.constraints.stored import real
 from kfsem_csp.model.describe import model_summary
 from kfsem_csp.precision import at_least
 from kfsem_csp.verify.candidate_matrix import reference_groupings
 
 
 @dataclass(frozen=True, kw_only=True)
-class FarApart(PairConstraint):
+class FarApart(StoredEdge):
     """The target's object stands at least ``distance`` from the source's (in x-y)."""
 
     distance: float
+    json_fields: ClassVar[tuple[JsonField, ...]] = (real("distance", low=0.0),)
 
     kind: ClassVar[str] = "far_apart"
     tag: ClassVar[str] = "far_apart"
@@ -58,17 +68,8 @@ class FarApart(PairConstraint):
         return f"far:{self.source}-{self.target}"
 
     @classmethod
-    def check_json(cls, entry, place, index) -> None:
-        check_keys(entry, place, ("source", "target", "key", "kind", "distance", "evidence"))
-        number_field(entry, "distance", place, low=0.0)
-        check_between_objects(entry, place, index, f"far:{entry['source']}-{entry['target']}")
-
-    @classmethod
-    def from_json(cls, groups, entry) -> FarApart:
-        return cls(groups=groups, distance=entry["distance"], evidence=entry["evidence"])
-
-    def to_json(self) -> dict:
-        return {"kind": self.tag, "distance": self.distance, "evidence": {}}
+    def json_key(cls, source, target, entry) -> str:
+        return f"far:{source}-{target}"
 
     def sentence(self) -> str:
         return f"{self.target} must stand at least {self.distance} m from {self.source}"
@@ -209,10 +210,11 @@ def known(name: str) -> bool:
     from kfsem_csp.io import document_checks
     from kfsem_csp.model import constraints
 
-    declared = {a for cls in (PairConstraint, ObjectConstraint) for c in cls.__mro__
+    families = (StoredEdge, StoredDomain, PairConstraint, ObjectConstraint)
+    declared = {a for cls in families for c in cls.__mro__
                 for a in getattr(c, "__annotations__", {})}
     return (name in declared or any(hasattr(owner, name) for owner in (
-        PairConstraint, ObjectConstraint, constraints, document_checks, precision)))
+        *families, constraints, stored_form, document_checks, precision)))
 
 
 def test_every_name_in_the_documented_recipe_exists():

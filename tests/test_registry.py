@@ -14,6 +14,8 @@ from kfsem_csp.model.constraints import (
     RangeDomain,
     SameObject,
     SpatialRelation,
+    StoredDomain,
+    StoredEdge,
     ValueDomain,
     domain_kind,
     domain_kinds,
@@ -47,13 +49,13 @@ def test_the_tables_handed_out_are_copies():
 
 
 @dataclass(frozen=True, kw_only=True)
-class Far(PairConstraint):
+class Far(StoredEdge):
     tag: ClassVar[str] = "far_for_the_registry_test"
     kind: ClassVar[str] = "far"
 
 
 @dataclass(frozen=True, kw_only=True)
-class Odd(ObjectConstraint):
+class Odd(StoredDomain):
     tag: ClassVar[str] = "odd_for_the_registry_test"
     attribute_kind: ClassVar[str] = "discrete"
 
@@ -73,7 +75,7 @@ def test_a_kind_registers_in_its_familys_table_and_unregisters(kind, table, find
 
 def test_a_second_kind_with_a_taken_tag_is_refused():
     @dataclass(frozen=True, kw_only=True)
-    class Impostor(PairConstraint):
+    class Impostor(StoredEdge):
         tag: ClassVar[str] = "equal"
 
     with pytest.raises(ValueError, match="tag 'equal' is registered already \\(EqualityChain\\)"):
@@ -86,5 +88,17 @@ def test_a_kind_of_neither_family_is_refused():
     class Loose(Constraint):
         tag: ClassVar[str] = "loose"
 
-    with pytest.raises(TypeError, match="Loose is neither an ObjectConstraint nor a PairConstraint"):
+    with pytest.raises(TypeError, match="Loose has no stored form"):
         register(Loose)
+
+
+@pytest.mark.parametrize("family", [ObjectConstraint, PairConstraint])
+def test_a_kind_without_a_stored_form_is_refused(family):
+    @dataclass(frozen=True, kw_only=True)
+    class Unstored(family):  # type: ignore[valid-type, misc]
+        tag: ClassVar[str] = "unstored"
+
+    with pytest.raises(TypeError, match="Unstored has no stored form: a kind model files hold "
+                                        "is a StoredDomain or a StoredEdge"):
+        register(Unstored)
+    assert "unstored" not in domain_kinds() and "unstored" not in edge_kinds()

@@ -33,7 +33,14 @@ from kfsem_csp import (
     model_from_dict,
     save_model,
 )
-from kfsem_csp.model.constraints import DistinctObject, RangeDomain, SameObject, ValueDomain
+from kfsem_csp.model.constraints import (
+    DistinctObject,
+    RangeDomain,
+    SameObject,
+    StoredDomain,
+    StoredEdge,
+    ValueDomain,
+)
 from kfsem_csp.reproduce.rules import (
     Excluded,
     FixedTargetOutside,
@@ -245,8 +252,10 @@ def test_a_ruled_model_is_not_saved(stacking, tmp_path):
     assert not (tmp_path / "ruled.json").exists()
     save_model(ruled.learned, tmp_path / "learned.json")
     assert kf.load_model(tmp_path / "learned.json") == stacking
-    with pytest.raises(RulesError, match="not part of a model file|not held|do not hold"):
-        ruled.constraint("rule:exclude:c2").to_json()
+    # A rule has no stored form at all, rather than one that refuses.
+    rule = ruled.constraint("rule:exclude:c2")
+    assert not isinstance(rule, (StoredDomain, StoredEdge))
+    assert not any(hasattr(rule, name) for name in ("check_json", "from_json", "to_json"))
 
 
 @pytest.mark.parametrize("rules, message", [

@@ -65,6 +65,8 @@ from ..model.constraints import (
     PairConstraint,
     RangeDomain,
     SameObject,
+    StoredDomain,
+    StoredEdge,
     ValueDomain,
 )
 
@@ -186,14 +188,14 @@ def _continuous_unary(group: str, name: str, values: tuple, config: LearningConf
 
 def unary_constraints(observations: Observations, schema: Mapping[str, str],
                       config: LearningConfig,
-                      spreads: Mapping[str, float] | None = None) -> list[ObjectConstraint]:
+                      spreads: Mapping[str, float] | None = None) -> list[StoredDomain]:
     """Per-group attribute domains, in group and schema order.
 
     ``spreads``: per continuous attribute, the standard deviation of its values over
     every object of the demonstrations' first keyframes, against which a group's own
     spread is judged (``relevance_ratio``); none given: every spread counts as infinite.
     """
-    found: list[ObjectConstraint] = []
+    found: list[StoredDomain] = []
     for group, table in observations.items():
         for name, kind in schema.items():
             values = table[name]
@@ -211,9 +213,9 @@ def unary_constraints(observations: Observations, schema: Mapping[str, str],
     return found
 
 
-def identity_constraints(objects: Mapping[str, tuple[str, ...]]) -> list[PairConstraint]:
+def identity_constraints(objects: Mapping[str, tuple[str, ...]]) -> list[StoredEdge]:
     """Same-object and distinct-object relations between every two groups."""
-    found: list[PairConstraint] = []
+    found: list[StoredEdge] = []
     for a, b in combinations(objects, 2):
         pairs = tuple(zip(objects[a], objects[b]))
         same = [x == y for x, y in pairs]

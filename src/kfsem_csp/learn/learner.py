@@ -13,7 +13,7 @@ import numpy as np
 
 from ..config import LearningConfig
 from ..errors import InconsistentDemonstrationsError, KfsemError
-from ..model.constraints import PairConstraint, SpatialRelation
+from ..model.constraints import SpatialRelation, StoredEdge
 from ..model.task_model import TaskModel
 from ..precision import rounded_tree
 from ..records import DemonstrationSet
@@ -163,7 +163,7 @@ def _add_constraints(graph: nx.MultiDiGraph, demos: DemonstrationSet, config: Le
         _add_edge(graph, pair)
 
 
-def _add_edge(graph: nx.MultiDiGraph, constraint: PairConstraint) -> None:
+def _add_edge(graph: nx.MultiDiGraph, constraint: StoredEdge) -> None:
     graph.add_edge(constraint.source, constraint.target, key=constraint.id,
                    **constraint.to_json())
 

@@ -53,7 +53,6 @@ from ..records import Scene, natural_key
 
 if TYPE_CHECKING:
     from ..config import LearningConfig
-    from ..io.document_checks import ModelIndex, Place
     from .scene_typing import SceneColumns
 
 __all__ = [
@@ -323,8 +322,8 @@ def _unknown_objects(scene: Scene, missing: Sequence[str], rule: str) -> str:
 class RuleConstraint(ObjectConstraint):
     """An operator's rule on one group: a domain that reads no attribute.
 
-    Never in a model file (not registered): :mod:`kfsem_csp.io.model_file` neither reads
-    nor writes one, and :meth:`to_json` refuses.
+    It has no stored form (it is not a :class:`~kfsem_csp.model.constraints.StoredDomain`):
+    model files never hold one, and no kind is registered for it.
     """
 
     attribute: str = ""  # reads no attribute (repairs and explanations rely on this)
@@ -334,20 +333,6 @@ class RuleConstraint(ObjectConstraint):
     attribute_kind: ClassVar[str] = "none"
     informative: ClassVar[int] = 6  # above the learned domains: name the rule when it counts
     relaxable: ClassVar[bool] = False  # the operator's, not learned: corrections keep it
-
-    @classmethod
-    def check_json(cls, entry: Mapping[str, Any], place: Place, index: ModelIndex) -> None:
-        raise place.fail("operator rules are not part of a model file; give them to "
-                         "kfsem_csp.apply_rules as kfsem_csp.Rules")
-
-    @classmethod
-    def from_json(cls, groups: tuple[str, ...], entry: Mapping[str, Any]) -> Constraint:
-        raise RulesError("operator rules are not read from model files; build them with "
-                         "kfsem_csp.apply_rules")
-
-    def to_json(self) -> dict[str, Any]:
-        raise RulesError(f"'{self.id}' is an operator rule, which model files do not hold; "
-                         "save the learned model, not the ruled one")
 
 
 @dataclass(frozen=True, kw_only=True)

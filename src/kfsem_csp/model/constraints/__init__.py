@@ -8,6 +8,7 @@ from .linear import LinearRelation
 from .order import OrderRelation
 from .registry import domain_kind, domain_kinds, edge_kind, edge_kinds, register, unregister
 from .spatial import SpatialRelation
+from .stored import JsonField, StoredDomain, StoredEdge
 
 __all__ = [
     "Constraint",
@@ -15,6 +16,9 @@ __all__ = [
     "PairConstraint",
     "PairEncoder",
     "PairMasks",
+    "JsonField",
+    "StoredDomain",
+    "StoredEdge",
     "ValueDomain",
     "RangeDomain",
     "EqualityChain",

@@ -5,18 +5,23 @@ objects one group may select, judged one object at a time) or of :class:`PairCon
 (which object pairs two groups may select). In its one file a kind says
 
 * which groups it binds (``groups``) and its id (``id``, unique in a model);
-* its versioned JSON form: :meth:`~Constraint.check_json` (every field of a document,
-  raising :class:`~kfsem_csp.ModelFileError` with the place), :meth:`~Constraint.from_json`
-  and :meth:`~Constraint.to_json`;
-* its sentence (:meth:`~Constraint.sentence`) and the parts of a structured reason
+* its words: its sentence (:meth:`~Constraint.sentence`), the parts of a structured reason
   (:meth:`ObjectConstraint.condition`, :meth:`~Constraint.shown_attributes`,
-  :meth:`PairConstraint.partner_form`);
+  :meth:`PairConstraint.partner_form`) and the learning report's advice
+  (:meth:`~Constraint.suggestion`);
+* its identity trait (:attr:`~Constraint.identity`, :meth:`~Constraint.equal_values_of`,
+  :meth:`~Constraint.ordered_values_of`, :meth:`ObjectConstraint.value_range`), which the
+  search, the repetition planner and the learner ask instead of its class;
 * its evaluation on a typed scene as a mask over objects or object pairs, with the shared
   bound tolerance of :mod:`kfsem_csp.precision`;
 * its independent check of one assignment (:meth:`~Constraint.holds`), in plain Python on
   the scene's raw values, which the checker uses to judge the masks;
 * how the CP-SAT encoder and domain pruning treat it (:meth:`PairConstraint.encode`,
   :meth:`PairConstraint.narrow`), through small interfaces that keep ortools out of here.
+
+Its stored form, a versioned JSON form, is optional: a kind that model files hold declares
+its fields in one table (:mod:`.stored`), which checks, reads and writes them; the
+operator's rules have none.
 
 The compiler, the checker, the candidate matrix, explanations, plotting, the CLI and the
 model file iterate over kinds (:mod:`.registry`) and never switch on a kind's name.
@@ -37,7 +42,6 @@ from ...pair_sets import PairSet, SparsePairs
 
 if TYPE_CHECKING:
     from ...config import LearningConfig
-    from ...io.document_checks import ModelIndex, Place
     from ...records import Scene
     from ...reproduce.scene_typing import SceneColumns
 
@@ -138,21 +142,6 @@ class Constraint:
     @property
     def id(self) -> str:
         """The constraint's id, unique in its model (it names kind, groups and subject)."""
-        raise NotImplementedError
-
-    # ------------------------------------------------------------------ JSON form
-    @classmethod
-    def check_json(cls, entry: Mapping[str, Any], place: Place, index: ModelIndex) -> None:
-        """Raise :class:`~kfsem_csp.ModelFileError` at ``place`` for anything wrong."""
-        raise NotImplementedError
-
-    @classmethod
-    def from_json(cls, groups: tuple[str, ...], entry: Mapping[str, Any]) -> Constraint:
-        """The constraint of a checked JSON entry (a domain's entry carries ``attribute``)."""
-        raise NotImplementedError
-
-    def to_json(self) -> dict[str, Any]:
-        """The JSON form: a domain's entry under its group's ``unary``, or an edge's fields."""
         raise NotImplementedError
 
     # ------------------------------------------------------------------ words

@@ -17,32 +17,30 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
-from ...io.document_checks import (
-    Place,
-    check_keys,
-    is_discrete_value,
-    list_field,
-    number_field,
-    numbers_field,
-    show,
-    wrong,
-)
+from ...io.document_checks import Place, number_field, show
 from ...precision import within
-from .base import ObjectConstraint, number, raw_value, real_number, same_value, thawed
+from .base import number, raw_value, real_number, same_value
 from .registry import register
+from .stored import JsonField, StoredDomain, discrete, discretes, real, reals
 
 if TYPE_CHECKING:
     from ...config import LearningConfig
-    from ...io.document_checks import ModelIndex
     from ...records import Scene
     from ...reproduce.scene_typing import SceneColumns
 
 __all__ = ["ValueDomain", "RangeDomain"]
 
 
+def _high(entry: Mapping[str, Any], place: Place) -> None:
+    low, high = number_field(entry, "low", place), number_field(entry, "high", place)
+    if low > high:
+        raise place.fail(f"'low' is {show(low)} but 'high' is {show(high)}; a range needs "
+                         "low <= high")
+
+
 @register
 @dataclass(frozen=True, kw_only=True)
-class ValueDomain(ObjectConstraint):
+class ValueDomain(StoredDomain):
     """The group's object has this discrete value (a string or a whole number)."""
 
     value: str | int
@@ -50,23 +48,8 @@ class ValueDomain(ObjectConstraint):
 
     tag: ClassVar[str] = "discrete"
     attribute_kind: ClassVar[str] = "discrete"
-
-    @classmethod
-    def check_json(cls, entry: Mapping[str, Any], place: Place, index: ModelIndex) -> None:
-        check_keys(entry, place, ("kind", "value", "values"))
-        if not is_discrete_value(entry["value"]):
-            raise wrong(place, "value", entry["value"], "a string or a whole number")
-        for i, value in enumerate(list_field(entry, "values", place, nonempty=True)):
-            if not is_discrete_value(value):
-                raise wrong(place, f"values[{i}]", value, "a string or a whole number")
-
-    @classmethod
-    def from_json(cls, groups: tuple[str, ...], entry: Mapping[str, Any]) -> ValueDomain:
-        return cls(groups=groups, attribute=entry["attribute"], value=entry["value"],
-                   values=tuple(entry["values"]))
-
-    def to_json(self) -> dict[str, Any]:
-        return {"kind": self.tag, "values": thawed(self.values), "value": self.value}
+    json_fields: ClassVar[tuple[JsonField, ...]] = (discrete("value"),
+                                                    discretes("values", first=True))
 
     def condition(self) -> str:
         return f"{self.attribute} {self.value!r}"
@@ -88,7 +71,7 @@ class ValueDomain(ObjectConstraint):
 
 @register
 @dataclass(frozen=True, kw_only=True)
-class RangeDomain(ObjectConstraint):
+class RangeDomain(StoredDomain):
     """The group's object has a continuous value in ``[low, high]`` (inclusive bounds)."""
 
     low: float
@@ -99,28 +82,9 @@ class RangeDomain(ObjectConstraint):
 
     tag: ClassVar[str] = "continuous"
     attribute_kind: ClassVar[str] = "continuous"
-
-    @classmethod
-    def check_json(cls, entry: Mapping[str, Any], place: Place, index: ModelIndex) -> None:
-        check_keys(entry, place, ("kind", "low", "high", "mean", "std", "values"))
-        low, high = number_field(entry, "low", place), number_field(entry, "high", place)
-        if low > high:
-            raise place.fail(f"'low' is {show(low)} but 'high' is {show(high)}; a range needs "
-                             "low <= high")
-        number_field(entry, "mean", place)
-        number_field(entry, "std", place, low=0.0)
-        values = list_field(entry, "values", place, nonempty=True)
-        numbers_field(entry, "values", place, len(values))
-
-    @classmethod
-    def from_json(cls, groups: tuple[str, ...], entry: Mapping[str, Any]) -> RangeDomain:
-        return cls(groups=groups, attribute=entry["attribute"], low=entry["low"],
-                   high=entry["high"], mean=entry["mean"], std=entry["std"],
-                   values=tuple(entry["values"]))
-
-    def to_json(self) -> dict[str, Any]:
-        return {"kind": self.tag, "values": thawed(self.values), "low": self.low,
-                "high": self.high, "mean": self.mean, "std": self.std}
+    json_fields: ClassVar[tuple[JsonField, ...]] = (
+        real("low"), JsonField("high", lambda entry, place, index: _high(entry, place)),
+        real("mean"), real("std", low=0.0), reals("values", first=True))
 
     def condition(self) -> str:
         return f"{self.attribute} between {number(self.low)} and {number(self.high)}"

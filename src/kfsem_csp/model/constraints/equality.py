@@ -18,19 +18,11 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
-from ...io.document_checks import (
-    Place,
-    attribute_field,
-    check_between_objects,
-    check_keys,
-    evidence_field,
-    list_field,
-    show,
-    wrong,
-)
+from ...io.document_checks import Place, list_field, show, wrong
 from ...pair_sets import KeyIntervals
-from .base import PairConstraint, raw_value, same_value, thawed
+from .base import raw_value, same_value
 from .registry import register
+from .stored import JsonField, StoredEdge, declared_attribute
 
 if TYPE_CHECKING:
     from ...config import LearningConfig
@@ -45,9 +37,35 @@ def _key(source: str, target: str, attribute: str) -> str:
     return f"equal:{source}-{target}:{attribute}"
 
 
+def _check_chain(entry: Mapping[str, Any], place: Place, index: ModelIndex) -> None:
+    """The chain names object-selecting groups in order, holding this edge's two side by
+    side, and every edge of the model on its groups and attribute lists the same chain."""
+    u, v, shared = entry["source"], entry["target"], entry["attribute"]
+    chain = list_field(entry, "chain", place)
+    for i, name in enumerate(chain):
+        if not isinstance(name, str) or name not in index.nodes or not index.selects_object(name):
+            raise wrong(place, f"chain[{i}]", name, "an object-selecting group's id")
+    if any(index.order(a) >= index.order(b) for a, b in pairwise(chain)):
+        raise wrong(place, "chain", chain, "groups in order, each once")
+    if not any((a, b) == (u, v) for a, b in pairwise(chain)):
+        raise wrong(place, "chain", chain, f"a chain holding {u!r} and {v!r} side by side")
+    for a, b in pairwise(chain):
+        key = _key(a, b, shared)
+        if not any(e["key"] == key and e.get("chain") == chain for e in index.edges):
+            raise place.fail(f"its chain needs the constraint {key!r} with the same chain")
+    members = set(chain)
+    for other in index.edges:
+        if (other["kind"] == EqualityChain.tag and other.get("attribute") == shared
+                and members & {other["source"], other["target"]}
+                and other.get("chain") != chain):
+            raise place.fail(f"constraint {show(other['key'])} shares a group with its "
+                             "chain but lists another chain; a chain must list all of its "
+                             "groups")
+
+
 @register
 @dataclass(frozen=True, kw_only=True)
-class EqualityChain(PairConstraint):
+class EqualityChain(StoredEdge):
     """Source and target objects have the same value of a discrete attribute."""
 
     attribute: str
@@ -58,6 +76,8 @@ class EqualityChain(PairConstraint):
     informative: ClassVar[int] = 3
     matrix_stage: ClassVar[int] = 1
     edge_style: ClassVar[tuple[str, str] | None] = ("tab:blue", "-")
+    json_fields: ClassVar[tuple[JsonField, ...]] = (
+        declared_attribute("discrete"), JsonField("chain", _check_chain, read=tuple))
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -68,42 +88,8 @@ class EqualityChain(PairConstraint):
         return _key(self.source, self.target, self.attribute)
 
     @classmethod
-    def check_json(cls, entry: Mapping[str, Any], place: Place, index: ModelIndex) -> None:
-        check_keys(entry, place, ("source", "target", "key", "kind", "attribute", "chain",
-                                  "evidence"))
-        u, v = entry["source"], entry["target"]
-        attribute = attribute_field(entry, place, index, "discrete")
-        check_between_objects(entry, place, index, _key(u, v, attribute))
-        chain = list_field(entry, "chain", place)
-        for i, name in enumerate(chain):
-            if not isinstance(name, str) or name not in index.nodes or not index.selects_object(name):
-                raise wrong(place, f"chain[{i}]", name, "an object-selecting group's id")
-        if any(index.order(a) >= index.order(b) for a, b in pairwise(chain)):
-            raise wrong(place, "chain", chain, "groups in order, each once")
-        if not any((a, b) == (u, v) for a, b in pairwise(chain)):
-            raise wrong(place, "chain", chain, f"a chain holding {u!r} and {v!r} side by side")
-        for a, b in pairwise(chain):
-            key = _key(a, b, attribute)
-            if not any(e["key"] == key and e.get("chain") == chain for e in index.edges):
-                raise place.fail(f"its chain needs the constraint {key!r} with the same chain")
-        members = set(chain)
-        for other in index.edges:
-            if (other["kind"] == cls.tag and other.get("attribute") == attribute
-                    and members & {other["source"], other["target"]}
-                    and other.get("chain") != chain):
-                raise place.fail(f"constraint {show(other['key'])} shares a group with its "
-                                 "chain but lists another chain; a chain must list all of its "
-                                 "groups")
-        evidence_field(entry, place)
-
-    @classmethod
-    def from_json(cls, groups: tuple[str, ...], entry: Mapping[str, Any]) -> EqualityChain:
-        return cls(groups=groups, attribute=entry["attribute"], chain=tuple(entry["chain"]),
-                   evidence=entry.get("evidence", {}))
-
-    def to_json(self) -> dict[str, Any]:
-        return {"kind": self.tag, "attribute": self.attribute, "chain": list(self.chain),
-                "evidence": thawed(self.evidence)}
+    def json_key(cls, source: str, target: str, entry: Mapping[str, Any]) -> str:
+        return _key(source, target, entry["attribute"])
 
     def sentence(self) -> str:
         return f"{self.source} and {self.target} must have the same {self.attribute}"

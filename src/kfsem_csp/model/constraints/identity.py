@@ -17,9 +17,10 @@ from typing import TYPE_CHECKING, Any, ClassVar, Literal
 
 import numpy as np
 
-from ...io.document_checks import Place, check_between_objects, check_keys, evidence_field, show
-from .base import PairConstraint, PairEncoder, PairMasks, thawed
+from ...io.document_checks import Place, show
+from .base import PairEncoder, PairMasks
 from .registry import register
+from .stored import StoredEdge
 
 if TYPE_CHECKING:
     from ...config import LearningConfig
@@ -31,7 +32,7 @@ __all__ = ["SameObject", "DistinctObject"]
 
 
 @dataclass(frozen=True, kw_only=True)
-class _Identity(PairConstraint):
+class _Identity(StoredEdge):
     prefix: ClassVar[str]
     opposite: ClassVar[str]  # the tag of the kind a pair cannot also have
     searched_for_cores: ClassVar[bool] = False
@@ -45,21 +46,15 @@ class _Identity(PairConstraint):
         return f"{self.prefix}:{self.source}-{self.target}"
 
     @classmethod
-    def check_json(cls, entry: Mapping[str, Any], place: Place, index: ModelIndex) -> None:
-        check_keys(entry, place, ("source", "target", "key", "kind", "evidence"))
+    def json_key(cls, source: str, target: str, entry: Mapping[str, Any]) -> str:
+        return f"{cls.prefix}:{source}-{target}"
+
+    @classmethod
+    def check_more(cls, entry: Mapping[str, Any], place: Place, index: ModelIndex) -> None:
         u, v = entry["source"], entry["target"]
-        check_between_objects(entry, place, index, f"{cls.prefix}:{u}-{v}")
         if any(e["kind"] == cls.opposite and (e["source"], e["target"]) == (u, v)
                for e in index.edges):
             raise place.fail(f"groups {show(u)} and {show(v)} cannot also be {cls.opposite}")
-        evidence_field(entry, place)
-
-    @classmethod
-    def from_json(cls, groups: tuple[str, ...], entry: Mapping[str, Any]) -> _Identity:
-        return cls(groups=groups, evidence=entry.get("evidence", {}))
-
-    def to_json(self) -> dict[str, Any]:
-        return {"kind": self.tag, "evidence": thawed(self.evidence)}
 
 
 @register

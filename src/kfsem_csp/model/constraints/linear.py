@@ -19,22 +19,14 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
-from ...io.document_checks import (
-    Place,
-    attribute_field,
-    check_between_objects,
-    check_keys,
-    evidence_field,
-    number_field,
-)
 from ...pair_sets import KeyIntervals, first_true, value_ranks
 from ...precision import at_most
-from .base import PairConstraint, number, raw_value, real_number, thawed
+from .base import number, raw_value, real_number
 from .registry import register
+from .stored import JsonField, StoredEdge, declared_attribute, real
 
 if TYPE_CHECKING:
     from ...config import LearningConfig
-    from ...io.document_checks import ModelIndex
     from ...records import Scene
     from ...reproduce.scene_typing import SceneColumns
 
@@ -47,7 +39,7 @@ def _key(source: str, target: str, attribute: str) -> str:
 
 @register
 @dataclass(frozen=True, kw_only=True)
-class LinearRelation(PairConstraint):
+class LinearRelation(StoredEdge):
     """``target = slope * source + intercept`` within ``tolerance``, on one attribute."""
 
     attribute: str
@@ -61,34 +53,17 @@ class LinearRelation(PairConstraint):
     informative: ClassVar[int] = 2
     matrix_stage: ClassVar[int] = 2
     edge_style: ClassVar[tuple[str, str] | None] = ("tab:orange", "-")
+    json_fields: ClassVar[tuple[JsonField, ...]] = (
+        declared_attribute("continuous"), real("slope"), real("intercept"),
+        real("tolerance", low=0.0), real("correlation", low=-1.0, high=1.0))
 
     @functools.cached_property
     def id(self) -> str:
         return _key(self.source, self.target, self.attribute)
 
     @classmethod
-    def check_json(cls, entry: Mapping[str, Any], place: Place, index: ModelIndex) -> None:
-        check_keys(entry, place, ("source", "target", "key", "kind", "attribute", "slope",
-                                  "intercept", "tolerance", "correlation", "evidence"))
-        attribute = attribute_field(entry, place, index, "continuous")
-        check_between_objects(entry, place, index,
-                              _key(entry["source"], entry["target"], attribute))
-        number_field(entry, "slope", place)
-        number_field(entry, "intercept", place)
-        number_field(entry, "tolerance", place, low=0.0)
-        number_field(entry, "correlation", place, low=-1.0, high=1.0)
-        evidence_field(entry, place)
-
-    @classmethod
-    def from_json(cls, groups: tuple[str, ...], entry: Mapping[str, Any]) -> LinearRelation:
-        return cls(groups=groups, attribute=entry["attribute"], slope=entry["slope"],
-                   intercept=entry["intercept"], tolerance=entry["tolerance"],
-                   correlation=entry["correlation"], evidence=entry.get("evidence", {}))
-
-    def to_json(self) -> dict[str, Any]:
-        return {"kind": self.tag, "attribute": self.attribute, "slope": self.slope,
-                "intercept": self.intercept, "tolerance": self.tolerance,
-                "correlation": self.correlation, "evidence": thawed(self.evidence)}
+    def json_key(cls, source: str, target: str, entry: Mapping[str, Any]) -> str:
+        return _key(source, target, entry["attribute"])
 
     def _formula(self) -> str:
         offset = number(abs(self.intercept))

@@ -21,23 +21,14 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
-from ...io.document_checks import (
-    Place,
-    attribute_field,
-    check_between_objects,
-    check_keys,
-    evidence_field,
-    number_field,
-    wrong,
-)
 from ...pair_sets import KeyIntervals, first_true, value_ranks
 from ...precision import at_least
-from .base import PairConstraint, number, raw_value, real_number, thawed
+from .base import number, raw_value, real_number
 from .registry import register
+from .stored import JsonField, StoredEdge, declared_attribute, flag, real
 
 if TYPE_CHECKING:
     from ...config import LearningConfig
-    from ...io.document_checks import ModelIndex
     from ...records import Scene
     from ...reproduce.scene_typing import SceneColumns
 
@@ -50,7 +41,7 @@ def _key(source: str, target: str, attribute: str) -> str:
 
 @register
 @dataclass(frozen=True, kw_only=True)
-class OrderRelation(PairConstraint):
+class OrderRelation(StoredEdge):
     """The target's value is larger (or smaller) than the source's by ``margin``."""
 
     attribute: str
@@ -63,31 +54,16 @@ class OrderRelation(PairConstraint):
     matrix_stage: ClassVar[int] = 2
     in_paper: ClassVar[bool] = False
     edge_style: ClassVar[tuple[str, str] | None] = ("tab:brown", "-")
+    json_fields: ClassVar[tuple[JsonField, ...]] = (
+        declared_attribute("continuous"), flag("larger"), real("margin", low=0.0))
 
     @functools.cached_property
     def id(self) -> str:
         return _key(self.source, self.target, self.attribute)
 
     @classmethod
-    def check_json(cls, entry: Mapping[str, Any], place: Place, index: ModelIndex) -> None:
-        check_keys(entry, place, ("source", "target", "key", "kind", "attribute", "larger",
-                                  "margin", "evidence"))
-        attribute = attribute_field(entry, place, index, "continuous")
-        check_between_objects(entry, place, index,
-                              _key(entry["source"], entry["target"], attribute))
-        if not isinstance(entry["larger"], bool):
-            raise wrong(place, "larger", entry["larger"], "true or false")
-        number_field(entry, "margin", place, low=0.0)
-        evidence_field(entry, place)
-
-    @classmethod
-    def from_json(cls, groups: tuple[str, ...], entry: Mapping[str, Any]) -> OrderRelation:
-        return cls(groups=groups, attribute=entry["attribute"], larger=entry["larger"],
-                   margin=entry["margin"], evidence=entry.get("evidence", {}))
-
-    def to_json(self) -> dict[str, Any]:
-        return {"kind": self.tag, "attribute": self.attribute, "larger": self.larger,
-                "margin": self.margin, "evidence": thawed(self.evidence)}
+    def json_key(cls, source: str, target: str, entry: Mapping[str, Any]) -> str:
+        return _key(source, target, entry["attribute"])
 
     def _word(self) -> str:
         return "larger" if self.larger else "smaller"

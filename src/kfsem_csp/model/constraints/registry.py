@@ -1,7 +1,8 @@
 """One registry of constraint kinds: by the ``kind`` tag of their JSON form.
 
-Domains (:class:`~.base.ObjectConstraint`) are found by their entry's tag under a group's
-``unary``; pair constraints (:class:`~.base.PairConstraint`) by their edge's ``kind``.
+Domains (:class:`~.stored.StoredDomain`) are found by their entry's tag under a group's
+``unary``; pair constraints (:class:`~.stored.StoredEdge`) by their edge's ``kind``. Only
+kinds with a stored form are registered.
 Registering a kind is all it takes for models and model files to hold it, and for the
 compiler, the checker, the candidate matrix and explanations to handle it.
 """
@@ -11,24 +12,26 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, TypeVar
 
 if TYPE_CHECKING:
-    from .base import Constraint, ObjectConstraint, PairConstraint
+    from .base import Constraint
+    from .stored import StoredDomain, StoredEdge
 
 __all__ = ["register", "unregister", "domain_kinds", "edge_kinds", "domain_kind", "edge_kind"]
 
-_DOMAINS: dict[str, type[ObjectConstraint]] = {}
-_EDGES: dict[str, type[PairConstraint]] = {}
+_DOMAINS: dict[str, type[StoredDomain]] = {}
+_EDGES: dict[str, type[StoredEdge]] = {}
 
 K = TypeVar("K", bound="type[Constraint]")
 
 
 def _table(kind: type[Constraint]) -> dict:
-    from .base import ObjectConstraint, PairConstraint
+    from .stored import StoredDomain, StoredEdge
 
-    if issubclass(kind, ObjectConstraint):
+    if issubclass(kind, StoredDomain):
         return _DOMAINS
-    if issubclass(kind, PairConstraint):
+    if issubclass(kind, StoredEdge):
         return _EDGES
-    raise TypeError(f"{kind.__name__} is neither an ObjectConstraint nor a PairConstraint")
+    raise TypeError(f"{kind.__name__} has no stored form: a kind model files hold is a "
+                    "StoredDomain or a StoredEdge")
 
 
 def register(kind: K) -> K:
@@ -46,21 +49,21 @@ def unregister(kind: type[Constraint]) -> None:
     _table(kind).pop(kind.tag, None)
 
 
-def domain_kinds() -> dict[str, type[ObjectConstraint]]:
+def domain_kinds() -> dict[str, type[StoredDomain]]:
     """Tag -> domain kind, in registration order."""
     return dict(_DOMAINS)
 
 
-def edge_kinds() -> dict[str, type[PairConstraint]]:
+def edge_kinds() -> dict[str, type[StoredEdge]]:
     """Tag -> pair-constraint kind, in registration order."""
     return dict(_EDGES)
 
 
-def domain_kind(tag: str) -> type[ObjectConstraint]:
+def domain_kind(tag: str) -> type[StoredDomain]:
     """The domain kind of a ``unary`` entry's tag (``KeyError`` when unknown)."""
     return _DOMAINS[tag]
 
 
-def edge_kind(tag: str) -> type[PairConstraint]:
+def edge_kind(tag: str) -> type[StoredEdge]:
     """The pair-constraint kind of an edge's tag (``KeyError`` when unknown)."""
     return _EDGES[tag]

@@ -18,17 +18,10 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import numpy as np
 
 from ...geometry import RELATIONS, relation_matrix, relation_pairs_in
-from ...io.document_checks import (
-    Place,
-    check_between_objects,
-    check_keys,
-    choice_field,
-    evidence_field,
-    show,
-)
+from ...io.document_checks import Place, choice_field, show
 from ...pair_sets import SparsePairs
-from .base import PairConstraint, thawed
 from .registry import register
+from .stored import JsonField, StoredEdge
 
 if TYPE_CHECKING:
     from ...config import LearningConfig
@@ -44,9 +37,22 @@ _LABELS = {"on": "on", "next_to": "next to", "has": "has"}
 _PARTNERS = {"on": "{} is on or in {}", "next_to": "next to {}: {}", "has": "on or in {}: {}"}
 
 
+def _check_relation(entry: Mapping[str, Any], place: Place, index: ModelIndex) -> None:
+    """A relation, the one of its target, a situational group anchored at its source."""
+    relation = choice_field(entry, "relation", place, RELATIONS)
+    u, v = entry["source"], entry["target"]
+    target = index.nodes[v]
+    if target["kind"] != "situational":
+        raise place.fail(f"its target {show(v)} is not a situational group")
+    if target["anchor"] != u or target["relation"] != relation:
+        raise place.fail(f"group {show(v)} has anchor {show(target['anchor'])} and "
+                         f"relation {target['relation']!r}, but this constraint runs from "
+                         f"{show(u)} with relation {relation!r}")
+
+
 @register
 @dataclass(frozen=True, kw_only=True)
-class SpatialRelation(PairConstraint):
+class SpatialRelation(StoredEdge):
     """The source's object stands in ``relation`` to the target's."""
 
     relation: str
@@ -57,6 +63,8 @@ class SpatialRelation(PairConstraint):
     matrix_stage: ClassVar[int] = 0
     edge_style: ClassVar[tuple[str, str] | None] = ("tab:green", "-")
     edge_bend: ClassVar[float] = 0.0
+    json_fields: ClassVar[tuple[JsonField, ...]] = (
+        JsonField("relation", _check_relation, keyed=True),)
 
     @staticmethod
     def key(source: str, relation: str, target: str) -> str:
@@ -68,26 +76,8 @@ class SpatialRelation(PairConstraint):
         return self.key(self.source, self.relation, self.target)
 
     @classmethod
-    def check_json(cls, entry: Mapping[str, Any], place: Place, index: ModelIndex) -> None:
-        check_keys(entry, place, ("source", "target", "key", "kind", "relation", "evidence"))
-        relation = choice_field(entry, "relation", place, RELATIONS)
-        u, v = entry["source"], entry["target"]
-        target = index.nodes[v]
-        if target["kind"] != "situational":
-            raise place.fail(f"its target {show(v)} is not a situational group")
-        if target["anchor"] != u or target["relation"] != relation:
-            raise place.fail(f"group {show(v)} has anchor {show(target['anchor'])} and "
-                             f"relation {target['relation']!r}, but this constraint runs from "
-                             f"{show(u)} with relation {relation!r}")
-        check_between_objects(entry, place, index, cls.key(u, relation, v))
-        evidence_field(entry, place)
-
-    @classmethod
-    def from_json(cls, groups: tuple[str, ...], entry: Mapping[str, Any]) -> SpatialRelation:
-        return cls(groups=groups, relation=entry["relation"], evidence=entry.get("evidence", {}))
-
-    def to_json(self) -> dict[str, Any]:
-        return {"kind": self.tag, "relation": self.relation, "evidence": thawed(self.evidence)}
+    def json_key(cls, source: str, target: str, entry: Mapping[str, Any]) -> str:
+        return cls.key(source, entry["relation"], target)
 
     def sentence(self) -> str:
         return _SENTENCES[self.relation].format(a=self.source, b=self.target)
