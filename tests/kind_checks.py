@@ -41,3 +41,30 @@ def assert_mask_agrees_with_holds(model: TaskModel, constraint, scene: Scene) ->
         expected = [[constraint.holds(scene, (i, j), config) for j in every] for i in every]
     assert mask.tolist() == expected
     return mask
+
+
+def stored_entry(document: dict, constraint) -> dict:
+    """A constraint's entry in a model document: its edge, or its group's ``unary`` entry."""
+    if len(constraint.groups) == 1:
+        return node(document, constraint.group)["unary"][constraint.attribute]
+    return edge(document, constraint.id)
+
+
+def assert_kind_battery(model: TaskModel, constraint, scene: Scene) -> None:
+    """What every registered kind must do: masks judged by ``holds`` (and its pair set the
+    same pairs as its mask), its stored form read back as itself, and each stored field
+    refused by name when it is missing."""
+    mask = assert_mask_agrees_with_holds(model, constraint, scene)
+    kind = type(constraint)
+    if len(constraint.groups) == 2 and kind.has_pair_set:
+        columns, every = scene_columns(model, scene, strict=False), np.arange(scene.n_objects)
+        pairs = constraint.pair_set(columns, every, every, model.config)
+        assert pairs.dense(every, every).tolist() == mask.tolist()
+    extra = {"attribute": constraint.attribute} if len(constraint.groups) == 1 else {}
+    entry = constraint.to_json()
+    again = kind.from_json(constraint.groups, {**extra, **entry})
+    assert again == constraint and again.to_json() == entry
+    assert entry.items() <= stored_entry(model.to_dict(), constraint).items()
+    for field in (*(f.name for f in kind.json_fields), *(() if extra else ("evidence",))):
+        text = refusal(model, lambda d, field=field: stored_entry(d, constraint).pop(field))
+        assert f"'{field}' is missing" in text, text
