@@ -56,7 +56,7 @@ def assert_kind_battery(model: TaskModel, constraint, scene: Scene) -> None:
     refused by name when it is missing."""
     mask = assert_mask_agrees_with_holds(model, constraint, scene)
     kind = type(constraint)
-    if len(constraint.groups) == 2 and kind.has_pair_set:
+    if len(constraint.groups) == 2 and constraint.has_pair_set:
         columns, every = scene_columns(model, scene, strict=False), np.arange(scene.n_objects)
         pairs = constraint.pair_set(columns, every, every, model.config)
         assert pairs.dense(every, every).tolist() == mask.tolist()

@@ -6,6 +6,8 @@ from builders import cube, scene_of
 from kind_checks import assert_mask_agrees_with_holds, edge, refusal
 
 from kfsem_csp.model.constraints import DistinctObject, SameObject, edge_kind
+from kfsem_csp.model.describe import COUNTED
+from kfsem_csp.verify.candidate_matrix import NOT_IN_PAPER
 
 EVIDENCE = {"objects": [["O1", "O1"], ["O2", "O2"]]}
 SAME = SameObject(groups=("c3", "c5"), evidence=EVIDENCE)
@@ -21,7 +23,7 @@ def three_cubes():
                                                    (DISTINCT, "distinct_object", "distinct:c2-c3")])
 def test_ids_kinds_and_the_json_form(constraint, kind, id_):
     assert constraint.id == id_ and constraint.kind == constraint.tag == kind
-    assert edge_kind(kind) is type(constraint) and not constraint.in_paper
+    assert edge_kind(kind) is type(constraint) and kind in NOT_IN_PAPER
     entry = constraint.to_json()
     assert entry == {"kind": kind, "evidence": EVIDENCE if constraint is SAME else {}}
     assert type(constraint).from_json(constraint.groups, entry) == constraint
@@ -31,7 +33,12 @@ def test_sentences_labels_and_the_summarys_count():
     assert SAME.sentence() == "c3 and c5 must be the same object" and SAME.label() == "same object"
     assert DISTINCT.sentence() == "c2 and c3 must be different objects"
     assert DistinctObject.count_line(3) == "3 pairs of groups must be different objects"
-    assert DistinctObject.summarized_as_count and not SameObject.summarized_as_count
+    assert "distinct_object" in COUNTED and "same_object" not in COUNTED
+
+
+def test_the_identity_trait():
+    assert (SAME.identity, DISTINCT.identity) == ("same", "distinct")
+    assert not SAME.has_pair_set and not DISTINCT.has_pair_set
 
 
 def test_a_pair_cannot_be_both_same_and_distinct(bundled_models):

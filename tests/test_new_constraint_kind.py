@@ -61,7 +61,6 @@ class FarApart(StoredEdge):
     kind: ClassVar[str] = "far_apart"
     tag: ClassVar[str] = "far_apart"
     informative: ClassVar[int] = 4
-    edge_style: ClassVar[tuple[str, str] | None] = ("tab:red", ":")
 
     @property
     def id(self) -> str:

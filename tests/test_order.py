@@ -9,6 +9,7 @@ from kind_checks import assert_mask_agrees_with_holds, refusal
 
 from kfsem_csp.model.constraints import OrderRelation, edge_kind
 from kfsem_csp.precision import slack
+from kfsem_csp.verify.candidate_matrix import NOT_IN_PAPER
 
 LARGER = OrderRelation(groups=("c2", "c3"), attribute="size", larger=True, margin=0.002,
                        evidence={"source": [0.03, 0.05], "target": [0.09, 0.055]})
@@ -27,7 +28,7 @@ def with_order(model, **fields) -> dict:
 
 def test_the_id_names_the_groups_and_the_attribute():
     assert LARGER.id == "order:c2-c3:size" and LARGER.kind == LARGER.tag == "order"
-    assert edge_kind("order") is OrderRelation and not OrderRelation.in_paper
+    assert edge_kind("order") is OrderRelation and "order" in NOT_IN_PAPER
 
 
 def test_the_json_form_round_trips():

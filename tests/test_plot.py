@@ -11,7 +11,7 @@ import pytest
 from kfsem_csp import KfsemError
 
 matplotlib = pytest.importorskip("matplotlib")
-from kfsem_csp.plot import draw  # noqa: E402  (only once matplotlib is known to be there)
+from kfsem_csp.plot import EDGE_STYLES, draw  # noqa: E402  (only once matplotlib is known to be there)
 
 SCENES = {"model only": None, "solved": "case2", "unsolvable": "case1"}
 
@@ -45,12 +45,13 @@ def test_the_svg_of_a_model_shows_its_groups_and_constraints(tmp_path, bundled_m
         assert re.search(rf">{name}\b", text), name
         for domain in model.group(name).domains:
             assert escape(domain.label(), quote=False) in text
-    drawn = [c for c in model.constraints() if getattr(c, "edge_style", None) is not None]
+    pairs = [c for c in model.constraints() if len(c.groups) == 2]
+    drawn = [c for c in pairs if EDGE_STYLES.get(c.tag, ()) is not None]
     assert drawn  # both models have constraints drawn as edges
     for constraint in drawn:
         for line in constraint.label().splitlines():
             assert escape(line, quote=False) in text, line
-    if any(getattr(c, "edge_style", True) is None for c in model.constraints()):
+    if len(drawn) < len(pairs):
         assert "(not drawn)" in text
     assert "scene from above" not in text
 

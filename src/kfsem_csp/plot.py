@@ -1,12 +1,12 @@
 """Pictures of task models and scenes (``kfsem show``); needs the ``plot`` extra.
 
 The model is drawn as its graph: keyframe groups left to right in keyframe
-order with their domains, situational groups below their anchor, and every
-constraint whose kind has an ``edge_style`` as a labelled edge (the others,
-such as "different objects", are counted in the title). A scene is drawn from
-above: every object's footprint, the chosen objects marked with their groups
-and the end-effector targets, or, for a scene with no grouping, the closest
-candidates and what rejected them.
+order with their domains, situational groups below their anchor, and every pair
+constraint as a labelled edge in its kind's style (:data:`EDGE_STYLES`, by tag), except
+the kinds styled None there, such as "different objects", counted in the title. A scene is
+drawn from above: every object's footprint, the chosen objects marked with their groups and
+the end-effector targets, or, for a scene with no grouping, the closest candidates and what
+rejected them.
 """
 
 from __future__ import annotations
@@ -70,11 +70,25 @@ def _node_text(model: TaskModel, name: str) -> str:
     return "\n".join([title, *(c.label() for c in group.domains)])
 
 
+#: Colour and line style of a kind's edge, by its tag; None: not drawn (counted instead).
+#: A kind not listed is drawn in grey.
+EDGE_STYLES: dict[str, tuple[str, str] | None] = {
+    "equal": ("tab:blue", "-"), "linear": ("tab:orange", "-"), "order": ("tab:brown", "-"),
+    "relation": ("tab:green", "-"), "same_object": ("tab:purple", "--"),
+    "distinct_object": None}
+#: How far a kind's drawn edge bulges sideways (0: straight), by its tag; else 0.25.
+EDGE_BENDS: dict[str, float] = {"relation": 0.0}
+
+
+def _style(constraint: PairConstraint) -> tuple[str, str] | None:
+    return EDGE_STYLES.get(constraint.tag, ("tab:grey", "-"))
+
+
 def _edges(model: TaskModel) -> dict[tuple[str, str], list[PairConstraint]]:
     """Drawn edges merged per pair of groups (several constraints, one arrow)."""
     merged: dict[tuple[str, str], list[PairConstraint]] = {}
     for c in model.constraints():
-        if isinstance(c, PairConstraint) and c.edge_style is not None:
+        if isinstance(c, PairConstraint) and _style(c) is not None:
             merged.setdefault((c.source, c.target), []).append(c)
     return merged
 
@@ -83,7 +97,7 @@ def _undrawn(model: TaskModel) -> list[str]:
     """One line per kind of constraint the picture leaves out, with how many there are."""
     counted: dict[type[PairConstraint], int] = {}
     for c in model.constraints():
-        if isinstance(c, PairConstraint) and c.edge_style is None:
+        if isinstance(c, PairConstraint) and _style(c) is None:
             counted[type(c)] = counted.get(type(c), 0) + 1
     return [f"{kind.count_line(count)} (not drawn)" for kind, count in counted.items()]
 
@@ -100,9 +114,9 @@ def _draw_model(ax, model: TaskModel) -> None:
     positions = _layout(model)
     drawn = [np.array(list(positions.values()))]
     for (u, v), constraints in _edges(model).items():
-        color, style = constraints[0].edge_style or ("black", "-")
+        color, style = _style(constraints[0]) or ("black", "-")
         start, end = np.array(positions[u]), np.array(positions[v])
-        bend = constraints[0].edge_bend
+        bend = EDGE_BENDS.get(constraints[0].tag, 0.25)
         level = abs(end[1] - start[1]) < 0.1 and bend
         if level:  # between boxes side by side: bulge below them, so the label clears both
             bend = max(abs(bend), 2.4 / float(np.linalg.norm(end - start))) \

@@ -24,16 +24,20 @@ def describe_group(model: TaskModel, name: str) -> str:
     return f"{name}: {group.action} (gripper {group.gripper}) {{{domain or 'any object'}}}"
 
 
+#: The kinds, by tag, a summary counts in one line instead of listing each.
+COUNTED = frozenset({"distinct_object"})
+
+
 def model_summary(model: TaskModel) -> str:
     """A readable summary: groups with their domains, then the constraints between them."""
     lines = ["Groups:"]
     lines += [f"  {describe_group(model, g)}" for g in model.groups]
     pairs = [c for c in model.constraints() if isinstance(c, PairConstraint)]
     lines.append("Constraints between groups:")
-    lines += [f"  {c.sentence()}" for c in pairs if not c.summarized_as_count] or ["  none"]
+    lines += [f"  {c.sentence()}" for c in pairs if c.tag not in COUNTED] or ["  none"]
     counted: dict[type[PairConstraint], int] = {}
     for c in pairs:
-        if c.summarized_as_count:
+        if c.tag in COUNTED:
             counted[type(c)] = counted.get(type(c), 0) + 1
     lines += [f"  {kind.count_line(count)}" for kind, count in counted.items()]
     return "\n".join(lines)

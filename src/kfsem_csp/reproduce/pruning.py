@@ -47,6 +47,12 @@ def propagate(groups: Sequence[str], constraints: Sequence[Constraint], masks: M
     return candidates, frozenset(pruned_by | narrowed_by)
 
 
+def _pass(constraint: PairConstraint) -> int:
+    """Its pruning pass: the mask kinds (0) narrow before the identities (1), which only
+    compare the objects left."""
+    return 0 if constraint.identity is None else 1
+
+
 def arc_consistency(candidates: dict[str, np.ndarray], pairs: Sequence[PairConstraint],
                     masks: PairMasks, deadline: Deadline | None = None, *,
                     cut: Collection[str] | None = None
@@ -54,7 +60,7 @@ def arc_consistency(candidates: dict[str, np.ndarray], pairs: Sequence[PairConst
     """The candidates narrowed by the pair constraints until nothing changes, and the ids
     of those that dropped an object; stops early when a group is left none.
 
-    Pair constraints narrow in passes (``pruning_pass``: the mask kinds, then the
+    Pair constraints narrow in passes (:func:`_pass`: the mask kinds, then the
     identities; in each, the smallest domains first), repeated while any of them drops an
     object. A constraint whose two domains have not changed since it last narrowed them is
     skipped: narrowing is idempotent, so it would drop nothing. ``cut``: the candidates
@@ -63,7 +69,7 @@ def arc_consistency(candidates: dict[str, np.ndarray], pairs: Sequence[PairConst
     """
     candidates = dict(candidates)
     narrowed_by: set[str] = set()
-    passes = sorted({c.pruning_pass for c in pairs})
+    passes = sorted({_pass(c) for c in pairs})
     version = dict.fromkeys(candidates, 0)  # bumped whenever a group's domain shrinks
     seen: dict[str, tuple[int, int]] = {}  # constraint id -> its groups' versions it saw
     if cut is not None:
@@ -72,7 +78,7 @@ def arc_consistency(candidates: dict[str, np.ndarray], pairs: Sequence[PairConst
     while changed and all(v.size for v in candidates.values()):
         changed = False
         for number in passes:
-            members = [c for c in pairs if c.pruning_pass == number]
+            members = [c for c in pairs if _pass(c) == number]
             members.sort(key=lambda c: candidates[c.source].size * candidates[c.target].size)
             for c in members:
                 a, b = c.groups

@@ -50,6 +50,12 @@ __all__ = [
 
 #: Largest candidate matrix (rows) built before giving up.
 DEFAULT_MAX_ROWS = 2_000_000
+#: The paper's filter order of a pair constraint's kind, by tag (relations, discrete,
+#: continuous, then the identities); a kind not listed is filtered first.
+MATRIX_STAGES = {"relation": 0, "equal": 1, "linear": 2, "order": 2, "same_object": 3,
+                 "distinct_object": 4}
+#: The kinds the paper's method does not have, which the matrix leaves out unless asked.
+NOT_IN_PAPER = frozenset({"order", "same_object", "distinct_object"})
 
 
 def _outside(model: TaskModel, groups: tuple[str, ...], constraint_id: str) -> None:
@@ -78,11 +84,12 @@ def _schedule(model: TaskModel, *, identity: bool) -> list[list[PairConstraint]]
     columns = {g: k for k, g in enumerate(model.object_groups)}
     steps: list[list[PairConstraint]] = [[] for _ in columns]
     for constraint in model.constraints():
-        if not isinstance(constraint, PairConstraint) or not (identity or constraint.in_paper):
+        if not isinstance(constraint, PairConstraint) or not (
+                identity or constraint.tag not in NOT_IN_PAPER):
             continue
         _outside(model, constraint.groups, constraint.id)
         steps[max(columns[g] for g in constraint.groups)].append(constraint)
-    return [sorted(step, key=lambda c: c.matrix_stage) for step in steps]
+    return [sorted(step, key=lambda c: MATRIX_STAGES.get(c.tag, 0)) for step in steps]
 
 
 def _extend(rows: np.ndarray, candidates: np.ndarray, group: str, max_rows: int) -> np.ndarray:

@@ -249,20 +249,11 @@ class PairEncoder(Protocol):
 class PairConstraint(Constraint):
     """Which object pairs two groups may select; ``groups`` is (source, target)."""
 
-    #: Whether :meth:`pair_set` says which pairs it allows (the identities need none).
-    has_pair_set: ClassVar[bool] = True
-    #: Pruning runs passes in this order to a fixpoint (mask kinds 0, identities 1).
-    pruning_pass: ClassVar[int] = 0
-    #: The paper's candidate-matrix filter order (relations, discrete, continuous, ...).
-    matrix_stage: ClassVar[int] = 0
-    #: Whether the paper's method has it (the candidate matrix can leave it out).
-    in_paper: ClassVar[bool] = True
-    #: Whether a model's summary counts these in one line instead of listing each.
-    summarized_as_count: ClassVar[bool] = False
-    #: Colour and line style of its edge in a picture; None: not drawn.
-    edge_style: ClassVar[tuple[str, str] | None] = ("tab:grey", "-")
-    #: How far its drawn edge bulges sideways (0: straight).
-    edge_bend: ClassVar[float] = 0.25
+    @property
+    def has_pair_set(self) -> bool:
+        """Whether :meth:`pair_set` says which pairs it allows: not for the identity kinds,
+        which compare object indices and have nothing to look up."""
+        return self.identity is None
 
     @property
     def source(self) -> str:
@@ -323,5 +314,6 @@ class PairConstraint(Constraint):
 
     @classmethod
     def count_line(cls, count: int) -> str:
-        """A summary's one line for ``count`` of these (``summarized_as_count`` kinds)."""
+        """One line for ``count`` of these, where a summary or a picture counts a kind
+        instead of listing each."""
         return f"{count} constraints of kind {cls.kind}"

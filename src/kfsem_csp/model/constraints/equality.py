@@ -74,8 +74,6 @@ class EqualityChain(StoredEdge):
     kind: ClassVar[str] = "equal"
     tag: ClassVar[str] = "equal"
     informative: ClassVar[int] = 3
-    matrix_stage: ClassVar[int] = 1
-    edge_style: ClassVar[tuple[str, str] | None] = ("tab:blue", "-")
     json_fields: ClassVar[tuple[JsonField, ...]] = (
         declared_attribute("discrete"), JsonField("chain", _check_chain, read=tuple))
 

@@ -5,7 +5,7 @@ JSON form (an edge from the earlier group)::
     {"kind": "same_object", "evidence": {"objects": [["O1", "O1"], ...]}}
     {"kind": "distinct_object", "evidence": {"objects": [["O1", "O2"], ...]}}
 
-The paper has neither; the candidate matrix can leave them out (``in_paper``).
+The paper has neither; the candidate matrix can leave them out.
 """
 
 from __future__ import annotations
@@ -37,9 +37,6 @@ class _Identity(StoredEdge):
     opposite: ClassVar[str]  # the tag of the kind a pair cannot also have
     searched_for_cores: ClassVar[bool] = False
     relaxable: ClassVar[bool] = False  # they record how many objects the task used
-    in_paper: ClassVar[bool] = False
-    pruning_pass: ClassVar[int] = 1
-    has_pair_set: ClassVar[bool] = False  # object indices compared, nothing to look up
 
     @functools.cached_property
     def id(self) -> str:
@@ -68,8 +65,6 @@ class SameObject(_Identity):
     identity: ClassVar[Literal["same", "distinct"] | None] = "same"
     opposite: ClassVar[str] = "distinct_object"
     informative: ClassVar[int] = 1
-    matrix_stage: ClassVar[int] = 3
-    edge_style: ClassVar[tuple[str, str] | None] = ("tab:purple", "--")
 
     def sentence(self) -> str:
         return f"{self.source} and {self.target} must be the same object"
@@ -107,9 +102,6 @@ class DistinctObject(_Identity):
     identity: ClassVar[Literal["same", "distinct"] | None] = "distinct"
     opposite: ClassVar[str] = "same_object"
     informative: ClassVar[int] = 0
-    matrix_stage: ClassVar[int] = 4
-    summarized_as_count: ClassVar[bool] = True
-    edge_style: ClassVar[tuple[str, str] | None] = None
 
     def sentence(self) -> str:
         return f"{self.source} and {self.target} must be different objects"

@@ -51,8 +51,6 @@ class LinearRelation(StoredEdge):
     kind: ClassVar[str] = "linear"
     tag: ClassVar[str] = "linear"
     informative: ClassVar[int] = 2
-    matrix_stage: ClassVar[int] = 2
-    edge_style: ClassVar[tuple[str, str] | None] = ("tab:orange", "-")
     json_fields: ClassVar[tuple[JsonField, ...]] = (
         declared_attribute("continuous"), real("slope"), real("intercept"),
         real("tolerance", low=0.0), real("correlation", low=-1.0, high=1.0))

@@ -51,9 +51,6 @@ class OrderRelation(StoredEdge):
     kind: ClassVar[str] = "order"
     tag: ClassVar[str] = "order"
     informative: ClassVar[int] = 2
-    matrix_stage: ClassVar[int] = 2
-    in_paper: ClassVar[bool] = False
-    edge_style: ClassVar[tuple[str, str] | None] = ("tab:brown", "-")
     json_fields: ClassVar[tuple[JsonField, ...]] = (
         declared_attribute("continuous"), flag("larger"), real("margin", low=0.0))
 

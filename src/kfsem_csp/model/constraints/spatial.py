@@ -60,9 +60,6 @@ class SpatialRelation(StoredEdge):
     kind: ClassVar[str] = "relation"
     tag: ClassVar[str] = "relation"
     informative: ClassVar[int] = 4
-    matrix_stage: ClassVar[int] = 0
-    edge_style: ClassVar[tuple[str, str] | None] = ("tab:green", "-")
-    edge_bend: ClassVar[float] = 0.0
     json_fields: ClassVar[tuple[JsonField, ...]] = (
         JsonField("relation", _check_relation, keyed=True),)
 
