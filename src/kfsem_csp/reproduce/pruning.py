@@ -69,7 +69,8 @@ def arc_consistency(candidates: dict[str, np.ndarray], pairs: Sequence[PairConst
     """
     candidates = dict(candidates)
     narrowed_by: set[str] = set()
-    passes = sorted({_pass(c) for c in pairs})
+    passes = [[c for c in pairs if _pass(c) == number]
+              for number in sorted({_pass(c) for c in pairs})]
     version = dict.fromkeys(candidates, 0)  # bumped whenever a group's domain shrinks
     seen: dict[str, tuple[int, int]] = {}  # constraint id -> its groups' versions it saw
     if cut is not None:
@@ -77,9 +78,9 @@ def arc_consistency(candidates: dict[str, np.ndarray], pairs: Sequence[PairConst
     changed = True
     while changed and all(v.size for v in candidates.values()):
         changed = False
-        for number in passes:
-            members = [c for c in pairs if _pass(c) == number]
-            members.sort(key=lambda c: candidates[c.source].size * candidates[c.target].size)
+        for members in passes:
+            members = sorted(members, key=lambda c: candidates[c.source].size
+                             * candidates[c.target].size)
             for c in members:
                 a, b = c.groups
                 if seen.get(c.id) == (version[a], version[b]):
