@@ -67,6 +67,17 @@ def test_the_protocols_defaults():
     assert (pair.source, pair.target) == ("c2", "c3") and pair.partner_form() is None
 
 
+def test_a_kind_that_says_nothing_has_no_advice_no_identity_and_a_pair_set():
+    @dataclasses.dataclass(frozen=True, kw_only=True)
+    class Plain(PairConstraint):
+        tag = "plain_for_the_base_test"
+
+    plain = Plain(groups=("a", "b"))
+    assert plain.suggestion(3) is None and plain.identity is None and plain.has_pair_set
+    assert plain.equal_values_of() is None and plain.ordered_values_of() is None
+    assert not hasattr(plain, "to_json")  # a stored form is a StoredEdge's
+
+
 class Masks:
     """A PairMasks of fixed pairs over objects 0..2: (0, 0) and (2, 1)."""
 
