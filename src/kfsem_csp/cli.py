@@ -343,11 +343,12 @@ def _rules(args: argparse.Namespace) -> Rules | None:
 
 
 def _point(text: str, option: str) -> tuple[float, float, float]:
+    from .records import point  # here, not at the top: cli.py is being cut into modules
+
     try:
-        x, y, z = (float(v) for v in text.split(","))
-    except ValueError:
+        return point([float(v) for v in text.split(",")], option, ObjectiveError)
+    except ValueError:  # a word, or not three finite numbers (a KfsemError is a ValueError)
         raise ObjectiveError(f"{option} {text!r}: write X,Y,Z in metres, e.g. 0,0,0.3") from None
-    return x, y, z
 
 
 _ORIGIN = "0,0,0"

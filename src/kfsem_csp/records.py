@@ -17,6 +17,7 @@ where there is one, the object and keyframe.
 from __future__ import annotations
 
 import math
+import numbers
 import re
 from collections.abc import Callable, Hashable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
@@ -25,7 +26,7 @@ from typing import Any, Literal, TypeVar
 
 import numpy as np
 
-from .errors import InputFormatError
+from .errors import InputFormatError, KfsemError
 
 __all__ = [
     "AttributeKind",
@@ -142,6 +143,39 @@ def _object_ids(value: Any, record: str) -> tuple[str, ...]:
         raise _fail(record, "object_ids", f"'{_first_repeat(ids)}' appears twice",
                     "Ids must be distinct")
     return ids
+
+
+def is_real(value: Any) -> bool:
+    """Whether ``value`` is a real number: not a string, and not a boolean (True is no 1.0)."""
+    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+
+
+def point(value: Any, what: str, error: type[KfsemError]) -> tuple[float, float, float]:
+    """Three finite real numbers (x, y, z) as floats: the one point rule of every input.
+
+    Workspaces, objectives and the CLI's points all go through here, so a string such as
+    ``'1'`` or a boolean is refused the same way everywhere (see ``docs/conventions.md``).
+
+    Parameters
+    ----------
+    value
+        Any iterable of three numbers (a tuple, a list, a numpy array).
+    what
+        What the point is, to start the message, e.g. ``"Travel.start"``.
+    error
+        The :class:`KfsemError` subclass raised for a value that is no point.
+    """
+    try:  # bytes iterate as small integers, which is no point
+        items = None if isinstance(value, (bytes, bytearray)) else list(value)
+    except TypeError:
+        items = None
+    if items is None or len(items) != 3 or not all(map(is_real, items)):
+        raise error(f"{what} is {value!r}; give three numbers (x, y, z) in the model's frame, "
+                    "in metres")
+    x, y, z = (float(v) for v in items)
+    if not all(math.isfinite(v) for v in (x, y, z)):
+        raise error(f"{what} is ({x}, {y}, {z}); every coordinate must be a finite number")
+    return x, y, z
 
 
 def _where(index: tuple[int, ...], ids: tuple[str, ...], keyed: bool) -> str:

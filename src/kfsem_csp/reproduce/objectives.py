@@ -32,7 +32,7 @@ from ..errors import ObjectiveError
 from ..geometry import RELATIONS, boxes_of, relation_pairs_in
 from ..model.task_model import TaskModel
 from ..pair_sets import SparsePairs
-from ..records import Scene
+from ..records import Scene, point
 
 __all__ = ["RESOLUTION", "MAX_COST_METRES", "Travel", "BaseDistance", "NotInGoal", "Weights", "Objective",
            "CostTable", "PairCost", "cost_table", "ObjectiveError"]
@@ -44,17 +44,6 @@ RESOLUTION = 1e-4
 MAX_COST_UNITS = 2**53
 #: :data:`MAX_COST_UNITS` in metres (about 9e11 m).
 MAX_COST_METRES = MAX_COST_UNITS * RESOLUTION
-
-
-def _point(value: Any, name: str) -> tuple[float, float, float]:
-    try:
-        x, y, z = (float(v) for v in value)
-    except (TypeError, ValueError):
-        raise ObjectiveError(f"{name} is {value!r}; give three numbers (x, y, z) in metres, "
-                             "in the model's frame") from None
-    if not all(math.isfinite(v) for v in (x, y, z)):
-        raise ObjectiveError(f"{name} is {value!r}; every coordinate must be finite")
-    return x, y, z
 
 
 def _weight(value: Any, name: str) -> float:
@@ -71,7 +60,7 @@ class Travel:
     weight: float = 1.0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "start", _point(self.start, "Travel.start"))
+        object.__setattr__(self, "start", point(self.start, "Travel.start", ObjectiveError))
         object.__setattr__(self, "weight", _weight(self.weight, "Travel.weight"))
 
 
@@ -83,7 +72,7 @@ class BaseDistance:
     weight: float = 1.0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "base", _point(self.base, "BaseDistance.base"))
+        object.__setattr__(self, "base", point(self.base, "BaseDistance.base", ObjectiveError))
         object.__setattr__(self, "weight", _weight(self.weight, "BaseDistance.weight"))
 
 

@@ -35,7 +35,6 @@ from __future__ import annotations
 import difflib
 import functools
 import math
-import numbers
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
@@ -49,7 +48,7 @@ from ..model.constraints import Constraint, ObjectConstraint
 from ..model.constraints.base import number
 from ..model.task_model import TaskModel
 from ..precision import at_most, within
-from ..records import Scene, natural_key
+from ..records import Scene, is_real, natural_key, point
 
 if TYPE_CHECKING:
     from ..config import LearningConfig
@@ -77,21 +76,8 @@ _LISTED = 10
 # ---------------------------------------------------------------------- workspaces
 
 
-def _point(value: Any, what: str) -> tuple[float, float, float]:
-    """Three finite real numbers as a tuple of floats, or a :class:`RulesError`."""
-    try:
-        items = list(value)
-    except TypeError:
-        items = None
-    if items is None or len(items) != 3 or not all(
-            isinstance(v, numbers.Real) and not isinstance(v, (bool, np.bool_)) for v in items):
-        raise RulesError(f"the workspace's {what} is {value!r}; give three numbers (x, y, z) "
-                         "in the model's frame, in metres")
-    x, y, z = (float(v) for v in items)
-    if not all(math.isfinite(v) for v in (x, y, z)):
-        raise RulesError(f"the workspace's {what} is ({x}, {y}, {z}); every coordinate must be "
-                         "a finite number")
-    return x, y, z
+def _corner(value: Any, which: str) -> tuple[float, float, float]:
+    return point(value, f"the workspace's box corner '{which}'", RulesError)
 
 
 def _triple(point: Sequence[float]) -> str:
@@ -129,7 +115,7 @@ class Box:
     high: tuple[float, float, float]
 
     def __post_init__(self) -> None:
-        low, high = _point(self.low, "box corner 'low'"), _point(self.high, "box corner 'high'")
+        low, high = _corner(self.low, "low"), _corner(self.high, "high")
         for axis, a, b in zip("xyz", low, high):
             if a > b:
                 raise RulesError(f"a workspace box needs low <= high on every axis, but on {axis} "
@@ -162,10 +148,9 @@ class Sphere:
     radius: float
 
     def __post_init__(self) -> None:
-        centre = _point(self.centre, "sphere centre")
+        centre = point(self.centre, "the workspace's sphere centre", RulesError)
         radius = self.radius
-        if (isinstance(radius, (bool, np.bool_)) or not isinstance(radius, numbers.Real)
-                or not math.isfinite(radius) or radius <= 0):
+        if not is_real(radius) or not math.isfinite(radius) or radius <= 0:
             raise RulesError(f"a workspace sphere's radius is {radius!r}; give a positive, "
                              "finite number of metres")
         object.__setattr__(self, "centre", centre)

@@ -1,0 +1,64 @@
+"""Issue 25, "one declarative validation": the one point parser, the one error ``Place``,
+the reproduction geometry record and ``LearningConfig``'s checks from one table.
+
+Hostile inputs that one of the three old point parsers took and another refused are
+refused by every one now, the same way.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from kfsem_csp import ObjectiveError, RulesError, records
+from kfsem_csp.reproduce.objectives import BaseDistance, Travel
+from kfsem_csp.reproduce.rules import Box, Sphere
+
+STRING_AND_BOOL = ("1", True, 0)
+
+
+@pytest.mark.parametrize("make, error", [
+    (lambda p: Travel(start=p), ObjectiveError),
+    (lambda p: BaseDistance(base=p), ObjectiveError),
+    (lambda p: Box(low=p, high=(2, 2, 2)), RulesError),
+    (lambda p: Sphere(centre=p, radius=1.0), RulesError),
+], ids=["travel_start", "base_distance_base", "box_low", "sphere_centre"])
+def test_a_point_of_a_string_and_a_bool_is_refused_everywhere(make, error):
+    with pytest.raises(error, match=r"is \('1', True, 0\); give three numbers \(x, y, z\)"):
+        make(STRING_AND_BOOL)
+
+
+@pytest.mark.parametrize("value", ["123", b"123", (np.True_, 0, 0), (1, 2), (1, 2, 3, 4), 7])
+def test_values_that_are_no_three_numbers_are_refused_by_the_one_parser(value):
+    with pytest.raises(ObjectiveError, match="give three numbers"):
+        records.point(value, "Travel.start", ObjectiveError)
+    with pytest.raises(ObjectiveError, match="give three numbers"):
+        Travel(start=value)
+
+
+def test_every_point_reader_refuses_a_non_finite_coordinate_alike():
+    for make in (lambda p: Travel(start=p), lambda p: Box(low=p, high=(2, 2, 2))):
+        with pytest.raises((ObjectiveError, RulesError),
+                           match=r"is \(0.0, inf, 0.0\); every coordinate must be a finite"):
+            make((0, float("inf"), 0))
+
+
+def test_points_of_numbers_read_alike_whatever_holds_them():
+    expected = (1.0, 2.0, 3.0)
+    for value in ((1, 2, 3), [1.0, 2.0, 3.0], np.array([1, 2, 3]), np.array([1, 2, 3], dtype=np.float32)):
+        assert Travel(start=value).start == expected
+        assert Box(low=value, high=(4, 4, 4)).low == expected
+        assert type(Travel(start=value).start[0]) is float
+
+
+def test_the_cli_reads_its_points_with_the_one_parser(capsys):
+    from kfsem_csp.cli import main
+
+    root = Path(__file__).resolve().parent.parent
+    for text in ("0,0", "a,b,c", "0,nan,0"):
+        code = main(["solve", str(root / "models" / "stacking.json"),
+                     str(root / "instances" / "stacking" / "scenes" / "two_pairs.json"),
+                     "--objective", "travel", "--start", text])
+        assert code == 2 and "write X,Y,Z" in capsys.readouterr().err
