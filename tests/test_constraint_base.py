@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from kfsem_csp.model.constraints import DistinctObject, PairConstraint, ValueDomain
-from kfsem_csp.model.constraints.base import frozen, number, real_number, same_value, thawed
+from kfsem_csp.model.constraints.base import frozen, number_text, real_number, same_value, thawed
 from kfsem_csp.pair_sets import SparsePairs
 
 
@@ -15,7 +15,7 @@ from kfsem_csp.pair_sets import SparsePairs
                                          (1e-17, "0"), (123456.0, "1.235e+05"), (2, "2"),
                                          (-0.01, "-0.01")])
 def test_number_shows_four_significant_digits_without_residue(value, text):
-    assert number(value) == text
+    assert number_text(value) == text
 
 
 def test_frozen_is_a_read_only_deep_copy_and_thawed_its_json_form():

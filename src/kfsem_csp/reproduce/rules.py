@@ -45,7 +45,7 @@ import numpy as np
 from ..errors import RulesError
 from ..geometry import compose_pose
 from ..model.constraints import Constraint, ObjectConstraint
-from ..model.constraints.base import number
+from ..model.constraints.base import number_text
 from ..model.task_model import TaskModel
 from ..precision import at_most, within
 from ..records import Scene, is_real, natural_key, point
@@ -81,7 +81,7 @@ def _corner(value: Any, which: str) -> tuple[float, float, float]:
 
 
 def _triple(point: Sequence[float]) -> str:
-    return f"({', '.join(number(v) for v in point)})"
+    return f"({', '.join(number_text(v) for v in point)})"
 
 
 def _points(points: Any) -> np.ndarray:
@@ -119,7 +119,7 @@ class Box:
         for axis, a, b in zip("xyz", low, high):
             if a > b:
                 raise RulesError(f"a workspace box needs low <= high on every axis, but on {axis} "
-                                 f"low is {number(a)} and high is {number(b)}; swap them")
+                                 f"low is {number_text(a)} and high is {number_text(b)}; swap them")
         object.__setattr__(self, "low", low)
         object.__setattr__(self, "high", high)
 
@@ -168,7 +168,7 @@ class Sphere:
         return np.asarray(at_most(distance, self.radius), dtype=bool)
 
     def describe(self) -> str:
-        return f"sphere of radius {number(self.radius)} around {_triple(self.centre)}"
+        return f"sphere of radius {number_text(self.radius)} around {_triple(self.centre)}"
 
 
 #: Where every target must lie: a box or a sphere in the model's frame.

@@ -53,13 +53,13 @@ __all__ = [
     "PairMasks",
     "frozen",
     "thawed",
-    "number",
+    "number_text",
     "same_value",
     "real_number",
 ]
 
 
-def number(value: float) -> str:
+def number_text(value: float) -> str:
     """A number for people: four significant digits."""
     return f"{round(value, 9) + 0.0:.4g}"  # no 1e-17 residue, no "-0"
 

@@ -19,7 +19,7 @@ import numpy as np
 
 from ...io.document_checks import Place, number_field, show
 from ...precision import within
-from .base import number, raw_value, real_number, same_value
+from .base import number_text, raw_value, real_number, same_value
 from .registry import register
 from .stored import JsonField, StoredDomain, discrete, discretes, real, reals
 
@@ -87,15 +87,15 @@ class RangeDomain(StoredDomain):
         real("mean"), real("std", low=0.0), reals("values", first=True))
 
     def condition(self) -> str:
-        return f"{self.attribute} between {number(self.low)} and {number(self.high)}"
+        return f"{self.attribute} between {number_text(self.low)} and {number_text(self.high)}"
 
     def domain_text(self) -> str:
-        return f"{self.attribute} in [{number(self.low)}, {number(self.high)}]"
+        return f"{self.attribute} in [{number_text(self.low)}, {number_text(self.high)}]"
 
     def suggestion(self, demonstrations: int) -> str | None:
         if self.std != 0:
             return None  # the demonstrations varied it already
-        return (f"{self.group}'s {self.attribute} was {number(self.mean)} in every "
+        return (f"{self.group}'s {self.attribute} was {number_text(self.mean)} in every "
                 f"demonstration: if it does not matter, show one of another {self.attribute}")
 
     def value_range(self) -> tuple[float, float] | None:

@@ -21,7 +21,7 @@ import numpy as np
 
 from ...pair_sets import KeyIntervals, first_true, value_ranks
 from ...precision import at_most
-from .base import number, raw_value, real_number
+from .base import number_text, raw_value, real_number
 from .registry import register
 from .stored import JsonField, StoredEdge, declared_attribute, real
 
@@ -64,16 +64,16 @@ class LinearRelation(StoredEdge):
         return _key(source, target, entry["attribute"])
 
     def _formula(self) -> str:
-        offset = number(abs(self.intercept))
+        offset = number_text(abs(self.intercept))
         # An intercept that reads as 0 is "+ 0" whatever the sign of its last bits, which
         # another CPU's linear algebra may flip.
         sign = "+" if self.intercept >= 0 or offset == "0" else "-"
-        return f"{number(self.slope)} x {{}} {sign} {offset}"
+        return f"{number_text(self.slope)} x {{}} {sign} {offset}"
 
     def sentence(self) -> str:
         return (f"{self.target}'s {self.attribute} must be "
                 f"{self._formula().format(self.source + chr(39) + 's')} "
-                f"(within {number(self.tolerance)})")
+                f"(within {number_text(self.tolerance)})")
 
     def label(self) -> str:
         return f"{self.attribute} = {self._formula().format(self.attribute)}"

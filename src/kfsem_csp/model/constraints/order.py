@@ -23,7 +23,7 @@ import numpy as np
 
 from ...pair_sets import KeyIntervals, first_true, value_ranks
 from ...precision import at_least
-from .base import number, raw_value, real_number
+from .base import number_text, raw_value, real_number
 from .registry import register
 from .stored import JsonField, StoredEdge, declared_attribute, flag, real
 
@@ -67,7 +67,7 @@ class OrderRelation(StoredEdge):
 
     def sentence(self) -> str:
         return (f"{self.target}'s {self.attribute} must be {self._word()} than "
-                f"{self.source}'s (by at least {number(self.margin)})")
+                f"{self.source}'s (by at least {number_text(self.margin)})")
 
     def label(self) -> str:
         return f"{self._word()} {self.attribute}"
