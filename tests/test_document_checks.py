@@ -9,11 +9,11 @@ from kfsem_csp.io.document_checks import (
     MAX_EXACT_INTEGER,
     SHOWN_CHARACTERS,
     ModelIndex,
-    Place,
     attribute_field,
     check_between_objects,
     check_keys,
     choice_field,
+    document,
     evidence_field,
     is_discrete_value,
     list_field,
@@ -26,7 +26,7 @@ from kfsem_csp.io.document_checks import (
 )
 
 ADVICE = " See docs/model-schema.md."
-PLACE = Place("model file 'm.json'", advice=ADVICE).at("group 'c2'")
+PLACE = document("model file 'm.json'", advice=ADVICE.strip()).at("group 'c2'")
 HEADER = "model file 'm.json': group 'c2': "
 
 
@@ -43,7 +43,7 @@ def fails(check, *args, **kwargs) -> str:
 
 
 def test_a_place_lists_its_parts_and_ends_with_the_advice():
-    assert str(Place("model file 'm.json'").fail("it is []")) == "model file 'm.json': it is []."
+    assert str(document("model file 'm.json'").fail("it is []")) == "model file 'm.json': it is []."
     deeper = PLACE.at("unary 'size'")
     assert str(deeper.fail("x")) == f"{HEADER[:-2]}, unary 'size': x.{ADVICE}"
     assert PLACE.parts == ("group 'c2'",)  # at() makes a new place

@@ -1,4 +1,4 @@
-"""kfsem_csp.errors: the error tree (every error a KfsemError and a ValueError) and location()."""
+"""kfsem_csp.errors: the error tree (every error a KfsemError and a ValueError) and Place."""
 
 import pytest
 
@@ -13,8 +13,8 @@ from kfsem_csp import (
     RulesError,
     SceneError,
 )
+from kfsem_csp.errors import Place
 from kfsem_csp.errors import __all__ as ERRORS_ALL
-from kfsem_csp.errors import location
 
 ERRORS = [InputFormatError, InconsistentDemonstrationsError, ModelFileError, SceneError,
           ProblemTooLargeError, RulesError, ObjectiveError]
@@ -35,7 +35,7 @@ def test_every_error_is_a_kfsem_error_and_a_value_error(error):
 
 def test_every_error_class_of_the_module_is_public_and_in_the_tree():
     classes = [getattr(kfsem_csp.errors, name) for name in ERRORS_ALL
-               if isinstance(getattr(kfsem_csp.errors, name), type)]
+               if isinstance(getattr(kfsem_csp.errors, name), type) and name != "Place"]
     assert sorted(c.__name__ for c in classes) == sorted(e.__name__ for e in [KfsemError, *ERRORS])
     for cls in classes:
         assert cls.__name__ in kfsem_csp.__all__ and getattr(kfsem_csp, cls.__name__) is cls
@@ -50,5 +50,5 @@ def test_every_error_class_of_the_module_is_public_and_in_the_tree():
      "file 'd.json', demonstration 'demo 1', keyframe 2, object 'A'"),
     ({"demonstration": "", "object_id": "O1"}, "demonstration '', object 'O1'"),
 ])
-def test_location_names_each_given_part_in_order(where, expected):
-    assert location(**where) == expected
+def test_a_place_names_each_given_part_in_order(where, expected):
+    assert Place(**where).describe() == expected

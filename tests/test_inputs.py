@@ -465,7 +465,7 @@ def test_bulk_and_object_by_object_readings_agree():
     document["objects"][5]["extent"] = {"x": 0.1, "y": 0.2, "z": 0.3}
     document["objects"][7]["attributes"].pop("size")
     document["objects"][9]["attributes"]["count"] = 3
-    where = inputs._Where("<memory>")
+    where = inputs._at("<memory>")
     bulk = inputs._bulk_objects(document["objects"], None)
     checked = inputs._checked_objects(document["objects"], where, None)
     assert bulk is not None

@@ -7,12 +7,23 @@ refused by every one now, the same way.
 
 from __future__ import annotations
 
+import json
+import pickle
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from kfsem_csp import ObjectiveError, RulesError, records
+from kfsem_csp import (
+    InputFormatError,
+    KfsemError,
+    ModelFileError,
+    ObjectiveError,
+    RulesError,
+    Scene,
+    records,
+)
+from kfsem_csp.errors import Place
 from kfsem_csp.reproduce.objectives import BaseDistance, Travel
 from kfsem_csp.reproduce.rules import Box, Sphere
 
@@ -62,3 +73,51 @@ def test_the_cli_reads_its_points_with_the_one_parser(capsys):
                      str(root / "instances" / "stacking" / "scenes" / "two_pairs.json"),
                      "--objective", "travel", "--start", text])
         assert code == 2 and "write X,Y,Z" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------------- one error Place
+
+
+def test_an_input_error_carries_its_place_as_a_record():
+    from builders import stacking_document
+
+    from kfsem_csp.io.inputs import demonstrations_from_dict
+
+    document = stacking_document()
+    document["demonstrations"][0]["keyframes"][1]["objects"][0]["pose"]["orientation"]["w"] = 0.5
+    with pytest.raises(InputFormatError) as caught:
+        demonstrations_from_dict(document, source="demos.json")
+    place = caught.value.place
+    assert (place.file, place.demonstration, place.keyframe, place.object_id) == (
+        "demos.json", "demo 1", 2, "A")
+    assert str(caught.value).startswith(place.describe() + ": ")
+
+
+def test_a_record_error_names_its_field_in_its_place():
+    with pytest.raises(InputFormatError) as caught:
+        Scene(object_ids=("A", "A"), positions=np.zeros((2, 3)), orientations=np.tile(
+            [0.0, 0, 0, 1], (2, 1)), extents=np.ones((2, 3)), attributes={})
+    assert (caught.value.place.header, caught.value.place.field) == ("Scene", "object_ids")
+    assert str(caught.value) == "Scene, field 'object_ids': 'A' appears twice. Ids must be distinct"
+
+
+def test_a_model_file_error_carries_its_document_path():
+    from kfsem_csp.io.model_file import model_from_dict
+
+    root = Path(__file__).resolve().parent.parent
+    data = json.loads((root / "models" / "stacking.json").read_text())
+    data["nodes"][1]["frame"] = "moon"
+    with pytest.raises(ModelFileError) as caught:
+        model_from_dict(data, source="m.json")
+    place = caught.value.place
+    assert place.header == "model file 'm.json'" and place.parts
+    assert str(caught.value).startswith(f"model file 'm.json': {', '.join(place.parts)}: ")
+
+
+def test_an_error_without_a_place_has_the_empty_one_and_places_survive_pickling():
+    assert KfsemError("plain").place == Place()
+    error = Place(file="d.json", keyframe=3, error=InputFormatError).fail("bad", "Fix it")
+    copy = pickle.loads(pickle.dumps(error))
+    assert type(copy) is InputFormatError and str(copy) == str(error) == (
+        "file 'd.json', keyframe 3: bad. Fix it")
+    assert copy.place == error.place

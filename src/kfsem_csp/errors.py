@@ -2,7 +2,12 @@
 
 from __future__ import annotations
 
+import dataclasses
+from dataclasses import dataclass
+from typing import Any
+
 __all__ = [
+    "Place",
     "KfsemError",
     "InputFormatError",
     "InconsistentDemonstrationsError",
@@ -11,12 +16,77 @@ __all__ = [
     "ProblemTooLargeError",
     "RulesError",
     "ObjectiveError",
-    "location",
 ]
 
 
+@dataclass(frozen=True)
+class Place:
+    """Where in the input a problem is, carried by every :class:`KfsemError` as ``place``.
+
+    One type for every reader: an input file (``file``, ``demonstration``, ``keyframe``,
+    ``object_id``), a record built in code (``header`` names it, ``field`` its field) and a
+    model document (``header``, then the path of ``parts``: group, constraint, field).
+    Keyframes are numbered from 1 as a person counts them in the file. :meth:`fail` words
+    a problem at this place; the message forms are those every reader has always used.
+
+    Parameters
+    ----------
+    header
+        How the thing read is named in a message (``"model file 'm.json'"``,
+        ``"Scene"``); without it, the file.
+    advice
+        The fix a message ends with when :meth:`fail` is given none.
+    error
+        The :class:`KfsemError` subclass :meth:`fail` makes.
+    """
+
+    header: str | None = None
+    advice: str = ""
+    file: object = None
+    demonstration: str | None = None
+    keyframe: int | None = None
+    object_id: str | None = None
+    field: str | None = None
+    parts: tuple[str, ...] = ()
+    error: type[KfsemError] | None = None
+
+    def at(self, *parts: str, **where: Any) -> Place:
+        """This place, deeper: ``parts`` added to the document path, ``where`` replaced."""
+        return dataclasses.replace(self, parts=self.parts + parts, **where)
+
+    def describe(self) -> str:
+        """E.g. ``file 'd.json', demonstration 'demo 1', keyframe 2, object 'A'``."""
+        named = [
+            self.header,
+            None if self.file is None else f"file '{self.file}'",
+            None if self.demonstration is None else f"demonstration '{self.demonstration}'",
+            None if self.keyframe is None else f"keyframe {self.keyframe}",
+            None if self.object_id is None else f"object '{self.object_id}'",
+            None if self.field is None else f"field '{self.field}'"]
+        return ", ".join(part for part in named if part is not None) or "the input"
+
+    def fail(self, problem: str, fix: str | None = None) -> KfsemError:
+        """The error of ``problem`` here, ending with ``fix`` (else the place's advice)."""
+        path = ", ".join(self.parts)
+        ending = fix if fix is not None else self.advice
+        message = f"{self.describe()}: {path + ': ' if path else ''}{problem}."
+        return (self.error or KfsemError)(message + (f" {ending}" if ending else ""),
+                                          place=self)
+
+
 class KfsemError(ValueError):
-    """Base class of every error kfsem-csp raises for bad input or bad use."""
+    """Base class of every error kfsem-csp raises for bad input or bad use.
+
+    ``place`` is where in the input the problem is (a :class:`Place`; empty when the
+    error names no place).
+    """
+
+    place: Place = Place()
+
+    def __init__(self, *args: object, place: Place | None = None) -> None:
+        super().__init__(*args)
+        if place is not None:
+            self.place = place
 
 
 class InputFormatError(KfsemError):
@@ -46,26 +116,3 @@ class RulesError(KfsemError):
 
 class ObjectiveError(KfsemError):
     """An objective that cannot be used: a bad number or point, an unknown object."""
-
-
-def location(
-    *,
-    file: object = None,
-    demonstration: str | None = None,
-    keyframe: int | None = None,
-    object_id: str | None = None,
-) -> str:
-    """Describe where in the input something was found, e.g. for error messages.
-
-    Keyframes are numbered from 1 as a person counts them in the file.
-    """
-    parts = []
-    if file is not None:
-        parts.append(f"file '{file}'")
-    if demonstration is not None:
-        parts.append(f"demonstration '{demonstration}'")
-    if keyframe is not None:
-        parts.append(f"keyframe {keyframe}")
-    if object_id is not None:
-        parts.append(f"object '{object_id}'")
-    return ", ".join(parts) if parts else "the input"

@@ -26,7 +26,7 @@ from typing import Any, Literal, TypeVar
 
 import numpy as np
 
-from .errors import InputFormatError, KfsemError
+from .errors import InputFormatError, KfsemError, Place
 
 __all__ = [
     "AttributeKind",
@@ -94,8 +94,8 @@ def natural_key(text: str) -> tuple:
 # --------------------------------------------------------------------------- checks
 
 
-def _fail(record: str, field: str, problem: str, fix: str) -> InputFormatError:
-    return InputFormatError(f"{record}, field '{field}': {problem}. {fix}")
+def _fail(record: str, field: str, problem: str, fix: str) -> KfsemError:
+    return Place(header=record, field=field, error=InputFormatError).fail(problem, fix)
 
 
 def is_utf8(text: str) -> bool:
@@ -179,14 +179,11 @@ def point(value: Any, what: str, error: type[KfsemError]) -> tuple[float, float,
 
 
 def _where(index: tuple[int, ...], ids: tuple[str, ...], keyed: bool) -> str:
-    """'object 'O2'' or 'keyframe 3, object 'O2'' for an index into an array."""
-    parts = []
-    if keyed and index:
-        parts.append(f"keyframe {index[0] + 1}")
-        index = index[1:]
-    if index and ids:
-        parts.append(f"object '{ids[index[0]]}'")
-    return f" ({', '.join(parts)})" if parts else ""
+    """' (object 'O2')' or ' (keyframe 3, object 'O2')' for an index into an array."""
+    keyframe = index[0] + 1 if keyed and index else None
+    index = index[1:] if keyed and index else index
+    place = Place(keyframe=keyframe, object_id=ids[index[0]] if index and ids else None)
+    return "" if place == Place() else f" ({place.describe()})"
 
 
 def _numbers(value: Any, shape: tuple[int, ...], record: str, field: str,

@@ -8,17 +8,17 @@ then the field, what was found and what was expected.
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from ..errors import ModelFileError
+from ..errors import KfsemError, ModelFileError, Place
 
 __all__ = [
     "MAX_EXACT_INTEGER",
+    "document",
     "ModelIndex",
     "Place",
     "SHOWN_CHARACTERS",
@@ -61,24 +61,14 @@ def show(value: Any) -> str:
     return text
 
 
-@dataclass(frozen=True)
-class Place:
-    """Where in a model document a check is: the file, then group/constraint/field."""
-
-    header: str
-    advice: str = ""
-    parts: tuple[str, ...] = ()
-
-    def at(self, *parts: str) -> Place:
-        return dataclasses.replace(self, parts=self.parts + parts)
-
-    def fail(self, problem: str) -> ModelFileError:
-        where = ", ".join(self.parts)
-        return ModelFileError(f"{self.header}: {where + ': ' if where else ''}{problem}."
-                              f"{self.advice}")
+def document(header: str, advice: str = "") -> Place:
+    """The place of a model document: messages start with ``header`` and raise a
+    :class:`ModelFileError` (``Place`` is :class:`kfsem_csp.errors.Place`, re-exported
+    here for the kinds' ``check_json``)."""
+    return Place(header=header, advice=advice, error=ModelFileError)
 
 
-def wrong(place: Place, key: str, value: Any, expected: str) -> ModelFileError:
+def wrong(place: Place, key: str, value: Any, expected: str) -> KfsemError:
     return place.fail(f"{show(key)} is {show(value)}, expected {expected}")
 
 

@@ -30,7 +30,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from ..errors import InputFormatError, KfsemError, location
+from ..errors import InputFormatError, KfsemError, Place
 from ..records import (
     CONTINUOUS_LIMIT,
     COORDINATE_LIMIT,
@@ -94,20 +94,9 @@ def _printable(text: str) -> str:
     return text.encode("utf-8", "backslashreplace").decode("utf-8")
 
 
-class _Where:
-    """Where the parser is, to put into error messages."""
-
-    def __init__(self, file: object, **parts: Any) -> None:
-        self.file = file
-        self.parts = parts
-
-    def at(self, **parts: Any) -> _Where:
-        return _Where(self.file, **{**self.parts, **parts})
-
-    def fail(self, problem: str, fix: str) -> InputFormatError:
-        error = InputFormatError(f"{location(file=self.file, **self.parts)}: {problem}. {fix}")
-        error.parts = dict(self.parts)  # type: ignore[attr-defined]  # for a YAML file's line
-        return error
+def _at(file: object) -> Place:
+    """The place of an input file, where every problem is an :class:`InputFormatError`."""
+    return Place(file=file, error=InputFormatError)
 
 
 # --------------------------------------------------------------------------- reading
@@ -196,20 +185,20 @@ def _yaml_lines(path: str | os.PathLike, text: str) -> Iterator[None]:
     try:
         yield
     except InputFormatError as error:
-        parts = getattr(error, "parts", None)
-        if not parts or Path(path).suffix.lower() not in YAML_SUFFIXES:
+        place = error.place
+        named = (place.demonstration, place.keyframe, place.object_id)
+        if named == (None, None, None) or Path(path).suffix.lower() not in YAML_SUFFIXES:
             raise
-        line = yaml_line(text, parts.get("demonstration"), parts.get("keyframe"),
-                         parts.get("object_id"))
+        line = yaml_line(text, *named)
         if line is None:
             raise
-        raise InputFormatError(f"{error} (line {line} of the YAML file)") from None
+        raise InputFormatError(f"{error} (line {line} of the YAML file)", place=place) from None
 
 
 # --------------------------------------------------------------------------- values
 
 
-def _mapping(value: Any, where: _Where, what: str, keys: set[str], required: set[str]) -> dict:
+def _mapping(value: Any, where: Place, what: str, keys: set[str], required: set[str]) -> dict:
     if not isinstance(value, Mapping):
         raise where.fail(f"{what} is {type(value).__name__}, expected a JSON object",
                          f"Write {what} as {{...}} with keys {sorted(required)}")
@@ -227,7 +216,7 @@ def _mapping(value: Any, where: _Where, what: str, keys: set[str], required: set
     return dict(value)
 
 
-def _number(value: Any, where: _Where, what: str, limit: float = COORDINATE_LIMIT,
+def _number(value: Any, where: Place, what: str, limit: float = COORDINATE_LIMIT,
             fix: str = "Write a plausible number of metres; check the units") -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise where.fail(f"{what} is {_show(value)}, expected a number", "Write a plain number")
@@ -238,7 +227,7 @@ def _number(value: Any, where: _Where, what: str, limit: float = COORDINATE_LIMI
     return float(value)
 
 
-def _text(value: Any, where: _Where, what: str, *, allow_int: bool = False,
+def _text(value: Any, where: Place, what: str, *, allow_int: bool = False,
           allow_empty: bool = False) -> str:
     """A non-empty string of valid Unicode (or, if allowed, an integer written as one)."""
     if allow_int and type(value) is int and abs(value) <= DISCRETE_INTEGER_LIMIT:
@@ -252,7 +241,7 @@ def _text(value: Any, where: _Where, what: str, *, allow_int: bool = False,
     return str(value)
 
 
-def _vector(value: Any, where: _Where, what: str, axes: str) -> list[float]:
+def _vector(value: Any, where: Place, what: str, axes: str) -> list[float]:
     data = _mapping(value, where, what, set(axes), set(axes))
     if axes == "xyzw":
         fix = "Write a unit quaternion (x, y, z, w)"
@@ -261,7 +250,7 @@ def _vector(value: Any, where: _Where, what: str, axes: str) -> list[float]:
     return [_number(data[axis], where, f"{what}.{axis}", fix=fix) for axis in axes]
 
 
-def _pose(value: Any, where: _Where, what: str) -> tuple[list[float], list[float]]:
+def _pose(value: Any, where: Place, what: str) -> tuple[list[float], list[float]]:
     """Position and the quaternion as written (the records normalise it)."""
     data = _mapping(value, where, what, {"position", "orientation"}, {"position", "orientation"})
     position = _vector(data["position"], where, f"{what}.position", "xyz")
@@ -276,7 +265,7 @@ def _pose(value: Any, where: _Where, what: str) -> tuple[list[float], list[float
     return position, quaternion
 
 
-def _attributes(value: Any, where: _Where, schema: Mapping[str, AttributeKind] | None) -> dict:
+def _attributes(value: Any, where: Place, schema: Mapping[str, AttributeKind] | None) -> dict:
     if not isinstance(value, Mapping):
         raise where.fail(f"attributes is {type(value).__name__}, expected a JSON object",
                          "Write attributes as {\"name\": value, ...}")
@@ -309,7 +298,7 @@ def _attributes(value: Any, where: _Where, schema: Mapping[str, AttributeKind] |
     return result
 
 
-def _size_extent(size: Any, where: _Where) -> list[float] | None:
+def _size_extent(size: Any, where: Place) -> list[float] | None:
     """The cube ``size`` stands for, when it is a positive number."""
     if isinstance(size, bool) or not isinstance(size, (int, float)) or not size > 0:
         return None
@@ -320,7 +309,7 @@ def _size_extent(size: Any, where: _Where) -> list[float] | None:
     return [float(size)] * 3
 
 
-def _extent(data: dict, attributes: dict, where: _Where) -> list[float]:
+def _extent(data: dict, attributes: dict, where: Place) -> list[float]:
     if "extent" in data:
         extent = _vector(data["extent"], where, "extent", "xyz")
         if min(extent) <= 0:
@@ -345,7 +334,7 @@ class _Columns:
     attributes: dict[str, list]  # name (sorted) -> n values, None where missing
 
 
-def _object(value: Any, where: _Where, schema: Mapping[str, AttributeKind] | None) -> dict:
+def _object(value: Any, where: Place, schema: Mapping[str, AttributeKind] | None) -> dict:
     data = _mapping(value, where, "object", _OBJECT_KEYS, {"id", "pose"})
     object_id = data["id"]
     if isinstance(object_id, bool) or not isinstance(object_id, (str, int)):
@@ -363,7 +352,7 @@ def _object(value: Any, where: _Where, schema: Mapping[str, AttributeKind] | Non
             "attributes": attributes}
 
 
-def _checked_objects(value: Any, where: _Where, schema: Mapping[str, AttributeKind] | None
+def _checked_objects(value: Any, where: Place, schema: Mapping[str, AttributeKind] | None
                      ) -> _Columns:
     """The reference reading: object by object, naming the first problem."""
     if not isinstance(value, list):
@@ -514,7 +503,7 @@ def _bulk_extents(given: np.ndarray, boxes: np.ndarray, sizes: list | None) -> n
     return extents
 
 
-def _objects(value: Any, where: _Where, schema: Mapping[str, AttributeKind] | None,
+def _objects(value: Any, where: Place, schema: Mapping[str, AttributeKind] | None,
              checked: bool) -> _Columns:
     """The objects' columns: in bulk if it can, else (or if ``checked``) one by one."""
     columns = None if checked else _bulk_objects(value, schema)
@@ -524,7 +513,7 @@ def _objects(value: Any, where: _Where, schema: Mapping[str, AttributeKind] | No
 # --------------------------------------------------------------------------- documents
 
 
-def _frame(data: dict, where: _Where) -> str:
+def _frame(data: dict, where: Place) -> str:
     frame = data.get("frame", "world")
     if not isinstance(frame, str) or not frame:
         raise where.fail(f"frame is {_show(frame)}",
@@ -532,7 +521,7 @@ def _frame(data: dict, where: _Where) -> str:
     return _text(frame, where, "frame")
 
 
-def _check_format(data: Any, where: _Where, expected: str, keys: set[str]) -> dict:
+def _check_format(data: Any, where: Place, expected: str, keys: set[str]) -> dict:
     if isinstance(data, Mapping) and "format" in data and data["format"] != expected:
         other = {DEMONSTRATIONS_FORMAT: "a demonstrations file (load_demonstrations)",
                  SCENE_FORMAT: "a scene file (load_scene)"}.get(data["format"]) \
@@ -543,7 +532,7 @@ def _check_format(data: Any, where: _Where, expected: str, keys: set[str]) -> di
     return _mapping(data, where, "the file", keys, {"format"})
 
 
-def _schema(value: Any, where: _Where) -> dict[str, AttributeKind]:
+def _schema(value: Any, where: Place) -> dict[str, AttributeKind]:
     if not isinstance(value, Mapping) or not value:
         raise where.fail("attributes is missing or empty",
                          "Declare every object attribute, e.g. {\"color\": \"discrete\"}")
@@ -557,7 +546,7 @@ def _schema(value: Any, where: _Where) -> dict[str, AttributeKind]:
     return schema
 
 
-def _record(where: _Where, build: Callable[..., Any], fields: dict[str, Any]) -> Any:
+def _record(where: Place, build: Callable[..., Any], fields: dict[str, Any]) -> Any:
     """Build a record from input read object by object; if it still refuses, say where."""
     try:
         return build(**fields)
@@ -565,7 +554,7 @@ def _record(where: _Where, build: Callable[..., Any], fields: dict[str, Any]) ->
         raise where.fail(str(error).rstrip("."), "Fix the input there") from None
 
 
-def _demonstration(value: Any, where: _Where, schema: dict[str, AttributeKind],
+def _demonstration(value: Any, where: Place, schema: dict[str, AttributeKind],
                    number: int) -> Demonstration:
     try:
         return _read_demonstration(value, where, schema, number, checked=False)
@@ -575,7 +564,7 @@ def _demonstration(value: Any, where: _Where, schema: dict[str, AttributeKind],
         return _read_demonstration(value, where, schema, number, checked=True)
 
 
-def _read_demonstration(value: Any, where: _Where, schema: dict[str, AttributeKind],
+def _read_demonstration(value: Any, where: Place, schema: dict[str, AttributeKind],
                         number: int, checked: bool) -> Demonstration:
     data = _mapping(value, where, "demonstration", {"name", "keyframes"}, {"keyframes"})
     name = _text(data.get("name", f"#{number}"), where.at(demonstration=f"#{number}"),
@@ -600,7 +589,7 @@ def _read_demonstration(value: Any, where: _Where, schema: dict[str, AttributeKi
 
 
 def _stack(ee: list, gripper: list[bool], per_frame: list[_Columns],
-           schema: dict[str, AttributeKind], where: _Where) -> dict[str, Any]:
+           schema: dict[str, AttributeKind], where: Place) -> dict[str, Any]:
     """Keyframes' columns aligned on the first keyframe's objects (the record sorts them)."""
     ids = per_frame[0].ids
     orders = []
@@ -652,7 +641,7 @@ def _source(source: Any) -> str:
 
 def demonstrations_from_dict(data: Any, *, source: str | None = None) -> DemonstrationSet:
     """Validate a parsed demonstrations document (see :func:`load_demonstrations`)."""
-    where = _Where(_source(source))
+    where = _at(_source(source))
     data = _check_format(data, where, DEMONSTRATIONS_FORMAT,
                          {"format", "frame", "attributes", "demonstrations"})
     schema = _schema(data.get("attributes"), where)
@@ -691,7 +680,7 @@ def load_demonstrations(path: str | os.PathLike) -> DemonstrationSet:
 
 def scene_from_dict(data: Any, *, source: str | None = None) -> Scene:
     """Validate a parsed scene document (see :func:`load_scene`)."""
-    where = _Where(_source(source))
+    where = _at(_source(source))
     data = _check_format(data, where, SCENE_FORMAT, {"format", "frame", "objects", "transform"})
     if "objects" not in data:
         raise where.fail("the file lacks 'objects'",
@@ -717,7 +706,7 @@ class _Transform(NamedTuple):
     orientation: list[float]
 
 
-def _transform(value: Any, where: _Where) -> _Transform:
+def _transform(value: Any, where: Place) -> _Transform:
     data = _mapping(value, where, "transform", {"to", "pose"}, {"to", "pose"})
     to = data["to"]
     if not isinstance(to, str) or not to:

@@ -50,6 +50,7 @@ from .document_checks import (
     check_keys,
     choice_field,
     choices,
+    document,
     evidence_field,
     list_field,
     number_field,
@@ -89,7 +90,7 @@ _OTHER_FORMATS = {
     DEMONSTRATIONS_FORMAT: "this is a demonstrations file, not a task model; learn a "
                            "model from it first: kfsem learn DEMONSTRATIONS -o MODEL",
 }
-_LOAD_ADVICE = (" Fix that field, or learn the model again with `kfsem learn` "
+_LOAD_ADVICE = ("Fix that field, or learn the model again with `kfsem learn` "
                 "(or kfsem_csp.learn and save_model).")
 
 
@@ -97,11 +98,11 @@ _LOAD_ADVICE = (" Fix that field, or learn the model again with `kfsem learn` "
 
 
 def _loading(source: str) -> Place:
-    return Place(f"model file '{source}'", _LOAD_ADVICE)
+    return document(f"model file '{source}'", _LOAD_ADVICE)
 
 
 def _saving(path: object) -> Place:
-    return Place(f"the model cannot be saved to '{path}'", " Nothing was written.")
+    return document(f"the model cannot be saved to '{path}'", "Nothing was written.")
 
 
 # --------------------------------------------------------------------- JSON hygiene
@@ -176,7 +177,7 @@ def _check_format(data: Any, place: Place) -> None:
         raise place.fail("it has no 'format' field; it is not a kfsem task model")
     fmt = data["format"]
     if isinstance(fmt, str) and fmt in _OTHER_FORMATS:
-        raise ModelFileError(f"{place.header}: {_OTHER_FORMATS[fmt]}")
+        raise ModelFileError(f"{place.header}: {_OTHER_FORMATS[fmt]}", place=place)
     if not (isinstance(fmt, str) and fmt == MODEL_FORMAT):
         raise wrong(place, "format", fmt, f"{MODEL_FORMAT!r} (the only format this "
                                             "version of kfsem-csp reads)")
@@ -502,7 +503,7 @@ def _parse(text: str, place: Place) -> Any:
         raise _unreadable(problem, place) from None
 
 
-def _unreadable(problem: JsonTextProblem, place: Place) -> ModelFileError:
+def _unreadable(problem: JsonTextProblem, place: Place) -> KfsemError:
     """The error for a model file whose text is not a JSON document."""
     messages = {
         "syntax": f"it is not valid JSON ({problem.detail} at line {problem.line}, column "
