@@ -196,9 +196,9 @@ def cube_and_box(x: float, z: float):
 ])
 def test_on_bounds_are_inclusive(on_box, name, x, z, dx, dz):
     assert "relation:c2-on-c4" in [c.id for c in on_box.constraints()]
-    assert on_box.config.on_top_tolerance == 0.01
+    assert on_box.config.geometry.on_top_tolerance == 0.01
     assert_accepted(on_box, cube_and_box(x, z), TRIPLE)
-    bound = 0.05 if name == "footprint" else on_box.config.on_top_tolerance
+    bound = 0.05 if name == "footprint" else on_box.config.geometry.on_top_tolerance
     assert_rejected(on_box, cube_and_box(beyond(x, bound, dx), beyond(z, bound, dz)), TRIPLE,
                     "relation:c2-on-c4")
 
@@ -226,7 +226,7 @@ def plate_and_ball(x: float, z: float):
 def test_has_bounds_are_inclusive(plate, name, x, z, dx, dz):
     assert "relation:c3-has-c4" in [c.id for c in plate.constraints()]
     assert_accepted(plate, plate_and_ball(x, z), TRIPLE)
-    bound = 0.06 if name == "footprint" else plate.config.on_top_tolerance
+    bound = 0.06 if name == "footprint" else plate.config.geometry.on_top_tolerance
     assert_rejected(plate, plate_and_ball(beyond(x, bound, dx), beyond(z, bound, dz)), TRIPLE,
                     "relation:c3-has-c4")
 
@@ -243,7 +243,7 @@ def beside():
 
 
 def test_a_gap_of_the_next_to_distance_is_accepted_three_slacks_more_rejected(beside):
-    distance = beside.config.next_to_distance
+    distance = beside.config.geometry.next_to_distance
     assert distance == 0.05
 
     def room(x: float):  # the cube's right side is at 0.42, the triangle's left at x - 0.02

@@ -8,6 +8,7 @@ import re
 import pytest
 
 from kfsem_csp import KfsemError, LearningConfig
+from kfsem_csp.config import Geometry
 
 PAPER_DEFAULTS = {"w_max": 0.02, "correlation_threshold": 0.65, "range_rule": "two_sigma",
                   "range_sigmas": 2.0, "std_ddof": 1}
@@ -63,7 +64,7 @@ def test_to_dict_is_json_and_from_dict_gives_the_same_config():
     settings = json.loads(json.dumps(config.to_dict()))
     assert settings == config.to_dict()
     # every setting, and the per-attribute overrides only when there are some
-    assert set(settings) == {f.name for f in dataclasses.fields(LearningConfig)} - {"attributes"}
+    assert set(settings) == set(LearningConfig.stored_names()) - {"attributes"}
     assert LearningConfig.from_dict(settings) == config
     assert LearningConfig.from_dict(settings) != LearningConfig()
 
@@ -99,8 +100,8 @@ def test_an_override_changes_what_is_learned_for_its_attribute():
 
 def test_from_dict_takes_some_settings_and_defaults_the_rest():
     config = LearningConfig.from_dict({"next_to_distance": 0.1})
-    assert config.next_to_distance == 0.1
-    assert dataclasses.replace(config, next_to_distance=0.05) == LearningConfig()
+    assert config.geometry == Geometry(next_to_distance=0.1)
+    assert dataclasses.replace(config, geometry=Geometry()) == LearningConfig()
     assert LearningConfig.from_dict({}) == LearningConfig()
 
 
@@ -134,8 +135,9 @@ def test_settings_are_keywords_and_the_config_is_frozen():
     ({"next_to_distance": None}, r"next_to_distance is None"),
 ])
 def test_a_bad_setting_is_a_kfsem_error_naming_it(change, message):
+    geometric = set(change) <= {f.name for f in dataclasses.fields(Geometry)}
     with pytest.raises(KfsemError, match=message):
-        LearningConfig(**change)
+        Geometry(**change) if geometric else LearningConfig(**change)
     with pytest.raises(KfsemError, match=message):
         LearningConfig.from_dict(change)
 

@@ -8,6 +8,7 @@ from scipy.spatial import ConvexHull
 from scipy.spatial.transform import Rotation
 
 from kfsem_csp import LearningConfig
+from kfsem_csp.config import Geometry
 from kfsem_csp.geometry import (
     boxes_of,
     centre_over,
@@ -319,9 +320,9 @@ def _pair(a_xyz, b_xyz=(0.0, 0.0, 0.05), a_extent=0.04, b_extent=0.1):
 
 @pytest.mark.parametrize("noise", [0.0, 0.004])
 def test_the_noise_margin_moves_the_on_bounds_by_three_sigma(noise):
-    config = LearningConfig(sensor_noise=noise)
+    config = LearningConfig(geometry=Geometry(sensor_noise=noise))
     margin = 3 * noise
-    gap = config.on_top_tolerance + margin  # the bottom this far above the support's top
+    gap = config.geometry.on_top_tolerance + margin  # the bottom this far above the support's top
     edge = 0.05 + margin  # the centre this far from the support's centre (its half width 0.05)
     one, two = np.array([0]), np.array([1])
     for xyz, held in [((0.0, 0.0, 0.12 + gap), True),

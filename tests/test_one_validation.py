@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import pickle
+import re
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +18,7 @@ import pytest
 from kfsem_csp import (
     InputFormatError,
     KfsemError,
+    LearningConfig,
     ModelFileError,
     ObjectiveError,
     RulesError,
@@ -121,3 +123,45 @@ def test_an_error_without_a_place_has_the_empty_one_and_places_survive_pickling(
     assert type(copy) is InputFormatError and str(copy) == str(error) == (
         "file 'd.json', keyframe 3: bad. Fix it")
     assert copy.place == error.place
+
+
+# ------------------------------------------------------- the geometry record and its checks
+
+
+def test_an_old_model_file_reads_its_geometry_from_the_flat_config():
+    import kfsem_csp as kf
+    from kfsem_csp.config import Geometry
+
+    root = Path(__file__).resolve().parent.parent
+    stored = json.loads((root / "models" / "stacking.json").read_text())["graph"]["config"]
+    model = kf.load_model(root / "models" / "stacking.json")
+    assert model.config.geometry == Geometry(
+        next_to_distance=stored["next_to_distance"], on_top_tolerance=stored["on_top_tolerance"],
+        sensor_noise=stored["sensor_noise"])
+    assert not hasattr(model.config, "sensor_noise")  # one name, in one record
+    assert model.config.to_dict() == {k: v for k, v in stored.items()}  # written back the same
+
+
+def test_a_stored_config_without_geometry_takes_the_papers():
+    from kfsem_csp.config import Geometry
+
+    old = {k: v for k, v in LearningConfig().to_dict().items()
+           if k not in ("next_to_distance", "on_top_tolerance", "sensor_noise")}
+    assert LearningConfig.from_stored(old).geometry == Geometry(sensor_noise=0.0)
+
+
+def test_the_geometry_record_checks_its_own_settings():
+    from kfsem_csp.config import Geometry
+
+    with pytest.raises(KfsemError, match=r"^Geometry.sensor_noise is -0.1; it must be a number"):
+        Geometry(sensor_noise=-0.1)
+    with pytest.raises(KfsemError, match=r"Geometry.next_to_distance is infinite"):
+        Geometry(next_to_distance=float("inf"))
+    with pytest.raises(KfsemError, match="LearningConfig.geometry is 0.05; give"):
+        LearningConfig(geometry=0.05)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("value", [None, "3", [3]])
+def test_a_non_number_count_is_a_kfsem_error_not_a_type_error(value):
+    with pytest.raises(KfsemError, match=f"min_correlation_samples is {re.escape(repr(value))}"):
+        LearningConfig(min_correlation_samples=value)

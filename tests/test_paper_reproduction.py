@@ -88,7 +88,7 @@ def test_serving_scene_2_picks_the_box_with_the_orange(case):
     assert describe(scene, solution.assignment["c5"], "instance") == ("orange",)
     assert describe(scene, solution.assignment["c2"], "color", "instance") == ("green", "apple")
     inside = on_matrix(scene.positions, scene.orientations, scene.extents, [orange], [box],
-                       tolerance=model.config.on_top_tolerance)
+                       tolerance=model.config.geometry.on_top_tolerance)
     assert inside[0, 0]  # the chosen box is the one holding the orange
 
 

@@ -1,4 +1,12 @@
-"""Learning thresholds: configuration, kept apart from what is learned."""
+"""Learning thresholds and the geometry of spatial relations: configuration, kept apart
+from what is learned.
+
+Every setting's check is declared once, on its field (:func:`_setting`): the kind of value
+it takes (a number, a switch, one of named rules) and its bounds. One checker
+(:func:`_check_settings`) reads those declarations for :class:`LearningConfig` and
+:class:`Geometry` alike, so a new setting gets its checks, its JSON form (``null`` for an
+infinite one) and its place in the documentation's rules by its declaration alone.
+"""
 
 from __future__ import annotations
 
@@ -11,19 +19,118 @@ from typing import Any, ClassVar, Literal
 
 from .errors import KfsemError
 
-__all__ = ["LearningConfig"]
+__all__ = ["Geometry", "LearningConfig"]
 
 RangeRule = Literal["tolerance", "two_sigma", "min_max"]
-_RANGE_RULES = ("tolerance", "two_sigma", "min_max")
 LinearToleranceRule = Literal["tolerance", "sigmas"]
-_LINEAR_TOLERANCE_RULES = ("tolerance", "sigmas")
-#: Settings that name a rule: (the setting, the rules it may name).
-_RULES = (("range_rule", _RANGE_RULES), ("linear_tolerance_rule", _LINEAR_TOLERANCE_RULES))
-#: Settings that count things: a whole number is needed (3.0 is taken for 3).
-_WHOLE = ("std_ddof", "min_correlation_samples")
-#: Settings that are shares or probabilities: at most 1.
-_SHARES = ("correlation_threshold", "correlation_p_value", "order_p_value", "agreement",
-           "situational_chance", "range_normality_p_value")
+
+
+@dataclass(frozen=True)
+class _Rule:
+    """How one setting is checked (a field's ``metadata["rule"]``).
+
+    A number of at least 0 and finite unless said otherwise; ``choices``: one of these
+    names instead; ``switch``: true or false instead.
+    """
+
+    choices: tuple[str, ...] = ()
+    switch: bool = False
+    share: bool = False  # at most 1
+    between: bool = False  # strictly between 0 and 1 (checked before the others)
+    whole: bool = False  # a whole number (3.0 is taken for 3)
+    least: tuple[float, str] | None = None  # a larger lower bound, and why (checked first)
+    options: tuple[float, ...] = ()  # the only numbers allowed (checked first)
+    unbounded: bool = False  # may be infinite (off), stored as JSON null
+
+
+def _setting(default: Any, **rule: Any) -> Any:
+    """A field whose checks are declared with it (the keywords of :class:`_Rule`)."""
+    return dataclasses.field(default=default, metadata={"rule": _Rule(**rule)})
+
+
+def _rules(record: type) -> dict[str, _Rule]:
+    return {field.name: field.metadata["rule"] for field in dataclasses.fields(record)
+            if "rule" in field.metadata}
+
+
+def _first_checks(record: str, name: str, rule: _Rule, value: Any) -> None:
+    """The checks a setting's own rule puts before the common ones."""
+    if rule.choices and value not in rule.choices:
+        raise KfsemError(f"{record}.{name} is {value!r}; "
+                         f"use one of {', '.join(map(repr, rule.choices))}")
+    if rule.options and value not in rule.options:
+        raise KfsemError(f"{record}.{name} is {value!r}; use "
+                         + " or ".join(f"{option:g}" for option in rule.options))
+    if rule.least is not None and isinstance(value, (int, float)) and value < rule.least[0]:
+        raise KfsemError(f"{record}.{name} must be at least {rule.least[0]:g}: {rule.least[1]}")
+    if rule.between and isinstance(value, (int, float)) and not 0 < value < 1:
+        raise KfsemError(f"{record}.{name} is {value!r}; it must lie between 0 and 1 "
+                         "(e.g. 0.95)")
+
+
+def _common_checks(record: str, name: str, rule: _Rule, value: Any,
+                   unbounded: tuple[str, ...]) -> None:
+    """Every switch is a bool, every number a real number of at least 0 within its rule."""
+    if rule.switch:
+        if not isinstance(value, bool):
+            raise KfsemError(f"{record}.{name} is {value!r}; it must be true or false")
+        return
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not value >= 0:
+        raise KfsemError(f"{record}.{name} is {value!r}; it must be a number of at least 0")
+    if value == math.inf and not rule.unbounded:
+        raise KfsemError(f"{record}.{name} is infinite; give a finite number (only "
+                         + ", ".join(unbounded) + " may be off)")
+    if rule.whole and value != int(value):
+        raise KfsemError(f"{record}.{name} is {value!r}; give a whole number")
+    if rule.share and value > 1:
+        raise KfsemError(f"{record}.{name} is {value!r}; it is a share between 0 and 1")
+
+
+def _check_settings(settings: object, between: Any = None) -> None:
+    """Check every declared setting of a record: the first checks of all, then ``between``
+    (a record's own check), then the common checks of all, in field order."""
+    record = type(settings).__name__
+    rules = _rules(type(settings))
+    for name, rule in rules.items():
+        _first_checks(record, name, rule, getattr(settings, name))
+    if between is not None:
+        between()
+    unbounded = tuple(sorted(name for name, rule in rules.items() if rule.unbounded))
+    for name, rule in rules.items():
+        if not rule.choices:
+            _common_checks(record, name, rule, getattr(settings, name), unbounded)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Geometry:
+    """The geometry of the spatial relations ("on", "next to", "has"), as learning saw it
+    and reproduction must judge it: a task model's ``config.geometry``.
+
+    In a model file these three settings stay where they always were, among ``config``'s
+    settings (``docs/model-schema.md``), so files of any version read alike.
+
+    Parameters
+    ----------
+    next_to_distance
+        Largest horizontal gap between two objects' bounding boxes for them to
+        be "next to" each other.
+    on_top_tolerance
+        Largest vertical gap between an object's bottom and another's top for
+        it to rest "on top of" the other.
+    sensor_noise
+        The standard deviation (m) of recorded positions. Spatial relations
+        allow three times it: "on" lets the centre lie that far outside the
+        support's footprint and the bottom that much farther from its top,
+        "next to" lets the gap and the height overlap miss by as much. The
+        paper's rules: 0.
+    """
+
+    next_to_distance: float = _setting(0.05)
+    on_top_tolerance: float = _setting(0.01)
+    sensor_noise: float = _setting(0.005)
+
+    def __post_init__(self) -> None:
+        _check_settings(self)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -93,24 +200,15 @@ class LearningConfig:
     min_correlation_samples
         Fewest demonstrations for a correlation to mean anything (with two,
         any two varying attributes correlate perfectly).
-    next_to_distance
-        Largest horizontal gap between two objects' bounding boxes for them to
-        be "next to" each other.
-    on_top_tolerance
-        Largest vertical gap between an object's bottom and another's top for
-        it to rest "on top of" the other.
+    geometry
+        The spatial relations' thresholds (:class:`Geometry`: ``next_to_distance``,
+        ``on_top_tolerance``, ``sensor_noise``), used by learning and by reproduction.
     grasp_radius
         When ``held`` is derived from the gripper, the object whose centre is
         nearest the end effector, and within this distance, is the one grasped.
     continuous_change_tolerance
         A continuous attribute counts as changed between keyframes only when
         it moves by more than this (so perception noise is not an action).
-    sensor_noise
-        The standard deviation (m) of recorded positions. Spatial relations
-        allow three times it: "on" lets the centre lie that far outside the
-        support's footprint and the bottom that much farther from its top,
-        "next to" lets the gap and the height overlap miss by as much. The
-        paper's rules: 0.
     relevance_ratio
         A continuous attribute of a group is constrained only when its
         standard deviation across demonstrations is also below this share of
@@ -170,33 +268,33 @@ class LearningConfig:
         attribute not named uses the settings above.
     """
 
-    w_max: float = 0.02
-    correlation_threshold: float = 0.65
-    range_rule: RangeRule = "tolerance"
-    range_sigmas: float = 2.0
-    std_ddof: int = 1
-    range_floor: float = 0.005
-    linear_tolerance_rule: LinearToleranceRule = "tolerance"
-    linear_tolerance_sigmas: float = 2.0
-    linear_tolerance_floor: float = 0.003
-    linear_tolerance_confidence: float = 0.99
-    min_correlation_samples: int = 3
-    next_to_distance: float = 0.05
-    on_top_tolerance: float = 0.01
-    grasp_radius: float = 0.08
-    continuous_change_tolerance: float = 0.001
-    range_coverage: float = 0.95
-    range_confidence: float = 0.9
-    range_normality_p_value: float = 0.05
-    sensor_noise: float = 0.005
-    relevance_ratio: float = 0.5
-    correlation_p_value: float = 0.05
-    order_margin: float = 0.002
-    order_p_value: float = 0.05
-    situational_evidence: bool = True
-    situational_chance: float = 0.05
-    agreement: float = 0.6
-    regrasp: bool = True
+    w_max: float = _setting(0.02)
+    correlation_threshold: float = _setting(0.65, share=True)
+    range_rule: RangeRule = _setting("tolerance", choices=("tolerance", "two_sigma", "min_max"))
+    range_sigmas: float = _setting(2.0)
+    std_ddof: int = _setting(1, options=(0, 1), whole=True)
+    range_floor: float = _setting(0.005)
+    linear_tolerance_rule: LinearToleranceRule = _setting("tolerance",
+                                                          choices=("tolerance", "sigmas"))
+    linear_tolerance_sigmas: float = _setting(2.0)
+    linear_tolerance_floor: float = _setting(0.003)
+    linear_tolerance_confidence: float = _setting(0.99, between=True)
+    min_correlation_samples: int = _setting(3, whole=True, least=(
+        3, "with two demonstrations every correlation is +-1"))
+    geometry: Geometry = dataclasses.field(default_factory=Geometry)
+    grasp_radius: float = _setting(0.08)
+    continuous_change_tolerance: float = _setting(0.001)
+    range_coverage: float = _setting(0.95, between=True)
+    range_confidence: float = _setting(0.9, between=True)
+    range_normality_p_value: float = _setting(0.05, share=True)
+    relevance_ratio: float = _setting(0.5, unbounded=True)
+    correlation_p_value: float = _setting(0.05, share=True)
+    order_margin: float = _setting(0.002, unbounded=True)
+    order_p_value: float = _setting(0.05, share=True)
+    situational_evidence: bool = _setting(True, switch=True)
+    situational_chance: float = _setting(0.05, share=True)
+    agreement: float = _setting(0.6, share=True)
+    regrasp: bool = _setting(True, switch=True)
     attributes: Mapping[str, Mapping[str, Any]] = dataclasses.field(default_factory=dict)
 
     #: The settings an entry of ``attributes`` may override.
@@ -219,7 +317,7 @@ class LearningConfig:
         """The paper's rules (Sen et al. 2024), which reproduce its tables."""
         rules: dict[str, Any] = {
             "range_rule": "two_sigma", "linear_tolerance_rule": "sigmas",
-            "sensor_noise": 0.0, "correlation_p_value": 1.0,
+            "geometry": Geometry(sensor_noise=0.0), "correlation_p_value": 1.0,
             "relevance_ratio": math.inf,
             "order_margin": math.inf, "order_p_value": 1.0, "situational_evidence": False,
             "situational_chance": 1.0, "regrasp": False, "agreement": 1.0,
@@ -227,46 +325,10 @@ class LearningConfig:
         return cls(**{**rules, **changes})
 
     def __post_init__(self) -> None:
-        for name, rules in _RULES:
-            if getattr(self, name) not in rules:
-                raise KfsemError(f"LearningConfig.{name} is {getattr(self, name)!r}; "
-                                 f"use one of {', '.join(map(repr, rules))}")
-        if self.std_ddof not in (0, 1):
-            raise KfsemError(f"LearningConfig.std_ddof is {self.std_ddof!r}; use 0 or 1")
-        if self.min_correlation_samples < 3:
-            raise KfsemError(
-                "LearningConfig.min_correlation_samples must be at least 3: "
-                "with two demonstrations every correlation is +-1"
-            )
-        for name in ("range_coverage", "range_confidence", "linear_tolerance_confidence"):
-            value = getattr(self, name)
-            if isinstance(value, (int, float)) and not 0 < value < 1:
-                raise KfsemError(f"LearningConfig.{name} is {value!r}; it must lie between 0 "
-                                 "and 1 (e.g. 0.95)")
-        self._check_attributes()
-        for field in dataclasses.fields(self):
-            value = getattr(self, field.name)
-            if field.name == "attributes" or field.name in dict(_RULES):
-                continue
-            if isinstance(field.default, bool):
-                if not isinstance(value, bool):
-                    raise KfsemError(f"LearningConfig.{field.name} is {value!r}; it must be "
-                                     "true or false")
-                continue
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not value >= 0:
-                raise KfsemError(
-                    f"LearningConfig.{field.name} is {value!r}; it must be a "
-                    "number of at least 0"
-                )
-            if value == math.inf and field.name not in self.UNBOUNDED:
-                raise KfsemError(f"LearningConfig.{field.name} is infinite; give a finite "
-                                 "number (only " + ", ".join(self.UNBOUNDED) + " may be off)")
-            if field.name in _WHOLE and value != int(value):
-                raise KfsemError(f"LearningConfig.{field.name} is {value!r}; give a whole "
-                                 "number")
-            if field.name in _SHARES and value > 1:
-                raise KfsemError(f"LearningConfig.{field.name} is {value!r}; it is a share "
-                                 "between 0 and 1")
+        if not isinstance(self.geometry, Geometry):
+            raise KfsemError(f"LearningConfig.geometry is {self.geometry!r}; give a "
+                             "kfsem_csp.config.Geometry")
+        _check_settings(self, self._check_attributes)
 
     def _check_attributes(self) -> None:
         if not isinstance(self.attributes, Mapping):
@@ -293,15 +355,23 @@ class LearningConfig:
         object.__setattr__(self, "attributes", MappingProxyType(frozen))
 
     #: Settings that may be infinite (off), stored as JSON ``null``.
-    UNBOUNDED: ClassVar[tuple[str, ...]] = ("order_margin", "relevance_ratio")
+    UNBOUNDED: ClassVar[tuple[str, ...]]
 
     def to_dict(self) -> dict[str, Any]:
-        """The configuration as a JSON-ready dictionary (infinity as ``None``)."""
+        """The configuration as a JSON-ready dictionary (infinity as ``None``).
+
+        The geometry's settings are stored among the others, where model files have
+        always kept them.
+        """
         def stored(key: str, value: Any) -> Any:
             return None if key in self.UNBOUNDED and value == math.inf else value
 
-        data = {field.name: stored(field.name, getattr(self, field.name))
-                for field in dataclasses.fields(self) if field.name != "attributes"}
+        data: dict[str, Any] = {}
+        for field in dataclasses.fields(self):
+            if field.name == "geometry":
+                data.update(dataclasses.asdict(self.geometry))
+            elif field.name != "attributes":
+                data[field.name] = stored(field.name, getattr(self, field.name))
         if self.attributes:  # left out when empty: files of models without overrides stay as they were
             data["attributes"] = {name: {key: stored(key, value)
                                          for key, value in overrides.items()}
@@ -309,9 +379,16 @@ class LearningConfig:
         return data
 
     @classmethod
+    def stored_names(cls) -> tuple[str, ...]:
+        """The settings a stored configuration may hold, the geometry's among them."""
+        return tuple(name for field in dataclasses.fields(cls)
+                     for name in ([f.name for f in dataclasses.fields(Geometry)]
+                                  if field.name == "geometry" else [field.name]))
+
+    @classmethod
     def from_dict(cls, data: dict[str, Any]) -> LearningConfig:
         """Rebuild a configuration; unknown keys are an error, not ignored."""
-        known = {field.name for field in dataclasses.fields(cls)}
+        known = set(cls.stored_names())
         unknown = sorted(set(data) - known)
         if unknown:
             raise KfsemError(
@@ -319,7 +396,9 @@ class LearningConfig:
             )
         settings: dict[str, Any] = {key: math.inf if value is None and key in cls.UNBOUNDED
                                     else value for key, value in data.items()}
-        return cls(**settings)
+        geometry = {field.name: settings.pop(field.name)
+                    for field in dataclasses.fields(Geometry) if field.name in settings}
+        return cls(**settings, geometry=Geometry(**geometry))
 
     @classmethod
     def from_stored(cls, data: dict[str, Any]) -> LearningConfig:
@@ -332,3 +411,7 @@ class LearningConfig:
         earlier = {"linear_tolerance_confidence": data["range_confidence"]} if (
             "range_confidence" in data and "linear_tolerance_confidence" not in data) else {}
         return cls.from_dict({**cls.paper().to_dict(), **earlier, **data})
+
+
+LearningConfig.UNBOUNDED = tuple(sorted(
+    name for name, rule in _rules(LearningConfig).items() if rule.unbounded))

@@ -314,20 +314,22 @@ def relation_pairs_in(relation: str, boxes: Boxes, rows: np.ndarray, cols: np.nd
 
     ``"on"``: ``rows[k]`` is on or in ``cols[l]``; ``"next_to"``: they are next
     to each other; ``"has"``: ``cols[l]`` is on or in ``rows[k]``. Thresholds
-    come from ``config`` (a :class:`~kfsem_csp.LearningConfig`), with a margin
-    of three times its ``sensor_noise`` for measurement noise. ``boxes``
+    come from ``config.geometry`` (a :class:`~kfsem_csp.LearningConfig`'s
+    :class:`~kfsem_csp.config.Geometry`), with a margin of three times its
+    ``sensor_noise`` for measurement noise. ``boxes``
     (:func:`boxes_of`) are built once for a keyframe or scene asked several
     relations.
     """
-    margin = NOISE_MARGIN * config.sensor_noise
+    geometry = config.geometry
+    margin = NOISE_MARGIN * geometry.sensor_noise
     if relation == "on":
-        return _on_in(boxes, rows, cols, config.on_top_tolerance, margin)
+        return _on_in(boxes, rows, cols, geometry.on_top_tolerance, margin)
     if relation == "has":
-        j, i = _on_in(boxes, cols, rows, config.on_top_tolerance, margin)
+        j, i = _on_in(boxes, cols, rows, geometry.on_top_tolerance, margin)
         return i, j
     if relation == "next_to":
-        return _next_to_in(boxes, rows, cols, config.next_to_distance, config.on_top_tolerance,
-                           margin)
+        return _next_to_in(boxes, rows, cols, geometry.next_to_distance,
+                           geometry.on_top_tolerance, margin)
     raise ModelFileError(f"unknown spatial relation {relation!r}; "
                          "expected 'on', 'next_to' or 'has'")
 

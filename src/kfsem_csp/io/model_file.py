@@ -29,7 +29,6 @@ then writes it atomically (:func:`write_text_atomically`).
 from __future__ import annotations
 
 import copy
-import dataclasses
 import json
 import math
 from collections.abc import Callable, Mapping
@@ -215,20 +214,21 @@ def _check_schema(graph: dict, place: Place) -> dict[str, str]:
 def _check_config(graph: dict, place: Place) -> None:
     config = object_field(graph, "config", place)
     place = place.at("'config'")
-    for field in dataclasses.fields(LearningConfig):
-        if field.name not in config:
+    defaults = LearningConfig().to_dict()  # the geometry's settings among the others
+    for name in LearningConfig.stored_names():
+        if name not in config:
             continue  # as when it was learned: see LearningConfig.from_stored
-        value = config[field.name]
-        if field.name == "attributes":  # per-attribute overrides: LearningConfig checks them
+        value, default = config[name], defaults.get(name)
+        if name == "attributes":  # per-attribute overrides: LearningConfig checks them
             object_field(config, "attributes", place)
-        elif isinstance(field.default, bool):
+        elif isinstance(default, bool):
             if not isinstance(value, bool):
-                raise wrong(place, field.name, value, "true or false")
-        elif isinstance(field.default, str):
+                raise wrong(place, name, value, "true or false")
+        elif isinstance(default, str):
             if not isinstance(value, str):
-                raise wrong(place, field.name, value, "a string")
-        elif not (value is None and field.name in LearningConfig.UNBOUNDED):
-            number_field(config, field.name, place, low=0.0)  # LearningConfig takes 1.0 for 1
+                raise wrong(place, name, value, "a string")
+        elif not (value is None and name in LearningConfig.UNBOUNDED):
+            number_field(config, name, place, low=0.0)  # LearningConfig takes 1.0 for 1
     try:
         LearningConfig.from_stored(config)
     except (KfsemError, TypeError, ValueError) as error:

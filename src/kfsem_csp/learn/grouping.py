@@ -126,7 +126,7 @@ def _pose_samples(demos: DemonstrationSet, members: tuple[KeptKeyframe, ...]
 def agreement_reach(config: LearningConfig) -> float:
     """How far from a released object another may be to be taken as its reference by the
     other demonstrations' agreement: "next to", plus twice the noise margin."""
-    return config.next_to_distance + 2 * NOISE_MARGIN * config.sensor_noise
+    return config.geometry.next_to_distance + 2 * NOISE_MARGIN * config.geometry.sensor_noise
 
 
 def _by_agreement(demos: DemonstrationSet, members: tuple[KeptKeyframe, ...],

@@ -141,7 +141,7 @@ def _release_reference(demo: Demonstration, k: int, actor: int, config: Learning
         candidates = others[near]
         ranked = [demo.object_ids[int(i)] for i in candidates[np.lexsort((candidates, gaps[near]))]]
         return ranked[0], "next_to", tuple(ranked[1:])  # the first (lowest id) of a tie
-    if config.sensor_noise > 0:
+    if config.geometry.sensor_noise > 0:
         below = _support_below(boxes, actor, others, config)
         if below is not None:
             return demo.object_ids[below], "on", ()
@@ -155,10 +155,10 @@ def _support_below(boxes: Boxes, actor: int, others: np.ndarray,
     A release recorded a little too high, or a little off-centre, still lands on
     what is under it: a recording's noise must not turn "on" into "nowhere".
     """
-    margin = NOISE_MARGIN * config.sensor_noise
+    margin = NOISE_MARGIN * config.geometry.sensor_noise
     under = centre_over(boxes, actor, others, margin)
     bottom, tops = boxes.bottom[actor], boxes.top[others]
-    under &= tops <= bottom + config.on_top_tolerance + margin
+    under &= tops <= bottom + config.geometry.on_top_tolerance + margin
     if not under.any():
         return None
     return int(others[under][np.argmin(bottom - tops[under])])
@@ -177,7 +177,7 @@ def _grasped(demo: Demonstration, k: int, config: LearningConfig) -> int | None:
     hand = demo.ee_positions[last] - demo.ee_positions[k]
     lag = np.linalg.norm(demo.positions[last, near] - demo.positions[k, near] - hand, axis=1)
     # Lags within the noise of the least are alike (a hand that barely moved): then nearest.
-    alike = near[lag <= lag.min() + 2 * NOISE_MARGIN * config.sensor_noise + 1e-3]
+    alike = near[lag <= lag.min() + 2 * NOISE_MARGIN * config.geometry.sensor_noise + 1e-3]
     return int(alike[np.argmin(distances[alike])])  # the first (lowest id) of a tie
 
 

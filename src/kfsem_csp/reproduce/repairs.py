@@ -452,7 +452,7 @@ def _placed(scene: Scene, partner: int, placed: str | None, extent: np.ndarray,
     x, y, z = (float(v) for v in scene.positions[partner])
     if placed == "on":
         return x, y, z + float(half[2]) + float(extent[2]) / 2
-    gap = config.next_to_distance / 2
+    gap = config.geometry.next_to_distance / 2
     return (x + float(half[0]) + gap + float(extent[0]) / 2, y,
             z - float(half[2]) + float(extent[2]) / 2)
 
