@@ -165,3 +165,28 @@ def test_the_geometry_record_checks_its_own_settings():
 def test_a_non_number_count_is_a_kfsem_error_not_a_type_error(value):
     with pytest.raises(KfsemError, match=f"min_correlation_samples is {re.escape(repr(value))}"):
         LearningConfig(min_correlation_samples=value)
+
+
+# ----------------------------------------- rules and objectives: each field declares its reader
+
+
+def test_every_field_of_the_rules_and_objectives_declares_how_it_is_read():
+    import dataclasses
+
+    from kfsem_csp.reproduce.objectives import NotInGoal, Weights
+    from kfsem_csp.reproduce.rules import Rules
+
+    for record in (Rules, Box, Sphere, Travel, BaseDistance, NotInGoal, Weights):
+        assert all(callable(f.metadata.get("read")) for f in dataclasses.fields(record)), record
+
+
+def test_a_replaced_field_is_read_again():
+    import dataclasses
+
+    from kfsem_csp.reproduce.rules import Rules
+
+    with pytest.raises(ObjectiveError, match="Travel.start is"):
+        dataclasses.replace(Travel(), start=STRING_AND_BOOL)
+    with pytest.raises(RulesError, match="every item must be a non-empty string id"):
+        dataclasses.replace(Rules(), exclude=["O1", ""])
+    assert dataclasses.replace(Rules(), exclude="O1").exclude == frozenset({"O1"})

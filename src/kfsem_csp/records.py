@@ -16,6 +16,7 @@ where there is one, the object and keyframe.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import numbers
 import re
@@ -176,6 +177,25 @@ def point(value: Any, what: str, error: type[KfsemError]) -> tuple[float, float,
     if not all(math.isfinite(v) for v in (x, y, z)):
         raise error(f"{what} is ({x}, {y}, {z}); every coordinate must be a finite number")
     return x, y, z
+
+
+def read_as(read: Callable[[Any], Any], **default: Any) -> Any:
+    """A record's field that declares how its value is read: ``read`` checks what it is
+    given and returns the value to store, or raises a :class:`KfsemError` that names it.
+
+    ``default`` is ``default=`` or ``default_factory=`` of :func:`dataclasses.field`;
+    :func:`read_fields` in the record's ``__post_init__`` applies the readers.
+    """
+    return dataclasses.field(**default, metadata={"read": read})
+
+
+def read_fields(record: Any) -> None:
+    """Store in each field of a frozen record what its declared reader makes of the value
+    (in field order, so the first bad field is the one named)."""
+    for field in dataclasses.fields(record):
+        read = field.metadata.get("read")
+        if read is not None:
+            object.__setattr__(record, field.name, read(getattr(record, field.name)))
 
 
 def _where(index: tuple[int, ...], ids: tuple[str, ...], keyed: bool) -> str:

@@ -19,10 +19,11 @@ objects in id order). This module only computes costs (numpy); the solver sees t
 
 from __future__ import annotations
 
+import functools
 import math
 from collections import Counter
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -32,7 +33,7 @@ from ..errors import ObjectiveError
 from ..geometry import RELATIONS, boxes_of, relation_pairs_in
 from ..model.task_model import TaskModel
 from ..pair_sets import SparsePairs
-from ..records import Scene, point
+from ..records import Scene, point, read_as, read_fields
 
 __all__ = ["RESOLUTION", "MAX_COST_METRES", "Travel", "BaseDistance", "NotInGoal", "Weights", "Objective",
            "CostTable", "PairCost", "cost_table", "ObjectiveError"]
@@ -52,28 +53,61 @@ def _weight(value: Any, name: str) -> float:
     return float(value)
 
 
+def _point_of(name: str) -> Callable[[Any], tuple[float, float, float]]:
+    return functools.partial(point, what=name, error=ObjectiveError)
+
+
+def _weight_of(name: str) -> Callable[[Any], float]:
+    return functools.partial(_weight, name=name)
+
+
+_MAPPINGS = "Weights takes objects={id: cost} and values={attribute: {value: cost}}"
+
+
+def _object_costs(objects: Any) -> dict[str, float]:
+    if not isinstance(objects, Mapping):
+        raise ObjectiveError(_MAPPINGS)
+    return {str(k): _weight(v, f"the weight of object {k!r}") for k, v in objects.items()}
+
+
+def _value_costs(values: Any) -> dict[str, dict[Any, float]]:
+    if not isinstance(values, Mapping):
+        raise ObjectiveError(_MAPPINGS)
+    costs_of: dict[str, dict[Any, float]] = {}
+    for attribute, costs in values.items():
+        if not isinstance(costs, Mapping):
+            raise ObjectiveError(f"Weights.values[{attribute!r}] is {costs!r}; give "
+                                 "{value: cost}")
+        costs_of[str(attribute)] = {value: _weight(cost, f"the weight of {attribute} {value!r}")
+                                    for value, cost in costs.items()}
+    return costs_of
+
+
+# Each term's fields declare how they are read (records.read_as); __post_init__ applies it.
+
+
 @dataclass(frozen=True)
 class Travel:
     """The end-effector's travel from ``start`` through every keyframe target, in order."""
 
-    start: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    weight: float = 1.0
+    start: tuple[float, float, float] = read_as(_point_of("Travel.start"),
+                                                default=(0.0, 0.0, 0.0))
+    weight: float = read_as(_weight_of("Travel.weight"), default=1.0)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "start", point(self.start, "Travel.start", ObjectiveError))
-        object.__setattr__(self, "weight", _weight(self.weight, "Travel.weight"))
+        read_fields(self)
 
 
 @dataclass(frozen=True)
 class BaseDistance:
     """The distance from ``base`` of each object a keyframe group handles, summed."""
 
-    base: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    weight: float = 1.0
+    base: tuple[float, float, float] = read_as(_point_of("BaseDistance.base"),
+                                               default=(0.0, 0.0, 0.0))
+    weight: float = read_as(_weight_of("BaseDistance.weight"), default=1.0)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "base", point(self.base, "BaseDistance.base", ObjectiveError))
-        object.__setattr__(self, "weight", _weight(self.weight, "BaseDistance.weight"))
+        read_fields(self)
 
 
 @dataclass(frozen=True)
@@ -85,10 +119,10 @@ class NotInGoal:
     reference object.
     """
 
-    weight: float = 1.0
+    weight: float = read_as(_weight_of("NotInGoal.weight"), default=1.0)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "weight", _weight(self.weight, "NotInGoal.weight"))
+        read_fields(self)
 
 
 @dataclass(frozen=True)
@@ -99,25 +133,11 @@ class Weights:
     values', counted once for each group that selects it.
     """
 
-    objects: Mapping[str, float] = field(default_factory=dict)
-    values: Mapping[str, Mapping[Any, float]] = field(default_factory=dict)
+    objects: Mapping[str, float] = read_as(_object_costs, default_factory=dict)
+    values: Mapping[str, Mapping[Any, float]] = read_as(_value_costs, default_factory=dict)
 
     def __post_init__(self) -> None:
-        if not isinstance(self.objects, Mapping) or not isinstance(self.values, Mapping):
-            raise ObjectiveError("Weights takes objects={id: cost} and "
-                                 "values={attribute: {value: cost}}")
-        objects = {str(k): _weight(v, f"the weight of object {k!r}")
-                   for k, v in self.objects.items()}
-        values: dict[str, dict[Any, float]] = {}
-        for attribute, costs in self.values.items():
-            if not isinstance(costs, Mapping):
-                raise ObjectiveError(f"Weights.values[{attribute!r}] is {costs!r}; give "
-                                     "{value: cost}")
-            values[str(attribute)] = {value: _weight(cost, f"the weight of {attribute} "
-                                                           f"{value!r}")
-                                      for value, cost in costs.items()}
-        object.__setattr__(self, "objects", objects)
-        object.__setattr__(self, "values", values)
+        read_fields(self)
 
 
 Term = Travel | BaseDistance | NotInGoal | Weights

@@ -35,8 +35,8 @@ from __future__ import annotations
 import difflib
 import functools
 import math
-from collections.abc import Iterable, Iterator, Mapping, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from dataclasses import dataclass
 from types import MappingProxyType
 from typing import TYPE_CHECKING, Any, ClassVar
 
@@ -48,7 +48,7 @@ from ..model.constraints import Constraint, ObjectConstraint
 from ..model.constraints.base import number_text
 from ..model.task_model import TaskModel
 from ..precision import at_most, within
-from ..records import Scene, is_real, natural_key, point
+from ..records import Scene, is_real, natural_key, point, read_as, read_fields
 
 if TYPE_CHECKING:
     from ..config import LearningConfig
@@ -76,8 +76,15 @@ _LISTED = 10
 # ---------------------------------------------------------------------- workspaces
 
 
-def _corner(value: Any, which: str) -> tuple[float, float, float]:
-    return point(value, f"the workspace's box corner '{which}'", RulesError)
+def _point_of(what: str) -> Callable[[Any], tuple[float, float, float]]:
+    return functools.partial(point, what=f"the workspace's {what}", error=RulesError)
+
+
+def _radius(radius: Any) -> float:
+    if not is_real(radius) or not math.isfinite(radius) or radius <= 0:
+        raise RulesError(f"a workspace sphere's radius is {radius!r}; give a positive, "
+                         "finite number of metres")
+    return float(radius)
 
 
 def _triple(point: Sequence[float]) -> str:
@@ -111,17 +118,15 @@ class Box:
     ``low`` and ``high`` are opposite corners, ``low <= high`` on every axis.
     """
 
-    low: tuple[float, float, float]
-    high: tuple[float, float, float]
+    low: tuple[float, float, float] = read_as(_point_of("box corner 'low'"))
+    high: tuple[float, float, float] = read_as(_point_of("box corner 'high'"))
 
     def __post_init__(self) -> None:
-        low, high = _corner(self.low, "low"), _corner(self.high, "high")
-        for axis, a, b in zip("xyz", low, high):
+        read_fields(self)
+        for axis, a, b in zip("xyz", self.low, self.high):
             if a > b:
                 raise RulesError(f"a workspace box needs low <= high on every axis, but on {axis} "
                                  f"low is {number_text(a)} and high is {number_text(b)}; swap them")
-        object.__setattr__(self, "low", low)
-        object.__setattr__(self, "high", high)
 
     @classmethod
     def parse(cls, text: str) -> Box:
@@ -144,17 +149,11 @@ class Sphere:
     """A ball in the model's frame (the robot base frame): points within ``radius`` of
     ``centre``, the boundary included."""
 
-    centre: tuple[float, float, float]
-    radius: float
+    centre: tuple[float, float, float] = read_as(_point_of("sphere centre"))
+    radius: float = read_as(_radius)
 
     def __post_init__(self) -> None:
-        centre = point(self.centre, "the workspace's sphere centre", RulesError)
-        radius = self.radius
-        if not is_real(radius) or not math.isfinite(radius) or radius <= 0:
-            raise RulesError(f"a workspace sphere's radius is {radius!r}; give a positive, "
-                             "finite number of metres")
-        object.__setattr__(self, "centre", centre)
-        object.__setattr__(self, "radius", float(radius))
+        read_fields(self)
 
     @classmethod
     def parse(cls, text: str) -> Sphere:
@@ -191,6 +190,26 @@ def _ids(value: Any, what: str) -> frozenset[str]:
     return frozenset(found)
 
 
+def _pins(pins: Any) -> Mapping[str, str]:
+    """Group -> object id, read-only and in group order."""
+    if not isinstance(pins, Mapping):
+        raise RulesError(f"pins is {type(pins).__name__}; give a dict group -> "
+                         "object id, e.g. {'c2': 'O4'}")
+    bad = [(g, o) for g, o in pins.items()
+           if not (isinstance(g, str) and g and isinstance(o, str) and o)]
+    if bad:
+        raise RulesError(f"pin {bad[0][0]!r} -> {bad[0][1]!r}: a pin maps a group name to an "
+                         "object id, both non-empty strings")
+    return MappingProxyType({g: pins[g] for g in sorted(pins, key=natural_key)})
+
+
+def _workspace(workspace: Any) -> Workspace | None:
+    if workspace is not None and not isinstance(workspace, (Box, Sphere)):
+        raise RulesError(f"workspace is {type(workspace).__name__}; give a "
+                         "kfsem_csp.Box, a kfsem_csp.Sphere or None")
+    return workspace
+
+
 def _and(items: Sequence[str], word: str) -> str:
     """``a``, ``a or b``, ``a, b or c``."""
     return items[0] if len(items) == 1 else f"{', '.join(items[:-1])} {word} {items[-1]}"
@@ -215,27 +234,14 @@ class Rules:
     read-only mapping in group order), so equal rules compare and hash equal.
     """
 
-    pins: Mapping[str, str] = field(default_factory=dict)
-    exclude: frozenset[str] = frozenset()
-    relax: frozenset[str] = frozenset()
-    workspace: Workspace | None = None
+    pins: Mapping[str, str] = read_as(_pins, default_factory=dict)
+    exclude: frozenset[str] = read_as(functools.partial(_ids, what="exclude"),
+                                      default=frozenset())
+    relax: frozenset[str] = read_as(functools.partial(_ids, what="relax"), default=frozenset())
+    workspace: Workspace | None = read_as(_workspace, default=None)
 
     def __post_init__(self) -> None:
-        if not isinstance(self.pins, Mapping):
-            raise RulesError(f"pins is {type(self.pins).__name__}; give a dict group -> "
-                             "object id, e.g. {'c2': 'O4'}")
-        bad = [(g, o) for g, o in self.pins.items()
-               if not (isinstance(g, str) and g and isinstance(o, str) and o)]
-        if bad:
-            raise RulesError(f"pin {bad[0][0]!r} -> {bad[0][1]!r}: a pin maps a group name to an "
-                             "object id, both non-empty strings")
-        pins = {g: self.pins[g] for g in sorted(self.pins, key=natural_key)}
-        object.__setattr__(self, "pins", MappingProxyType(pins))
-        object.__setattr__(self, "exclude", _ids(self.exclude, "exclude"))
-        object.__setattr__(self, "relax", _ids(self.relax, "relax"))
-        if self.workspace is not None and not isinstance(self.workspace, (Box, Sphere)):
-            raise RulesError(f"workspace is {type(self.workspace).__name__}; give a "
-                             "kfsem_csp.Box, a kfsem_csp.Sphere or None")
+        read_fields(self)
 
     def __hash__(self) -> int:
         return hash((tuple(self.pins.items()), self.exclude, self.relax, self.workspace))
