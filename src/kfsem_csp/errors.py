@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
@@ -52,7 +51,16 @@ class Place:
 
     def at(self, *parts: str, **where: Any) -> Place:
         """This place, deeper: ``parts`` added to the document path, ``where`` replaced."""
-        return dataclasses.replace(self, parts=self.parts + parts, **where)
+        # Not dataclasses.replace: readers call this for every object of a file, and a
+        # frozen record's __init__ is seven times slower than copying its dictionary.
+        unknown = where.keys() - self.__dict__.keys()
+        if unknown:
+            raise TypeError(f"a Place has no {sorted(unknown)}")
+        place = object.__new__(Place)
+        place.__dict__.update(self.__dict__, **where)
+        if parts:
+            place.__dict__["parts"] = self.parts + parts
+        return place
 
     def describe(self) -> str:
         """E.g. ``file 'd.json', demonstration 'demo 1', keyframe 2, object 'A'``."""
