@@ -155,7 +155,8 @@ def test_the_geometry_record_checks_its_own_settings():
 
     with pytest.raises(KfsemError, match=r"^Geometry.sensor_noise is -0.1; it must be a number"):
         Geometry(sensor_noise=-0.1)
-    with pytest.raises(KfsemError, match=r"Geometry.next_to_distance is infinite"):
+    with pytest.raises(KfsemError, match=r"^Geometry.next_to_distance is infinite; give a finite "
+                                         r"number$"):
         Geometry(next_to_distance=float("inf"))
     with pytest.raises(KfsemError, match="LearningConfig.geometry is 0.05; give"):
         LearningConfig(geometry=0.05)  # type: ignore[arg-type]

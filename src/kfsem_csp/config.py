@@ -4,15 +4,15 @@ from what is learned.
 Every setting's check is declared once, on its field (:func:`_setting`): the kind of value
 it takes (a number, a switch, one of named rules) and its bounds. One checker
 (:func:`_check_settings`) reads those declarations for :class:`LearningConfig` and
-:class:`Geometry` alike, so a new setting gets its checks, its JSON form (``null`` for an
-infinite one) and its place in the documentation's rules by its declaration alone.
+:class:`Geometry` alike, so a new setting gets its checks, and its JSON form (``null`` for
+an infinite one), by its declaration alone; ``docs/conventions.md`` still describes each.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
 from typing import Any, ClassVar, Literal
@@ -78,23 +78,23 @@ def _common_checks(record: str, name: str, rule: _Rule, value: Any,
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not value >= 0:
         raise KfsemError(f"{record}.{name} is {value!r}; it must be a number of at least 0")
     if value == math.inf and not rule.unbounded:
-        raise KfsemError(f"{record}.{name} is infinite; give a finite number (only "
-                         + ", ".join(unbounded) + " may be off)")
+        off = f" (only {', '.join(unbounded)} may be off)" if unbounded else ""
+        raise KfsemError(f"{record}.{name} is infinite; give a finite number{off}")
     if rule.whole and value != int(value):
         raise KfsemError(f"{record}.{name} is {value!r}; give a whole number")
     if rule.share and value > 1:
         raise KfsemError(f"{record}.{name} is {value!r}; it is a share between 0 and 1")
 
 
-def _check_settings(settings: object, between: Any = None) -> None:
-    """Check every declared setting of a record: the first checks of all, then ``between``
-    (a record's own check), then the common checks of all, in field order."""
+def _check_settings(settings: object, own_check: Callable[[], None] | None = None) -> None:
+    """Check every declared setting of a record: the first checks of all, then
+    ``own_check`` (the record's own), then the common checks of all, in field order."""
     record = type(settings).__name__
     rules = _rules(type(settings))
     for name, rule in rules.items():
         _first_checks(record, name, rule, getattr(settings, name))
-    if between is not None:
-        between()
+    if own_check is not None:
+        own_check()
     unbounded = tuple(sorted(name for name, rule in rules.items() if rule.unbounded))
     for name, rule in rules.items():
         if not rule.choices:
