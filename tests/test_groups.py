@@ -14,10 +14,10 @@ def serving(bundled_models):
 
 def test_each_kind_of_group_has_its_fields(serving):
     initial, grasp, under = serving.group("c1"), serving.group("c2"), serving.group("c4")
-    assert (initial.kind, initial.order, initial.pose, initial.domains) == ("initial", 1, None, ())
-    assert (grasp.kind, grasp.action, grasp.gripper, grasp.frame) == (
+    assert (initial.role, initial.order, initial.pose, initial.domains) == ("initial", 1, None, ())
+    assert (grasp.role, grasp.action, grasp.gripper, grasp.frame) == (
         "keyframe", "grasp", "closed", "object")
-    assert (under.kind, under.anchor, under.relation, under.pose) == (
+    assert (under.role, under.anchor, under.relation, under.pose) == (
         "situational", "c2", "on", None)
     assert [serving.group(g).order for g in serving.groups] == list(range(1, 7))
 
@@ -45,7 +45,7 @@ def test_the_domains_are_the_groups_unary_constraints(serving):
                                                   ("keyframe", "base", False),
                                                   ("situational", None, True)])
 def test_which_groups_select_an_object(kind, frame, selects):
-    assert Group(name="g", kind=kind, order=2, frame=frame).selects_object is selects
+    assert Group(name="g", role=kind, order=2, frame=frame).selects_object is selects
 
 
 def test_object_groups_are_the_groups_that_select_one(bundled_models):
@@ -56,7 +56,7 @@ def test_object_groups_are_the_groups_that_select_one(bundled_models):
 def test_a_group_and_its_pose_are_read_only(serving):
     group = serving.group("c2")
     with pytest.raises(dataclasses.FrozenInstanceError):
-        group.kind = "situational"  # type: ignore[misc]
+        group.role = "situational"  # type: ignore[misc]
     with pytest.raises(dataclasses.FrozenInstanceError):
         group.pose.position = (0.0, 0.0, 0.0)  # type: ignore[misc,union-attr]
     with pytest.raises(TypeError):
@@ -70,3 +70,11 @@ def test_a_model_hands_out_one_record_per_group(serving):
     assert serving.group("c3") is serving.group("c3")
     with pytest.raises(KeyError):
         serving.group("c9")
+
+
+def test_a_group_s_role_is_still_read_as_kind_with_a_warning(serving):
+    """"kind" names constraint families only; a group's is its role (the file keeps "kind")."""
+    group = serving.group("c2")
+    with pytest.warns(DeprecationWarning, match="Group.role"):
+        assert group.kind == group.role == "keyframe"
+    assert serving.graph.nodes["c2"]["kind"] == "keyframe"

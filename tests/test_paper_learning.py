@@ -111,7 +111,7 @@ def test_figure_2_running_example():
     assert edges(model, "linear") == {"linear:c2-c3:size"}
     assert linear(model, "linear:c2-c3:size") == (1.0, 0.02)
     # The circle next to the larger rectangle in one demonstration only is an "other" object.
-    assert all(model.group(g).kind != "situational" or model.group(g).anchor != "c3"
+    assert all(model.group(g).role != "situational" or model.group(g).anchor != "c3"
                for g in model.groups)
 
 

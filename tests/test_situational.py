@@ -24,7 +24,7 @@ def test_an_object_next_to_the_reference_in_every_demonstration_becomes_a_group(
     model = learned(demo(0), demo(1), demo(2))
     assert model.groups == ["c1", "c2", "c3", "c4"]
     node = model.group("c4")
-    assert (node.kind, node.anchor, node.relation) == ("situational", "c2", "next_to")
+    assert (node.role, node.anchor, node.relation) == ("situational", "c2", "next_to")
     assert node.evidence["objects"] == ("M", "M", "M")
     assert node.domain("shape").value == "triangle"
     assert node.pose is None
@@ -57,7 +57,7 @@ def test_has_relation_for_an_object_on_the_reference():
         demos.append(frames)
     model = learn(demonstrations_from_dict(demonstrations(*demos)))
     relations = {(model.group(g).anchor, model.group(g).relation) for g in model.groups
-                 if model.group(g).kind == "situational"}
+                 if model.group(g).role == "situational"}
     assert relations == {("c3", "has")}
 
 

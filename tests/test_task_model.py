@@ -15,10 +15,10 @@ def model(bundled_models):
 def test_a_group_is_a_read_only_record(model):
     group = model.group("c2")
     with pytest.raises(dataclasses.FrozenInstanceError):
-        group.kind = "situational"  # type: ignore[misc]
+        group.role = "situational"  # type: ignore[misc]
     with pytest.raises(TypeError):
         group.evidence["objects"] = ()  # type: ignore[index]
-    assert model.group("c2").kind == "keyframe" and model.group("c2").domain("size").attribute == "size"
+    assert model.group("c2").role == "keyframe" and model.group("c2").domain("size").attribute == "size"
     assert [d.attribute for d in group.domains] == [d.attribute for d in model.group("c2").domains]
 
 

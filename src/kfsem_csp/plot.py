@@ -45,13 +45,13 @@ def _layout(model: TaskModel) -> dict[str, tuple[float, float]]:
     positions: dict[str, tuple[float, float]] = {}
     column = 0
     for name in model.groups:
-        if model.group(name).kind != "situational":
+        if model.group(name).role != "situational":
             positions[name] = (3.2 * column, 0.0)
             column += 1
     by_anchor: dict[str, list[str]] = {}
     for name in model.groups:
         group = model.group(name)
-        if group.kind == "situational" and group.anchor is not None:
+        if group.role == "situational" and group.anchor is not None:
             by_anchor.setdefault(group.anchor, []).append(name)
     for anchor, names in by_anchor.items():
         x, _ = positions[anchor]
@@ -62,10 +62,10 @@ def _layout(model: TaskModel) -> dict[str, tuple[float, float]]:
 
 def _node_text(model: TaskModel, name: str) -> str:
     group = model.group(name)
-    if group.kind == "initial":
+    if group.role == "initial":
         return f"{name}\ninitial scene"
     title = f"{name} {group.action or 'situational'}"
-    if group.kind == "keyframe" and group.frame == "base":
+    if group.role == "keyframe" and group.frame == "base":
         title += " (base frame)"
     return "\n".join([title, *(c.label() for c in group.domains)])
 
@@ -131,7 +131,7 @@ def _draw_model(ax, model: TaskModel) -> None:
                 bbox={"boxstyle": "round,pad=0.1", "facecolor": "white", "edgecolor": color,
                       "linewidth": 0.4})
     for name, (x, y) in positions.items():
-        kind = model.group(name).kind
+        kind = model.group(name).role
         face = {"initial": "whitesmoke", "keyframe": "lightyellow", "situational": "honeydew"}[kind]
         ax.text(x, y, _node_text(model, name), ha="center", va="center", fontsize=7, zorder=4,
                 bbox={"boxstyle": "round", "facecolor": face, "edgecolor": "grey"})
@@ -256,7 +256,7 @@ def draw(model: TaskModel, output: str | Path, *, scene: Scene | None = None,
     plt = _pyplot()
     columns = 2 if scene is not None else 1
     width = max(6.0, 2.2 * len([g for g in model.groups
-                                if model.group(g).kind != "situational"]))
+                                if model.group(g).role != "situational"]))
     figure, axes = plt.subplots(1, columns, figsize=(width + 6.0 * (columns - 1), 5.5),
                                 squeeze=False)
     _draw_model(axes[0][0], model)

@@ -167,7 +167,7 @@ def _adopted_warnings(model: TaskModel) -> list[str]:
     names = model.demonstration_names
     for name in model.object_groups:
         group = model.group(name)
-        adopted = group.evidence.get("adopted", ()) if group.kind == "situational" else ()
+        adopted = group.evidence.get("adopted", ()) if group.role == "situational" else ()
         for demo, obj, taken in zip(names, group.evidence.get("objects", ()), adopted):
             if taken:
                 relation = str(group.relation).replace("_", " ")

@@ -11,10 +11,10 @@ __all__ = ["describe_group", "model_summary"]
 def describe_group(model: TaskModel, name: str) -> str:
     """A line naming what a group is and the domain it selects from."""
     group = model.group(name)
-    if group.kind == "initial":
+    if group.role == "initial":
         return f"{name}: the scene before the demonstration"
     domain = ", ".join(c.domain_text() for c in group.domains)
-    if group.kind == "situational":
+    if group.role == "situational":
         role = {"on": f"what {group.anchor} stands on or in",
                 "next_to": f"what stands next to {group.anchor}",
                 "has": f"what stands on or in {group.anchor}"}[group.relation or ""]

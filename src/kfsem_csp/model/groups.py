@@ -1,14 +1,15 @@
 """A keyframe group as a task model hands it out: a frozen record, not the graph's node.
 
-``kind`` is ``"initial"`` (c1, the scene before the demonstration), ``"keyframe"`` (a
+``role`` is ``"initial"`` (c1, the scene before the demonstration), ``"keyframe"`` (a
 robot keyframe: ``action``, ``gripper``, ``frame`` and the averaged relative ``pose``) or
 ``"situational"`` (an object standing in ``relation`` to its ``anchor`` group's object).
-The fields are those of the model file (``docs/model-schema.md``); ``domains`` are the
-group's unary constraints.
+The fields are those of the model file (``docs/model-schema.md``, where ``role`` is the
+node's ``kind``); ``domains`` are the group's unary constraints.
 """
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -41,7 +42,7 @@ class Group:
     """One keyframe group of a task model, read-only."""
 
     name: str
-    kind: str
+    role: str  # "initial", "keyframe" or "situational" (the file's node "kind")
     order: int
     action: str | None = None  # "grasp", "release" or "change" (keyframe groups)
     gripper: str | None = None  # "open" or "closed" (keyframe groups)
@@ -60,7 +61,13 @@ class Group:
     @property
     def selects_object(self) -> bool:
         """Whether the group picks a scene object (one CP-SAT variable)."""
-        return self.kind == "situational" or (self.kind == "keyframe" and self.frame == "object")
+        return self.role == "situational" or (self.role == "keyframe" and self.frame == "object")
+
+    @property
+    def kind(self) -> str:
+        """Deprecated name of :attr:`role` ("kind" names constraint families only)."""
+        warnings.warn("Group.kind is now Group.role", DeprecationWarning, stacklevel=2)
+        return self.role
 
     def domain(self, attribute: str) -> ObjectConstraint:
         """The group's unary constraint on an attribute (``KeyError`` when it has none)."""
@@ -72,7 +79,7 @@ class Group:
     @classmethod
     def from_node(cls, name: str, node: Mapping[str, Any],
                   domains: tuple[ObjectConstraint, ...]) -> Group:
-        return cls(name=name, kind=node["kind"], order=node["order"], action=node.get("action"),
+        return cls(name=name, role=node["kind"], order=node["order"], action=node.get("action"),
                    gripper=node.get("gripper"), frame=node.get("frame"),
                    pose=Pose.from_json(node["pose"]) if "pose" in node else None,
                    effect=node.get("effect", {}), anchor=node.get("anchor"),

@@ -85,7 +85,7 @@ def shared_groups(model: TaskModel) -> tuple[str, ...]:
         if component & moved:
             continue
         for g in component:
-            if len(component) > 1 or model.group(g).kind == "situational":
+            if len(component) > 1 or model.group(g).role == "situational":
                 shared.append(g)
     return tuple(g for g in groups if g in shared)
 
