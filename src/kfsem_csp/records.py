@@ -30,7 +30,7 @@ import numpy as np
 from .errors import InputFormatError, KfsemError, Place
 
 __all__ = [
-    "AttributeKind",
+    "AttributeType",
     "COORDINATE_LIMIT",
     "CONTINUOUS_LIMIT",
     "DISCRETE_INTEGER_LIMIT",
@@ -41,7 +41,7 @@ __all__ = [
     "natural_key",
 ]
 
-AttributeKind = Literal["discrete", "continuous"]
+AttributeType = Literal["discrete", "continuous"]
 _T = TypeVar("_T")
 
 #: Largest plausible magnitude (m) of a position coordinate or an extent. Far
@@ -559,7 +559,7 @@ class DemonstrationSet:
     """
 
     demonstrations: tuple[Demonstration, ...]
-    attributes: Mapping[str, AttributeKind]
+    attributes: Mapping[str, AttributeType]
     frame: str = "world"
     source: str | None = None
 

@@ -37,7 +37,7 @@ from ..records import (
     DEFAULT_EXTENT,
     DISCRETE_INTEGER_LIMIT,
     QUATERNION_TOLERANCE,
-    AttributeKind,
+    AttributeType,
     Demonstration,
     DemonstrationSet,
     Scene,
@@ -265,7 +265,7 @@ def _pose(value: Any, where: Place, what: str) -> tuple[list[float], list[float]
     return position, quaternion
 
 
-def _attributes(value: Any, where: Place, schema: Mapping[str, AttributeKind] | None) -> dict:
+def _attributes(value: Any, where: Place, schema: Mapping[str, AttributeType] | None) -> dict:
     if not isinstance(value, Mapping):
         raise where.fail(f"attributes is {type(value).__name__}, expected a JSON object",
                          "Write attributes as {\"name\": value, ...}")
@@ -334,7 +334,7 @@ class _Columns:
     attributes: dict[str, list]  # name (sorted) -> n values, None where missing
 
 
-def _object(value: Any, where: Place, schema: Mapping[str, AttributeKind] | None) -> dict:
+def _object(value: Any, where: Place, schema: Mapping[str, AttributeType] | None) -> dict:
     data = _mapping(value, where, "object", _OBJECT_KEYS, {"id", "pose"})
     object_id = data["id"]
     if isinstance(object_id, bool) or not isinstance(object_id, (str, int)):
@@ -352,7 +352,7 @@ def _object(value: Any, where: Place, schema: Mapping[str, AttributeKind] | None
             "attributes": attributes}
 
 
-def _checked_objects(value: Any, where: Place, schema: Mapping[str, AttributeKind] | None
+def _checked_objects(value: Any, where: Place, schema: Mapping[str, AttributeType] | None
                      ) -> _Columns:
     """The reference reading: object by object, naming the first problem."""
     if not isinstance(value, list):
@@ -381,7 +381,7 @@ def _checked_objects(value: Any, where: Place, schema: Mapping[str, AttributeKin
 _XYZ = itemgetter("x", "y", "z")
 _XYZW = itemgetter("x", "y", "z", "w")
 _NUMBER = {int, float}
-_VALUE_TYPES: dict[AttributeKind | None, set[type]] = {
+_VALUE_TYPES: dict[AttributeType | None, set[type]] = {
     "discrete": {str, int}, "continuous": _NUMBER, None: {str, int, float}}
 
 
@@ -399,7 +399,7 @@ def _bulk_array(rows: list[tuple], width: int) -> np.ndarray | None:
         return None
 
 
-def _bulk_column(values: list, kind: AttributeKind | None) -> list | None:
+def _bulk_column(values: list, kind: AttributeType | None) -> list | None:
     """One attribute's values (None where missing) if of the kind's types, else None.
 
     Values are judged by the record; only what it lets pass or what must be
@@ -422,7 +422,7 @@ def _bulk_column(values: list, kind: AttributeKind | None) -> list | None:
     return values
 
 
-def _bulk_objects(value: Any, schema: Mapping[str, AttributeKind] | None) -> _Columns | None:
+def _bulk_objects(value: Any, schema: Mapping[str, AttributeType] | None) -> _Columns | None:
     """The common case read in bulk: None as soon as the structure is unusual.
 
     Checks the structure and JSON types (keys, nesting, numbers are numbers)
@@ -503,7 +503,7 @@ def _bulk_extents(given: np.ndarray, boxes: np.ndarray, sizes: list | None) -> n
     return extents
 
 
-def _objects(value: Any, where: Place, schema: Mapping[str, AttributeKind] | None,
+def _objects(value: Any, where: Place, schema: Mapping[str, AttributeType] | None,
              checked: bool) -> _Columns:
     """The objects' columns: in bulk if it can, else (or if ``checked``) one by one."""
     columns = None if checked else _bulk_objects(value, schema)
@@ -532,7 +532,7 @@ def _check_format(data: Any, where: Place, expected: str, keys: set[str]) -> dic
     return _mapping(data, where, "the file", keys, {"format"})
 
 
-def _schema(value: Any, where: Place) -> dict[str, AttributeKind]:
+def _schema(value: Any, where: Place) -> dict[str, AttributeType]:
     if not isinstance(value, Mapping) or not value:
         raise where.fail("attributes is missing or empty",
                          "Declare every object attribute, e.g. {\"color\": \"discrete\"}")
@@ -554,7 +554,7 @@ def _record(where: Place, build: Callable[..., Any], fields: dict[str, Any]) -> 
         raise where.fail(str(error).rstrip("."), "Fix the input there") from None
 
 
-def _demonstration(value: Any, where: Place, schema: dict[str, AttributeKind],
+def _demonstration(value: Any, where: Place, schema: dict[str, AttributeType],
                    number: int) -> Demonstration:
     try:
         return _read_demonstration(value, where, schema, number, checked=False)
@@ -564,7 +564,7 @@ def _demonstration(value: Any, where: Place, schema: dict[str, AttributeKind],
         return _read_demonstration(value, where, schema, number, checked=True)
 
 
-def _read_demonstration(value: Any, where: Place, schema: dict[str, AttributeKind],
+def _read_demonstration(value: Any, where: Place, schema: dict[str, AttributeType],
                         number: int, checked: bool) -> Demonstration:
     data = _mapping(value, where, "demonstration", {"name", "keyframes"}, {"keyframes"})
     name = _text(data.get("name", f"#{number}"), where.at(demonstration=f"#{number}"),
@@ -589,7 +589,7 @@ def _read_demonstration(value: Any, where: Place, schema: dict[str, AttributeKin
 
 
 def _stack(ee: list, gripper: list[bool], per_frame: list[_Columns],
-           schema: dict[str, AttributeKind], where: Place) -> dict[str, Any]:
+           schema: dict[str, AttributeType], where: Place) -> dict[str, Any]:
     """Keyframes' columns aligned on the first keyframe's objects (the record sorts them)."""
     ids = per_frame[0].ids
     orders = []
