@@ -56,8 +56,8 @@ import bench_reproduction as bench  # noqa: E402  (found through the line above)
 import kfsem_csp as kf  # noqa: E402
 from kfsem_csp.reproduce.compiler import compile_problem  # noqa: E402
 from kfsem_csp.reproduce.masks import MaskCache  # noqa: E402
-from kfsem_csp.reproduce.results import TargetMaker  # noqa: E402
 from kfsem_csp.reproduce.search import search_by  # noqa: E402
+from kfsem_csp.results import TargetMaker  # noqa: E402
 from kfsem_csp.verify.candidate_matrix import reference_groupings  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -6,7 +6,7 @@ from random_tasks import place_steps, restricted
 
 from kfsem_csp import SolveStatus, demonstrations_from_dict, explain, learn
 from kfsem_csp.reproduce.explanation import minimal_core
-from kfsem_csp.reproduce.results import GroupOptions, ObjectLabel
+from kfsem_csp.results import GroupOptions, ObjectLabel
 from kfsem_csp.verify.candidate_matrix import reference_groupings
 
 SCENES = {

@@ -1,4 +1,4 @@
-"""The answers' records and their words: reasons, options, solutions (reproduce/results.py)."""
+"""The answers' records and their words: reasons, options, solutions (results.py)."""
 
 import json
 
@@ -7,7 +7,7 @@ import pytest
 
 from kfsem_csp import Candidate, Explanation, Reason, Solution, SolveStatus, Target
 from kfsem_csp.model.constraints import ValueDomain
-from kfsem_csp.reproduce.results import SHOWN_OBJECTS, GroupOptions, ObjectLabel, Partners
+from kfsem_csp.results import SHOWN_OBJECTS, GroupOptions, ObjectLabel, Partners
 
 
 def labels(n):

@@ -41,7 +41,8 @@ from .model.groups import Group, Pose
 from .model.task_model import TaskModel
 from .records import Demonstration, DemonstrationSet, Scene
 from .reproduce.objectives import BaseDistance, NotInGoal, Travel, Weights
-from .reproduce.results import (
+from .reproduce.rules import Box, Rules, Sphere, apply_rules
+from .results import (
     AddedObject,
     AttributeChange,
     Candidate,
@@ -58,7 +59,6 @@ from .reproduce.results import (
     SolveStatus,
     Target,
 )
-from .reproduce.rules import Box, Rules, Sphere, apply_rules
 from .verify.checker import is_valid, violations
 
 if TYPE_CHECKING:

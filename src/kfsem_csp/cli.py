@@ -45,7 +45,8 @@ from .model.describe import model_summary
 from .model.task_model import MODEL_FORMAT, TaskModel
 from .records import DemonstrationSet, Scene
 from .reproduce.objectives import BaseDistance, NotInGoal, Travel, Weights
-from .reproduce.results import (
+from .reproduce.rules import Rules
+from .results import (
     Cores,
     Corrections,
     Explanation,
@@ -54,7 +55,6 @@ from .reproduce.results import (
     Solution,
     SolveStatus,
 )
-from .reproduce.rules import Rules
 
 __all__ = ["main", "bundled_instances"]
 

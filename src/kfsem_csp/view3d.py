@@ -20,7 +20,7 @@ from .model.task_model import TaskModel
 from .plot import _solution as nth_grouping  # the N-th grouping, as draw() finds it
 from .plot import object_colour
 from .records import Scene
-from .reproduce.results import Solution, Target
+from .results import Solution, Target
 
 __all__ = ["scene_figure", "write_scene_html"]
 

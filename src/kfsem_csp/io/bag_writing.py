@@ -6,7 +6,7 @@ import os
 from typing import Any
 
 from ..errors import KfsemError
-from ..reproduce.results import Solution
+from ..results import Solution
 from .bag_reading import POSE_ARRAY, POSE_STAMPED, STRING, pose_dict, rosbags_package
 from .outputs import new_folder_atomically
 

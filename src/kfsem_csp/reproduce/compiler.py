@@ -18,10 +18,10 @@ from ..deadline import Deadline, TimeLimitReached
 from ..model.constraints import Constraint
 from ..model.task_model import TaskModel
 from ..records import Scene
+from ..results import SolveStatus
 from .encoding import CompiledProblem, encode
 from .masks import MaskCache
 from .pruning import propagate
-from .results import SolveStatus
 from .search import search
 
 __all__ = ["compile_problem", "selecting_constraints", "first_grouping"]

@@ -23,9 +23,9 @@ from ..deadline import TimeLimitReached
 from ..model.constraints import Constraint
 from ..model.task_model import TaskModel
 from ..records import Scene
+from ..results import Cores, SolveStatus
 from .compiler import selecting_constraints
 from .explanation import consistency, quickxplain
-from .results import Cores, SolveStatus
 from .rules import Rules
 from .search import check_limit, load_cp_sat, optimum
 

@@ -35,11 +35,11 @@ from ..errors import KfsemError
 from ..model.constraints import Constraint, ObjectConstraint
 from ..model.task_model import TaskModel
 from ..records import Scene
+from ..results import Correction, Corrections, SolveStatus, TargetMaker
 from .compiler import first_grouping, selecting_constraints
 from .encoding import CompiledProblem
 from .explanation import minimal_core
 from .masks import MaskCache
-from .results import Correction, Corrections, SolveStatus, TargetMaker
 from .rules import Rules
 from .search import check_limit, load_cp_sat, optimum
 

@@ -42,12 +42,7 @@ from ..deadline import Deadline, TimeLimitReached
 from ..model.constraints import Constraint, ObjectConstraint, PairConstraint
 from ..model.task_model import TaskModel
 from ..records import Scene
-from .compiler import compile_problem, selecting_constraints
-from .encoding import CompiledProblem, encode
-from .masks import MaskCache
-from .propagation_search import Undecided, first_grouping
-from .pruning import propagate
-from .results import (
+from ..results import (
     SHOWN_OBJECTS,
     Candidate,
     Explanation,
@@ -57,6 +52,11 @@ from .results import (
     Reason,
     SolveStatus,
 )
+from .compiler import compile_problem, selecting_constraints
+from .encoding import CompiledProblem, encode
+from .masks import MaskCache
+from .propagation_search import Undecided, first_grouping
+from .pruning import propagate
 from .rules import Rules
 from .search import load_cp_sat, new_solver, run_solver, search
 

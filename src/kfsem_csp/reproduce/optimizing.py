@@ -16,9 +16,9 @@ import numpy as np
 
 from ..deadline import Deadline, TimeLimitReached
 from ..errors import ProblemTooLargeError
+from ..results import SolveStatus
 from .encoding import CompiledProblem
 from .objectives import CostTable
-from .results import SolveStatus
 from .search import guarded_copy, load_cp_sat, optimum, search
 
 if TYPE_CHECKING:

@@ -44,9 +44,9 @@ from ..geometry import world_half_extents
 from ..model.constraints import Constraint, ObjectConstraint, PairConstraint
 from ..model.task_model import TaskModel
 from ..records import Scene, natural_key
+from ..results import AddedObject, AttributeChange, Repair, Repairs, SolveStatus
 from .compiler import selecting_constraints
 from .masks import MaskCache
-from .results import AddedObject, AttributeChange, Repair, Repairs, SolveStatus
 from .rules import Rules
 from .scene_typing import SceneColumns
 from .search import check_limit, optimum

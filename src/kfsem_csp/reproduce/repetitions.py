@@ -40,13 +40,13 @@ from ..deadline import Deadline, TimeLimitReached
 from ..errors import KfsemError
 from ..model.task_model import TaskModel
 from ..records import Scene
+from ..results import RepetitionPlan, SolveStatus, TargetMaker
 from .compiler import selecting_constraints
 from .encoding import CompiledProblem, encode
 from .masks import MaskCache
 from .objectives import CostTable, Objective, cost_table
 from .optimizing import add_cost
 from .propagation_search import Undecided, first_grouping
-from .results import RepetitionPlan, SolveStatus, TargetMaker
 from .rules import Rules
 from .search import check_limit, load_cp_sat, new_solver, optimum, run_solver, search
 

@@ -405,7 +405,7 @@ class InWorkspace(RuleConstraint):
     """The group's end-effector target lies in the workspace.
 
     The target is composed from the object's pose and the group's learned relative pose
-    (``position``, ``orientation``) exactly as :class:`~kfsem_csp.reproduce.results.
+    (``position``, ``orientation``) exactly as :class:`~kfsem_csp.results.
     TargetMaker` composes it.
     """
 

@@ -26,9 +26,9 @@ import numpy as np
 
 from ..deadline import GRACE, Deadline, TimeLimitReached
 from ..errors import KfsemError
+from ..results import SolveStatus
 from .encoding import CompiledProblem
 from .propagation_search import Undecided, all_groupings, first_grouping
-from .results import SolveStatus
 
 if TYPE_CHECKING:  # ortools (and the pandas it loads) only once CP-SAT has to search
     from ortools.sat.python import cp_model, cp_model_helper

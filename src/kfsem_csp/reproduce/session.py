@@ -21,12 +21,7 @@ from ..deadline import Deadline, TimeLimitReached, check_time_limit
 from ..model.constraints import Constraint
 from ..model.task_model import TaskModel
 from ..records import Scene
-from . import cores, corrections, explanation, repetitions, solving
-from .compiler import compile_problem
-from .encoding import CompiledProblem
-from .masks import MaskCache
-from .objectives import Objective
-from .results import (
+from ..results import (
     Cores,
     Corrections,
     Explanation,
@@ -36,6 +31,11 @@ from .results import (
     Solution,
     SolveStatus,
 )
+from . import cores, corrections, explanation, repetitions, solving
+from .compiler import compile_problem
+from .encoding import CompiledProblem
+from .masks import MaskCache
+from .objectives import Objective
 from .rules import Rules, apply_rules
 from .search import search
 

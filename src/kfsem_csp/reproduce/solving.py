@@ -18,10 +18,10 @@ from ..deadline import TimeLimitReached
 from ..errors import KfsemError
 from ..model.task_model import TaskModel
 from ..records import Scene
+from ..results import Groupings, Solution, SolveStatus, TargetMaker
 from .explanation import explain_within
 from .objectives import Objective, cost_table
 from .optimizing import cheapest
-from .results import Groupings, Solution, SolveStatus, TargetMaker
 from .rules import Rules
 from .search import CP_SAT, PROPAGATION, check_limit, search_by
 

@@ -16,11 +16,11 @@ from typing import Any
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from ..geometry import compose_pose_floats
-from ..model.constraints import Constraint
-from ..model.groups import Pose
-from ..model.task_model import TaskModel
-from ..records import Scene, implied_extent
+from .geometry import compose_pose_floats
+from .model.constraints import Constraint
+from .model.groups import Pose
+from .model.task_model import TaskModel
+from .records import Scene, implied_extent
 
 __all__ = [
     "SolveStatus",
