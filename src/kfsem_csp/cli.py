@@ -19,7 +19,7 @@ import json
 import os
 import sys
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from typing import Any, NoReturn, TypeVar
 
@@ -46,15 +46,7 @@ from .model.task_model import MODEL_FORMAT, TaskModel
 from .records import DemonstrationSet, Scene
 from .reproduce.objectives import BaseDistance, NotInGoal, Travel, Weights
 from .reproduce.rules import Rules
-from .results import (
-    Cores,
-    Corrections,
-    Explanation,
-    Groupings,
-    Repairs,
-    Solution,
-    SolveStatus,
-)
+from .results import SolveStatus
 
 __all__ = ["main", "bundled_instances"]
 
@@ -62,7 +54,6 @@ EXIT_OK, EXIT_NO_GROUPING, EXIT_BAD_INPUT, EXIT_UNKNOWN, EXIT_INTERNAL = 0, 1, 2
 T = TypeVar("T")
 _EXIT_OF = {SolveStatus.FEASIBLE: EXIT_OK, SolveStatus.INFEASIBLE: EXIT_NO_GROUPING,
             SolveStatus.UNKNOWN: EXIT_UNKNOWN}
-_SITUATIONAL_ROLE = {"on": "holds {}", "next_to": "next to {}", "has": "on {}"}
 
 
 class _Parser(argparse.ArgumentParser):
@@ -145,6 +136,12 @@ def _positive_seconds(text: str) -> float:
     return value
 
 
+def _say(lines: Iterable[str]) -> None:
+    """Print an answer's words (:meth:`kfsem_csp.results.Worded.lines`), line by line."""
+    for line in lines:
+        print(line)
+
+
 @contextlib.contextmanager
 def _reader_may_close() -> Iterator[None]:
     """Stop printing quietly when the reader of standard output goes away (``| head``)."""
@@ -184,47 +181,6 @@ def _learned(demos: DemonstrationSet, path: str | Path, progress: _Progress,
     return model
 
 
-def _format_value(value: object) -> str:
-    return f"{value:.4g}" if isinstance(value, float) else str(value)
-
-
-def _object_line(model: TaskModel, scene: Scene, object_id: str) -> str:
-    i = scene.index_of(object_id)
-    values = [f"{a}: {_format_value(scene.attributes[a][i])}" for a in model.attributes
-              if a in scene.attributes and scene.attributes[a][i] is not None]
-    return f"{object_id} {{{', '.join(values)}}}"
-
-
-def _print_solution(model: TaskModel, scene: Scene, solution: Solution) -> None:
-    for group, object_id in solution.assignment.items():
-        node = model.group(group)
-        role = node.action or _SITUATIONAL_ROLE[node.relation or ""].format(node.anchor)
-        print(f"  {group} {role:24s} -> {_object_line(model, scene, object_id)}")
-    print(f"  targets ({model.frame} frame, gripper then position and quaternion x, y, z, w):")
-    for t in solution.targets:
-        position = ", ".join(f"{v:.4f}" for v in t.position)
-        orientation = ", ".join(f"{v:.4f}" for v in t.orientation)
-        command = "close" if t.gripper == "closed" else "open"
-        print(f"    {t.group}: {command:5s} at ({position})  q = ({orientation})")
-
-
-def _print_explanation(explanation: Explanation) -> None:
-    if explanation.status is SolveStatus.UNKNOWN:
-        print("  no grouping exists, but the time limit came before an explanation:")
-    elif not explanation.minimal:
-        print("  no grouping exists (the time limit came before these reasons were made "
-              "minimal; some may be spare):")
-    else:
-        print("  no grouping exists:")
-    for reason in explanation.reasons:
-        print(f"    - {reason}")
-    if explanation.closest:
-        print("  closest candidates:")
-        for group, candidates in explanation.closest.items():
-            for c in candidates:
-                print(f"    {group}: {c.object_id} rejected because {c.reason}")
-
-
 def _learn(args: argparse.Namespace) -> int:
     _check_output(args.output, [args.demonstrations, args.config], args.force)
     demonstrations = _read(args.demonstrations, load_demonstrations, _demonstrations_text)
@@ -233,8 +189,7 @@ def _learn(args: argparse.Namespace) -> int:
     with _reader_may_close():
         print(f"learned {args.demonstrations} -> {args.output}")
         print(model_summary(model))
-        for line in learning_report(model, demonstrations).lines():
-            print(line)
+        _say(learning_report(model, demonstrations).lines())
     return EXIT_OK
 
 
@@ -295,15 +250,6 @@ def _format_of(path: str) -> object:
     return data.get("format") if isinstance(data, dict) else None
 
 
-def _count_line(groupings: Groupings) -> str:
-    found = len(groupings)
-    if groupings.complete:
-        return f"{found} grouping(s)"
-    if groupings.status is SolveStatus.UNKNOWN:
-        return f"{found} grouping(s) found before the time limit (there may be more)"
-    return f"the first {found} grouping(s); more exist"
-
-
 def _enumerate(args: argparse.Namespace, model: TaskModel, scene: Scene) -> int:
     from .reproduce.explanation import explain
     from .reproduce.solving import enumerate_groupings
@@ -325,13 +271,10 @@ def _enumerate(args: argparse.Namespace, model: TaskModel, scene: Scene) -> int:
             document["explanation"] = None if explanation is None else explanation.to_dict()
             print(json.dumps(document, indent=1))
             return code
-        print(f"{args.scene}: {_count_line(groupings)}")
-        for k, solution in enumerate(groupings, start=1):
-            cost = "" if solution.cost is None else f" (cost {solution.cost:.4f} m)"
-            print(f" grouping {k}{cost}:")
-            _print_solution(model, scene, solution)
+        print(f"{args.scene}: {groupings.summary()}")
+        _say(groupings.lines())
         if explanation is not None:
-            _print_explanation(explanation)
+            _say(explanation.lines())
     return code
 
 
@@ -393,17 +336,8 @@ def _repeat(args: argparse.Namespace, model: TaskModel, scene: Scene) -> int:
         if args.json:
             print(json.dumps(plan.to_dict(), indent=1))
             return code
-        proven = ("" if plan.optimal
-                  else " (the time limit came first: there may be more)"
-                  if plan.status is SolveStatus.UNKNOWN
-                  else " (too many to prove the most: a greedy plan, there may be more)")
-        shared = f"; {', '.join(plan.shared)} may be shared" if plan.shared else ""
-        total = "" if plan.cost is None else f", cost {plan.cost:.4f} m in all"
-        print(f"{args.scene}: {len(plan)} repetition(s){proven}{shared}{total}")
-        for k, solution in enumerate(plan.repetitions, start=1):
-            cost = "" if solution.cost is None else f" (cost {solution.cost:.4f} m)"
-            print(f" repetition {k}{cost}:")
-            _print_solution(model, scene, solution)
+        print(f"{args.scene}: {plan.summary()}")
+        _say(plan.lines(model, scene))
     return code
 
 
@@ -432,12 +366,11 @@ def _solve(args: argparse.Namespace) -> int:
         if args.json:
             print(json.dumps(solution.to_dict(), indent=1))
         elif solution.feasible:
-            cost = "" if solution.cost is None else f" (cost {solution.cost:.4f} m)"
-            print(f"{args.scene}: a grouping{cost}")
-            _print_solution(model, scene, solution)
+            print(f"{args.scene}: {solution.heading('a grouping')}")
+            _say(solution.lines(model, scene))
         elif solution.status is SolveStatus.INFEASIBLE and solution.explanation is not None:
             print(f"{args.scene}:")
-            _print_explanation(solution.explanation)
+            _say(solution.explanation.lines())
         else:
             print(f"{args.scene}: time limit reached before a grouping was found or ruled out")
     return _EXIT_OF[solution.status]
@@ -477,46 +410,13 @@ def _explain(args: argparse.Namespace) -> int:
             print(f"{args.scene}: a grouping exists; nothing to explain (see `kfsem solve`)")
         else:
             print(f"{args.scene}:")
-            _print_explanation(explanation)
+            _say(explanation.lines())
             if reasons is not None:
-                _print_cores(reasons)
+                _say(reasons.lines())
             if fixes is not None and changes is not None:
-                _print_corrections(fixes)
-                _print_repairs(changes)
+                _say(fixes.lines())
+                _say(changes.lines())
     return _EXIT_OF[explanation.status]
-
-
-def _print_cores(reasons: Cores) -> None:
-    more = "" if reasons.complete else " (more may exist)"
-    print(f"  every independent reason ({len(reasons.cores)}{more}):")
-    for number, core in enumerate(reasons.cores, start=1):
-        print(f"    {number}. " + "; ".join(c.sentence() for c in core))
-
-
-def _print_fixes(lead: str, status: SolveStatus, headed: list[tuple[str, tuple[str, ...]]],
-                 unknown: str, none: str) -> None:
-    """Corrections or repairs: each under its own heading, or why there are none."""
-    if status is SolveStatus.UNKNOWN:
-        print(f"  {lead}: {unknown}")
-    elif not headed:
-        print(f"  {lead}: {none}")
-    for number, (extra, sentences) in enumerate(headed, start=1):
-        print(f"  {lead} ({number}{extra}):")
-        for sentence in sentences:
-            print(f"    - {sentence}")
-
-
-def _print_repairs(changes: Repairs) -> None:
-    _print_fixes("or change the scene", changes.status,
-                 [(f", cost {r.cost}", r.sentences()) for r in changes.items],
-                 "the time limit came before a repair was found",
-                 "no change of attribute values or added object gives a grouping")
-
-
-def _print_corrections(fixes: Corrections) -> None:
-    _print_fixes("to fix it", fixes.status, [("", c.sentences()) for c in fixes.items],
-                 "the time limit came before a correction was found",
-                 "no relaxation of the learned constraints gives a grouping (change the scene)")
 
 
 def _show(args: argparse.Namespace) -> int:
@@ -554,9 +454,9 @@ def _demo(args: argparse.Namespace) -> int:
                 count = f"{len(groupings)}{'' if groupings.complete else '+'}"
                 print(f"-- {task.name}/{scene_path.stem}: {count} grouping(s)")
                 if len(groupings):
-                    _print_solution(model, scene, next(groupings))
+                    _say(next(groupings).lines(model, scene))
                 else:
-                    _print_explanation(explain(model, scene))
+                    _say(explain(model, scene).lines())
     return EXIT_OK
 
 

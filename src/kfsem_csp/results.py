@@ -2,11 +2,15 @@
 
 Plain frozen records with no solver in them, so that a program can import, build and
 read them without loading ortools. Sentences are rendered from the structured reasons
-here, at the edge, never parsed back.
+here, at the edge, never parsed back. The answers an operator reads (:class:`Solution`,
+:class:`Groupings`, :class:`RepetitionPlan`, :class:`Explanation`, :class:`Corrections`,
+:class:`Repairs`, :class:`Cores`) are :class:`Worded`: their ``lines()`` are what
+``kfsem`` prints for them.
 """
 
 from __future__ import annotations
 
+import abc
 import dataclasses
 import enum
 from collections.abc import Iterable, Iterator, Sequence
@@ -23,6 +27,7 @@ from .model.task_model import TaskModel
 from .records import Scene, implied_extent
 
 __all__ = [
+    "Worded",
     "SolveStatus",
     "Target",
     "Solution",
@@ -48,6 +53,8 @@ __all__ = [
 SHOWN_OBJECTS = 6
 #: Solutions an enumeration builds at a time while it is iterated.
 _CHUNK = 1024
+#: How a situational group's role is shown beside the object chosen for it.
+_SITUATIONAL_ROLE = {"on": "holds {}", "next_to": "next to {}", "has": "on {}"}
 
 
 class SolveStatus(enum.Enum):
@@ -56,6 +63,23 @@ class SolveStatus(enum.Enum):
     FEASIBLE = "feasible"  #: a grouping was found (all of them, when enumerating)
     INFEASIBLE = "infeasible"  #: proven: no grouping exists
     UNKNOWN = "unknown"  #: the time limit was reached first
+
+
+class Worded(abc.ABC):
+    """An answer that words itself for an operator, as the ``kfsem`` command prints it.
+
+    :meth:`lines` yields the lines one at a time (an enumeration may hold millions);
+    :meth:`text` joins them. An answer whose words name each group's role and the values
+    of the objects chosen takes the model and the scene it was found for.
+    """
+
+    @abc.abstractmethod
+    def lines(self, *context: Any) -> Iterator[str]:
+        """The lines, indented as ``kfsem`` prints them under its heading."""
+
+    def text(self, *context: Any) -> str:
+        """The lines, one per line (no newline after the last)."""
+        return "\n".join(self.lines(*context))
 
 
 # ---------------------------------------------------------------------- solutions
@@ -86,7 +110,7 @@ class Target:
 
 
 @dataclass(frozen=True)
-class Solution:
+class Solution(Worded):
     """The outcome of reproduction: a grouping and its targets, or why there is none."""
 
     status: SolveStatus
@@ -110,6 +134,35 @@ class Solution:
                 "targets": [t.to_dict() for t in self.targets],
                 "explanation": None if self.explanation is None else self.explanation.to_dict(),
                 "cost": self.cost}
+
+    def heading(self, what: str) -> str:
+        """``what``, with the cost when an objective priced the grouping."""
+        return what if self.cost is None else f"{what} (cost {self.cost:.4f} m)"
+
+    def lines(self, model: TaskModel, scene: Scene) -> Iterator[str]:
+        """Each group's role and object (with the values the model reads), then the targets."""
+        for group, object_id in self.assignment.items():
+            node = model.group(group)
+            role = node.action or _SITUATIONAL_ROLE[node.relation or ""].format(node.anchor)
+            yield f"  {group} {role:24s} -> {_object_line(model, scene, object_id)}"
+        yield (f"  targets ({model.frame} frame, gripper then position and quaternion "
+               "x, y, z, w):")
+        for t in self.targets:
+            position = ", ".join(f"{v:.4f}" for v in t.position)
+            orientation = ", ".join(f"{v:.4f}" for v in t.orientation)
+            command = "close" if t.gripper == "closed" else "open"
+            yield f"    {t.group}: {command:5s} at ({position})  q = ({orientation})"
+
+
+def _format_value(value: object) -> str:
+    return f"{value:.4g}" if isinstance(value, float) else str(value)
+
+
+def _object_line(model: TaskModel, scene: Scene, object_id: str) -> str:
+    i = scene.index_of(object_id)
+    values = [f"{a}: {_format_value(scene.attributes[a][i])}" for a in model.attributes
+              if a in scene.attributes and scene.attributes[a][i] is not None]
+    return f"{object_id} {{{', '.join(values)}}}"
 
 
 def _pose(model: TaskModel, name: str) -> Pose:
@@ -229,7 +282,7 @@ def _feasible(groups: tuple[str, ...], chosen: Iterable[Sequence[str]],
     return built
 
 
-class Groupings(Iterator[Solution]):
+class Groupings(Iterator[Solution], Worded):
     """The groupings of one enumeration, as an iterator of :class:`Solution`.
 
     ``status`` says how the search ended: ``FEASIBLE`` (groupings were found),
@@ -245,6 +298,7 @@ class Groupings(Iterator[Solution]):
         self._prepared = False  # every target the rows need composed
         self._costs = costs
         self._maker = TargetMaker(model, scene)
+        self._model, self._scene = model, scene  # for their words
         self._next = 0  # the first row not built into a Solution yet
         self._built: list[Solution] = []  # built, not handed out yet, last first
         self.status = status
@@ -269,17 +323,40 @@ class Groupings(Iterator[Solution]):
         return self._built.pop()
 
     def _build(self) -> None:
-        """The next chunk of Solutions (composing every target the rows need, once)."""
+        """The next chunk of Solutions."""
         start = self._next
         if start >= len(self._rows):
             raise StopIteration
+        chunk = self._chunk(start)
+        self._next = start + len(chunk)
+        self._built = chunk[::-1]
+
+    def _chunk(self, start: int) -> list[Solution]:
+        """The Solutions of rows ``start`` on, ``_CHUNK`` at most (composing every target
+        the rows need, once)."""
         if not self._prepared:
             self._maker.prepare(np.asarray(self._rows, dtype=np.int64))
             self._prepared = True
         rows = np.asarray(self._rows[start:start + _CHUNK], dtype=np.int64)
-        self._next = start + len(rows)
-        costs = None if self._costs is None else self._costs[start:self._next]
-        self._built = self._maker.solutions_of_rows(rows, costs=costs)[::-1]
+        costs = None if self._costs is None else self._costs[start:start + len(rows)]
+        return self._maker.solutions_of_rows(rows, costs=costs)
+
+    def summary(self) -> str:
+        """How many groupings were found, and whether there may be more."""
+        found = len(self)
+        if self.complete:
+            return f"{found} grouping(s)"
+        if self.status is SolveStatus.UNKNOWN:
+            return f"{found} grouping(s) found before the time limit (there may be more)"
+        return f"the first {found} grouping(s); more exist"
+
+    def lines(self) -> Iterator[str]:
+        """Every grouping found, numbered from the first (iterating is not needed, nor
+        changed)."""
+        for start in range(0, len(self._rows), _CHUNK):
+            for k, solution in enumerate(self._chunk(start), start=start + 1):
+                yield solution.heading(f" grouping {k}") + ":"
+                yield from solution.lines(self._model, self._scene)
 
     def _solution(self, k: int) -> Solution:
         return self._maker.solution(self._rows[k],
@@ -293,7 +370,7 @@ class Groupings(Iterator[Solution]):
 
 
 @dataclass(frozen=True)
-class RepetitionPlan:
+class RepetitionPlan(Worded):
     """Repetitions of the task in one scene, in execution order.
 
     ``status``: ``FEASIBLE`` (at least one repetition), ``INFEASIBLE`` (not even one:
@@ -325,6 +402,22 @@ class RepetitionPlan:
         return {"status": self.status.value, "optimal": self.optimal,
                 "shared": list(self.shared), "cost": self.cost,
                 "repetitions": [s.to_dict() for s in self.repetitions]}
+
+    def summary(self) -> str:
+        """How many repetitions, whether that is proven the most, what they share, the cost."""
+        proven = ("" if self.optimal
+                  else " (the time limit came first: there may be more)"
+                  if self.status is SolveStatus.UNKNOWN
+                  else " (too many to prove the most: a greedy plan, there may be more)")
+        shared = f"; {', '.join(self.shared)} may be shared" if self.shared else ""
+        total = "" if self.cost is None else f", cost {self.cost:.4f} m in all"
+        return f"{len(self)} repetition(s){proven}{shared}{total}"
+
+    def lines(self, model: TaskModel, scene: Scene) -> Iterator[str]:
+        """Every repetition, numbered in execution order, with its groups and targets."""
+        for k, solution in enumerate(self.repetitions, start=1):
+            yield solution.heading(f" repetition {k}") + ":"
+            yield from solution.lines(model, scene)
 
 
 # ------------------------------------------------------------------- explanations
@@ -438,7 +531,7 @@ class Candidate:
 
 
 @dataclass(frozen=True)
-class Explanation:
+class Explanation(Worded):
     """Why a scene has no grouping.
 
     ``status`` is ``INFEASIBLE`` when it explains a failure, ``FEASIBLE`` when
@@ -472,6 +565,24 @@ class Explanation:
                           "sentence": c.sentence()} for c in self.core],
                 "closest": {g: [c.to_dict() for c in cands] for g, cands in self.closest.items()}}
 
+    def lines(self) -> Iterator[str]:
+        """That no grouping exists (and how sure that is), each reason, the closest
+        candidates."""
+        if self.status is SolveStatus.UNKNOWN:
+            yield "  no grouping exists, but the time limit came before an explanation:"
+        elif not self.minimal:
+            yield ("  no grouping exists (the time limit came before these reasons were made "
+                   "minimal; some may be spare):")
+        else:
+            yield "  no grouping exists:"
+        for reason in self.reasons:
+            yield f"    - {reason}"
+        if self.closest:
+            yield "  closest candidates:"
+            for group, candidates in self.closest.items():
+                for c in candidates:
+                    yield f"    {group}: {c.object_id} rejected because {c.reason}"
+
 
 # -------------------------------------------------------------------- corrections
 
@@ -495,8 +606,21 @@ class Correction:
                 "solution": self.solution.to_dict()}
 
 
+def _fix_lines(lead: str, status: SolveStatus, headed: list[tuple[str, tuple[str, ...]]],
+               unknown: str, none: str) -> Iterator[str]:
+    """Corrections or repairs: each under its own heading, or why there are none."""
+    if status is SolveStatus.UNKNOWN:
+        yield f"  {lead}: {unknown}"
+    elif not headed:
+        yield f"  {lead}: {none}"
+    for number, (extra, sentences) in enumerate(headed, start=1):
+        yield f"  {lead} ({number}{extra}):"
+        for sentence in sentences:
+            yield f"    - {sentence}"
+
+
 @dataclass(frozen=True)
-class Corrections:
+class Corrections(Worded):
     """The correction sets found, fewest (lightest) first.
 
     ``status``: ``FEASIBLE`` when corrections were found (or none is needed: a grouping
@@ -513,6 +637,13 @@ class Corrections:
     def to_dict(self) -> dict[str, Any]:
         return {"status": self.status.value, "needed": self.needed, "complete": self.complete,
                 "corrections": [c.to_dict() for c in self.items]}
+
+    def lines(self) -> Iterator[str]:
+        """Each correction: what to relax, then the grouping; or why there is none."""
+        return _fix_lines("to fix it", self.status, [("", c.sentences()) for c in self.items],
+                          "the time limit came before a correction was found",
+                          "no relaxation of the learned constraints gives a grouping "
+                          "(change the scene)")
 
 
 # ------------------------------------------------------------------------ repairs
@@ -633,7 +764,7 @@ class Repair:
 
 
 @dataclass(frozen=True)
-class Repairs:
+class Repairs(Worded):
     """The repairs found, cheapest first (``status`` as for :class:`Corrections`)."""
 
     status: SolveStatus
@@ -645,12 +776,19 @@ class Repairs:
         return {"status": self.status.value, "needed": self.needed, "complete": self.complete,
                 "repairs": [r.to_dict() for r in self.items]}
 
+    def lines(self) -> Iterator[str]:
+        """Each repair with its cost: the changes, then the grouping; or why there is none."""
+        return _fix_lines("or change the scene", self.status,
+                          [(f", cost {r.cost}", r.sentences()) for r in self.items],
+                          "the time limit came before a repair was found",
+                          "no change of attribute values or added object gives a grouping")
+
 
 # -------------------------------------------------------------------------- cores
 
 
 @dataclass(frozen=True)
-class Cores:
+class Cores(Worded):
     """The minimal cores and minimal correction sets found, in the order MARCO found them.
 
     ``status``: ``INFEASIBLE`` (the scene has no grouping: ``cores`` explain it),
@@ -667,3 +805,10 @@ class Cores:
         return {"status": self.status.value, "complete": self.complete,
                 "cores": [[c.id for c in core] for core in self.cores],
                 "corrections": [[c.id for c in mcs] for mcs in self.corrections]}
+
+    def lines(self) -> Iterator[str]:
+        """Every minimal core found, numbered, as the sentences of its constraints."""
+        more = "" if self.complete else " (more may exist)"
+        yield f"  every independent reason ({len(self.cores)}{more}):"
+        for number, core in enumerate(self.cores, start=1):
+            yield f"    {number}. " + "; ".join(c.sentence() for c in core)
