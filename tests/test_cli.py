@@ -240,7 +240,7 @@ def test_an_internal_error_exits_4_in_one_line(capsys, monkeypatch):
     def broken(*args, **kwargs):
         raise TypeError("something deep")
 
-    monkeypatch.setattr(cli, "load_scene", broken)
+    monkeypatch.setattr(cli.files, "load_scene", broken)
     code, out, err = run(capsys, "solve", STACKING, scene("stacking", "case2"))
     assert code == 4 and out == ""
     assert err.count("\n") == 1 and "internal error (TypeError: something deep)" in err
@@ -251,7 +251,7 @@ def test_an_interrupt_exits_130(capsys, monkeypatch):
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(cli, "load_scene", interrupted)
+    monkeypatch.setattr(cli.files, "load_scene", interrupted)
     code, out, err = run(capsys, "solve", STACKING, scene("stacking", "case2"))
     assert (code, out, err) == (130, "", "kfsem: interrupted\n")
 
@@ -314,12 +314,12 @@ def test_demo_reports_every_bundled_scene(capsys):
 def test_the_demo_finds_the_instances_shipped_in_an_installed_package(tmp_path, monkeypatch):
     installed = tmp_path / "site-packages" / "kfsem_csp"
     (installed / "instances").mkdir(parents=True)
-    monkeypatch.setattr(cli, "__file__", str(installed / "cli.py"))
+    monkeypatch.setattr(cli.commands, "__file__", str(installed / "cli" / "commands.py"))
     assert cli.bundled_instances() == installed / "instances"
     monkeypatch.undo()
     # From the work tree (an editable install) they are the repository's; .ci/newest runs
     # the suite against a regular install, whose package ships its own copy.
-    here = Path(cli.__file__).resolve().parent
+    here = Path(cli.commands.__file__).resolve().parents[1]
     shipped = ROOT / "instances" if here == ROOT / "src" / "kfsem_csp" else here / "instances"
     assert cli.bundled_instances() == shipped
 

@@ -1,0 +1,314 @@
+"""The ``kfsem`` argument parser: every subcommand and option, and the option combinations
+refused as usage errors (exit 2) before any file is read."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any, NoReturn
+
+from .commands import _batch, _demo, _explain, _learn, _show, _solve, _validate
+from .console import EXIT_BAD_INPUT
+from .import_bag import _GRIPPER_THRESHOLD, _REST_SECONDS, _import_bag
+from .options import _ORIGIN
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:  # usage errors exit 2 without a traceback
+        self.print_usage(sys.stderr)
+        self.exit(EXIT_BAD_INPUT, f"kfsem: error: {message}\n")
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a positive whole number")
+    return value
+
+
+def _positive_seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = 0.0
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a positive number of seconds")
+    return value
+
+
+# Every option combination a command would otherwise ignore is refused as a usage error
+# (exit 2) before any file is read. Options are written as the user writes them:
+# "--bag", or "--format ros" for one value of an option.
+_ONE_BAG = "the bag holds the targets of one grouping"
+
+
+_ONE_PRINT = "the messages printed are those of one grouping"
+
+
+_SCENE_ONLY = "a scene is read from the object poses alone"
+
+
+_CONFLICTS: dict[str, tuple[tuple[str, str, str], ...]] = {
+    "solve": (
+        ("--repeat", "--all", "--repeat plans repetitions, --all lists groupings"),
+        ("--repeat", "--limit", "--repeat plans repetitions, --limit lists groupings"),
+        ("--bag", "--all", _ONE_BAG),
+        ("--bag", "--limit", _ONE_BAG),
+        ("--bag", "--repeat", _ONE_BAG),
+        ("--format ros", "--all", _ONE_PRINT),
+        ("--format ros", "--limit", _ONE_PRINT),
+        ("--format ros", "--repeat", _ONE_PRINT),
+        ("--format ros", "--json", "each chooses what is printed"),
+    ),
+    "import-bag": tuple((option, "--scene", _SCENE_ONLY) for option in (
+        "--tool-frame", "--ee-topic", "--gripper-topic", "--gripper-threshold",
+        "--gripper-closed-above", "--keyframes", "--keyframe-topic", "--rest-seconds",
+        "--schema", "--bag-attributes")),
+}
+
+
+_NEEDS: dict[str, tuple[tuple[str, str, str], ...]] = {
+    "solve": (
+        ("--start", "--objective travel", "it is where the travel starts"),
+        ("--base", "--objective base-distance", "it is where the distances are measured from"),
+    ),
+    "show": (
+        ("--3d", "--scene", "the 3-D view shows a scene"),
+        ("--grouping", "--scene", "it picks a grouping of the scene"),
+    ),
+    "import-bag": (
+        ("--time", "--scene", "it is the instant of the scene"),
+        ("--keyframe-topic", "--keyframes topic", "it is read for --keyframes topic only"),
+        ("--keyframes topic", "--keyframe-topic", "each of its messages is a keyframe"),
+        ("--rest-seconds", "--keyframes rest", "it is read for --keyframes rest only"),
+    ),
+}
+
+
+#: The option naming each command's output file or folder (never standard output).
+_OUTPUT_OPTION = {"learn": "-o", "show": "-o", "import-bag": "-o", "batch": "-o",
+                  "solve": "--bag"}
+
+
+_DESTINATION = {"-o": "output", "--3d": "three_d"}
+
+
+def _given(args: argparse.Namespace, option: str) -> bool:
+    """Whether ``option`` ("--bag", or "--format ros" for one value) is on the command line."""
+    flag, _, value = option.partition(" ")
+    held = getattr(args, _DESTINATION.get(flag, flag.lstrip("-").replace("-", "_")))
+    if value:
+        return held == value or (isinstance(held, list) and value in held)
+    return held is not None and held is not False and held != []
+
+
+def _option_problem(args: argparse.Namespace) -> str | None:
+    """Why this combination of options cannot be carried out as given; None when it can."""
+    for option, other, why in _CONFLICTS.get(args.command, ()):
+        if _given(args, option) and _given(args, other):
+            return f"{option} cannot be combined with {other}: {why}; drop one of them"
+    for option, needed, why in _NEEDS.get(args.command, ()):
+        if _given(args, option) and not _given(args, needed):
+            return f"{option} needs {needed}: {why}"
+    output = _OUTPUT_OPTION.get(args.command)
+    if output is not None and getattr(args, _DESTINATION.get(output, output[2:])) == "-":
+        return (f"{output} -: outputs are written to files, not to standard output; give a "
+                "file name (./- for a file called '-')")
+    return None
+
+
+def _add_rules(command: argparse.ArgumentParser) -> None:
+    rules = command.add_argument_group("operator rules")
+    rules.add_argument("--pin", action="append", default=[], metavar="GROUP=OBJECT",
+                       help="the group must select this object (repeatable)")
+    rules.add_argument("--exclude", action="append", default=[], metavar="OBJECT",
+                       help="no group may select this object (repeatable)")
+    rules.add_argument("--relax", action="append", default=[], metavar="ID",
+                       help="drop this learned constraint, e.g. equal:c2-c3:color (repeatable)")
+    space = rules.add_mutually_exclusive_group()
+    space.add_argument("--workspace-box", metavar="X0,Y0,Z0,X1,Y1,Z1",
+                       help="every target must lie in this box (model frame, metres; write "
+                            "--workspace-box=-0.2,... when it starts with a minus)")
+    space.add_argument("--workspace-sphere", metavar="X,Y,Z,R",
+                       help="every target must lie in this sphere")
+
+
+def _add_objective(command: argparse.ArgumentParser) -> None:
+    cost = command.add_argument_group("choosing the cheapest grouping")
+    cost.add_argument("--objective", action="append", metavar="NAME",
+                      choices=("travel", "base-distance", "not-in-goal"),
+                      help="minimise this (repeatable, summed): travel (end-effector path "
+                           "from --start through every target), base-distance (of the "
+                           "objects handled, from --base), not-in-goal (avoid objects "
+                           "already where the task puts them); with --all, list cheapest "
+                           "first")
+    cost.add_argument("--start", metavar="X,Y,Z",
+                      help=f"where the hand starts, for travel (default {_ORIGIN})")
+    cost.add_argument("--base", metavar="X,Y,Z",
+                      help=f"the robot base, for base-distance (default {_ORIGIN})")
+    cost.add_argument("--weight", action="append", metavar="OBJECT=COST",
+                      help="a cost (metres of travel) for selecting this object (repeatable)")
+
+
+def _add_import_bag(commands: Any) -> None:
+    bag_cmd = commands.add_parser("import-bag",
+                                  help="demonstrations (or a scene) from ROS bags")
+    bag_cmd.add_argument("bag", help="a ROS 1 .bag, a ROS 2 bag (directory, .mcap, .db3), or "
+                         "a folder of bags (one demonstration each, sorted by name)")
+    bag_cmd.add_argument("-o", "--output", required=True, help="the JSON file to write")
+    bag_cmd.add_argument("--force", action="store_true", help="replace an existing output")
+    bag_cmd.add_argument("--base-frame", required=True, help="the fixed frame of every pose")
+    ee = bag_cmd.add_mutually_exclusive_group()
+    ee.add_argument("--tool-frame", help="the end effector's /tf frame")
+    ee.add_argument("--ee-topic", help="a geometry_msgs/PoseStamped topic in the base frame")
+    bag_cmd.add_argument("--gripper-topic", help="a sensor_msgs/JointState or std_msgs/Bool "
+                         "topic")
+    bag_cmd.add_argument("--gripper-threshold", type=float,
+                         help=f"a JointState gripper's closing position (default "
+                              f"{_GRIPPER_THRESHOLD})")
+    bag_cmd.add_argument("--gripper-closed-above", action="store_true",
+                         help="the gripper is closed above the threshold (default: below)")
+    bag_cmd.add_argument("--keyframes", choices=("gripper", "topic", "rest"),
+                         help="where the keyframes are (default: gripper)")
+    bag_cmd.add_argument("--keyframe-topic", help="with --keyframes topic: one keyframe per "
+                         "message")
+    bag_cmd.add_argument("--rest-seconds", type=float, help="with --keyframes rest: how "
+                         f"long the end effector stays still (default {_REST_SECONDS})")
+    objects = bag_cmd.add_mutually_exclusive_group()
+    objects.add_argument("--object-frame", action="append", default=[], metavar="FRAME",
+                         help="an object's /tf frame (repeatable; default: every sidecar id)")
+    objects.add_argument("--object-topic", help="a geometry_msgs/PoseArray topic: pose i is "
+                         "the i-th object of the sidecar")
+    sidecars = bag_cmd.add_mutually_exclusive_group(required=True)
+    sidecars.add_argument("--attributes", metavar="SIDECAR", help="YAML/JSON: object id -> "
+                          "{attributes: {...}, extent: {x:, y:, z:}}, for every bag")
+    sidecars.add_argument("--bag-attributes", metavar="SIDECARS", help="YAML/JSON: bag name "
+                          "-> sidecar, one per bag")
+    bag_cmd.add_argument("--schema", action="append", metavar="NAME=KIND|FILE",
+                         help="an attribute and its kind (discrete/continuous), repeatable; or "
+                              "a YAML/JSON file mapping them")
+    bag_cmd.add_argument("--clock", choices=("header", "bag"), default="header")
+    bag_cmd.add_argument("--scene", action="store_true", help="write a kfsem.scene/1 file of "
+                         "one instant instead")
+    bag_cmd.add_argument("--time", type=float, help="with --scene: seconds after the bag's "
+                         "first message (default: its last instant)")
+    bag_cmd.set_defaults(run=_import_bag)
+
+
+def _add_batch(commands: Any) -> None:
+    batch_cmd = commands.add_parser("batch", help="solve every scene of a folder against "
+                                    "every model, into a resumable JSONL file")
+    batch_cmd.add_argument("models", nargs="+", metavar="MODEL",
+                           help="task models written by `kfsem learn`")
+    batch_cmd.add_argument("--scenes", required=True, metavar="DIR", help="the folder of "
+                           "scene files (*.json, *.yaml, *.yml; not its subfolders)")
+    batch_cmd.add_argument("-o", "--output", required=True, metavar="FILE.jsonl",
+                           help="one JSON record per job, appended; jobs already in it with the "
+                                "same model, scene and time limit are skipped, so a stopped "
+                                "batch resumes")
+    where = batch_cmd.add_mutually_exclusive_group()
+    where.add_argument("--jobs", type=_positive_int, metavar="N",
+                       help="worker processes on this machine (default: the CPUs available; "
+                            "1 solves in this process)")
+    where.add_argument("--dask", metavar="ADDRESS", help="run the jobs on the Dask "
+                       "scheduler at tcp://HOST:PORT (needs the distributed extra; the files' "
+                       "bytes are sent, no shared file system is needed; only a cluster you "
+                       "trust: Dask unpickles what it sends back)")
+    batch_cmd.add_argument("--time-limit-per-job", type=_positive_seconds, metavar="SECONDS",
+                           help="seconds for each job's solve (its status is then 'unknown' "
+                                "when reached)")
+    batch_cmd.set_defaults(run=_batch)
+
+
+def _add_time_limit(command: argparse.ArgumentParser) -> None:
+    command.add_argument("--time-limit", type=_positive_seconds, metavar="SECONDS",
+                         help="seconds for the whole command, set-up included (exit 3 when "
+                              "reached before an answer)")
+
+
+def _parser() -> argparse.ArgumentParser:
+    from .. import __version__
+
+    parser = _Parser(prog="kfsem", description="Learn tasks from keyframe demonstrations "
+                     "and reproduce them in new scenes.")
+    parser.add_argument("--version", action="version", version=f"kfsem {__version__}")
+    commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    learn_cmd = commands.add_parser("learn", help="learn a task model and save it")
+    learn_cmd.add_argument("demonstrations", help="a kfsem.demonstrations/1 JSON file (- for "
+                           "standard input)")
+    learn_cmd.add_argument("-o", "--output", required=True, help="the model file to write")
+    learn_cmd.add_argument("--config", help="LearningConfig settings: a JSON object such as "
+                           "'{\"range_rule\": \"min_max\", \"w_max\": 0.03}', or the path of "
+                           "a file holding one")
+    learn_cmd.add_argument("--force", action="store_true", help="replace an existing output")
+    learn_cmd.set_defaults(run=_learn)
+    solve_cmd = commands.add_parser("solve", help="choose objects and targets in a scene")
+    solve_cmd.add_argument("model", help="a task model written by `kfsem learn` (- for "
+                           "standard input)")
+    solve_cmd.add_argument("scene", help="a kfsem.scene/1 JSON file (- for standard input)")
+    solve_cmd.add_argument("--all", action="store_true", help="every grouping, in order")
+    solve_cmd.add_argument("--limit", type=_positive_int,
+                           help="at most this many groupings (implies --all)")
+    solve_cmd.add_argument("--repeat", type=_positive_int, nargs="?", const=0, default=None,
+                           metavar="N", help="plan the most repetitions of the task in the "
+                           "scene (at most N), in execution order")
+    solve_cmd.add_argument("--format", choices=("text", "ros"), default="text",
+                           help="ros: print the targets as ROS messages (a PoseArray, and a "
+                                "PoseStamped with its gripper command per target) in JSON")
+    solve_cmd.add_argument("--bag", metavar="OUT", help="also write the targets into a new ROS "
+                           "2 MCAP bag (/kfsem/targets, /kfsem/target, /kfsem/gripper; needs "
+                           "the ros extra); never overwrites")
+    _add_objective(solve_cmd)
+    _add_rules(solve_cmd)
+    _add_time_limit(solve_cmd)
+    solve_cmd.add_argument("--json", action="store_true",
+                           help="print JSON: Solution.to_dict(), with --all an object with "
+                                "status, complete, count, groupings and explanation, with "
+                                "--repeat RepetitionPlan.to_dict()")
+    solve_cmd.set_defaults(run=_solve)
+    explain_cmd = commands.add_parser("explain", help="why a scene has no grouping")
+    explain_cmd.add_argument("model")
+    explain_cmd.add_argument("scene")
+    _add_rules(explain_cmd)
+    _add_time_limit(explain_cmd)
+    explain_cmd.add_argument("--json", action="store_true", help="print Explanation.to_dict() "
+                             "(with --fix, its 'corrections' too)")
+    explain_cmd.add_argument("--cores", type=_positive_int, metavar="N", help="also list up to "
+                             "N minimal cores: every independent reason, not just one")
+    explain_cmd.add_argument("--fix", type=_positive_int, nargs="?", const=1, default=None,
+                             metavar="N", help="also say which learned constraints to relax, "
+                             "and which attribute values of the scene to change, so that the "
+                             "scene has a grouping (up to N of each, fewest first; default 1)")
+    explain_cmd.set_defaults(run=_explain)
+    show = commands.add_parser("show", help="draw a task model (and a solved scene)")
+    show.add_argument("model")
+    show.add_argument("--scene", help="also draw this scene from above, solved or explained")
+    show.add_argument("-o", "--output", required=True, help="a .png or .svg file to write "
+                      "(with --3d, an .html file)")
+    show.add_argument("--grouping", type=_positive_int, metavar="N", help="draw the scene's "
+                      "N-th grouping in the documented order (default: the first)")
+    show.add_argument("--3d", dest="three_d", action="store_true",
+                      help="an interactive 3-D view of the scene in one self-contained HTML "
+                           "file (needs the view extra: plotly)")
+    show.add_argument("--force", action="store_true", help="replace an existing output")
+    show.set_defaults(run=_show)
+    validate = commands.add_parser("validate", help="check demonstrations, scene and model "
+                                   "files and say what is wrong where")
+    validate.add_argument("files", nargs="+", metavar="FILE", help="a kfsem.demonstrations/1, "
+                          "kfsem.scene/1 or kfsem.model/1 JSON file, known by its 'format' "
+                          "field (- for standard input)")
+    validate.set_defaults(run=_validate)
+    _add_import_bag(commands)
+    _add_batch(commands)
+    demo = commands.add_parser("demo", help="learn and reproduce every bundled instance")
+    demo.add_argument("--instances", default=None,
+                      help="folder of task folders (default: the bundled instances)")
+    demo.add_argument("--limit", type=_positive_int, default=10_000,
+                      help="count at most this many alternatives per scene")
+    demo.set_defaults(run=_demo)
+    for command in commands.choices.values():  # for usage errors found after parsing
+        command.set_defaults(command_parser=command)
+    return parser
