@@ -163,31 +163,31 @@ def red_scene(n: int) -> kf.Scene:
 Described = tuple[str, bool, int | None]  # detail, finished (a real answer), groupings counted
 
 
-def describe_solution(solution: kf.Solution) -> Described:
+def describe_solution(solution: kf.results.Solution) -> Described:
     if solution.status is kf.SolveStatus.UNKNOWN:
         return "unknown (the time limit came first)", False, None
     return solution.status.value, True, None
 
 
-def describe_explanation(explanation: kf.Explanation) -> Described:
+def describe_explanation(explanation: kf.results.Explanation) -> Described:
     minimal = "" if explanation.minimal else ", not minimal (time limit)"
     core = [c.id for c in explanation.core]
     return (f"{explanation.status.value}, core {core}{minimal}",
             explanation.status is not kf.SolveStatus.UNKNOWN, None)
 
 
-def describe_fixes(found: kf.Corrections | kf.Repairs) -> Described:
+def describe_fixes(found: kf.results.Corrections | kf.results.Repairs) -> Described:
     if found.status is kf.SolveStatus.UNKNOWN:
         return "unknown (the time limit came first)", False, None
     if not found.items:
         return found.status.value, True, None
     first = found.items[0]
-    shown = ([c.id for c in first.relaxed] if isinstance(first, kf.Correction)
+    shown = ([c.id for c in first.relaxed] if isinstance(first, kf.results.Correction)
              else list(first.sentences()[:-1]))
     return f"first {shown}" + ("" if found.complete else ", not complete (time limit)"), True, None
 
 
-def describe_plan(plan: kf.RepetitionPlan) -> Described:
+def describe_plan(plan: kf.results.RepetitionPlan) -> Described:
     proven = ("proven the most" if plan.optimal
               else "not proven the most (time limit)" if plan.status is kf.SolveStatus.UNKNOWN
               else "not proven the most (a greedy plan: too many to pack)")

@@ -90,11 +90,11 @@ def answer(result: Any) -> str:
     """What a call answered, in a few words."""
     status = getattr(result, "status", None)
     text = "?" if status is None else status.value
-    if isinstance(result, kf.Groupings):
+    if isinstance(result, kf.results.Groupings):
         text += f", {len(result.indices())} found"
-    elif isinstance(result, kf.RepetitionPlan):
+    elif isinstance(result, kf.results.RepetitionPlan):
         text += f", {len(result)} repetitions"
-    elif isinstance(result, kf.Solution) and result.explanation is not None:
+    elif isinstance(result, kf.results.Solution) and result.explanation is not None:
         text += f", explanation {result.explanation.status.value}"
     return text
 

@@ -476,13 +476,13 @@ def test_scene_from_bag(tmp_path: Path) -> None:
 
 
 @pytest.fixture(scope="module")
-def solution(stacking_model: kfsem_csp.TaskModel) -> kfsem_csp.Solution:
+def solution(stacking_model: kfsem_csp.TaskModel) -> kfsem_csp.results.Solution:
     solved = kfsem_csp.solve(stacking_model, kfsem_csp.load_scene(STACKING / "scenes" / "case2.json"))
     assert solved.feasible
     return solved
 
 
-def test_write_targets_bag_reads_back(tmp_path: Path, solution: kfsem_csp.Solution) -> None:
+def test_write_targets_bag_reads_back(tmp_path: Path, solution: kfsem_csp.results.Solution) -> None:
     out = tmp_path / "targets"
     write_targets_bag(solution, out, frame="world", start_time_ns=5 * SECOND, step_ns=SECOND // 2)
     n = len(solution.targets)
@@ -514,13 +514,13 @@ def test_write_targets_bag_reads_back(tmp_path: Path, solution: kfsem_csp.Soluti
 
 
 def test_write_refuses_an_infeasible_solution(tmp_path: Path) -> None:
-    nothing = kfsem_csp.Solution(kfsem_csp.SolveStatus.INFEASIBLE)
+    nothing = kfsem_csp.results.Solution(kfsem_csp.SolveStatus.INFEASIBLE)
     with pytest.raises(KfsemError, match="no targets"):
         write_targets_bag(nothing, tmp_path / "out", frame="world")
     assert not (tmp_path / "out").exists()
 
 
-def test_ros_messages(solution: kfsem_csp.Solution) -> None:
+def test_ros_messages(solution: kfsem_csp.results.Solution) -> None:
     messages = ros_messages(solution, "world")
     json.dumps(messages)  # JSON-ready
     assert messages["pose_array"]["header"]["frame_id"] == "world"

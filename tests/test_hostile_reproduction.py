@@ -84,7 +84,7 @@ def test_cli_refuses_a_huge_weight_with_exit_2(stacking, capsys):
     assert "the weight of object 'O1'" in err and "Traceback" not in err
 
 
-def as_a_user_would(document: dict, repair: kf.Repair) -> kf.Scene:
+def as_a_user_would(document: dict, repair: kf.results.Repair) -> kf.Scene:
     """The scene file edited by hand as the repair says, then loaded."""
     edited = copy.deepcopy(document)
     by_id = {str(o["id"]): o for o in edited["objects"]}

@@ -70,7 +70,7 @@ MOST_RUNS = 16  # clock readings tried per call at its start and at its end
 SLOW_ON_SERVING = {"all_cores", "corrections", "repairs"}
 
 
-def _explained(why: kf.Explanation | None) -> Any:
+def _explained(why: kf.results.Explanation | None) -> Any:
     if why is None:
         return None
     return why.status, tuple(c.id for c in why.core), why.minimal
@@ -78,35 +78,35 @@ def _explained(why: kf.Explanation | None) -> Any:
 
 def answer(result: Any) -> Any:
     """What a call answered, less the detail a time limit may leave out (closest objects)."""
-    if isinstance(result, kf.Solution):
+    if isinstance(result, kf.results.Solution):
         return result.status, result.assignment, result.cost, _explained(result.explanation)
-    if isinstance(result, kf.Explanation):
+    if isinstance(result, kf.results.Explanation):
         return _explained(result)
-    if isinstance(result, kf.Groupings):
+    if isinstance(result, kf.results.Groupings):
         return result.status, result.complete, result.indices().tolist()
     return result.to_dict()
 
 
 def cut_short(result: Any) -> bool:
     """Does the result say that the time limit cut it?"""
-    if isinstance(result, kf.Solution):
+    if isinstance(result, kf.results.Solution):
         why = result.explanation
         return result.status is SolveStatus.UNKNOWN or (
             why is not None and (why.status is SolveStatus.UNKNOWN or not why.minimal))
-    if isinstance(result, kf.Explanation):
+    if isinstance(result, kf.results.Explanation):
         return result.status is SolveStatus.UNKNOWN or not result.minimal
-    if isinstance(result, kf.RepetitionPlan):
+    if isinstance(result, kf.results.RepetitionPlan):
         return result.status is SolveStatus.UNKNOWN and not result.optimal
     return not result.complete  # Groupings, Cores, Corrections, Repairs
 
 
 def truthful(model: kf.TaskModel, scene: kf.Scene, result: Any, full: Any) -> bool:
     """What a cut result does claim holds: its groupings are valid ones."""
-    if isinstance(result, kf.Groupings):
+    if isinstance(result, kf.results.Groupings):
         return set(map(tuple, result.indices().tolist())) <= set(map(tuple, full[2]))
-    if isinstance(result, kf.Solution) and result.status is SolveStatus.FEASIBLE:
+    if isinstance(result, kf.results.Solution) and result.status is SolveStatus.FEASIBLE:
         return violations(model, scene, result.assignment) == []
-    if isinstance(result, kf.RepetitionPlan):
+    if isinstance(result, kf.results.RepetitionPlan):
         return all(violations(model, scene, r.assignment) == [] for r in result.repetitions)
     return True
 

@@ -1,7 +1,8 @@
 """The package's imports: learning runs without the solver; ortools loads only when CP-SAT runs.
 
 One real subprocess (a fresh interpreter is the only place where sys.modules shows what
-an import loads) learns, saves and loads a model, looks up ``kfsem_csp.solve``, solves an
+an import loads) learns, saves and loads a model, imports the result records
+(``kfsem_csp.results``, and one by its old top-level name), looks up ``kfsem_csp.solve``, solves an
 infeasible and a feasible scene that propagation decides, lists every grouping of one,
 explains the infeasible one, asks for the cores and corrections of the feasible one (none
 needed), and only then asks for the cheapest grouping (CP-SAT); it
@@ -28,6 +29,11 @@ def loaded():
 model = learn(load_demonstrations({str(ROOT / "instances/stacking/demonstrations.json")!r}))
 save_model(model, sys.argv[1])
 assert load_model(sys.argv[1]) == model
+from kfsem_csp.results import Explanation, Groupings, Solution
+import warnings
+with warnings.catch_warnings():
+    warnings.simplefilter("ignore", DeprecationWarning)
+    assert kfsem_csp.Solution is Solution  # the old name, for one release
 print("after learning:", loaded())
 solve = kfsem_csp.solve
 print("after looking up solve:", loaded(), solve.__module__)

@@ -27,7 +27,7 @@ from kfsem_csp.reproduce.objectives import (
 )
 
 
-def travel_of(solution: kf.Solution, start) -> float:
+def travel_of(solution: kf.results.Solution, start) -> float:
     points = [np.asarray(start), *(np.asarray(t.position) for t in solution.targets)]
     return float(sum(np.linalg.norm(b - a) for a, b in zip(points, points[1:])))
 

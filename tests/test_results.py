@@ -5,9 +5,19 @@ import json
 import numpy as np
 import pytest
 
-from kfsem_csp import Candidate, Explanation, Reason, Solution, SolveStatus, Target
 from kfsem_csp.model.constraints import ValueDomain
-from kfsem_csp.results import SHOWN_OBJECTS, GroupOptions, ObjectLabel, Partners
+from kfsem_csp.results import (
+    SHOWN_OBJECTS,
+    Candidate,
+    Explanation,
+    GroupOptions,
+    ObjectLabel,
+    Partners,
+    Reason,
+    Solution,
+    SolveStatus,
+    Target,
+)
 
 
 def labels(n):

@@ -262,7 +262,7 @@ def test_every_bundled_file_validates(kind, path):
     assert schema_errors(kind, document) == []
 
 
-def _solutions(model: kf.TaskModel, scene: kf.Scene) -> list[kf.Solution]:
+def _solutions(model: kf.TaskModel, scene: kf.Scene) -> list[kf.results.Solution]:
     found = [kf.solve(model, scene)]
     if found[0].feasible:
         found.append(kf.solve(model, scene, objective=[kf.Travel(), kf.Weights({"O1": -1.0})]
@@ -286,7 +286,7 @@ def test_the_solution_of_every_bundled_scene_validates(bundled_models, bundled_s
     assert {"rule", "unary", "equal", "relation"} <= kinds
     for status in kf.SolveStatus:
         if status is not kf.SolveStatus.INFEASIBLE:
-            assert schema_errors("solution", kf.Solution(status).to_dict()) == []
+            assert schema_errors("solution", kf.results.Solution(status).to_dict()) == []
     empty = kf.scene_from_dict({"format": "kfsem.scene/1", "objects": []})
     assert schema_errors("solution", kf.solve(bundled_models["stacking"], empty).to_dict()) == []
 

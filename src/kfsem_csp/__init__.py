@@ -14,13 +14,21 @@ the most repetitions of the task in one scene. ``objective=`` (:class:`Travel`,
 workspace. Their modules are imported the first time one of these functions is looked up,
 and ortools (which loads pandas, seconds in a fresh process) only when CP-SAT is to run:
 a program that only learns, or a scene the propagation search decides, never loads it.
+
+What these functions answer (:class:`~kfsem_csp.results.Solution`, ``Groupings``,
+``Explanation``, ``Corrections``, ``Repairs``, ``Cores``, ``RepetitionPlan``, the
+``LearningReport`` and their parts) is documented in :mod:`kfsem_csp.results`; only
+:class:`SolveStatus`, which callers compare with, is also here. The records' old names
+here still work for one release, with a :class:`DeprecationWarning` (``docs/api.md``).
 """
 
 from __future__ import annotations
 
 import importlib
+import warnings
 from typing import TYPE_CHECKING, Any
 
+from . import results
 from .config import LearningConfig
 from .errors import (
     InconsistentDemonstrationsError,
@@ -35,30 +43,14 @@ from .errors import (
 from .io.inputs import demonstrations_from_dict, load_demonstrations, load_scene, scene_from_dict
 from .io.model_file import load_model, model_from_dict, save_model
 from .learn.learner import learn
-from .learn.report import LearningReport, learning_report
+from .learn.report import learning_report
 from .model.constraints import Constraint
 from .model.groups import Group, Pose
 from .model.task_model import TaskModel
 from .records import Demonstration, DemonstrationSet, Scene
 from .reproduce.objectives import BaseDistance, NotInGoal, Travel, Weights
 from .reproduce.rules import Box, Rules, Sphere, apply_rules
-from .results import (
-    AddedObject,
-    AttributeChange,
-    Candidate,
-    Cores,
-    Correction,
-    Corrections,
-    Explanation,
-    Groupings,
-    Reason,
-    Repair,
-    Repairs,
-    RepetitionPlan,
-    Solution,
-    SolveStatus,
-    Target,
-)
+from .results import SolveStatus
 from .verify.checker import is_valid, violations
 
 if TYPE_CHECKING:
@@ -78,25 +70,23 @@ _SOLVING = {"solve": ".reproduce.solving", "enumerate_groupings": ".reproduce.so
             "plan_repetitions": ".reproduce.repetitions", "solve_many": ".batch",
             "Reproduction": ".reproduce.session"}
 
+#: The result records once exported here, now in kfsem_csp.results: found here for one
+#: more release, with a DeprecationWarning.
+_MOVED_TO_RESULTS = frozenset({
+    "AddedObject", "AttributeChange", "Candidate", "Cores", "Correction", "Corrections",
+    "Explanation", "Groupings", "LearningReport", "Reason", "Repair", "Repairs",
+    "RepetitionPlan", "Solution", "Target"})
+
 __all__ = [
-    "AddedObject",
-    "AttributeChange",
     "Box",
-    "Candidate",
     "Constraint",
-    "Cores",
-    "Correction",
-    "Corrections",
     "Demonstration",
     "DemonstrationSet",
-    "Explanation",
     "Group",
-    "Groupings",
     "InconsistentDemonstrationsError",
     "InputFormatError",
     "KfsemError",
     "LearningConfig",
-    "LearningReport",
     "ModelFileError",
     "ObjectiveError",
     "Travel",
@@ -105,19 +95,13 @@ __all__ = [
     "Weights",
     "Pose",
     "ProblemTooLargeError",
-    "Reason",
-    "Repair",
-    "Repairs",
-    "RepetitionPlan",
     "Reproduction",
     "Rules",
     "RulesError",
     "Scene",
     "SceneError",
-    "Solution",
     "SolveStatus",
     "Sphere",
-    "Target",
     "TaskModel",
     "all_cores",
     "apply_rules",
@@ -149,6 +133,11 @@ def __getattr__(name: str) -> Any:
         value = getattr(importlib.import_module(_SOLVING[name], __name__), name)
         globals()[name] = value  # looked up once
         return value
+    if name in _MOVED_TO_RESULTS:  # not cached: every use is told
+        warnings.warn(f"kfsem_csp.{name} is deprecated and goes in the next release: "
+                      f"import it from kfsem_csp.results (from kfsem_csp.results import "
+                      f"{name})", DeprecationWarning, stacklevel=2)
+        return getattr(results, name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 

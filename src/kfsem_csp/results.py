@@ -1,4 +1,5 @@
-"""What reproduction answers: statuses, solutions, groupings and explanations.
+"""What the library answers: statuses, solutions, groupings, explanations, and the
+learning report (``LearningReport``, made in ``learn/report``).
 
 Plain frozen records with no solver in them, so that a program can import, build and
 read them without loading ortools. Sentences are rendered from the structured reasons
@@ -21,6 +22,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from .geometry import compose_pose_floats
+from .learn.report import LearningReport
 from .model.constraints import Constraint
 from .model.groups import Pose
 from .model.task_model import TaskModel
@@ -46,6 +48,7 @@ __all__ = [
     "Repair",
     "Repairs",
     "Cores",
+    "LearningReport",
     "SHOWN_OBJECTS",
 ]
 
