@@ -9,6 +9,12 @@ reader that closes standard output early (``kfsem demo | head``) ends the
 output quietly. Outputs are written to a temporary file and renamed, are
 never one of the command's inputs, and replace an existing file only with
 ``--force``. An option combination that a command would ignore is a usage error.
+
+The package: ``parser`` (the subcommands, their options, the combinations refused),
+``files`` (output checks, reading ``-``), ``options`` (what ``--config``, the rules and
+the objective options say), ``console`` (exit codes, progress, standard output),
+``commands`` (one function per subcommand) and ``import_bag``. What is printed for an
+answer is the answer's own ``lines()`` (:class:`kfsem_csp.results.Worded`).
 """
 
 from __future__ import annotations
