@@ -253,7 +253,7 @@ def test_an_endless_stream_is_read_one_byte_past_the_limit_only(monkeypatch):
     stream = Endless()
     with pytest.raises(json_text.JsonTextProblem) as refused:
         json_text.read_input(stream)
-    assert refused.value.kind == "size" and stream.given == 1001
+    assert refused.value.reason == "size" and stream.given == 1001
 
 
 def test_dev_zero_is_refused_by_validate_and_solve(capsys, monkeypatch):

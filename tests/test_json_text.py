@@ -19,38 +19,38 @@ def test_a_document_is_read_with_its_types():
 
 def test_a_key_written_twice_is_refused_with_the_key_and_the_object_keys():
     found = problem('{"a": 1, "b": 2, "a": 3}')
-    assert (found.kind, found.key, found.keys) == ("repeated_key", "a", ("a", "b"))
+    assert (found.reason, found.key, found.keys) == ("repeated_key", "a", ("a", "b"))
 
 
 def test_a_key_written_twice_deep_inside_is_refused_too():
-    assert problem('[{"x": {"k": 1, "k": 1}}]').kind == "repeated_key"
+    assert problem('[{"x": {"k": 1, "k": 1}}]').reason == "repeated_key"
 
 
 def test_bad_syntax_has_its_line_and_column():
     found = problem('{\n  "a": 1,\n  "b" 2}')
-    assert (found.kind, found.line, found.column) == ("syntax", 3, 7)
+    assert (found.reason, found.line, found.column) == ("syntax", 3, 7)
 
 
 def test_a_byte_order_mark_is_named():
-    assert problem('\ufeff{"a": 1}').kind == "bom"
+    assert problem('\ufeff{"a": 1}').reason == "bom"
 
 
 def test_nesting_too_deep_to_read_is_named():
-    assert problem("[" * 100_000 + "]" * 100_000).kind == "depth"
+    assert problem("[" * 100_000 + "]" * 100_000).reason == "depth"
 
 
 def test_nesting_too_deep_has_its_depth_and_where_it_is_first_reached():
     # brackets inside strings (one escaped quote among them) are not nesting
     text = '{"a": "[[\\"{",\n "b": [' + "[" * 5000 + "]" * 5000 + '], "c": [[[]]]}'
     found = problem(text)
-    assert (found.kind, found.detail, found.line, found.column) == ("depth", "5,002 levels", 2,
+    assert (found.reason, found.detail, found.line, found.column) == ("depth", "5,002 levels", 2,
                                                                    5007)
 
 
 def test_an_integer_beyond_pythons_digit_limit_has_its_place():
     digits = "9" * (sys.get_int_max_str_digits() + 1)
     found = problem(f'{{"a":\n {digits}}}')
-    assert (found.kind, found.line, found.column) == ("digits", 2, 2)
+    assert (found.reason, found.line, found.column) == ("digits", 2, 2)
 
 
 def test_bytes_that_are_not_utf8_are_placed():
@@ -58,7 +58,7 @@ def test_bytes_that_are_not_utf8_are_placed():
     with pytest.raises(JsonTextProblem) as raised:
         decode_utf8(b'{"a":\n "\xff"}')
     found = raised.value
-    assert (found.kind, found.byte, found.offset, found.line, found.column) == (
+    assert (found.reason, found.byte, found.offset, found.line, found.column) == (
         "encoding", 0xFF, 8, 2, 3)
 
 

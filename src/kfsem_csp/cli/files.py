@@ -59,7 +59,7 @@ def _read(path: str, from_path: Callable[[str], T], from_text: Callable[[str], T
             text = read_input_text(getattr(sys.stdin, "buffer", sys.stdin))
         except JsonTextProblem as problem:
             what = (f"is not UTF-8 text (byte 0x{problem.byte:02x} at line {problem.line}, "
-                    f"column {problem.column})" if problem.kind == "encoding"
+                    f"column {problem.column})" if problem.reason == "encoding"
                     else f"is {problem.detail}")
             raise KfsemError(f"standard input {what}; pipe in a kfsem JSON file") from None
         return from_text(text)

@@ -127,7 +127,7 @@ def _unreadable(problem: JsonTextProblem, source: str) -> InputFormatError:
                     "Save the file as UTF-8",
         "size": f"is {problem.detail}. Check that it is the right file",
     }
-    return InputFormatError(f"file '{source}' {messages[problem.kind]}")
+    return InputFormatError(f"file '{source}' {messages[problem.reason]}")
 
 
 def _read_json(path: str | os.PathLike) -> tuple[Any, str]:

@@ -36,7 +36,7 @@ _CHUNK = 2**24
 class JsonTextProblem(Exception):
     """Why a text is not a JSON document we read.
 
-    ``kind`` is ``"syntax"`` (``detail`` the parser's message), ``"bom"``,
+    ``reason`` is ``"syntax"`` (``detail`` the parser's message), ``"bom"``,
     ``"repeated_key"`` (``key``, and ``keys`` of that object), ``"depth"`` (``detail`` how
     deep; the place is where that depth is first reached), ``"digits"`` (``detail`` Python's
     message), ``"encoding"`` (``byte``, the offending value, at ``offset``) or ``"size"``
@@ -44,7 +44,7 @@ class JsonTextProblem(Exception):
     and are 0 when unknown.
     """
 
-    kind: str
+    reason: str
     detail: str = ""
     line: int = 0
     column: int = 0
@@ -83,8 +83,8 @@ def parse_json(text: str) -> Any:
     try:
         return json.loads(text, object_pairs_hook=_unique_keys)
     except json.JSONDecodeError as error:
-        kind = "bom" if error.msg.startswith("Unexpected UTF-8 BOM") else "syntax"
-        raise JsonTextProblem(kind, error.msg, error.lineno, error.colno) from None
+        reason = "bom" if error.msg.startswith("Unexpected UTF-8 BOM") else "syntax"
+        raise JsonTextProblem(reason, error.msg, error.lineno, error.colno) from None
     except RecursionError:
         depth, line, column = _deepest(text)
         raise JsonTextProblem("depth", f"{depth:,} levels", line, column) from None

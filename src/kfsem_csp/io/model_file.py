@@ -518,7 +518,7 @@ def _unreadable(problem: JsonTextProblem, place: Place) -> KfsemError:
         "encoding": f"it is not UTF-8 text (byte {problem.offset} cannot be decoded)",
         "size": f"it is {problem.detail}",
     }
-    return place.fail(messages[problem.kind])
+    return place.fail(messages[problem.reason])
 
 
 def load_model(path: str | Path) -> TaskModel:
