@@ -17,7 +17,7 @@ from ..model.constraints import SpatialRelation, StoredEdge
 from ..model.task_model import TaskModel
 from ..precision import rounded_tree
 from ..records import DemonstrationSet
-from .attribute_rules import (
+from .attribute_constraints import (
     Observations,
     equality_constraints,
     identity_constraints,

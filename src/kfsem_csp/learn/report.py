@@ -22,7 +22,7 @@ import numpy as np
 from ..config import LearningConfig
 from ..model.task_model import TaskModel
 from ..records import DemonstrationSet
-from .attribute_rules import consistent_order, order_chance, ordered_by_ranges, varies
+from .attribute_constraints import consistent_order, order_chance, ordered_by_ranges, varies
 from .reduction import fumbles, reduce_demonstration
 
 __all__ = ["LearningReport", "learning_report"]

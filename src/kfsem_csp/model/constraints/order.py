@@ -9,7 +9,7 @@ With ``larger`` true the target's value must exceed the source's by at least ``m
 (``target - source >= margin``, the bound inclusive with the shared slack); with
 ``larger`` false it must fall short of it by as much. Learned when every demonstration
 orders the two groups' values the same way, unless the linear relations tying them already
-order them so (see :func:`kfsem_csp.learn.attribute_rules.order_constraints`).
+order them so (see :func:`kfsem_csp.learn.attribute_constraints.order_constraints`).
 """
 
 from __future__ import annotations

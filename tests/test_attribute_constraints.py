@@ -1,10 +1,10 @@
-"""kfsem_csp.learn.attribute_rules: unary, equality, linear and identity constraints from observations."""
+"""kfsem_csp.learn.attribute_constraints: unary, equality, linear and identity constraints."""
 
 import numpy as np
 import pytest
 
 from kfsem_csp import LearningConfig
-from kfsem_csp.learn.attribute_rules import (
+from kfsem_csp.learn.attribute_constraints import (
     correlation_p_value,
     equality_constraints,
     identity_constraints,
