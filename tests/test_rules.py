@@ -240,7 +240,7 @@ def test_only_identities_and_rules_are_not_relaxable():
     assert ValueDomain.relaxable and RangeDomain.relaxable
     assert not any(k.relaxable for k in (Pinned, Excluded, InWorkspace, FixedTargetOutside))
     for kind in kf.model.constraints.edge_kinds().values():
-        assert kind.relaxable == kind.searched_for_cores
+        assert kind.relaxable == (kind.identity is None)
 
 
 def test_a_ruled_model_is_not_saved(stacking, tmp_path):

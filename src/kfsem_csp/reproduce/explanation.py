@@ -177,7 +177,9 @@ def minimal_core(model: TaskModel, scene: Scene, masks: MaskCache | None = None,
     def most_informative_first(i: str) -> tuple[int, int]:
         return -by_id[i].informative, order.index(i)
 
-    universe = sorted((i for i in order if i in seed or by_id[i].searched_for_cores),
+    # Identities are searched among only when CP-SAT's first core has them: they record how
+    # many objects the task used, which every core takes for granted.
+    universe = sorted((i for i in order if i in seed or by_id[i].identity is None),
                       key=most_informative_first)
     consistent = consistency(model, scene, masks, deadline)
     try:

@@ -189,7 +189,7 @@ class _RepairProblem:
         self.addition_cost = addition_cost
         n = self.n = scene.n_objects
         geometry = [c for c in constraints if isinstance(c, PairConstraint)
-                    and _reads_an_attribute(c) is None and c.searched_for_cores]
+                    and _reads_an_attribute(c) is None and c.identity is None]
         self.geometry = geometry
         addable = {g for g in groups if additions
                    and sum(g in c.groups for c in geometry) <= 1

@@ -124,8 +124,6 @@ class Constraint:
     tag: ClassVar[str]
     #: Explanations prefer cores of more informative constraints (higher first).
     informative: ClassVar[int] = 0
-    #: Whether a core is searched among these even when CP-SAT's first core has none.
-    searched_for_cores: ClassVar[bool] = True
     #: Whether :func:`~kfsem_csp.corrections` may relax it. False for the identities
     #: (relaxing "different objects" would let a robot place a cube on itself) and for
     #: operator rules (:mod:`kfsem_csp.reproduce.rules`: the operator's, not learned).

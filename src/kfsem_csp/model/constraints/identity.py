@@ -35,7 +35,6 @@ __all__ = ["SameObject", "DistinctObject"]
 class _Identity(StoredEdge):
     prefix: ClassVar[str]
     opposite: ClassVar[str]  # the tag of the kind a pair cannot also have
-    searched_for_cores: ClassVar[bool] = False
     relaxable: ClassVar[bool] = False  # they record how many objects the task used
 
     @functools.cached_property
