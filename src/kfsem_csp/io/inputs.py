@@ -41,6 +41,7 @@ from ..records import (
     Demonstration,
     DemonstrationSet,
     Scene,
+    implied_extent,
     is_utf8,
     natural_key,
     quaternion_norms,
@@ -298,24 +299,18 @@ def _attributes(value: Any, where: Place, schema: Mapping[str, AttributeType] | 
     return result
 
 
-def _size_extent(size: Any, where: Place) -> list[float] | None:
-    """The cube ``size`` stands for, when it is a positive number."""
-    if isinstance(size, bool) or not isinstance(size, (int, float)) or not size > 0:
-        return None
-    if size > COORDINATE_LIMIT:
-        raise where.fail(f"attribute 'size' is {size:g} and stands for the missing extent, "
-                         f"beyond {COORDINATE_LIMIT:g} m",
-                         "Give an explicit extent or a plausible size in metres")
-    return [float(size)] * 3
-
-
 def _extent(data: dict, attributes: dict, where: Place) -> list[float]:
     if "extent" in data:
         extent = _vector(data["extent"], where, "extent", "xyz")
         if min(extent) <= 0:
             raise where.fail(f"extent is {extent}", "Every extent must be positive (metres)")
         return extent
-    return _size_extent(attributes.get("size"), where) or [DEFAULT_EXTENT] * 3
+    edge = implied_extent(attributes.get("size"))
+    if edge[0] > COORDINATE_LIMIT:
+        raise where.fail(f"attribute 'size' is {edge[0]:g} and stands for the missing extent, "
+                         f"beyond {COORDINATE_LIMIT:g} m",
+                         "Give an explicit extent or a plausible size in metres")
+    return list(edge)
 
 
 # --------------------------------------------------------------------------- objects
