@@ -524,3 +524,17 @@ def test_a_scene_s_bytes_read_as_its_file_is_read(tmp_path):
     assert from_bytes.source == "elsewhere/s.yaml"
     with pytest.raises(InputFormatError, match="file 'elsewhere/s.json' is not UTF-8"):
         scene_from_bytes(b"\xff{}", source="elsewhere/s.json")
+
+
+def test_a_size_standing_for_a_missing_extent_must_be_plausible():
+    from kfsem_csp import scene_from_dict
+
+    entry = {"id": "O1", "pose": {"position": {"x": 0, "y": 0, "z": 0},
+                                  "orientation": {"x": 0, "y": 0, "z": 0, "w": 1}},
+             "attributes": {"size": 2e6}}
+    with pytest.raises(InputFormatError, match="'size' is 2e\\+06 and stands for the missing "
+                                               "extent, beyond 1e\\+06 m"):
+        scene_from_dict({"format": "kfsem.scene/1", "objects": [entry]})
+    entry["attributes"]["size"] = "large"
+    assert scene_from_dict({"format": "kfsem.scene/1", "objects": [entry]}).extents[0].tolist() \
+        == [0.05] * 3
