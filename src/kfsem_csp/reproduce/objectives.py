@@ -200,16 +200,6 @@ def _check_units(units: float, what: str) -> None:
                              "smaller weights or coordinates (costs are metres of travel)")
 
 
-def _describe(term: Term) -> str:
-    if isinstance(term, Travel):
-        return f"Travel(start={term.start}, weight={term.weight:g})"
-    if isinstance(term, BaseDistance):
-        return f"BaseDistance(base={term.base}, weight={term.weight:g})"
-    if isinstance(term, NotInGoal):
-        return f"NotInGoal(weight={term.weight:g})"
-    return "Weights"
-
-
 def _terms(objective: Objective) -> list[Term]:
     terms = [objective] if isinstance(objective, (Travel, BaseDistance, NotInGoal, Weights)) \
         else list(objective) if isinstance(objective, Sequence) else None
@@ -262,18 +252,18 @@ def cost_table(model: TaskModel, scene: Scene, objective: Objective) -> CostTabl
     targets = _Targets(model, scene)
     handled = [g for g in model.keyframe_groups if targets.selects(g)]
     for term in _terms(objective):
-        what = _describe(term)
+        what = "Weights" if isinstance(term, Weights) else repr(term)  # (its repr: every weight)
         # Far-off coordinates overflow distances to inf, which _units then refuses by name.
         with np.errstate(over="ignore", invalid="ignore"):
             if isinstance(term, Travel):
-                constant += _travel(term, model, targets, add_unary, pairs)
+                constant += _travel(term, what, model, targets, add_unary, pairs)
             elif isinstance(term, BaseDistance):
                 base = np.asarray(term.base)
                 for g in handled:
                     add_unary(g, _units(np.linalg.norm(scene.positions - base, axis=1),
                                         term.weight, what))
             elif isinstance(term, NotInGoal):
-                pairs.extend(_not_in_goal(term, model, scene, targets))
+                pairs.extend(_not_in_goal(term, what, model, scene, targets))
             else:
                 costs = _weights(term, scene)
                 for g in groups:
@@ -285,13 +275,12 @@ def cost_table(model: TaskModel, scene: Scene, objective: Objective) -> CostTabl
     return CostTable(constant, unary, tuple(pairs), groups)
 
 
-def _travel(term: Travel, model: TaskModel, targets: _Targets,
+def _travel(term: Travel, what: str, model: TaskModel, targets: _Targets,
             add_unary: Callable[[str, np.ndarray], None], pairs: list[PairCost]) -> int:
     """Adds the travel's costs; returns its constant part (legs between fixed points)."""
     constant = 0
     previous: str | None = None  # None: the start
     start = np.asarray(term.start)
-    what = _describe(term)
     for group in model.keyframe_groups:
         here = targets.selects(group)
         there = previous is not None and targets.selects(previous)
@@ -325,7 +314,7 @@ def _leg(source: str, target: str, targets: _Targets, weight: float, what: str) 
     return PairCost(source, target, between, abs(bound) + 1)
 
 
-def _not_in_goal(term: NotInGoal, model: TaskModel, scene: Scene,
+def _not_in_goal(term: NotInGoal, what: str, model: TaskModel, scene: Scene,
                  targets: _Targets) -> list[PairCost]:
     found = []
     held: str | None = None
@@ -338,15 +327,15 @@ def _not_in_goal(term: NotInGoal, model: TaskModel, scene: Scene,
             if relations:
                 counts = Counter(relations)
                 relation = max(RELATIONS, key=lambda r: (counts[r], -RELATIONS.index(r)))
-                between, penalty = _already(relation, scene, model, term.weight)
-                found.append(PairCost(held, group, between, abs(penalty)))
+                penalty = int(_units(np.array(1.0), term.weight, what))
+                found.append(PairCost(held, group, _already(relation, scene, model, penalty),
+                                      abs(penalty)))
             held = None
     return found
 
 
-def _already(relation: str, scene: Scene, model: TaskModel, weight: float
-             ) -> tuple[Callable[[np.ndarray, np.ndarray], np.ndarray], int]:
-    penalty = int(_units(np.array(1.0), weight, f"NotInGoal(weight={weight:g})"))
+def _already(relation: str, scene: Scene, model: TaskModel,
+             penalty: int) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
     config = model.config
     boxes = boxes_of(scene.positions, scene.orientations, scene.extents)  # once, not per call
 
@@ -355,7 +344,7 @@ def _already(relation: str, scene: Scene, model: TaskModel, weight: float
         i, j = relation_pairs_in(relation, boxes, rows, cols, config)
         hit = SparsePairs.of(rows[i], cols[j]).contains(a, b)
         return np.where(hit, penalty, 0).astype(np.int64)
-    return between, penalty
+    return between
 
 
 def _weights(term: Weights, scene: Scene) -> np.ndarray:
