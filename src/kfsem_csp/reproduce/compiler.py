@@ -24,7 +24,7 @@ from .masks import MaskCache
 from .pruning import propagate
 from .search import search
 
-__all__ = ["compile_problem", "selecting_constraints", "first_grouping"]
+__all__ = ["compile_problem", "selecting_constraints", "first_grouping", "first_of"]
 
 
 def selecting_constraints(model: TaskModel) -> list[Constraint]:
@@ -74,7 +74,19 @@ def first_grouping(model: TaskModel, scene: Scene, *, masks: MaskCache, deadline
         When the deadline comes before the search ends.
     """
     problem = compile_problem(model, scene, only=only, masks=masks, deadline=deadline)
+    return (problem, *first_of(problem, deadline))
+
+
+def first_of(problem: CompiledProblem, deadline: Deadline) -> tuple[np.ndarray, SolveStatus]:
+    """A compiled problem's first grouping (a row of object indices, none when there is no
+    grouping) and whether there is one.
+
+    Raises
+    ------
+    TimeLimitReached
+        When the deadline comes before the search ends.
+    """
     rows, status = search(problem, limit=1, deadline=deadline)
     if status is SolveStatus.UNKNOWN:
         raise TimeLimitReached
-    return problem, rows, status
+    return rows, status

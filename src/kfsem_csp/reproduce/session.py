@@ -17,7 +17,7 @@ from collections.abc import Callable, Collection, Mapping
 
 import numpy as np
 
-from ..deadline import Deadline, TimeLimitReached, check_time_limit
+from ..deadline import Deadline, check_time_limit
 from ..model.constraints import Constraint
 from ..model.task_model import TaskModel
 from ..records import Scene
@@ -32,12 +32,11 @@ from ..results import (
     SolveStatus,
 )
 from . import cores, corrections, explanation, repetitions, solving
-from .compiler import compile_problem
+from .compiler import compile_problem, first_of
 from .encoding import CompiledProblem
 from .masks import MaskCache
 from .objectives import Objective
 from .rules import Rules, apply_rules
-from .search import search
 
 __all__ = ["Reproduction"]
 
@@ -105,7 +104,7 @@ class Reproduction:
         return self._problem
 
     def first(self) -> tuple[CompiledProblem, np.ndarray, SolveStatus]:
-        """:func:`~.compiler.first_grouping` of the whole problem: the problem, its first
+        """:func:`~.compiler.first_of` the whole compiled problem: the problem, its first
         grouping as a row of object indices, and whether there is one.
 
         Raises
@@ -114,10 +113,7 @@ class Reproduction:
             When the deadline comes before the search ends.
         """
         problem = self.problem()
-        rows, status = search(problem, limit=1, deadline=self.deadline)
-        if status is SolveStatus.UNKNOWN:
-            raise TimeLimitReached
-        return problem, rows, status
+        return (problem, *first_of(problem, self.deadline))
 
     # ------------------------------------------------------------------ the calls
 
