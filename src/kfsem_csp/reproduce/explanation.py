@@ -375,13 +375,10 @@ _UNEXPLAINED = Explanation(SolveStatus.UNKNOWN, why=(Reason(
     "with a longer time limit"),))
 
 
-def explain_within(session: Reproduction, problem: CompiledProblem | None = None, *,
-                   proven: bool = False) -> Explanation:
-    """:func:`explain` in a session whose call has started (its masks may be built).
-
-    ``problem``: the scene compiled with every constraint, when the caller has it;
-    ``proven``: the propagation search has already found no grouping of it.
-    """
+def explain_within(session: Reproduction, *, proven: bool = False) -> Explanation:
+    """:func:`explain` in a session whose call has started (its masks and compiled problem
+    may be built already); ``proven``: the propagation search has already found no grouping
+    of the whole problem."""
     model, scene, deadline = session.model, session.scene, session.deadline
     masks = session.masks()
     groups = tuple(model.object_groups)
@@ -392,8 +389,7 @@ def explain_within(session: Reproduction, problem: CompiledProblem | None = None
             f"The scene has no objects, but the task needs one for each of "
             f"{', '.join(groups)}"),))
     try:
-        found = minimal_core(model, scene, masks, deadline, problem or session.problem(),
-                             proven=proven)
+        found = minimal_core(model, scene, masks, deadline, session.problem(), proven=proven)
     except TimeLimitReached:
         return _UNEXPLAINED
     if found is None:

@@ -91,8 +91,7 @@ def solve_in(session: Reproduction, objective: Objective | None) -> Solution:
         return dataclasses.replace(solution, cost=table.metres(int(table.of(rows[:1])[0])))
     if status is SolveStatus.INFEASIBLE:
         return Solution(SolveStatus.INFEASIBLE, decided_by=decided_by,
-                        explanation=explain_within(session, problem,
-                                                   proven=decided_by == PROPAGATION))
+                        explanation=explain_within(session, proven=decided_by == PROPAGATION))
     return Solution(SolveStatus.UNKNOWN, decided_by=decided_by)
 
 
