@@ -25,7 +25,8 @@ def test_every_constraint_is_compiled_over_the_pruned_domains(stacking):
     assert "equal:c2-c3:color" in problem.pruned_by
     (equal,) = [g for g in problem.guards if g.constraint.kind == "equal"]
     # its pair set is read over the pruned domains
-    assert equal.pairs.dense(problem.candidates["c2"], problem.candidates["c3"]).tolist() == [[True]]
+    pairs = problem.pair_sets[equal.constraint.id]
+    assert pairs.dense(problem.candidates["c2"], problem.candidates["c3"]).tolist() == [[True]]
     assert problem.columns.scene.n_objects == 4
 
 
@@ -39,7 +40,7 @@ def test_only_compiles_a_subset_and_its_domains_are_widened_to_it(stacking):
     assert [g.constraint.id for g in problem.guards] == ["equal:c2-c3:color"]
     assert all(c.size == 4 for c in problem.candidates.values())
     (equal,) = problem.guards
-    mask = equal.pairs.dense(np.arange(4), np.arange(4))
+    mask = problem.pair_sets[equal.constraint.id].dense(np.arange(4), np.arange(4))
     assert mask[0, 2] and mask[2, 0] and not mask[0, 1]
 
 
@@ -49,10 +50,11 @@ def test_a_shared_cache_gives_the_masks_a_fresh_compilation_gives(stacking):
     direct = compile_problem(stacking, four_objects())
     cached = compile_problem(stacking, four_objects(), masks=cache)
     assert [g.constraint.id for g in direct.guards] == [g.constraint.id for g in cached.guards]
+    assert list(direct.pair_sets) == list(cached.pair_sets)
     every = np.arange(4)
-    for a, b in zip(direct.guards, cached.guards):
-        assert (a.pairs is None and b.pairs is None) or np.array_equal(
-            a.pairs.dense(every, every), b.pairs.dense(every, every))
+    for i in direct.pair_sets:
+        assert np.array_equal(direct.pair_sets[i].dense(every, every),
+                              cached.pair_sets[i].dense(every, every))
 
 
 def test_a_scene_in_another_frame_is_rejected(stacking):

@@ -37,8 +37,8 @@ def test_one_variable_per_group_one_literal_and_one_constraint_per_learned_const
     # auxiliary each; distinct:c2-c3 is a plain != with no pair set
     auxiliaries = [v for v in proto.variables if v.name.startswith("allowed:")]
     assert [v.name for v in auxiliaries] == [f"allowed:{i}" for i in ids if i != "distinct:c2-c3"]
-    assert [g.constraint.id for g in problem.guards
-            if g.pairs is None and g.constraint.kind != "unary"] == ["distinct:c2-c3"]
+    assert [r.id for r in problem.relations if not r.has_pair_set] == ["distinct:c2-c3"]
+    assert list(problem.pair_sets) == ["equal:c2-c3:color"]
     assert len(proto.variables) == 2 + len(ids) + len(auxiliaries)
     assert len(proto.constraints) == len(ids)
     assert [list(c.enforcement_literal) for c in proto.constraints] == [
@@ -69,7 +69,7 @@ def test_a_pair_auxiliary_takes_the_flat_indices_of_the_allowed_pairs(stacking):
     aux = next(v for v in problem.cp_model.proto.variables
                if v.name == "allowed:equal:c2-c3:color")
     # yellow, green, yellow, blue: pairs (0,0) (0,2) (1,1) (2,0) (2,2) (3,3), N*a + b with N = 4
-    mask = guard.pairs.dense(np.arange(4), np.arange(4))
+    mask = problem.pair_sets[guard.constraint.id].dense(np.arange(4), np.arange(4))
     allowed = sorted(4 * a + b for a, b in zip(*np.nonzero(mask)))
     assert allowed == [0, 2, 5, 8, 10, 15]
     assert list(aux.domain) == [0, 0, 2, 2, 5, 5, 8, 8, 10, 10, 15, 15]

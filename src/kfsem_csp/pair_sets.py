@@ -17,12 +17,17 @@ numpy only: learning and the solver-free checks use it too.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["PairSet", "SparsePairs", "KeyIntervals", "first_true", "value_ranks"]
+__all__ = ["PairSet", "SparsePairs", "KeyIntervals", "Filtered", "conjunction", "first_true",
+           "value_ranks", "MAX_LISTED"]
+
+#: Most pairs :func:`conjunction` lists to intersect parts it cannot fold into key
+#: intervals (a spatial relation, a part read backwards, intervals over two attributes).
+MAX_LISTED = 4_000_000
 
 
 def _sorted_unique(values: np.ndarray) -> np.ndarray:
@@ -205,7 +210,175 @@ class KeyIntervals:
                 & (keys >= 0))
 
 
-PairSet = SparsePairs | KeyIntervals
+@dataclass(frozen=True, eq=False)
+class Filtered:
+    """Key intervals further filtered by parts that could be neither folded into them nor
+    listed (more than :data:`MAX_LISTED` pairs): exact for listing and testing pairs, while
+    :meth:`narrow` narrows by each part in turn (sound, perhaps weaker than the whole)."""
+
+    primary: KeyIntervals
+    filters: tuple[tuple[PairSet, bool], ...]  # (part, read backwards)
+
+    def contains(self, sources: np.ndarray, targets: np.ndarray) -> np.ndarray:
+        keep = self.primary.contains(sources, targets)
+        for part, backwards in self.filters:
+            keep &= part.contains(targets, sources) if backwards else part.contains(sources, targets)
+        return keep
+
+    def partners(self, sources: np.ndarray, cols: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray]:
+        which, partners = self.primary.partners(sources, cols)
+        keep = self.contains(sources[which], partners)
+        return which[keep], partners[keep]
+
+    def count_partners(self, sources: np.ndarray, cols: np.ndarray) -> int:
+        return self.primary.count_partners(sources, cols)  # an upper bound, as a budget wants
+
+    def pairs(self, rows: np.ndarray, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        which, partners = self.partners(rows, cols)
+        listed = SparsePairs.of(rows[which], partners)
+        return listed.sources, listed.targets
+
+    def count(self, rows: np.ndarray, cols: np.ndarray) -> int:
+        return int(self.pairs(rows, cols)[0].size)
+
+    def narrow(self, rows: np.ndarray, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        rows, cols = self.primary.narrow(rows, cols)
+        for part, backwards in self.filters:
+            if backwards:
+                cols, rows = part.narrow(cols, rows)
+            else:
+                rows, cols = part.narrow(rows, cols)
+        return rows, cols
+
+    def dense(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+        mask = self.primary.dense(rows, cols)
+        for part, backwards in self.filters:
+            mask &= part.dense(cols, rows).T if backwards else part.dense(rows, cols)
+        return mask
+
+
+PairSet = SparsePairs | KeyIntervals | Filtered
+
+
+def conjunction(parts: Sequence[tuple[PairSet, bool]], rows: np.ndarray,
+                cols: np.ndarray) -> PairSet:
+    """The pairs every part allows, with the source among ``rows`` and the target among
+    ``cols``: one pair set for all the constraints between two groups.
+
+    ``parts``: (pair set, read backwards), backwards for a constraint whose source is the
+    other group. Forward key intervals fold into one: equal values into one code per
+    combination of values, intervals over the same key intersected, one interval over
+    another key kept within each code (``code * span + rank``), so narrowing stays exact
+    and O(N log N). Whatever cannot be folded (listed pairs, a part read backwards, a
+    second interval key) filters the pairs listed from the rest, while they are at most
+    :data:`MAX_LISTED`; past that, :class:`Filtered`.
+    """
+    forward = [part for part, backwards in parts if isinstance(part, KeyIntervals) and not backwards]
+    others = [(part, backwards) for part, backwards in parts
+              if not (isinstance(part, KeyIntervals) and not backwards)]
+    folded, unfolded = _folded(forward)
+    others += [(part, False) for part in unfolded]
+    listed = next((k for k, (part, _) in enumerate(others) if isinstance(part, SparsePairs)), None)
+    if not others:
+        assert folded is not None
+        return folded
+    if listed is not None:
+        base, backwards = others.pop(listed)
+        assert isinstance(base, SparsePairs)
+        base = base.reversed() if backwards else base
+        sources, targets = base.pairs(rows, cols)
+        rest = others + ([(folded, False)] if folded is not None else [])
+        return _filtered_list(sources, targets, rest)
+    if folded is None:  # only backwards key intervals: list the first, read the right way
+        first, _ = others.pop(0)
+        listed_first = _listed_backwards(first, rows, cols)
+        if listed_first is None:
+            return Filtered(_everything(rows, cols), ((first, True), *others))
+        return _filtered_list(*listed_first, others)
+    if folded.count(rows, cols) <= MAX_LISTED:
+        return _filtered_list(*folded.pairs(rows, cols), others)
+    return Filtered(folded, tuple(others))
+
+
+def _filtered_list(sources: np.ndarray, targets: np.ndarray,
+                   rest: Sequence[tuple[PairSet, bool]]) -> SparsePairs:
+    keep = np.ones(sources.size, dtype=bool)
+    for part, backwards in rest:
+        keep &= part.contains(targets, sources) if backwards else part.contains(sources, targets)
+    return SparsePairs(sources[keep], targets[keep])
+
+
+def _listed_backwards(part: PairSet, rows: np.ndarray, cols: np.ndarray
+                      ) -> tuple[np.ndarray, np.ndarray] | None:
+    """The pairs of a part read backwards, as (source, target), when few enough to list."""
+    if part.count(cols, rows) > MAX_LISTED:
+        return None
+    targets, sources = part.pairs(cols, rows)
+    listed = SparsePairs.of(sources, targets)
+    return listed.sources, listed.targets
+
+
+def _everything(rows: np.ndarray, cols: np.ndarray) -> KeyIntervals:
+    """Key intervals allowing every pair (every target key 0, every interval [0, 0])."""
+    size = int(max(rows.max(initial=-1), cols.max(initial=-1))) + 1
+    zeros = np.zeros(size, dtype=np.int64)
+    return KeyIntervals(zeros, zeros, zeros, "everything", "everything")
+
+
+def _folded(parts: Sequence[KeyIntervals]) -> tuple[KeyIntervals | None, list[KeyIntervals]]:
+    """Forward key intervals folded into one where they can be, and those that cannot."""
+    if len(parts) <= 1:
+        return (parts[0] if parts else None), []
+    equal = [p for p in parts if p.low is p.high]
+    by_key: dict[str, KeyIntervals] = {}
+    for part in (p for p in parts if p.low is not p.high):
+        known = by_key.get(part.key_name)
+        by_key[part.key_name] = part if known is None else KeyIntervals(
+            part.key, np.maximum(known.low, part.low), np.minimum(known.high, part.high),
+            part.key_name, f"{known.bound_name}&{part.bound_name}")
+    intervals = sorted(by_key.values(), key=lambda p: p.key_name)
+    codes = _codes(equal) if equal else None
+    if codes is None:
+        return intervals[0], intervals[1:]
+    if not intervals:
+        return codes, []
+    return _within_codes(codes, intervals[0]), intervals[1:]
+
+
+def _codes(parts: Sequence[KeyIntervals]) -> KeyIntervals:
+    """Equal-value parts as one: a code per combination of values (-1 / -2: none)."""
+    if len(parts) == 1:
+        return parts[0]
+    keys = np.column_stack([p.key for p in parts])
+    bounds = np.column_stack([p.low for p in parts])
+    has_key, has_bound = (keys >= 0).all(axis=1), (bounds >= 0).all(axis=1)
+    _, inverse = np.unique(np.concatenate([keys[has_key], bounds[has_bound]]), axis=0,
+                           return_inverse=True)
+    inverse = inverse.ravel()
+    key = np.full(keys.shape[0], -1, dtype=np.int64)
+    bound = np.full(bounds.shape[0], -2, dtype=np.int64)
+    key[has_key] = inverse[:int(has_key.sum())]
+    bound[has_bound] = inverse[int(has_key.sum()):]
+    return KeyIntervals(key, bound, bound, "&".join(p.key_name for p in parts),
+                        "&".join(p.bound_name for p in parts))
+
+
+def _within_codes(codes: KeyIntervals, interval: KeyIntervals) -> KeyIntervals:
+    """Equal codes and an interval of keys, as one interval of ``code * span + 1 + key``.
+
+    Interval bounds lie in [-1, K] for K distinct keys, so ``span`` K + 2 keeps each
+    code's block apart; a source without a code accepts nothing (bounds -2)."""
+    span = int(max(interval.key.max(initial=-1), interval.high.max(initial=-1),
+                   interval.low.max(initial=-1))) + 3
+    valid_key = (codes.key >= 0) & (interval.key >= 0)
+    key = np.where(valid_key, codes.key * span + 1 + interval.key, -1)
+    valid_bound = codes.low >= 0
+    base = codes.low * span + 1
+    low = np.where(valid_bound, base + np.clip(interval.low, -1, span - 2), -2)
+    high = np.where(valid_bound, base + np.clip(interval.high, -1, span - 2), -2)
+    return KeyIntervals(key, low, high, f"{codes.key_name}|{interval.key_name}",
+                        f"{codes.bound_name}|{interval.bound_name}")
 
 
 def value_ranks(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

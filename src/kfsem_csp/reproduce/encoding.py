@@ -1,13 +1,17 @@
-"""Compilation pass 4: the CP-SAT model, one guarded constraint per learned constraint.
+"""Compilation pass 4: the CP-SAT models, a search model and a guarded one.
 
 One integer variable per object-selecting group, over scene-object indices (objects
-sorted by id), its domain the candidates pruning left. Every learned constraint becomes
-one CP-SAT constraint enforced by its own literal, so that a core of literals maps
-straight back to the model's constraints. Real numbers never reach the solver:
+sorted by id), its domain the candidates pruning left. The search model holds one
+constraint per relation (:mod:`.relations`: all the pair constraints between two groups,
+taken together) and no literal. In the guarded model every learned constraint is one
+CP-SAT constraint enforced by its own literal, so that a core of literals maps straight
+back to the model's constraints, and each relation of several constraints is also added
+whole, enforced by all their literals, so that CP-SAT propagates the conjunction while
+they hold. Real numbers never reach the solver:
 
 * a domain hands over the objects its mask allows, as an auxiliary over them equal to
   ``x``;
-* a pair constraint with few allowed pairs (spatial relations; any kind when few pairs
+* a pair constraint or relation with few allowed pairs (spatial relations; any kind when few pairs
   remain among the candidates) hands them over listed, as an auxiliary over the flat
   pair indices ``N*x_a + x_b`` (measured faster than tables or domain constraints on the
   expression);
@@ -16,8 +20,8 @@ straight back to the model's constraints. Real numbers never reach the solver:
   target's key and the source's bounds, each an element over the scene's objects, and
   ``low <= key <= high`` (``key == bound`` for equality) under the literal.
 
-Groups that must differ get guarded ``!=`` and, for propagation, a redundant
-all-different over each clique of them, enforced by all of that clique's literals.
+Groups that must differ get ``!=`` and, for propagation, a redundant all-different over
+each clique of them (in the guarded model enforced by all of that clique's literals).
 """
 
 from __future__ import annotations
@@ -28,7 +32,6 @@ from dataclasses import dataclass, field
 from itertools import combinations
 from typing import TYPE_CHECKING
 
-import networkx as nx
 import numpy as np
 
 from ..deadline import Deadline
@@ -36,10 +39,12 @@ from ..errors import ProblemTooLargeError
 from ..model.constraints import Constraint, ObjectConstraint, PairConstraint
 from ..pair_sets import KeyIntervals, PairSet
 from .masks import MaskCache
+from .relations import Relation, relations_of
 from .scene_typing import SceneColumns
 
 if TYPE_CHECKING:  # ortools (and the pandas it loads) only once a CP-SAT model is built
     from ortools.sat.python import cp_model
+    from ortools.sat.python.cp_model import CpModel
     from ortools.sat.python.cp_model_helper import IntVar
 
 __all__ = ["Guard", "CompiledProblem", "encode", "MAX_ALLOWED_PAIRS", "LISTED_PAIRS"]
@@ -54,30 +59,33 @@ LISTED_PAIRS = 2_000_000
 
 @dataclass(frozen=True, eq=False)
 class Guard:
-    """A compiled constraint: the model's constraint, its literal and, for a pair
-    constraint with a pair set, which object pairs it allows."""
+    """A compiled constraint: the model's constraint and its literal."""
 
     constraint: Constraint
     literal: IntVar
-    pairs: PairSet | None
 
 
 @dataclass(frozen=True, eq=False)
 class CompiledProblem:
-    """One task model's constraints over one scene: domains, pair sets and a CP-SAT model.
+    """One task model's constraints over one scene: domains, relations, CP-SAT models.
 
-    The CP-SAT model is built on first use: a search that propagation decides
-    (:mod:`.propagation_search`) never needs it.
+    ``relations`` are the pair constraints taken together per pair of groups
+    (:mod:`.relations`), and ``pair_sets`` their pair sets by relation id: what the
+    searches and the unguarded CP-SAT model (:attr:`search_model`) see. The guarded
+    model (:attr:`cp_model`: one literal per constraint, for cores) is built on first
+    use, as is the search model: a search that propagation decides never needs either.
     """
 
     groups: tuple[str, ...]
     candidates: dict[str, np.ndarray]  # group -> object indices its domain allows
     columns: SceneColumns
     constraints: tuple[Constraint, ...]
-    pair_sets: dict[str, PairSet]  # pair constraint id -> the pairs it allows
+    relations: tuple[Relation, ...]
+    pair_sets: dict[str, PairSet]  # relation id -> the pairs its members allow together
     pruned_by: frozenset[str]  # ids of the constraints that cut the domains
     _build: Callable[[], tuple[cp_model.CpModel, dict[str, IntVar], tuple[Guard, ...]]] = \
         field(repr=False)
+    _build_search: Callable[[], tuple[cp_model.CpModel, dict[str, IntVar]]] = field(repr=False)
 
     @functools.cached_property
     def _built(self) -> tuple[cp_model.CpModel, dict[str, IntVar], tuple[Guard, ...]]:
@@ -85,6 +93,8 @@ class CompiledProblem:
 
     @property
     def cp_model(self) -> cp_model.CpModel:
+        """Every constraint enforced by its own literal (free: the caller fixes or assumes
+        them), each relation of several also as one constraint enforced by all of theirs."""
         return self._built[0]
 
     @property
@@ -98,6 +108,11 @@ class CompiledProblem:
     @property
     def literals(self) -> list[IntVar]:
         return [guard.literal for guard in self.guards]
+
+    @functools.cached_property
+    def search_model(self) -> tuple[CpModel, dict[str, IntVar]]:
+        """The relations and the all-different, with no literals: what CP-SAT searches."""
+        return self._build_search()
 
 
 def _domain(values: np.ndarray) -> cp_model.Domain:
@@ -114,11 +129,14 @@ def _domain(values: np.ndarray) -> cp_model.Domain:
 
 
 class _Encoder:
-    """Builds one CP-SAT model; pair constraints choose their encoding through it."""
+    """Builds one CP-SAT model; pair constraints choose their encoding through it.
+
+    ``enforced``: the literals the constraint being added is enforced by (none: always).
+    """
 
     def __init__(self, groups: tuple[str, ...], candidates: dict[str, np.ndarray],
-                 masks: MaskCache, pair_sets: dict[str, PairSet],
-                 into: cp_model.CpModel | None = None, prefix: str = "") -> None:
+                 masks: MaskCache, into: cp_model.CpModel | None = None,
+                 prefix: str = "") -> None:
         from ortools.sat.python import cp_model
 
         self.problem = into if into is not None else cp_model.CpModel()
@@ -126,51 +144,57 @@ class _Encoder:
         self.variables = {g: self.problem.new_int_var_from_domain(_domain(candidates[g]),
                                                                   prefix + g)
                           for g in groups}
-        self._candidates, self._masks, self._pair_sets = candidates, masks, pair_sets
-        self._distinct = nx.Graph()
-        self._distinct_literals: dict[frozenset[str], IntVar] = {}
+        self._candidates, self._masks = candidates, masks
+        self._distinct: dict[str, set[str]] = {g: set() for g in groups}
+        self._distinct_literals: dict[frozenset[str], list[IntVar]] = {}
         self._elements: dict[tuple[str, str], IntVar] = {}
-        self.pairs: PairSet | None = None  # the last constraint's pair set, for its guard
 
     def allow_objects(self, constraint: ObjectConstraint, literal: IntVar) -> None:
         self._allowed(self.variables[constraint.group],
-                      np.flatnonzero(self._masks.unary(constraint)), constraint.id, literal)
+                      np.flatnonzero(self._masks.unary(constraint)), constraint.id, [literal])
 
     def allow_pairs(self, constraint: PairConstraint, literal: IntVar) -> None:
-        """The pairs its pair set allows: listed when few, else as key intervals."""
+        """``literal =>`` the pairs the constraint's own pair set allows."""
         rows, cols = (self._candidates[g] for g in constraint.groups)
-        self.pairs = pairs = self._pair_sets[constraint.id]
+        self.allow_set(constraint, self._masks.pair_set(constraint, rows, cols), [literal])
+
+    def allow_set(self, which: PairConstraint | Relation, pairs: PairSet,
+                  enforced: Sequence[IntVar]) -> None:
+        """The pairs a pair set allows between ``which``'s groups: listed when few, else as
+        key intervals."""
+        rows, cols = (self._candidates[g] for g in which.groups)
         if (isinstance(pairs, KeyIntervals) and rows.size and cols.size
                 and pairs.count(rows, cols) > LISTED_PAIRS):
-            self._within_intervals(constraint, pairs, literal)
+            source, target = which.groups
+            self._within_intervals((source, target), pairs, enforced)
             return
         scene = self._masks.columns.scene
         a_objects, b_objects = pairs.pairs(rows, cols)
         count = a_objects.size
         if count > MAX_ALLOWED_PAIRS:
             raise ProblemTooLargeError(
-                f"scene '{scene.source or '<memory>'}': constraint '{constraint.id}' allows "
+                f"scene '{scene.source or '<memory>'}': constraint '{which.id}' allows "
                 f"{count:,} object pairs (more than {MAX_ALLOWED_PAIRS:,}), too many to hand "
                 "to the solver; crop the scene to the objects the robot can reach, or remove "
                 "objects that cannot be the task's")
         n = scene.n_objects
         allowed = a_objects * n + b_objects  # sorted: pairs come by source, then target
-        a, b = (self.variables[g] for g in constraint.groups)
-        self._allowed(n * a + b, allowed, constraint.id, literal)
+        a, b = (self.variables[g] for g in which.groups)
+        self._allowed(n * a + b, allowed, which.id, enforced)
 
-    def _within_intervals(self, constraint: PairConstraint, pairs: KeyIntervals,
-                          literal: IntVar) -> None:
-        """``literal => low[x_a] <= key[x_b] <= high[x_a]``, through element constraints."""
-        source, target = constraint.groups
+    def _within_intervals(self, groups: tuple[str, str], pairs: KeyIntervals,
+                          enforced: Sequence[IntVar]) -> None:
+        """``enforced => low[x_a] <= key[x_b] <= high[x_a]``, through element constraints."""
+        source, target = groups
         key = self._element(target, pairs.key, pairs.key_name)
         if pairs.low is pairs.high:
-            self.problem.add(key == self._element(source, pairs.low, pairs.bound_name)
-                             ).only_enforce_if(literal)
+            _enforce(self.problem.add(key == self._element(source, pairs.low, pairs.bound_name)),
+                     enforced)
             return
         low = self._element(source, pairs.low, pairs.bound_name + ":low")
         high = self._element(source, pairs.high, pairs.bound_name + ":high")
-        self.problem.add(low <= key).only_enforce_if(literal)
-        self.problem.add(key <= high).only_enforce_if(literal)
+        _enforce(self.problem.add(low <= key), enforced)
+        _enforce(self.problem.add(key <= high), enforced)
 
     def _element(self, group: str, values: np.ndarray, name: str) -> IntVar:
         """A variable equal to ``values[x_group]``, one per group and array name."""
@@ -183,41 +207,67 @@ class _Encoder:
             self._elements[group, name] = variable
         return self._elements[group, name]
 
-    def same_object(self, constraint: PairConstraint, literal: IntVar) -> None:
+    def same_object(self, constraint: PairConstraint, literal: IntVar | None) -> None:
         a, b = (self.variables[g] for g in constraint.groups)
-        self.problem.add(a == b).only_enforce_if(literal)
+        _enforce(self.problem.add(a == b), _literals(literal))
 
-    def different_objects(self, constraint: PairConstraint, literal: IntVar) -> None:
+    def different_objects(self, constraint: PairConstraint, literal: IntVar | None) -> None:
         a, b = constraint.groups
-        self.problem.add(self.variables[a] != self.variables[b]).only_enforce_if(literal)
-        self._distinct.add_edge(a, b)
-        self._distinct_literals[frozenset((a, b))] = literal
+        _enforce(self.problem.add(self.variables[a] != self.variables[b]), _literals(literal))
+        self._distinct[a].add(b)
+        self._distinct[b].add(a)
+        self._distinct_literals[frozenset((a, b))] = _literals(literal)
 
-    def _allowed(self, expression, allowed: np.ndarray, name: str, literal: IntVar) -> None:
-        """``literal => expression in allowed``, as ``aux == expression`` with aux over allowed.
+    def _allowed(self, expression, allowed: np.ndarray, name: str,
+                 enforced: Sequence[IntVar]) -> None:
+        """``enforced => expression in allowed``, as ``aux == expression`` with aux over allowed.
 
         The auxiliary is determined by the group variables whenever the literal is
         true, so enumeration never repeats a grouping; a domain constraint on the
         expression itself was measured 100 to 1,000 times slower on scattered domains.
         """
         if allowed.size == 0:  # nothing allowed: the constraint can only be switched off
-            self.problem.add_bool_or([literal.Not()])
+            self.problem.add_bool_or([literal.Not() for literal in enforced])
             return
         aux = self.problem.new_int_var_from_domain(_domain(allowed),
                                                    f"{self.prefix}allowed:{name}")
-        self.problem.add(aux == expression).only_enforce_if(literal)
+        _enforce(self.problem.add(aux == expression), enforced)
 
     def add_all_different(self) -> None:
         """A redundant all-different over each clique of 3+ groups that must differ."""
-        order = list(self.variables)
-        cliques = sorted((sorted(c, key=order.index) for c in nx.find_cliques(self._distinct)),
-                         key=lambda c: [order.index(g) for g in c])
-        for members in cliques:
+        for members in _cliques(self._distinct, list(self.variables)):
             if len(members) < 3:
                 continue  # a pair is its own != already
-            literals = [self._distinct_literals[frozenset(p)] for p in combinations(members, 2)]
-            self.problem.add_all_different([self.variables[g] for g in members]
-                                           ).only_enforce_if(literals)
+            literals = [literal for p in combinations(members, 2)
+                        for literal in self._distinct_literals[frozenset(p)]]
+            _enforce(self.problem.add_all_different([self.variables[g] for g in members]),
+                     literals)
+
+
+def _cliques(neighbours: dict[str, set[str]], order: list[str]) -> list[list[str]]:
+    """The maximal cliques of a small graph, each in ``order``, in order of their members
+    (Bron and Kerbosch, 1973; a task has a handful of groups)."""
+    found: list[list[str]] = []
+
+    def grow(clique: list[str], candidates: list[str], excluded: set[str]) -> None:
+        if not candidates and not excluded:
+            found.append(clique)
+        for k, g in enumerate(candidates):
+            later = [h for h in candidates[k + 1:] if h in neighbours[g]]
+            grow(clique + [g], later, (excluded | set(candidates[:k])) & neighbours[g])
+
+    grow([], [g for g in order if neighbours[g]], set())
+    return found
+
+
+def _literals(literal: IntVar | None) -> list[IntVar]:
+    return [] if literal is None else [literal]
+
+
+def _enforce(constraint: cp_model.Constraint, enforced: Sequence[IntVar]) -> None:
+    """Enforce a CP-SAT constraint by the literals (none: always)."""
+    if enforced:
+        constraint.only_enforce_if(list(enforced))
 
 
 def encode(groups: tuple[str, ...], constraints: Sequence[Constraint],
@@ -229,41 +279,62 @@ def encode(groups: tuple[str, ...], constraints: Sequence[Constraint],
 
     ``candidates`` must not drop an object any grouping of ``constraints`` uses
     (:func:`~kfsem_csp.reproduce.pruning.propagate` gives such domains). ``into``: add
-    the variables and constraints to this model (one copy of the task among several,
-    their names starting with ``prefix``) instead of a new one.
+    the guarded model's variables and constraints to this model (one copy of the task
+    among several, their names starting with ``prefix``) instead of a new one.
     """
-    pair_sets = {}
     for constraint in constraints:
-        if deadline is not None:
-            deadline.check()
         if not isinstance(constraint, (ObjectConstraint, PairConstraint)):
             raise TypeError(f"constraint '{constraint.id}' is neither an ObjectConstraint nor "
                             "a PairConstraint")
-        if isinstance(constraint, PairConstraint) and constraint.has_pair_set:
-            rows, cols = (candidates[g] for g in constraint.groups)
-            pair_sets[constraint.id] = masks.pair_set(constraint, rows, cols)
+    relations = relations_of(constraints)
+    pair_sets = {}
+    for relation in relations:
+        if deadline is not None:
+            deadline.check()
+        if relation.has_pair_set:
+            rows, cols = (candidates[g] for g in relation.groups)
+            pair_sets[relation.id] = masks.pair_set(relation, rows, cols)
 
     def build() -> tuple[cp_model.CpModel, dict[str, IntVar], tuple[Guard, ...]]:
-        encoder = _Encoder(groups, candidates, masks, pair_sets, into, prefix)
-        guards = []
+        encoder = _Encoder(groups, candidates, masks, into, prefix)
+        guards = {}
         for constraint in constraints:
             if deadline is not None:
                 deadline.check()
             literal = encoder.problem.new_bool_var(prefix + constraint.id)
-            encoder.pairs = None
             if isinstance(constraint, ObjectConstraint):
                 encoder.allow_objects(constraint, literal)
             else:
                 assert isinstance(constraint, PairConstraint)
                 constraint.encode(encoder, literal)
-            guards.append(Guard(constraint, literal, encoder.pairs))
+            guards[constraint.id] = Guard(constraint, literal)
+        for relation in relations:  # together, enforced by all their literals: propagates
+            if len(relation.members) > 1:
+                encoder.allow_set(relation, pair_sets[relation.id],
+                                  [guards[i].literal for i in relation.ids])
         encoder.add_all_different()
-        return encoder.problem, encoder.variables, tuple(guards)
+        return encoder.problem, encoder.variables, tuple(guards.values())
+
+    def build_search() -> tuple[cp_model.CpModel, dict[str, IntVar]]:
+        encoder = _Encoder(groups, candidates, masks, prefix=prefix)
+        for relation in relations:
+            if deadline is not None:
+                deadline.check()
+            if relation.identity == "same":
+                encoder.same_object(relation.members[0], None)
+            elif relation.identity == "distinct":
+                encoder.different_objects(relation.members[0], None)
+            else:
+                encoder.allow_set(relation, pair_sets[relation.id], [])
+        encoder.add_all_different()
+        return encoder.problem, encoder.variables
 
     # An element constraint over 20,000 objects is one CP-SAT call: left behind at the deadline.
     bounded = build if deadline is None else functools.partial(deadline.within, build)
-    problem = CompiledProblem(groups, candidates, masks.columns, tuple(constraints), pair_sets,
-                              pruned_by, bounded)
+    bounded_search = (build_search if deadline is None
+                      else functools.partial(deadline.within, build_search))
+    problem = CompiledProblem(groups, candidates, masks.columns, tuple(constraints), relations,
+                              pair_sets, pruned_by, bounded, bounded_search)
     if into is not None:
         problem.cp_model  # noqa: B018  (built now, into the caller's model)
     return problem

@@ -2,7 +2,8 @@
 
 Each constraint kind evaluates its own mask over objects (``object_mask``) and its own
 pair set over object pairs (``pair_set``: listed pairs or key intervals, never N x N;
-:mod:`kfsem_csp.pair_sets`); this cache computes each once per scene and reuses it. A
+:mod:`kfsem_csp.pair_sets`), and a relation (:mod:`.relations`) the conjunction of its
+members' pair sets; this cache computes each once per scene and reuses it. A
 dense pairwise mask is built only on request (explanations, repairs, costs), and refused
 before allocating when it would be too large. No solver here: the same sets serve the
 CP-SAT encoding, domain pruning, explanations and benchmarks alike.
@@ -16,8 +17,9 @@ from ..deadline import Deadline
 from ..errors import ProblemTooLargeError
 from ..model.constraints import ObjectConstraint, PairConstraint
 from ..model.task_model import TaskModel
-from ..pair_sets import PairSet
+from ..pair_sets import PairSet, conjunction
 from ..records import Scene
+from .relations import Relation
 from .scene_typing import scene_columns
 
 __all__ = ["MaskCache", "MAX_MASK_CELLS"]
@@ -57,20 +59,32 @@ class MaskCache:
             self._unary[constraint.id] = constraint.object_mask(self.columns)
         return self._unary[constraint.id]
 
-    def pair_set(self, constraint: PairConstraint, rows: np.ndarray,
+    def pair_set(self, constraint: PairConstraint | Relation, rows: np.ndarray,
                  cols: np.ndarray) -> PairSet:
-        """The constraint's pair set, valid for sources among ``rows`` and targets among
-        ``cols`` (sorted object indices)."""
+        """The pair set of a constraint, or of a relation (its members' conjunction), valid
+        for sources among ``rows`` and targets among ``cols`` (sorted object indices)."""
+        if isinstance(constraint, Relation) and len(constraint.members) == 1:
+            constraint = constraint.members[0]
         rows, cols = np.asarray(rows, dtype=np.int64), np.asarray(cols, dtype=np.int64)
         cached = self._pairs.get(constraint.id)
         if cached is None or not (cached[2][rows].all() and cached[3][cols].all()):
             if cached is not None:
                 rows, cols = np.union1d(rows, cached[0]), np.union1d(cols, cached[1])
-            pairs = self._deadline.within(
-                lambda: constraint.pair_set(self.columns, rows, cols, self._config))
+            pairs = self._computed(constraint, rows, cols)
             cached = self._pairs[constraint.id] = (rows, cols, self._members(rows),
                                                    self._members(cols), pairs)
         return cached[4]
+
+    def _computed(self, constraint: PairConstraint | Relation, rows: np.ndarray,
+                  cols: np.ndarray) -> PairSet:
+        if isinstance(constraint, PairConstraint):
+            return self._deadline.within(
+                lambda: constraint.pair_set(self.columns, rows, cols, self._config))
+        relation = constraint
+        parts = [(self.pair_set(m, cols, rows) if relation.backwards(m)
+                  else self.pair_set(m, rows, cols), relation.backwards(m))
+                 for m in relation.members]
+        return self._deadline.within(lambda: conjunction(parts, rows, cols))
 
     def _members(self, indices: np.ndarray) -> np.ndarray:
         members = np.zeros(self.columns.scene.n_objects, dtype=bool)

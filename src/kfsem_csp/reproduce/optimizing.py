@@ -19,7 +19,7 @@ from ..errors import ProblemTooLargeError
 from ..results import SolveStatus
 from .encoding import CompiledProblem
 from .objectives import CostTable
-from .search import guarded_copy, load_cp_sat, optimum, search
+from .search import load_cp_sat, optimum, search, search_copy
 
 if TYPE_CHECKING:
     from ortools.sat.python import cp_model
@@ -32,30 +32,25 @@ MAX_COST_PAIRS = 5_000_000
 
 def _pairs_allowed(problem: CompiledProblem, source: str, target: str
                    ) -> tuple[np.ndarray, np.ndarray]:
-    """Object index pairs (a, b) source and target may take together, by source then target."""
+    """Object index pairs (a, b) source and target may take together, by source then target:
+    those their relation allows (every pair of candidates, when none links them)."""
     rows, cols = problem.candidates[source], problem.candidates[target]
-    tests = []  # (pairs, whether its source is our source)
-    for guard in problem.guards:
-        if guard.pairs is not None and set(guard.constraint.groups) == {source, target}:
-            tests.append((guard.pairs, guard.constraint.groups[0] == source))
-    counts = [pairs.count(rows, cols) if forward else pairs.count(cols, rows)
-              for pairs, forward in tests]
-    fewest = min(counts, default=rows.size * cols.size)
+    relation = next((r for r in problem.relations
+                     if r.has_pair_set and set(r.groups) == {source, target}), None)
+    forward = relation is None or relation.source == source
+    if relation is None:
+        fewest = rows.size * cols.size
+    else:
+        pairs = problem.pair_sets[relation.id]
+        fewest = pairs.count(rows, cols) if forward else pairs.count(cols, rows)
     if fewest > MAX_COST_PAIRS:
         raise ProblemTooLargeError(
             f"the cost between {source} and {target} would need {fewest:,} object pairs "
             f"(more than {MAX_COST_PAIRS:,}); crop the scene to the objects the robot can "
             "reach, or pin or exclude objects")
-    if not tests:
+    if relation is None:
         return np.repeat(rows, cols.size), np.tile(cols, rows.size)
-    first = int(np.argmin(counts))
-    pairs, forward = tests[first]
     a, b = pairs.pairs(rows, cols) if forward else pairs.pairs(cols, rows)[::-1]
-    keep = np.ones(a.size, dtype=bool)
-    for k, (pairs, forward) in enumerate(tests):
-        if k != first:
-            keep &= pairs.contains(a, b) if forward else pairs.contains(b, a)
-    a, b = a[keep], b[keep]
     order = np.lexsort((b, a))
     return a[order], b[order]
 
@@ -119,15 +114,12 @@ def cheapest(problem: CompiledProblem, table: CostTable, deadline: Deadline | No
             raise TimeLimitReached
         return np.zeros((0, width), dtype=np.int64), SolveStatus.INFEASIBLE, None
     load_cp_sat(deadline)
-    from ortools.sat.python import cp_model
-
-    cp, variables = guarded_copy(problem)
+    # Depth first in the documented order (search_copy's strategy), each grouping found
+    # cheaper than the last: the last one found, the optimum, is the lexicographically
+    # first of the cheapest.
+    cp, variables = search_copy(problem)
     total, costs = add_cost(cp, variables, problem, table, bound=int(table.of(first)[0]))
     cp.minimize(total)
-    # Depth first in the documented order, each grouping found cheaper than the last: the
-    # last one found, the optimum, is the lexicographically first of the cheapest.
-    cp.add_decision_strategy(list(variables.values()), cp_model.CHOOSE_FIRST,
-                             cp_model.SELECT_MIN_VALUE)
     solver = optimum(cp, deadline, own_strategy=True)
     if solver is None:
         return np.zeros((0, width), dtype=np.int64), SolveStatus.INFEASIBLE, None

@@ -30,6 +30,7 @@ from ..model.constraints import PairConstraint
 from ..pair_sets import KeyIntervals, PairSet, SparsePairs
 from .encoding import CompiledProblem
 from .pruning import arc_consistency
+from .relations import Relation
 
 __all__ = ["Undecided", "first_grouping", "all_groupings", "DEAD_ENDS", "MAX_JOIN_ROWS"]
 
@@ -45,17 +46,13 @@ class Undecided(Exception):
 
 @dataclass(frozen=True)
 class _CompiledSets:
-    """The compiled problem's pair sets, as :meth:`PairConstraint.narrow` asks for them."""
+    """The compiled problem's relation pair sets, as :meth:`Relation.narrow` asks for them."""
 
     sets: dict[str, PairSet]
 
-    def pair_set(self, constraint: PairConstraint, rows: np.ndarray,
+    def pair_set(self, constraint: PairConstraint | Relation, rows: np.ndarray,
                  cols: np.ndarray) -> PairSet:
         return self.sets[constraint.id]
-
-
-def _pair_constraints(problem: CompiledProblem) -> list[PairConstraint]:
-    return [c for c in problem.constraints if isinstance(c, PairConstraint)]
 
 
 def first_grouping(problem: CompiledProblem, deadline: Deadline | None = None,
@@ -70,7 +67,7 @@ def first_grouping(problem: CompiledProblem, deadline: Deadline | None = None,
     """
     budget = DEAD_ENDS if budget is None else budget
     groups = problem.groups
-    pairs = _pair_constraints(problem)
+    pairs = problem.relations
     sets = _CompiledSets(problem.pair_sets)
     differ: dict[str, list[str]] = {g: [] for g in groups}
     for c in pairs:
@@ -124,10 +121,10 @@ def first_grouping(problem: CompiledProblem, deadline: Deadline | None = None,
     return extend(dict(problem.candidates), 0)
 
 
-def _links(pairs: Sequence[PairConstraint], placed: Sequence[str], group: str
-           ) -> list[tuple[PairConstraint, int, bool]]:
-    """The constraints between ``group`` and a placed group: (constraint, the placed
-    group's column, whether ``group`` is the constraint's target)."""
+def _links(pairs: Sequence[Relation], placed: Sequence[str], group: str
+           ) -> list[tuple[Relation, int, bool]]:
+    """The relations between ``group`` and a placed group: (relation, the placed group's
+    column, whether ``group`` is the relation's target)."""
     links = []
     for c in pairs:
         if c.target == group and c.source in placed:
@@ -137,7 +134,7 @@ def _links(pairs: Sequence[PairConstraint], placed: Sequence[str], group: str
     return links
 
 
-def _extension(link: tuple[PairConstraint, int, bool], rows: np.ndarray,
+def _extension(link: tuple[Relation, int, bool], rows: np.ndarray,
                candidates: np.ndarray, sets: dict[str, PairSet], max_rows: int
                ) -> tuple[np.ndarray, np.ndarray] | None:
     """(row, object) pairs a link allows, listed from its pair set; None when it cannot
@@ -159,7 +156,7 @@ def _extension(link: tuple[PairConstraint, int, bool], rows: np.ndarray,
     return pairs.partners(placed, candidates)
 
 
-def _allows(link: tuple[PairConstraint, int, bool], rows: np.ndarray, new: np.ndarray,
+def _allows(link: tuple[Relation, int, bool], rows: np.ndarray, new: np.ndarray,
             sets: dict[str, PairSet]) -> np.ndarray:
     """Elementwise: does the link allow the placed group's object with ``new``?"""
     constraint, column, forward = link
@@ -230,7 +227,7 @@ def _join(problem: CompiledProblem, candidates: dict[str, np.ndarray],
           deadline: Deadline | None, max_rows: int) -> np.ndarray:
     """The groupings of ``problem`` with the groups' candidates as given, sorted."""
     groups = problem.groups
-    pairs = _pair_constraints(problem)
+    pairs = problem.relations
     sets = problem.pair_sets
     rows = np.zeros((1, 0), dtype=np.int64)
     for level, group in enumerate(groups):
@@ -263,7 +260,7 @@ def _join(problem: CompiledProblem, candidates: dict[str, np.ndarray],
     return rows[np.lexsort(rows.T[::-1])] if rows.size else rows
 
 
-def _listing_rank(link: tuple[PairConstraint, int, bool], sets: dict[str, PairSet]) -> int:
+def _listing_rank(link: tuple[Relation, int, bool], sets: dict[str, PairSet]) -> int:
     """Which link to list an extension from: same object first, then spatial (listed
     pairs), then key intervals."""
     constraint = link[0]

@@ -1,9 +1,11 @@
 """Compilation pass 3: cut each group's domain to the objects some grouping may use.
 
 Domains first keep the objects that pass their group's unary constraints; then every
-pair constraint narrows both of its groups' candidates (:meth:`PairConstraint.narrow`)
-until nothing changes (arc consistency). A plate with one fruit on it makes that fruit
-the only candidate for "the fruit on the plate" before any 2,000 x 2,000 mask is built.
+relation between two groups (:mod:`.relations`: all the pair constraints between them,
+taken together) narrows both groups' candidates until nothing changes (arc consistency
+over the conjunctions, which also drops objects that each constraint alone would keep).
+A plate with one fruit on it makes that fruit the only candidate for "the fruit on the
+plate" before any 2,000 x 2,000 mask is built.
 Sound: only objects no grouping of these constraints can use are dropped.
 """
 
@@ -14,9 +16,9 @@ from collections.abc import Collection, Sequence
 import numpy as np
 
 from ..deadline import Deadline
-from ..model.constraints import Constraint, ObjectConstraint, PairConstraint
-from ..model.constraints.base import PairMasks
+from ..model.constraints import Constraint, ObjectConstraint
 from .masks import MaskCache
+from .relations import Relation, RelationSets, relations_of
 
 __all__ = ["propagate", "arc_consistency"]
 
@@ -42,25 +44,25 @@ def propagate(groups: Sequence[str], constraints: Sequence[Constraint], masks: M
                 pruned_by.add(c.id)
             alive[c.group] &= mask
     candidates = {g: np.flatnonzero(mask) for g, mask in alive.items()}
-    pairs = [c for c in constraints if isinstance(c, PairConstraint)]
-    candidates, narrowed_by = arc_consistency(candidates, pairs, masks, deadline)
+    candidates, narrowed_by = arc_consistency(candidates, relations_of(constraints), masks,
+                                              deadline)
     return candidates, frozenset(pruned_by | narrowed_by)
 
 
-def _pass(constraint: PairConstraint) -> int:
-    """Its pruning pass: the mask kinds (0) narrow before the identities (1), which only
-    compare the objects left."""
-    return 0 if constraint.identity is None else 1
+def _pass(relation: Relation) -> int:
+    """Its pruning pass: the relations with pair sets (0) narrow before the identities (1),
+    which only compare the objects left."""
+    return 0 if relation.identity is None else 1
 
 
-def arc_consistency(candidates: dict[str, np.ndarray], pairs: Sequence[PairConstraint],
-                    masks: PairMasks, deadline: Deadline | None = None, *,
+def arc_consistency(candidates: dict[str, np.ndarray], pairs: Sequence[Relation],
+                    masks: RelationSets, deadline: Deadline | None = None, *,
                     cut: Collection[str] | None = None
                     ) -> tuple[dict[str, np.ndarray], set[str]]:
-    """The candidates narrowed by the pair constraints until nothing changes, and the ids
-    of those that dropped an object; stops early when a group is left none.
+    """The candidates narrowed by the relations until nothing changes, and the ids of the
+    constraints in those that dropped an object; stops early when a group is left none.
 
-    Pair constraints narrow in passes (:func:`_pass`: the mask kinds, then the
+    Relations narrow in passes (:func:`_pass`: the mask kinds, then the
     identities; in each, the smallest domains first), repeated while any of them drops an
     object. A constraint whose two domains have not changed since it last narrowed them is
     skipped: narrowing is idempotent, so it would drop nothing. ``cut``: the candidates
@@ -94,7 +96,7 @@ def arc_consistency(candidates: dict[str, np.ndarray], pairs: Sequence[PairConst
                 if kept_b.size < candidates[b].size:
                     candidates[b], version[b], dropped = kept_b, version[b] + 1, True
                 if dropped:
-                    narrowed_by.add(c.id)
+                    narrowed_by.update(c.ids)
                     changed = True
                 seen[c.id] = (version[a], version[b])
     return candidates, narrowed_by

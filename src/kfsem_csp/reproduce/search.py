@@ -37,7 +37,7 @@ if TYPE_CHECKING:  # ortools (and the pandas it loads) only once CP-SAT has to s
 PROPAGATION, CP_SAT = "propagation", "cp-sat"
 
 __all__ = ["search", "search_by", "PROPAGATION", "CP_SAT", "new_solver", "run_solver", "optimum",
-           "check_limit", "guarded_copy", "load_cp_sat"]
+           "check_limit", "search_copy", "load_cp_sat"]
 
 
 
@@ -139,29 +139,23 @@ def check_limit(limit: object) -> int | None:
     return limit
 
 
-def guarded_copy(problem: CompiledProblem) -> tuple[cp_model.CpModel,
-                                                     dict[str, cp_model.IntVar]]:
-    """A copy of the compiled model with every guard fixed true, and its group variables.
+def search_copy(problem: CompiledProblem) -> tuple[cp_model.CpModel,
+                                                    dict[str, cp_model.IntVar]]:
+    """A copy of the problem's search model (its relations, no literals) and its group
+    variables, with the search order set (groups in order, smallest object first).
 
-    A copy, so that searching never changes the problem it was given (explanations
-    search subsets of one compiled problem's constraints, and callers may search twice).
+    A copy, so that searching never changes the problem it was given (callers may add an
+    objective, and search twice).
     """
-    model = problem.cp_model.clone()
-    for literal in problem.literals:
-        domain = model.proto.variables[literal.index].domain
-        domain[0] = domain[1] = 1
-    return model, {g: model.get_int_var_from_proto_index(problem.variables[g].index)
-                   for g in problem.groups}
-
-
-def _prepared(problem: CompiledProblem) -> tuple[cp_model.CpModel, list[cp_model.IntVar]]:
-    """A guarded copy with the search order set (groups in order, smallest object first)."""
     from ortools.sat.python import cp_model
 
-    model, by_group = guarded_copy(problem)
-    variables = list(by_group.values())
-    model.add_decision_strategy(variables, cp_model.CHOOSE_FIRST, cp_model.SELECT_MIN_VALUE)
-    return model, variables
+    built, variables = problem.search_model
+    model = built.clone()
+    by_group = {g: model.get_int_var_from_proto_index(variables[g].index)
+                for g in problem.groups}
+    model.add_decision_strategy(list(by_group.values()), cp_model.CHOOSE_FIRST,
+                                cp_model.SELECT_MIN_VALUE)
+    return model, by_group
 
 
 def _by_propagation(problem: CompiledProblem, limit: int | None,
@@ -235,7 +229,8 @@ def _by_cp_sat(problem: CompiledProblem, limit: int | None, deadline: Deadline |
 
         from .collecting import Collector
 
-        model, variables = _prepared(problem)
+        model, by_group = search_copy(problem)
+        variables = list(by_group.values())
         solver = new_solver(deadline)
         parameters = solver.parameters
         parameters.search_branching = cp_model.FIXED_SEARCH
