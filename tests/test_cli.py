@@ -532,3 +532,42 @@ def test_learn_reads_its_settings_from_a_yaml_file(capsys, tmp_path):
     model = load_model(out)
     assert code == 0 and model.config.range_rule == "min_max"
     assert not any(c.id.endswith(":size") for c in model.constraints())
+
+
+# ---- engines and the exported CP-SAT model ----------------------------------------------------
+
+@pytest.mark.parametrize("engine", ["auto", "cp-sat", "search"])
+def test_solve_and_explain_answer_alike_with_every_engine(capsys, engine):
+    model, feasible = "models/stacking.json", "instances/stacking/scenes/case2.json"
+    code, out, _ = run(capsys, "solve", model, feasible, "--engine", engine, "--json")
+    assert code == 0 and json.loads(out)["assignment"] == {"c2": "O1", "c3": "O4"}
+    code, out, _ = run(capsys, "explain", model, "instances/stacking/scenes/case1.json",
+                       "--engine", engine, "--json")
+    assert code == 1 and [c["id"] for c in json.loads(out)["core"]] == [
+        "unary:c2:shape", "unary:c3:shape", "equal:c2-c3:color"]
+
+
+def test_an_unknown_engine_is_a_usage_error(capsys):
+    with pytest.raises(SystemExit) as stopped:
+        main(["solve", "models/stacking.json", "instances/stacking/scenes/case2.json",
+              "--engine", "cpsat"])
+    assert stopped.value.code == 2 and "invalid choice: 'cpsat'" in capsys.readouterr().err
+
+
+def test_export_model_writes_a_loadable_model_and_never_overwrites(capsys, tmp_path):
+    from ortools.sat.python import cp_model
+
+    target = tmp_path / "case1.pbtxt"
+    args = ("solve", "models/stacking.json", "instances/stacking/scenes/case1.json",
+            "--export-model", target)
+    code, out, _ = run(capsys, *args)
+    assert code == 1 and "no grouping exists" in out  # solved as well
+    loaded = cp_model.CpModel()
+    loaded.proto.parse_text_format(target.read_text())
+    assert loaded.validate() == ""
+    solver = cp_model.CpSolver()
+    assert solver.solve(loaded) == cp_model.INFEASIBLE
+    assert solver.sufficient_assumptions_for_infeasibility()
+    written = target.read_bytes()
+    code, _, err = run(capsys, *args)
+    assert code == 2 and "never overwritten" in err and target.read_bytes() == written

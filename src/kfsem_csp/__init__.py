@@ -58,6 +58,7 @@ if TYPE_CHECKING:
     from .reproduce.cores import all_cores
     from .reproduce.corrections import corrections
     from .reproduce.explanation import explain
+    from .reproduce.export import cp_model, export_cp_model
     from .reproduce.repairs import repairs
     from .reproduce.repetitions import plan_repetitions
     from .reproduce.session import Reproduction
@@ -68,7 +69,8 @@ _SOLVING = {"solve": ".reproduce.solving", "enumerate_groupings": ".reproduce.so
             "explain": ".reproduce.explanation", "corrections": ".reproduce.corrections",
             "repairs": ".reproduce.repairs", "all_cores": ".reproduce.cores",
             "plan_repetitions": ".reproduce.repetitions", "solve_many": ".batch",
-            "Reproduction": ".reproduce.session"}
+            "Reproduction": ".reproduce.session", "cp_model": ".reproduce.export",
+            "export_cp_model": ".reproduce.export"}
 
 #: The result records once exported here, now in kfsem_csp.results: found here for one
 #: more release, with a DeprecationWarning.
@@ -106,9 +108,11 @@ __all__ = [
     "all_cores",
     "apply_rules",
     "corrections",
+    "cp_model",
     "demonstrations_from_dict",
     "enumerate_groupings",
     "explain",
+    "export_cp_model",
     "is_valid",
     "learn",
     "learning_report",

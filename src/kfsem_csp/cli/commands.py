@@ -91,9 +91,11 @@ def _enumerate(args: argparse.Namespace, model: TaskModel, scene: Scene) -> int:
     groupings = enumerate_groupings(
         model, scene, limit=args.limit, order="lexicographic" if objective is None else "cost",
         objective=objective, rules=rules, time_limit=args.time_limit,
-        progress=lambda found: progress.note(f"enumerating groupings: {found:,} found"))
+        progress=lambda found: progress.note(f"enumerating groupings: {found:,} found"),
+        engine=args.engine)
     progress.done()
-    explanation = (explain(model, scene, rules=rules, time_limit=args.time_limit)
+    explanation = (explain(model, scene, rules=rules, time_limit=args.time_limit,
+                           engine=args.engine)
                    if groupings.status is SolveStatus.INFEASIBLE else None)
     code = EXIT_UNKNOWN if groupings.status is SolveStatus.UNKNOWN and not len(groupings) \
         else _EXIT_OF[groupings.status]
@@ -128,15 +130,19 @@ def _repeat(args: argparse.Namespace, model: TaskModel, scene: Scene) -> int:
 
 def _solve(args: argparse.Namespace) -> int:
     from ..reproduce.solving import solve
-    if args.bag is not None:
-        refuse_existing(args.bag)  # before the solve, not after it
+    for output in (args.bag, args.export_model):
+        if output is not None:
+            refuse_existing(output)  # before the solve, not after it
     model, scene = _model_and_scene(args)
+    if args.export_model is not None:
+        from ..reproduce.export import export_cp_model
+        export_cp_model(model, scene, args.export_model, rules=_rules(args))
     if args.repeat is not None:
         return _repeat(args, model, scene)
     if args.all or args.limit is not None:
         return _enumerate(args, model, scene)
     solution = solve(model, scene, objective=_objective(args), rules=_rules(args),
-                     time_limit=args.time_limit)
+                     time_limit=args.time_limit, engine=args.engine)
     if args.bag is not None and solution.feasible:
         from ..io.bags import write_targets_bag  # rosbags is an optional extra
         write_targets_bag(solution, args.bag, frame=scene.frame)
@@ -169,19 +175,21 @@ def _explain(args: argparse.Namespace) -> int:
     model, scene = _model_and_scene(args)
     started = time.monotonic()
     rules = _rules(args)
-    explanation = explain(model, scene, rules=rules, time_limit=args.time_limit)
+    explanation = explain(model, scene, rules=rules, time_limit=args.time_limit,
+                          engine=args.engine)
     fixes = changes = None
     if args.fix and explanation.status is SolveStatus.INFEASIBLE:
         def left() -> float | None:
             return None if args.time_limit is None else max(
                 1e-3, args.time_limit - (time.monotonic() - started))
 
-        fixes = corrections(model, scene, limit=args.fix, rules=rules, time_limit=left())
+        fixes = corrections(model, scene, limit=args.fix, rules=rules, time_limit=left(),
+                            engine=args.engine)
         changes = repairs(model, scene, limit=args.fix, rules=rules, time_limit=left())
     reasons = None
     if args.cores and explanation.status is SolveStatus.INFEASIBLE:
         reasons = all_cores(model, scene, limit=args.cores, rules=rules,
-                            time_limit=args.time_limit)
+                            time_limit=args.time_limit, engine=args.engine)
     with _reader_may_close():
         if args.json:
             document = explanation.to_dict()

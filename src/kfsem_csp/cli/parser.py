@@ -223,6 +223,14 @@ def _add_batch(commands: Any) -> None:
     batch_cmd.set_defaults(run=_batch)
 
 
+def _add_engine(command: argparse.ArgumentParser) -> None:
+    command.add_argument("--engine", choices=("auto", "cp-sat", "search"), default="auto",
+                         help="how groupings are searched for: auto (numpy propagation "
+                              "first, CP-SAT when it gives up; the default), cp-sat (CP-SAT "
+                              "alone) or search (the propagation search alone); every "
+                              "engine gives the same answer")
+
+
 def _add_time_limit(command: argparse.ArgumentParser) -> None:
     command.add_argument("--time-limit", type=_positive_seconds, metavar="SECONDS",
                          help="seconds for the whole command, set-up included (exit 3 when "
@@ -261,9 +269,14 @@ def _parser() -> argparse.ArgumentParser:
     solve_cmd.add_argument("--bag", metavar="OUT", help="also write the targets into a new ROS "
                            "2 MCAP bag (/kfsem/targets, /kfsem/target, /kfsem/gripper; needs "
                            "the ros extra); never overwrites")
+    solve_cmd.add_argument("--export-model", metavar="FILE", help="also write the task in the "
+                           "scene as a self-contained CP-SAT model (protobuf text, every "
+                           "constraint a named assumption) to solve without kfsem; never "
+                           "overwrites")
     _add_objective(solve_cmd)
     _add_rules(solve_cmd)
     _add_time_limit(solve_cmd)
+    _add_engine(solve_cmd)
     solve_cmd.add_argument("--json", action="store_true",
                            help="print JSON: Solution.to_dict(), with --all an object with "
                                 "status, complete, count, groupings and explanation, with "
@@ -274,6 +287,7 @@ def _parser() -> argparse.ArgumentParser:
     explain_cmd.add_argument("scene")
     _add_rules(explain_cmd)
     _add_time_limit(explain_cmd)
+    _add_engine(explain_cmd)
     explain_cmd.add_argument("--json", action="store_true", help="print Explanation.to_dict() "
                              "(with --fix, its 'corrections' too)")
     explain_cmd.add_argument("--cores", type=_positive_int, metavar="N", help="also list up to "

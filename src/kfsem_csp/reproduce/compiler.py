@@ -22,7 +22,7 @@ from ..results import SolveStatus
 from .encoding import CompiledProblem, encode
 from .masks import MaskCache
 from .pruning import propagate
-from .search import search
+from .search import CP_SAT, search
 
 __all__ = ["compile_problem", "selecting_constraints", "first_grouping", "first_of"]
 
@@ -35,7 +35,7 @@ def selecting_constraints(model: TaskModel) -> list[Constraint]:
 
 def compile_problem(model: TaskModel, scene: Scene, *, only: set[str] | None = None,
                     masks: MaskCache | None = None,
-                    deadline: Deadline | None = None) -> CompiledProblem:
+                    deadline: Deadline | None = None, engine: str = "auto") -> CompiledProblem:
     """Build the CP-SAT model: variables, guarded constraints, redundant all-different.
 
     Domains are cut by arc consistency over the compiled constraints: exact while all
@@ -52,18 +52,22 @@ def compile_problem(model: TaskModel, scene: Scene, *, only: set[str] | None = N
     deadline
         Checked between masks; :class:`~kfsem_csp.deadline.TimeLimitReached`
         when it passes.
+    engine
+        ``"cp-sat"``: the domains are cut by the unary constraints only, and the rest is
+        left to CP-SAT; otherwise by arc consistency too.
     """
     masks = masks or MaskCache(model, scene, deadline)
     if deadline is not None:
         deadline.check()
     constraints = [c for c in selecting_constraints(model) if only is None or c.id in only]
     groups = tuple(model.object_groups)
-    candidates, pruned_by = propagate(groups, constraints, masks, deadline)
+    candidates, pruned_by = propagate(groups, constraints, masks, deadline,
+                                      arcs=engine != CP_SAT)
     return encode(groups, constraints, candidates, masks, deadline, pruned_by=pruned_by)
 
 
 def first_grouping(model: TaskModel, scene: Scene, *, masks: MaskCache, deadline: Deadline,
-                   only: set[str] | None = None
+                   only: set[str] | None = None, engine: str = "auto"
                    ) -> tuple[CompiledProblem, np.ndarray, SolveStatus]:
     """The scene compiled (with the ``only`` constraints), its first grouping as a row of
     object indices (none when there is no grouping), and whether there is one.
@@ -73,11 +77,13 @@ def first_grouping(model: TaskModel, scene: Scene, *, masks: MaskCache, deadline
     TimeLimitReached
         When the deadline comes before the search ends.
     """
-    problem = compile_problem(model, scene, only=only, masks=masks, deadline=deadline)
-    return (problem, *first_of(problem, deadline))
+    problem = compile_problem(model, scene, only=only, masks=masks, deadline=deadline,
+                              engine=engine)
+    return (problem, *first_of(problem, deadline, engine))
 
 
-def first_of(problem: CompiledProblem, deadline: Deadline) -> tuple[np.ndarray, SolveStatus]:
+def first_of(problem: CompiledProblem, deadline: Deadline,
+             engine: str = "auto") -> tuple[np.ndarray, SolveStatus]:
     """A compiled problem's first grouping (a row of object indices, none when there is no
     grouping) and whether there is one.
 
@@ -86,7 +92,7 @@ def first_of(problem: CompiledProblem, deadline: Deadline) -> tuple[np.ndarray, 
     TimeLimitReached
         When the deadline comes before the search ends.
     """
-    rows, status = search(problem, limit=1, deadline=deadline)
+    rows, status = search(problem, limit=1, deadline=deadline, engine=engine)
     if status is SolveStatus.UNKNOWN:
         raise TimeLimitReached
     return rows, status

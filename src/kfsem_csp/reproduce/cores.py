@@ -36,16 +36,19 @@ __all__ = ["all_cores"]
 
 
 def all_cores(model: TaskModel, scene: Scene, *, limit: int = 10, rules: Rules | None = None,
-              time_limit: float | None = None) -> Cores:
+              time_limit: float | None = None, engine: str = "auto") -> Cores:
     """Up to ``limit`` minimal cores of ``scene`` (and the correction sets met on the way).
 
     Each core is a set of learned constraints (and operator ``rules``) no grouping meets,
     minimal (dropping any member leaves a grouping); two cores differ in at least one
     member, so each is an independent reason. ``complete`` is true when there are no others.
+    ``engine`` decides each subset (:func:`~kfsem_csp.explain`); the map of the subsets
+    explored is a CP-SAT model whatever the engine.
     """
     from .session import Reproduction
 
-    return Reproduction(model, scene, rules=rules).cores(limit=limit, time_limit=time_limit)
+    return Reproduction(model, scene, rules=rules, engine=engine).cores(limit=limit,
+                                                                        time_limit=time_limit)
 
 
 def cores_in(session: Reproduction, limit: int) -> Cores:
@@ -58,7 +61,7 @@ def cores_in(session: Reproduction, limit: int) -> Cores:
     cores: list[list[str]] = []
     corrections: list[list[str]] = []
     try:
-        consistent = consistency(model, scene, session.masks(), deadline)
+        consistent = consistency(model, scene, session.masks(), deadline, session.engine)
         if consistent(order):
             return Cores(SolveStatus.FEASIBLE)
         load_cp_sat(deadline)  # (not needed for a feasible scene)

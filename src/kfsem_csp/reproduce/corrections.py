@@ -65,7 +65,8 @@ def _weight_of(constraint: Constraint, weights: Mapping[str, float] | Callable |
 
 def corrections(model: TaskModel, scene: Scene, *, limit: int = 1,
                 weights: Mapping[str, float] | Callable[[Constraint], float] | None = None,
-                rules: Rules | None = None, time_limit: float | None = None) -> Corrections:
+                rules: Rules | None = None, time_limit: float | None = None,
+                engine: str = "auto") -> Corrections:
     """The fewest learned constraints to relax so that ``scene`` has a grouping.
 
     Parameters
@@ -80,6 +81,9 @@ def corrections(model: TaskModel, scene: Scene, *, limit: int = 1,
         a workspace), applied to the model for this call.
     time_limit
         Seconds for the whole call.
+    engine
+        What decides whether a relaxed scene has a grouping (:func:`~kfsem_csp.explain`);
+        the lightest relaxation is a CP-SAT optimum whatever the engine.
 
     Returns
     -------
@@ -89,7 +93,7 @@ def corrections(model: TaskModel, scene: Scene, *, limit: int = 1,
     """
     from .session import Reproduction
 
-    return Reproduction(model, scene, rules=rules).corrections(
+    return Reproduction(model, scene, rules=rules, engine=engine).corrections(
         limit=limit, weights=weights, time_limit=time_limit)
 
 
@@ -103,13 +107,15 @@ def corrections_in(session: Reproduction, limit: int, weights: Mapping[str, floa
         as_it_is = session.first()
         if as_it_is[2] is SolveStatus.FEASIBLE:
             return Corrections(SolveStatus.FEASIBLE, needed=False)
-        return _find(model, scene, session.masks(), deadline, limit, weights, as_it_is)
+        return _find(model, scene, session.masks(), deadline, limit, weights, as_it_is,
+                     session.engine)
     except TimeLimitReached:
         return Corrections(SolveStatus.UNKNOWN, complete=False)
 
 
 def _find(model: TaskModel, scene: Scene, masks: MaskCache, deadline: Deadline, limit: int,
-          weights, as_it_is: tuple[CompiledProblem, np.ndarray, SolveStatus]) -> Corrections:
+          weights, as_it_is: tuple[CompiledProblem, np.ndarray, SolveStatus],
+          engine: str) -> Corrections:
     """Implicit hitting sets: relax the lightest set meeting every core known so far.
 
     When the scene, with that set relaxed, has a grouping, the set is a correction (and a
@@ -120,7 +126,8 @@ def _find(model: TaskModel, scene: Scene, masks: MaskCache, deadline: Deadline, 
     everything = {c.id for c in constraints}
     weight = {c.id: _weight_of(c, weights) for c in constraints if _relaxable(c)}
     identities = everything - set(weight)
-    _, _, status = first_grouping(model, scene, masks=masks, deadline=deadline, only=identities)
+    _, _, status = first_grouping(model, scene, masks=masks, deadline=deadline, only=identities,
+                                  engine=engine)
     if status is SolveStatus.INFEASIBLE:
         return Corrections(SolveStatus.INFEASIBLE)  # even relaxing everything leaves none
     hitting = _HittingSets(constraints, weight)
@@ -132,12 +139,12 @@ def _find(model: TaskModel, scene: Scene, masks: MaskCache, deadline: Deadline, 
         kept = everything - {c.id for c in relaxed}
         # The first set tried relaxes nothing: the scene as it is, searched already.
         problem, rows, status = as_it_is if not relaxed else first_grouping(
-            model, scene, masks=masks, deadline=deadline, only=kept)
+            model, scene, masks=masks, deadline=deadline, only=kept, engine=engine)
         if status is SolveStatus.FEASIBLE:
             found.append(Correction(tuple(relaxed), TargetMaker(model, scene).solution(rows[0])))
             hitting.block(relaxed)
             continue
-        core = minimal_core(model, scene, masks, deadline, problem, only=kept)
+        core = minimal_core(model, scene, masks, deadline, problem, only=kept, engine=engine)
         if core is None:  # CP-SAT and the core disagree about the same problem
             raise RuntimeError("a relaxed scene was both infeasible and without a core; "
                                "please report this")

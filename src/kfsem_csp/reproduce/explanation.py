@@ -33,6 +33,7 @@ members to spare); when it runs out before, the status is ``UNKNOWN``.
 from __future__ import annotations
 
 import functools
+import sys
 from collections.abc import Callable, Mapping, Sequence
 from typing import TYPE_CHECKING, TypeVar
 
@@ -58,7 +59,7 @@ from .masks import MaskCache
 from .propagation_search import Undecided, first_grouping
 from .pruning import propagate
 from .rules import Rules
-from .search import load_cp_sat, new_solver, run_solver, search
+from .search import CP_SAT, load_cp_sat, new_solver, run_solver, search
 
 if TYPE_CHECKING:
     from .session import Reproduction
@@ -70,7 +71,7 @@ _PARTNERS_SHOWN = 3  # objects of a relation's first group whose partners a reas
 
 
 def _first_core(problem: CompiledProblem, deadline: Deadline,
-                proven: bool = False) -> set[str] | None:
+                proven: bool = False, engine: str = "auto") -> set[str] | None:
     """A first infeasible set of constraint ids; ``None`` when the problem is feasible.
 
     When arc consistency alone left a group no object, the constraints that
@@ -79,18 +80,21 @@ def _first_core(problem: CompiledProblem, deadline: Deadline,
     checks decided by propagation too). Otherwise CP-SAT solves the compiled
     problem with every literal as an assumption; its core, with the constraints
     that cut the domains it was solved over, is. ``proven``: the propagation search has
-    already found no grouping of ``problem``.
+    already found no grouping of ``problem``. ``engine`` ``"cp-sat"``: CP-SAT at once;
+    ``"search"``: the propagation search without a budget, never CP-SAT.
     """
     if any(problem.candidates[g].size == 0 for g in problem.groups):
         return set(problem.pruned_by)
     if proven:
         return {c.id for c in problem.constraints}
-    try:
-        if first_grouping(problem, deadline) is not None:
-            return None
-        return {c.id for c in problem.constraints}
-    except Undecided:
-        pass  # CP-SAT decides, and names a core
+    if engine != CP_SAT:
+        try:
+            budget = sys.maxsize if engine == "search" else None
+            if first_grouping(problem, deadline, budget=budget) is not None:
+                return None
+            return {c.id for c in problem.constraints}
+        except Undecided:
+            pass  # CP-SAT decides, and names a core
     load_cp_sat(deadline)
     from ortools.sat.python import cp_model
 
@@ -125,19 +129,21 @@ def quickxplain(consistent, background: list[str], delta: list[str],
     return earlier + later
 
 
-def consistency(model: TaskModel, scene: Scene, masks: MaskCache,
-                 deadline: Deadline) -> Callable[[list[str]], bool]:
-    """Whether a subset of constraints admits a grouping: arc consistency, then CP-SAT."""
+def consistency(model: TaskModel, scene: Scene, masks: MaskCache, deadline: Deadline,
+                engine: str = "auto") -> Callable[[list[str]], bool]:
+    """Whether a subset of constraints admits a grouping: arc consistency over its
+    relations, then a search for one grouping with ``engine`` (``"cp-sat"``: the unary
+    domains, then CP-SAT's search model)."""
     by_id = {c.id: c for c in selecting_constraints(model)}
     groups = tuple(model.object_groups)
 
     def consistent(ids: list[str]) -> bool:
         subset = [by_id[i] for i in ids]
-        candidates, _ = propagate(groups, subset, masks, deadline)
+        candidates, _ = propagate(groups, subset, masks, deadline, arcs=engine != CP_SAT)
         if any(v.size == 0 for v in candidates.values()):
             return False
         problem = encode(groups, subset, candidates, masks, deadline)
-        status = search(problem, limit=1, deadline=deadline)[1]
+        status = search(problem, limit=1, deadline=deadline, engine=engine)[1]
         if status is SolveStatus.UNKNOWN:
             raise TimeLimitReached
         return status is SolveStatus.FEASIBLE
@@ -147,8 +153,8 @@ def consistency(model: TaskModel, scene: Scene, masks: MaskCache,
 
 def minimal_core(model: TaskModel, scene: Scene, masks: MaskCache | None = None,
                  deadline: Deadline | None = None, problem: CompiledProblem | None = None,
-                 *, only: set[str] | None = None,
-                 proven: bool = False) -> tuple[list[Constraint], bool] | None:
+                 *, only: set[str] | None = None, proven: bool = False,
+                 engine: str = "auto") -> tuple[list[Constraint], bool] | None:
     """A set of constraints no grouping meets, in model order, and whether it is minimal.
 
     ``None`` when a grouping exists. The set is minimal (dropping any member
@@ -157,7 +163,9 @@ def minimal_core(model: TaskModel, scene: Scene, masks: MaskCache | None = None,
     :func:`~kfsem_csp.solve` has it), so that it is not compiled twice.
     ``only``: look among the constraints with these ids alone (the others relaxed).
     ``proven``: the propagation search has already found no grouping of ``problem``, so
-    it is not searched again.
+    it is not searched again. ``engine``: what decides the first core and the subsets
+    (:func:`consistency`); with ``"cp-sat"`` the first core is CP-SAT's, from its
+    assumptions, and ``problem`` must have been compiled for it.
 
     Raises
     ------
@@ -167,8 +175,8 @@ def minimal_core(model: TaskModel, scene: Scene, masks: MaskCache | None = None,
     deadline = deadline or Deadline()
     masks = masks or MaskCache(model, scene, deadline)
     problem = problem or compile_problem(model, scene, only=only, masks=masks,
-                                         deadline=deadline)
-    seed = _first_core(problem, deadline, proven)
+                                         deadline=deadline, engine=engine)
+    seed = _first_core(problem, deadline, proven, engine)
     if seed is None:
         return None
     by_id = {c.id: c for c in selecting_constraints(model) if only is None or c.id in only}
@@ -181,7 +189,7 @@ def minimal_core(model: TaskModel, scene: Scene, masks: MaskCache | None = None,
     # many objects the task used, which every core takes for granted.
     universe = sorted((i for i in order if i in seed or by_id[i].identity is None),
                       key=most_informative_first)
-    consistent = consistency(model, scene, masks, deadline)
+    consistent = consistency(model, scene, masks, deadline, engine)
     try:
         if consistent(universe):  # the seed holds only identity constraints outside it
             universe = sorted(order, key=most_informative_first)
@@ -333,7 +341,7 @@ def _closest(constraints: list[Constraint], core: list[Constraint], groups: Sequ
 
 
 def explain(model: TaskModel, scene: Scene, *, rules: Rules | None = None,
-            time_limit: float | None = None) -> Explanation:
+            time_limit: float | None = None, engine: str = "auto") -> Explanation:
     """Explain why ``scene`` has no grouping for ``model``.
 
     Parameters
@@ -345,6 +353,10 @@ def explain(model: TaskModel, scene: Scene, *, rules: Rules | None = None,
         Seconds for the whole call, set-up included. When it runs out, the
         explanation found so far is returned: a true but perhaps not minimal
         core (``minimal=False``), or status ``UNKNOWN`` when none was found yet.
+    engine
+        ``"auto"`` (default), ``"cp-sat"`` (the first core from CP-SAT's assumptions, each
+        subset checked by CP-SAT) or ``"search"`` (the propagation search alone); every
+        engine gives the same core.
 
     Returns
     -------
@@ -357,7 +369,7 @@ def explain(model: TaskModel, scene: Scene, *, rules: Rules | None = None,
     """
     from .session import Reproduction
 
-    return Reproduction(model, scene, rules=rules).explain(time_limit=time_limit)
+    return Reproduction(model, scene, rules=rules, engine=engine).explain(time_limit=time_limit)
 
 
 def explain_in(session: Reproduction) -> Explanation:
@@ -389,7 +401,8 @@ def explain_within(session: Reproduction, *, proven: bool = False) -> Explanatio
             f"The scene has no objects, but the task needs one for each of "
             f"{', '.join(groups)}"),))
     try:
-        found = minimal_core(model, scene, masks, deadline, session.problem(), proven=proven)
+        found = minimal_core(model, scene, masks, deadline, session.problem(), proven=proven,
+                             engine=session.engine)
     except TimeLimitReached:
         return _UNEXPLAINED
     if found is None:

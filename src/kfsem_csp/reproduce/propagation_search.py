@@ -20,6 +20,7 @@ the paper's candidate matrix.
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -170,9 +171,13 @@ def _allows(link: tuple[Relation, int, bool], rows: np.ndarray, new: np.ndarray,
 
 
 def all_groupings(problem: CompiledProblem, deadline: Deadline | None = None,
-                  max_rows: int | None = None, limit: int | None = None) -> np.ndarray:
+                  max_rows: int | None = None, limit: int | None = None,
+                  complete: bool = False) -> np.ndarray:
     """Every grouping as rows of object indices, in lexicographic order (the first
     ``limit`` of them, when given).
+
+    ``complete``: when the join of all of them at once would outgrow ``max_rows``, join
+    them a block at a time as for a limit, instead of giving up.
 
     With a limit, the first group's candidates are joined a block at a time, smallest
     first, growing the block while the groupings found fall short: the first rows of a
@@ -188,7 +193,12 @@ def all_groupings(problem: CompiledProblem, deadline: Deadline | None = None,
     """
     max_rows = MAX_JOIN_ROWS if max_rows is None else max_rows
     if limit is None or not problem.groups:
-        return _join(problem, problem.candidates, deadline, max_rows)[:limit]
+        try:
+            return _join(problem, problem.candidates, deadline, max_rows)[:limit]
+        except Undecided:
+            if not complete or not problem.groups:
+                raise
+            limit = sys.maxsize
     found = _first_rows(problem, problem.candidates, 0, limit, deadline, max_rows)
     if not found:
         return np.zeros((0, len(problem.groups)), dtype=np.int64)

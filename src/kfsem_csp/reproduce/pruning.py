@@ -24,9 +24,10 @@ __all__ = ["propagate", "arc_consistency"]
 
 
 def propagate(groups: Sequence[str], constraints: Sequence[Constraint], masks: MaskCache,
-              deadline: Deadline | None = None
+              deadline: Deadline | None = None, *, arcs: bool = True
               ) -> tuple[dict[str, np.ndarray], frozenset[str]]:
-    """Candidate objects per group: unary filters, then arc consistency to a fixpoint.
+    """Candidate objects per group: unary filters, then (``arcs``) arc consistency to a
+    fixpoint.
 
     Returns the candidates and the ids of the constraints that dropped any
     object: those alone reach the same domains, so with them an explanation
@@ -44,6 +45,8 @@ def propagate(groups: Sequence[str], constraints: Sequence[Constraint], masks: M
                 pruned_by.add(c.id)
             alive[c.group] &= mask
     candidates = {g: np.flatnonzero(mask) for g, mask in alive.items()}
+    if not arcs:
+        return candidates, frozenset(pruned_by)
     candidates, narrowed_by = arc_consistency(candidates, relations_of(constraints), masks,
                                               deadline)
     return candidates, frozenset(pruned_by | narrowed_by)

@@ -35,9 +35,12 @@ if TYPE_CHECKING:  # ortools (and the pandas it loads) only once CP-SAT has to s
 
 #: What decided a search (:func:`search_by`, ``Solution.decided_by``).
 PROPAGATION, CP_SAT = "propagation", "cp-sat"
+#: The engines a reproduction call may ask for: numpy first and CP-SAT when it gives up
+#: ("auto"), CP-SAT alone ("cp-sat"), the numpy search alone, without budgets ("search").
+ENGINES = ("auto", "cp-sat", "search")
 
-__all__ = ["search", "search_by", "PROPAGATION", "CP_SAT", "new_solver", "run_solver", "optimum",
-           "check_limit", "search_copy", "load_cp_sat"]
+__all__ = ["search", "search_by", "PROPAGATION", "CP_SAT", "ENGINES", "check_engine",
+           "new_solver", "run_solver", "optimum", "check_limit", "search_copy", "load_cp_sat"]
 
 
 
@@ -132,6 +135,14 @@ def optimum(model: cp_model.CpModel, deadline: Deadline | None, *,
     return solver if status == cp_model.OPTIMAL else None
 
 
+def check_engine(engine: object) -> str:
+    """``engine`` if it is one of :data:`ENGINES`; a clear error for anything else."""
+    if not isinstance(engine, str) or engine not in ENGINES:
+        raise KfsemError(f"engine is {engine!r}; give one of "
+                         + ", ".join(repr(e) for e in ENGINES))
+    return engine
+
+
 def check_limit(limit: object) -> int | None:
     """``limit`` as a positive int, or ``None``; a clear error for anything else."""
     if limit is not None and (isinstance(limit, bool) or not isinstance(limit, int) or limit < 1):
@@ -159,33 +170,40 @@ def search_copy(problem: CompiledProblem) -> tuple[cp_model.CpModel,
 
 
 def _by_propagation(problem: CompiledProblem, limit: int | None,
-                    deadline: Deadline | None) -> np.ndarray | None:
-    """The groupings found by propagation alone, or None when it cannot decide."""
+                    deadline: Deadline | None, complete: bool) -> np.ndarray | None:
+    """The groupings found by propagation alone, or None when it cannot decide within its
+    budgets; ``complete``: without budgets (it always decides, given the time)."""
     try:
         if limit == 1:
-            row = first_grouping(problem, deadline)
+            row = first_grouping(problem, deadline, budget=sys.maxsize if complete else None)
             return np.zeros((0, len(problem.groups)), dtype=np.int64) if row is None else row[None]
-        return all_groupings(problem, deadline, limit=limit)
+        return all_groupings(problem, deadline, limit=limit, complete=complete)
     except Undecided:
         return None
 
 
 def search(problem: CompiledProblem, *, limit: int | None = None,
            deadline: Deadline | None = None,
-           progress: Callable[[int], None] | None = None) -> tuple[np.ndarray, SolveStatus]:
+           progress: Callable[[int], None] | None = None,
+           engine: str = "auto") -> tuple[np.ndarray, SolveStatus]:
     """Groupings of a compiled problem as rows of object indices, with all literals true
     (:func:`search_by`, without saying which engine decided)."""
-    rows, status, _ = search_by(problem, limit=limit, deadline=deadline, progress=progress)
+    rows, status, _ = search_by(problem, limit=limit, deadline=deadline, progress=progress,
+                                engine=engine)
     return rows, status
 
 
 def search_by(problem: CompiledProblem, *, limit: int | None = None,
               deadline: Deadline | None = None,
-              progress: Callable[[int], None] | None = None
-              ) -> tuple[np.ndarray, SolveStatus, str]:
+              progress: Callable[[int], None] | None = None,
+              engine: str = "auto") -> tuple[np.ndarray, SolveStatus, str]:
     """Groupings of a compiled problem as rows of object indices, with all literals true,
     and what decided them: ``"propagation"`` (numpy, no CP-SAT model built) or
     ``"cp-sat"``.
+
+    ``engine`` (:data:`ENGINES`): ``"auto"`` searches by propagation within its budgets and
+    hands over to CP-SAT's search model when they run out; ``"cp-sat"`` hands over at
+    once; ``"search"`` never does (the propagation search without budgets).
 
     ``progress``, if given, is called with the number found after every 1,000 (once,
     with all of them, when the join lists them at once).
@@ -201,8 +219,10 @@ def search_by(problem: CompiledProblem, *, limit: int | None = None,
         return np.zeros((1, 0), dtype=np.int64), SolveStatus.FEASIBLE, PROPAGATION
     if any(problem.candidates[g].size == 0 for g in problem.groups):
         return np.zeros((0, width), dtype=np.int64), SolveStatus.INFEASIBLE, PROPAGATION
+    if engine == CP_SAT:
+        return _by_cp_sat(problem, limit, deadline, progress)
     try:
-        rows = _by_propagation(problem, limit, deadline)
+        rows = _by_propagation(problem, limit, deadline, complete=engine == "search")
     except TimeLimitReached:
         return np.zeros((0, width), dtype=np.int64), SolveStatus.UNKNOWN, PROPAGATION
     if rows is not None:

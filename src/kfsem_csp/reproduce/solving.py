@@ -32,7 +32,8 @@ __all__ = ["solve", "enumerate_groupings", "grouping_indices"]
 
 
 def solve(model: TaskModel, scene: Scene, *, objective: Objective | None = None,
-          rules: Rules | None = None, time_limit: float | None = None) -> Solution:
+          rules: Rules | None = None, time_limit: float | None = None,
+          engine: str = "auto") -> Solution:
     """Find the first grouping (in the documented order) and its end-effector targets.
 
     Without an objective this is the first grouping :func:`enumerate_groupings`
@@ -54,6 +55,10 @@ def solve(model: TaskModel, scene: Scene, *, objective: Objective | None = None,
         out before an answer, the status is ``UNKNOWN`` (never "infeasible");
         when it runs out while explaining, the explanation says so (see
         :func:`~kfsem_csp.explain`).
+    engine
+        ``"auto"`` (default), ``"cp-sat"`` or ``"search"``: how groupings are searched for
+        (:class:`~kfsem_csp.Reproduction`); every engine gives the same answer.
+        An objective is minimised by CP-SAT, so ``"search"`` refuses one.
 
     Returns
     -------
@@ -61,24 +66,29 @@ def solve(model: TaskModel, scene: Scene, *, objective: Objective | None = None,
         Feasible with ``assignment`` and ``targets``; or infeasible with an
         ``explanation`` (a minimal set of constraints no grouping can meet).
     """
-    return _session(model, scene, rules).solve(objective=objective, time_limit=time_limit)
+    return _session(model, scene, rules, engine).solve(objective=objective, time_limit=time_limit)
 
 
-def _session(model: TaskModel, scene: Scene, rules: Rules | None) -> Reproduction:
+def _session(model: TaskModel, scene: Scene, rules: Rules | None, engine: str) -> Reproduction:
     from .session import Reproduction
 
-    return Reproduction(model, scene, rules=rules)
+    return Reproduction(model, scene, rules=rules, engine=engine)
 
 
 def solve_in(session: Reproduction, objective: Objective | None) -> Solution:
     """:meth:`Reproduction.solve <kfsem_csp.reproduce.session.Reproduction.solve>`."""
-    deadline, model, scene = session.deadline, session.model, session.scene
+    deadline, model, scene, engine = session.deadline, session.model, session.scene, session.engine
+    if objective is not None and engine == "search":
+        raise KfsemError("an objective is minimised by CP-SAT, which engine 'search' never "
+                         "runs; choose engine 'auto' or 'cp-sat' (--engine on the command "
+                         "line), or no objective")
     try:
         table = None if objective is None else deadline.within(
             lambda: cost_table(model, scene, objective))
         problem = session.problem()
         if table is None:
-            rows, status, decided_by = search_by(problem, limit=1, deadline=deadline)
+            rows, status, decided_by = search_by(problem, limit=1, deadline=deadline,
+                                                 engine=engine)
         else:
             rows, status, _ = cheapest(problem, table, deadline)
             decided_by = CP_SAT
@@ -113,7 +123,8 @@ def grouping_indices(session: Reproduction, *, limit: int | None = None,
         return (np.zeros((0, len(session.model.object_groups)), dtype=np.int64),
                 SolveStatus.UNKNOWN, False, PROPAGATION)
     rows, status, decided_by = search_by(problem, limit=None if limit is None else limit + 1,
-                                         deadline=deadline, progress=progress)
+                                         deadline=deadline, progress=progress,
+                                         engine=session.engine)
     if limit is not None and len(rows) > limit:
         return rows[:limit], SolveStatus.FEASIBLE, False, decided_by
     return rows, status, status is not SolveStatus.UNKNOWN, decided_by
@@ -122,7 +133,8 @@ def grouping_indices(session: Reproduction, *, limit: int | None = None,
 def enumerate_groupings(model: TaskModel, scene: Scene, *, limit: int | None = None,
                         order: str = "lexicographic", objective: Objective | None = None,
                         rules: Rules | None = None, time_limit: float | None = None,
-                        progress: Callable[[int], None] | None = None) -> Groupings:
+                        progress: Callable[[int], None] | None = None,
+                        engine: str = "auto") -> Groupings:
     """Every valid grouping exactly once, in lexicographic order (see the module doc).
 
     Parameters
@@ -145,6 +157,9 @@ def enumerate_groupings(model: TaskModel, scene: Scene, *, limit: int | None = N
         until then are returned and the result's ``status`` is ``UNKNOWN``.
     progress
         Called with the number of groupings found so far, after every 1,000.
+    engine
+        ``"auto"`` (default), ``"cp-sat"`` or ``"search"``: how groupings are searched for
+        (:class:`~kfsem_csp.Reproduction`); every engine gives the same answer.
 
     Returns
     -------
@@ -153,7 +168,7 @@ def enumerate_groupings(model: TaskModel, scene: Scene, *, limit: int | None = N
         with their targets; empty when no grouping exists (:func:`explain`
         says why).
     """
-    return _session(model, scene, rules).groupings(
+    return _session(model, scene, rules, engine).groupings(
         limit=limit, order=order, objective=objective, time_limit=time_limit, progress=progress)
 
 
