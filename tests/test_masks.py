@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from builders import scene_of, toy
 
-from kfsem_csp import ProblemTooLargeError
+from kfsem_csp import ProblemTooLargeError, load_scene
 from kfsem_csp.reproduce import masks as masks_module
 from kfsem_csp.reproduce.masks import MaskCache
 from kfsem_csp.reproduce.scene_typing import scene_columns
@@ -73,8 +73,28 @@ def test_each_pair_set_is_computed_once(stacking, monkeypatch):
     cache.pair(equal, [0, 1], [2, 3])
     cache.pair(equal, [1], [2])  # within: a slice
     assert calls == [([0, 1], [2, 3])]
-    cache.pair(equal, [2], [3])  # outside: the union is computed
-    assert calls[1:] == [([0, 1, 2], [2, 3])]
+    cache.pair(equal, [2], [3])  # outside, but key intervals cover every object: reused
+    assert calls == [([0, 1], [2, 3])]
+
+
+def test_listed_pairs_are_computed_again_over_the_union_outside_what_they_cover(
+        bundled_models, monkeypatch):
+    serving = bundled_models["serving"]
+    relation = serving.constraint("relation:c2-on-c4")
+    cache = MaskCache(serving, load_scene("instances/serving/scenes/scene1.json"))
+    calls = []
+    original = type(relation).pair_set
+
+    def counted(self, columns, rows, cols, config):
+        calls.append((rows.tolist(), cols.tolist()))
+        return original(self, columns, rows, cols, config)
+
+    monkeypatch.setattr(type(relation), "pair_set", counted)
+    cache.pair(relation, [0, 1], [2, 3])
+    cache.pair(relation, [1], [2])  # within: a slice
+    assert calls == [([0, 1], [2, 3])]
+    cache.pair(relation, [4], [3])  # outside: the union is computed
+    assert calls[1:] == [([0, 1, 4], [2, 3])]
 
 
 def test_an_empty_side_gives_an_empty_mask(stacking):

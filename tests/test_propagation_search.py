@@ -22,10 +22,8 @@ SEEDS = range(60)
 
 
 def cp_sat_rows(problem, limit=None):
-    """CP-SAT's groupings of a compiled problem (propagation switched off)."""
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(search_module, "_by_propagation", lambda *args: None)
-        return search(problem, limit=limit)[0]
+    """CP-SAT's groupings of a compiled problem (its search model)."""
+    return search(problem, limit=limit, engine="cp-sat")[0]
 
 
 @pytest.mark.parametrize("seed", SEEDS)

@@ -14,8 +14,8 @@ from kfsem_csp import pair_sets
 from kfsem_csp.pair_sets import Filtered, KeyIntervals, SparsePairs, conjunction
 from kfsem_csp.reproduce.compiler import compile_problem, selecting_constraints
 from kfsem_csp.reproduce.masks import MaskCache
-from kfsem_csp.reproduce.pruning import propagate
-from kfsem_csp.reproduce.relations import relations_of
+from kfsem_csp.reproduce.pruning import arc_consistency, propagate
+from kfsem_csp.reproduce.relations import all_different_possible, relations_of
 
 N = 30
 
@@ -148,3 +148,29 @@ def test_the_compiled_problem_holds_the_conjunction_of_each_pair():
     # pruned to nothing by the two together (each alone leaves every toy a partner)
     assert problem.candidates["c2"].size == 0 or problem.candidates["c4"].size == 0
     assert problem.pruned_by == frozenset(only)
+
+
+def test_all_different_is_possible_exactly_when_hall_s_condition_holds():
+    rng = np.random.default_rng(0)
+    for _ in range(300):
+        k = int(rng.integers(1, 6))
+        domains = [np.unique(rng.integers(0, 6, int(rng.integers(0, 5)))) for _ in range(k)]
+        by_brute_force = any(len(set(choice)) == k for choice in
+                             np.array(np.meshgrid(*domains)).reshape(k, -1).T) \
+            if all(d.size for d in domains) else False
+        assert all_different_possible(domains) == by_brute_force, domains
+
+
+def test_groups_that_must_differ_among_too_few_objects_are_refuted_before_any_search():
+    from kfsem_csp.model.constraints import DistinctObject
+
+    groups = ("c2", "c3", "c4", "c5")
+    distinct = [DistinctObject(groups=(a, b)) for k, a in enumerate(groups) for b in groups[k + 1:]]
+    relations = relations_of(distinct)
+    four_groups_three_objects = {g: np.array([3, 5, 8]) for g in groups}
+    candidates, narrowed_by = arc_consistency(four_groups_three_objects, relations, masks=None)
+    assert any(v.size == 0 for v in candidates.values())
+    assert narrowed_by == {c.id for c in distinct}
+    enough = {**four_groups_three_objects, "c5": np.array([3, 5, 8, 9])}
+    candidates, narrowed_by = arc_consistency(enough, relations, masks=None)
+    assert all(v.size for v in candidates.values()) and not narrowed_by

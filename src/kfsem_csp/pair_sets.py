@@ -294,7 +294,8 @@ def conjunction(parts: Sequence[tuple[PairSet, bool]], rows: np.ndarray,
         first, _ = others.pop(0)
         listed_first = _listed_backwards(first, rows, cols)
         if listed_first is None:
-            return Filtered(_everything(rows, cols), ((first, True), *others))
+            assert isinstance(first, KeyIntervals)
+            return Filtered(_everything(first.key.size), ((first, True), *others))
         return _filtered_list(*listed_first, others)
     if folded.count(rows, cols) <= MAX_LISTED:
         return _filtered_list(*folded.pairs(rows, cols), others)
@@ -319,9 +320,9 @@ def _listed_backwards(part: PairSet, rows: np.ndarray, cols: np.ndarray
     return listed.sources, listed.targets
 
 
-def _everything(rows: np.ndarray, cols: np.ndarray) -> KeyIntervals:
-    """Key intervals allowing every pair (every target key 0, every interval [0, 0])."""
-    size = int(max(rows.max(initial=-1), cols.max(initial=-1))) + 1
+def _everything(size: int) -> KeyIntervals:
+    """Key intervals over ``size`` objects allowing every pair (every key 0, every
+    interval [0, 0])."""
     zeros = np.zeros(size, dtype=np.int64)
     return KeyIntervals(zeros, zeros, zeros, "everything", "everything")
 

@@ -39,7 +39,7 @@ from ..errors import ProblemTooLargeError
 from ..model.constraints import Constraint, ObjectConstraint, PairConstraint
 from ..pair_sets import KeyIntervals, PairSet
 from .masks import MaskCache
-from .relations import Relation, relations_of
+from .relations import Relation, cliques, relations_of
 from .scene_typing import SceneColumns
 
 if TYPE_CHECKING:  # ortools (and the pandas it loads) only once a CP-SAT model is built
@@ -235,29 +235,13 @@ class _Encoder:
 
     def add_all_different(self) -> None:
         """A redundant all-different over each clique of 3+ groups that must differ."""
-        for members in _cliques(self._distinct, list(self.variables)):
+        for members in cliques(self._distinct, list(self.variables)):
             if len(members) < 3:
                 continue  # a pair is its own != already
             literals = [literal for p in combinations(members, 2)
                         for literal in self._distinct_literals[frozenset(p)]]
             _enforce(self.problem.add_all_different([self.variables[g] for g in members]),
                      literals)
-
-
-def _cliques(neighbours: dict[str, set[str]], order: list[str]) -> list[list[str]]:
-    """The maximal cliques of a small graph, each in ``order``, in order of their members
-    (Bron and Kerbosch, 1973; a task has a handful of groups)."""
-    found: list[list[str]] = []
-
-    def grow(clique: list[str], candidates: list[str], excluded: set[str]) -> None:
-        if not candidates and not excluded:
-            found.append(clique)
-        for k, g in enumerate(candidates):
-            later = [h for h in candidates[k + 1:] if h in neighbours[g]]
-            grow(clique + [g], later, (excluded | set(candidates[:k])) & neighbours[g])
-
-    grow([], [g for g in order if neighbours[g]], set())
-    return found
 
 
 def _literals(literal: IntVar | None) -> list[IntVar]:

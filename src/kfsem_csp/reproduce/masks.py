@@ -17,7 +17,7 @@ from ..deadline import Deadline
 from ..errors import ProblemTooLargeError
 from ..model.constraints import ObjectConstraint, PairConstraint
 from ..model.task_model import TaskModel
-from ..pair_sets import PairSet, conjunction
+from ..pair_sets import PairSet, SparsePairs, conjunction
 from ..records import Scene
 from .relations import Relation
 from .scene_typing import scene_columns
@@ -33,9 +33,9 @@ _BYTES_PER_CELL = 2
 class MaskCache:
     """Constraint masks and pair sets for one scene, computed on demand and reused.
 
-    A unary mask covers all N objects. A pair set is computed for the candidate
-    rows and columns asked for and kept; a later request within them reuses it,
-    one outside them recomputes over the union. Compiling many constraint
+    A unary mask covers all N objects, and so do key intervals. Listed pairs are computed
+    for the candidate rows and columns asked for and kept; a later request within them
+    reuses them, one outside them recomputes over the union. Compiling many constraint
     subsets of one scene (explanations) shares one cache.
 
     With a ``deadline``, typing the scene and each pair set or dense mask (one relation's
@@ -67,6 +67,8 @@ class MaskCache:
             constraint = constraint.members[0]
         rows, cols = np.asarray(rows, dtype=np.int64), np.asarray(cols, dtype=np.int64)
         cached = self._pairs.get(constraint.id)
+        if cached is not None and not isinstance(cached[4], SparsePairs):
+            return cached[4]  # key intervals are over every object: valid for any request
         if cached is None or not (cached[2][rows].all() and cached[3][cols].all()):
             if cached is not None:
                 rows, cols = np.union1d(rows, cached[0]), np.union1d(cols, cached[1])

@@ -18,7 +18,13 @@ import numpy as np
 from ..deadline import Deadline
 from ..model.constraints import Constraint, ObjectConstraint
 from .masks import MaskCache
-from .relations import Relation, RelationSets, relations_of
+from .relations import (
+    Relation,
+    RelationSets,
+    all_different_possible,
+    distinct_cliques,
+    relations_of,
+)
 
 __all__ = ["propagate", "arc_consistency"]
 
@@ -74,6 +80,8 @@ def arc_consistency(candidates: dict[str, np.ndarray], pairs: Sequence[Relation]
     """
     candidates = dict(candidates)
     narrowed_by: set[str] = set()
+    order = list(candidates)
+    differ = distinct_cliques(pairs, order)
     passes = [[c for c in pairs if _pass(c) == number]
               for number in sorted({_pass(c) for c in pairs})]
     version = dict.fromkeys(candidates, 0)  # bumped whenever a group's domain shrinks
@@ -102,4 +110,21 @@ def arc_consistency(candidates: dict[str, np.ndarray], pairs: Sequence[Relation]
                     narrowed_by.update(c.ids)
                     changed = True
                 seen[c.id] = (version[a], version[b])
+    if all(v.size for v in candidates.values()):
+        _check_all_different(candidates, differ, pairs, narrowed_by)
     return candidates, narrowed_by
+
+
+def _check_all_different(candidates: dict[str, np.ndarray], differ: list[list[str]],
+                         pairs: Sequence[Relation], narrowed_by: set[str]) -> None:
+    """Empty a group of a clique that must select different objects and cannot (Hall's
+    condition fails: three groups left two objects), adding the clique's identities to
+    ``narrowed_by``: with the constraints that cut the domains, they leave no grouping."""
+    for clique in differ:
+        if not all_different_possible([candidates[g] for g in clique]):
+            members = set(clique)
+            narrowed_by.update(r.id for r in pairs
+                               if r.identity == "distinct" and set(r.groups) <= members)
+            candidates[min(clique, key=lambda g: candidates[g].size)] = \
+                candidates[clique[0]][:0]
+            return

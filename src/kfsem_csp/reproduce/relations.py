@@ -23,7 +23,8 @@ import numpy as np
 from ..model.constraints import Constraint, PairConstraint
 from ..pair_sets import PairSet
 
-__all__ = ["Relation", "RelationSets", "relations_of"]
+__all__ = ["Relation", "RelationSets", "relations_of", "cliques", "distinct_cliques",
+           "all_different_possible"]
 
 
 class RelationSets(Protocol):
@@ -100,3 +101,53 @@ def relations_of(constraints: Sequence[Constraint]) -> tuple[Relation, ...]:
             relations.append(by_pair[key])
         by_pair[key].append(c)
     return tuple(Relation(tuple(members)) for members in relations)
+
+
+def cliques(neighbours: dict[str, set[str]], order: list[str]) -> list[list[str]]:
+    """The maximal cliques (of two groups or more) of a small graph, each in ``order``, in
+    order of their members (Bron and Kerbosch, 1973; a task has a handful of groups)."""
+    found: list[list[str]] = []
+
+    def grow(clique: list[str], candidates: list[str], excluded: set[str]) -> None:
+        if not candidates and not excluded:
+            found.append(clique)
+        for k, g in enumerate(candidates):
+            later = [h for h in candidates[k + 1:] if h in neighbours[g]]
+            grow(clique + [g], later, (excluded | set(candidates[:k])) & neighbours[g])
+
+    grow([], [g for g in order if neighbours[g]], set())
+    return found
+
+
+def distinct_cliques(relations: Sequence[Relation], order: list[str]) -> list[list[str]]:
+    """The maximal cliques of the groups that must select different objects."""
+    neighbours: dict[str, set[str]] = {g: set() for g in order}
+    for relation in relations:
+        if relation.identity == "distinct":
+            a, b = relation.groups
+            neighbours[a].add(b)
+            neighbours[b].add(a)
+    return cliques(neighbours, order)
+
+
+def all_different_possible(domains: Sequence[np.ndarray]) -> bool:
+    """Whether each domain can take an object of its own (a system of distinct
+    representatives; Hall, 1935).
+
+    Only the domains with fewer objects than there are domains can block one: matched first
+    (augmenting paths; Kuhn, 1955), the others always find an object left. So the check
+    costs nothing like the domains' sizes, only the small ones'.
+    """
+    small = [d.tolist() for d in domains if d.size < len(domains)]
+    owner: dict[int, int] = {}  # object -> the small domain it is matched to
+
+    def augment(k: int, seen: set[int]) -> bool:
+        for obj in small[k]:
+            if obj not in seen:
+                seen.add(obj)
+                if obj not in owner or augment(owner[obj], seen):
+                    owner[obj] = k
+                    return True
+        return False
+
+    return all(augment(k, set()) for k in range(len(small)))

@@ -222,7 +222,7 @@ def search_by(problem: CompiledProblem, *, limit: int | None = None,
     if engine == CP_SAT:
         return _by_cp_sat(problem, limit, deadline, progress)
     try:
-        rows = _by_propagation(problem, limit, deadline, complete=engine == "search")
+        rows = _by_propagation(problem, limit, deadline, engine == "search")
     except TimeLimitReached:
         return np.zeros((0, width), dtype=np.int64), SolveStatus.UNKNOWN, PROPAGATION
     if rows is not None:

@@ -265,7 +265,9 @@ class PairConstraint(Constraint):
                  config: LearningConfig) -> PairSet:
         """The pairs it allows with the source among ``rows`` and the target among
         ``cols`` (sorted object indices), in O(N + allowed pairs) memory
-        (:mod:`kfsem_csp.pair_sets`).
+        (:mod:`kfsem_csp.pair_sets`). Key intervals must hold for every object of the
+        scene, whatever ``rows`` and ``cols`` are (they are reused for any candidates);
+        listed pairs need only cover ``rows`` x ``cols``.
 
         A kind may define :meth:`pair_mask` instead: its dense mask over the candidates
         is then listed here (simple to write; fine while candidates are few). Kinds with
