@@ -14,8 +14,8 @@ order:
 3. JSON hygiene of every value (types, finite numbers, encodable strings,
    bounded nesting), so that whatever loads can also be saved;
 4. the graph attributes (schema, learning config, demonstrations);
-5. the raw node and edge lists (ids, keys, endpoints), before any graph is
-   built, because networkx silently merges duplicates and invents missing
+5. the raw node and edge lists (ids, keys, endpoints), before any model is
+   built, because a graph would silently merge duplicates and invent missing
    endpoints;
 6. each node by its kind (:data:`NODE_CHECKS`), then each domain and each
    edge by its constraint kind's ``check_json``
@@ -28,14 +28,11 @@ then writes it atomically (:func:`write_text_atomically`).
 
 from __future__ import annotations
 
-import copy
 import json
 import math
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
-
-import networkx as nx
 
 from ..config import LearningConfig
 from ..errors import KfsemError, ModelFileError
@@ -460,24 +457,6 @@ def _validate(data: Any, place: Place) -> dict:
     return data
 
 
-def _graph(data: dict) -> nx.MultiDiGraph:
-    """The graph of a valid document, sharing nothing with it.
-
-    Nodes go in in group order, whatever the file's order, so that networkx's
-    edge order (by source group) and therefore ``to_dict`` are the same after
-    any number of saves and loads.
-    """
-    data = copy.deepcopy(data)
-    graph = nx.MultiDiGraph()
-    graph.graph.update(data["graph"])
-    for node in sorted(data["nodes"], key=lambda n: n["order"]):
-        graph.add_node(node["id"], **{k: v for k, v in node.items() if k != "id"})
-    for edge in data["edges"]:
-        attributes = {k: v for k, v in edge.items() if k not in ("source", "target", "key")}
-        graph.add_edge(edge["source"], edge["target"], key=edge["key"], **attributes)
-    return graph
-
-
 def model_from_dict(data: Any, *, source: str = "<memory>") -> TaskModel:
     """Rebuild a task model from the document :meth:`TaskModel.to_dict` gives.
 
@@ -490,7 +469,7 @@ def model_from_dict(data: Any, *, source: str = "<memory>") -> TaskModel:
         Naming the group, constraint or graph attribute and the field, on the
         first problem found.
     """
-    return TaskModel(_graph(_validate(data, _loading(source))))
+    return TaskModel.from_document(_validate(data, _loading(source)))
 
 
 # ------------------------------------------------------------------------- reading

@@ -205,4 +205,4 @@ def learn(demonstrations: DemonstrationSet, *, config: LearningConfig | None = N
             "open, or objects marked held) or where an attribute changes.")
     groups = group_keyframes(demonstrations, kept, config)
     situational = find_situational_groups(demonstrations, groups, config)
-    return TaskModel.adopting(_build_graph(demonstrations, config, groups, situational))
+    return TaskModel(_build_graph(demonstrations, config, groups, situational))

@@ -7,28 +7,47 @@ either a node's unary domain entry or an edge of a ``MultiDiGraph`` whose key
 is the constraint's id, so that every constraint has one name that an
 explanation can refer to. All attribute values are JSON types (lists, not
 tuples), so a saved model loads back equal.
+
+A :class:`TaskModel` keeps that graph as read-only records (its attributes, its
+nodes, its edges in networkx's order) and builds the networkx graph only for
+who asks for it (:attr:`TaskModel.graph`): reading a model file and reproducing
+never import networkx, whose package loads all of its algorithms.
 """
 
 from __future__ import annotations
 
-import copy
 import functools
-from collections.abc import Callable, Iterator
-from typing import Any, TypeVar
-
-import networkx as nx
+from collections.abc import Callable, Iterator, Mapping
+from typing import TYPE_CHECKING, Any, TypeVar
 
 from ..config import LearningConfig
 from ..errors import ModelFileError
 from .constraints import Constraint, ObjectConstraint, domain_kind, edge_kind
-from .constraints.base import frozen
+from .constraints.base import frozen, thawed
 from .groups import Group
+
+if TYPE_CHECKING:
+    import networkx as nx
 
 __all__ = ["TaskModel", "MODEL_FORMAT"]
 
 K = TypeVar("K", bound=Constraint)
 
 MODEL_FORMAT = "kfsem.model/1"
+
+#: One edge: source, target, key (the constraint's id), and its read-only attributes.
+_Edge = tuple[Any, Any, Any, Mapping[str, Any]]
+_ENDS = ("source", "target", "key")
+
+
+def _networkx_order(edges: list[Mapping[str, Any]], rank: Mapping[str, int]) -> list:
+    """Edges in the order a ``MultiDiGraph`` they were added to in this order iterates them:
+    by source (in node order), then by target in the order of its first edge from that
+    source, then as added."""
+    first: dict[tuple[str, str], int] = {}
+    for i, edge in enumerate(edges):
+        first.setdefault((edge["source"], edge["target"]), i)
+    return sorted(edges, key=lambda e: (rank[e["source"]], first[e["source"], e["target"]]))
 
 
 class TaskModel:
@@ -44,45 +63,72 @@ class TaskModel:
     """
 
     def __init__(self, graph: nx.MultiDiGraph) -> None:
-        self._adopt(copy.deepcopy(graph))
+        if not (graph.is_directed() and graph.is_multigraph()):
+            raise ModelFileError(
+                f"a task model's graph is a networkx MultiDiGraph (directed, its edges keyed "
+                f"by constraint id), not a {type(graph).__name__}: build it as "
+                "nx.MultiDiGraph, or read a model file with load_model")
+        # frozen copies every container: the model shares nothing with the caller's graph
+        self._adopt(frozen(graph.graph), {name: frozen(data) for name, data in graph.nodes(data=True)},
+                    tuple((u, v, key, frozen(data))
+                          for u, v, key, data in graph.edges(keys=True, data=True)))
 
     @classmethod
-    def adopting(cls, graph: nx.MultiDiGraph) -> TaskModel:
-        """A model that takes ``graph`` itself, not a copy: for a graph just built that no
-        one else holds (a learned one), whose copy costs as much as building it."""
+    def from_document(cls, document: Mapping[str, Any]) -> TaskModel:
+        """The model of a node-link document such as :meth:`to_dict` gives, without networkx.
+
+        The document is not validated (:func:`~kfsem_csp.model_from_dict` validates it
+        first) and the model shares no mutable data with it. Nodes are taken in group
+        order and edges in the order networkx keeps them, so that ``to_dict`` is the same
+        after any number of saves and loads, and equal to what the graph would give.
+        """
+        nodes = sorted(document["nodes"], key=lambda node: node["order"])
+        edges = _networkx_order(document["edges"], {n["id"]: i for i, n in enumerate(nodes)})
         model = cls.__new__(cls)
-        model._adopt(graph)
+        model._adopt(frozen(document["graph"]),
+                     {node["id"]: frozen({k: v for k, v in node.items() if k != "id"})
+                      for node in nodes},
+                     tuple((e["source"], e["target"], e["key"],
+                            frozen({k: v for k, v in e.items() if k not in _ENDS}))
+                           for e in edges))
         return model
 
-    def _adopt(self, graph: nx.MultiDiGraph) -> None:
-        self._graph = graph
-        self._nodes = {name: frozen(data) for name, data in self._graph.nodes(data=True)}
+    def _adopt(self, attributes: Mapping[str, Any], nodes: dict[Any, Mapping[str, Any]],
+               edges: tuple[_Edge, ...]) -> None:
+        self._meta, self._nodes, self._edges = attributes, nodes, edges
         # A hand-built graph is checked only when saved or validated: do not fail here.
-        self._order = sorted(self._graph.nodes, key=lambda n: self._graph.nodes[n].get("order", 0))
+        self._order = sorted(nodes, key=lambda n: nodes[n].get("order", 0))
 
     @property
     def graph(self) -> nx.MultiDiGraph:
-        """A copy of the networkx graph (nodes: groups, edges keyed by constraint id)."""
-        return copy.deepcopy(self._graph)
+        """The networkx graph (nodes: groups, edges keyed by constraint id), a new one at
+        each call, so that changing it never changes the model."""
+        import networkx as nx  # here, for who asks for the graph: nothing else needs it
+
+        graph = nx.MultiDiGraph()
+        graph.graph.update(thawed(self._meta))
+        graph.add_nodes_from((name, thawed(data)) for name, data in self._nodes.items())
+        graph.add_edges_from((u, v, key, thawed(data)) for u, v, key, data in self._edges)
+        return graph
 
     @property
     def frame(self) -> str:
-        return self._graph.graph["frame"]
+        return self._meta["frame"]
 
     @property
     def attributes(self) -> dict[str, str]:
         """The attribute schema learned from: name -> "discrete" | "continuous"."""
-        return dict(self._graph.graph["attributes"])
+        return dict(self._meta["attributes"])
 
     @property
     def demonstration_names(self) -> list[str]:
         """The names of the demonstrations the model was learned from, in file order."""
-        return [d["name"] for d in self._graph.graph.get("demonstrations", [])]
+        return [d["name"] for d in self._meta.get("demonstrations", ())]
 
     @functools.cached_property
     def config(self) -> LearningConfig:
         """The settings learned with (built once: every mask of every solve asks for them)."""
-        return LearningConfig.from_stored(self._graph.graph["config"])
+        return LearningConfig.from_stored(thawed(self._meta["config"]))
 
     @property
     def groups(self) -> list[str]:
@@ -122,7 +168,7 @@ class TaskModel:
             for attribute, entry in self._nodes[name].get("unary", {}).items():
                 kind = self._kind(domain_kind, entry.get("kind"), f"unary:{name}:{attribute}")
                 yield kind.from_json((name,), {"attribute": attribute, **entry})
-        for u, v, key, data in self._graph.edges(keys=True, data=True):
+        for u, v, key, data in self._edges:
             yield self._kind(edge_kind, data.get("kind"), key).from_json((u, v), data)
 
     @staticmethod
@@ -147,9 +193,13 @@ class TaskModel:
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON document :func:`~kfsem_csp.save_model` writes."""
-        data = nx.node_link_data(self._graph, edges="edges")
-        data["nodes"].sort(key=lambda node: node["order"])
-        return {"format": MODEL_FORMAT, **data}
+        nodes = sorted(self._nodes.items(), key=lambda item: item[1]["order"])
+        # networkx's node-link form (nx.node_link_data), key for key
+        return {"format": MODEL_FORMAT, "directed": True, "multigraph": True,
+                "graph": thawed(self._meta),
+                "nodes": [{**thawed(data), "id": name} for name, data in nodes],
+                "edges": [{**thawed(data), "source": u, "target": v, "key": key}
+                          for u, v, key, data in self._edges]}
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, TaskModel):
