@@ -1,11 +1,19 @@
-"""A model is read without networkx, and is the model networkx would have built (issue 26).
+"""Reading a model and reproducing load neither scipy.stats, networkx nor ortools (issue 26).
 
-networkx's package imports all of its algorithms (0.2 CPU seconds in a fresh process), and
-reproduction needs none of them: ``model_from_dict`` takes the nodes and edges of a document
-in networkx's order itself, checked here against networkx.
+Importing kfsem_csp took 1.4-1.5 CPU seconds in a fresh process, most of it scipy.stats and
+networkx (whose package imports all of its algorithms), which only learning uses. A fresh
+interpreter is the only place where ``sys.modules`` shows what a use loads: one runs the
+library's reproduction path on the bundled scenes, one runs ``kfsem solve`` as the command does
+and tells at exit what it loaded, both started before the first test
+(``start_early``, see conftest.Early). The CPU this costs is measured by
+``benchmarks/bench_startup.py``, not asserted here.
+
+The model read without networkx must be the one its graph gives: ``model_from_dict`` takes
+the nodes and edges in networkx's order itself, checked here against networkx.
 """
 
 import json
+import sys
 from pathlib import Path
 
 import networkx as nx
@@ -15,6 +23,96 @@ import pytest
 from kfsem_csp import ModelFileError, TaskModel, load_model, model_from_dict
 
 ROOT = Path(__file__).resolve().parent.parent
+SCENES = ROOT / "instances"
+#: Loaded only by learning (scipy.stats, networkx) or by CP-SAT running (ortools).
+HEAVY = ("scipy.stats", "networkx", "networkx.algorithms", "ortools")
+#: Still imported at the top of reproduce/encoding.py (find_cliques) and, through
+#: reproduce/session.py, reproduce/repetitions.py (connected_components): other parts of
+#: issue 26 remove those; strict, so that the marker goes when they have.
+NETWORKX_IN_REPRODUCE = pytest.mark.xfail(
+    strict=True, reason="reproduce/encoding.py and reproduce/repetitions.py import networkx")
+
+PROGRAM = f"""
+import sys
+HEAVY = {HEAVY!r}
+
+def loaded():
+    return [name for name in HEAVY if name in sys.modules]
+
+import kfsem_csp as kf
+print("imported:", loaded())
+model = kf.load_model({str(ROOT / "models" / "stacking.json")!r})
+two, none = (kf.load_scene({str(SCENES / "stacking" / "scenes")!r} + "/" + name)
+             for name in ("two_pairs.json", "case1.json"))
+others = [(kf.load_model({str(ROOT / "models")!r} + f"/{{task}}.json"),
+           kf.load_scene({str(SCENES)!r} + f"/{{task}}/scenes/scene1.json"))
+          for task in ("sorting", "serving")]
+print("read:", loaded())
+found = [kf.solve(model, two).decided_by, kf.explain(model, none).status.value,
+         *(kf.solve(m, s).decided_by for m, s in others)]
+print("reproduced:", found, [name for name in loaded() if not name.startswith("networkx")])
+print("networkx after reproducing:", [name for name in loaded() if name.startswith("networkx")])
+"""
+
+SOLVE = ["solve", str(ROOT / "models" / "stacking.json"),
+         str(SCENES / "stacking" / "scenes" / "two_pairs.json")]
+#: ``kfsem solve`` as the kfsem command runs it (the package's __main__), telling at exit
+#: which of the heavy modules it loaded.
+CLI = f"""
+import atexit, runpy, sys
+atexit.register(lambda: print("loaded:", [name for name in {HEAVY!r} if name in sys.modules],
+                              file=sys.stderr))
+sys.argv = ["kfsem", *{SOLVE!r}]
+runpy.run_module("kfsem_csp.cli", run_name="__main__", alter_sys=True)
+"""
+
+
+def start_early(early):
+    """The two programs, started before the first test (conftest.Early)."""
+    early.run("startup library", [sys.executable, "-c", PROGRAM])
+    early.run("startup kfsem solve", [sys.executable, "-c", CLI])
+
+
+@pytest.fixture
+def lines(early):
+    """What the library program printed, line by line."""
+    start_early(early)  # nothing new when it was started before the first test
+    done = early["startup library"].result()
+    assert done.returncode == 0, done.stderr
+    return done.stdout.splitlines()
+
+
+@pytest.fixture
+def solve_loaded(early):
+    """The heavy modules ``kfsem solve`` had loaded when it exited."""
+    start_early(early)
+    done = early["startup kfsem solve"].result()
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.startswith(f"{SOLVE[-1]}: a grouping\n"), done.stdout
+    return done.stderr.splitlines()[-1]
+
+
+def test_importing_and_reading_a_model_and_scenes_load_no_heavy_module(lines):
+    assert lines[:2] == ["imported: []", "read: []"]
+
+
+def test_reproducing_by_propagation_loads_neither_scipy_stats_nor_ortools(lines):
+    assert lines[2] == ("reproduced: ['propagation', 'infeasible', 'propagation', "
+                        "'propagation'] []")
+
+
+@NETWORKX_IN_REPRODUCE
+def test_reproducing_loads_no_networkx(lines):
+    assert lines[3] == "networkx after reproducing: []"
+
+
+def test_kfsem_solve_loads_neither_scipy_stats_nor_ortools(solve_loaded):
+    assert solve_loaded in ("loaded: []", "loaded: ['networkx', 'networkx.algorithms']")
+
+
+@NETWORKX_IN_REPRODUCE
+def test_kfsem_solve_loads_no_networkx(solve_loaded):
+    assert solve_loaded == "loaded: []"
 
 
 # ---- the model read without networkx --------------------------------------------------------

@@ -2,6 +2,8 @@
 
 Learning (solver-free): :func:`load_demonstrations` -> :func:`learn` ->
 :class:`TaskModel` (a networkx graph) -> :func:`save_model` / :func:`load_model`.
+scipy.stats and networkx load the first time a model is learned (or its graph or
+:func:`learning_report` asked for): reading a model and reproducing never load them.
 
 Reproduction (CP-SAT): :func:`load_scene`, then :func:`solve` for one grouping
 and its end-effector targets, :func:`enumerate_groupings` for all of them, and
@@ -43,7 +45,6 @@ from .errors import (
 from .io.inputs import demonstrations_from_dict, load_demonstrations, load_scene, scene_from_dict
 from .io.model_file import load_model, model_from_dict, save_model
 from .learn.learner import learn
-from .learn.report import learning_report
 from .model.constraints import Constraint
 from .model.groups import Group, Pose
 from .model.task_model import TaskModel
@@ -55,6 +56,7 @@ from .verify.checker import is_valid, violations
 
 if TYPE_CHECKING:
     from .batch import solve_many
+    from .learn.report import learning_report
     from .reproduce.cores import all_cores
     from .reproduce.corrections import corrections
     from .reproduce.explanation import explain
@@ -64,13 +66,14 @@ if TYPE_CHECKING:
     from .reproduce.session import Reproduction
     from .reproduce.solving import enumerate_groupings, solve
 
-#: Public functions that may run CP-SAT, and the modules they are imported from when used.
-_SOLVING = {"solve": ".reproduce.solving", "enumerate_groupings": ".reproduce.solving",
-            "explain": ".reproduce.explanation", "corrections": ".reproduce.corrections",
-            "repairs": ".reproduce.repairs", "all_cores": ".reproduce.cores",
-            "plan_repetitions": ".reproduce.repetitions", "solve_many": ".batch",
-            "Reproduction": ".reproduce.session", "cp_model": ".reproduce.export",
-            "export_cp_model": ".reproduce.export"}
+#: Public functions imported from their modules when first used: those that may run CP-SAT,
+#: and the learning report (networkx, scipy.stats).
+_ON_USE = {"solve": ".reproduce.solving", "enumerate_groupings": ".reproduce.solving",
+           "explain": ".reproduce.explanation", "corrections": ".reproduce.corrections",
+           "repairs": ".reproduce.repairs", "all_cores": ".reproduce.cores",
+           "plan_repetitions": ".reproduce.repetitions", "solve_many": ".batch",
+           "Reproduction": ".reproduce.session", "cp_model": ".reproduce.export",
+           "export_cp_model": ".reproduce.export", "learning_report": ".learn.report"}
 
 #: The result records once exported here, now in kfsem_csp.results: found here for one
 #: more release, with a DeprecationWarning.
@@ -133,8 +136,8 @@ __version__ = "0.1.0"
 
 
 def __getattr__(name: str) -> Any:
-    if name in _SOLVING:
-        value = getattr(importlib.import_module(_SOLVING[name], __name__), name)
+    if name in _ON_USE:
+        value = getattr(importlib.import_module(_ON_USE[name], __name__), name)
         globals()[name] = value  # looked up once
         return value
     if name in _MOVED_TO_RESULTS:  # not cached: every use is told

@@ -1,5 +1,5 @@
 """What the library answers: statuses, solutions, groupings, explanations, and the
-learning report (``LearningReport``, made in ``learn/report``).
+learning report (``LearningReport``, made in ``learn/report``, which only learning imports).
 
 Plain frozen records with no solver in them, so that a program can import, build and
 read them without loading ortools. Sentences are rendered from the structured reasons
@@ -14,7 +14,7 @@ from __future__ import annotations
 import abc
 import dataclasses
 import enum
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -22,7 +22,6 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from .geometry import compose_pose_floats
-from .learn.report import LearningReport
 from .model.constraints import Constraint
 from .model.groups import Pose
 from .model.task_model import TaskModel
@@ -815,3 +814,32 @@ class Cores(Worded):
         yield f"  every independent reason ({len(self.cores)}{more}):"
         for number, core in enumerate(self.cores, start=1):
             yield f"    {number}. " + "; ".join(c.sentence() for c in core)
+
+
+# ------------------------------------------------------------------ the learning report
+
+
+@dataclass(frozen=True)
+class LearningReport:
+    """Support, warnings and suggestions of one learned model."""
+
+    demonstrations: int
+    #: constraint id -> the demonstrations that showed it as recorded: all of them, less
+    #: those where one of its groups took its object by the others' agreement
+    support: Mapping[str, int] = field(default_factory=dict)
+    warnings: tuple[str, ...] = ()
+    suggestions: tuple[str, ...] = ()
+
+    def lines(self) -> list[str]:
+        """The report as lines for an operator."""
+        lines = [f"warning: {w}" for w in self.warnings]
+        partial = {c: k for c, k in self.support.items() if k < self.demonstrations}
+        if self.support and not partial:
+            lines.append(f"every constraint is supported by {self.demonstrations} of "
+                         f"{self.demonstrations} demonstrations")
+        for count in sorted(set(partial.values()), reverse=True):
+            ids = sorted(c for c, k in partial.items() if k == count)
+            lines.append(f"supported by {count} of {self.demonstrations} demonstrations (the "
+                         f"others settled by agreement): {', '.join(ids)}")
+        lines += [f"to check: {s}" for s in self.suggestions]
+        return lines

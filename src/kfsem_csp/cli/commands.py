@@ -27,7 +27,6 @@ from ..io.inputs import (
 from ..io.model_file import load_model, model_from_dict, save_model
 from ..io.outputs import refuse_existing
 from ..learn.learner import learn
-from ..learn.report import learning_report
 from ..model.describe import model_summary
 from ..model.task_model import MODEL_FORMAT, TaskModel
 from ..records import DemonstrationSet, Scene
@@ -71,6 +70,7 @@ def _learned(demos: DemonstrationSet, path: str | Path, progress: _Progress,
 
 
 def _learn(args: argparse.Namespace) -> int:
+    from ..learn.report import learning_report  # networkx and scipy.stats: learning only
     _check_output(args.output, [args.demonstrations, args.config], args.force)
     demonstrations = _read(args.demonstrations, load_demonstrations, _demonstrations_text)
     model = _learned(demonstrations, args.demonstrations, _Progress(), _config(args.config))

@@ -1,14 +1,15 @@
 """Learning, end to end: demonstrations -> reduced keyframes -> groups -> task model.
 
 This module only wires the stages together and writes their results into the
-task-model graph; each stage lives in its own module. It never imports ortools.
+task-model graph; each stage lives in its own module. It never imports ortools, and
+networkx and the attribute constraints (scipy.stats) only when it learns, so that
+``import kfsem_csp`` for reproducing alone does not load them.
 """
 
 from __future__ import annotations
 
-from typing import Any, cast
+from typing import TYPE_CHECKING, Any, cast
 
-import networkx as nx
 import numpy as np
 
 from ..config import LearningConfig
@@ -17,17 +18,14 @@ from ..model.constraints import SpatialRelation, StoredEdge
 from ..model.task_model import TaskModel
 from ..precision import rounded_tree
 from ..records import DemonstrationSet
-from .attribute_constraints import (
-    Observations,
-    equality_constraints,
-    identity_constraints,
-    linear_constraints,
-    order_constraints,
-    unary_constraints,
-)
 from .grouping import KeyframeGroup, group_keyframes
 from .reduction import reduce_demonstration
 from .situational import SituationalGroup, find_situational_groups
+
+if TYPE_CHECKING:
+    import networkx as nx
+
+    from .attribute_constraints import Observations
 
 __all__ = ["learn"]
 
@@ -110,6 +108,8 @@ def _rounded(graph: nx.MultiDiGraph) -> nx.MultiDiGraph:
 
 def _build_graph(demos: DemonstrationSet, config: LearningConfig, groups: list[KeyframeGroup],
                  situational: list[SituationalGroup]) -> nx.MultiDiGraph:
+    import networkx as nx  # on learning only (see the module's docstring)
+
     names = [d.name for d in demos.demonstrations]
     # An object-frame group has a reference object in every demonstration (grouping checks it).
     objects = {g.name: cast(tuple[str, ...], g.references) for g in groups if g.frame == "object"}
@@ -150,6 +150,14 @@ def _spreads(demos: DemonstrationSet) -> dict[str, float]:
 
 def _add_constraints(graph: nx.MultiDiGraph, demos: DemonstrationSet, config: LearningConfig,
                      objects: dict[str, tuple[str, ...]], observations: Observations) -> None:
+    from .attribute_constraints import (  # on learning only: it loads scipy.stats and networkx
+        equality_constraints,
+        identity_constraints,
+        linear_constraints,
+        order_constraints,
+        unary_constraints,
+    )
+
     unary = unary_constraints(observations, demos.attributes, config, _spreads(demos))
     for domain in unary:
         graph.nodes[domain.group]["unary"][domain.attribute] = domain.to_json()

@@ -12,8 +12,7 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import math
-from collections.abc import Iterator, Mapping
-from dataclasses import dataclass, field
+from collections.abc import Iterator
 from itertools import combinations
 
 import networkx as nx
@@ -22,36 +21,11 @@ import numpy as np
 from ..config import LearningConfig
 from ..model.task_model import TaskModel
 from ..records import DemonstrationSet
+from ..results import LearningReport
 from .attribute_constraints import consistent_order, order_chance, ordered_by_ranges, varies
 from .reduction import fumbles, reduce_demonstration
 
 __all__ = ["LearningReport", "learning_report"]
-
-
-@dataclass(frozen=True)
-class LearningReport:
-    """Support, warnings and suggestions of one learned model."""
-
-    demonstrations: int
-    #: constraint id -> the demonstrations that showed it as recorded: all of them, less
-    #: those where one of its groups took its object by the others' agreement
-    support: Mapping[str, int] = field(default_factory=dict)
-    warnings: tuple[str, ...] = ()
-    suggestions: tuple[str, ...] = ()
-
-    def lines(self) -> list[str]:
-        """The report as lines for an operator."""
-        lines = [f"warning: {w}" for w in self.warnings]
-        partial = {c: k for c, k in self.support.items() if k < self.demonstrations}
-        if self.support and not partial:
-            lines.append(f"every constraint is supported by {self.demonstrations} of "
-                         f"{self.demonstrations} demonstrations")
-        for count in sorted(set(partial.values()), reverse=True):
-            ids = sorted(c for c, k in partial.items() if k == count)
-            lines.append(f"supported by {count} of {self.demonstrations} demonstrations (the "
-                         f"others settled by agreement): {', '.join(ids)}")
-        lines += [f"to check: {s}" for s in self.suggestions]
-        return lines
 
 
 def _orderings_left_to_chance(model: TaskModel) -> Iterator[str]:
