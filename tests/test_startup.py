@@ -73,21 +73,24 @@ def start_early(early):
     early.run("startup kfsem solve", [sys.executable, "-c", CLI])
 
 
+def _finished(early, name: str):
+    """The run ``name``, ended well (started now unless it was before the first test)."""
+    start_early(early)
+    done = early[name].result()
+    assert done.returncode == 0, done.stderr
+    return done
+
+
 @pytest.fixture
 def lines(early):
     """What the library program printed, line by line."""
-    start_early(early)  # nothing new when it was started before the first test
-    done = early["startup library"].result()
-    assert done.returncode == 0, done.stderr
-    return done.stdout.splitlines()
+    return _finished(early, "startup library").stdout.splitlines()
 
 
 @pytest.fixture
 def solve_loaded(early):
     """The heavy modules ``kfsem solve`` had loaded when it exited."""
-    start_early(early)
-    done = early["startup kfsem solve"].result()
-    assert done.returncode == 0, done.stderr
+    done = _finished(early, "startup kfsem solve")
     assert done.stdout.startswith(f"{SOLVE[-1]}: a grouping\n"), done.stdout
     return done.stderr.splitlines()[-1]
 
