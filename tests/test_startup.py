@@ -26,11 +26,11 @@ ROOT = Path(__file__).resolve().parent.parent
 SCENES = ROOT / "instances"
 #: Loaded only by learning (scipy.stats, networkx) or by CP-SAT running (ortools).
 HEAVY = ("scipy.stats", "networkx", "networkx.algorithms", "ortools")
-#: Still imported at the top of reproduce/encoding.py (find_cliques) and, through
-#: reproduce/session.py, reproduce/repetitions.py (connected_components): other parts of
-#: issue 26 remove those; strict, so that the marker goes when they have.
+#: Still imported at the top of reproduce/repetitions.py (connected_components), which
+#: reproduce/session.py imports: another part of issue 26 removes it; strict, so that the
+#: marker goes when it has.
 NETWORKX_IN_REPRODUCE = pytest.mark.xfail(
-    strict=True, reason="reproduce/encoding.py and reproduce/repetitions.py import networkx")
+    strict=True, reason="reproduce/repetitions.py imports networkx at the top")
 
 PROGRAM = f"""
 import sys
