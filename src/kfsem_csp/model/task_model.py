@@ -41,9 +41,9 @@ _ENDS = ("source", "target", "key")
 
 
 def _networkx_order(edges: list[Mapping[str, Any]], rank: Mapping[str, int]) -> list:
-    """Edges in the order a ``MultiDiGraph`` they were added to in this order iterates them:
-    by source (in node order), then by target in the order of its first edge from that
-    source, then as added."""
+    """The edges as a ``MultiDiGraph`` given them in this order iterates them: by source (in
+    node order), then by target in the order of its first edge from that source, then as
+    given."""
     first: dict[tuple[str, str], int] = {}
     for i, edge in enumerate(edges):
         first.setdefault((edge["source"], edge["target"]), i)
@@ -96,7 +96,7 @@ class TaskModel:
     def _adopt(self, attributes: Mapping[str, Any], nodes: dict[Any, Mapping[str, Any]],
                edges: tuple[_Edge, ...]) -> None:
         self._meta, self._nodes, self._edges = attributes, nodes, edges
-        # A hand-built graph is checked only when saved or validated: do not fail here.
+        # A hand-built graph's content is checked only when saved or validated: not here.
         self._order = sorted(nodes, key=lambda n: nodes[n].get("order", 0))
 
     @property
