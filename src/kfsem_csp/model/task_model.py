@@ -100,6 +100,12 @@ class TaskModel:
         self._order = sorted(nodes, key=lambda n: nodes[n].get("order", 0))
 
     @property
+    def records(self) -> tuple[Mapping[str, Any], dict[Any, Mapping[str, Any]], tuple[_Edge, ...]]:
+        """The graph's attributes, nodes and edges as read-only records (what a model
+        derived from this one, such as one with operator rules, is built from)."""
+        return self._meta, self._nodes, self._edges
+
+    @property
     def graph(self) -> nx.MultiDiGraph:
         """The networkx graph (nodes: groups, edges keyed by constraint id), a new one at
         each call, so that changing it never changes the model."""
@@ -192,19 +198,23 @@ class TaskModel:
         raise KeyError(constraint_id)
 
     def to_dict(self) -> dict[str, Any]:
-        """The JSON document :func:`~kfsem_csp.save_model` writes."""
-        nodes = sorted(self._nodes.items(), key=lambda item: item[1]["order"])
-        # networkx's node-link form (nx.node_link_data), key for key
-        return {"format": MODEL_FORMAT, "directed": True, "multigraph": True,
-                "graph": thawed(self._meta),
-                "nodes": [{**thawed(data), "id": name} for name, data in nodes],
-                "edges": [{**thawed(data), "source": u, "target": v, "key": key}
-                          for u, v, key, data in self._edges]}
+        """The JSON document :func:`~kfsem_csp.save_model` writes: networkx's node-link
+        form of :attr:`graph`, its nodes in group order."""
+        import networkx as nx  # saving is learning's business: reproducing never saves
+
+        data = nx.node_link_data(self.graph, edges="edges")
+        data["nodes"].sort(key=lambda node: node["order"])
+        return {"format": MODEL_FORMAT, **data}
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, TaskModel):
             return NotImplemented
-        return self.to_dict() == other.to_dict()
+        return self._records() == other._records()
+
+    def _records(self) -> tuple[Any, Any, list[Any]]:
+        """What the document is made of, as plain JSON (comparing needs no networkx)."""
+        return (thawed(self._meta), thawed(self._nodes),
+                [[u, v, key, thawed(data)] for u, v, key, data in self._edges])
 
     def __repr__(self) -> str:
         return (f"TaskModel(groups={self.groups}, "

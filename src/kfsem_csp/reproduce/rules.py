@@ -555,7 +555,7 @@ class RuledModel(TaskModel):
         _check_relax(learned, rules.relax)
         self._learned, self._rules = learned, rules
         self._rule_constraints = tuple(_rule_constraints(learned, rules))
-        super().__init__(learned.graph)
+        self._adopt(*learned.records)  # the learned model's read-only records, shared
 
     @property
     def learned(self) -> TaskModel:
