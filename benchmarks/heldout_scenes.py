@@ -418,33 +418,21 @@ def _fruits(kinds: list[tuple[str, str, float]], slots: np.ndarray, bottom: floa
     )
 
 
-def _boxes(cells: np.ndarray, offsets: np.ndarray | None = None) -> _Objects:
+_BOX = dict(category="furniture", instance="box", color="light brown", shape="rectangle", size=0.21,
+            extent=(0.21, 0.15, 0.08))
+_PLATE = dict(category="kitchen tool", instance="plate", color="green", shape="rectangle", size=0.26,
+              extent=(0.26, 0.26, 0.02))
+_CUP = dict(category="kitchen tool", instance="cup", color="white", shape="cylinder", size=0.08,
+            extent=(0.08, 0.08, 0.08))
+
+
+def _standing(kind: dict, cells: np.ndarray, offsets: np.ndarray | None = None) -> _Objects:
+    """Objects of one kind standing on the table, one per cell (at ``offsets`` within it)."""
     position = np.zeros((len(cells), 3))
-    position[:, 2] = 0.04
+    position[:, 2] = kind["extent"][2] / 2
     if offsets is not None:
         position[:, :2] = offsets
-    return _objects(
-        len(cells), category="furniture", instance="box", color="light brown", shape="rectangle", size=0.21,
-        extent=(0.21, 0.15, 0.08), position=position, cell=cells,
-    )
-
-
-def _plates(cells: np.ndarray, offsets: np.ndarray | None = None) -> _Objects:
-    position = np.zeros((len(cells), 3))
-    position[:, 2] = 0.01
-    if offsets is not None:
-        position[:, :2] = offsets
-    return _objects(
-        len(cells), category="kitchen tool", instance="plate", color="green", shape="rectangle", size=0.26,
-        extent=(0.26, 0.26, 0.02), position=position, cell=cells,
-    )
-
-
-def _cups(cells: np.ndarray) -> _Objects:
-    return _objects(
-        len(cells), category="kitchen tool", instance="cup", color="white", shape="cylinder", size=0.08,
-        extent=(0.08, 0.08, 0.08), position=(0.0, 0.0, 0.04), cell=cells,
-    )
+    return _objects(len(cells), **kind, position=position, cell=cells)
 
 
 def _shuffled_kinds(kinds: tuple, cells: int, rng: np.random.Generator) -> list[tuple[str, str, float]]:
@@ -475,15 +463,15 @@ def _stations(
     loose_cells = boxes_n + plates_n + np.arange(loose_n)
     cup_cells = boxes_n + plates_n + loose_n + np.arange(spare)
     parts = [
-        _boxes(box_cells),
+        _standing(_BOX, box_cells),
         _fruits(_shuffled_kinds(box_kinds, boxes_n, rng), np.tile(_BOX_SLOTS, (boxes_n, 1)), 0.01,
                 np.repeat(box_cells, 4)),
-        _plates(plate_cells),
+        _standing(_PLATE, plate_cells),
         _fruits(_shuffled_kinds(plate_kinds, plates_n, rng), np.tile(_PLATE_SLOTS, (plates_n, 1)), 0.02,
                 np.repeat(plate_cells, 4)),
         _fruits(_shuffled_kinds(plate_kinds, loose_n, rng), np.tile(_PLATE_SLOTS, (loose_n, 1)), 0.0,
                 np.repeat(loose_cells, 4)),
-        _cups(cup_cells),
+        _standing(_CUP, cup_cells),
     ]
     return _concat(*parts)
 
@@ -498,8 +486,8 @@ def _serving(n: int, variant: str, rng: np.random.Generator) -> tuple[_Objects, 
         cell = int(body.cell.max()) + 1
         lemon = ("lemon", "yellow", 0.05)
         tail = _concat(
-            _boxes(np.array([cell])),
-            _plates(np.array([cell + 1])),
+            _standing(_BOX, np.array([cell])),
+            _standing(_PLATE, np.array([cell + 1])),
             _fruits([lemon], np.array([(0.0, 0.0)]), 0.02, np.array([cell + 1])),
             _fruits([lemon], np.array([(0.05, 0.0)]), 0.01, np.array([cell])),
             replace(_fruits([("banana", "yellow", 0.07)], np.array([(-0.05, 0.0)]), 0.01, np.array([cell]),
@@ -558,17 +546,17 @@ def _crowded_serving(n: int, rng: np.random.Generator) -> tuple[_Objects, _Objec
     cup_cells = plate_cells.max(initial=box_cells.max()) + 1 + np.arange(cups)
     box_fruit_offsets = np.repeat(box_offsets, 4, axis=0) + np.tile(_BOX_SLOTS, (boxes_n, 1))
     plate_fruit_offsets = np.repeat(plate_offsets, 4, axis=0) + np.tile(_PLATE_SLOTS, (plates_n, 1))
-    boxes = _boxes(box_cells, box_offsets)
+    boxes = _standing(_BOX, box_cells, box_offsets)
     box_kinds = _shuffled_kinds(_BOX_KINDS, boxes_n, rng)
     box_fruits = _fruits(box_kinds, box_fruit_offsets, 0.01, np.repeat(box_cells, 4))
-    plates = _plates(plate_cells, plate_offsets)
+    plates = _standing(_PLATE, plate_cells, plate_offsets)
     plate_fruits = _fruits(_shuffled_kinds(_PLATE_KINDS, plates_n, rng), plate_fruit_offsets, 0.02,
                            np.repeat(plate_cells, 4))
     lemon = 4 * 1 + int(rng.integers(0, 2))  # box 1, one of its two slots facing box 0
     plate_lemon = int(rng.integers(0, len(plate_fruits)))
     _set_fruit(box_fruits, lemon, ("lemon", "yellow", 0.065))
     _set_fruit(plate_fruits, plate_lemon, ("lemon", "yellow", 0.065))
-    everything = _concat(boxes, box_fruits, plates, plate_fruits, _cups(cup_cells))
+    everything = _concat(boxes, box_fruits, plates, plate_fruits, _standing(_CUP, cup_cells))
     # The objects the 5 groupings use, or stand beside them, take the highest ids.
     plate_of_lemon = plate_lemon // 4
     tail = np.concatenate([
@@ -690,10 +678,10 @@ def spatial_failure_scene(n_objects: int, seed: int = 0) -> dict:
     # Just outside the box's +x wall, 1 cm from it: 8 cm from the fruit inside.
     outside = _fruits(kinds, np.column_stack([0.115 + sizes / 2, np.zeros(boxes_n)]), 0.0, box_cells)
     objects = _concat(
-        _boxes(box_cells), inside, outside, _plates(plate_cells),
+        _standing(_BOX, box_cells), inside, outside, _standing(_PLATE, plate_cells),
         _fruits(_shuffled_kinds(_PLATE_KINDS, plates_n, rng), np.tile(_PLATE_SLOTS, (plates_n, 1)), 0.02,
                 np.repeat(plate_cells, 4)),
-        _cups(boxes_n + plates_n + np.arange(cups)),
+        _standing(_CUP, boxes_n + plates_n + np.arange(cups)),
     )
     objects = objects.take(rng.permutation(len(objects)))
     return _document(_arrange(objects, (_CELL + 0.1, _CELL), rng))
