@@ -77,7 +77,7 @@ def test_each_pair_set_is_computed_once(stacking, monkeypatch):
     assert calls == [([0, 1], [2, 3])]
 
 
-def test_listed_pairs_are_computed_again_over_the_union_outside_what_they_cover(
+def test_listed_pairs_are_computed_again_over_every_object_outside_what_they_cover(
         bundled_models, monkeypatch):
     serving = bundled_models["serving"]
     relation = serving.constraint("relation:c2-on-c4")
@@ -93,8 +93,11 @@ def test_listed_pairs_are_computed_again_over_the_union_outside_what_they_cover(
     cache.pair(relation, [0, 1], [2, 3])
     cache.pair(relation, [1], [2])  # within: a slice
     assert calls == [([0, 1], [2, 3])]
-    cache.pair(relation, [4], [3])  # outside: the union is computed
-    assert calls[1:] == [([0, 1, 4], [2, 3])]
+    cache.pair(relation, [4], [3])  # outside: computed once more, over every object
+    everything = list(range(cache.columns.scene.n_objects))
+    assert calls[1:] == [(everything, everything)]
+    cache.pair(relation, [0], [4])
+    assert len(calls) == 2
 
 
 def test_an_empty_side_gives_an_empty_mask(stacking):

@@ -15,7 +15,7 @@ from kfsem_csp.pair_sets import Filtered, KeyIntervals, SparsePairs, conjunction
 from kfsem_csp.reproduce.compiler import compile_problem, selecting_constraints
 from kfsem_csp.reproduce.masks import MaskCache
 from kfsem_csp.reproduce.pruning import arc_consistency, propagate
-from kfsem_csp.reproduce.relations import all_different_possible, relations_of
+from kfsem_csp.reproduce.relations import all_different_possible, cliques, relations_of
 
 N = 30
 
@@ -174,3 +174,24 @@ def test_groups_that_must_differ_among_too_few_objects_are_refuted_before_any_se
     enough = {**four_groups_three_objects, "c5": np.array([3, 5, 8, 9])}
     candidates, narrowed_by = arc_consistency(enough, relations, masks=None)
     assert all(v.size for v in candidates.values()) and not narrowed_by
+
+
+def test_the_cliques_of_groups_that_must_differ_are_networkx_s_maximal_cliques():
+    import itertools
+
+    import networkx as nx
+
+    rng = np.random.default_rng(1)
+    for _ in range(300):
+        order = [f"c{k}" for k in range(int(rng.integers(1, 9)))]
+        neighbours = {g: set() for g in order}
+        graph = nx.Graph()
+        graph.add_nodes_from(order)
+        for a, b in itertools.combinations(order, 2):
+            if rng.random() < 0.5:
+                neighbours[a].add(b)
+                neighbours[b].add(a)
+                graph.add_edge(a, b)
+        expected = sorted((sorted(c, key=order.index) for c in nx.find_cliques(graph)
+                           if len(c) >= 2), key=lambda c: [order.index(g) for g in c])
+        assert cliques(neighbours, order) == expected

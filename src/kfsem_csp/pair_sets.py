@@ -34,6 +34,15 @@ def _sorted_unique(values: np.ndarray) -> np.ndarray:
     return np.unique(np.asarray(values, dtype=np.int64))
 
 
+def _among(values: np.ndarray, members: np.ndarray) -> np.ndarray:
+    """Elementwise: is each (non-negative) value one of ``members``? A lookup table over the
+    object indices instead of ``np.isin``'s sort."""
+    size = int(max(values.max(initial=-1), members.max(initial=-1))) + 1
+    table = np.zeros(size, dtype=bool)
+    table[members] = True
+    return table[values]
+
+
 def _flat(sources: np.ndarray, targets: np.ndarray) -> np.ndarray:
     """One integer per pair, ordered as (source, target): both below 2**31."""
     return np.asarray(sources, dtype=np.int64) << 31 | np.asarray(targets, dtype=np.int64)
@@ -63,7 +72,7 @@ class SparsePairs:
 
     def pairs(self, rows: np.ndarray, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The allowed pairs with the source among ``rows`` and the target among ``cols``."""
-        keep = np.isin(self.sources, rows) & np.isin(self.targets, cols)
+        keep = _among(self.sources, rows) & _among(self.targets, cols)
         return self.sources[keep], self.targets[keep]
 
     def count(self, rows: np.ndarray, cols: np.ndarray) -> int:
@@ -84,7 +93,7 @@ class SparsePairs:
         stop = np.searchsorted(self.sources, sources, side="right")
         which, offsets = _spans(start, stop)
         partners = self.targets[offsets]
-        keep = np.isin(partners, cols)
+        keep = _among(partners, cols)
         return which[keep], partners[keep]
 
     def count_partners(self, sources: np.ndarray, cols: np.ndarray) -> int:
@@ -98,7 +107,7 @@ class SparsePairs:
     def narrow(self, rows: np.ndarray, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The rows and columns that keep a partner among the other side's candidates."""
         a, b = self.pairs(rows, cols)
-        return rows[np.isin(rows, a)], cols[np.isin(cols, b)]
+        return rows[_among(rows, a)], cols[_among(cols, b)]
 
     def dense(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
         """(len(rows), len(cols)) mask; rows and cols sorted object indices."""
@@ -354,15 +363,26 @@ def _codes(parts: Sequence[KeyIntervals]) -> KeyIntervals:
     keys = np.column_stack([p.key for p in parts])
     bounds = np.column_stack([p.low for p in parts])
     has_key, has_bound = (keys >= 0).all(axis=1), (bounds >= 0).all(axis=1)
-    _, inverse = np.unique(np.concatenate([keys[has_key], bounds[has_bound]]), axis=0,
-                           return_inverse=True)
-    inverse = inverse.ravel()
+    both = np.concatenate([keys[has_key], bounds[has_bound]])
+    _, inverse = np.unique(_one_number_per_row(both), return_inverse=True)
     key = np.full(keys.shape[0], -1, dtype=np.int64)
     bound = np.full(bounds.shape[0], -2, dtype=np.int64)
     key[has_key] = inverse[:int(has_key.sum())]
     bound[has_bound] = inverse[int(has_key.sum()):]
     return KeyIntervals(key, bound, bound, "&".join(p.key_name for p in parts),
                         "&".join(p.bound_name for p in parts))
+
+
+def _one_number_per_row(codes: np.ndarray) -> np.ndarray:
+    """Rows of non-negative codes as one integer each, equal exactly for equal rows (mixed
+    radix; each column's codes are first made dense, so the product stays small)."""
+    number = np.zeros(codes.shape[0], dtype=np.int64)
+    for column in codes.T:
+        distinct, dense = np.unique(column, return_inverse=True)
+        number = number * distinct.size + dense.ravel()
+        _, number = np.unique(number, return_inverse=True)  # dense again: never overflows
+        number = number.ravel()
+    return number
 
 
 def _within_codes(codes: KeyIntervals, interval: KeyIntervals) -> KeyIntervals:

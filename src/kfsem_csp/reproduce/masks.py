@@ -35,8 +35,8 @@ class MaskCache:
 
     A unary mask covers all N objects, and so do key intervals. Listed pairs are computed
     for the candidate rows and columns asked for and kept; a later request within them
-    reuses them, one outside them recomputes over the union. Compiling many constraint
-    subsets of one scene (explanations) shares one cache.
+    reuses them, and one outside them computes them over every object (so at most twice).
+    Compiling many constraint subsets of one scene (explanations) shares one cache.
 
     With a ``deadline``, typing the scene and each pair set or dense mask (one relation's
     pairs among 100,000 objects: 0.3 s and more, nothing to interrupt inside) run through
@@ -70,8 +70,9 @@ class MaskCache:
         if cached is not None and not isinstance(cached[4], SparsePairs):
             return cached[4]  # key intervals are over every object: valid for any request
         if cached is None or not (cached[2][rows].all() and cached[3][cols].all()):
-            if cached is not None:
-                rows, cols = np.union1d(rows, cached[0]), np.union1d(cols, cached[1])
+            if cached is not None:  # asked again, wider (an explanation relaxing domains):
+                # over every object at once, not a union per request (each one a k-d tree)
+                rows = cols = np.arange(self.columns.scene.n_objects)
             pairs = self._computed(constraint, rows, cols)
             cached = self._pairs[constraint.id] = (rows, cols, self._members(rows),
                                                    self._members(cols), pairs)

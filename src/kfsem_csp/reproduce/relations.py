@@ -105,29 +105,38 @@ def relations_of(constraints: Sequence[Constraint]) -> tuple[Relation, ...]:
 
 def cliques(neighbours: dict[str, set[str]], order: list[str]) -> list[list[str]]:
     """The maximal cliques (of two groups or more) of a small graph, each in ``order``, in
-    order of their members (Bron and Kerbosch, 1973; a task has a handful of groups)."""
+    order of their members (Bron and Kerbosch, 1973, with Tomita's pivot)."""
     found: list[list[str]] = []
 
-    def grow(clique: list[str], candidates: list[str], excluded: set[str]) -> None:
+    def grow(clique: set[str], candidates: set[str], excluded: set[str]) -> None:
         if not candidates and not excluded:
-            found.append(clique)
-        for k, g in enumerate(candidates):
-            later = [h for h in candidates[k + 1:] if h in neighbours[g]]
-            grow(clique + [g], later, (excluded | set(candidates[:k])) & neighbours[g])
+            found.append(sorted(clique, key=order.index))
+            return
+        pivot = max(sorted(candidates | excluded, key=order.index),
+                    key=lambda u: len(candidates & neighbours[u]))
+        for g in sorted(candidates - neighbours[pivot], key=order.index):
+            grow(clique | {g}, candidates & neighbours[g], excluded & neighbours[g])
+            candidates = candidates - {g}
+            excluded = excluded | {g}
 
-    grow([], [g for g in order if neighbours[g]], set())
-    return found
+    linked = {g for g in order if neighbours[g]}
+    if linked:
+        grow(set(), linked, set())
+    return sorted(found, key=lambda c: [order.index(g) for g in c])
 
 
-def distinct_cliques(relations: Sequence[Relation], order: list[str]) -> list[list[str]]:
-    """The maximal cliques of the groups that must select different objects."""
+@functools.lru_cache(maxsize=256)  # asked at every step of a search, of the same relations
+def distinct_cliques(relations: tuple[Relation, ...], order: tuple[str, ...]
+                     ) -> list[list[str]]:
+    """The maximal cliques of the groups that must select different objects (do not
+    change the list: it is shared)."""
     neighbours: dict[str, set[str]] = {g: set() for g in order}
     for relation in relations:
         if relation.identity == "distinct":
             a, b = relation.groups
             neighbours[a].add(b)
             neighbours[b].add(a)
-    return cliques(neighbours, order)
+    return cliques(neighbours, list(order))
 
 
 def all_different_possible(domains: Sequence[np.ndarray]) -> bool:
