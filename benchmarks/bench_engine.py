@@ -103,7 +103,7 @@ from kfsem_csp.model.constraints import ObjectConstraint, PairConstraint  # noqa
 from kfsem_csp.pair_sets import KeyIntervals, PairSet, SparsePairs  # noqa: E402
 from kfsem_csp.reproduce.compiler import selecting_constraints  # noqa: E402
 from kfsem_csp.reproduce.masks import MAX_MASK_CELLS, MaskCache  # noqa: E402
-from kfsem_csp.reproduce.scene_typing import SceneColumns, scene_columns  # noqa: E402
+from kfsem_csp.reproduce.scene_typing import scene_columns  # noqa: E402
 from kfsem_csp.verify.candidate_matrix import reference_groupings  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -295,17 +295,39 @@ class _Pair:
 
     a: str
     b: str
-    keyed: list[KeyIntervals] = field(default_factory=list)  # oriented a -> b
-    filters: list[tuple[PairSet, bool]] = field(default_factory=list)  # (set, reversed)
+    masks: MaskCache
+    members: list[tuple[PairConstraint, bool]] = field(default_factory=list)  # (c, reversed)
     same: bool = False
     distinct: bool = False
+    keyed: list[KeyIntervals] = field(default_factory=list)  # oriented a -> b
+    filters: list[tuple[PairSet, bool]] = field(default_factory=list)  # (set, reversed)
+
+    @property
+    def dear(self) -> bool:
+        """Whether a spatial relation is among them: its pairs come from a k-d tree search,
+        the dearest to list, so the floor narrows by the other pairs first."""
+        return any(c.tag == "relation" for c, _ in self.members)
+
+    def _sets(self, rows: np.ndarray, cols: np.ndarray) -> None:
+        """The members' pair sets for these candidates (the cache lists a spatial relation's
+        pairs once, among the candidates first asked about, and again only for others)."""
+        self.keyed, self.filters = [], []
+        for c, reverse in self.members:
+            pairs = self.masks.pair_set(c, cols, rows) if reverse else self.masks.pair_set(
+                c, rows, cols)
+            if isinstance(pairs, KeyIntervals) and not reverse:
+                self.keyed.append(pairs)
+            else:
+                self.filters.append((pairs, reverse))
+        self.filters.sort(key=lambda f: not isinstance(f[0], SparsePairs))  # listed ones first
 
     def supported(self, rows: np.ndarray, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The candidates of a and of b that keep a partner under every constraint."""
         if rows.size == 0 or cols.size == 0:
             return rows[:0], cols[:0]
-        if not self.keyed and not self.filters and not self.same:
+        if not self.members and not self.same:
             return self._distinct_only(rows, cols)
+        self._sets(rows, cols)
         ranges = [k for k in self.keyed if k.low is not k.high]
         if self.same or self.filters or len(ranges) > 1:
             return self._listed(rows, cols)
@@ -359,10 +381,16 @@ class _Pair:
     def _listed(self, rows: np.ndarray, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         if self.same:
             a = b = np.intersect1d(rows, cols)
-        elif self.filters and not self.filters[0][1]:
-            a, b = self.filters[0][0].pairs(rows, cols)
-        elif self.filters:
-            b, a = self.filters[0][0].pairs(cols, rows)
+        elif self.filters:  # listed from the smaller side when the set is sorted by it
+            first, reverse = self.filters[0]
+            if not reverse and rows.size <= cols.size:
+                which, b = first.partners(rows, cols)
+                a = rows[which]
+            elif reverse and cols.size <= rows.size:
+                which, a = first.partners(cols, rows)
+                b = cols[which]
+            else:
+                a, b = first.pairs(rows, cols) if not reverse else first.pairs(cols, rows)[::-1]
         else:
             which, b = self.keyed[0].partners(rows, cols)
             a = rows[which]
@@ -377,29 +405,19 @@ class _Pair:
 
 
 class Floor:
-    """The numpy floor of one model and scene (see the module docstring).
+    """The numpy floor of one model and scene (see the module docstring), for any subset of
+    its constraints (``only``: the deletion filter's case).
 
-    Building it evaluates every constraint's unary mask and pair set: a spatial relation's
-    pairs among its groups' candidates, or among every object when ``wide`` (then any subset
-    of the constraints, ``only``, is answered right: the deletion filter's case).
+    Unary masks and pair sets come from a :class:`MaskCache` of its own, on demand: a pair
+    set is only evaluated when arc consistency reaches its pair.
     """
 
-    def __init__(self, model: kf.TaskModel, columns: SceneColumns, deadline: float = 30.0,
-                 *, wide: bool = False):
+    def __init__(self, model: kf.TaskModel, scene: kf.Scene, deadline: float = 30.0):
         self.groups = tuple(model.object_groups)
         self.constraints = selecting_constraints(model)
-        self._n = columns.scene.n_objects
+        self._n = scene.n_objects
         self._deadline = time.perf_counter() + deadline
-        every = np.arange(self._n)
-        self._unary = {c.id: c.object_mask(columns) for c in self.constraints
-                       if isinstance(c, ObjectConstraint)}
-        start = {g: every for g in self.groups}
-        for c in self.constraints:
-            if isinstance(c, ObjectConstraint) and not wide:
-                start[c.group] = start[c.group][self._unary[c.id][start[c.group]]]
-        self._sets = {c.id: c.pair_set(columns, start[c.source], start[c.target], model.config)
-                      for c in self.constraints
-                      if isinstance(c, PairConstraint) and c.has_pair_set}
+        self._masks = MaskCache(model, scene)
 
     def _problem(self, only: set[str] | None) -> tuple[dict[str, np.ndarray], list[_Pair]]:
         chosen = [c for c in self.constraints if only is None or c.id in only]
@@ -407,43 +425,63 @@ class Floor:
         pairs: dict[frozenset[str], _Pair] = {}
         for c in chosen:
             if isinstance(c, ObjectConstraint):
-                domains[c.group] &= self._unary[c.id]
+                domains[c.group] &= self._masks.unary(c)
                 continue
             assert isinstance(c, PairConstraint)
-            pair = pairs.setdefault(frozenset(c.groups), _Pair(c.source, c.target))
-            reverse = (c.source, c.target) != (pair.a, pair.b)
+            pair = pairs.setdefault(frozenset(c.groups), _Pair(c.source, c.target, self._masks))
             if c.identity == "same":
                 pair.same = True
             elif c.identity == "distinct":
                 pair.distinct = True
-            elif isinstance(self._sets[c.id], KeyIntervals) and not reverse:
-                pair.keyed.append(self._sets[c.id])
             else:
-                pair.filters.append((self._sets[c.id], reverse))
-        for pair in pairs.values():  # listed pairs first: the few a spatial relation allows
-            pair.filters.sort(key=lambda f: not isinstance(f[0], SparsePairs))
+                pair.members.append((c, (c.source, c.target) != (pair.a, pair.b)))
         return {g: np.flatnonzero(m) for g, m in domains.items()}, list(pairs.values())
+
+    def _narrowed(self, domains: dict[str, np.ndarray], pairs: list[_Pair], touched: set[str]
+                  ) -> set[str] | None:
+        """One sweep over the pairs touching ``touched``: the groups it narrowed, in place
+        (None: a domain emptied)."""
+        changed: set[str] = set()
+        for pair in pairs:
+            if pair.a not in touched and pair.b not in touched:
+                continue
+            rows, cols = pair.supported(domains[pair.a], domains[pair.b])
+            for group, new in ((pair.a, rows), (pair.b, cols)):
+                if new.size == 0:
+                    return None
+                if new.size != domains[group].size:
+                    domains[group] = new
+                    changed.add(group)
+        return changed
 
     def _consistent(self, domains: dict[str, np.ndarray], pairs: list[_Pair],
                     changed: set[str]) -> bool:
         """Arc consistency over the pairs' conjunctions from the ``changed`` groups' domains,
-        in place; False: a domain emptied."""
+        in place: the pairs without spatial relations to a fixpoint, then the one pair with
+        a spatial relation over the fewest candidates, and so on while anything is left to
+        narrow (a relation is only listed when the cheaper pairs have not decided);
+        False: a domain emptied."""
         if time.perf_counter() > self._deadline:
             raise FloorGaveUp
-        while changed:
-            touched = changed
-            changed = set()
-            for pair in pairs:
-                if pair.a not in touched and pair.b not in touched:
-                    continue
-                rows, cols = pair.supported(domains[pair.a], domains[pair.b])
-                for group, new in ((pair.a, rows), (pair.b, cols)):
-                    if new.size == 0:
-                        return False
-                    if new.size != domains[group].size:
-                        domains[group] = new
-                        changed.add(group)
-        return all(d.size for d in domains.values())
+        cheap = [p for p in pairs if not p.dear]
+        dear = [p for p in pairs if p.dear]
+        due: list[_Pair] = []
+        touched: set[str] | None = set(changed)
+        while True:
+            since: set[str] = set()
+            while touched:
+                since |= touched
+                touched = self._narrowed(domains, cheap, touched)
+                if touched is None:
+                    return False
+            due += [p for p in dear if p not in due and {p.a, p.b} & since]
+            if not due:
+                return all(d.size for d in domains.values())
+            pair = min(due, key=lambda p: domains[p.a].size * domains[p.b].size)
+            due.remove(pair)
+            touched = self._narrowed(domains, [pair], {pair.a, pair.b})
+            if touched is None:
+                return False
 
     def _search(self, domains: dict[str, np.ndarray], pairs: list[_Pair], limit: int,
                 changed: set[str]) -> Iterator[np.ndarray]:
@@ -488,8 +526,8 @@ class Floor:
 
 def floor_call(call: str, model: kf.TaskModel, scene: kf.Scene, count_limit: int,
                time_limit: float) -> Any:
-    """The floor's answer to one call, built from the scene's typed columns (timed)."""
-    floor = Floor(model, scene_columns(model, scene), time_limit, wide=call == "explain")
+    """The floor's answer to one call (its masks and pair sets built in the call)."""
+    floor = Floor(model, scene, time_limit)
     if call == "solve":
         return floor.groupings(1)
     if call == "count":
@@ -982,7 +1020,7 @@ def check_cores(shape: str, n: int, row: dict[tuple[str, str], Measured]) -> lis
     if not cores:
         return []
     model, (scene, _) = load_model(task_of(shape)), build_scene(shape, n)
-    floor = Floor(model, scene_columns(model, scene), deadline=300, wide=True)
+    floor = Floor(model, scene, deadline=300)
     found = []
     for series, core in cores.items():
         if floor.feasible(set(core)):
@@ -1191,8 +1229,8 @@ def parse_arguments(argv: list[str] | None = None) -> argparse.Namespace:
                         help="seconds per peer call (default 30)")
     parser.add_argument("--peer-max-pairs", type=int, default=20_000_000,
                         help="largest table listed for a peer (default 20,000,000 pairs)")
-    parser.add_argument("--count-limit", type=int, default=10_000,
-                        help="groupings counted at most (default 10,000)")
+    parser.add_argument("--count-limit", type=int, default=1_000,
+                        help="groupings counted at most (default 1,000)")
     parser.add_argument("--slow", type=float, default=5.0,
                         help="a call slower than this (s) in a round is not repeated (default 5)")
     parser.add_argument("--child-timeout", type=float, default=900.0,

@@ -53,7 +53,7 @@ def test_joint_failure_scenes_fail_only_together():
                          ("serving-joint/none", [("c5", "c6")])):
         model = bench_engine.load_model(bench_engine.task_of(shape))
         scene, _ = bench_engine.build_scene(shape, 100)
-        floor = bench_engine.Floor(model, bench_engine.scene_columns(model, scene), wide=True)
+        floor = bench_engine.Floor(model, scene)
         constraints = bench_engine.selecting_constraints(model)
         between = {pair: [c.id for c in constraints if c.groups == pair and c.identity is None]
                    for pair in pairs}
