@@ -20,12 +20,14 @@ Shapes, each at N = 100, 1,000, 10,000 and 100,000 objects:
   otherwise "held-out generator not found" is printed.
 
 Calls, each with ``--time-limit`` (30 s): ``kf.solve``, ``kf.enumerate_groupings`` (the
-count, up to ``--count-limit`` groupings) and ``kf.explain`` (on scenes with no grouping:
-its core's size and whether it is minimal); with every engine the installed library
-accepts (an ``engine=`` keyword: "auto", "cp-sat", "search") as its own column. Times
-are the least of ``--rounds`` rounds in which the calls take turns (a call slower than
-``--slow`` seconds in the first round is not repeated). The scene's typed columns are
-built once before timing (the library keeps them on the Scene); every call builds
+count, up to ``--count-limit``, 1,000, groupings) and ``kf.explain`` (its core's size and
+whether it is minimal); with every engine the installed library accepts (an ``engine=``
+keyword: "auto", "cp-sat", "search") as its own column. Times are the least of
+``--rounds`` rounds in which the calls take turns (a call faster than 50 ms is run ten
+more times in its round, the least kept; one slower than ``--slow`` seconds in the first
+round is not repeated). Each child first runs every call once on the task's first bundled
+scene, untimed (the library imports its modules on first use), and builds the scene's
+typed columns before timing (the library keeps them on the Scene); every call builds
 everything else itself.
 
 Peers, given the same CSP built from the project's own masks (``MaskCache``: unary masks,
@@ -45,20 +47,26 @@ A peer's table whose smallest member would list more than ``--peer-max-pairs`` p
 built (said so); a peer is run within ``--peer-timeout`` seconds and not at larger sizes of
 a shape once it timed out.
 
-The numpy floor (:class:`Floor`) decides the same question directly from the scene's typed
-columns: each group's candidates are the conjunction of its unary masks; for every pair of
-groups, the conjunction of all of its constraints is evaluated at once (the equalities'
-value codes and one interval constraint's rank combined into one sorted key, so an object
-has a partner when its key interval holds one: ``searchsorted``, never N x N; listed pairs
-of spatial relations filtered by the others; "different objects" by the partner count;
-"same object" by intersection), and an object without a partner in some pair is dropped,
-until nothing changes (arc consistency over the conjunctions). No empty domain left, a
-search in group order (lowest object first, the same conjunctions after each choice) finds
-the first grouping in the library's lexicographic order, or counts them (a last free group
-adds all of its candidates at once). ``explain``'s floor is a deletion filter: drop each
-constraint in turn when the rest still have no grouping; what is left is a minimal core.
-Its answers are checked against the library's: the first grouping, the count, and that the
-library's core has no grouping and every core less one member has (both by the floor).
+The numpy floor (:class:`Floor`) decides the same question directly, from unary masks and
+pair sets of its own (a ``MaskCache``, evaluated in the call): each group's candidates are
+the conjunction of its unary masks; for every pair of groups the conjunction of all of its
+constraints is evaluated at once (the equalities' value codes and one interval
+constraint's ranks combined into one sorted key, so an object has a partner when its key
+interval holds one: ``searchsorted``, never N x N; a spatial relation's listed pairs,
+walked from the smaller side and filtered by the others; "different objects" by the
+partner count; "same object" by intersection), and an object without a partner in some
+pair is dropped, until nothing changes (arc consistency over the conjunctions: the pairs
+without a spatial relation to a fixpoint first, then the spatial pair over the fewest
+candidates, and again). No empty domain left, a search in group order (lowest object
+first, the same arc consistency after each choice) finds the first grouping in the
+library's lexicographic order, or counts them (a last free group adds all of its
+candidates at once). ``explain``'s floor is a deletion filter: drop each constraint in
+turn when the rest still have no grouping; what is left is a minimal core. The floor is
+the bound of issue 26's targets on the joint-failure scenes; on the ordinary shapes, where
+every spatial relation has to be listed among thousands of candidates, it can be slower
+than the library. Its answers are checked against the library's and the peers': the
+first grouping, the count, feasibility, the scene's count by construction, and that the
+library's core has no grouping while the core less any one member has (both by the floor).
 
 ``--baseline REF`` times ``solve`` on the ordinary shapes with the library at git ref REF
 (``git archive REF src`` extracted to a temporary directory and put first on PYTHONPATH)
@@ -122,6 +130,9 @@ FLOOR_RATIO = 10.0
 SOLVE_SECONDS = {10_000: 0.3}
 EXPLAIN_SECONDS = {1_000: 1.0, 10_000: 3.0}
 JOINT_SIZES = (1_000, 10_000, 100_000)
+#: A call faster than QUICK_CALL seconds is run QUICK_REPEATS more times in its round and
+#: its least time kept: a 0.2 ms call varies more than that between two runs.
+QUICK_CALL, QUICK_REPEATS = 0.05, 10
 
 
 # ---------------------------------------------------------------------- the scenes
@@ -770,8 +781,9 @@ def floor_answer(call: str, model: kf.TaskModel, scene: kf.Scene,
 
 
 def rounds_of(jobs: list[tuple[dict, Callable[[], dict]]], args: argparse.Namespace) -> None:
-    """Run the jobs in turn for --rounds rounds, one JSON line per finished call; a job slower
-    than --slow in a round, or that gave up, is not run again."""
+    """Run the jobs in turn for --rounds rounds, one JSON line per finished call (a fast one
+    at its least of QUICK_REPEATS more); a job slower than --slow in a round, or that gave up,
+    is not run again."""
     active = list(jobs)
     for round_ in range(args.rounds):
         still = []
@@ -789,6 +801,10 @@ def rounds_of(jobs: list[tuple[dict, Callable[[], dict]]], args: argparse.Namesp
                 emit(**label, round=round_, problem=f"gave up: {str(error).split(';')[0]}")
                 continue
             seconds = time.perf_counter() - start
+            for _ in range(QUICK_REPEATS if seconds < QUICK_CALL else 0):  # a fast call's least
+                start = time.perf_counter()
+                job()
+                seconds = min(seconds, time.perf_counter() - start)
             emit(**label, round=round_, seconds=seconds, answer=answer)
             if seconds <= args.slow:
                 still.append((label, job))
