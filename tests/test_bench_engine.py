@@ -24,9 +24,12 @@ ARGS = bench_engine.parse_arguments(["--quick", "--sizes", "100", "--time-limit"
 
 
 def measured(shape: str) -> tuple[dict, dict]:
-    """The child's header and its (series, call) -> Measured, run in this process."""
+    """The child's header and its (series, call) -> Measured, run in this process (answers
+    only: no warm-up, no repeated runs)."""
     out = io.StringIO()
-    with contextlib.redirect_stdout(out):
+    with pytest.MonkeyPatch.context() as patch, contextlib.redirect_stdout(out):
+        patch.setattr(bench_engine, "warm_up", lambda *args: None)
+        patch.setattr(bench_engine, "QUICK_REPEATS", 0)
         bench_engine.child_kfsem(shape, 100, ARGS)
     row: dict = {}
     header = bench_engine.collect([json.loads(line) for line in out.getvalue().splitlines()],
