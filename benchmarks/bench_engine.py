@@ -1022,7 +1022,8 @@ def mismatches(shape: str, n: int, row: dict[tuple[str, str], Measured], expecte
                     m.answer.get("grouping") != floor.answer["grouping"]):
                 found.append(f"{shape} N={n} solve: {series} gives {m.answer.get('grouping')}, "
                              f"the floor's first grouping is {floor.answer['grouping']}")
-            elif call == "count" and m.answer.get("count") != floor.answer["count"]:
+            elif call == "count" and min(m.answer.get("count") or 0, count_limit) != min(
+                    floor.answer["count"], count_limit):  # the candidate matrix counts all
                 found.append(f"{shape} N={n} count: {series} counts {m.answer.get('count')}, "
                              f"the floor {floor.answer['count']}")
     return found
