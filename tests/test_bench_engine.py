@@ -25,11 +25,13 @@ ARGS = bench_engine.parse_arguments(["--quick", "--sizes", "100", "--time-limit"
 
 def measured(shape: str) -> tuple[dict, dict]:
     """The child's header and its (series, call) -> Measured, run in this process (answers
-    only: no warm-up, no repeated runs)."""
+    only: no warm-up, no repeated runs, one engine)."""
     out = io.StringIO()
     with pytest.MonkeyPatch.context() as patch, contextlib.redirect_stdout(out):
         patch.setattr(bench_engine, "warm_up", lambda *args: None)
         patch.setattr(bench_engine, "QUICK_REPEATS", 0)
+        first = bench_engine.engines()[:1]  # the default: the script's runs compare all
+        patch.setattr(bench_engine, "engines", lambda: first)
         bench_engine.child_kfsem(shape, 100, ARGS)
     row: dict = {}
     header = bench_engine.collect([json.loads(line) for line in out.getvalue().splitlines()],
