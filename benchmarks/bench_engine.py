@@ -138,17 +138,8 @@ QUICK_CALL, QUICK_REPEATS = 0.05, 10
 # ---------------------------------------------------------------------- the scenes
 
 
-def _pose(x: float, y: float, z: float) -> dict:
-    return {"position": {"x": x, "y": y, "z": z}, "orientation": {"x": 0, "y": 0, "z": 0, "w": 1}}
-
-
-def _object(oid: str, x: float, y: float, z: float, attributes: dict, extent: tuple) -> dict:
-    return {"id": oid, "pose": _pose(x, y, z), "extent": dict(zip("xyz", extent)),
-            "attributes": attributes}
-
-
 def _toy(oid: str, k: int, shape: str, size: float) -> dict:
-    return _object(oid, (k % 50) * 0.2, (k // 50) * 0.2, size / 2,
+    return bench.box(oid, (k % 50) * 0.2, (k // 50) * 0.2, size / 2,
                    {"category": "toy", "instance": "geometric", "color": "blue", "shape": shape,
                     "size": size}, (size,) * 3)
 
@@ -163,7 +154,7 @@ def sorting_joint(n: int, variant: str, seed: int = 0) -> dict:
     sizes = np.array([(0.08, 0.06, 0.04), (0.07, 0.05, 0.03)])[shapes, rng.integers(0, 3, toys)]
     listed = [(("cube", "cylinder")[s], float(z)) for s, z in zip(shapes, sizes)] + grouping
     objects = [_toy(f"O{k + 1}", k, shape, size) for k, (shape, size) in enumerate(listed)]
-    objects.append(_object(f"O{len(objects) + 1}", -1.0, -1.0, 0.0025,
+    objects.append(bench.box(f"O{len(objects) + 1}", -1.0, -1.0, 0.0025,
                            {"category": "furniture", "instance": "table", "color": "red",
                             "shape": "rectangle", "size": 0.3}, (0.3, 0.12, 0.005)))
     return {"format": "kfsem.scene/1", "objects": objects}
@@ -180,7 +171,7 @@ _PER_BOX = 8  # fruits in a box: 4 x 2, 5.2 cm apart, so neighbours are next to 
 
 def _fruit(oid: str, x: float, y: float, z: float, kind: tuple[str, str, float]) -> dict:
     instance, color, size = kind
-    return _object(oid, x, y, z + size / 2, {"category": "fruit", "instance": instance,
+    return bench.box(oid, x, y, z + size / 2, {"category": "fruit", "instance": instance,
                                              "color": color, "shape": "sphere", "size": size},
                    (size,) * 3)
 
@@ -199,7 +190,7 @@ def serving_joint(n: int, variant: str, seed: int = 0) -> dict:
 
     def add_box(b: int, fruits: list[tuple[str, str, float]]) -> None:
         x, y = (b % 10) * 1.0 + 2.0, (b // 10) * 1.0 + 2.0
-        add(lambda oid: _object(oid, x, y, 0.04, _BOX, (0.21, 0.15, 0.08)))
+        add(lambda oid: bench.box(oid, x, y, 0.04, _BOX, (0.21, 0.15, 0.08)))
         for f, kind in enumerate(fruits):  # resting on the box's floor, 1 cm up
             add(lambda oid: _fruit(oid, x - 0.078 + 0.052 * (f % 4), y - 0.03 + 0.06 * (f // 4),
                                    0.01, kind))
@@ -212,7 +203,7 @@ def serving_joint(n: int, variant: str, seed: int = 0) -> dict:
     if variant == "highest":
         add_box(boxes, [mismatched[0], _MATCH])
         add(lambda oid: _fruit(oid, 0.5, 0.34, 0.02, _MATCH))
-    add(lambda oid: _object(oid, 0.5, 0.3, 0.01, {"category": "kitchen tool", "instance": "plate",
+    add(lambda oid: bench.box(oid, 0.5, 0.3, 0.01, {"category": "kitchen tool", "instance": "plate",
                                                   "color": "green", "shape": "rectangle",
                                                   "size": 0.26}, (0.26, 0.26, 0.02)))
     return {"format": "kfsem.scene/1", "objects": objects}
@@ -969,19 +960,13 @@ def collect(lines: list[dict], into: dict[tuple[str, str], Measured]) -> dict:
     return header
 
 
-def milliseconds(seconds: float) -> str:
-    if seconds < 0.01:
-        return f"{seconds * 1000:.2f} ms"
-    return f"{seconds * 1000:,.1f} ms" if seconds < 10 else f"{seconds:,.2f} s"
-
-
 def cell(m: Measured | None) -> str:
     if m is None:
         return "-"
     if m.seconds is None:
         return m.problem or "-"
     status = (m.answer or {}).get("status", "")
-    shown = milliseconds(m.seconds)
+    shown = bench_scale.milliseconds(m.seconds)
     if status == "unknown":
         return f"UNKNOWN {shown}"
     if "count" in (m.answer or {}):
@@ -1227,16 +1212,13 @@ def baseline(args: argparse.Namespace) -> None:
                       f"{ratio(a, b)} |", flush=True)
 
 
-def comma_list(text: str) -> list[str]:
-    return [part.strip() for part in text.split(",") if part.strip()]
-
-
 def parse_arguments(argv: list[str] | None = None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
-    parser.add_argument("--sizes", type=lambda s: [int(p.replace("_", "")) for p in comma_list(s)],
+    sizes = lambda text: [int(p.replace("_", "")) for p in bench_scale.comma_list(text)]
+    parser.add_argument("--sizes", type=sizes,
                         default=None, help="comma list of object counts (default "
                         "100,1000,10000,100000; --quick 100,1000)")
-    parser.add_argument("--shapes", type=comma_list, default=None,
+    parser.add_argument("--shapes", type=bench_scale.comma_list, default=None,
                         help="comma list of shapes (default: all; see the docstring)")
     parser.add_argument("--rounds", type=int, default=None,
                         help="interleaved rounds, least time kept (default 3; --quick 1)")
