@@ -133,6 +133,7 @@ JOINT_SIZES = (1_000, 10_000, 100_000)
 #: A call faster than QUICK_CALL seconds is run QUICK_REPEATS more times in its round and
 #: its least time kept: a 0.2 ms call varies more than that between two runs.
 QUICK_CALL, QUICK_REPEATS = 0.05, 10
+CELL_WIDTH = 48  # a table cell's longest reason
 
 
 # ---------------------------------------------------------------------- the scenes
@@ -963,8 +964,9 @@ def collect(lines: list[dict], into: dict[tuple[str, str], Measured]) -> dict:
 def cell(m: Measured | None) -> str:
     if m is None:
         return "-"
-    if m.seconds is None:
-        return m.problem or "-"
+    if m.seconds is None:  # the whole reason is in the "measured" line above the tables
+        problem = m.problem or "-"
+        return problem if len(problem) <= CELL_WIDTH else problem[:CELL_WIDTH - 3] + "..."
     status = (m.answer or {}).get("status", "")
     shown = bench_scale.milliseconds(m.seconds)
     if status == "unknown":
