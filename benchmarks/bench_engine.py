@@ -1058,7 +1058,8 @@ def measure(args: argparse.Namespace) -> tuple[Table, dict[tuple[str, int], dict
             for p in peers:
                 for call in ("solve", "count"):
                     m = row.get((p, call))
-                    if m is not None and m.problem and "timed out" in m.problem:
+                    if m is not None and ((m.problem and "timed out" in m.problem) or (
+                            m.answer or {}).get("status") == "unknown"):  # its own time limit
                         skipped.add(p)
                     elif m is None:
                         row[(p, call)] = Measured(problem=peers_header.get(
