@@ -7,6 +7,7 @@ object is used twice, found by trying every set; every repetition passes the che
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 from builders import cube, cylinder, scene_of, toy
 from random_tasks import seeded_case
@@ -255,3 +256,103 @@ def test_the_plan_is_json(bundled_models, bundled_scene):
     data = plan.to_dict()
     assert data["status"] == "feasible" and data["optimal"] and len(data["repetitions"]) == 2
     assert data["repetitions"][0]["assignment"] == {"c2": "O1", "c3": "O3"}
+
+
+def stacking_room(seed, n, colors):
+    """n cubes and cylinders of random colours, spread on a grid: every same-coloured
+    cube and cylinder make a tower, so the colours alone decide the repetitions."""
+    rng = np.random.default_rng(seed)
+    objects = [(cube if rng.random() < 0.5 else cylinder)(
+        f"O{k + 1}", str(rng.choice(colors)), x=0.2 * (k % 8), y=0.2 * (k // 8))
+        for k in range(n)]
+    return scene_of(*objects)
+
+
+def per_colour_bound(scene):
+    """At most one tower per cube and per cylinder of each colour."""
+    colours, shapes = scene.attributes["color"], scene.attributes["shape"]
+    return sum(min(sum(1 for c, s in zip(colours, shapes) if c == colour and s == "cube"),
+                   sum(1 for c, s in zip(colours, shapes) if c == colour and s == "cylinder"))
+               for colour in set(colours))
+
+
+def positions(model, scene, plan):
+    """Each repetition's position among the groupings in the documented order."""
+    order = [s.assignment for s in kf.enumerate_groupings(model, scene)]
+    return [order.index(r.assignment) for r in plan.repetitions]
+
+
+def by_cp_sat(monkeypatch, *args, **kwargs):
+    """The plan with the matching switched off: CP-SAT packs the listed groupings."""
+    with monkeypatch.context() as patch:
+        patch.setattr(repetitions, "_matched", lambda *a, **k: None)
+        return plan_repetitions(*args, **kwargs)
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_the_matching_plans_as_many_and_as_early_as_cp_sat(seed, bundled_models, monkeypatch):
+    """Forced on small scenes, the matching gives CP-SAT's number of repetitions and its
+    sum of positions (the documented tie-break), every repetition valid, and meets the
+    per-colour bound."""
+    model = bundled_models["stacking"]
+    scene = stacking_room(seed, 10 + seed % 12, ["red", "blue", "green"][:1 + seed % 3])
+    monkeypatch.setattr(repetitions, "MATCHED_FROM", 0)
+    matched = plan_repetitions(model, scene)
+    packed = by_cp_sat(monkeypatch, model, scene)
+    assert matched.optimal and matched.status is packed.status is kf.SolveStatus.FEASIBLE
+    assert len(matched) == len(packed) == per_colour_bound(scene)
+    assert sum(positions(model, scene, matched)) == sum(positions(model, scene, packed))
+    check_plan(model, scene, matched)
+
+
+@pytest.mark.parametrize("seed", small_cases(10))
+def test_the_matching_agrees_with_cp_sat_on_random_tasks(seed, monkeypatch):
+    model, scene = seeded_case(seed)
+    monkeypatch.setattr(repetitions, "MATCHED_FROM", 0)
+    matched, packed = plan_repetitions(model, scene), by_cp_sat(monkeypatch, model, scene)
+    assert (matched.status, matched.optimal, len(matched)) == (
+        packed.status, packed.optimal, len(packed))
+    assert sum(positions(model, scene, matched)) == sum(positions(model, scene, packed))
+    check_plan(model, scene, matched)
+
+
+def test_one_consumed_object_a_grouping_is_matched_too(bundled_models, bundled_scene,
+                                                       monkeypatch):
+    model, scene = bundled_models["serving"], bundled_scene("serving", "scene1")
+    shared = ["c3", "c4", "c5", "c6"]  # only the served fruit is used up
+    monkeypatch.setattr(repetitions, "MATCHED_FROM", 0)
+    matched = plan_repetitions(model, scene, shared=shared)
+    packed = by_cp_sat(monkeypatch, model, scene, shared=shared)
+    assert len(matched) == len(packed) and matched.optimal
+    assert positions(model, scene, matched) == positions(model, scene, packed)
+    check_plan(model, scene, matched)
+
+
+def test_a_large_one_to_one_stacking_plan_needs_no_cp_sat(bundled_models, monkeypatch):
+    """Hundreds of groupings of cubes on cylinders: a matching, solved without CP-SAT
+    (which took 2.8 s on 10,000 groupings), of the per-colour bound's size."""
+    model = bundled_models["stacking"]
+    scene = stacking_room(3, 120, ["red", "blue"])
+
+    def no_cp_sat(*args, **kwargs):
+        raise AssertionError("CP-SAT was asked to pack a matching")
+
+    monkeypatch.setattr(repetitions, "optimum", no_cp_sat)
+    assert len(kf.enumerate_groupings(model, scene)) > repetitions.MATCHED_FROM
+    plan = plan_repetitions(model, scene)
+    assert plan.optimal and len(plan) == per_colour_bound(scene)
+    check_plan(model, scene, plan)
+
+
+def test_an_objective_or_a_lower_maximum_still_packs_by_cp_sat(bundled_models, monkeypatch):
+    model = bundled_models["stacking"]
+    scene = stacking_room(3, 40, ["red"])
+    monkeypatch.setattr(repetitions, "MATCHED_FROM", 0)
+    most = per_colour_bound(scene)
+    capped = plan_repetitions(model, scene, max_repetitions=most - 1)
+    assert len(capped) == most - 1 and capped.optimal
+    assert positions(model, scene, capped) == positions(
+        model, scene, by_cp_sat(monkeypatch, model, scene, max_repetitions=most - 1))
+    costed = plan_repetitions(model, scene, objective=kf.BaseDistance())
+    assert len(costed) == most and costed.cost == pytest.approx(
+        by_cp_sat(monkeypatch, model, scene, objective=kf.BaseDistance()).cost, abs=1e-9)

@@ -2,7 +2,11 @@
 
 One CP-SAT packing model. When the scene has at most :data:`MAX_PACKED_GROUPINGS`
 groupings, they are enumerated and packed: one Boolean per grouping, at most one grouping
-per consumed object (a set packing, whose LP relaxation CP-SAT bounds well). Beyond that,
+per consumed object (a set packing, whose LP relaxation CP-SAT bounds well). Where each
+grouping consumes one object, or one of each of two sets of objects, that packing is a
+bipartite matching: past :data:`MATCHED_FROM` groupings, with no objective and no
+``max_repetitions`` below the most, it is solved as one (scipy's sparse assignment), not
+by CP-SAT, with the same number of repetitions and the same sum of positions. Beyond that,
 the compiled task is copied once per possible repetition, each copy switched on by its own
 literal (every guard of the copy equals it), the copies' consumed objects kept apart (an
 all-different over those that differ within a repetition, pairwise otherwise), and the
@@ -23,8 +27,9 @@ Repetitions are listed in execution order: by the id of the object their first c
 group takes (this also breaks the copies' symmetry). With an objective each repetition's
 cost is counted on its own (the hand starts from ``Travel.start`` for each) and the total
 is minimised among the plans with the most repetitions. Packing groupings, ties are broken
-by the groupings' positions in the documented order (the smallest sum wins); packing
-copies, by the solver's (deterministic) choice.
+by the groupings' positions in the documented order (the smallest sum wins); plans of
+equal sum, by the solver's (deterministic) choice, CP-SAT's or the assignment's, which may
+differ; packing copies, by the solver's (deterministic) choice.
 """
 
 from __future__ import annotations
@@ -33,7 +38,6 @@ import dataclasses
 from collections.abc import Collection
 from typing import TYPE_CHECKING
 
-import networkx as nx
 import numpy as np
 
 from ..deadline import Deadline, TimeLimitReached
@@ -55,11 +59,17 @@ if TYPE_CHECKING:  # ortools only when the packing runs CP-SAT
 
     from .session import Reproduction
 
-__all__ = ["plan_repetitions", "shared_groups", "MAX_PACKED_GROUPINGS", "MAX_PACKED_COPIES"]
+__all__ = ["plan_repetitions", "shared_groups", "MAX_PACKED_GROUPINGS", "MAX_PACKED_COPIES",
+           "MATCHED_FROM"]
 
 #: Up to this many groupings, the plan packs the groupings themselves (one Boolean each);
 #: beyond, it packs copies of the task's variables.
 MAX_PACKED_GROUPINGS = 200_000
+#: Beyond this many listed groupings, a packing that is a bipartite matching (see
+#: :func:`_matched`) is solved as one (LAPJV, milliseconds) instead of by CP-SAT (2.8 s
+#: for 10,000 groupings of 100 red cubes and 100 red cylinders); up to it CP-SAT keeps
+#: choosing among equally good plans as it always has, and the plans stay what they were.
+MATCHED_FROM = 100
 #: Beyond, at most this many copies of the task are packed; a scene that could hold more
 #: repetitions gets the greedy plan, proven the most only when consumed objects allow no
 #: more (a model of thousands of copies would not fit in memory).
@@ -76,18 +86,36 @@ SOLUTION_SECONDS = 1e-4
 def shared_groups(model: TaskModel) -> tuple[str, ...]:
     """The groups whose objects several repetitions may use (see the module doc)."""
     groups = model.object_groups
-    same = nx.Graph()
-    same.add_nodes_from(groups)
-    same.add_edges_from(c.groups for c in model.constraints() if c.identity == "same")
     moved = {g for g in groups if model.group(g).action == "grasp"}
     shared = []
-    for component in nx.connected_components(same):
+    for component in _one_object(model, groups):
         if component & moved:
             continue
         for g in component:
             if len(component) > 1 or model.group(g).role == "situational":
                 shared.append(g)
     return tuple(g for g in groups if g in shared)
+
+
+def _one_object(model: TaskModel, groups: Collection[str]) -> list[set[str]]:
+    """``groups`` in classes that are one object (joined by 'same object' constraints
+    among them), each class in the order of its first group."""
+    of = {g: g for g in groups}  # union-find: each group's representative
+
+    def root(g: str) -> str:
+        while of[g] != g:
+            of[g] = of[of[g]]
+            g = of[g]
+        return g
+
+    for c in model.constraints():
+        if c.identity == "same" and set(c.groups) <= of.keys():
+            a, b = (root(g) for g in c.groups)
+            of[b] = a
+    classes: dict[str, set[str]] = {}
+    for g in groups:
+        classes.setdefault(root(g), set()).add(g)
+    return list(classes.values())
 
 
 def plan_repetitions(model: TaskModel, scene: Scene, *, max_repetitions: int | None = None,
@@ -165,7 +193,11 @@ def plan_in(session: Reproduction, max_repetitions: int | None, objective: Objec
             return _plan(model, scene, greedy, table, shared, SolveStatus.FEASIBLE, True)
         if _building_time_only(deadline, len(greedy)):
             raise TimeLimitReached  # the greedy plan stopped to leave time to build it
-        if listed:  # (its model as measured: with the bound of candidates alone)
+        if listed:
+            matched = _matched(problem, rows, model, table, consumed, shared, bound)
+            if matched is not None:  # the packing's own optimum, without CP-SAT
+                return _plan(model, scene, matched, table, shared, SolveStatus.FEASIBLE, True)
+            # (its model as measured: with the bound of candidates alone)
             return _pack_groupings(model, scene, problem, rows, table, consumed, shared, bound,
                                    deadline)
         if most > MAX_PACKED_COPIES:  # too many copies of the task to pack: unproven
@@ -200,11 +232,7 @@ def _checked(shared: Collection[str], groups: tuple[str, ...]) -> tuple[str, ...
 
 def _most(problem: CompiledProblem, model: TaskModel, consumed: list[str]) -> int:
     """An upper bound on the repetitions: consumed objects run out."""
-    same = nx.Graph()
-    same.add_nodes_from(consumed)
-    same.add_edges_from(c.groups for c in model.constraints()
-                        if c.identity == "same" and set(c.groups) <= set(consumed))
-    classes = list(nx.connected_components(same))
+    classes = _one_object(model, consumed)
     pool = np.unique(np.concatenate([problem.candidates[g] for g in consumed]))
     fewest = min(int(problem.candidates[g].size) for g in consumed)
     return max(1, min(fewest, int(pool.size) // len(classes)))
@@ -224,6 +252,64 @@ def _most_by_values(problem: CompiledProblem, consumed: list[str], bound: int) -
             bound = min(bound, int(np.minimum(np.bincount(a, minlength=size),
                                               np.bincount(b, minlength=size)).sum()))
     return max(1, bound)
+
+
+def _matched(problem: CompiledProblem, rows: np.ndarray, model: TaskModel,
+             table: CostTable | None, consumed: list[str], shared: tuple[str, ...],
+             bound: int) -> list[list[int]] | None:
+    """:func:`_pack_groupings`' plan as a bipartite matching, or None where it is not one.
+
+    When each grouping consumes one object, or two that lie on two sides no object is on
+    both of, and no shared role takes a consumed object, the set packing is a matching
+    between the two sides (one side the groupings themselves for one object), and its
+    optimum (most repetitions, then the smallest sum of positions) a minimum-weight one:
+    LAPJV on the listed groupings (scipy's sparse assignment) instead of CP-SAT.
+    A cost table, or a ``bound`` below the largest matching, is left to CP-SAT.
+    """
+    if table is not None or len(rows) <= MATCHED_FROM:
+        return None
+    owners = [problem.groups.index(g) for g in _one_per_object(model, consumed)]
+    if len(owners) > 2:
+        return None  # a set packing of three sets or more: no matching
+    columns = [problem.groups.index(g) for g in consumed]
+    left = rows[:, owners[0]]
+    right = rows[:, owners[1]] if len(owners) == 2 else np.arange(len(rows))
+    if len(owners) == 2 and np.isin(left, right).any():
+        return None  # an object on both sides: a general matching, left to CP-SAT
+    taken = rows[:, columns]
+    one = (taken == left[:, None]) if len(owners) == 1 else (
+        (taken == left[:, None]) | (taken == right[:, None]))
+    if not one.all():
+        return None  # a consumed group on an object of its own: not one per owner
+    used = np.unique(taken)
+    if np.isin(rows[:, [problem.groups.index(g) for g in shared]], used).any():
+        return None  # a shared role on a consumed object: not a matching
+    # Dense numbering of each side's objects, a dummy partner per left object so that a
+    # full matching always exists, dearer than any real edges: the fewest dummies first
+    # (most repetitions), then the smallest sum of positions. Weights are whole numbers
+    # far below 2**53, so exact in floating point; none is zero (a zero is no edge).
+    a, ia = np.unique(left, return_inverse=True)
+    b, ib = np.unique(right, return_inverse=True)
+    # Groupings that differ in shared roles only consume the same pair: the first counts.
+    pairs, first = np.unique(ia * b.size + ib, return_index=True)
+    ia, ib = ia[first], ib[first]
+    dummy = float(len(rows)) * a.size + 1
+    if dummy * a.size >= 2.0 ** 52:
+        return None
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import min_weight_full_bipartite_matching
+
+    graph = csr_matrix((np.concatenate([first + 1.0, np.full(a.size, dummy)]),
+                        (np.concatenate([ia, np.arange(a.size)]),
+                         np.concatenate([ib, b.size + np.arange(a.size)]))),
+                       shape=(a.size, b.size + a.size))
+    matched, partner = min_weight_full_bipartite_matching(graph)
+    real = partner < b.size
+    picked = first[np.searchsorted(pairs, matched[real] * b.size + partner[real])]
+    if picked.size > bound:
+        return None  # max_repetitions below the largest matching: CP-SAT counts them
+    order = np.argsort(rows[picked, problem.groups.index(consumed[0])], kind="stable")
+    return rows[picked[order]].tolist()
 
 
 def _pack_groupings(model: TaskModel, scene: Scene, problem: CompiledProblem, rows: np.ndarray,
@@ -430,11 +516,7 @@ def _hint(cp: cp_model.CpModel, rows: list[list[int]], active: list, copies: lis
 
 def _one_per_object(model: TaskModel, consumed: list[str]) -> list[str]:
     """The first group of each set of consumed groups that are one object."""
-    same = nx.Graph()
-    same.add_nodes_from(consumed)
-    same.add_edges_from(c.groups for c in model.constraints()
-                        if c.identity == "same" and set(c.groups) <= set(consumed))
-    firsts = {min(component, key=consumed.index) for component in nx.connected_components(same)}
+    firsts = {min(component, key=consumed.index) for component in _one_object(model, consumed)}
     return [g for g in consumed if g in firsts]
 
 
