@@ -11,10 +11,13 @@ from __future__ import annotations
 import dataclasses
 import itertools
 
+import numpy as np
 import pytest
 from random_tasks import failing_seeds, seeded_case
 
 from kfsem_csp import KfsemError, SolveStatus, repairs, solve
+from kfsem_csp.reproduce import repairs as repairs_module
+from kfsem_csp.reproduce.session import Reproduction
 from kfsem_csp.verify.candidate_matrix import reference_groupings
 
 
@@ -170,3 +173,71 @@ def test_an_added_object_is_written_as_a_scene_file_object(bundled_models, bundl
     entry = {k: added[k] for k in ("id", "pose", "extent", "attributes")}
     alone = scene_from_dict({"format": "kfsem.scene/1", "objects": [entry]})
     assert alone.object_ids == (added["id"],)  # the scene loader reads it as it is
+
+
+def spread_serving(boxes, seed):
+    """A lemon on a plate, and boxes a metre apart holding one random fruit each: no fruit
+    is next to another, so no grouping (the next-to relation fails)."""
+    from builders import pose, scene_of
+
+    def box(oid, x, y, z, extent, **attributes):
+        return {"id": oid, "pose": pose(x, y, z), "attributes": attributes,
+                "extent": dict(zip("xyz", extent))}
+
+    rng = np.random.default_rng(seed)
+    sphere = {"category": "fruit", "shape": "sphere", "size": 0.05}
+    objects = [box("O1", 0.5, 0.3, 0.01, (0.26, 0.26, 0.02), category="kitchen tool",
+                   instance="plate", color="green", shape="rectangle", size=0.26),
+               box("O2", 0.5, 0.3, 0.045, (0.05,) * 3, **sphere, instance="lemon",
+                   color="lemon")]
+    for b in range(boxes):
+        x, y = 2.0 + b % 5, 2.0 + b // 5
+        fruit = str(rng.choice(["lemon", "apple", "orange"]))
+        objects += [box(f"O{len(objects) + 1}", x, y, 0.04, (0.21, 0.15, 0.08),
+                        category="furniture", instance="box", color="light brown",
+                        shape="rectangle", size=0.21),
+                    box(f"O{len(objects) + 2}", x, y, 0.035, (0.05,) * 3, **sphere,
+                        instance=fruit, color=fruit)]
+    return scene_of(*objects)
+
+
+def test_interchangeable_boxes_of_fruit_are_stood_for_by_their_first_ids(bundled_models):
+    """A box and its fruit are related (on), so they were all kept; clusters that map onto
+    each other, attributes and relations alike, now stand for each other: at most one per
+    group (six) of each of the three kinds of fruit, and the plate with its lemon."""
+    model = bundled_models["serving"]
+    scene = spread_serving(40, seed=1)
+    found = repairs(model, scene)
+    assert found.status is SolveStatus.FEASIBLE and found.items[0].cost == 2  # a lemon added
+    session = Reproduction(model, scene)
+    problem = repairs_module._RepairProblem(model, session.masks(), True, 2)
+    assert problem.pool.size <= 2 + 2 * 6 * 3 < scene.n_objects
+    assert problem.pool.tolist() == sorted(problem.pool.tolist())
+
+
+def full_pool(monkeypatch, *args, **kwargs):
+    """The repairs with every object in the model (no cluster compared)."""
+    with monkeypatch.context() as patch:
+        patch.setattr(repairs_module, "COMPARED_CLUSTER", 0)
+        return repairs(*args, **kwargs)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_standing_in_clusters_cost_what_every_object_costs(seed, bundled_models, monkeypatch):
+    model = bundled_models["serving"]
+    scene = spread_serving(3 + seed, seed)
+    reduced, everything = (repairs(model, scene, limit=2),
+                           full_pool(monkeypatch, model, scene, limit=2))
+    assert reduced.status is everything.status is SolveStatus.FEASIBLE
+    assert [r.cost for r in reduced.items] == [r.cost for r in everything.items]
+    for repair in reduced.items:
+        assert solve(model, repair.applied(scene)).assignment == repair.solution.assignment
+
+
+@pytest.mark.parametrize("seed", failing_seeds(6))
+def test_standing_in_clusters_cost_what_every_object_costs_on_random_tasks(seed, monkeypatch):
+    model, scene = seeded_case(seed)
+    reduced, everything = (repairs(model, scene, limit=2),
+                           full_pool(monkeypatch, model, scene, limit=2))
+    assert reduced.status is everything.status
+    assert [r.cost for r in reduced.items] == [r.cost for r in everything.items]

@@ -31,7 +31,9 @@ tight) is forbidden and the next is looked for.
 
 from __future__ import annotations
 
+import itertools
 import math
+from collections.abc import Collection
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -59,6 +61,9 @@ __all__ = ["repairs"]
 
 #: The extent given to an added object when the scene has none to take a median of (m).
 DEFAULT_EXTENT = 0.05
+#: Clusters of geometrically related objects up to this size are compared for
+#: interchangeable ones (by trying every numbering of the smaller: 3! = 6 each).
+COMPARED_CLUSTER = 3
 #: How far beyond the scene's objects an object with no geometric constraint is put (m).
 CLEARANCE = 0.5
 
@@ -398,8 +403,9 @@ class _Encoder:
             return
         # Geometry: the poses there are; an added object goes where the kind places it.
         pool = p.pool
-        ia, ib = np.nonzero(p.masks.pair(constraint, pool, pool))
-        pairs = list(zip(pool[ia].tolist(), pool[ib].tolist()))
+        everything = np.arange(p.n)
+        sources, targets = p.masks.pair_set(constraint, everything, everything).pairs(pool, pool)
+        pairs = list(zip(sources.tolist(), targets.tolist()))
         for s in constraint.groups:
             if constraint.placement(s == constraint.source) is not None:
                 added = [(v, o) for v in p.slots[s] for o in pool.tolist()]
@@ -420,28 +426,57 @@ def _pool(scene: Scene, masks: MaskCache, geometry: list[PairConstraint],
           domains: list[ObjectConstraint], attributes: list[str], groups: int) -> np.ndarray:
     """The objects a repair may use: all but the interchangeable ones.
 
-    Objects that no geometric constraint relates to any other object and that have the
-    same values of every attribute the model reads stand for each other: a repair uses
-    at most one per group of each such kind, so the first ``groups`` of each kind (by
-    id) stand for all of them, and the cheapest repairs cost the same.
+    Objects joined by the geometric constraints' pairs make clusters (an object no such
+    pair relates to another is a cluster of its own). Two clusters of at most
+    :data:`COMPARED_CLUSTER` objects are interchangeable when one maps onto the other
+    keeping every attribute the model reads, every domain that reads none (an operator's
+    pin) and every geometric pair: nothing else relates them, so a repair uses at most
+    ``groups`` clusters of each kind, and the first ``groups`` of each (by id) stand for
+    all of them at the same cost. Larger clusters are all kept.
     """
-    everything = np.arange(scene.n_objects)
-    related = np.zeros(scene.n_objects, dtype=bool)
-    for c in geometry:
-        mask = masks.pair(c, everything, everything)
-        related |= mask.any(axis=1) | mask.any(axis=0)
-    columns = [scene.attributes.get(a, (None,) * scene.n_objects) for a in attributes]
-    # Domains that read no attribute (an operator's pin) tell such objects apart too.
+    n = scene.n_objects
+    everything = np.arange(n)
+    links = [masks.pair_set(c, everything, everything).pairs(everything, everything)
+             for c in geometry]
+    columns = [scene.attributes.get(a, (None,) * n) for a in attributes]
     marks = [masks.unary(c) for c in domains]
+    kinds: dict[tuple, int] = {}
+    kind = [kinds.setdefault((*((type(column[o]).__name__, column[o]) for column in columns),
+                              *(bool(mark[o]) for mark in marks)), len(kinds))
+            for o in range(n)]
+    sources = np.concatenate([np.zeros(0, dtype=np.int64), *(a for a, _ in links)])
+    targets = np.concatenate([np.zeros(0, dtype=np.int64), *(b for _, b in links)])
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    _, cluster = connected_components(coo_matrix(
+        (np.ones(sources.size), (sources, targets)), shape=(n, n)), directed=False)
+    members: dict[int, list[int]] = {}
+    for o in range(n):
+        members.setdefault(int(cluster[o]), []).append(o)
+    inside: dict[int, list[tuple[int, int, int]]] = {}
+    for k, (a, b) in enumerate(links):
+        for s, t in zip(a.tolist(), b.tolist()):
+            inside.setdefault(int(cluster[s]), []).append((k, s, t))
     seen: dict[tuple, int] = {}
     keep = []
-    for o in range(scene.n_objects):
-        kind = (*((type(column[o]).__name__, column[o]) for column in columns),
-                *(bool(mark[o]) for mark in marks))
-        seen[kind] = seen.get(kind, 0) + (not related[o])
-        if related[o] or seen[kind] <= groups:
-            keep.append(o)
-    return np.array(keep, dtype=np.int64)
+    for c, objects in members.items():  # clusters in the id order of their first object
+        if len(objects) > COMPARED_CLUSTER:
+            keep += objects
+            continue
+        shape = min(_cluster_form(order, kind, inside.get(c, ()))
+                    for order in itertools.permutations(objects))
+        seen[shape] = seen.get(shape, 0) + 1
+        if seen[shape] <= groups:
+            keep += objects
+    return np.array(sorted(keep), dtype=np.int64)
+
+
+def _cluster_form(order: tuple[int, ...], kind: list[int],
+                  pairs: Collection[tuple[int, int, int]]) -> tuple:
+    """A cluster's kinds and geometric pairs, its objects numbered in ``order``."""
+    at = {o: i for i, o in enumerate(order)}
+    return (tuple(kind[o] for o in order), tuple(sorted((k, at[s], at[t]) for k, s, t in pairs)))
 
 
 def _placed(scene: Scene, partner: int, placed: str | None, extent: np.ndarray,
