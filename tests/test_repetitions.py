@@ -7,6 +7,8 @@ object is used twice, found by trying every set; every repetition passes the che
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pytest
 from builders import cube, cylinder, scene_of, toy
@@ -55,6 +57,7 @@ def check_plan(model, scene, plan):
     assert firsts == sorted(firsts)  # execution order: by the first consumed object
 
 
+@functools.cache  # collected by several tests: worked out once
 def small_cases(count):
     found = []
     for seed in range(300):
@@ -121,6 +124,23 @@ def test_a_packing_out_of_time_leaves_the_greedy_plan(seed, monkeypatch):
                                                                              plan.shared)
         assert plan.cost == pytest.approx(sum(r.cost for r in plan.repetitions))
         check_plan(model, scene, plan)
+
+
+@pytest.mark.parametrize("chunk", [1, 2, 5])
+@pytest.mark.parametrize("seed", small_cases(10)[:5])
+def test_the_greedy_plan_reads_the_rows_in_blocks_as_one_by_one(seed, chunk, monkeypatch):
+    """The first fit over the listed groupings, a block of rows at a time (blocks ending
+    anywhere, even inside one object's rows), is the greedy plan spelled out."""
+    model, scene = seeded_case(seed)
+
+    def out_of_time(*args, **kwargs):
+        raise repetitions.TimeLimitReached
+
+    monkeypatch.setattr(repetitions, "optimum", out_of_time)
+    monkeypatch.setattr(repetitions, "FIT_CHUNK", chunk)
+    plan = plan_repetitions(model, scene)
+    assert [r.assignment for r in plan.repetitions] == greedy_by_search(model, scene,
+                                                                         plan.shared)
 
 
 @pytest.mark.parametrize("seed", small_cases(10))

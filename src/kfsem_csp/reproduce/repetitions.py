@@ -78,6 +78,9 @@ MAX_PACKED_COPIES = 64
 #: more than a single solve's, since at 10,000 objects one CP-SAT search costs about a
 #: second and a dead end about a millisecond.
 GREEDY_DEAD_ENDS = 1024
+#: Listed groupings the greedy plan looks through at once (numpy over the block, Python
+#: per repetition taken: 0.45 s for 25,000 groupings one by one before).
+FIT_CHUNK = 1024
 #: Seconds a greedy plan keeps free before the deadline for each repetition it has, to
 #: build their Solutions in (measured about 50 us each: 1.5 s for 28,000 repetitions).
 SOLUTION_SECONDS = 1e-4
@@ -184,20 +187,20 @@ def plan_in(session: Reproduction, max_repetitions: int | None, objective: Objec
         if max_repetitions is not None:
             bound = min(bound, max_repetitions)
         most = _most_by_values(problem, consumed, bound)  # no plan has more
+        listed = len(rows) <= MAX_PACKED_GROUPINGS
+        if listed:
+            matched = _matched(problem, rows, model, table, consumed, shared, bound)
+            if matched is not None:  # the packing's own optimum, without CP-SAT
+                return _plan(model, scene, matched, table, shared, SolveStatus.FEASIBLE, True)
         greedy = _greedy(problem, rows, masks, consumed, shared, most, deadline)
         deadline.check()
-        listed = len(rows) <= MAX_PACKED_GROUPINGS
         # As many as consumed objects allow: proven. Packing listed groupings would pick
         # another plan of as many only for ties in its order, none with one repetition.
         if len(greedy) == most and table is None and (most == 1 or not listed):
             return _plan(model, scene, greedy, table, shared, SolveStatus.FEASIBLE, True)
         if _building_time_only(deadline, len(greedy)):
             raise TimeLimitReached  # the greedy plan stopped to leave time to build it
-        if listed:
-            matched = _matched(problem, rows, model, table, consumed, shared, bound)
-            if matched is not None:  # the packing's own optimum, without CP-SAT
-                return _plan(model, scene, matched, table, shared, SolveStatus.FEASIBLE, True)
-            # (its model as measured: with the bound of candidates alone)
+        if listed:  # (its model as measured: with the bound of candidates alone)
             return _pack_groupings(model, scene, problem, rows, table, consumed, shared, bound,
                                    deadline)
         if most > MAX_PACKED_COPIES:  # too many copies of the task to pack: unproven
@@ -459,11 +462,19 @@ def _greedy(problem: CompiledProblem, rows: np.ndarray, masks: MaskCache,
         unused[row] = False
         kept[[row[c] for c in consuming]] = False
 
-    for row in rows.tolist():
-        if len(plan) >= bound:
-            break
-        if all(free[k][o] for k, o in enumerate(row)):
-            take(row)
+    for start in range(0, len(rows), FIT_CHUNK):  # first fit, a block of rows at a time
+        block = rows[start:start + FIT_CHUNK]
+        at = 0
+        while len(plan) < bound:
+            # rows of the block whose objects are free, from ``at`` on (each take only
+            # takes objects away, so rows skipped stay skipped)
+            fits = np.logical_and.reduce([free[k][block[at:, k]] for k in range(len(groups))])
+            hits = np.flatnonzero(fits)
+            if not hits.size:
+                break
+            at += int(hits[0])
+            take(block[at].tolist())
+            at += 1
     if len(rows) > MAX_PACKED_GROUPINGS:  # the rows ran out: a search per repetition
         left = dict(problem.candidates)
         try:
