@@ -175,9 +175,10 @@ def test_an_added_object_is_written_as_a_scene_file_object(bundled_models, bundl
     assert alone.object_ids == (added["id"],)  # the scene loader reads it as it is
 
 
-def spread_serving(boxes, seed):
-    """A lemon on a plate, and boxes a metre apart holding one random fruit each: no fruit
-    is next to another, so no grouping (the next-to relation fails)."""
+def spread_serving(boxes, seed, fruits=1, served="lemon"):
+    """A fruit (a lemon) on a plate, and boxes a metre apart holding ``fruits`` random
+    fruits each, touching: with one a box no fruit is next to another, so no grouping
+    (the next-to relation fails)."""
     from builders import pose, scene_of
 
     def box(oid, x, y, z, extent, **attributes):
@@ -188,16 +189,17 @@ def spread_serving(boxes, seed):
     sphere = {"category": "fruit", "shape": "sphere", "size": 0.05}
     objects = [box("O1", 0.5, 0.3, 0.01, (0.26, 0.26, 0.02), category="kitchen tool",
                    instance="plate", color="green", shape="rectangle", size=0.26),
-               box("O2", 0.5, 0.3, 0.045, (0.05,) * 3, **sphere, instance="lemon",
-                   color="lemon")]
+               box("O2", 0.5, 0.3, 0.045, (0.05,) * 3, **sphere, instance=served,
+                   color=served)]
     for b in range(boxes):
         x, y = 2.0 + b % 5, 2.0 + b // 5
-        fruit = str(rng.choice(["lemon", "apple", "orange"]))
-        objects += [box(f"O{len(objects) + 1}", x, y, 0.04, (0.21, 0.15, 0.08),
-                        category="furniture", instance="box", color="light brown",
-                        shape="rectangle", size=0.21),
-                    box(f"O{len(objects) + 2}", x, y, 0.035, (0.05,) * 3, **sphere,
-                        instance=fruit, color=fruit)]
+        objects.append(box(f"O{len(objects) + 1}", x, y, 0.04, (0.21, 0.15, 0.08),
+                           category="furniture", instance="box", color="light brown",
+                           shape="rectangle", size=0.21))
+        for f in range(fruits):
+            fruit = str(rng.choice(["lemon", "apple", "orange"]))
+            objects.append(box(f"O{len(objects) + 1}", x - 0.08 + 0.04 * f, y, 0.035,
+                               (0.05,) * 3, **sphere, instance=fruit, color=fruit))
     return scene_of(*objects)
 
 
@@ -241,3 +243,60 @@ def test_standing_in_clusters_cost_what_every_object_costs_on_random_tasks(seed,
                            full_pool(monkeypatch, model, scene, limit=2))
     assert reduced.status is everything.status
     assert [r.cost for r in reduced.items] == [r.cost for r in everything.items]
+
+
+def staged(monkeypatch, few, *args, **kwargs):
+    """The repairs with the first one looked for among ``few`` objects, then proven."""
+    with monkeypatch.context() as patch:
+        patch.setattr(repairs_module, "STAGED_FROM", 0)
+        patch.setattr(repairs_module, "STAGED_OBJECTS", few)
+        return repairs(*args, **kwargs)
+
+
+def test_a_large_scene_s_first_repair_is_found_among_few_objects_and_proven(
+        bundled_models, monkeypatch):
+    """Boxes of touching fruit and a banana on the plate: CP-SAT took 12 s to find the
+    cheapest repair among 1,000 objects and 0.35 s to show that nothing cheaper exists, so
+    the first repair comes from the first objects and is proven over all of them."""
+    model = bundled_models["serving"]
+    scene = spread_serving(4, seed=2, fruits=3, served="banana")
+    everything = repairs(model, scene)
+    taken = []
+    cheapest_from_few = repairs_module._cheapest_from_few
+
+    def spy(*args):
+        taken.append(cheapest_from_few(*args))
+        return taken[-1]
+
+    monkeypatch.setattr(repairs_module, "_cheapest_from_few", spy)
+    found = staged(monkeypatch, 8, model, scene)
+    assert taken and taken[0] is not None  # the repair among 8 objects, proven
+    assert found.items == (taken[0],) and found.items[0].cost == everything.items[0].cost == 2
+    assert solve(model, found.items[0].applied(scene)).assignment == \
+        found.items[0].solution.assignment
+
+
+@pytest.mark.parametrize("few", [1, 3, 8])
+@pytest.mark.parametrize("seed", failing_seeds(5))
+def test_the_first_repair_among_few_objects_costs_what_it_costs_among_all(seed, few,
+                                                                          monkeypatch):
+    """Proven or not (a cheaper one among all objects, or none among the few: then all
+    of them are searched), the staged first repair is as cheap as the whole model's."""
+    model, scene = seeded_case(seed)
+    found, everything = staged(monkeypatch, few, model, scene), repairs(model, scene)
+    assert found.status is everything.status
+    assert [r.cost for r in found.items] == [r.cost for r in everything.items]
+    for repair in found.items:
+        assert solve(model, repair.applied(scene)).assignment == repair.solution.assignment
+
+
+@pytest.mark.parametrize("few", [1, 4, 12])
+def test_the_banana_s_first_repair_among_few_objects_costs_what_it_costs_among_all(
+        few, bundled_models, bundled_scene, monkeypatch):
+    model = bundled_models["serving"]
+    for scene in (bundled_scene("serving", "banana_on_plate"),
+                  spread_serving(3, seed=few, fruits=3, served="banana")):
+        for additions in (True, False):
+            found = staged(monkeypatch, few, model, scene, additions=additions)
+            everything = repairs(model, scene, additions=additions)
+            assert [r.cost for r in found.items] == [r.cost for r in everything.items]

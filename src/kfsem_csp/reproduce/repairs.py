@@ -40,7 +40,7 @@ import numpy as np
 from ortools.sat.python import cp_model
 
 from ..config import LearningConfig
-from ..deadline import TimeLimitReached
+from ..deadline import Deadline, TimeLimitReached
 from ..errors import KfsemError
 from ..geometry import world_half_extents
 from ..model.constraints import Constraint, ObjectConstraint, PairConstraint
@@ -51,7 +51,7 @@ from .compiler import selecting_constraints
 from .masks import MaskCache
 from .rules import Rules
 from .scene_typing import SceneColumns
-from .search import check_limit, optimum
+from .search import check_limit, new_solver, optimum, run_solver
 from .solving import solve
 
 if TYPE_CHECKING:
@@ -61,6 +61,11 @@ __all__ = ["repairs"]
 
 #: The extent given to an added object when the scene has none to take a median of (m).
 DEFAULT_EXTENT = 0.05
+#: Past this many objects a repair may use, the first repair (``limit=1``) is looked for
+#: among the first STAGED_OBJECTS of them and then proven the cheapest over all
+#: (:func:`_cheapest_from_few`).
+STAGED_FROM = 200
+STAGED_OBJECTS = 64
 #: Clusters of geometrically related objects up to this size are compared for
 #: interchangeable ones (by trying every numbering of the smaller: 3! = 6 each).
 COMPARED_CLUSTER = 3
@@ -115,6 +120,10 @@ def repairs_in(session: Reproduction, limit: int, additions: bool,
         masks = session.masks()
         problem = deadline.within(  # (its CP-SAT model grows with the scene)
             lambda: _RepairProblem(model, masks, additions, addition_cost))
+        if limit == 1 and problem.pool.size > STAGED_FROM:
+            quick = _cheapest_from_few(problem, additions, addition_cost, deadline)
+            if quick is not None:
+                return Repairs(SolveStatus.FEASIBLE, (quick,))
         found: list[Repair] = []
         while len(found) < limit:
             deadline.check()
@@ -137,6 +146,49 @@ def repairs_in(session: Reproduction, limit: int, additions: bool,
     if not found:
         return Repairs(SolveStatus.INFEASIBLE)
     return Repairs(SolveStatus.FEASIBLE, tuple(sorted(found, key=_order)))
+
+
+def _cheapest_from_few(problem: _RepairProblem, additions: bool, addition_cost: int,
+                       deadline: Deadline) -> Repair | None:
+    """The cheapest repair, found among the first :data:`STAGED_OBJECTS` objects that
+    ``problem`` may use and proven the cheapest on all of them; None where that fails.
+
+    On a large scene CP-SAT finds a repair slowly and refutes cheaper ones quickly (a
+    1,002-object serving scene: 12.7 s to find the cost-2 repair, 0.35 s to show that no
+    single change works), so the repair is looked for among a few objects, and only the
+    feasibility of a cheaper one over all of them. None (the caller optimises over all
+    objects as before) when the few objects give no repair, a cheaper one exists, or the
+    repair's placed objects give no grouping.
+    """
+    model, scene, masks = problem.model, problem.scene, problem.masks
+    few = deadline.within(lambda: _RepairProblem(model, masks, additions, addition_cost,
+                                                 pool=problem.pool[:STAGED_OBJECTS]))
+    solver = optimum(few.cp, deadline, presolve=False)
+    if solver is None:
+        return None
+    repair = few.read(solver)
+    if repair.cost > 1:  # (none costs less than one: the scene has no grouping)
+        cheaper = problem.cp.clone()
+        terms = list(zip(cheaper.proto.objective.vars, cheaper.proto.objective.coeffs))
+        cheaper.clear_objective()  # (which empties the proto's objective: read it before)
+        cheaper.add(sum(int(c) * cheaper.get_int_var_from_proto_index(v)
+                        for v, c in terms) <= repair.cost - 1)
+        checker = new_solver(deadline)
+        checker.parameters.cp_model_presolve = False
+        status = run_solver(checker, cheaper, deadline)
+        if status == cp_model.UNKNOWN:
+            raise TimeLimitReached
+        if status != cp_model.INFEASIBLE:
+            return None
+    left = deadline.remaining()
+    if left == 0.0:
+        raise TimeLimitReached
+    solution = solve(model, repair.applied(scene), time_limit=left)
+    if solution.status is SolveStatus.UNKNOWN:
+        raise TimeLimitReached
+    if not solution.feasible:
+        return None
+    return Repair(repair.changes, repair.additions, repair.cost, solution)
 
 
 def _order(repair: Repair) -> tuple:
@@ -184,7 +236,7 @@ class _RepairProblem:
     """One CP-SAT model of every repair of one scene, with what reads a solution back."""
 
     def __init__(self, model: TaskModel, masks: MaskCache, additions: bool,
-                 addition_cost: int) -> None:
+                 addition_cost: int, pool: np.ndarray | None = None) -> None:
         scene = masks.columns.scene
         self.model, self.scene, self.masks = model, scene, masks
         self.groups = groups = tuple(model.object_groups)
@@ -207,7 +259,8 @@ class _RepairProblem:
                       for i, g in enumerate(groups)}
         marks = [c for c in constraints if isinstance(c, ObjectConstraint)
                  and _reads_an_attribute(c) is None]
-        self.pool = pool = _pool(scene, masks, geometry, marks, self.attributes, len(groups))
+        self.pool = pool = (_pool(scene, masks, geometry, marks, self.attributes, len(groups))
+                            if pool is None else pool)
         self.x = {g: cp.new_int_var_from_domain(cp_model.Domain.from_values(
             [*pool.tolist(), *self.slots[g]]), g) for g in groups}
         self.added = {g: cp.new_bool_var(f"added:{g}") for g in groups}
