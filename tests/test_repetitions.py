@@ -376,3 +376,19 @@ def test_an_objective_or_a_lower_maximum_still_packs_by_cp_sat(bundled_models, m
     costed = plan_repetitions(model, scene, objective=kf.BaseDistance())
     assert len(costed) == most and costed.cost == pytest.approx(
         by_cp_sat(monkeypatch, model, scene, objective=kf.BaseDistance()).cost, abs=1e-9)
+
+
+def test_a_cp_sat_session_packs_a_matching_with_cp_sat(bundled_models, monkeypatch):
+    from kfsem_csp.reproduce.session import Reproduction
+
+    model = bundled_models["stacking"]
+    scene = stacking_room(3, 40, ["red", "blue"])
+    monkeypatch.setattr(repetitions, "MATCHED_FROM", 0)
+    packed = []
+    optimum = repetitions.optimum
+    monkeypatch.setattr(repetitions, "optimum", lambda *a, **k: packed.append(1) or optimum(
+        *a, **k))
+    plan = Reproduction(model, scene, engine="cp-sat").plan_repetitions()
+    assert packed and len(plan) == per_colour_bound(scene) and plan.optimal
+    assert positions(model, scene, plan) == positions(model, scene,
+                                                      by_cp_sat(monkeypatch, model, scene))

@@ -6,7 +6,8 @@ per consumed object (a set packing, whose LP relaxation CP-SAT bounds well). Whe
 grouping consumes one object, or one of each of two sets of objects, that packing is a
 bipartite matching: past :data:`MATCHED_FROM` groupings, with no objective and no
 ``max_repetitions`` below the most, it is solved as one (scipy's sparse assignment), not
-by CP-SAT, with the same number of repetitions and the same sum of positions. Beyond that,
+by CP-SAT, with the same number of repetitions and the same sum of positions (a session
+with ``engine="cp-sat"`` packs them with CP-SAT still). Beyond that,
 the compiled task is copied once per possible repetition, each copy switched on by its own
 literal (every guard of the copy equals it), the copies' consumed objects kept apart (an
 all-different over those that differ within a repetition, pairwise otherwise), and the
@@ -52,7 +53,7 @@ from .objectives import CostTable, Objective, cost_table
 from .optimizing import add_cost
 from .propagation_search import Undecided, first_grouping
 from .rules import Rules
-from .search import check_limit, load_cp_sat, new_solver, optimum, run_solver, search
+from .search import CP_SAT, check_limit, load_cp_sat, new_solver, optimum, run_solver, search
 
 if TYPE_CHECKING:  # ortools only when the packing runs CP-SAT
     from ortools.sat.python import cp_model
@@ -188,7 +189,7 @@ def plan_in(session: Reproduction, max_repetitions: int | None, objective: Objec
             bound = min(bound, max_repetitions)
         most = _most_by_values(problem, consumed, bound)  # no plan has more
         listed = len(rows) <= MAX_PACKED_GROUPINGS
-        if listed:
+        if listed and session.engine != CP_SAT:  # (engine="cp-sat": CP-SAT packs them)
             matched = _matched(problem, rows, model, table, consumed, shared, bound)
             if matched is not None:  # the packing's own optimum, without CP-SAT
                 return _plan(model, scene, matched, table, shared, SolveStatus.FEASIBLE, True)
