@@ -246,10 +246,11 @@ def test_standing_in_clusters_cost_what_every_object_costs_on_random_tasks(seed,
 
 
 def staged(monkeypatch, few, *args, **kwargs):
-    """The repairs with the first one looked for among ``few`` objects, then proven."""
+    """The repairs with the first one looked for among ``few`` objects a group (and their
+    partners), then proven."""
     with monkeypatch.context() as patch:
         patch.setattr(repairs_module, "STAGED_FROM", 0)
-        patch.setattr(repairs_module, "STAGED_OBJECTS", few)
+        patch.setattr(repairs_module, "STAGED_PER_GROUP", few)
         return repairs(*args, **kwargs)
 
 
@@ -269,14 +270,14 @@ def test_a_large_scene_s_first_repair_is_found_among_few_objects_and_proven(
         return taken[-1]
 
     monkeypatch.setattr(repairs_module, "_cheapest_from_few", spy)
-    found = staged(monkeypatch, 8, model, scene)
-    assert taken and taken[0] is not None  # the repair among 8 objects, proven
+    found = staged(monkeypatch, 2, model, scene)
+    assert taken and taken[0] is not None  # the repair among few objects, proven
     assert found.items == (taken[0],) and found.items[0].cost == everything.items[0].cost == 2
     assert solve(model, found.items[0].applied(scene)).assignment == \
         found.items[0].solution.assignment
 
 
-@pytest.mark.parametrize("few", [1, 3, 8])
+@pytest.mark.parametrize("few", [0, 1, 3])
 @pytest.mark.parametrize("seed", failing_seeds(5))
 def test_the_first_repair_among_few_objects_costs_what_it_costs_among_all(seed, few,
                                                                           monkeypatch):
@@ -290,7 +291,7 @@ def test_the_first_repair_among_few_objects_costs_what_it_costs_among_all(seed, 
         assert solve(model, repair.applied(scene)).assignment == repair.solution.assignment
 
 
-@pytest.mark.parametrize("few", [1, 4, 12])
+@pytest.mark.parametrize("few", [0, 1, 4])
 def test_the_banana_s_first_repair_among_few_objects_costs_what_it_costs_among_all(
         few, bundled_models, bundled_scene, monkeypatch):
     model = bundled_models["serving"]

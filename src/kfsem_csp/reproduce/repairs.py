@@ -62,10 +62,10 @@ __all__ = ["repairs"]
 #: The extent given to an added object when the scene has none to take a median of (m).
 DEFAULT_EXTENT = 0.05
 #: Past this many objects a repair may use, the first repair (``limit=1``) is looked for
-#: among the first STAGED_OBJECTS of them and then proven the cheapest over all
-#: (:func:`_cheapest_from_few`).
+#: among a few of them, STAGED_PER_GROUP a group and their geometric partners, and then
+#: proven the cheapest over all (:func:`_cheapest_from_few`).
 STAGED_FROM = 200
-STAGED_OBJECTS = 64
+STAGED_PER_GROUP = 4
 #: Clusters of geometrically related objects up to this size are compared for
 #: interchangeable ones (by trying every numbering of the smaller: 3! = 6 each).
 COMPARED_CLUSTER = 3
@@ -150,8 +150,8 @@ def repairs_in(session: Reproduction, limit: int, additions: bool,
 
 def _cheapest_from_few(problem: _RepairProblem, additions: bool, addition_cost: int,
                        deadline: Deadline) -> Repair | None:
-    """The cheapest repair, found among the first :data:`STAGED_OBJECTS` objects that
-    ``problem`` may use and proven the cheapest on all of them; None where that fails.
+    """The cheapest repair, found among a few of the objects ``problem`` may use
+    (:func:`_few`) and proven the cheapest on all of them; None where that fails.
 
     On a large scene CP-SAT finds a repair slowly and refutes cheaper ones quickly (a
     1,002-object serving scene: 12.7 s to find the cost-2 repair, 0.35 s to show that no
@@ -162,7 +162,7 @@ def _cheapest_from_few(problem: _RepairProblem, additions: bool, addition_cost: 
     """
     model, scene, masks = problem.model, problem.scene, problem.masks
     few = deadline.within(lambda: _RepairProblem(model, masks, additions, addition_cost,
-                                                 pool=problem.pool[:STAGED_OBJECTS]))
+                                                 pool=_few(problem)))
     solver = optimum(few.cp, deadline, presolve=False)
     if solver is None:
         return None
@@ -189,6 +189,28 @@ def _cheapest_from_few(problem: _RepairProblem, additions: bool, addition_cost: 
     if not solution.feasible:
         return None
     return Repair(repair.changes, repair.additions, repair.cost, solution)
+
+
+def _few(problem: _RepairProblem) -> np.ndarray:
+    """The objects a staged repair starts from: for each group the first
+    :data:`STAGED_PER_GROUP` objects that its domains allow (as they are, unrepaired),
+    with every object a geometric constraint pairs them with."""
+    masks, pool = problem.masks, problem.pool
+    domains = [c for c in selecting_constraints(problem.model) if isinstance(c, ObjectConstraint)]
+    chosen = []
+    for g in problem.groups:
+        allowed = np.ones(problem.n, dtype=bool)
+        for c in domains:
+            if c.group == g:
+                allowed &= masks.unary(c)
+        chosen.append(pool[allowed[pool]][:STAGED_PER_GROUP])
+    few = np.unique(np.concatenate(chosen))
+    everything = np.arange(problem.n)
+    partners = [few]
+    for relation in problem.geometry:
+        sources, targets = masks.pair_set(relation, everything, everything).pairs(pool, pool)
+        partners += [targets[np.isin(sources, few)], sources[np.isin(targets, few)]]
+    return np.unique(np.concatenate(partners))
 
 
 def _order(repair: Repair) -> tuple:
