@@ -26,11 +26,6 @@ ROOT = Path(__file__).resolve().parent.parent
 SCENES = ROOT / "instances"
 #: Loaded only by learning (scipy.stats, networkx) or by CP-SAT running (ortools).
 HEAVY = ("scipy.stats", "networkx", "networkx.algorithms", "ortools")
-#: Still imported at the top of reproduce/repetitions.py (connected_components), which
-#: reproduce/session.py imports: another part of issue 26 removes it; strict, so that the
-#: marker goes when it has.
-NETWORKX_IN_REPRODUCE = pytest.mark.xfail(
-    strict=True, reason="reproduce/repetitions.py imports networkx at the top")
 
 PROGRAM = f"""
 import sys
@@ -104,7 +99,6 @@ def test_reproducing_by_propagation_loads_neither_scipy_stats_nor_ortools(lines)
                         "'propagation'] []")
 
 
-@NETWORKX_IN_REPRODUCE
 def test_reproducing_loads_no_networkx(lines):
     assert lines[3] == "networkx after reproducing: []"
 
@@ -113,7 +107,6 @@ def test_kfsem_solve_loads_neither_scipy_stats_nor_ortools(solve_loaded):
     assert solve_loaded in ("loaded: []", "loaded: ['networkx', 'networkx.algorithms']")
 
 
-@NETWORKX_IN_REPRODUCE
 def test_kfsem_solve_loads_no_networkx(solve_loaded):
     assert solve_loaded == "loaded: []"
 
