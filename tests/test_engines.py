@@ -220,3 +220,40 @@ def test_a_session_keeps_one_compiled_problem_per_kind_of_domain():
     assert session.solve().decided_by == "propagation"  # the session's own engine again
     assert session.solve(engine="search").assignment == first.assignment
     assert session.solve(engine="cp-sat").assignment == first.assignment
+
+
+CALLS = {"solve": kf.solve, "enumerate_groupings": kf.enumerate_groupings,
+         "explain": kf.explain, "all_cores": kf.all_cores, "corrections": kf.corrections,
+         "repairs": kf.repairs, "plan_repetitions": kf.plan_repetitions}
+
+
+@pytest.mark.parametrize("name", CALLS)
+def test_every_reproduction_call_takes_an_engine_and_refuses_an_unknown_one(name):
+    model = kf.load_model("models/stacking.json")
+    scene = kf.load_scene("instances/stacking/scenes/two_pairs.json")
+    with pytest.raises(KfsemError, match="engine is"):
+        CALLS[name](model, scene, engine="numpy")
+    session = kf.Reproduction(model, scene)
+    method = {"enumerate_groupings": "groupings", "all_cores": "cores"}.get(name, name)
+    with pytest.raises(KfsemError, match="engine is"):
+        getattr(session, method)(engine="numpy")
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_the_operator_s_helpers_answer_alike_with_every_engine(engine):
+    model = kf.load_model("models/stacking.json")
+    failing = kf.load_scene("instances/stacking/scenes/case1.json")
+    repairs = kf.repairs(model, failing, engine=engine, limit=2)
+    assert [r.sentences() for r in repairs.items] == [
+        r.sentences() for r in kf.repairs(model, failing, limit=2).items]
+    fixes = kf.corrections(model, failing, engine=engine)
+    assert [[c.id for c in f.relaxed] for f in fixes.items] == [
+        [c.id for c in f.relaxed] for f in kf.corrections(model, failing).items]
+    cores = kf.all_cores(model, failing, engine=engine)
+    assert [[c.id for c in core] for core in cores.cores] == [
+        [c.id for c in core] for core in kf.all_cores(model, failing).cores]
+    two = kf.load_scene("instances/stacking/scenes/two_pairs.json")
+    plan = kf.plan_repetitions(model, two, engine=engine)
+    assert [s.assignment for s in plan.repetitions] == [
+        s.assignment for s in kf.plan_repetitions(model, two).repetitions]
+    assert len(plan) == 2

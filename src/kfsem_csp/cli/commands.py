@@ -116,7 +116,7 @@ def _repeat(args: argparse.Namespace, model: TaskModel, scene: Scene) -> int:
     from ..reproduce.repetitions import plan_repetitions
     plan = plan_repetitions(model, scene, max_repetitions=args.repeat or None,
                             objective=_objective(args), rules=_rules(args),
-                            time_limit=args.time_limit)
+                            time_limit=args.time_limit, engine=args.engine)
     # a plan cut short by the time limit still has repetitions to carry out
     code = EXIT_OK if plan.status is SolveStatus.UNKNOWN and len(plan) else _EXIT_OF[plan.status]
     with _reader_may_close():
@@ -185,7 +185,8 @@ def _explain(args: argparse.Namespace) -> int:
 
         fixes = corrections(model, scene, limit=args.fix, rules=rules, time_limit=left(),
                             engine=args.engine)
-        changes = repairs(model, scene, limit=args.fix, rules=rules, time_limit=left())
+        changes = repairs(model, scene, limit=args.fix, rules=rules, time_limit=left(),
+                          engine=args.engine)
     reasons = None
     if args.cores and explanation.status is SolveStatus.INFEASIBLE:
         reasons = all_cores(model, scene, limit=args.cores, rules=rules,

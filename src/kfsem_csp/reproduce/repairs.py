@@ -75,7 +75,7 @@ CLEARANCE = 0.5
 
 def repairs(model: TaskModel, scene: Scene, *, limit: int = 1, additions: bool = True,
             addition_cost: int = 2, rules: Rules | None = None,
-            time_limit: float | None = None) -> Repairs:
+            time_limit: float | None = None, engine: str = "auto") -> Repairs:
     """The cheapest changes to ``scene`` that give it a grouping.
 
     Parameters
@@ -93,6 +93,9 @@ def repairs(model: TaskModel, scene: Scene, *, limit: int = 1, additions: bool =
         a workspace), applied to the model for this call.
     time_limit
         Seconds for the whole call.
+    engine
+        What searches the repaired scene for its grouping (:func:`~kfsem_csp.solve`); the
+        cheapest repair is a CP-SAT optimum whatever the engine.
 
     Returns
     -------
@@ -103,7 +106,7 @@ def repairs(model: TaskModel, scene: Scene, *, limit: int = 1, additions: bool =
     """
     from .session import Reproduction
 
-    return Reproduction(model, scene, rules=rules).repairs(
+    return Reproduction(model, scene, rules=rules, engine=engine).repairs(
         limit=limit, additions=additions, addition_cost=addition_cost, time_limit=time_limit)
 
 
@@ -136,7 +139,8 @@ def repairs_in(session: Reproduction, limit: int, additions: bool,
             left = deadline.remaining()  # read once: 0.0 is no time limit solve() takes
             if left == 0.0:
                 raise TimeLimitReached
-            solution = solve(model, repair.applied(scene), time_limit=left)
+            solution = solve(model, repair.applied(scene), time_limit=left,
+                             engine=session.engine)
             if solution.status is SolveStatus.UNKNOWN:
                 raise TimeLimitReached
             if solution.feasible:

@@ -125,7 +125,7 @@ def _one_object(model: TaskModel, groups: Collection[str]) -> list[set[str]]:
 def plan_repetitions(model: TaskModel, scene: Scene, *, max_repetitions: int | None = None,
                      objective: Objective | None = None, rules: Rules | None = None,
                      shared: Collection[str] | None = None,
-                     time_limit: float | None = None) -> RepetitionPlan:
+                     time_limit: float | None = None, engine: str = "auto") -> RepetitionPlan:
     """The largest number of repetitions of the task in ``scene``, in execution order.
 
     Parameters
@@ -143,6 +143,9 @@ def plan_repetitions(model: TaskModel, scene: Scene, *, max_repetitions: int | N
         Seconds for the whole call; when it runs out, the best plan found so far (at
         least the greedy one, once a grouping is found) is returned with status
         ``UNKNOWN`` and ``optimal`` false.
+    engine
+        What lists the groupings and searches the greedy plan (:func:`~kfsem_csp.solve`);
+        with ``"cp-sat"`` CP-SAT also packs a plan that a matching would.
 
     Returns
     -------
@@ -154,7 +157,7 @@ def plan_repetitions(model: TaskModel, scene: Scene, *, max_repetitions: int | N
     """
     from .session import Reproduction
 
-    return Reproduction(model, scene, rules=rules).plan_repetitions(
+    return Reproduction(model, scene, rules=rules, engine=engine).plan_repetitions(
         max_repetitions=max_repetitions, objective=objective, shared=shared,
         time_limit=time_limit)
 
@@ -179,7 +182,8 @@ def plan_in(session: Reproduction, max_repetitions: int | None, objective: Objec
         masks = session.masks()
         problem = session.problem()
         # One search both tells whether there is a grouping and lists them for packing.
-        rows, status = search(problem, limit=MAX_PACKED_GROUPINGS + 1, deadline=deadline)
+        rows, status = search(problem, limit=MAX_PACKED_GROUPINGS + 1, deadline=deadline,
+                              engine=session.engine)
         if status is SolveStatus.UNKNOWN:
             raise TimeLimitReached
         if status is SolveStatus.INFEASIBLE:  # not even one (solve says why)

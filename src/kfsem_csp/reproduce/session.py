@@ -60,8 +60,9 @@ class Reproduction:
         (a call's own ``engine`` overrides it): ``"auto"`` (the numpy propagation search,
         CP-SAT when it gives up), ``"cp-sat"`` (CP-SAT alone, its domains cut by the unary
         constraints only) or ``"search"`` (the propagation search alone, without budgets).
-        All give the same answers in the same order. Costs, repairs and repetition plans
-        are CP-SAT optimisations whatever the engine.
+        All give the same answers in the same order. Costs, repairs and the map of
+        ``cores`` are CP-SAT optimisations whatever the engine; a repetition plan is packed
+        by a matching where one suffices (by CP-SAT with ``"cp-sat"``).
 
     Examples
     --------
