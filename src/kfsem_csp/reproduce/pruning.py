@@ -80,7 +80,7 @@ def arc_consistency(candidates: dict[str, np.ndarray], pairs: Sequence[Relation]
     """
     candidates = dict(candidates)
     narrowed_by: set[str] = set()
-    differ = distinct_cliques(tuple(pairs), tuple(candidates))
+    differ = distinct_cliques(pairs, list(candidates))
     passes = [[c for c in pairs if _pass(c) == number]
               for number in sorted({_pass(c) for c in pairs})]
     version = dict.fromkeys(candidates, 0)  # bumped whenever a group's domain shrinks

@@ -125,17 +125,20 @@ def cliques(neighbours: dict[str, set[str]], order: list[str]) -> list[list[str]
     return sorted(found, key=lambda c: [order.index(g) for g in c])
 
 
-@functools.lru_cache(maxsize=256)  # asked at every step of a search, of the same relations
-def distinct_cliques(relations: tuple[Relation, ...], order: tuple[str, ...]
-                     ) -> list[list[str]]:
+def distinct_cliques(relations: Sequence[Relation], order: Sequence[str]) -> list[list[str]]:
     """The maximal cliques of the groups that must select different objects (do not
     change the list: it is shared)."""
+    pairs = tuple(r.groups for r in relations if r.identity == "distinct")
+    return _distinct_cliques(pairs, tuple(order))
+
+
+@functools.lru_cache(maxsize=256)  # asked at every step of a search, of the same groups
+def _distinct_cliques(pairs: tuple[tuple[str, str], ...], order: tuple[str, ...]
+                      ) -> list[list[str]]:
     neighbours: dict[str, set[str]] = {g: set() for g in order}
-    for relation in relations:
-        if relation.identity == "distinct":
-            a, b = relation.groups
-            neighbours[a].add(b)
-            neighbours[b].add(a)
+    for a, b in pairs:
+        neighbours[a].add(b)
+        neighbours[b].add(a)
     return cliques(neighbours, list(order))
 
 
