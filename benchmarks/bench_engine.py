@@ -725,8 +725,15 @@ def alarm(seconds: float) -> Iterator[None]:
 
 
 def engines() -> tuple[str, ...]:
-    """The engines the installed library takes (``("",)``: it has no ``engine=``)."""
-    return ENGINES if "engine" in inspect.signature(kf.solve).parameters else ("",)
+    """The engines the installed library takes (``("",)``: it has no ``engine=``), those
+    of ``--engines`` only when given (handed to the children through the environment)."""
+    if "engine" not in inspect.signature(kf.solve).parameters:
+        return ("",)
+    chosen = os.environ.get(_ENGINES_VARIABLE)
+    return tuple(chosen.split(",")) if chosen else ENGINES
+
+
+_ENGINES_VARIABLE = "BENCH_ENGINE_ENGINES"
 
 
 def emit(**report: Any) -> None:
@@ -1239,12 +1246,20 @@ def parse_arguments(argv: list[str] | None = None) -> argparse.Namespace:
                         help="hard timeout of the library's child process (default 900 s)")
     parser.add_argument("--quick", action="store_true",
                         help="a smoke run: sizes 100,1000, one round")
+    parser.add_argument("--engines", default=None, metavar="LIST",
+                        help="comma list of the library's engines to time (default: all)")
     parser.add_argument("--baseline", metavar="REF", default=None,
                         help="also time solve on the ordinary shapes with the library at git REF")
     parser.add_argument("--child", nargs=3, metavar=("KIND", "SHAPE", "N"), help=argparse.SUPPRESS)
     parser.add_argument("--peers", default=",".join(PEERS), help=argparse.SUPPRESS)
     parser.add_argument("--solve-only", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
+    if args.engines:
+        unknown = set(args.engines.split(",")) - set(ENGINES)
+        if unknown:
+            parser.error(f"--engines: unknown {', '.join(sorted(unknown))}; give some of "
+                         + ", ".join(ENGINES))
+        os.environ[_ENGINES_VARIABLE] = args.engines
     if args.sizes is None:
         args.sizes = list(QUICK_SIZES if args.quick else DEFAULT_SIZES)
     if args.rounds is None:
