@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = ["PairSet", "SparsePairs", "KeyIntervals", "Filtered", "conjunction", "first_true",
-           "value_ranks", "MAX_LISTED"]
+           "value_ranks", "per_object", "MAX_LISTED"]
 
 #: Most pairs :func:`conjunction` lists to intersect parts it cannot fold into key
 #: intervals (a spatial relation, a part read backwards, intervals over two attributes).
@@ -409,6 +409,17 @@ def value_ranks(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     ranks = np.full(values.size, -1, dtype=np.int64)
     ranks[finite] = np.searchsorted(distinct, values[finite])
     return distinct, ranks
+
+
+def per_object(ranks: np.ndarray, low: np.ndarray, high: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """Each object's interval of ranks, from the intervals found per distinct value (rank
+    -1, a missing value, accepts nothing: [K, -1])."""
+    present = ranks >= 0
+    object_low = np.full(ranks.size, low.size, dtype=np.int64)
+    object_high = np.full(ranks.size, -1, dtype=np.int64)
+    object_low[present], object_high[present] = low[ranks[present]], high[ranks[present]]
+    return object_low, object_high
 
 
 def first_true(distinct: np.ndarray, sources: np.ndarray,

@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
-from ...pair_sets import KeyIntervals, first_true, value_ranks
+from ...pair_sets import KeyIntervals, first_true, per_object, value_ranks
 from ...precision import at_most
 from .base import number_text, raw_value, real_number
 from .registry import register
@@ -91,22 +91,22 @@ class LinearRelation(StoredEdge):
 
     def pair_set(self, columns: SceneColumns, rows: np.ndarray, cols: np.ndarray,
                  config: LearningConfig) -> KeyIntervals:
-        values = columns.numbers[self.attribute]
-        distinct, ranks = value_ranks(values)
-        with np.errstate(invalid="ignore", over="ignore"):  # a missing value passes nothing
-            centre = self.slope * values + self.intercept
+        distinct, ranks = value_ranks(columns.numbers[self.attribute])
+        with np.errstate(over="ignore"):
+            centre = self.slope * distinct + self.intercept  # per distinct value: sizes repeat
 
             def accepts(candidate: np.ndarray, who: np.ndarray) -> np.ndarray:
                 return at_most(np.abs(candidate - centre[who]), self.tolerance)
 
             # Accepted values are those between the first accepted one at or below the
             # centre and the last at or above it: the float test is monotone on each side.
-            low = first_true(distinct, np.arange(values.size),
+            everyone = np.arange(distinct.size)
+            low = first_true(distinct, everyone,
                              lambda v, who: accepts(v, who) | (v >= centre[who]))
-            past = first_true(distinct, np.arange(values.size),
+            past = first_true(distinct, everyone,
                               lambda v, who: ~accepts(v, who) & (v > centre[who]))
-        name = f"rank:{self.attribute}"
-        return KeyIntervals(ranks, low, past - 1, name, f"{self.id}")
+        low, high = per_object(ranks, low, past - 1)
+        return KeyIntervals(ranks, low, high, f"rank:{self.attribute}", f"{self.id}")
 
     def pair_mask(self, columns: SceneColumns, rows: np.ndarray, cols: np.ndarray,
                   config: LearningConfig) -> np.ndarray:

@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
-from ...pair_sets import KeyIntervals, first_true, value_ranks
+from ...pair_sets import KeyIntervals, first_true, per_object, value_ranks
 from ...precision import at_least
 from .base import number_text, raw_value, real_number
 from .registry import register
@@ -89,19 +89,19 @@ class OrderRelation(StoredEdge):
 
     def pair_set(self, columns: SceneColumns, rows: np.ndarray, cols: np.ndarray,
                  config: LearningConfig) -> KeyIntervals:
-        values = columns.numbers[self.attribute]
-        distinct, ranks = value_ranks(values)
-        everyone = np.arange(values.size)
-        with np.errstate(invalid="ignore"):  # a missing value (NaN) passes nothing
-            def accepts(candidate: np.ndarray, who: np.ndarray) -> np.ndarray:
-                return at_least(self._lead(values[who], candidate), self.margin)
+        distinct, ranks = value_ranks(columns.numbers[self.attribute])
+        everyone = np.arange(distinct.size)  # per distinct value: sizes repeat
 
-            if self.larger:  # accepted: every value from the first accepted one up
-                low = first_true(distinct, everyone, accepts)
-                high = np.full(values.size, distinct.size - 1, dtype=np.int64)
-            else:  # accepted: every value up to the last accepted one
-                low = np.zeros(values.size, dtype=np.int64)
-                high = first_true(distinct, everyone, lambda v, who: ~accepts(v, who)) - 1
+        def accepts(candidate: np.ndarray, who: np.ndarray) -> np.ndarray:
+            return at_least(self._lead(distinct[who], candidate), self.margin)
+
+        if self.larger:  # accepted: every value from the first accepted one up
+            low = first_true(distinct, everyone, accepts)
+            high = np.full(distinct.size, distinct.size - 1, dtype=np.int64)
+        else:  # accepted: every value up to the last accepted one
+            low = np.zeros(distinct.size, dtype=np.int64)
+            high = first_true(distinct, everyone, lambda v, who: ~accepts(v, who)) - 1
+        low, high = per_object(ranks, low, high)
         return KeyIntervals(ranks, low, high, f"rank:{self.attribute}", self.id)
 
     def pair_mask(self, columns: SceneColumns, rows: np.ndarray, cols: np.ndarray,
