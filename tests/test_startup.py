@@ -1,11 +1,21 @@
-"""Reading a model and reproducing load neither scipy.stats, networkx nor ortools (issue 26).
+"""Reading a model and reproducing load neither scipy (any of it), networkx nor ortools
+(issue 26).
 
 Importing kfsem_csp took 1.4-1.5 CPU seconds in a fresh process, most of it scipy.stats and
-networkx (whose package imports all of its algorithms), which only learning uses. A fresh
-interpreter is the only place where ``sys.modules`` shows what a use loads: one runs the
-library's reproduction path on the bundled scenes, one runs ``kfsem solve`` as the command does
-and tells at exit what it loaded, both started before the first test
-(``start_early``, see conftest.Early). The CPU this costs is measured by
+networkx (whose package imports all of its algorithms), which only learning uses; then
+``import scipy.spatial.transform`` alone cost about 0.5 s (it loads scipy.spatial, and with
+it scipy.sparse, scipy.linalg and scipy.special), for the quaternions of every solve, which
+``kfsem_csp.quaternions`` now computes in numpy. scipy is still loaded, inside the functions
+that need it, by learning, by reading a scene that has a ``transform`` (a frame to turn it
+into: ``scipy.spatial.transform``), by spatial relations over more than 4,096 object pairs
+(the k-d tree, ``scipy.spatial``), by the objectives and by the pictures; none of the bundled
+scenes needs any of these to be solved or explained.
+
+A fresh interpreter is the only place where ``sys.modules`` shows what a use loads: one runs
+the library's reproduction path on the bundled scenes, two run ``kfsem solve`` as the command
+does (a feasible stacking scene, and a serving scene with no grouping, whose explanation
+takes its spatial relations' boxes) and tell at exit what they loaded, all started before the
+first test (``start_early``, see conftest.Early). The CPU this costs is measured by
 ``benchmarks/bench_startup.py``, not asserted here.
 
 The model read without networkx must be the one its graph gives: ``model_from_dict`` takes
@@ -24,8 +34,9 @@ from kfsem_csp import ModelFileError, TaskModel, load_model, model_from_dict
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENES = ROOT / "instances"
-#: Loaded only by learning (scipy.stats, networkx) or by CP-SAT running (ortools).
-HEAVY = ("scipy.stats", "networkx", "networkx.algorithms", "ortools")
+#: Loaded only by learning (scipy, networkx), by the uses of scipy named above, or by CP-SAT
+#: running (ortools). Any scipy module loads the scipy package, so "scipy" stands for all.
+HEAVY = ("scipy", "networkx", "networkx.algorithms", "ortools")
 
 PROGRAM = f"""
 import sys
@@ -49,30 +60,40 @@ print("reproduced:", found, [name for name in loaded() if not name.startswith("n
 print("networkx after reproducing:", [name for name in loaded() if name.startswith("networkx")])
 """
 
-SOLVE = ["solve", str(ROOT / "models" / "stacking.json"),
-         str(SCENES / "stacking" / "scenes" / "two_pairs.json")]
-#: ``kfsem solve`` as the kfsem command runs it (the package's __main__), telling at exit
-#: which of the heavy modules it loaded.
-CLI = f"""
+#: Run name -> the ``kfsem solve`` arguments: a scene with a grouping, and one with none
+#: (serving: its spatial relations' boxes are built to explain it).
+SOLVES = {"startup kfsem solve": ["solve", str(ROOT / "models" / "stacking.json"),
+                                  str(SCENES / "stacking" / "scenes" / "two_pairs.json")],
+          "startup kfsem solve, no grouping": [
+              "solve", str(ROOT / "models" / "serving.json"),
+              str(SCENES / "serving" / "scenes" / "banana_on_plate.json")]}
+
+
+def _cli(arguments: list[str]) -> str:
+    """``kfsem`` with ``arguments`` as the command runs it (the package's __main__), telling
+    at exit which of the heavy modules it loaded."""
+    return f"""
 import atexit, runpy, sys
 atexit.register(lambda: print("loaded:", [name for name in {HEAVY!r} if name in sys.modules],
                               file=sys.stderr))
-sys.argv = ["kfsem", *{SOLVE!r}]
+sys.argv = ["kfsem", *{arguments!r}]
 runpy.run_module("kfsem_csp.cli", run_name="__main__", alter_sys=True)
 """
 
 
 def start_early(early):
-    """The two programs, started before the first test (conftest.Early)."""
+    """The three programs, started before the first test (conftest.Early)."""
     early.run("startup library", [sys.executable, "-c", PROGRAM])
-    early.run("startup kfsem solve", [sys.executable, "-c", CLI])
+    for name, arguments in SOLVES.items():
+        early.run(name, [sys.executable, "-c", _cli(arguments)])
 
 
-def _finished(early, name: str):
-    """The run ``name``, ended well (started now unless it was before the first test)."""
+def _finished(early, name: str, code: int = 0):
+    """The run ``name``, ended with exit ``code`` (started now unless it was before the first
+    test)."""
     start_early(early)
     done = early[name].result()
-    assert done.returncode == 0, done.stderr
+    assert done.returncode == code, done.stderr
     return done
 
 
@@ -82,11 +103,16 @@ def lines(early):
     return _finished(early, "startup library").stdout.splitlines()
 
 
-@pytest.fixture
-def solve_loaded(early):
-    """The heavy modules ``kfsem solve`` had loaded when it exited."""
-    done = _finished(early, "startup kfsem solve")
-    assert done.stdout.startswith(f"{SOLVE[-1]}: a grouping\n"), done.stdout
+@pytest.fixture(params=[(name, code) for name, code in zip(SOLVES, (0, 1))],
+                ids=["grouping", "no grouping"])
+def solve_loaded(early, request):
+    """The heavy modules ``kfsem solve`` had loaded when it exited, on a scene with a
+    grouping (exit 0) and on one with none (exit 1)."""
+    name, code = request.param
+    done = _finished(early, name, code)
+    scene = SOLVES[name][-1]
+    assert done.stdout.startswith(f"{scene}: a grouping\n" if code == 0
+                                  else f"{scene}:\n  no grouping exists:\n"), done.stdout
     return done.stderr.splitlines()[-1]
 
 
@@ -94,7 +120,7 @@ def test_importing_and_reading_a_model_and_scenes_load_no_heavy_module(lines):
     assert lines[:2] == ["imported: []", "read: []"]
 
 
-def test_reproducing_by_propagation_loads_neither_scipy_stats_nor_ortools(lines):
+def test_reproducing_by_propagation_loads_neither_scipy_nor_ortools(lines):
     assert lines[2] == ("reproduced: ['propagation', 'infeasible', 'propagation', "
                         "'propagation'] []")
 
@@ -103,11 +129,7 @@ def test_reproducing_loads_no_networkx(lines):
     assert lines[3] == "networkx after reproducing: []"
 
 
-def test_kfsem_solve_loads_neither_scipy_stats_nor_ortools(solve_loaded):
-    assert solve_loaded in ("loaded: []", "loaded: ['networkx', 'networkx.algorithms']")
-
-
-def test_kfsem_solve_loads_no_networkx(solve_loaded):
+def test_kfsem_solve_loads_no_heavy_module(solve_loaded):
     assert solve_loaded == "loaded: []"
 
 

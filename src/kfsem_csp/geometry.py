@@ -35,11 +35,10 @@ from itertools import chain
 from typing import Literal, NamedTuple
 
 import numpy as np
-from scipy.spatial import cKDTree
-from scipy.spatial.transform import Rotation
 
 from .errors import ModelFileError
 from .precision import at_most, slack
+from .quaternions import apply, as_matrix, multiply
 
 __all__ = [
     "RELATIONS",
@@ -74,7 +73,7 @@ RELATIONS: tuple[SpatialRelationName, ...] = ("on", "next_to", "has")
 
 def world_half_extents(orientations: np.ndarray, extents: np.ndarray) -> np.ndarray:
     """Half-extents (n, 3) of the world-axis-aligned boxes around oriented boxes."""
-    return _aligned_half(_rotation_matrices(orientations), extents)
+    return _aligned_half(as_matrix(orientations), extents)
 
 
 def _aligned_half(matrices: np.ndarray, extents: np.ndarray) -> np.ndarray:
@@ -95,16 +94,9 @@ class Boxes(NamedTuple):
     reach: np.ndarray  # half-diagonal of each world rectangle
 
 
-def _rotation_matrices(orientations: np.ndarray) -> np.ndarray:
-    """(n, 3, 3) rotation matrices; scipy refuses an empty read-only array, so none is asked."""
-    if len(orientations) == 0:
-        return np.zeros((0, 3, 3))
-    return Rotation.from_quat(orientations).as_matrix()
-
-
 def boxes_of(positions: np.ndarray, orientations: np.ndarray, extents: np.ndarray) -> Boxes:
     """The :class:`Boxes` of objects' centres, orientations (x, y, z, w) and full extents."""
-    matrices = _rotation_matrices(orientations)
+    matrices = as_matrix(orientations)
     half = _aligned_half(matrices, extents)
     return Boxes(positions, matrices.transpose(0, 2, 1), extents, half,
                  positions[:, 2] - half[:, 2], positions[:, 2] + half[:, 2],
@@ -146,6 +138,8 @@ def _near_pairs(boxes: Boxes, rows: np.ndarray, cols: np.ndarray,
         apart = np.hypot(*(positions[rows, None, :2] - positions[None, cols, :2]).transpose(2, 0, 1))
         i, j = np.nonzero(apart <= radius[:, None])
         return i.astype(np.int64), j.astype(np.int64)
+    from scipy.spatial import cKDTree  # scipy.spatial costs ~0.5 s to import: large scenes only
+
     tree = cKDTree(positions[cols, :2])
     found = tree.query_ball_point(positions[rows, :2], r=radius)
     lengths = np.fromiter(map(len, found), dtype=np.int64, count=len(found))
@@ -182,7 +176,7 @@ def footprint_contains(points: np.ndarray, centres: np.ndarray, orientations: np
     when the three intervals meet. The edges are inclusive with the slack of
     :mod:`kfsem_csp.precision`.
     """
-    axes = _rotation_matrices(orientations).transpose(0, 2, 1)
+    axes = as_matrix(orientations).transpose(0, 2, 1)
     return _in_shadow(np.asarray(points, dtype=float), np.asarray(centres, dtype=float), axes,
                       np.asarray(extents, dtype=float))
 
@@ -352,7 +346,9 @@ def relation_matrix_in(relation: str, boxes: Boxes, rows: np.ndarray, cols: np.n
 
 def relative_pose(frame_position: np.ndarray, frame_orientation: np.ndarray,
                   position: np.ndarray, orientation: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """A pose expressed in another pose's frame: ``frame^-1 * pose``."""
+    """A pose expressed in another pose's frame: ``frame^-1 * pose`` (learning only)."""
+    from scipy.spatial.transform import Rotation  # not on the reproduction path
+
     to_frame = Rotation.from_quat(frame_orientation).inv()
     rel_position = to_frame.apply(np.asarray(position) - np.asarray(frame_position))
     rel_orientation = (to_frame * Rotation.from_quat(orientation)).as_quat()
@@ -362,10 +358,8 @@ def relative_pose(frame_position: np.ndarray, frame_orientation: np.ndarray,
 def compose_pose(frame_position: np.ndarray, frame_orientation: np.ndarray,
                  rel_position: np.ndarray, rel_orientation: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The inverse of :func:`relative_pose`: ``frame * relative``."""
-    frame = Rotation.from_quat(frame_orientation)
-    position = np.asarray(frame_position) + frame.apply(rel_position)
-    orientation = (frame * Rotation.from_quat(rel_orientation)).as_quat()
-    return position, orientation
+    position = np.asarray(frame_position) + apply(frame_orientation, rel_position)
+    return position, multiply(frame_orientation, rel_orientation)
 
 
 def compose_pose_floats(frame_position: Sequence[float], frame_orientation: Sequence[float],
@@ -373,11 +367,11 @@ def compose_pose_floats(frame_position: Sequence[float], frame_orientation: Sequ
                         ) -> tuple[tuple[float, float, float], tuple[float, float, float, float]]:
     """:func:`compose_pose` for one pose in plain floats, for the few targets of a solve.
 
-    Each call of scipy's ``Rotation`` pays about 10 us on its array front end, and one
-    composition takes five of them: most of what a paper-size ``solve()`` spends on its
-    targets. This is the same arithmetic (the rotated offset ``v + w t + u x t`` with
-    ``t = 2 u x v``, and the Hamilton product), on normalised quaternions as scipy
-    normalises them; the tests hold it to :func:`compose_pose`.
+    :func:`compose_pose` on arrays of one pose spends 0.05-0.15 ms on numpy's per-call
+    overhead (scipy's ``Rotation`` took as long): most of what a paper-size ``solve()``
+    would spend on its targets. This is the same composition (the rotated offset
+    ``v + w t + u x t`` with ``t = 2 u x v``, and the Hamilton product), on normalised
+    quaternions as scipy normalises them; the tests hold it to :func:`compose_pose`.
     """
     px, py, pz = frame_position
     ux, uy, uz, w = _unit(frame_orientation)
@@ -407,6 +401,8 @@ def mean_pose(positions: np.ndarray, orientations: np.ndarray) -> dict:
     deviation of each position axis and the RMS angle (degrees) between each
     sample's orientation and the mean.
     """
+    from scipy.spatial.transform import Rotation  # learning only: not on the reproduction path
+
     positions = np.asarray(positions, dtype=float)
     rotations = Rotation.from_quat(orientations)
     mean_rotation = rotations.mean()  # Markley et al. (2007)

@@ -19,12 +19,12 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from .geometry import compose_pose_floats
 from .model.constraints import Constraint
 from .model.groups import Pose
 from .model.task_model import TaskModel
+from .quaternions import as_matrix
 from .records import Scene, implied_extent
 
 __all__ = [
@@ -101,7 +101,7 @@ class Target:
     def matrix(self) -> np.ndarray:
         """The pose as a 4x4 homogeneous transform (world frame), as robot APIs take it."""
         transform = np.eye(4)
-        transform[:3, :3] = Rotation.from_quat(self.orientation).as_matrix()
+        transform[:3, :3] = as_matrix(self.orientation)
         transform[:3, 3] = self.position
         return transform
 

@@ -28,7 +28,6 @@ from pathlib import Path
 from typing import Any, NamedTuple
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from ..errors import InputFormatError, KfsemError, Place
 from ..records import (
@@ -715,6 +714,9 @@ def _scene_fields(columns: _Columns, frame: str, source: str | None,
                   transform: _Transform | None = None) -> dict[str, Any]:
     positions, orientations = columns.positions, columns.orientations
     if transform is not None:  # every pose moved into the frame the transform names
+        # scipy.spatial costs ~0.5 s of CPU to import: only a scene with a transform pays it
+        from scipy.spatial.transform import Rotation
+
         turn = Rotation.from_quat(np.asarray(transform.orientation, dtype=float))
         positions = np.asarray(positions, dtype=float).reshape(-1, 3)
         orientations = np.asarray(orientations, dtype=float).reshape(-1, 4)

@@ -27,7 +27,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from ..errors import ObjectiveError
 from ..geometry import RELATIONS, boxes_of, relation_pairs_in
@@ -233,6 +232,9 @@ class _Targets:
             if scene.n_objects == 0:
                 self._cache[group] = np.zeros((0, 3))
             else:
+                # scipy.spatial costs ~0.5 s of CPU to import: only an objective pays it
+                from scipy.spatial.transform import Rotation
+
                 turned = Rotation.from_quat(scene.orientations).apply(local)
                 self._cache[group] = scene.positions + turned
         return self._cache[group]
