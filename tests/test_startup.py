@@ -8,8 +8,8 @@ it scipy.sparse, scipy.linalg and scipy.special), for the quaternions of every s
 ``kfsem_csp.quaternions`` now computes in numpy. scipy is still loaded, inside the functions
 that need it, by learning, by reading a scene that has a ``transform`` (a frame to turn it
 into: ``scipy.spatial.transform``), by spatial relations over more than 4,096 object pairs
-(the k-d tree, ``scipy.spatial``), by the objectives, by the planners (``repairs`` and
-``plan_repetitions``: ``scipy.sparse``) and by the pictures; none of the bundled scenes needs
+(the k-d tree, ``scipy.spatial``), by the planners (``repairs`` and ``plan_repetitions``:
+``scipy.sparse``) and by the pictures; none of the bundled scenes needs
 any of these to be solved or explained.
 
 A fresh interpreter is the only place where ``sys.modules`` shows what a use loads: one runs

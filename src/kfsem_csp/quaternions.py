@@ -12,12 +12,13 @@ a relation's bounds are decided alike. ``tests/test_quaternions.py`` holds them 
 The project's guide says to use scipy's ``Rotation`` for quaternions rather than write them
 again; issue 26's start-up target (``kfsem solve`` within 0.5 s of CPU in a fresh process)
 overrides it for these few operations, which reproducing needs (the boxes of the spatial
-relations, the targets of a workspace rule, a target's matrix), and only for them: ``import
-scipy.spatial.transform`` alone costs about 0.5 s, as it loads scipy.spatial and with it
-scipy.sparse, scipy.linalg and scipy.special (``docs/reproduction.md``, "Start-up"). Learning
-(beyond the boxes, which it shares so that the relations have one definition), Markley
-averaging (``Rotation.mean``), bag import, a scene's frame transform, the objectives and the
-pictures keep scipy's ``Rotation``.
+relations, the targets of a workspace rule and of an objective, a target's matrix), and only
+for them: ``import scipy.spatial.transform`` alone costs about 0.5 s, as it loads
+scipy.spatial and with it scipy.sparse, scipy.linalg and scipy.special
+(``docs/reproduction.md``, "Start-up"); imported inside a call instead, it would spend that
+within the call's time limit. Learning (beyond the boxes, which it shares so that the
+relations have one definition), Markley averaging (``Rotation.mean``), bag import, a scene's
+frame transform and the pictures keep scipy's ``Rotation``.
 """
 
 from __future__ import annotations

@@ -32,6 +32,7 @@ from ..errors import ObjectiveError
 from ..geometry import RELATIONS, boxes_of, relation_pairs_in
 from ..model.task_model import TaskModel
 from ..pair_sets import SparsePairs
+from ..quaternions import apply
 from ..records import Scene, point, read_as, read_fields
 
 __all__ = ["RESOLUTION", "MAX_COST_METRES", "Travel", "BaseDistance", "NotInGoal", "Weights", "Objective",
@@ -232,10 +233,7 @@ class _Targets:
             if scene.n_objects == 0:
                 self._cache[group] = np.zeros((0, 3))
             else:
-                # scipy.spatial costs ~0.5 s of CPU to import: only an objective pays it
-                from scipy.spatial.transform import Rotation
-
-                turned = Rotation.from_quat(scene.orientations).apply(local)
+                turned = apply(scene.orientations, local)
                 self._cache[group] = scene.positions + turned
         return self._cache[group]
 
