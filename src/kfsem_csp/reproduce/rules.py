@@ -428,8 +428,6 @@ class InWorkspace(RuleConstraint):
 
     def targets(self, scene: Scene) -> np.ndarray:
         """(N, 3): the target position each scene object would give the group."""
-        if scene.n_objects == 0:  # scipy refuses an empty read-only quaternion array
-            return np.zeros((0, 3))
         positions, _ = compose_pose(scene.positions, scene.orientations,
                                     np.asarray(self.position), np.asarray(self.orientation))
         return np.asarray(positions, dtype=float)
