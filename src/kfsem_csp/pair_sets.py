@@ -229,10 +229,8 @@ class Filtered:
     filters: tuple[tuple[PairSet, bool], ...]  # (part, read backwards)
 
     def contains(self, sources: np.ndarray, targets: np.ndarray) -> np.ndarray:
-        keep = self.primary.contains(sources, targets)
-        for part, backwards in self.filters:
-            keep &= part.contains(targets, sources) if backwards else part.contains(sources, targets)
-        return keep
+        return (self.primary.contains(sources, targets)
+                & _allowed_by_all(self.filters, sources, targets))
 
     def partners(self, sources: np.ndarray, cols: np.ndarray
                  ) -> tuple[np.ndarray, np.ndarray]:
@@ -311,11 +309,18 @@ def conjunction(parts: Sequence[tuple[PairSet, bool]], rows: np.ndarray,
     return Filtered(folded, tuple(others))
 
 
+def _allowed_by_all(parts: Sequence[tuple[PairSet, bool]], sources: np.ndarray,
+                    targets: np.ndarray) -> np.ndarray:
+    """Elementwise: does every part (read backwards where marked) allow the pair?"""
+    keep = np.ones(sources.size, dtype=bool)
+    for part, backwards in parts:
+        keep &= part.contains(targets, sources) if backwards else part.contains(sources, targets)
+    return keep
+
+
 def _filtered_list(sources: np.ndarray, targets: np.ndarray,
                    rest: Sequence[tuple[PairSet, bool]]) -> SparsePairs:
-    keep = np.ones(sources.size, dtype=bool)
-    for part, backwards in rest:
-        keep &= part.contains(targets, sources) if backwards else part.contains(sources, targets)
+    keep = _allowed_by_all(rest, sources, targets)
     return SparsePairs(sources[keep], targets[keep])
 
 

@@ -165,8 +165,7 @@ class _Encoder:
         rows, cols = (self._candidates[g] for g in which.groups)
         if (isinstance(pairs, KeyIntervals) and rows.size and cols.size
                 and pairs.count(rows, cols) > LISTED_PAIRS):
-            source, target = which.groups
-            self._within_intervals((source, target), pairs, enforced)
+            self._within_intervals(which.groups, pairs, enforced)
             return
         scene = self._masks.columns.scene
         a_objects, b_objects = pairs.pairs(rows, cols)
@@ -182,7 +181,7 @@ class _Encoder:
         a, b = (self.variables[g] for g in which.groups)
         self._allowed(n * a + b, allowed, which.id, enforced)
 
-    def _within_intervals(self, groups: tuple[str, str], pairs: KeyIntervals,
+    def _within_intervals(self, groups: tuple[str, ...], pairs: KeyIntervals,
                           enforced: Sequence[IntVar]) -> None:
         """``enforced => low[x_a] <= key[x_b] <= high[x_a]``, through element constraints."""
         source, target = groups
@@ -304,12 +303,10 @@ def encode(groups: tuple[str, ...], constraints: Sequence[Constraint],
         for relation in relations:
             if deadline is not None:
                 deadline.check()
-            if relation.identity == "same":
-                encoder.same_object(relation.members[0], None)
-            elif relation.identity == "distinct":
-                encoder.different_objects(relation.members[0], None)
-            else:
+            if relation.has_pair_set:
                 encoder.allow_set(relation, pair_sets[relation.id], [])
+            else:  # an identity encodes itself, here enforced always
+                relation.members[0].encode(encoder, None)
         encoder.add_all_different()
         return encoder.problem, encoder.variables
 

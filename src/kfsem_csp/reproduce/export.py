@@ -59,11 +59,10 @@ def cp_model(model: TaskModel, scene: Scene, *, rules: Rules | None = None) -> c
     everything = np.arange(scene.n_objects)
     problem = encode(groups, selecting_constraints(model), {g: everything for g in groups},
                      MaskCache(model, scene))
-    exported = problem.cp_model.clone()
+    exported = problem.cp_model  # built for this call alone: added to, not copied
     exported.add_assumptions(problem.literals)
-    variables = [exported.get_int_var_from_proto_index(problem.variables[g].index)
-                 for g in groups]
-    exported.add_decision_strategy(variables, cp_sat.CHOOSE_FIRST, cp_sat.SELECT_MIN_VALUE)
+    exported.add_decision_strategy([problem.variables[g] for g in groups], cp_sat.CHOOSE_FIRST,
+                                   cp_sat.SELECT_MIN_VALUE)
     exported.name = json.dumps({
         "format": HEADER_FORMAT, "scene": scene.source or None, "frame": scene.frame,
         "groups": list(groups), "objects": list(scene.object_ids),

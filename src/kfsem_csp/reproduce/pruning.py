@@ -125,5 +125,5 @@ def _check_all_different(candidates: dict[str, np.ndarray], differ: list[list[st
             narrowed_by.update(r.id for r in pairs
                                if r.identity == "distinct" and set(r.groups) <= members)
             candidates[min(clique, key=lambda g: candidates[g].size)] = \
-                candidates[clique[0]][:0]
+                np.zeros(0, dtype=np.int64)
             return

@@ -186,8 +186,8 @@ def search(problem: CompiledProblem, *, limit: int | None = None,
            deadline: Deadline | None = None,
            progress: Callable[[int], None] | None = None,
            engine: str = "auto") -> tuple[np.ndarray, SolveStatus]:
-    """Groupings of a compiled problem as rows of object indices, with all literals true
-    (:func:`search_by`, without saying which engine decided)."""
+    """Groupings of a compiled problem as rows of object indices (:func:`search_by`,
+    without saying which engine decided)."""
     rows, status, _ = search_by(problem, limit=limit, deadline=deadline, progress=progress,
                                 engine=engine)
     return rows, status
@@ -197,8 +197,8 @@ def search_by(problem: CompiledProblem, *, limit: int | None = None,
               deadline: Deadline | None = None,
               progress: Callable[[int], None] | None = None,
               engine: str = "auto") -> tuple[np.ndarray, SolveStatus, str]:
-    """Groupings of a compiled problem as rows of object indices, with all literals true,
-    and what decided them: ``"propagation"`` (numpy, no CP-SAT model built) or
+    """Groupings of a compiled problem as rows of object indices, every constraint
+    holding, and what decided them: ``"propagation"`` (numpy, no CP-SAT model built) or
     ``"cp-sat"``.
 
     ``engine`` (:data:`ENGINES`): ``"auto"`` searches by propagation within its budgets and
