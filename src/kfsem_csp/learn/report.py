@@ -34,11 +34,7 @@ def _orderings_left_to_chance(model: TaskModel) -> Iterator[str]:
     was learned, and the operator may want one."""
     config = model.config
     groups = model.object_groups
-    same = nx.Graph()
-    same.add_nodes_from(groups)
-    same.add_edges_from(c.groups for c in model.constraints() if c.identity == "same")
-    firsts = [min(c, key=groups.index) for c in nx.connected_components(same)]
-    shown = [g for g in groups if g in firsts]  # one group per object
+    shown = model.one_per_object(groups)  # one group per object
     for name in (a for a, kind in model.attributes.items() if kind == "continuous"):
         settings = config.for_attribute(name)
         if not (math.isfinite(settings.order_margin) and 0 < settings.order_p_value < 1):

@@ -17,7 +17,7 @@ never import networkx, whose package loads all of its algorithms.
 from __future__ import annotations
 
 import functools
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Collection, Iterator, Mapping, Sequence
 from typing import TYPE_CHECKING, Any, TypeVar
 
 from ..config import LearningConfig
@@ -164,6 +164,31 @@ class TaskModel:
         """Groups that select a scene object (one CP-SAT variable each)."""
         return [g for g in self._order if self._nodes[g].get("frame") == "object"
                 or self._nodes[g]["kind"] == "situational"]
+
+    def one_object(self, groups: Collection[str]) -> list[set[str]]:
+        """``groups`` in classes that are one object (joined by "same object" constraints
+        among them), each class in the order of its first group."""
+        of = {g: g for g in groups}  # union-find: each group's representative
+
+        def root(g: str) -> str:
+            while of[g] != g:
+                of[g] = of[of[g]]
+                g = of[g]
+            return g
+
+        for c in self.constraints():
+            if c.identity == "same" and set(c.groups) <= of.keys():
+                a, b = (root(g) for g in c.groups)
+                of[b] = a
+        classes: dict[str, set[str]] = {}
+        for g in groups:
+            classes.setdefault(root(g), set()).add(g)
+        return list(classes.values())
+
+    def one_per_object(self, groups: Sequence[str]) -> list[str]:
+        """The first group of each class of :meth:`one_object`, in the order of ``groups``."""
+        firsts = {min(c, key=groups.index) for c in self.one_object(groups)}
+        return [g for g in groups if g in firsts]
 
     @functools.cached_property
     def _constraints(self) -> tuple[Constraint, ...]:

@@ -92,34 +92,13 @@ def shared_groups(model: TaskModel) -> tuple[str, ...]:
     groups = model.object_groups
     moved = {g for g in groups if model.group(g).action == "grasp"}
     shared = []
-    for component in _one_object(model, groups):
+    for component in model.one_object(groups):
         if component & moved:
             continue
         for g in component:
             if len(component) > 1 or model.group(g).role == "situational":
                 shared.append(g)
     return tuple(g for g in groups if g in shared)
-
-
-def _one_object(model: TaskModel, groups: Collection[str]) -> list[set[str]]:
-    """``groups`` in classes that are one object (joined by 'same object' constraints
-    among them), each class in the order of its first group."""
-    of = {g: g for g in groups}  # union-find: each group's representative
-
-    def root(g: str) -> str:
-        while of[g] != g:
-            of[g] = of[of[g]]
-            g = of[g]
-        return g
-
-    for c in model.constraints():
-        if c.identity == "same" and set(c.groups) <= of.keys():
-            a, b = (root(g) for g in c.groups)
-            of[b] = a
-    classes: dict[str, set[str]] = {}
-    for g in groups:
-        classes.setdefault(root(g), set()).add(g)
-    return list(classes.values())
 
 
 def plan_repetitions(model: TaskModel, scene: Scene, *, max_repetitions: int | None = None,
@@ -240,7 +219,7 @@ def _checked(shared: Collection[str], groups: tuple[str, ...]) -> tuple[str, ...
 
 def _most(problem: CompiledProblem, model: TaskModel, consumed: list[str]) -> int:
     """An upper bound on the repetitions: consumed objects run out."""
-    classes = _one_object(model, consumed)
+    classes = model.one_object(consumed)
     pool = np.unique(np.concatenate([problem.candidates[g] for g in consumed]))
     fewest = min(int(problem.candidates[g].size) for g in consumed)
     return max(1, min(fewest, int(pool.size) // len(classes)))
@@ -276,7 +255,7 @@ def _matched(problem: CompiledProblem, rows: np.ndarray, model: TaskModel,
     """
     if table is not None or len(rows) <= MATCHED_FROM:
         return None
-    owners = [problem.groups.index(g) for g in _one_per_object(model, consumed)]
+    owners = [problem.groups.index(g) for g in model.one_per_object(consumed)]
     if len(owners) > 2:
         return None  # a set packing of three sets or more: no matching
     columns = [problem.groups.index(g) for g in consumed]
@@ -392,7 +371,7 @@ def _pack(model: TaskModel, scene: Scene, problem: CompiledProblem, masks: MaskC
     # A consumed object is used by one repetition only: one all-different over every
     # repetition's consumed objects (an inactive one takes a value of its own instead),
     # and no shared group of another repetition may take one.
-    owners = _one_per_object(model, consumed)
+    owners = model.one_per_object(consumed)
     apart = {frozenset(c.groups) for c in model.constraints() if c.identity == "distinct"}
     clique: list[str] = []  # consumed groups that are different objects in one repetition
     for g in owners:
@@ -528,12 +507,6 @@ def _hint(cp: cp_model.CpModel, rows: list[list[int]], active: list, copies: lis
         if r < len(rows):
             for g, value in zip(copies[r].groups, rows[r]):
                 cp.add_hint(copies[r].variables[g], value)
-
-
-def _one_per_object(model: TaskModel, consumed: list[str]) -> list[str]:
-    """The first group of each set of consumed groups that are one object."""
-    firsts = {min(component, key=consumed.index) for component in _one_object(model, consumed)}
-    return [g for g in consumed if g in firsts]
 
 
 def _highest(table: CostTable | None, problem: CompiledProblem) -> int:
