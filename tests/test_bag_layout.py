@@ -57,27 +57,46 @@ def test_a_layout_is_frozen_and_keeps_object_frames_as_a_tuple() -> None:
 
 
 @pytest.mark.parametrize(("fields", "message"), [
-    ({"base_frame": ""}, r"base_frame \(--base-frame\) is ''"),
-    ({"base_frame": 3}, r"base_frame \(--base-frame\) is 3"),
-    ({"tool_frame": "tool", "ee_topic": "/ee"}, r"exactly one of tool_frame \(--tool-frame\)"),
-    ({"gripper_threshold": math.nan}, r"gripper_threshold \(--gripper-threshold\) is nan"),
-    ({"gripper_threshold": "0.5"}, r"gripper_threshold \(--gripper-threshold\) is '0.5'"),
-    ({"gripper_closed_below": 1}, r"gripper_closed_below \(--gripper-closed-above inverts"),
-    ({"keyframes": "sometimes"}, r"keyframes is 'sometimes' \(--keyframes\)"),
-    ({"keyframe_topic": "/k"}, r"keyframe_topic \(--keyframe-topic\) goes with"),
-    ({"keyframes": "topic"}, r"keyframe_topic \(--keyframe-topic\) goes with"),
-    ({"rest_seconds": 0}, r"rest_seconds \(--rest-seconds\) must be > 0"),
-    ({"rest_seconds": "1"}, r"rest_seconds \(--rest-seconds\) must be > 0"),
-    ({"rest_angle": -1.0}, r"rest_angle >= 0 \(got 1.0, 0.002, -1.0\)"),
-    ({"object_frames": "cube"}, r"object_frames \(--object-frame\) is the string 'cube'"),
-    ({"object_frames": 3}, r"object_frames \(--object-frame\) is int"),
-    ({"object_frames": ["cube", ""]}, r"object_frames \(--object-frame\) holds ''"),
+    ({"base_frame": ""}, r"base_frame is ''"),
+    ({"base_frame": 3}, r"base_frame is 3"),
+    ({"tool_frame": "tool", "ee_topic": "/ee"}, r"exactly one of tool_frame"),
+    ({"gripper_threshold": math.nan}, r"gripper_threshold is nan"),
+    ({"gripper_threshold": "0.5"}, r"gripper_threshold is '0.5'"),
+    ({"gripper_closed_below": 1}, r"gripper_closed_below is 1"),
+    ({"keyframes": "sometimes"}, r"keyframes is 'sometimes'"),
+    ({"keyframe_topic": "/k"}, r"keyframe_topic goes with"),
+    ({"keyframes": "topic"}, r"keyframe_topic goes with"),
+    ({"rest_seconds": 0}, r"rest_seconds must be > 0"),
+    ({"rest_seconds": "1"}, r"rest_seconds must be > 0"),
+    ({"rest_angle": -1.0}, r"rest_tolerance and rest_angle >= 0 \(got 1.0, 0.002, -1.0\)"),
+    ({"object_frames": "cube"}, r"object_frames is the string 'cube'"),
+    ({"object_frames": 3}, r"object_frames is int"),
+    ({"object_frames": ["cube", ""]}, r"object_frames holds ''"),
     ({"object_frames": ["cube"], "object_topic": "/objects"}, r"both object_frames"),
-    ({"clock": "wall"}, r"clock is 'wall' \(--clock\)"),
+    ({"clock": "wall"}, r"clock is 'wall'"),
 ])
 def test_a_bad_layout_is_refused_on_construction(fields: dict[str, Any], message: str) -> None:
     with pytest.raises(InputFormatError, match=message):
         BagLayout(**{"base_frame": "world", **fields})
+
+
+@pytest.mark.parametrize(("fields", "flag", "parameter"), [
+    ({"base_frame": ""}, "--base-frame", "base_frame"),
+    ({"tool_frame": "tool", "ee_topic": "/ee"}, "--tool-frame", "tool_frame"),
+    ({"keyframes": "topic"}, "--keyframe-topic", "keyframe_topic"),
+    ({"object_frames": ["cube"], "object_topic": "/objects"}, "--object-frame", "object_frames"),
+    ({"rest_seconds": 0}, "--rest-seconds", "rest_seconds"),
+])
+def test_a_layout_error_names_flags_on_the_command_line_and_parameters_in_python(
+        fields: dict[str, Any], flag: str, parameter: str) -> None:
+    from kfsem_csp.io.bag_layout import command_line_names
+
+    with command_line_names(), pytest.raises(InputFormatError) as cli:
+        BagLayout(**{"base_frame": "world", **fields})
+    with pytest.raises(InputFormatError) as python:
+        BagLayout(**{"base_frame": "world", **fields})
+    assert flag in str(cli.value) and parameter not in str(cli.value)
+    assert parameter in str(python.value) and flag not in str(python.value)
 
 
 @pytest.mark.parametrize(("fields", "message"), [
@@ -97,7 +116,7 @@ def test_a_demonstration_needs_an_end_effector_and_a_gripper_topic(chain: Path) 
     with pytest.raises(InputFormatError, match=r"bag '.*chain.mcap': give exactly one of"):
         demonstration_from_bag(chain, BagLayout(base_frame="world", gripper_topic="/gripper"),
                                attributes=CUBE)
-    with pytest.raises(InputFormatError, match=r"gripper_topic \(--gripper-topic\) is required"):
+    with pytest.raises(InputFormatError, match=r"gripper_topic is required"):
         demonstration_from_bag(chain, BagLayout(base_frame="world", tool_frame="tool"),
                                attributes=CUBE)
 
@@ -135,3 +154,37 @@ def test_kfsem_import_bag_refuses_a_nan_gripper_threshold(chain: Path, tmp_path:
                  "nan", "--attributes", str(tmp_path / "cube.json"), "--schema=color=discrete"])
     assert code == 2 and not out.exists()
     assert "--gripper-threshold" in capsys.readouterr().err
+
+
+def test_an_undeclared_sidecar_attribute_names_the_flag_that_declares_it(
+        chain: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from kfsem_csp.cli import main
+
+    (tmp_path / "cube.json").write_text('{"cube": {"attributes": {"color": "red", "size": 0.04}}}',
+                                        encoding="utf-8")
+    out = tmp_path / "demos.json"
+    code = main(["import-bag", str(chain), "-o", str(out), "--base-frame", "world",
+                 "--tool-frame", "tool", "--gripper-topic", "/gripper",
+                 "--attributes", str(tmp_path / "cube.json"), "--schema=color=discrete"])
+    err = capsys.readouterr().err
+    assert code == 2 and not out.exists()
+    assert "sidecar object 'cube': attribute 'size' is not declared in --schema" in err
+    assert "--schema size=discrete or size=continuous" in err
+    assert "\"attributes\"" not in err and "file '" not in err
+    sidecar = {"cube": {"attributes": {"color": "red", "size": 0.04}}}
+    with pytest.raises(InputFormatError, match=r"not declared in schema \(declared: color\)"):
+        demonstrations_document_from_bags([chain], BagLayout(**LAYOUT),
+                                          schema={"color": "discrete"}, attributes=sidecar)
+
+
+def test_a_missing_object_frame_names_the_flag_on_the_command_line(
+        chain: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from kfsem_csp.cli import main
+
+    (tmp_path / "cube.json").write_text('{"cube": {}}', encoding="utf-8")
+    code = main(["import-bag", str(chain), "-o", str(tmp_path / "demos.json"), "--base-frame",
+                 "world", "--tool-frame", "tool", "--gripper-topic", "/gripper",
+                 "--object-frame", "ghost", "--attributes", str(tmp_path / "cube.json"),
+                 "--schema=color=discrete"])
+    err = capsys.readouterr().err
+    assert code == 2 and "--object-frame" in err and "object_frames" not in err

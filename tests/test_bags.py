@@ -388,7 +388,8 @@ def test_sidecar_object_never_seen(tmp_path: Path) -> None:
     with pytest.raises(InputFormatError, match="object frame 'ball' is never seen in /tf"):
         demonstration_from_bag(tmp_path / "chain.mcap",
                                **{**CHAIN, "attributes": {**CUBE, "ball": {}}})
-    with pytest.raises(InputFormatError, match=r"object frame\(s\) \['ball'\] have no entry"):
+    with pytest.raises(InputFormatError,
+                       match=r"object frame\(s\) \[.ball.\] of object_frames have no entry"):
         demonstration_from_bag(tmp_path / "chain.mcap", **CHAIN, object_frames=["ball"])
 
 

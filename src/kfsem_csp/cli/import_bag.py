@@ -27,6 +27,13 @@ def _schema_option(values: list[str]) -> dict[str, Any]:
 
 
 def _import_bag(args: argparse.Namespace) -> int:
+    from ..io.bag_layout import command_line_names
+
+    with command_line_names():  # errors name this command's flags, not Python parameters
+        return _import(args)
+
+
+def _import(args: argparse.Namespace) -> int:
     from ..io.bags import BagLayout, demonstrations_document_from_bags, scene_document_from_bag
 
     if not args.scene and not (args.schema and args.gripper_topic):

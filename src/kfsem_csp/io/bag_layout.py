@@ -9,32 +9,54 @@ a gripper topic) is checked when one is read (:meth:`BagLayout.check_demonstrati
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
+from contextlib import contextmanager
+from contextvars import ContextVar
 from dataclasses import dataclass, fields
 from typing import Any
 
 from ..errors import InputFormatError
 from .document_checks import is_number
 
-__all__ = ["BagLayout", "KEYFRAME_MODES", "CLOCKS"]
+__all__ = ["BagLayout", "KEYFRAME_MODES", "CLOCKS", "option", "command_line_names"]
 
 KEYFRAME_MODES = ("gripper", "topic", "rest")
 CLOCKS = ("header", "bag")
 
-#: The ``kfsem import-bag`` option of each field that has one, named beside it in errors.
+#: The ``kfsem import-bag`` option of each field or parameter that has one.
 _CLI_OPTIONS = {
     "base_frame": "--base-frame", "tool_frame": "--tool-frame", "ee_topic": "--ee-topic",
     "gripper_topic": "--gripper-topic", "gripper_threshold": "--gripper-threshold",
-    "gripper_closed_below": "--gripper-closed-above inverts it", "keyframes": "--keyframes",
+    "gripper_closed_below": "--gripper-closed-above", "keyframes": "--keyframes",
     "keyframe_topic": "--keyframe-topic", "rest_seconds": "--rest-seconds",
     "object_frames": "--object-frame", "object_topic": "--object-topic", "clock": "--clock",
+    "attributes": "--attributes", "bag_attributes": "--bag-attributes", "schema": "--schema",
+    "time": "--time",
 }
 _NAMES = ("base_frame", "tool_frame", "ee_topic", "gripper_topic", "keyframe_topic",
           "object_topic")
 
+# Set while ``kfsem import-bag`` runs: its user wrote flags, not Python parameters.
+_ON_THE_COMMAND_LINE: ContextVar[bool] = ContextVar("kfsem_bag_options", default=False)
 
-def _option(name: str) -> str:
-    """A field as both its users know it: ``tool_frame (--tool-frame)``."""
-    return f"{name} ({_CLI_OPTIONS[name]})"
+
+def option(name: str) -> str:
+    """A field or parameter as its user wrote it: ``--tool-frame`` from ``kfsem import-bag``,
+    ``tool_frame`` from Python. A field without a flag keeps its Python name."""
+    if _ON_THE_COMMAND_LINE.get():
+        return _CLI_OPTIONS.get(name, name)
+    return name
+
+
+@contextmanager
+def command_line_names() -> Iterator[None]:
+    """Within it, :func:`option` names the flags of ``kfsem import-bag``."""
+    token = _ON_THE_COMMAND_LINE.set(True)
+    try:
+        yield
+    finally:
+        _ON_THE_COMMAND_LINE.reset(token)
+
 
 
 @dataclass(frozen=True)
@@ -93,21 +115,25 @@ class BagLayout:
         object.__setattr__(self, "object_frames", _object_frames(self.object_frames))
         _check_together(self)
         if self.clock not in CLOCKS:
-            raise InputFormatError(f"clock is {self.clock!r} ({_CLI_OPTIONS['clock']}). Use "
+            raise InputFormatError(f"{option('clock')} is {self.clock!r}. Use "
                                    "\"header\" or \"bag\"")
 
     def check_demonstration(self, source: str) -> None:
         """Refuse a layout that cannot give a demonstration of bag ``source``."""
         if self.tool_frame is None and self.ee_topic is None:
-            raise InputFormatError(f"bag '{source}': {_ONE_END_EFFECTOR}")
+            raise InputFormatError(f"bag '{source}': {_one_end_effector()}")
         if self.gripper_topic is None:
-            raise InputFormatError(f"bag '{source}': {_option('gripper_topic')} is required "
+            raise InputFormatError(f"bag '{source}': {option('gripper_topic')} is required "
                                    "for a demonstration: a sensor_msgs/JointState or "
                                    "std_msgs/Bool topic")
 
 
-_ONE_END_EFFECTOR = (f"give exactly one of {_option('tool_frame')}, the end effector's /tf "
-                     f"frame, and {_option('ee_topic')}, a PoseStamped topic")
+def _one_end_effector() -> str:
+    return (f"give exactly one of {option('tool_frame')}, the end effector's /tf frame, and "
+            f"{option('ee_topic')}, a PoseStamped topic")
+
+
+
 _FIELDS = frozenset(f.name for f in fields(BagLayout))
 
 
@@ -116,57 +142,57 @@ def _check_names(layout: BagLayout) -> None:
         value = getattr(layout, name)
         if (value is not None or name == "base_frame") and (not isinstance(value, str)
                                                             or not value):
-            raise InputFormatError(f"{_option(name)} is {value!r}. Give a non-empty frame or "
+            raise InputFormatError(f"{option(name)} is {value!r}. Give a non-empty frame or "
                                    "topic name")
 
 
 def _check_gripper(layout: BagLayout) -> None:
     threshold = layout.gripper_threshold
     if not is_number(threshold) or not math.isfinite(threshold):
-        raise InputFormatError(f"{_option('gripper_threshold')} is {threshold!r}. Give a "
+        raise InputFormatError(f"{option('gripper_threshold')} is {threshold!r}. Give a "
                                "finite number: the JointState position at which the gripper "
                                "changes state")
     if not isinstance(layout.gripper_closed_below, bool):
-        raise InputFormatError(f"{_option('gripper_closed_below')} is "
+        raise InputFormatError(f"{option('gripper_closed_below')} is "
                                f"{layout.gripper_closed_below!r}. Give True or False")
 
 
 def _check_keyframes(layout: BagLayout) -> None:
     if layout.keyframes not in KEYFRAME_MODES:
-        raise InputFormatError(f"keyframes is {layout.keyframes!r} "
-                               f"({_CLI_OPTIONS['keyframes']}). Use one of "
+        raise InputFormatError(f"{option('keyframes')} is {layout.keyframes!r}. Use one of "
                                f"{', '.join(KEYFRAME_MODES)}")
     if (layout.keyframes == "topic") != (layout.keyframe_topic is not None):
-        raise InputFormatError(f"{_option('keyframe_topic')} goes with keyframes=\"topic\" "
-                               "(--keyframes topic), and only with it")
+        raise InputFormatError(f"{option('keyframe_topic')} goes with {option('keyframes')} "
+                               "topic, and only with it")
     rest = (layout.rest_seconds, layout.rest_tolerance, layout.rest_angle)
     if not all(is_number(value) for value in rest) or not (
             rest[0] > 0 and rest[1] >= 0 and rest[2] >= 0):
-        raise InputFormatError(f"{_option('rest_seconds')} must be > 0, rest_tolerance and "
-                               f"rest_angle >= 0 (got {rest[0]!r}, {rest[1]!r}, {rest[2]!r})")
+        raise InputFormatError(f"{option('rest_seconds')} must be > 0, "
+                               f"{option('rest_tolerance')} and {option('rest_angle')} >= 0 "
+                               f"(got {rest[0]!r}, {rest[1]!r}, {rest[2]!r})")
 
 
 def _object_frames(frames: Any) -> tuple[str, ...]:
     if isinstance(frames, str):
-        raise InputFormatError(f"{_option('object_frames')} is the string {frames!r}. Pass a "
+        raise InputFormatError(f"{option('object_frames')} is the string {frames!r}. Pass a "
                                "list of frame names")
     try:
         listed = tuple(frames)
     except TypeError:
-        raise InputFormatError(f"{_option('object_frames')} is {type(frames).__name__}. Pass "
+        raise InputFormatError(f"{option('object_frames')} is {type(frames).__name__}. Pass "
                                "a list of frame names") from None
     for frame in listed:
         if not isinstance(frame, str) or not frame:
-            raise InputFormatError(f"{_option('object_frames')} holds {frame!r}. Give "
+            raise InputFormatError(f"{option('object_frames')} holds {frame!r}. Give "
                                    "non-empty frame names")
     return listed
 
 
 def _check_together(layout: BagLayout) -> None:
     if layout.tool_frame is not None and layout.ee_topic is not None:
-        raise InputFormatError(_ONE_END_EFFECTOR)
+        raise InputFormatError(_one_end_effector())
     if layout.object_frames and layout.object_topic is not None:
-        raise InputFormatError(f"both {_option('object_frames')} and {_option('object_topic')} "
+        raise InputFormatError(f"both {option('object_frames')} and {option('object_topic')} "
                                "are given. Read the objects from one of them")
 
 

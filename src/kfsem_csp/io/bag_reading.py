@@ -16,7 +16,7 @@ from typing import Any
 from scipy.spatial.transform import Rotation
 
 from ..errors import InputFormatError
-from .bag_layout import BagLayout
+from .bag_layout import BagLayout, option
 
 TF, TF_STATIC = "/tf", "/tf_static"
 TF_TYPE = "tf2_msgs/msg/TFMessage"
@@ -144,14 +144,14 @@ def _open_reader(rosbags: Any, path: Path) -> Any:
 
 def _check_wanted(bag: Bag, wanted: Wanted) -> None:
     """Refuse a missing required topic or one of another type; make room for the others."""
-    for topic, (types, required, option) in wanted.items():
+    for topic, (types, required, named_by) in wanted.items():
         if topic not in bag.topics:
             if required:
-                raise bag.missing(topic, option)
+                raise bag.missing(topic, named_by)
             continue
         if types and bag.topics[topic] not in types:  # () accepts any type
             raise bag.fail(f"has messages of type {bag.topics[topic]}, expected "
-                           f"{' or '.join(types)}", f"Name a topic of that type with {option}",
+                           f"{' or '.join(types)}", f"Name a topic of that type with {named_by}",
                            topic=topic)
         bag.messages[topic] = []
 
@@ -319,7 +319,8 @@ def latest_in(bag: Bag, topic: str, when: int, base: str, what: str) -> Any:
     frame = frame_name(message.header.frame_id)
     if frame != base:
         raise bag.fail(f"its poses are in frame '{frame}', not the base frame '{base}'",
-                       f"Publish {what} in the base frame, or pass that frame as base_frame",
+                       f"Publish {what} in the base frame, or pass that frame as "
+                       f"{option('base_frame')}",
                        topic=topic)
     return message
 
@@ -396,8 +397,9 @@ def object_frames_to_read(source: str, sidecar: Sidecar, layout: BagLayout) -> l
     frames = [frame_name(f) for f in layout.object_frames] or [i for i, _, _ in sidecar]
     missing = [f for f in frames if f not in ids]
     if missing:
-        raise InputFormatError(f"bag '{source}': object frame(s) {missing} have no entry in "
-                               "the sidecar. Add one for each (an empty {} gives no attributes)")
+        raise InputFormatError(f"bag '{source}': object frame(s) {missing} of "
+                               f"{option('object_frames')} have no entry in the sidecar. Add one "
+                               "for each (an empty {} gives no attributes)")
     return frames
 
 
@@ -439,7 +441,7 @@ def frame_pose(rec: Recording, name: str, when: int, what: str) -> RawPose:
         raise rec.bag.fail(f"frame '{name}' has no transform path to the base frame "
                            f"'{rec.base}' at {seconds(when)} (frames seen: "
                            f"{tree.frames_shown()})", "Record the transforms that connect "
-                           "them, or choose another base_frame", topic=TF)
+                           f"them, or choose another {option('base_frame')}", topic=TF)
     return pose
 
 
@@ -448,8 +450,9 @@ def seen_frame(rec: Recording, name: str, what: str) -> TfTree:
     tree = rec.tree
     assert tree is not None  # read whenever a frame is looked up
     if name not in tree.frames:
-        fix = ("Record the object's transform, or remove it from the sidecar or object_frames"
-               if what == "object frame" else "Record its transform, or name the right frame")
+        fix = (f"Record the object's transform, or remove it from the sidecar or "
+               f"{option('object_frames')}" if what == "object frame"
+               else "Record its transform, or name the right frame")
         raise rec.bag.fail(f"{what} '{name}' is never seen in /tf or /tf_static (frames seen: "
                            f"{tree.frames_shown()})", fix, topic=TF)
     return tree

@@ -40,7 +40,7 @@ from typing import Any
 
 from ..errors import InputFormatError
 from ..records import DemonstrationSet, Scene
-from .bag_layout import BagLayout, layout_of
+from .bag_layout import BagLayout, layout_of, option
 from .bag_reading import (
     BOOL,
     JOINT_STATE,
@@ -122,7 +122,8 @@ def demonstration_from_bag(path: str | os.PathLike, layout: BagLayout | None = N
     layout.check_demonstration(source)
     frames = object_frames_to_read(source, sidecar, layout)
     rec = recording(path, layout, sidecar, frames, _demonstration_topics(layout, frames),
-                    "tool_frame / object_frames (or read poses from topics)")
+                    f"{option('tool_frame')} / {option('object_frames')} (or read poses from "
+                    "topics)")
     states = gripper_states(rec)
     keyframes = [_keyframe(rec, states, when) for when in keyframe_times(rec, states)]
     return {"name": bag_name(path) if name is None else name, "keyframes": keyframes}
@@ -133,16 +134,17 @@ def _demonstration_topics(layout: BagLayout, frames: Sequence[str]) -> Wanted:
     wanted: dict[str, tuple[tuple[str, ...], bool, str]] = {}
     if layout.tool_frame is not None or frames:  # first, so that a topic named below as
         # something else is checked as that
-        wanted[TF] = ((TF_TYPE,), False, "tool_frame / object_frames")
-        wanted[TF_STATIC] = ((TF_TYPE,), False, "tool_frame / object_frames")
+        names = f"{option('tool_frame')} / {option('object_frames')}"
+        wanted[TF] = ((TF_TYPE,), False, names)
+        wanted[TF_STATIC] = ((TF_TYPE,), False, names)
     assert layout.gripper_topic is not None  # BagLayout.check_demonstration
-    wanted[layout.gripper_topic] = ((JOINT_STATE, BOOL), True, "gripper_topic")
+    wanted[layout.gripper_topic] = ((JOINT_STATE, BOOL), True, option("gripper_topic"))
     if layout.ee_topic is not None:
-        wanted[layout.ee_topic] = ((POSE_STAMPED,), True, "ee_topic")
+        wanted[layout.ee_topic] = ((POSE_STAMPED,), True, option("ee_topic"))
     if layout.object_topic is not None:
-        wanted[layout.object_topic] = ((POSE_ARRAY,), True, "object_topic")
+        wanted[layout.object_topic] = ((POSE_ARRAY,), True, option("object_topic"))
     if layout.keyframe_topic is not None and layout.keyframe_topic not in wanted:
-        wanted[layout.keyframe_topic] = ((), True, "keyframe_topic")  # any type
+        wanted[layout.keyframe_topic] = ((), True, option("keyframe_topic"))  # any type
     return wanted
 
 
@@ -170,20 +172,38 @@ def demonstrations_document_from_bags(
         raise InputFormatError("demonstrations from bags are named after their bags; do not "
                                "pass name (rename the bags instead)")
     if (attributes is None) == (bag_attributes is None):
-        raise InputFormatError("give exactly one of attributes (a sidecar for every bag) and "
-                               "bag_attributes (bag name -> sidecar)")
+        raise InputFormatError(f"give exactly one of {option('attributes')} (a sidecar for "
+                               f"every bag) and {option('bag_attributes')} (bag name -> "
+                               "sidecar)")
     if layout is None and "base_frame" not in fields:
-        raise InputFormatError("base_frame is required: the fixed frame of every pose")
+        raise InputFormatError(f"{option('base_frame')} is required: the fixed frame of every "
+                               "pose")
     if not isinstance(schema, Mapping) or not schema:
-        raise InputFormatError("schema is required: attribute name -> \"discrete\" or "
-                               "\"continuous\", for every attribute of the sidecar")
+        raise InputFormatError(f"{option('schema')} is required: attribute name -> "
+                               "\"discrete\" or \"continuous\", for every attribute of the "
+                               "sidecar")
     layout = layout_of(layout, fields)
-    demonstrations = [demonstration_from_bag(bag, layout,
-                                             attributes=_sidecar_of(bag, attributes,
-                                                                    bag_attributes))
-                      for bag in bags_in(paths)]
+    demonstrations = []
+    for bag in bags_in(paths):
+        sidecar = _sidecar_of(bag, attributes, bag_attributes)
+        _check_declared(bag, sidecar, schema)
+        demonstrations.append(demonstration_from_bag(bag, layout, attributes=sidecar))
     return {"format": "kfsem.demonstrations/1", "frame": layout.base_frame,
             "attributes": dict(schema), "demonstrations": demonstrations}
+
+
+def _check_declared(bag: os.PathLike, sidecar: Sidecars, schema: Mapping[str, str]) -> None:
+    """Refuse a sidecar attribute the schema does not declare, in the caller's words (the
+    document's "attributes" field is the schema, which a bag's user never wrote)."""
+    for object_id, values, _ in read_sidecar(sidecar, f"bag '{printable_path(bag)}'"):
+        undeclared = sorted(set(values) - set(schema))
+        if undeclared:
+            name = undeclared[0]
+            raise InputFormatError(
+                f"bag '{printable_path(bag)}', sidecar object '{object_id}': attribute "
+                f"'{name}' is not declared in {option('schema')} (declared: "
+                f"{', '.join(sorted(schema))}). Declare it: {option('schema')} "
+                f"{name}=discrete or {name}=continuous")
 
 
 def _sidecar_of(bag: os.PathLike, attributes: Sidecars | None,
@@ -193,7 +213,7 @@ def _sidecar_of(bag: os.PathLike, attributes: Sidecars | None,
         assert attributes is not None
         return attributes
     if bag_name(bag) not in bag_attributes:
-        raise InputFormatError(f"bag '{bag}': bag_attributes has no sidecar for "
+        raise InputFormatError(f"bag '{bag}': {option('bag_attributes')} has no sidecar for "
                                f"'{bag_name(bag)}' (it has: "
                                f"{', '.join(map(str, bag_attributes)) or 'none'}). Add "
                                "one under the bag's name")
@@ -242,7 +262,7 @@ def scene_document_from_bag(path: str | os.PathLike, layout: BagLayout | None = 
     layout = layout_of(layout, fields, _SCENE_FIELDS)
     frames = object_frames_to_read(source, sidecar, layout)
     rec = recording(path, layout, sidecar, frames, _scene_topics(layout),
-                    "object_frames (or read poses from object_topic)")
+                    f"{option('object_frames')} (or read poses from {option('object_topic')})")
     when = _scene_time(rec, time, source)
     return {"format": "kfsem.scene/1", "frame": layout.base_frame,
             "objects": object_poses(rec, when)}
@@ -250,9 +270,9 @@ def scene_document_from_bag(path: str | os.PathLike, layout: BagLayout | None = 
 
 def _scene_topics(layout: BagLayout) -> Wanted:
     if layout.object_topic is not None:
-        return {layout.object_topic: ((POSE_ARRAY,), True, "object_topic")}
-    return {TF: ((TF_TYPE,), False, "object_frames"),
-            TF_STATIC: ((TF_TYPE,), False, "object_frames")}
+        return {layout.object_topic: ((POSE_ARRAY,), True, option("object_topic"))}
+    return {TF: ((TF_TYPE,), False, option("object_frames")),
+            TF_STATIC: ((TF_TYPE,), False, option("object_frames"))}
 
 
 def _scene_time(rec: Recording, time: float | None, source: str) -> int:
@@ -265,8 +285,8 @@ def _scene_time(rec: Recording, time: float | None, source: str) -> int:
     if time is None:
         return last
     if isinstance(time, bool) or not isinstance(time, (int, float)) or not math.isfinite(time):
-        raise InputFormatError(f"bag '{source}': time is {time!r}. Give seconds after the "
-                               "bag's first message")
+        raise InputFormatError(f"bag '{source}': {option('time')} is {time!r}. Give seconds "
+                               "after the bag's first message")
     when = first + round(time * 1e9)
     if not first <= when <= last:
         raise rec.bag.fail(f"time {time} s is outside the bag, which lasts "

@@ -12,7 +12,7 @@ from typing import Any
 
 from scipy.spatial.transform import Rotation
 
-from .bag_layout import BagLayout
+from .bag_layout import BagLayout, option
 from .bag_reading import BOOL, TF, RawPose, Recording, ee_pose, frame_name, raw_pose, seconds
 
 __all__ = ["GripperStates", "closed_states", "gripper_states", "state_at", "keyframe_times",
@@ -36,7 +36,7 @@ def gripper_states(rec: Recording) -> GripperStates:
     messages = rec.bag.messages[topic]
     if not messages:
         raise rec.bag.fail("has no gripper messages", "Record the gripper state, or name its "
-                           "topic with gripper_topic", topic=topic)
+                           f"topic with {option('gripper_topic')}", topic=topic)
     times = [when for when, _ in messages]
     if rec.bag.topics[topic] == BOOL:
         return list(zip(times, (bool(m.data) for _, m in messages)))
@@ -118,8 +118,9 @@ def _rest_keyframes(rec: Recording, states: GripperStates, end: int) -> list[int
                        layout.rest_tolerance, layout.rest_angle)
     if not times:
         raise rec.bag.fail(f"the end effector never rests for {layout.rest_seconds} s",
-                           "Lower rest_seconds, raise rest_tolerance, or use "
-                           "keyframes=\"gripper\" or \"topic\"", topic=layout.ee_topic or TF)
+                           f"Lower {option('rest_seconds')}, raise {option('rest_tolerance')}, "
+                           f"or use {option('keyframes')} gripper or topic",
+                           topic=layout.ee_topic or TF)
     return times
 
 
