@@ -27,10 +27,19 @@ def _schema_option(values: list[str]) -> dict[str, Any]:
 
 
 def _import_bag(args: argparse.Namespace) -> int:
-    from ..io.bag_layout import command_line_names
+    import sys
 
-    with command_line_names():  # errors name this command's flags, not Python parameters
-        return _import(args)
+    from ..io.bag_layout import command_line_names
+    from ..io.bag_notes import collected_notes
+
+    # Errors and notes name this command's flags, not Python parameters.
+    with command_line_names(), collected_notes() as notes:
+        try:
+            return _import(args)
+        finally:
+            with _reader_may_close():
+                for noted in notes:
+                    print(f"kfsem: note: {noted}", file=sys.stderr)
 
 
 def _import(args: argparse.Namespace) -> int:
