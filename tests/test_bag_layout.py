@@ -74,6 +74,9 @@ def test_a_layout_is_frozen_and_keeps_object_frames_as_a_tuple() -> None:
     ({"object_frames": ["cube", ""]}, r"object_frames holds ''"),
     ({"object_frames": ["cube"], "object_topic": "/objects"}, r"both object_frames"),
     ({"clock": "wall"}, r"clock is 'wall'"),
+    ({"tf_max_gap": 0}, r"tf_max_gap is 0\. Give a positive number of seconds"),
+    ({"tf_max_gap": math.nan}, r"tf_max_gap is nan"),
+    ({"tf_max_gap": "1"}, r"tf_max_gap is '1'"),
 ])
 def test_a_bad_layout_is_refused_on_construction(fields: dict[str, Any], message: str) -> None:
     with pytest.raises(InputFormatError, match=message):
@@ -86,6 +89,7 @@ def test_a_bad_layout_is_refused_on_construction(fields: dict[str, Any], message
     ({"keyframes": "topic"}, "--keyframe-topic", "keyframe_topic"),
     ({"object_frames": ["cube"], "object_topic": "/objects"}, "--object-frame", "object_frames"),
     ({"rest_seconds": 0}, "--rest-seconds", "rest_seconds"),
+    ({"tf_max_gap": -1.0}, "--tf-max-gap", "tf_max_gap"),
 ])
 def test_a_layout_error_names_flags_on_the_command_line_and_parameters_in_python(
         fields: dict[str, Any], flag: str, parameter: str) -> None:

@@ -467,9 +467,10 @@ def test_scene_from_bag(tmp_path: Path) -> None:
     assert last.extents[0].tolist() == [0.04, 0.04, 0.04]
     assert last.attributes["color"][0] == "red"
     middle = scene_from_bag(tmp_path / "scene.mcap", time=1.5, base_frame="world",
-                            object_frames=["cube"], attributes=sidecar)
-    assert middle.object_ids == ("cube",) and middle.positions[0].tolist() == [0.1, 0.0, 0.02]
-    with pytest.raises(InputFormatError, match="outside the bag"):
+                            object_frames=["cube"], attributes=sidecar, tf_max_gap=1.0)
+    assert middle.object_ids == ("cube",)  # interpolated between its stamps at 1 and 2 s
+    assert middle.positions[0].tolist() == pytest.approx([0.15, 0.0, 0.02], abs=1e-12)
+    with pytest.raises(InputFormatError, match="outside the scene's times, 0 to 2.000 s"):
         scene_from_bag(tmp_path / "scene.mcap", time=9.0, base_frame="world", attributes=sidecar)
 
 

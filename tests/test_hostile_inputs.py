@@ -351,6 +351,6 @@ def test_nan_or_infinite_gripper_position_in_a_bag_is_refused(tmp_path, position
                                 ("world", "cube", pose(0.5, 0.5, 0.02))])
             bag.joint(k * SECOND, position if k == 1 else 0.08)
     with pytest.raises(InputFormatError, match=rf"bag '{path}', topic '/gripper': the "
-                                               r"JointState at 1\.000000000 s has the position "
-                                               f"{position!r}"):
+                                               r"JointState at 1\.000 s after the bag's start "
+                                               f"has the position {position!r}"):
         demonstration_from_bag(path, **CHAIN)

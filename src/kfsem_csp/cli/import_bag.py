@@ -53,7 +53,8 @@ def _import(args: argparse.Namespace) -> int:
     if args.scene:
         assert sidecar is not None  # --bag-attributes is refused with --scene
         layout = BagLayout(base_frame=args.base_frame, object_frames=args.object_frame,
-                           object_topic=args.object_topic, clock=args.clock)
+                           object_topic=args.object_topic, clock=args.clock,
+                           tf_max_gap=args.tf_max_gap)
         document = scene_document_from_bag(args.bag, layout, time=args.time, attributes=sidecar)
         scene_from_dict(document, source=args.bag)  # validated before it is written
     else:
@@ -66,7 +67,8 @@ def _import(args: argparse.Namespace) -> int:
             gripper_closed_below=not args.gripper_closed_above,
             keyframes=args.keyframes or "gripper", keyframe_topic=args.keyframe_topic,
             rest_seconds=_REST_SECONDS if args.rest_seconds is None else args.rest_seconds,
-            object_frames=args.object_frame, object_topic=args.object_topic, clock=args.clock)
+            object_frames=args.object_frame, object_topic=args.object_topic, clock=args.clock,
+            tf_max_gap=args.tf_max_gap)
         document = demonstrations_document_from_bags(
             args.bag, layout, schema=schema, attributes=sidecar,
             bag_attributes=per_bag)

@@ -7,6 +7,7 @@ import argparse
 import sys
 from typing import Any, NoReturn
 
+from ..io.bag_layout import TF_MAX_GAP
 from .commands import _batch, _demo, _explain, _learn, _show, _solve, _validate
 from .console import EXIT_BAD_INPUT
 from .import_bag import _GRIPPER_THRESHOLD, _REST_SECONDS, _import_bag
@@ -193,8 +194,12 @@ def _add_import_bag(commands: Any) -> None:
     bag_cmd.add_argument("--clock", choices=("header", "bag"), default="header")
     bag_cmd.add_argument("--scene", action="store_true", help="write a kfsem.scene/1 file of "
                          "one instant instead")
-    bag_cmd.add_argument("--time", type=float, help="with --scene: seconds after the bag's "
-                         "first message (default: its last instant)")
+    bag_cmd.add_argument("--time", type=float, help="with --scene: seconds after the first "
+                         "instant at which every object is known (default: the last such "
+                         "instant)")
+    bag_cmd.add_argument("--tf-max-gap", type=_positive_seconds, default=TF_MAX_GAP,
+                         metavar="SECONDS", help="a /tf transform is not interpolated across "
+                         f"a wider gap between its stamps (default {TF_MAX_GAP})")
     bag_cmd.set_defaults(run=_import_bag)
 
 

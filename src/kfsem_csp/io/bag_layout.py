@@ -18,10 +18,12 @@ from typing import Any
 from ..errors import InputFormatError
 from .document_checks import is_number
 
-__all__ = ["BagLayout", "KEYFRAME_MODES", "CLOCKS", "option", "command_line_names"]
+__all__ = ["BagLayout", "KEYFRAME_MODES", "CLOCKS", "TF_MAX_GAP", "option",
+           "command_line_names"]
 
 KEYFRAME_MODES = ("gripper", "topic", "rest")
 CLOCKS = ("header", "bag")
+TF_MAX_GAP = 0.5  # seconds: the default of BagLayout.tf_max_gap
 
 #: The ``kfsem import-bag`` option of each field or parameter that has one.
 _CLI_OPTIONS = {
@@ -31,7 +33,7 @@ _CLI_OPTIONS = {
     "keyframe_topic": "--keyframe-topic", "rest_seconds": "--rest-seconds",
     "object_frames": "--object-frame", "object_topic": "--object-topic", "clock": "--clock",
     "attributes": "--attributes", "bag_attributes": "--bag-attributes", "schema": "--schema",
-    "time": "--time",
+    "time": "--time", "tf_max_gap": "--tf-max-gap",
 }
 _NAMES = ("base_frame", "tool_frame", "ee_topic", "gripper_topic", "keyframe_topic",
           "object_topic")
@@ -76,15 +78,19 @@ class BagLayout:
         topic (``True`` = closed). A demonstration needs the topic; a scene does not read it.
     keyframes
         ``"gripper"``: at the start (the first instant at which everything is known), at every
-        change of the gripper and at the end; ``"topic"``: at every message of
-        ``keyframe_topic`` (any type); ``"rest"``: every time the end effector has stayed
-        within ``rest_tolerance`` metres and ``rest_angle`` radians for ``rest_seconds``.
+        change of the gripper and at the end (the last such instant); ``"topic"``: at every
+        message of ``keyframe_topic`` (any type); ``"rest"``: every time the end effector has
+        stayed within ``rest_tolerance`` metres and ``rest_angle`` radians for
+        ``rest_seconds``.
     object_frames, object_topic
         The objects: ``/tf`` frames (default: every object of the sidecar, by its id), or a
         ``geometry_msgs/PoseArray`` topic in ``base_frame`` whose i-th pose is the i-th object
         of the sidecar (in the sidecar's order). At most one of them.
     clock
         ``"header"`` or ``"bag"`` (see :mod:`kfsem_csp.io.bags`).
+    tf_max_gap
+        Seconds: a ``/tf`` transform is not interpolated between two of its stamps further
+        apart than this (default 0.5); the lookup is refused.
 
     Raises
     ------
@@ -107,6 +113,7 @@ class BagLayout:
     object_frames: tuple[str, ...] = ()
     object_topic: str | None = None
     clock: str = "header"
+    tf_max_gap: float = TF_MAX_GAP
 
     def __post_init__(self) -> None:
         _check_names(self)
@@ -117,6 +124,7 @@ class BagLayout:
         if self.clock not in CLOCKS:
             raise InputFormatError(f"{option('clock')} is {self.clock!r}. Use "
                                    "\"header\" or \"bag\"")
+        _check_reading(self)
 
     def check_demonstration(self, source: str) -> None:
         """Refuse a layout that cannot give a demonstration of bag ``source``."""
@@ -170,6 +178,14 @@ def _check_keyframes(layout: BagLayout) -> None:
         raise InputFormatError(f"{option('rest_seconds')} must be > 0, "
                                f"{option('rest_tolerance')} and {option('rest_angle')} >= 0 "
                                f"(got {rest[0]!r}, {rest[1]!r}, {rest[2]!r})")
+
+
+def _check_reading(layout: BagLayout) -> None:
+    gap = layout.tf_max_gap
+    if not is_number(gap) or not 0 < gap < math.inf:
+        raise InputFormatError(f"{option('tf_max_gap')} is {gap!r}. Give a positive number "
+                               "of seconds: the widest gap between two stamps of a /tf "
+                               "transform that is interpolated")
 
 
 def _object_frames(frames: Any) -> tuple[str, ...]:

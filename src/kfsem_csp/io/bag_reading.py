@@ -13,7 +13,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from scipy.spatial.transform import Rotation
+import numpy as np
+from scipy.spatial.transform import Rotation, Slerp
 
 from ..errors import InputFormatError
 from .bag_layout import BagLayout, option
@@ -28,8 +29,12 @@ STRING = "std_msgs/msg/String"
 BAG_SUFFIXES = (".bag", ".mcap", ".db3")
 _SIDECAR_KEYS = {"attributes", "extent"}
 
+#: How far before an edge's first or after its last stamp a lookup takes that stamp's
+#: transform (1 ms) rather than being refused: clock jitter, not extrapolation.
+TF_TOLERANCE_NS = 1_000_000
+
 RawPose = tuple[tuple[float, float, float], tuple[float, float, float, float]]
-Edge = tuple[str, tuple[float, float, float], tuple[float, float, float, float]]
+IDENTITY: RawPose = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0))
 Sidecar = list[tuple[str, dict, dict | None]]  # (object id, attributes, extent or None)
 Wanted = Mapping[str, tuple[tuple[str, ...], bool, str]]
 
@@ -64,17 +69,22 @@ def _stamp_ns(stamp: Any) -> int:
     return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
-def seconds(ns: int) -> str:
-    return f"{ns / 1e9:.9f} s"
-
-
 @dataclass
 class Bag:
     """The messages of the topics read from one bag, each with its time (ns)."""
 
     path: str
     topics: dict[str, str]  # every topic of the bag -> its message type
+    start: int  # the bag's start: when its first message was recorded
     messages: dict[str, list[tuple[int, Any]]] = field(default_factory=dict)
+
+    def at(self, when: int) -> str:
+        """Time ``when`` as errors and notes give it: in seconds after the bag's start."""
+        return f"{self.offset(when)} s after the bag's start"
+
+    def offset(self, when: int) -> str:
+        """The seconds from the bag's start to ``when``, to the millisecond."""
+        return f"{(when - self.start) / 1e9:.3f}"
 
     def fail(self, problem: str, fix: str, *, topic: str | None = None) -> InputFormatError:
         where = f"bag '{self.path}'" + (f", topic '{topic}'" if topic else "")
@@ -117,7 +127,7 @@ def read_bag(path: str | os.PathLike, wanted: Wanted, clock: str) -> Bag:
     reader = _open_reader(rosbags, bag_file)
     try:
         bag = Bag(str(bag_file), {name: _canonical_type(info.msgtype or "?")
-                                  for name, info in reader.topics.items()})
+                                  for name, info in reader.topics.items()}, reader.start_time)
         _check_wanted(bag, wanted)
         connections = [c for c in reader.connections if c.topic in bag.messages]
         if connections:
@@ -160,8 +170,8 @@ def _decoded(bag: Bag, reader: Any, connection: Any, recorded: int, raw: bytes) 
     try:
         return reader.deserialize(raw, connection.msgtype)
     except Exception as error:  # rosbags raises several kinds here
-        raise bag.fail(f"has a message at {seconds(recorded)} that cannot be decoded: {error}",
-                       "Check the bag (e.g. rosbag check)", topic=connection.topic) from None
+        raise bag.fail(f"has a message recorded at {bag.at(recorded)} that cannot be decoded: "
+                       f"{error}", "Check the bag (e.g. rosbag check)", topic=connection.topic) from None
 
 
 def _add_message(bag: Bag, topic: str, recorded: int, message: Any, clock: str) -> None:
@@ -206,100 +216,163 @@ def _inverse(a: RawPose) -> RawPose:
 
 
 class TfTree:
-    """The transforms of ``/tf`` and ``/tf_static``: child frame -> its parent edges."""
+    """The transforms of ``/tf`` and ``/tf_static`` as tf2 looks them up.
 
-    def __init__(self, bag: Bag) -> None:
+    Every frame has one parent. A ``/tf_static`` edge holds at every time; a ``/tf`` edge is
+    known from its first stamp to its last: at a stamp it is the transform recorded there,
+    between two stamps the translation is interpolated linearly and the rotation by slerp,
+    and a lookup before its first or after its last stamp is refused (tf2 does not
+    extrapolate; within :data:`TF_TOLERANCE_NS` of it, that stamp's transform is taken), as
+    is one between two stamps further apart than ``max_gap_ns``.
+    """
+
+    def __init__(self, bag: Bag, max_gap_ns: int) -> None:
         self.bag = bag
-        self.static: dict[str, Edge] = {}
-        self.stamps: dict[str, list[int]] = {}
-        self.edges: dict[str, list[Edge]] = {}
-        self.frames: set[str] = set()
+        self.max_gap_ns = max_gap_ns
+        self.parent: dict[str, str] = {}
+        self.static: dict[str, RawPose] = {}
+        self.dynamic: dict[str, TfSamples] = {}
         for _, t in bag.messages.get(TF_STATIC, []):
-            child, parent = frame_name(t.child_frame_id), frame_name(t.header.frame_id)
-            self.static[child] = (parent, *self._pose(t))
-            self.frames.update((child, parent))
+            self.static[self._child(t, TF_STATIC)] = _transform_pose(t)  # the last one holds
+        samples: dict[str, dict[int, RawPose]] = {}
         for when, t in bag.messages.get(TF, []):
-            child, parent = frame_name(t.child_frame_id), frame_name(t.header.frame_id)
-            self.stamps.setdefault(child, []).append(when)
-            self.edges.setdefault(child, []).append((parent, *self._pose(t)))
-            self.frames.update((child, parent))
+            child = self._child(t, TF)
+            if child in self.static:
+                raise bag.fail(f"frame '{child}' is on both /tf and /tf_static", "Publish each "
+                               "frame's transform on one of them", topic=TF)
+            samples.setdefault(child, {})[when] = _transform_pose(t)  # the last at a stamp
+        self.dynamic = {child: TfSamples.of(by_stamp) for child, by_stamp in samples.items()}
+        self.frames = set(self.parent) | set(self.parent.values())
 
-    @staticmethod
-    def _pose(t: Any) -> RawPose:
-        v, q = t.transform.translation, t.transform.rotation
-        return (float(v.x), float(v.y), float(v.z)), (float(q.x), float(q.y), float(q.z),
-                                                      float(q.w))
+    def _child(self, t: Any, topic: str) -> str:
+        """The transform's child frame, whose parent must be the one it had before."""
+        child, parent = frame_name(t.child_frame_id), frame_name(t.header.frame_id)
+        known = self.parent.setdefault(child, parent)
+        if known != parent:
+            raise self.bag.fail(f"frame '{child}' has the parent '{known}' and the parent "
+                                f"'{parent}'", "Record a tree of frames (one parent each)",
+                                topic=topic)
+        return child
 
-    def edge(self, child: str, when: int) -> Edge | None:
-        """The latest transform to ``child``'s parent at or before ``when``."""
-        stamps = self.stamps.get(child)
-        if stamps:
-            k = bisect_right(stamps, when)
-            if k:
-                return self.edges[child][k - 1]
-        return self.static.get(child)
+    def _up(self, frame: str) -> list[str]:
+        """``frame`` and its ancestors, up to its root."""
+        up = [frame]
+        while (parent := self.parent.get(up[-1])) is not None:
+            if parent in up:
+                raise self.bag.fail(f"the transforms form a loop through frame '{parent}'",
+                                    "Record a tree of frames", topic=TF)
+            up.append(parent)
+        return up
 
-    def first(self, child: str) -> int | None:
-        """When ``child``'s parent edge is first known (None: always, a static edge)."""
-        if child in self.static:
+    def path(self, base: str, frame: str) -> tuple[list[str], list[str]] | None:
+        """The frames whose edges lead from ``frame`` and from ``base`` up to their nearest
+        common ancestor (the ancestor left out); None when they have none."""
+        up, base_up = self._up(frame), self._up(base)
+        common = next((f for f in up if f in base_up), None)
+        if common is None:
             return None
-        stamps = self.stamps.get(child)
-        return stamps[0] if stamps else None
-
-    def chain(self, frame: str, when: int) -> list[tuple[str, Edge]]:
-        """The edges from ``frame`` up to its root at ``when``: (child, edge)."""
-        chain: list[tuple[str, Edge]] = []
-        seen = {frame}
-        while (edge := self.edge(frame, when)) is not None:
-            chain.append((frame, edge))
-            frame = edge[0]
-            if frame in seen:
-                raise self.bag.fail(f"the transforms form a loop through frame '{frame}' at "
-                                    f"{seconds(when)}", "Record a tree of frames", topic=TF)
-            seen.add(frame)
-        return chain
+        return up[:up.index(common)], base_up[:base_up.index(common)]
 
     def lookup(self, base: str, frame: str, when: int) -> RawPose | None:
         """The pose of ``frame`` in ``base`` at ``when``; None without a path."""
-        identity: RawPose = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0))
-        if frame == base:
-            return identity
-        up = self.chain(frame, when)
-        base_up = self.chain(base, when)
-        base_frames = [base, *(edge[0] for _, edge in base_up)]
-        frames = [frame, *(edge[0] for _, edge in up)]
-        common = next((f for f in frames if f in base_frames), None)
-        if common is None:
+        path = self.path(base, frame)
+        if path is None:
             return None
-
-        def to_common(chain: list[tuple[str, Edge]], start: str) -> RawPose | None:
-            pose: RawPose | None = None  # None: identity (kept exact, not composed)
-            child = start
-            for child_frame, (parent, position, orientation) in chain:
-                if child == common:
-                    break
-                assert child_frame == child
-                edge_pose = (position, orientation)
-                pose = edge_pose if pose is None else _compose(edge_pose, pose)
-                child = parent
-            return pose
-
-        frame_pose = to_common(up, frame)
-        base_pose = to_common(base_up, base)
+        frame_pose, base_pose = (self._composed(children, when) for children in path)
         if base_pose is None:
-            return frame_pose if frame_pose is not None else identity
+            return frame_pose if frame_pose is not None else IDENTITY
         inverse = _inverse(base_pose)
         return inverse if frame_pose is None else _compose(inverse, frame_pose)
 
-    def needed_since(self, base: str, frame: str, when: int) -> int | None:
-        """The latest first stamp of the dynamic edges between ``frame`` and ``base``."""
-        firsts = [self.first(child) for child, _ in (*self.chain(frame, when),
-                                                     *self.chain(base, when))]
-        known = [f for f in firsts if f is not None]
-        return max(known) if known else None
+    def _composed(self, children: list[str], when: int) -> RawPose | None:
+        """The pose of ``children[0]`` in the parent of ``children[-1]``; None: identity,
+        kept exact (not composed), as is a single edge."""
+        pose: RawPose | None = None
+        for child in children:
+            edge = self.edge(child, when)
+            pose = edge if pose is None else _compose(edge, pose)
+        return pose
+
+    def edge(self, child: str, when: int) -> RawPose:
+        """The transform from ``child``'s parent to ``child`` at ``when``."""
+        if child in self.static:
+            return self.static[child]
+        samples = self.dynamic[child]
+        stamps = samples.stamps
+        k = int(np.searchsorted(stamps, when, side="right"))  # stamps[k - 1] <= when
+        if k and stamps[k - 1] == when:
+            return samples.poses[k - 1]
+        if k == 0 or k == len(stamps):
+            nearest = 0 if k == 0 else k - 1
+            if abs(int(stamps[nearest]) - when) <= TF_TOLERANCE_NS:
+                return samples.poses[nearest]
+            side = "before its first" if k == 0 else "after its last"
+            raise self._refused(child, when, f"{side} stamp: its stamps run from "
+                                f"{self.bag.offset(int(stamps[0]))} to "
+                                f"{self.bag.offset(int(stamps[-1]))} s",
+                                "tf2 does not extrapolate: look it up within its stamps, or "
+                                "record the transform over the whole demonstration")
+        before, after = int(stamps[k - 1]), int(stamps[k])
+        if after - before > self.max_gap_ns:
+            raise self._refused(child, when, f"between its stamps at {self.bag.offset(before)} "
+                                f"and {self.bag.offset(after)} s, which are "
+                                f"{(after - before) / 1e9:.3f} s apart: more than "
+                                f"{option('tf_max_gap')} ({self.max_gap_ns / 1e9:g} s)",
+                                f"Record it without the gap, or raise {option('tf_max_gap')}")
+        return samples.interpolated(k, (when - before) / (after - before))
+
+    def _refused(self, child: str, when: int, problem: str, fix: str) -> InputFormatError:
+        return self.bag.fail(f"the transform from frame '{self.parent[child]}' to frame "
+                             f"'{child}' is looked up at {self.bag.at(when)}, {problem}", fix,
+                             topic=TF)
+
+    def _dynamic_between(self, base: str, frame: str) -> list[str]:
+        """The children of the ``/tf`` (not static) edges between ``frame`` and ``base``."""
+        path = self.path(base, frame)
+        return [] if path is None else [c for c in (*path[0], *path[1]) if c in self.dynamic]
+
+    def spans(self, base: str, frames: Sequence[str]) -> list[tuple[int, int, str]]:
+        """When the ``/tf`` edges between each of ``frames`` and ``base`` are known: the
+        first and last stamp of each edge, and the edge in words."""
+        children = dict.fromkeys(c for f in frames for c in self._dynamic_between(base, f))
+        return [(int(self.dynamic[c].stamps[0]), int(self.dynamic[c].stamps[-1]),
+                 f"the transform from frame '{self.parent[c]}' to frame '{c}'")
+                for c in children]
+
+    def stamps(self, base: str, frame: str) -> list[int]:
+        """Every stamp of the ``/tf`` edges between ``frame`` and ``base``, in order."""
+        return sorted({int(w) for c in self._dynamic_between(base, frame)
+                       for w in self.dynamic[c].stamps})
 
     def frames_shown(self) -> str:
         return ", ".join(sorted(self.frames)) or "none"
+
+
+@dataclass(frozen=True)
+class TfSamples:
+    """One ``/tf`` edge: its stamps (ns, increasing) and the transform at each."""
+
+    stamps: np.ndarray
+    poses: tuple[RawPose, ...]
+
+    @classmethod
+    def of(cls, by_stamp: Mapping[int, RawPose]) -> TfSamples:
+        stamps = sorted(by_stamp)
+        return cls(np.array(stamps, dtype=np.int64), tuple(by_stamp[s] for s in stamps))
+
+    def interpolated(self, k: int, fraction: float) -> RawPose:
+        """The transform ``fraction`` of the way from stamp ``k - 1`` to stamp ``k``:
+        translation linear, rotation by slerp."""
+        (a, qa), (b, qb) = self.poses[k - 1], self.poses[k]
+        x, y, z = (np.add(a, fraction * np.subtract(b, a))).tolist()
+        slerp = Slerp([0.0, 1.0], Rotation.from_quat([qa, qb]))
+        qx, qy, qz, qw = slerp(fraction).as_quat().tolist()
+        return (x, y, z), (qx, qy, qz, qw)
+
+
+def _transform_pose(t: Any) -> RawPose:
+    v, q = t.transform.translation, t.transform.rotation
+    return (float(v.x), float(v.y), float(v.z)), (float(q.x), float(q.y), float(q.z), float(q.w))
 
 
 def _latest(messages: list[tuple[int, Any]], when: int) -> Any | None:
@@ -314,7 +387,7 @@ def latest_in(bag: Bag, topic: str, when: int, base: str, what: str) -> Any:
     """The latest message of a stamped topic at ``when``, which must be in the base frame."""
     message = _latest(bag.messages[topic], when)
     if message is None:
-        raise bag.fail(f"has no message of {what} before {seconds(when)}",
+        raise bag.fail(f"has no message of {what} at or before {bag.at(when)}",
                        f"Start recording {what} earlier", topic=topic)
     frame = frame_name(message.header.frame_id)
     if frame != base:
@@ -383,10 +456,12 @@ def recording(path: str | os.PathLike, layout: BagLayout, sidecar: Sidecar,
               frames: Sequence[str], wanted: Wanted, tf_option: str) -> Recording:
     """Read ``wanted`` from the bag; ``/tf`` is wanted when poses are looked up in it."""
     bag = read_bag(path, wanted, layout.clock)
-    uses_tf = TF in wanted
-    if uses_tf and TF not in bag.messages and TF_STATIC not in bag.messages:
+    if TF not in wanted:
+        return Recording(bag, layout, sidecar, tuple(frames), None)
+    if TF not in bag.messages and TF_STATIC not in bag.messages:
         raise bag.missing(TF, tf_option)
-    return Recording(bag, layout, sidecar, tuple(frames), TfTree(bag) if uses_tf else None)
+    tree = TfTree(bag, round(layout.tf_max_gap * 1e9))
+    return Recording(bag, layout, sidecar, tuple(frames), tree)
 
 
 def object_frames_to_read(source: str, sidecar: Sidecar, layout: BagLayout) -> list[str]:
@@ -425,12 +500,34 @@ def _topic_poses(rec: Recording, topic: str, when: int) -> dict[str, RawPose]:
     """The sidecar's objects, in its order, as the poses of the PoseArray at ``when``."""
     message = latest_in(rec.bag, topic, when, rec.base, "the object poses")
     if len(message.poses) != len(rec.sidecar):
-        raise rec.bag.fail(f"its message at {seconds(when)} has {len(message.poses)} poses but "
-                           f"the sidecar lists {len(rec.sidecar)} objects "
+        raise rec.bag.fail(f"its message at {rec.bag.at(when)} has {len(message.poses)} poses "
+                           f"but the sidecar lists {len(rec.sidecar)} objects "
                            f"({', '.join(i for i, _, _ in rec.sidecar)})",
                            "List in the sidecar exactly the objects of the PoseArray, in its "
                            "order (the i-th pose is the i-th sidecar object)", topic=topic)
     return {object_id: raw_pose(p) for (object_id, _, _), p in zip(rec.sidecar, message.poses)}
+
+
+Known = tuple[int, str]  # an instant, and what is first or last known there
+
+
+def known_span(rec: Recording, firsts: Sequence[Known], frames: Sequence[str],
+               what: str) -> tuple[Known, Known]:
+    """The first and the last instant at which ``what`` is all known: everything of
+    ``firsts`` (each known from its instant on) and every ``/tf`` edge between ``frames`` and
+    the base frame, within the messages read."""
+    every = [w for messages in rec.bag.messages.values() for w, _ in messages]
+    starts, ends = list(firsts), [(max(every), "the messages read")]
+    if rec.tree is not None:
+        for first, last, edge in rec.tree.spans(rec.base, frames):
+            starts.append((first, edge))
+            ends.append((last, edge))
+    start, end = max(starts, key=lambda k: k[0]), min(ends, key=lambda k: k[0])
+    if end[0] < start[0]:
+        raise rec.bag.fail(f"has no instant at which {what} are all known: {start[1]} is "
+                           f"first known at {rec.bag.at(start[0])}, but {end[1]} last at "
+                           f"{rec.bag.at(end[0])}", "Record them over a common stretch of time")
+    return start, end
 
 
 def frame_pose(rec: Recording, name: str, when: int, what: str) -> RawPose:
@@ -439,7 +536,7 @@ def frame_pose(rec: Recording, name: str, when: int, what: str) -> RawPose:
     pose = tree.lookup(rec.base, name, when)
     if pose is None:
         raise rec.bag.fail(f"frame '{name}' has no transform path to the base frame "
-                           f"'{rec.base}' at {seconds(when)} (frames seen: "
+                           f"'{rec.base}' at {rec.bag.at(when)} (frames seen: "
                            f"{tree.frames_shown()})", "Record the transforms that connect "
                            f"them, or choose another {option('base_frame')}", topic=TF)
     return pose

@@ -26,8 +26,11 @@ What is read from a bag:
 Times: with ``clock="header"`` (the default) a stamped message is placed at its
 ``header.stamp`` (a ``/tf`` transform at its own stamp) and a message without a header
 (``std_msgs/Bool``) at the time it was recorded; with ``clock="bag"`` every message is placed
-at the time it was recorded. A transform, pose or gripper state at time t is the latest one at
-or before t (``/tf_static`` holds at every time). Grasps are not read from the bag: the learner
+at the time it was recorded. A ``/tf`` transform is looked up as tf2 does (:class:`.TfTree`:
+interpolated between its stamps, never extrapolated, not across a gap wider than the layout's
+``tf_max_gap``; ``/tf_static`` holds at every time); a pose topic or gripper state at time t
+is the latest one at or before t. Every time in an error or note is in seconds after the
+bag's start (its first recorded message). Grasps are not read from the bag: the learner
 derives them from the gripper (``docs/formats.md``, "Grasp state").
 """
 
@@ -54,6 +57,7 @@ from .bag_reading import (
     bag_name,
     bags_in,
     ee_pose,
+    known_span,
     object_frames_to_read,
     object_poses,
     pose_dict,
@@ -85,7 +89,7 @@ __all__ = [
 ]
 
 Sidecars = Mapping[str, Mapping[str, Any]]
-_SCENE_FIELDS = frozenset({"base_frame", "object_frames", "object_topic", "clock"})
+_SCENE_FIELDS = frozenset({"base_frame", "object_frames", "object_topic", "clock", "tf_max_gap"})
 
 
 # ---------------------------------------------------------------------- demonstration
@@ -113,8 +117,9 @@ def demonstration_from_bag(path: str | os.PathLike, layout: BagLayout | None = N
     ------
     InputFormatError
         When rosbags is missing, a topic is missing or of another type, a frame has no
-        transform path to ``base_frame``, a sidecar object is never seen, or there is no
-        gripper message; the message names the bag, topic, frame and time.
+        transform path to ``base_frame``, a transform would be extrapolated or interpolated
+        across a gap, a sidecar object is never seen, or there is no gripper message; the
+        message names the bag, topic, frame and time (in seconds after the bag's start).
     """
     source = printable_path(path)
     sidecar = read_sidecar(attributes, f"bag '{source}'")
@@ -276,21 +281,25 @@ def _scene_topics(layout: BagLayout) -> Wanted:
 
 
 def _scene_time(rec: Recording, time: float | None, source: str) -> int:
-    """The instant ``time`` seconds after the first message read (None: the last)."""
-    every = [when for messages in rec.bag.messages.values() for when, _ in messages]
-    if not every:
+    """The instant ``time`` seconds after the first instant at which every object is known
+    (None: the last such instant)."""
+    if not any(rec.bag.messages.values()):
         raise rec.bag.fail("has no object poses", "Record the objects' transforms or poses",
                            topic=rec.layout.object_topic or TF)
-    first, last = min(every), max(every)
+    every = [when for messages in rec.bag.messages.values() for when, _ in messages]
+    (first, _), (last, _) = known_span(rec, [(min(every), "the messages read")], rec.frames,
+                                       "the objects")
     if time is None:
         return last
     if isinstance(time, bool) or not isinstance(time, (int, float)) or not math.isfinite(time):
         raise InputFormatError(f"bag '{source}': {option('time')} is {time!r}. Give seconds "
-                               "after the bag's first message")
+                               "after the first instant at which every object is known")
     when = first + round(time * 1e9)
     if not first <= when <= last:
-        raise rec.bag.fail(f"time {time} s is outside the bag, which lasts "
-                           f"{(last - first) / 1e9:.3f} s", "Give a time within the bag")
+        raise rec.bag.fail(f"{option('time')} {time:g} s is outside the scene's times, 0 to "
+                           f"{(last - first) / 1e9:.3f} s (counted from the first instant at "
+                           f"which every object is known, {rec.bag.at(first)})",
+                           "Give a time in that range")
     return when
 
 
@@ -299,10 +308,12 @@ def scene_from_bag(path: str | os.PathLike, layout: BagLayout | None = None, *,
                    **fields: Any) -> Scene:
     """The scene at one instant of a bag, validated with :func:`kfsem_csp.scene_from_dict`.
 
-    ``time`` is in seconds after the first message read (of ``/tf``, ``/tf_static`` or
-    ``object_topic``); the default is the last instant of those messages. The objects are
-    read as ``layout`` says (only its ``base_frame``, ``object_frames``, ``object_topic`` and
-    ``clock``; these may instead be given as keywords) and the sidecar is as for
+    ``time`` is in seconds after the scene's first instant: the first at which every object
+    is known (its ``/tf`` transforms' first stamps, or the first message of
+    ``object_topic``); the default is the last such instant, and a time outside them is
+    refused with the range that is valid. The objects are read as ``layout`` says (only its
+    ``base_frame``, ``object_frames``, ``object_topic``, ``clock`` and ``tf_max_gap``; these
+    may instead be given as keywords) and the sidecar is as for
     :func:`demonstration_from_bag`.
     """
     from .inputs import scene_from_dict

@@ -13,7 +13,17 @@ from typing import Any
 from scipy.spatial.transform import Rotation
 
 from .bag_layout import BagLayout, option
-from .bag_reading import BOOL, TF, RawPose, Recording, ee_pose, frame_name, raw_pose, seconds
+from .bag_reading import (
+    BOOL,
+    TF,
+    Known,
+    RawPose,
+    Recording,
+    ee_pose,
+    frame_name,
+    known_span,
+    raw_pose,
+)
 
 __all__ = ["GripperStates", "closed_states", "gripper_states", "state_at", "keyframe_times",
            "rest_times"]
@@ -46,11 +56,11 @@ def gripper_states(rec: Recording) -> GripperStates:
 
 def _joint_position(rec: Recording, topic: str, message: Any, when: int) -> float:
     if len(message.position) == 0:
-        raise rec.bag.fail(f"the JointState at {seconds(when)} has no position",
+        raise rec.bag.fail(f"the JointState at {rec.bag.at(when)} has no position",
                            "Record the gripper joint's position", topic=topic)
     value = float(message.position[0])
     if not math.isfinite(value):  # NaN compares false: it would read as a state
-        raise rec.bag.fail(f"the JointState at {seconds(when)} has the position {value!r}",
+        raise rec.bag.fail(f"the JointState at {rec.bag.at(when)} has the position {value!r}",
                            "Record a finite gripper position, or drop that message", topic=topic)
     return value
 
@@ -60,7 +70,7 @@ def state_at(rec: Recording, states: GripperStates, when: int) -> bool:
     closed = next((c for w, c in reversed(states) if w <= when), None)
     if closed is None:
         raise rec.bag.fail(f"has no gripper message at or before the keyframe at "
-                           f"{seconds(when)}", "Start recording the gripper earlier",
+                           f"{rec.bag.at(when)}", "Start recording the gripper earlier",
                            topic=rec.layout.gripper_topic)
     return closed
 
@@ -70,36 +80,40 @@ def state_at(rec: Recording, states: GripperStates, when: int) -> bool:
 
 def keyframe_times(rec: Recording, states: GripperStates) -> list[int]:
     """The keyframes' times, in order, by the layout's ``keyframes`` mode."""
-    end = max(when for messages in rec.bag.messages.values() for when, _ in messages)
+    start, end = _span(rec, states)
     if rec.layout.keyframes == "gripper":
-        times = _gripper_times(states, _start(rec, states, end), end)
+        times = _gripper_times(rec, states, start, end)
     elif rec.layout.keyframes == "topic":
         times = _topic_times(rec)
     else:
-        times = _rest_keyframes(rec, states, end)
+        times = _rest_keyframes(rec, start[0], end[0])
     return sorted(set(times))
 
 
-def _start(rec: Recording, states: GripperStates, end: int) -> int:
-    """The first instant at which the gripper, end effector and objects are all known."""
-    firsts = [states[0][0]]
+def _span(rec: Recording, states: GripperStates) -> tuple[Known, Known]:
+    """The first and the last instant at which the gripper, end effector and objects are all
+    known: no keyframe between them extrapolates a /tf transform."""
+    firsts: list[Known] = [(states[0][0], "the gripper")]
     for topic in (rec.layout.ee_topic, rec.layout.object_topic):
         if topic is not None and rec.bag.messages[topic]:
-            firsts.append(rec.bag.messages[topic][0][0])
-    if rec.tree is not None:
-        tool = [frame_name(rec.layout.tool_frame)] if rec.layout.tool_frame else []
-        for frame in tool + list(rec.frames):
-            since = rec.tree.needed_since(rec.base, frame, end) if frame in rec.tree.frames \
-                else None
-            if since is not None:
-                firsts.append(since)
-    return max(firsts)
+            firsts.append((rec.bag.messages[topic][0][0], f"topic '{topic}'"))
+    tool = [frame_name(rec.layout.tool_frame)] if rec.layout.tool_frame else []
+    return known_span(rec, firsts, [*tool, *rec.frames],
+                      "the gripper, end effector and objects")
 
 
-def _gripper_times(states: GripperStates, first: int, end: int) -> list[int]:
+def _gripper_times(rec: Recording, states: GripperStates, start: Known,
+                   end: Known) -> list[int]:
     """The start, every change of the gripper after it, and the end."""
-    changes = (w for (w, c), (_, before) in zip(states[1:], states) if c != before and w > first)
-    return [first, *changes, end]
+    changes = [w for (w, c), (_, before) in zip(states[1:], states) if c != before
+               and w > start[0]]
+    late = [w for w in changes if w > end[0]]
+    if late:
+        raise rec.bag.fail(f"the gripper changes at {rec.bag.at(late[0])}, after the last "
+                           f"instant at which everything is known ({rec.bag.at(end[0])}: "
+                           f"{end[1]} ends there)", "Record the transforms and poses until after "
+                           "the gripper's last change", topic=rec.layout.gripper_topic)
+    return [start[0], *changes, end[0]]
 
 
 def _topic_times(rec: Recording) -> list[int]:
@@ -112,9 +126,9 @@ def _topic_times(rec: Recording) -> list[int]:
     return times
 
 
-def _rest_keyframes(rec: Recording, states: GripperStates, end: int) -> list[int]:
+def _rest_keyframes(rec: Recording, start: int, end: int) -> list[int]:
     layout = rec.layout
-    times = rest_times(_ee_samples(rec, states, end), int(layout.rest_seconds * 1e9),
+    times = rest_times(_ee_samples(rec, start, end), int(layout.rest_seconds * 1e9),
                        layout.rest_tolerance, layout.rest_angle)
     if not times:
         raise rec.bag.fail(f"the end effector never rests for {layout.rest_seconds} s",
@@ -124,17 +138,16 @@ def _rest_keyframes(rec: Recording, states: GripperStates, end: int) -> list[int
     return times
 
 
-def _ee_samples(rec: Recording, states: GripperStates, end: int) -> list[tuple[int, RawPose]]:
-    """The end effector's poses: its topic's messages, or one per change of its TF chain."""
+def _ee_samples(rec: Recording, start: int, end: int) -> list[tuple[int, RawPose]]:
+    """The end effector's poses from the start to the end: its topic's messages, or one per
+    stamp of its TF chain."""
     if rec.layout.ee_topic is not None:
-        return [(w, raw_pose(m.pose)) for w, m in rec.bag.messages[rec.layout.ee_topic]]
+        return [(w, raw_pose(m.pose)) for w, m in rec.bag.messages[rec.layout.ee_topic]
+                if start <= w <= end]
     assert rec.tree is not None and rec.layout.tool_frame is not None
-    first = _start(rec, states, end)
-    chain = [child for child, _ in (*rec.tree.chain(frame_name(rec.layout.tool_frame), end),
-                                    *rec.tree.chain(rec.base, end))]
-    stamps = sorted({w for child in chain for w in rec.tree.stamps.get(child, [])
-                     if w >= first} | {first})
-    return [(w, ee_pose(rec, w)) for w in stamps]
+    stamps = rec.tree.stamps(rec.base, frame_name(rec.layout.tool_frame))
+    return [(w, ee_pose(rec, w)) for w in sorted({start, *(w for w in stamps
+                                                           if start <= w <= end)})]
 
 
 def rest_times(samples: list[tuple[int, RawPose]], rest_ns: int, tolerance: float,
