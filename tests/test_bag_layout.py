@@ -77,6 +77,7 @@ def test_a_layout_is_frozen_and_keeps_object_frames_as_a_tuple() -> None:
     ({"tf_max_gap": 0}, r"tf_max_gap is 0\. Give a positive number of seconds"),
     ({"tf_max_gap": math.nan}, r"tf_max_gap is nan"),
     ({"tf_max_gap": "1"}, r"tf_max_gap is '1'"),
+    ({"strict": "yes"}, r"strict is 'yes'\. Give True or False"),
 ])
 def test_a_bad_layout_is_refused_on_construction(fields: dict[str, Any], message: str) -> None:
     with pytest.raises(InputFormatError, match=message):

@@ -385,8 +385,8 @@ def test_wrong_message_type(tmp_path: Path) -> None:
 
 def test_sidecar_object_never_seen(tmp_path: Path) -> None:
     chain_bag(tmp_path / "chain.mcap")
-    with pytest.raises(InputFormatError, match="object frame 'ball' is never seen in /tf"):
-        demonstration_from_bag(tmp_path / "chain.mcap",
+    with pytest.raises(InputFormatError, match="object frame.s. 'ball' never seen in /tf"):
+        demonstration_from_bag(tmp_path / "chain.mcap", strict=True,
                                **{**CHAIN, "attributes": {**CUBE, "ball": {}}})
     with pytest.raises(InputFormatError,
                        match=r"object frame\(s\) \[.ball.\] of object_frames have no entry"):

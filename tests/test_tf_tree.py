@@ -150,7 +150,8 @@ MOCAP_DELAY = 3 * MS  # the mocap stamps start 3 ms after the bag's first messag
 STEP = SECOND // ARM_HZ
 SHOULDER = (0.0, 0.0, 0.4)
 LAB = {"red_cube": {"attributes": {"color": "red"}},
-       "blue_cylinder": {"attributes": {"color": "blue"}}}
+       "blue_cylinder": {"attributes": {"color": "blue"}},
+       "green_cube": {"attributes": {"color": "green"}}}  # lab-wide: not in these bags
 
 
 def shoulder_yaw(t: int) -> float:

@@ -54,7 +54,7 @@ def _import(args: argparse.Namespace) -> int:
         assert sidecar is not None  # --bag-attributes is refused with --scene
         layout = BagLayout(base_frame=args.base_frame, object_frames=args.object_frame,
                            object_topic=args.object_topic, clock=args.clock,
-                           tf_max_gap=args.tf_max_gap)
+                           tf_max_gap=args.tf_max_gap, strict=args.strict)
         document = scene_document_from_bag(args.bag, layout, time=args.time, attributes=sidecar)
         scene_from_dict(document, source=args.bag)  # validated before it is written
     else:
@@ -68,7 +68,7 @@ def _import(args: argparse.Namespace) -> int:
             keyframes=args.keyframes or "gripper", keyframe_topic=args.keyframe_topic,
             rest_seconds=_REST_SECONDS if args.rest_seconds is None else args.rest_seconds,
             object_frames=args.object_frame, object_topic=args.object_topic, clock=args.clock,
-            tf_max_gap=args.tf_max_gap)
+            tf_max_gap=args.tf_max_gap, strict=args.strict)
         document = demonstrations_document_from_bags(
             args.bag, layout, schema=schema, attributes=sidecar,
             bag_attributes=per_bag)

@@ -200,6 +200,9 @@ def _add_import_bag(commands: Any) -> None:
     bag_cmd.add_argument("--tf-max-gap", type=_positive_seconds, default=TF_MAX_GAP,
                          metavar="SECONDS", help="a /tf transform is not interpolated across "
                          f"a wider gap between its stamps (default {TF_MAX_GAP})")
+    bag_cmd.add_argument("--strict", action="store_true", help="every sidecar object must be "
+                         "in every bag (default: the objects a bag lacks are left out, with a "
+                         "note)")
     bag_cmd.set_defaults(run=_import_bag)
 
 

@@ -33,7 +33,7 @@ _CLI_OPTIONS = {
     "keyframe_topic": "--keyframe-topic", "rest_seconds": "--rest-seconds",
     "object_frames": "--object-frame", "object_topic": "--object-topic", "clock": "--clock",
     "attributes": "--attributes", "bag_attributes": "--bag-attributes", "schema": "--schema",
-    "time": "--time", "tf_max_gap": "--tf-max-gap",
+    "time": "--time", "tf_max_gap": "--tf-max-gap", "strict": "--strict",
 }
 _NAMES = ("base_frame", "tool_frame", "ee_topic", "gripper_topic", "keyframe_topic",
           "object_topic")
@@ -83,14 +83,18 @@ class BagLayout:
         stayed within ``rest_tolerance`` metres and ``rest_angle`` radians for
         ``rest_seconds``.
     object_frames, object_topic
-        The objects: ``/tf`` frames (default: every object of the sidecar, by its id), or a
-        ``geometry_msgs/PoseArray`` topic in ``base_frame`` whose i-th pose is the i-th object
-        of the sidecar (in the sidecar's order). At most one of them.
+        The objects: ``/tf`` frames (default: every object of the sidecar that the bag holds,
+        by its id; a frame named here must be in the bag), or a ``geometry_msgs/PoseArray``
+        topic in ``base_frame`` whose i-th pose is the i-th object of the sidecar (in the
+        sidecar's order). At most one of them.
     clock
         ``"header"`` or ``"bag"`` (see :mod:`kfsem_csp.io.bags`).
     tf_max_gap
         Seconds: a ``/tf`` transform is not interpolated between two of its stamps further
         apart than this (default 0.5); the lookup is refused.
+    strict
+        Every sidecar object must be in every bag (default False: a sidecar may describe a
+        whole set-up, and the objects a bag lacks are left out with a note).
 
     Raises
     ------
@@ -114,6 +118,7 @@ class BagLayout:
     object_topic: str | None = None
     clock: str = "header"
     tf_max_gap: float = TF_MAX_GAP
+    strict: bool = False
 
     def __post_init__(self) -> None:
         _check_names(self)
@@ -186,6 +191,8 @@ def _check_reading(layout: BagLayout) -> None:
         raise InputFormatError(f"{option('tf_max_gap')} is {gap!r}. Give a positive number "
                                "of seconds: the widest gap between two stamps of a /tf "
                                "transform that is interpolated")
+    if not isinstance(layout.strict, bool):
+        raise InputFormatError(f"{option('strict')} is {layout.strict!r}. Give True or False")
 
 
 def _object_frames(frames: Any) -> tuple[str, ...]:

@@ -18,6 +18,7 @@ from scipy.spatial.transform import Rotation, Slerp
 
 from ..errors import InputFormatError
 from .bag_layout import BagLayout, option
+from .bag_notes import note
 
 TF, TF_STATIC = "/tf", "/tf_static"
 TF_TYPE = "tf2_msgs/msg/TFMessage"
@@ -444,7 +445,7 @@ class Recording:
     bag: Bag
     layout: BagLayout
     sidecar: Sidecar
-    frames: tuple[str, ...]  # the object frames to look up (none with an object topic)
+    frames: tuple[str, ...]  # the object frames looked up: those in the bag (none with a topic)
     tree: TfTree | None  # None when nothing is read from /tf
 
     @property
@@ -453,15 +454,45 @@ class Recording:
 
 
 def recording(path: str | os.PathLike, layout: BagLayout, sidecar: Sidecar,
-              frames: Sequence[str], wanted: Wanted, tf_option: str) -> Recording:
-    """Read ``wanted`` from the bag; ``/tf`` is wanted when poses are looked up in it."""
+              frames: Sequence[str], wanted: Wanted, tf_option: str, kind: str) -> Recording:
+    """Read ``wanted`` from the bag; ``/tf`` is wanted when poses are looked up in it.
+
+    Of the object ``frames``, those the bag holds are looked up (see :func:`_present`);
+    ``kind`` ("demonstration" or "scene") is what the others are left out of.
+    """
     bag = read_bag(path, wanted, layout.clock)
     if TF not in wanted:
         return Recording(bag, layout, sidecar, tuple(frames), None)
     if TF not in bag.messages and TF_STATIC not in bag.messages:
         raise bag.missing(TF, tf_option)
     tree = TfTree(bag, round(layout.tf_max_gap * 1e9))
-    return Recording(bag, layout, sidecar, tuple(frames), tree)
+    return Recording(bag, layout, sidecar, _present(bag, tree, frames, layout, kind), tree)
+
+
+def _present(bag: Bag, tree: TfTree, frames: Sequence[str], layout: BagLayout,
+             kind: str) -> tuple[str, ...]:
+    """The object frames the bag holds. A lab-wide sidecar lists more objects than one bag:
+    those it lacks are left out with a note, unless the layout is strict or they were named
+    in ``object_frames``; a bag with none of them is refused."""
+    absent = [f for f in frames if f not in tree.frames]
+    if not absent:
+        return tuple(frames)
+    never_seen = (f"object frame(s) {', '.join(repr(f) for f in absent)} never seen in /tf or "
+                  f"/tf_static (frames seen: {tree.frames_shown()})")
+    if layout.object_frames:
+        raise bag.fail(never_seen, "Record the objects' transforms, or leave them out of "
+                       f"{option('object_frames')}", topic=TF)
+    if layout.strict:
+        raise bag.fail(f"sidecar {never_seen}", "Record the objects' transforms, or remove "
+                       f"them from the sidecar (without {option('strict')}, sidecar objects a "
+                       "bag lacks are left out)", topic=TF)
+    if len(absent) == len(frames):
+        raise bag.fail(f"holds none of the sidecar's objects: {never_seen}", "Record the "
+                       "objects' transforms, or give the sidecar of the objects recorded",
+                       topic=TF)
+    note(bag.path, f"sidecar object(s) {', '.join(absent)} are not in its /tf or /tf_static, "
+         f"so left out of this {kind}")
+    return tuple(f for f in frames if f not in absent)
 
 
 def object_frames_to_read(source: str, sidecar: Sidecar, layout: BagLayout) -> list[str]:
@@ -483,7 +514,7 @@ def object_poses(rec: Recording, when: int) -> list[dict[str, Any]]:
     if rec.layout.object_topic is not None:
         poses = _topic_poses(rec, rec.layout.object_topic, when)
     else:
-        poses = {name: frame_pose(rec, name, when, "object frame") for name in rec.frames}
+        poses = {name: frame_pose(rec, name, when) for name in rec.frames}
     entries = {object_id: (values, extent) for object_id, values, extent in rec.sidecar}
     objects = []
     for object_id, pose in poses.items():
@@ -504,7 +535,9 @@ def _topic_poses(rec: Recording, topic: str, when: int) -> dict[str, RawPose]:
                            f"but the sidecar lists {len(rec.sidecar)} objects "
                            f"({', '.join(i for i, _, _ in rec.sidecar)})",
                            "List in the sidecar exactly the objects of the PoseArray, in its "
-                           "order (the i-th pose is the i-th sidecar object)", topic=topic)
+                           "order (the i-th pose is the i-th sidecar object, so a lab-wide "
+                           "sidecar with more objects cannot be matched: give each bag its "
+                           "own, or read the objects from /tf frames)", topic=topic)
     return {object_id: raw_pose(p) for (object_id, _, _), p in zip(rec.sidecar, message.poses)}
 
 
@@ -530,9 +563,10 @@ def known_span(rec: Recording, firsts: Sequence[Known], frames: Sequence[str],
     return start, end
 
 
-def frame_pose(rec: Recording, name: str, when: int, what: str) -> RawPose:
+def frame_pose(rec: Recording, name: str, when: int) -> RawPose:
     """The pose of ``/tf`` frame ``name`` (an object frame, or the tool) in the base frame."""
-    tree = seen_frame(rec, name, what)
+    tree = rec.tree
+    assert tree is not None  # read whenever a frame is looked up
     pose = tree.lookup(rec.base, name, when)
     if pose is None:
         raise rec.bag.fail(f"frame '{name}' has no transform path to the base frame "
@@ -542,17 +576,13 @@ def frame_pose(rec: Recording, name: str, when: int, what: str) -> RawPose:
     return pose
 
 
-def seen_frame(rec: Recording, name: str, what: str) -> TfTree:
-    """The TF tree, which must have seen frame ``name``."""
-    tree = rec.tree
-    assert tree is not None  # read whenever a frame is looked up
-    if name not in tree.frames:
-        fix = (f"Record the object's transform, or remove it from the sidecar or "
-               f"{option('object_frames')}" if what == "object frame"
-               else "Record its transform, or name the right frame")
-        raise rec.bag.fail(f"{what} '{name}' is never seen in /tf or /tf_static (frames seen: "
-                           f"{tree.frames_shown()})", fix, topic=TF)
-    return tree
+def seen_frame(rec: Recording, name: str) -> None:
+    """Refuse frame ``name`` (the tool or base frame) when the TF tree never saw it."""
+    assert rec.tree is not None  # read whenever a frame is looked up
+    if name not in rec.tree.frames:
+        raise rec.bag.fail(f"frame '{name}' is never seen in /tf or /tf_static (frames seen: "
+                           f"{rec.tree.frames_shown()})",
+                           "Record its transform, or name the right frame", topic=TF)
 
 
 def ee_pose(rec: Recording, when: int) -> RawPose:
@@ -563,9 +593,9 @@ def ee_pose(rec: Recording, when: int) -> RawPose:
                                   "the end-effector pose").pose)
     assert layout.tool_frame is not None
     tool = frame_name(layout.tool_frame)
-    seen_frame(rec, tool, "frame")
-    seen_frame(rec, rec.base, "frame")
-    return frame_pose(rec, tool, when, "frame")
+    seen_frame(rec, tool)
+    seen_frame(rec, rec.base)
+    return frame_pose(rec, tool, when)
 
 
 # ------------------------------------------------------------------- paths and names

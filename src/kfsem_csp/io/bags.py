@@ -21,7 +21,9 @@ What is read from a bag:
   ``geometry_msgs/PoseArray`` topic whose i-th pose is the i-th object of the *sidecar*;
 - object **attributes** and extents come from the *sidecar*, a mapping
   ``object id -> {"attributes": {...}, "extent": {"x": .., "y": .., "z": ..}}`` (both keys
-  optional) that callers read from a YAML or JSON file.
+  optional) that callers read from a YAML or JSON file. It may describe a whole set-up: the
+  objects a bag lacks are left out with a note (:mod:`.bag_notes`), unless the layout is
+  ``strict`` or names them in ``object_frames``; a PoseArray needs exactly its objects.
 
 Times: with ``clock="header"`` (the default) a stamped message is placed at its
 ``header.stamp`` (a ``/tf`` transform at its own stamp) and a message without a header
@@ -89,7 +91,8 @@ __all__ = [
 ]
 
 Sidecars = Mapping[str, Mapping[str, Any]]
-_SCENE_FIELDS = frozenset({"base_frame", "object_frames", "object_topic", "clock", "tf_max_gap"})
+_SCENE_FIELDS = frozenset({"base_frame", "object_frames", "object_topic", "clock", "tf_max_gap",
+                           "strict"})
 
 
 # ---------------------------------------------------------------------- demonstration
@@ -118,8 +121,9 @@ def demonstration_from_bag(path: str | os.PathLike, layout: BagLayout | None = N
     InputFormatError
         When rosbags is missing, a topic is missing or of another type, a frame has no
         transform path to ``base_frame``, a transform would be extrapolated or interpolated
-        across a gap, a sidecar object is never seen, or there is no gripper message; the
-        message names the bag, topic, frame and time (in seconds after the bag's start).
+        across a gap, an object of ``object_frames`` (with ``strict``: of the sidecar) or
+        every sidecar object is missing, or there is no gripper message; the message names
+        the bag, topic, frame and time (in seconds after the bag's start).
     """
     source = printable_path(path)
     sidecar = read_sidecar(attributes, f"bag '{source}'")
@@ -128,7 +132,7 @@ def demonstration_from_bag(path: str | os.PathLike, layout: BagLayout | None = N
     frames = object_frames_to_read(source, sidecar, layout)
     rec = recording(path, layout, sidecar, frames, _demonstration_topics(layout, frames),
                     f"{option('tool_frame')} / {option('object_frames')} (or read poses from "
-                    "topics)")
+                    "topics)", "demonstration")
     states = gripper_states(rec)
     keyframes = [_keyframe(rec, states, when) for when in keyframe_times(rec, states)]
     return {"name": bag_name(path) if name is None else name, "keyframes": keyframes}
@@ -267,7 +271,8 @@ def scene_document_from_bag(path: str | os.PathLike, layout: BagLayout | None = 
     layout = layout_of(layout, fields, _SCENE_FIELDS)
     frames = object_frames_to_read(source, sidecar, layout)
     rec = recording(path, layout, sidecar, frames, _scene_topics(layout),
-                    f"{option('object_frames')} (or read poses from {option('object_topic')})")
+                    f"{option('object_frames')} (or read poses from {option('object_topic')})",
+                    "scene")
     when = _scene_time(rec, time, source)
     return {"format": "kfsem.scene/1", "frame": layout.base_frame,
             "objects": object_poses(rec, when)}
@@ -309,11 +314,11 @@ def scene_from_bag(path: str | os.PathLike, layout: BagLayout | None = None, *,
     """The scene at one instant of a bag, validated with :func:`kfsem_csp.scene_from_dict`.
 
     ``time`` is in seconds after the scene's first instant: the first at which every object
-    is known (its ``/tf`` transforms' first stamps, or the first message of
+    the bag holds is known (its ``/tf`` transforms' first stamps, or the first message of
     ``object_topic``); the default is the last such instant, and a time outside them is
     refused with the range that is valid. The objects are read as ``layout`` says (only its
-    ``base_frame``, ``object_frames``, ``object_topic``, ``clock`` and ``tf_max_gap``; these
-    may instead be given as keywords) and the sidecar is as for
+    ``base_frame``, ``object_frames``, ``object_topic``, ``clock``, ``tf_max_gap`` and
+    ``strict``; these may instead be given as keywords) and the sidecar is as for
     :func:`demonstration_from_bag`.
     """
     from .inputs import scene_from_dict
