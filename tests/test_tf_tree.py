@@ -251,3 +251,35 @@ def test_kfsem_import_bag_scene_at_time_0_when_the_mocap_starts_later(
     assert ("--time 2.5 s is outside the scene's times, 0 to 2.000 s (counted from the first "
             "instant at which every object is known, 0.003 s after the bag's start)") in err
     assert no_epoch_time(err)
+
+
+def test_a_frame_keeps_one_parent(tmp_path: Path) -> None:
+    with BagWriter(tmp_path / "two.mcap", "mcap") as bag:
+        bag.tf(T0, [("world", "cube", pose(0, 0, 0))])
+        bag.tf(T0 + SECOND, [("table", "cube", pose(0, 0, 0))])
+    with pytest.raises(InputFormatError, match="frame 'cube' has the parent 'world' and the "
+                                               "parent 'table'"):
+        cube_at(tmp_path / "two.mcap", 0.0)
+    with BagWriter(tmp_path / "both.mcap", "mcap") as bag:
+        bag.tf(T0, [("world", "cube", pose(0, 0, 0))], static=True)
+        bag.tf(T0, [("world", "cube", pose(1, 0, 0))])
+    with pytest.raises(InputFormatError, match="frame 'cube' is on both /tf and /tf_static"):
+        cube_at(tmp_path / "both.mcap", 0.0)
+
+
+def test_transforms_known_at_no_common_instant_are_refused(tmp_path: Path) -> None:
+    path = tmp_path / "apart.mcap"
+    with BagWriter(path, "mcap") as bag:
+        bag.tf(T0, [("world", "tool", pose(0, 0, 0.3))])
+        bag.tf(T0 + SECOND // 2, [("world", "tool", pose(0, 0, 0.3))])
+        bag.tf(T0 + SECOND, [("world", "cube", pose(0, 0, 0))])
+        bag.tf(T0 + 2 * SECOND, [("world", "cube", pose(0, 0, 0))])
+        bag.boolean(T0, False)
+    with pytest.raises(InputFormatError) as refused:
+        demonstration_from_bag(path, **DEMO)
+    message = str(refused.value)
+    assert ("has no instant at which the gripper, end effector and objects are all known: the "
+            "transform from frame 'world' to frame 'cube' is first known at 1.000 s after the "
+            "bag's start, but the transform from frame 'world' to frame 'tool' last at 0.500 s "
+            "after the bag's start") in message
+    assert no_epoch_time(message)
