@@ -213,13 +213,35 @@ def _explain(args: argparse.Namespace) -> int:
     return _EXIT_OF[explanation.status]
 
 
+def _recording_problem(args: argparse.Namespace) -> str | None:
+    """Why ``show``'s options do not make one output as given (a recording is a .mcap)."""
+    recording = Path(args.output).suffix.lower() == ".mcap"
+    if recording and args.three_d:
+        return "--3d cannot be combined with -o FILE.mcap: --3d writes an .html file, a .mcap " \
+               "file is a recording; drop one of them"
+    if args.demonstrations is not None and not recording:
+        return "--demonstrations needs -o FILE.mcap: demonstrations are shown in a recording"
+    if recording and args.demonstrations is None and args.scene is None:
+        return "-o FILE.mcap needs --demonstrations, --scene or both: what the recording shows"
+    return None
+
+
 def _show(args: argparse.Namespace) -> int:
     from ..plot import draw  # matplotlib is an optional extra (imported when drawing)
 
-    _check_output(args.output, [args.model, args.scene], args.force)
+    problem = _recording_problem(args)
+    if problem is not None:
+        args.command_parser.error(problem)
+    _check_output(args.output, [args.model, args.scene, args.demonstrations], args.force)
     model = load_model(args.model)
     scene = load_scene(args.scene) if args.scene else None
-    if args.three_d:
+    if Path(args.output).suffix.lower() == ".mcap":
+        from ..recording import write_recording  # rosbags is an optional extra
+        demonstrations = None if args.demonstrations is None else _read(
+            args.demonstrations, load_demonstrations, _demonstrations_text)
+        write_recording(model, args.output, demonstrations=demonstrations, scene=scene,
+                        grouping=args.grouping)
+    elif args.three_d:
         from ..view3d import write_scene_html  # plotly is an optional extra
         assert scene is not None  # --3d needs --scene (_NEEDS)
         write_scene_html(model, scene, args.output, grouping=args.grouping)

@@ -305,11 +305,15 @@ def _parser() -> argparse.ArgumentParser:
                              "and which attribute values of the scene to change, so that the "
                              "scene has a grouping (up to N of each, fewest first; default 1)")
     explain_cmd.set_defaults(run=_explain)
-    show = commands.add_parser("show", help="draw a task model (and a solved scene)")
+    show = commands.add_parser("show", help="draw a task model (and a solved scene), or "
+                               "record learning and reproduction to watch in Foxglove or RViz")
     show.add_argument("model")
     show.add_argument("--scene", help="also draw this scene from above, solved or explained")
     show.add_argument("-o", "--output", required=True, help="a .png or .svg file to write "
-                      "(with --3d, an .html file)")
+                      "(with --3d, an .html file; a .mcap file: a recording to watch)")
+    show.add_argument("--demonstrations", metavar="DEMOS", help="with -o FILE.mcap: the "
+                      "demonstrations the model was learned from, each keyframe one second "
+                      "of the recording, kept or dropped, then the scene (needs the ros extra)")
     show.add_argument("--grouping", type=_positive_int, metavar="N", help="draw the scene's "
                       "N-th grouping in the documented order (default: the first)")
     show.add_argument("--3d", dest="three_d", action="store_true",
