@@ -1,15 +1,16 @@
 """Issue 24, item 8 and "every outputs-writing command survives kill -9": the kill tests.
 
 Each command that writes an output (``learn -o``, ``solve --bag``, ``show -o``, ``show --3d
--o``, ``import-bag -o``, ``batch -o``; ``explain``, ``validate`` and ``demo`` write nothing)
-is started as a real process and killed with SIGKILL at three moments: at once, as soon as
-anything appears or changes in its output folder (the write has begun), and after a
-seeded random delay. After each kill the output path holds the old bytes (an existing file
-replaced with ``--force``), nothing (a bag, never overwritten), or the complete new output,
-read back by its own reader, never a part of one, and no file but the output is in sight
-(a killed write may leave a hidden ``.NAME.*.tmp``). A bag is never overwritten, so after
-its kills a rerun must succeed and write the complete bag. A batch appends: every complete
-line is a record, and the rerun finishes the jobs that are missing, each once.
+-o``, ``show -o FILE.mcap``, ``import-bag -o``, ``batch -o``; ``explain``, ``validate`` and
+``demo`` write nothing) is started as a real process and killed with SIGKILL at three
+moments: at once, as soon as anything appears or changes in its output folder (the write has
+begun), and after a seeded random delay. After each kill the output path holds the old bytes
+(an existing file replaced with ``--force``), nothing (a bag, never overwritten), or the
+complete new output, read back by its own reader, never a part of one, and no file but the
+output is in sight (a killed write may leave a hidden ``.NAME.*.tmp``). A bag is never
+overwritten, so after its kills a rerun must succeed and write the complete bag. A batch
+appends: every complete line is a record, and the rerun finishes the jobs that are missing,
+each once.
 
 The runs start before the first test of the session, two at a time in threads (see
 :func:`start_early`), so they overlap the rest of the suite.
@@ -83,6 +84,17 @@ def _bag(path: Path) -> None:
     assert counts == {TARGETS_TOPIC: 1, TARGET_TOPIC: 2, GRIPPER_COMMAND_TOPIC: 2}
 
 
+def _recording(path: Path) -> None:
+    from rosbags.highlevel import AnyReader
+
+    from kfsem_csp.recording import MARKERS_TOPIC
+
+    with AnyReader([path]) as reader:  # 13 keyframes, the scene, its grouping, 2 targets
+        assert reader.topics[MARKERS_TOPIC].msgcount == 16
+        assert sum(1 for _ in reader.messages()) == sum(
+            info.msgcount for info in reader.topics.values())
+
+
 def _records(path: Path) -> list[str]:
     """The job keys of the complete lines of a batch output (a cut last line is not one)."""
     if not path.exists():
@@ -112,6 +124,10 @@ def _scenarios(folder: Path) -> dict[str, Scenario]:
                               "--force"), "picture.png", _png, needs="matplotlib"),
         "show_3d": Scenario(("show", str(MODEL), "--scene", str(SCENE), "--3d", "-o",
                              "view.html", "--force"), "view.html", _html, needs="plotly"),
+        "show_mcap": Scenario(("show", str(MODEL), "--demonstrations",
+                               str(STACKING / "demonstrations.json"), "--scene", str(SCENE),
+                               "-o", "recording.mcap", "--force"), "recording.mcap",
+                              _recording, needs="rosbags"),
         "batch": Scenario(("batch", str(MODEL), "--scenes", str(scenes), "-o", "out.jsonl",
                            "--jobs", "1"), "out.jsonl", batch_complete, old=None,
                           appends=True),
@@ -241,7 +257,7 @@ def run_kills(name: str, scenario: Scenario, folder: Path) -> None:
     scenario.complete(folder / scenario.output)
 
 
-COMMANDS = ("learn", "solve_bag", "show_png", "show_3d", "import_bag", "batch")
+COMMANDS = ("learn", "solve_bag", "show_png", "show_3d", "show_mcap", "import_bag", "batch")
 _RUNS: dict[str, Future] = {}
 
 

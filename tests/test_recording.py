@@ -352,6 +352,16 @@ def test_an_existing_recording_is_kept_unless_forced(capsys, tmp_path):
     assert code == 2 and "is also an input" in err
 
 
+def test_a_recording_into_a_missing_folder_is_bad_input_and_leaves_nothing(capsys, tmp_path):
+    model, demos = task("stacking")
+    code, _, err = run(capsys, "show", model, "--demonstrations", demos, "-o",
+                       tmp_path / "missing" / "x.mcap")
+    assert code == 2 and f"cannot write '{tmp_path / 'missing' / 'x.mcap'}'" in err
+    code, _, err = run(capsys, "show", model, "--demonstrations", demos, "-o",
+                       tmp_path / "x.mcap")
+    assert code == 0 and [p.name for p in tmp_path.iterdir()] == ["x.mcap"]  # no staging left
+
+
 def test_demonstrations_the_model_was_not_learned_from_are_refused(capsys, tmp_path):
     model = task("serving")[0]
     output = tmp_path / "x.mcap"

@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -480,7 +481,7 @@ def recording(model: TaskModel, *, demonstrations: DemonstrationSet | None = Non
     if scene is not None:
         from .reproduce.session import Reproduction  # the solver loads only for a scene
         session = Reproduction(model, scene)
-        instants += _scene_instants(session, solution or session.solve(),
+        instants += _scene_instants(session, session.solve() if solution is None else solution,
                                     START_NS + len(instants) * STEP_NS)
     return tuple(instants)
 
@@ -502,41 +503,48 @@ def write_recording(model: TaskModel, output: str | Path, *,
                              "and no solution= with it")
         from .plot import _solution as nth_grouping  # the N-th grouping, as draw() finds it
         solution = nth_grouping(model, scene, grouping)
+    from .io.bag_reading import rosbags_package
+
+    rosbags = rosbags_package()  # before any work: the error says how to install it
     instants = recording(model, demonstrations=demonstrations, scene=scene, solution=solution)
-    write_bytes_atomically(output, _mcap_bytes(instants))
+    target = Path(os.path.realpath(output))
+    try:  # rosbags writes a bag folder: built hidden beside the output, as every output is
+        staging = tempfile.TemporaryDirectory(prefix=f".{target.name}.", suffix=".tmp",
+                                              dir=target.parent)
+    except OSError as error:
+        raise KfsemError(f"cannot write '{output}': {error.strerror or error}") from None
+    with staging as folder:
+        write_bytes_atomically(output, _mcap_bytes(rosbags, instants, Path(folder) / "bag"))
 
 
 # --------------------------------------------------------------------------- writing
 
 
-def _mcap_bytes(instants: Sequence[Instant]) -> bytes:
-    """The instants as a ROS 2 MCAP file, built by rosbags in a temporary folder."""
-    from .io.bag_reading import STRING, TF_TYPE, rosbags_package
+def _mcap_bytes(rosbags: Any, instants: Sequence[Instant], bag: Path) -> bytes:
+    """The instants as a ROS 2 MCAP file, written by rosbags as the bag folder ``bag``."""
+    from .io.bag_reading import STRING, TF_TYPE
 
-    rosbags = rosbags_package()
     store = rosbags.typesys.get_typestore(rosbags.typesys.Stores.ROS2_HUMBLE)
-    with tempfile.TemporaryDirectory(prefix="kfsem-recording-") as folder:
-        bag = Path(folder) / "recording"
-        with rosbags.rosbag2.Writer(bag, version=9,
-                                    storage_plugin=rosbags.rosbag2.StoragePlugin.MCAP) as writer:
-            markers = writer.add_connection(MARKERS_TOPIC, MARKER_ARRAY, typestore=store)
-            frames = writer.add_connection(TF_TOPIC, TF_TYPE, typestore=store)
-            titles = writer.add_connection(KEYFRAME_TOPIC, STRING, typestore=store)
-            reasons = writer.add_connection(EXPLANATION_TOPIC, STRING, typestore=store)
-            types = store.types
-            for instant in instants:
-                when = instant.time_ns
-                writer.write(markers, when, store.serialize_cdr(
-                    _marker_array(types, instant), MARKER_ARRAY))
-                writer.write(frames, when, store.serialize_cdr(
-                    _tf_message(types, instant), TF_TYPE))
-                writer.write(titles, when, store.serialize_cdr(
-                    types[STRING](data=instant.title), STRING))
-                if instant.explanation:
-                    writer.write(reasons, when, store.serialize_cdr(
-                        types[STRING](data="\n".join(instant.explanation)), STRING))
-        (written,) = bag.glob("*.mcap")
-        return written.read_bytes()
+    with rosbags.rosbag2.Writer(bag, version=9,
+                                storage_plugin=rosbags.rosbag2.StoragePlugin.MCAP) as writer:
+        markers = writer.add_connection(MARKERS_TOPIC, MARKER_ARRAY, typestore=store)
+        frames = writer.add_connection(TF_TOPIC, TF_TYPE, typestore=store)
+        titles = writer.add_connection(KEYFRAME_TOPIC, STRING, typestore=store)
+        reasons = writer.add_connection(EXPLANATION_TOPIC, STRING, typestore=store)
+        types = store.types
+        for instant in instants:
+            when = instant.time_ns
+            writer.write(markers, when, store.serialize_cdr(
+                _marker_array(types, instant), MARKER_ARRAY))
+            writer.write(frames, when, store.serialize_cdr(
+                _tf_message(types, instant), TF_TYPE))
+            writer.write(titles, when, store.serialize_cdr(
+                types[STRING](data=instant.title), STRING))
+            if instant.explanation:
+                writer.write(reasons, when, store.serialize_cdr(
+                    types[STRING](data="\n".join(instant.explanation)), STRING))
+    (written,) = bag.glob("*.mcap")
+    return written.read_bytes()
 
 
 def _marker_array(types: Any, instant: Instant) -> Any:
