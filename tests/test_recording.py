@@ -314,8 +314,11 @@ def test_serving_draws_spheres_and_boxes_and_its_situational_groups(tmp_path):
         assert objects[i].type == (SPHERE if shape == "sphere" else CUBE)
         groups = [g for g in model.object_groups
                   if model.group(g).evidence["objects"][0] == object_id]
+        roles = [model.group(g).action or f"{model.group(g).relation.replace('_', ' ')} "
+                 f"{model.group(g).anchor}" for g in groups]
         if groups:
-            assert labels[i].text.endswith("\n" + ", ".join(groups))
+            assert labels[i].text.endswith(
+                "\n" + ", ".join(f"{g}: {r}" for g, r in zip(groups, roles)))
     assert any(model.group(g).role == "situational" for g in model.object_groups)
 
 

@@ -316,10 +316,12 @@ def keyframe_scene(demonstrations: DemonstrationSet, index: int, keyframe: int) 
 
 
 def _selected_in(model: TaskModel, index: int) -> dict[str, list[str]]:
-    """Object id -> the object groups that took it in demonstration ``index``."""
+    """Object id -> the object groups that took it in demonstration ``index``, with their
+    roles (``c2: grasp``, ``c4: on c2``)."""
     taken: dict[str, list[str]] = {}
     for name in model.object_groups:
-        taken.setdefault(model.group(name).evidence["objects"][index], []).append(name)
+        taken.setdefault(model.group(name).evidence["objects"][index], []).append(
+            f"{name}: {_role(model, name)}")
     return taken
 
 
@@ -438,7 +440,7 @@ def _scene_instants(session: Reproduction, solution: Solution, start: int) -> li
 
 def _role(model: TaskModel, group: str) -> str:
     node = model.group(group)
-    return node.action or f"{node.relation} {node.anchor}"
+    return node.action or f"{str(node.relation).replace('_', ' ')} {node.anchor}"
 
 
 def _no_grouping(model: TaskModel, scene: Scene, explanation: Explanation, time: int,
