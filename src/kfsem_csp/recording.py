@@ -241,9 +241,7 @@ def _shape(scene: Scene, i: int) -> str:
 
 
 def _pose_of(scene: Scene, i: int) -> tuple[_Vector, _Quaternion]:
-    x, y, z = (float(v) for v in scene.positions[i])
-    qx, qy, qz, qw = (float(v) for v in scene.orientations[i])
-    return (x, y, z), (qx, qy, qz, qw)
+    return _vector(scene.positions[i]), _quaternion(scene.orientations[i])
 
 
 def _object_marks(model: TaskModel, scene: Scene, notes: Sequence[str]) -> list[Mark]:
@@ -305,7 +303,7 @@ def _quaternion(values: Any) -> _Quaternion:
 # ------------------------------------------------------------------------ demonstrations
 
 
-def keyframe_scene(demonstrations: DemonstrationSet, index: int, keyframe: int) -> Scene:
+def _keyframe_scene(demonstrations: DemonstrationSet, index: int, keyframe: int) -> Scene:
     """The objects of one keyframe of one demonstration, as a :class:`Scene`."""
     demo = demonstrations.demonstrations[index]
     n = demo.n_objects
@@ -359,7 +357,7 @@ def _demonstration_instants(model: TaskModel, demonstrations: DemonstrationSet,
         taken = _selected_in(model, index)
         for role in roles:
             k = role.keyframe
-            scene = keyframe_scene(demonstrations, index, k)
+            scene = _keyframe_scene(demonstrations, index, k)
             notes = [", ".join(taken.get(o, ())) for o in scene.object_ids]
             hand = (_vector(demo.ee_positions[k]), _quaternion(demo.ee_orientations[k]))
             closed = bool(demo.gripper_closed[k])
