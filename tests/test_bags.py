@@ -30,9 +30,11 @@ from kfsem_csp.io.bags import (  # noqa: E402
     GRIPPER_COMMAND_TOPIC,
     TARGET_TOPIC,
     TARGETS_TOPIC,
+    TOOL_FRAME_TOPIC,
     demonstration_from_bag,
     demonstrations_from_bags,
     ros_messages,
+    scene_document_from_bag,
     scene_from_bag,
     write_targets_bag,
 )
@@ -179,7 +181,8 @@ def stacking_json() -> dict[str, Any]:
 
 @pytest.fixture(scope="module")
 def stacking_model(stacking_json: dict[str, Any]) -> kfsem_csp.TaskModel:
-    return learn(demonstrations_from_dict(stacking_json))
+    """The JSON's model, with the tool frame the replayed bags are read with (REPLAY's)."""
+    return learn(demonstrations_from_dict({**stacking_json, "tool_frame": "tool"}))
 
 
 # ------------------------------------------------------------- replaying stacking
@@ -475,6 +478,29 @@ def test_scene_from_bag(tmp_path: Path) -> None:
 
 
 # ---------------------------------------------------------------------- targets bag
+
+
+def test_a_scene_from_a_bag_keeps_its_instant_as_its_stamp(tmp_path: Path) -> None:
+    start = 1_734_000_000 * SECOND + 3_000_000  # mocap stamps, 3 ms after a whole second
+    with BagWriter(tmp_path / "scene.mcap", "mcap") as bag:
+        for k in range(3):
+            bag.tf(start + k * SECOND, [("world", "cube", pose(0.1 * k, 0, 0.02))])
+    sidecar = {"cube": {"attributes": {"color": "red"}}}
+    document = scene_document_from_bag(tmp_path / "scene.mcap", base_frame="world",
+                                       time=1.0, attributes=sidecar)
+    assert document["stamp"] == {"sec": 1_734_000_001, "nanosec": 3_000_000}
+    last = scene_from_bag(tmp_path / "scene.mcap", base_frame="world", attributes=sidecar)
+    assert last.stamp_ns == start + 2 * SECOND
+
+
+def test_demonstrations_from_bags_record_the_tool_frame(
+        tmp_path: Path, stacking_json: dict[str, Any]) -> None:
+    demonstration = stacking_json["demonstrations"][0]
+    replay(demonstration, tmp_path / "one.mcap", "mcap")
+    demos = demonstrations_from_bags(tmp_path / "one.mcap", schema=stacking_json["attributes"],
+                                     attributes=sidecar_of(demonstration), **REPLAY)
+    assert (demos.frame, demos.tool_frame) == ("world", "tool")
+    assert learn(demos).tool_frame == "tool"
 
 
 @pytest.fixture(scope="module")

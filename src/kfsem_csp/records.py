@@ -555,13 +555,16 @@ class DemonstrationSet:
     On construction: at least one :class:`Demonstration`, distinct names,
     every attribute kind ``"discrete"`` or ``"continuous"``, each
     demonstration's ``discrete``/``continuous`` tables holding exactly the
-    declared attributes of that kind, and a non-empty ``frame`` string.
+    declared attributes of that kind, a non-empty ``frame`` string (the base frame of every
+    pose) and ``tool_frame`` a non-empty string or None (the frame whose poses the
+    end-effector poses are; None: not recorded).
     """
 
     demonstrations: tuple[Demonstration, ...]
     attributes: Mapping[str, AttributeType]
     frame: str = "world"
     source: str | None = None
+    tool_frame: str | None = None
 
     def __post_init__(self) -> None:
         record = "DemonstrationSet"
@@ -601,6 +604,8 @@ class DemonstrationSet:
         object.__setattr__(self, "demonstrations", demos)
         object.__setattr__(self, "attributes", MappingProxyType(schema))
         object.__setattr__(self, "frame", _text(self.frame, record, "frame"))
+        if self.tool_frame is not None:
+            _text(self.tool_frame, record, "tool_frame")
 
     @property
     def discrete_attributes(self) -> tuple[str, ...]:
@@ -627,7 +632,9 @@ class Scene:
     finite coordinates within :data:`COORDINATE_LIMIT`; unit quaternions
     within :data:`QUATERNION_TOLERANCE`, then normalised; positive extents;
     distinct non-empty string ids; one value per object in each attribute
-    column; a non-empty ``frame`` string) and copied read-only.
+    column; a non-empty ``frame`` string; ``stamp_ns`` None or a whole number of
+    nanoseconds >= 0) and copied read-only. ``stamp_ns`` is the instant the scene was seen
+    (ROS time, nanoseconds since 1970), when its file gives one.
     """
 
     object_ids: tuple[str, ...]
@@ -640,6 +647,7 @@ class Scene:
     #: (n,) bool: False where the file gave no extent, so the box follows the object's
     #: ``size`` (:func:`implied_extent`) and changes with it. None: every extent given.
     extent_given: np.ndarray | None = None
+    stamp_ns: int | None = None
 
     def __post_init__(self) -> None:
         record = "Scene" if self.source is None else f"Scene '{self.source}'"
@@ -683,6 +691,9 @@ class Scene:
             object.__setattr__(self, key, value)
         object.__setattr__(self, "attributes", MappingProxyType(columns))
         object.__setattr__(self, "frame", _text(self.frame, record, "frame"))
+        if self.stamp_ns is not None and (type(self.stamp_ns) is not int or self.stamp_ns < 0):
+            raise _fail(record, "stamp_ns", f"is {self.stamp_ns!r}",
+                        "Expected a whole number of nanoseconds >= 0 (ROS time), or None")
         object.__setattr__(self, "_derived", {})
 
     @property

@@ -68,10 +68,13 @@ from .bag_reading import (
     recording,
 )
 from .bag_writing import (
+    APPROACH_TOPIC,
     GRIPPER_COMMAND_TOPIC,
     TARGET_TOPIC,
     TARGETS_TOPIC,
+    TOOL_FRAME_TOPIC,
     ros_messages,
+    target_frame_id,
     write_targets_bag,
 )
 from .keyframes import GripperStates, gripper_states, keyframe_times, state_at
@@ -85,9 +88,12 @@ __all__ = [
     "scene_document_from_bag",
     "write_targets_bag",
     "ros_messages",
+    "target_frame_id",
     "TARGETS_TOPIC",
     "TARGET_TOPIC",
+    "APPROACH_TOPIC",
     "GRIPPER_COMMAND_TOPIC",
+    "TOOL_FRAME_TOPIC",
 ]
 
 Sidecars = Mapping[str, Mapping[str, Any]]
@@ -197,7 +203,9 @@ def demonstrations_document_from_bags(
         sidecar = _sidecar_of(bag, attributes, bag_attributes)
         _check_declared(bag, sidecar, schema)
         demonstrations.append(demonstration_from_bag(bag, layout, attributes=sidecar))
-    return {"format": "kfsem.demonstrations/1", "frame": layout.base_frame,
+    # The poses are the tool frame's; an ee_topic's PoseStamped names only its parent frame
+    tool = {} if layout.tool_frame is None else {"tool_frame": layout.tool_frame}
+    return {"format": "kfsem.demonstrations/1", "frame": layout.base_frame, **tool,
             "attributes": dict(schema), "demonstrations": demonstrations}
 
 
@@ -275,6 +283,7 @@ def scene_document_from_bag(path: str | os.PathLike, layout: BagLayout | None = 
                     "scene")
     when = _scene_time(rec, time, source)
     return {"format": "kfsem.scene/1", "frame": layout.base_frame,
+            "stamp": {"sec": when // 1_000_000_000, "nanosec": when % 1_000_000_000},
             "objects": object_poses(rec, when)}
 
 

@@ -560,7 +560,8 @@ def _demonstration(value: Any, where: Place, schema: dict[str, AttributeType],
 
 def _read_demonstration(value: Any, where: Place, schema: dict[str, AttributeType],
                         number: int, checked: bool) -> Demonstration:
-    data = _mapping(value, where, "demonstration", {"name", "keyframes"}, {"keyframes"})
+    data = _mapping(value, where, "demonstration", {"name", "keyframes", "tool_frame"},
+                    {"keyframes"})
     name = _text(data.get("name", f"#{number}"), where.at(demonstration=f"#{number}"),
                  "name", allow_int=True)
     where = where.at(demonstration=name)
@@ -637,7 +638,7 @@ def demonstrations_from_dict(data: Any, *, source: str | None = None) -> Demonst
     """Validate a parsed demonstrations document (see :func:`load_demonstrations`)."""
     where = _at(_source(source))
     data = _check_format(data, where, DEMONSTRATIONS_FORMAT,
-                         {"format", "frame", "attributes", "demonstrations"})
+                         {"format", "frame", "tool_frame", "attributes", "demonstrations"})
     schema = _schema(data.get("attributes"), where)
     frame = _frame(data, where)
     demos = data.get("demonstrations")
@@ -649,8 +650,36 @@ def demonstrations_from_dict(data: Any, *, source: str | None = None) -> Demonst
     if duplicates:
         raise where.fail(f"demonstration name(s) {duplicates} appear more than once",
                          "Give every demonstration its own name")
+    tool_frame = _tool_frame(data, [d.name for d in parsed], where)
     return _record(where, DemonstrationSet, {"demonstrations": parsed, "attributes": schema,
-                                             "frame": frame, "source": source})
+                                             "frame": frame, "source": source,
+                                             "tool_frame": tool_frame})
+
+
+def _tool_frame(data: dict, names: list[str], where: Place) -> str | None:
+    """The one tool frame of every demonstration: the file's ``tool_frame``, unless a
+    demonstration names its own; None when none is named.
+
+    A demonstration's own ``tool_frame`` exists for files put together from several imports:
+    all are learned as one task, so they must name one frame, and a demonstration that
+    names none while another does is refused rather than guessed.
+    """
+    default = None if "tool_frame" not in data else _text(data["tool_frame"], where, "tool_frame")
+    frames = {}
+    for name, entry in zip(names, data["demonstrations"]):
+        # each entry was read as a mapping already
+        frames[name] = default if "tool_frame" not in entry else _text(
+            entry["tool_frame"], where.at(demonstration=name), "tool_frame")
+    named = sorted({f for f in frames.values() if f is not None})
+    if len(named) > 1 or (named and None in frames.values()):
+        shown = ", ".join(f"'{n}': {'none' if f is None else repr(f)}"
+                          for n, f in frames.items())
+        raise where.fail(
+            f"the demonstrations' end-effector poses are of different tool frames ({shown})",
+            "Demonstrations with different tool frames cannot be learned together: record "
+            "them all with one tool frame (the file's tool_frame), or learn each tool "
+            "frame's demonstrations on their own")
+    return named[0] if named else None
 
 
 def load_demonstrations(path: str | os.PathLike) -> DemonstrationSet:
@@ -675,21 +704,36 @@ def load_demonstrations(path: str | os.PathLike) -> DemonstrationSet:
 def scene_from_dict(data: Any, *, source: str | None = None) -> Scene:
     """Validate a parsed scene document (see :func:`load_scene`)."""
     where = _at(_source(source))
-    data = _check_format(data, where, SCENE_FORMAT, {"format", "frame", "objects", "transform"})
+    data = _check_format(data, where, SCENE_FORMAT,
+                         {"format", "frame", "stamp", "objects", "transform"})
     if "objects" not in data:
         raise where.fail("the file lacks 'objects'",
                          "List the scene's objects, or write \"objects\": [] for an empty scene")
     frame = _frame(data, where)
     transform = _transform(data["transform"], where) if "transform" in data else None
+    stamp = _stamp(data["stamp"], where) if "stamp" in data else None
     objects = data["objects"]
     columns = _bulk_objects(objects, None)
     if columns is not None:
         try:
-            return Scene(**_scene_fields(columns, frame, source, transform))
+            return Scene(**_scene_fields(columns, frame, source, transform), stamp_ns=stamp)
         except InputFormatError:
             pass  # read again object by object, which names the place
-    return _record(where, Scene, _scene_fields(_checked_objects(objects, where, None), frame,
-                                               source, transform))
+    return _record(where, Scene, {**_scene_fields(_checked_objects(objects, where, None), frame,
+                                                  source, transform), "stamp_ns": stamp})
+
+
+def _stamp(value: Any, where: Place) -> int:
+    """A scene's ``stamp`` as ROS writes a time (``{"sec": .., "nanosec": ..}``), in
+    nanoseconds."""
+    data = _mapping(value, where, "stamp", {"sec", "nanosec"}, {"sec", "nanosec"})
+    sec, nanosec = data["sec"], data["nanosec"]
+    if type(sec) is not int or sec < 0 or type(nanosec) is not int \
+            or not 0 <= nanosec < 1_000_000_000:
+        raise where.fail(f"stamp is {_show(value)}",
+                         "Write the instant the scene was seen as ROS time: whole seconds "
+                         "since 1970 (sec >= 0) and nanoseconds (0 <= nanosec < 1000000000)")
+    return sec * 1_000_000_000 + nanosec
 
 
 class _Transform(NamedTuple):

@@ -248,11 +248,13 @@ def _check_demonstrations(graph: dict, place: Place) -> None:
 def _check_graph(graph: dict, place: Place) -> dict[str, str]:
     """The graph attributes; returns the attribute schema."""
     place = place.at("the graph attributes")
-    check_keys(graph, place, _GRAPH_KEYS)
+    check_keys(graph, place, _GRAPH_KEYS, ("tool_frame",))
     version = graph["format_version"]
     if isinstance(version, bool) or version != 1 or not isinstance(version, int):
         raise wrong(place, "format_version", version, "1")
     text_field(graph, "frame", place)
+    if "tool_frame" in graph:  # optional: a model learned before it was recorded has none
+        text_field(graph, "tool_frame", place)
     schema = _check_schema(graph, place)
     _check_config(graph, place)
     _check_demonstrations(graph, place)

@@ -115,8 +115,10 @@ def _build_graph(demos: DemonstrationSet, config: LearningConfig, groups: list[K
     objects = {g.name: cast(tuple[str, ...], g.references) for g in groups if g.frame == "object"}
     objects.update({s.name: s.objects for s in situational})
     observations = _observations(demos, objects)
+    # the tool frame only when recorded, so that a model without one is written as before
+    tool = {} if demos.tool_frame is None else {"tool_frame": demos.tool_frame}
     graph = nx.MultiDiGraph(
-        format_version=1, frame=demos.frame, attributes=dict(demos.attributes),
+        format_version=1, frame=demos.frame, **tool, attributes=dict(demos.attributes),
         config=config.to_dict(),
         demonstrations=[{"name": d.name, "keyframes": d.n_keyframes,
                          "kept": len(groups)} for d in demos.demonstrations])

@@ -119,7 +119,14 @@ class TaskModel:
 
     @property
     def frame(self) -> str:
+        """The base frame: the frame of every pose the model was learned from."""
         return self._meta["frame"]
+
+    @property
+    def tool_frame(self) -> str | None:
+        """The frame whose poses the demonstrations' end-effector poses were (the frame that
+        must reach each target); None when the demonstrations did not name it."""
+        return self._meta.get("tool_frame")
 
     @property
     def attributes(self) -> dict[str, str]:
