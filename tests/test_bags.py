@@ -512,11 +512,12 @@ def solution(stacking_model: kfsem_csp.TaskModel) -> kfsem_csp.results.Solution:
 
 def test_write_targets_bag_reads_back(tmp_path: Path, solution: kfsem_csp.results.Solution) -> None:
     out = tmp_path / "targets"
-    write_targets_bag(solution, out, frame="world", start_time_ns=5 * SECOND, step_ns=SECOND // 2)
+    write_targets_bag(solution, out, start_time_ns=5 * SECOND, step_ns=SECOND // 2)
     n = len(solution.targets)
     with AnyReader([out]) as reader:
         assert {t: i.msgcount for t, i in reader.topics.items()} == {
-            TARGETS_TOPIC: 1, TARGET_TOPIC: n, GRIPPER_COMMAND_TOPIC: n}
+            TARGETS_TOPIC: 1, TARGET_TOPIC: n, GRIPPER_COMMAND_TOPIC: n, TOOL_FRAME_TOPIC: 1,
+            "/tf_static": 1}
         got: dict[str, list[tuple[int, Any]]] = {}
         for connection, when, data in reader.messages():
             got.setdefault(connection.topic, []).append(
@@ -536,27 +537,27 @@ def test_write_targets_bag_reads_back(tmp_path: Path, solution: kfsem_csp.result
     assert [m.header.stamp.sec * SECOND + m.header.stamp.nanosec
             for _, m in got[TARGET_TOPIC]] == stamps
     assert [m.data for _, m in got[GRIPPER_COMMAND_TOPIC]] == [
-        "close" if t.gripper == "closed" else "open" for t in solution.targets]
+        t.gripper for t in solution.targets]
     with pytest.raises(KfsemError, match="exists already"):
-        write_targets_bag(solution, out, frame="world")
+        write_targets_bag(solution, out, start_time_ns=0)
 
 
 def test_write_refuses_an_infeasible_solution(tmp_path: Path) -> None:
     nothing = kfsem_csp.results.Solution(kfsem_csp.SolveStatus.INFEASIBLE)
     with pytest.raises(KfsemError, match="no targets"):
-        write_targets_bag(nothing, tmp_path / "out", frame="world")
+        write_targets_bag(nothing, tmp_path / "out", start_time_ns=0)
     assert not (tmp_path / "out").exists()
 
 
 def test_ros_messages(solution: kfsem_csp.results.Solution) -> None:
-    messages = ros_messages(solution, "world")
+    messages = ros_messages(solution, start_time_ns=0)
     json.dumps(messages)  # JSON-ready
     assert messages["pose_array"]["header"]["frame_id"] == "world"
     assert len(messages["pose_array"]["poses"]) == len(solution.targets)
     for k, (message, target) in enumerate(zip(messages["targets"], solution.targets, strict=True)):
         assert message["header"] == {"stamp": {"sec": k, "nanosec": 0}, "frame_id": "world"}
         assert raw(message["pose"]) == (target.position, target.orientation)
-        assert message["gripper"] == ("close" if target.gripper == "closed" else "open")
+        assert message["gripper"] == target.gripper
         assert message["group"] == target.group
 
 
@@ -582,6 +583,7 @@ def test_kfsem_import_bag_writes_demonstrations_that_learn_the_json_model(
                  "0.04", "--keyframes", "topic", "--keyframe-topic", "/keyframe",
                  "--bag-attributes", str(sidecar_file), *schema])
     assert code == 0 and "3 demonstration(s)" in capsys.readouterr().out
+    assert json.loads(out.read_text(encoding="utf-8"))["tool_frame"] == "tool"
     assert learn(kfsem_csp.load_demonstrations(out)) == stacking_model
     assert main(["import-bag", str(bags), "-o", str(out), "--base-frame", "world",
                  "--bag-attributes", str(sidecar_file)]) == 2  # exists: --force needed
@@ -602,4 +604,4 @@ def test_kfsem_solve_writes_targets_as_ros_messages_and_into_a_bag(
 
     with AnyReader([out]) as reader:
         assert {c.topic for c in reader.connections} == {
-            "/kfsem/targets", "/kfsem/target", "/kfsem/gripper"}
+            "/kfsem/targets", "/kfsem/target", "/kfsem/gripper", "/tf_static"}

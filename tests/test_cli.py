@@ -165,7 +165,7 @@ def test_solve_prints_objects_with_attributes_and_targets(capsys):
     code, out, _ = run(capsys, "solve", STACKING, scene("stacking", "case2"))
     assert code == 0
     assert "c2 grasp" in out and "color: yellow" in out
-    assert "c2: close at (" in out and "c3: open  at (" in out
+    assert "c2: closed at (" in out and "c3: open   at (" in out
 
 
 def test_no_grouping_exits_1_with_the_explanation(capsys):

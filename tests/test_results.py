@@ -89,6 +89,7 @@ def test_a_solution_is_json_in_the_format_layout():
     assert data == {"feasible": True, "status": "feasible", "assignment": {"c2": "O1"},
                     "explanation": None, "cost": None,
                     "targets": [{"group": "c2", "gripper": "closed", "reference": "O1",
+                                 "frame": "world", "tool_frame": None,
                                  "pose": {"position": {"x": 0.4, "y": -0.2, "z": 0.03},
                                           "orientation": {"x": 1.0, "y": 0.0, "z": 0.0,
                                                           "w": 0.0}}}]}

@@ -14,23 +14,27 @@ from __future__ import annotations
 import abc
 import dataclasses
 import enum
+import math
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from .errors import KfsemError
 from .geometry import compose_pose_floats
 from .model.constraints import Constraint
 from .model.groups import Pose
 from .model.task_model import TaskModel
-from .quaternions import as_matrix
+from .quaternions import apply, as_matrix
 from .records import Scene, implied_extent
 
 __all__ = [
     "Worded",
     "SolveStatus",
     "Target",
+    "Approach",
+    "APPROACH_AXES",
     "Solution",
     "Groupings",
     "RepetitionPlan",
@@ -87,28 +91,88 @@ class Worded(abc.ABC):
 # ---------------------------------------------------------------------- solutions
 
 
+#: The tool axes an approach pose may lie along: name -> unit vector in the tool frame.
+#: The default, ``-z``, is the ROS convention for a gripper that closes along its +z.
+APPROACH_AXES: Mapping[str, tuple[float, float, float]] = {
+    "+x": (1.0, 0.0, 0.0), "-x": (-1.0, 0.0, 0.0), "+y": (0.0, 1.0, 0.0),
+    "-y": (0.0, -1.0, 0.0), "+z": (0.0, 0.0, 1.0), "-z": (0.0, 0.0, -1.0)}
+
+
+def _pose_dict(position: Sequence[float], orientation: Sequence[float]) -> dict[str, Any]:
+    """A pose in the input files' layout."""
+    return {"position": dict(zip("xyz", position)),
+            "orientation": dict(zip("xyzw", orientation))}
+
+
+@dataclass(frozen=True)
+class Approach:
+    """Where the tool passes just before a target (pre-grasp, pre-place): the target's
+    pose moved ``distance`` metres along the tool's own ``axis``, its orientation kept."""
+
+    distance: float
+    axis: str  # a key of APPROACH_AXES
+    position: tuple[float, float, float]
+    orientation: tuple[float, float, float, float]  # x, y, z, w
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"distance": self.distance, "axis": self.axis,
+                "pose": _pose_dict(self.position, self.orientation)}
+
+
 @dataclass(frozen=True)
 class Target:
-    """Where the end effector must go for one keyframe group, in the world frame."""
+    """Where the tool must go for one keyframe group: the pose ``tool_frame`` must reach,
+    in ``frame`` (the base frame, the model's), and the state ``gripper`` must be in there.
+
+    ``tool_frame`` is None when the demonstrations did not name their tool frame.
+    """
 
     group: str
     gripper: str  # "open" or "closed"
     position: tuple[float, float, float]
     orientation: tuple[float, float, float, float]  # x, y, z, w
     reference: str | None  # the scene object the pose is relative to (None: base frame)
+    frame: str = "world"
+    tool_frame: str | None = None
 
     @property
     def matrix(self) -> np.ndarray:
-        """The pose as a 4x4 homogeneous transform (world frame), as robot APIs take it."""
+        """The pose as a 4x4 homogeneous transform (in ``frame``), as robot APIs take it."""
         transform = np.eye(4)
         transform[:3, :3] = as_matrix(self.orientation)
         transform[:3, 3] = self.position
         return transform
 
-    def to_dict(self) -> dict[str, Any]:
-        return {"group": self.group, "gripper": self.gripper, "reference": self.reference,
-                "pose": {"position": dict(zip("xyz", self.position)),
-                         "orientation": dict(zip("xyzw", self.orientation))}}
+    def approach(self, distance: float, axis: str = "-z") -> Approach:
+        """The pose ``distance`` metres (>= 0) from this one along the tool's ``axis``
+        (``"+x"`` ... ``"-z"``, in the tool frame; default ``-z``: backed off from a gripper
+        that approaches along its +z), with the same orientation.
+
+        Raises
+        ------
+        KfsemError
+            When ``distance`` is not a finite number >= 0 or ``axis`` is not one of
+            :data:`APPROACH_AXES`.
+        """
+        if isinstance(distance, bool) or not isinstance(distance, (int, float)) \
+                or not math.isfinite(distance) or distance < 0:
+            raise KfsemError(f"approach distance is {distance!r}; give a finite number of "
+                             "metres >= 0")
+        if axis not in APPROACH_AXES:
+            raise KfsemError(f"approach axis is {axis!r}; give one of "
+                             f"{', '.join(APPROACH_AXES)} (an axis of the tool frame)")
+        offset = apply(self.orientation, APPROACH_AXES[axis]) * float(distance)
+        x, y, z = (float(v) for v in np.asarray(self.position) + offset)
+        return Approach(float(distance), axis, (x, y, z), self.orientation)
+
+    def to_dict(self, approach: float | None = None, approach_axis: str = "-z") -> dict[str, Any]:
+        """JSON-ready; with ``approach`` (metres), also the :meth:`approach` pose."""
+        entry = {"group": self.group, "gripper": self.gripper, "reference": self.reference,
+                 "frame": self.frame, "tool_frame": self.tool_frame,
+                 "pose": _pose_dict(self.position, self.orientation)}
+        if approach is not None:
+            entry["approach"] = self.approach(approach, approach_axis).to_dict()
+        return entry
 
 
 @dataclass(frozen=True)
@@ -129,11 +193,12 @@ class Solution(Worded):
     def feasible(self) -> bool:
         return self.status is SolveStatus.FEASIBLE
 
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready, poses in the input files' layout (``docs/formats.md``)."""
+    def to_dict(self, approach: float | None = None, approach_axis: str = "-z") -> dict[str, Any]:
+        """JSON-ready, poses in the input files' layout (``docs/formats.md``); with
+        ``approach`` (metres), each target's :meth:`Target.approach` pose too."""
         return {"feasible": self.feasible, "status": self.status.value,
                 "assignment": dict(self.assignment),
-                "targets": [t.to_dict() for t in self.targets],
+                "targets": [t.to_dict(approach, approach_axis) for t in self.targets],
                 "explanation": None if self.explanation is None else self.explanation.to_dict(),
                 "cost": self.cost}
 
@@ -141,19 +206,29 @@ class Solution(Worded):
         """``what``, with the cost when an objective priced the grouping."""
         return what if self.cost is None else f"{what} (cost {self.cost:.4f} m)"
 
-    def lines(self, model: TaskModel, scene: Scene) -> Iterator[str]:
-        """Each group's role and object (with the values the model reads), then the targets."""
+    def lines(self, model: TaskModel, scene: Scene, approach: float | None = None,
+              approach_axis: str = "-z") -> Iterator[str]:
+        """Each group's role and object (with the values the model reads), then the targets
+        (with ``approach``, each target's approach pose under it)."""
         for group, object_id in self.assignment.items():
             node = model.group(group)
             role = node.action or _SITUATIONAL_ROLE[node.relation or ""].format(node.anchor)
             yield f"  {group} {role:24s} -> {_object_line(model, scene, object_id)}"
-        yield (f"  targets ({model.frame} frame, gripper then position and quaternion "
-               "x, y, z, w):")
+        tool = "tool frame not recorded" if model.tool_frame is None \
+            else f"for tool frame {model.tool_frame}"
+        yield (f"  targets ({model.frame} frame, {tool}; gripper state there, then position "
+               "and quaternion x, y, z, w):")
         for t in self.targets:
-            position = ", ".join(f"{v:.4f}" for v in t.position)
-            orientation = ", ".join(f"{v:.4f}" for v in t.orientation)
-            command = "close" if t.gripper == "closed" else "open"
-            yield f"    {t.group}: {command:5s} at ({position})  q = ({orientation})"
+            yield f"    {t.group}: {t.gripper:6s} at {_pose_text(t.position, t.orientation)}"
+            if approach is not None:
+                near = t.approach(approach, approach_axis)
+                yield (f"      approach ({near.distance:g} m along the tool's {near.axis}): "
+                       f"{_pose_text(near.position, near.orientation)}")
+
+
+def _pose_text(position: Sequence[float], orientation: Sequence[float]) -> str:
+    return (f"({', '.join(f'{v:.4f}' for v in position)})  "
+            f"q = ({', '.join(f'{v:.4f}' for v in orientation)})")
 
 
 def _format_value(value: object) -> str:
@@ -183,6 +258,7 @@ class TargetMaker:
 
     def __init__(self, model: TaskModel, scene: Scene) -> None:
         self._scene = scene
+        self._frames = (model.frame, model.tool_frame)  # of every target
         self._groups = tuple(model.object_groups)
         column = {g: k for k, g in enumerate(self._groups)}
         # per keyframe group (a property that walks the graph, read once): its column
@@ -199,19 +275,22 @@ class TargetMaker:
         """Compose the targets of (keyframe group, object index or -1) keys."""
         cache, ids, learned = self._cache, self._scene.object_ids, self._learned
         positions, orientations = self._scene.positions, self._scene.orientations
+        frame, tool = self._frames
         for name, index in keys:
             gripper, pose = learned[name]
             if index < 0:  # the base frame: the learned pose itself
                 x, y, z = pose.position
                 qx, qy, qz, qw = pose.orientation
-                cache[name][index] = Target(name, gripper, (x, y, z), (qx, qy, qz, qw), None)
+                cache[name][index] = Target(name, gripper, (x, y, z), (qx, qy, qz, qw), None,
+                                            frame, tool)
                 continue
             position, (qx, qy, qz, qw) = compose_pose_floats(
                 positions[index].tolist(), orientations[index].tolist(),
                 pose.position, pose.orientation)
             if qw < 0:  # one sign per rotation, as the model file stores them
                 qx, qy, qz, qw = -qx, -qy, -qz, -qw
-            cache[name][index] = Target(name, gripper, position, (qx, qy, qz, qw), ids[index])
+            cache[name][index] = Target(name, gripper, position, (qx, qy, qz, qw), ids[index],
+                                        frame, tool)
 
     def _missing(self, keys: list[tuple[str, int]]) -> list[tuple[str, int]]:
         return [(name, index) for name, index in keys if index not in self._cache[name]]

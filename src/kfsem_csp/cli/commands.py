@@ -143,28 +143,43 @@ def _solve(args: argparse.Namespace) -> int:
         return _enumerate(args, model, scene)
     solution = solve(model, scene, objective=_objective(args), rules=_rules(args),
                      time_limit=args.time_limit, engine=args.engine)
-    if args.bag is not None and solution.feasible:
-        from ..io.bags import write_targets_bag  # rosbags is an optional extra
-        write_targets_bag(solution, args.bag, frame=scene.frame)
-    elif args.bag is not None:
+    approach = {"approach": args.approach, "approach_axis": args.approach_axis or "-z"}
+    ros = args.format == "ros" and solution.feasible
+    if (args.bag is not None and solution.feasible) or ros:
+        from ..io.bags import ros_messages, write_targets_bag  # rosbags: an optional extra
+        timing = {"start_time_ns": _start_time(args, scene), **approach}
+        if args.bag is not None:
+            write_targets_bag(solution, args.bag, **timing)
+    if args.bag is not None and not solution.feasible:
         print(f"kfsem: no bag written to '{args.bag}': there are no targets (exit "
               f"{_EXIT_OF[solution.status]})", file=sys.stderr)
     with _reader_may_close():
-        if args.format == "ros" and solution.feasible:
-            from ..io.bags import ros_messages
-            print(json.dumps(ros_messages(solution, scene.frame), indent=1))
+        if ros:
+            print(json.dumps(ros_messages(solution, **timing), indent=1))
             return _EXIT_OF[solution.status]
         if args.json:
-            print(json.dumps(solution.to_dict(), indent=1))
+            print(json.dumps(solution.to_dict(**approach), indent=1))
         elif solution.feasible:
             print(f"{args.scene}: {solution.heading('a grouping')}")
-            _say(solution.lines(model, scene))
+            _say(solution.lines(model, scene, **approach))
         elif solution.status is SolveStatus.INFEASIBLE and solution.explanation is not None:
             print(f"{args.scene}:")
             _say(solution.explanation.lines())
         else:
             print(f"{args.scene}: time limit reached before a grouping was found or ruled out")
     return _EXIT_OF[solution.status]
+
+
+def _start_time(args: argparse.Namespace, scene: Scene) -> int:
+    """The ROS time of the first target message: --start-time, else the scene's stamp, else
+    0 (1970), said on standard error rather than silently."""
+    if args.start_time is not None:
+        return int(args.start_time)
+    if scene.stamp_ns is not None:
+        return scene.stamp_ns
+    print(f"kfsem: note: scene '{args.scene}' has no stamp: the targets start at 0 s "
+          "(1970-01-01 00:00:00 UTC); give --start-time SECONDS (or now)", file=sys.stderr)
+    return 0
 
 
 def _explain(args: argparse.Namespace) -> int:

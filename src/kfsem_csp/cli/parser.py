@@ -30,6 +30,36 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _metres(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = -1.0
+    if not 0 <= value < float("inf"):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a distance in metres (>= 0)")
+    return value
+
+
+_MAX_ROS_SECONDS = 2**31 - 1  # a ROS 2 builtin_interfaces/Time's sec is an int32
+
+
+def _ros_time(text: str) -> int:
+    """ROS time in nanoseconds: seconds since 1970 as written (exact to the nanosecond), or
+    ``now``."""
+    if text == "now":
+        import time
+
+        return time.time_ns()
+    whole, dot, fraction = text.partition(".")
+    if not (whole.isascii() and whole.isdigit()) or (dot and not (
+            fraction.isascii() and fraction.isdigit() and len(fraction) <= 9)) \
+            or int(whole) > _MAX_ROS_SECONDS:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not a ROS time: give seconds since 1970 (0 to {_MAX_ROS_SECONDS}, "
+            "at most 9 decimals, e.g. 1734000000.5) or now")
+    return int(whole) * 1_000_000_000 + int(fraction.ljust(9, "0") if dot else 0)
+
+
 def _positive_seconds(text: str) -> float:
     try:
         value = float(text)
@@ -52,6 +82,9 @@ _ONE_PRINT = "the messages printed are those of one grouping"
 _SCENE_ONLY = "a scene is read from the object poses alone"
 
 
+_ONE_APPROACH = "approach poses are given for the targets of one grouping"
+
+
 _CONFLICTS: dict[str, tuple[tuple[str, str, str], ...]] = {
     "solve": (
         ("--repeat", "--all", "--repeat plans repetitions, --all lists groupings"),
@@ -63,6 +96,9 @@ _CONFLICTS: dict[str, tuple[tuple[str, str, str], ...]] = {
         ("--format ros", "--limit", _ONE_PRINT),
         ("--format ros", "--repeat", _ONE_PRINT),
         ("--format ros", "--json", "each chooses what is printed"),
+        ("--approach", "--all", _ONE_APPROACH),
+        ("--approach", "--limit", _ONE_APPROACH),
+        ("--approach", "--repeat", _ONE_APPROACH),
     ),
     "import-bag": tuple((option, "--scene", _SCENE_ONLY) for option in (
         "--tool-frame", "--ee-topic", "--gripper-topic", "--gripper-threshold",
@@ -75,6 +111,8 @@ _NEEDS: dict[str, tuple[tuple[str, str, str], ...]] = {
     "solve": (
         ("--start", "--objective travel", "it is where the travel starts"),
         ("--base", "--objective base-distance", "it is where the distances are measured from"),
+        ("--start-time", "--bag or --format ros", "it is the stamp of the first ROS message"),
+        ("--approach-axis", "--approach", "it is the tool axis of the approach poses"),
     ),
     "show": (
         ("--3d", "--scene", "the 3-D view shows a scene"),
@@ -112,7 +150,7 @@ def _option_problem(args: argparse.Namespace) -> str | None:
         if _given(args, option) and _given(args, other):
             return f"{option} cannot be combined with {other}: {why}; drop one of them"
     for option, needed, why in _NEEDS.get(args.command, ()):
-        if _given(args, option) and not _given(args, needed):
+        if _given(args, option) and not any(_given(args, one) for one in needed.split(" or ")):
             return f"{option} needs {needed}: {why}"
     output = _OUTPUT_OPTION.get(args.command)
     if output is not None and getattr(args, _DESTINATION.get(output, output[2:])) == "-":
@@ -272,11 +310,27 @@ def _parser() -> argparse.ArgumentParser:
                            metavar="N", help="plan the most repetitions of the task in the "
                            "scene (at most N), in execution order")
     solve_cmd.add_argument("--format", choices=("text", "ros"), default="text",
-                           help="ros: print the targets as ROS messages (a PoseArray, and a "
-                                "PoseStamped with its gripper command per target) in JSON")
+                           help="ros: print the targets as ROS messages (a PoseArray; per "
+                                "target a PoseStamped, its gripper state and /tf_static "
+                                "frame) in JSON (default: text)")
     solve_cmd.add_argument("--bag", metavar="OUT", help="also write the targets into a new ROS "
-                           "2 MCAP bag (/kfsem/targets, /kfsem/target, /kfsem/gripper; needs "
-                           "the ros extra); never overwrites")
+                           "2 MCAP bag (/kfsem/targets, /kfsem/target, /kfsem/gripper, "
+                           "/kfsem/tool_frame, /tf_static; needs the ros extra); never "
+                           "overwrites")
+    targets = solve_cmd.add_argument_group("targets for a robot")
+    targets.add_argument("--approach", type=_metres, metavar="METRES",
+                         help="also give each target's approach pose (pre-grasp, "
+                              "pre-place): the target moved METRES along the tool's "
+                              "--approach-axis (default: no approach poses)")
+    targets.add_argument("--approach-axis", choices=("+x", "-x", "+y", "-y", "+z", "-z"),
+                         help="the tool-frame axis the approach pose lies "
+                         "along (default -z: backed off from a gripper that approaches "
+                         "along its +z; write --approach-axis=-x for a minus sign)")
+    targets.add_argument("--start-time", type=_ros_time, metavar="SECONDS",
+                         help="ROS time of the first message of --bag and --format ros, "
+                              "seconds since 1970 or now (default: the scene's stamp; a "
+                              "scene without one starts at 0, 1970-01-01, with a note on "
+                              "standard error); targets follow 1 s apart")
     solve_cmd.add_argument("--export-model", metavar="FILE", help="also write the task in the "
                            "scene as a self-contained CP-SAT model (protobuf text, every "
                            "constraint a named assumption) to solve without kfsem; never "
