@@ -370,3 +370,37 @@ def test_the_bag_publishes_every_target_and_approach_as_a_static_frame(
                                pose.position, atol=1e-12)
             assert np.allclose([shown.rotation.x, shown.rotation.y, shown.rotation.z,
                                 shown.rotation.w], pose.orientation, atol=1e-12)
+
+
+def test_a_start_time_past_2038_is_refused_in_the_callers_words(
+        model_file: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # the first target fits a ROS 2 time, the second, a second later, does not
+    code, _, err = run(capsys, "solve", model_file, STACKING / "scenes" / "case2.json",
+                       "--bag", tmp_path / "targets", "--start-time", "2147483647")
+    assert code == 2 and "give an earlier --start-time" in err and "start_time_ns" not in err
+    assert not (tmp_path / "targets").exists()
+
+
+# ------------------------------------------------------------------- JSON Schemas
+
+
+def test_the_schemas_take_the_new_keys(document: dict[str, Any], model_file: Path,
+                                       solution: Solution) -> None:
+    jsonschema = pytest.importorskip("jsonschema")
+    from kfsem_csp import schemas
+
+    def valid(name: str, data: Any) -> bool:
+        return jsonschema.Draft202012Validator(schemas.schema(name)).is_valid(data)
+
+    first = document["demonstrations"][0]
+    assert valid("demonstrations", {**document, "demonstrations": [
+        {**first, "tool_frame": "tool0"}]})
+    assert not valid("demonstrations", {**document, "tool_frame": ""})
+    scene = json.loads((STACKING / "scenes" / "case2.json").read_text(encoding="utf-8"))
+    assert valid("scene", {**scene, "stamp": {"sec": 1, "nanosec": 2}})
+    assert not valid("scene", {**scene, "stamp": {"sec": 1, "nanosec": SECOND}})
+    assert valid("model", json.loads(model_file.read_text(encoding="utf-8")))
+    assert valid("solution", json.loads(json.dumps(solution.to_dict(approach=0.1))))
+    broken = solution.to_dict(approach=0.1)
+    broken["targets"][0]["approach"]["axis"] = "z"
+    assert not valid("solution", json.loads(json.dumps(broken)))

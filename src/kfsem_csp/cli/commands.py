@@ -145,17 +145,21 @@ def _solve(args: argparse.Namespace) -> int:
                      time_limit=args.time_limit, engine=args.engine)
     approach = {"approach": args.approach, "approach_axis": args.approach_axis or "-z"}
     ros = args.format == "ros" and solution.feasible
+    messages = None
     if (args.bag is not None and solution.feasible) or ros:
+        from ..io.bag_layout import command_line_names
         from ..io.bags import ros_messages, write_targets_bag  # rosbags: an optional extra
         timing = {"start_time_ns": _start_time(args, scene), **approach}
-        if args.bag is not None:
-            write_targets_bag(solution, args.bag, **timing)
+        with command_line_names():  # its errors name --start-time, not start_time_ns
+            if args.bag is not None:
+                write_targets_bag(solution, args.bag, **timing)
+            messages = ros_messages(solution, **timing) if ros else None
     if args.bag is not None and not solution.feasible:
         print(f"kfsem: no bag written to '{args.bag}': there are no targets (exit "
               f"{_EXIT_OF[solution.status]})", file=sys.stderr)
     with _reader_may_close():
-        if ros:
-            print(json.dumps(ros_messages(solution, **timing), indent=1))
+        if messages is not None:
+            print(json.dumps(messages, indent=1))
             return _EXIT_OF[solution.status]
         if args.json:
             print(json.dumps(solution.to_dict(**approach), indent=1))

@@ -34,6 +34,7 @@ _CLI_OPTIONS = {
     "object_frames": "--object-frame", "object_topic": "--object-topic", "clock": "--clock",
     "attributes": "--attributes", "bag_attributes": "--bag-attributes", "schema": "--schema",
     "time": "--time", "tf_max_gap": "--tf-max-gap", "strict": "--strict",
+    "start_time_ns": "--start-time",  # kfsem solve's, for the target bag
 }
 _NAMES = ("base_frame", "tool_frame", "ee_topic", "gripper_topic", "keyframe_topic",
           "object_topic")

@@ -16,6 +16,7 @@ from typing import Any
 
 from ..errors import KfsemError
 from ..results import Approach, Solution, Target
+from .bag_layout import option
 from .bag_reading import POSE_ARRAY, POSE_STAMPED, STRING, TF_STATIC, TF_TYPE, pose_dict, rosbags_package
 from .outputs import new_folder_atomically
 
@@ -60,9 +61,9 @@ class _Plan:
         self.targets = solution.targets
         self.stamps = [start_time_ns + k * step_ns for k in range(len(self.targets))]
         if self.stamps[-1] // _SECOND > _LAST_SECOND:
-            raise KfsemError(f"start_time_ns {start_time_ns} puts the last target after "
-                             f"{_LAST_SECOND} s, which a ROS 2 time cannot hold; give an "
-                             "earlier start")
+            raise KfsemError(f"the targets' stamps would run past {_LAST_SECOND} s "
+                             "(2038-01-19 03:14:07 UTC), the last second a ROS 2 time holds; "
+                             f"give an earlier {option('start_time_ns')}")
         self.approaches: list[Approach] | None = None if approach is None else [
             t.approach(approach, approach_axis) for t in self.targets]
         self.start = start_time_ns
