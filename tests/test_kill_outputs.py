@@ -81,7 +81,8 @@ def _bag(path: Path) -> None:
     with AnyReader([path]) as reader:
         counts = {topic: info.msgcount for topic, info in reader.topics.items()}
         assert sum(1 for _ in reader.messages()) == sum(counts.values())
-    assert counts == {TARGETS_TOPIC: 1, TARGET_TOPIC: 2, GRIPPER_COMMAND_TOPIC: 2}
+    assert counts == {TARGETS_TOPIC: 1, TARGET_TOPIC: 2, GRIPPER_COMMAND_TOPIC: 2,
+                      "/tf_static": 1}
 
 
 def _recording(path: Path) -> None:

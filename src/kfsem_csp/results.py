@@ -17,6 +17,7 @@ import enum
 import math
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -92,10 +93,10 @@ class Worded(abc.ABC):
 
 
 #: The tool axes an approach pose may lie along: name -> unit vector in the tool frame.
-#: The default, ``-z``, is the ROS convention for a gripper that closes along its +z.
-APPROACH_AXES: Mapping[str, tuple[float, float, float]] = {
+#: The default, ``-z``, backs off a tool that approaches along its +z (the ROS convention).
+APPROACH_AXES: Mapping[str, tuple[float, float, float]] = MappingProxyType({
     "+x": (1.0, 0.0, 0.0), "-x": (-1.0, 0.0, 0.0), "+y": (0.0, 1.0, 0.0),
-    "-y": (0.0, -1.0, 0.0), "+z": (0.0, 0.0, 1.0), "-z": (0.0, 0.0, -1.0)}
+    "-y": (0.0, -1.0, 0.0), "+z": (0.0, 0.0, 1.0), "-z": (0.0, 0.0, -1.0)})
 
 
 def _pose_dict(position: Sequence[float], orientation: Sequence[float]) -> dict[str, Any]:

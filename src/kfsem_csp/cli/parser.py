@@ -8,6 +8,7 @@ import sys
 from typing import Any, NoReturn
 
 from ..io.bag_layout import TF_MAX_GAP
+from ..results import APPROACH_AXES
 from .commands import _batch, _demo, _explain, _learn, _show, _solve, _validate
 from .console import EXIT_BAD_INPUT
 from .import_bag import _GRIPPER_THRESHOLD, _REST_SECONDS, _import_bag
@@ -322,7 +323,7 @@ def _parser() -> argparse.ArgumentParser:
                          help="also give each target's approach pose (pre-grasp, "
                               "pre-place): the target moved METRES along the tool's "
                               "--approach-axis (default: no approach poses)")
-    targets.add_argument("--approach-axis", choices=("+x", "-x", "+y", "-y", "+z", "-z"),
+    targets.add_argument("--approach-axis", choices=tuple(APPROACH_AXES),
                          help="the tool-frame axis the approach pose lies "
                          "along (default -z: backed off from a gripper that approaches "
                          "along its +z; write --approach-axis=-x for a minus sign)")
