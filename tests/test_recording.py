@@ -231,8 +231,7 @@ def test_the_scene_shows_the_candidates_the_grouping_and_the_targets_of_solve(
         assert same_rotation(quaternion(frame.rotation), np.array(target.orientation))
         origin = targets[2 * k].points[0]
         assert np.allclose([origin.x, origin.y, origin.z], target.position)
-        command = "close" if target.gripper == "closed" else "open"
-        assert targets[2 * k + 1].text == f"{target.group}: {command}"
+        assert targets[2 * k + 1].text == f"{target.group}: {target.gripper}"  # open / closed
         # then the end effector at each target in turn, the gripper as it commands
         at = grouping + (k + 1) * SECOND
         hand = stacking_recording.markers(at, "end_effector")

@@ -418,20 +418,18 @@ def _scene_instants(session: Reproduction, solution: Solution, start: int) -> li
     marks = _object_marks(model, scene, notes)
     marks += [_highlight(scene, scene.index_of(o), "chosen") for o in chosen]
     frames = list(objects)
-    for k, target in enumerate(solution.targets):
-        command = "close" if target.gripper == "closed" else "open"
+    for k, target in enumerate(solution.targets):  # the gripper state there: open / closed
         marks.append(_axes("targets", 2 * k, target.position, target.orientation))
         marks.append(_text("targets", 2 * k + 1, target.position,
-                           f"{target.group}: {command}", (1.0, 1.0, 1.0, 1.0)))
+                           f"{target.group}: {target.gripper}", (1.0, 1.0, 1.0, 1.0)))
         frames.append((f"scene/target/{target.group}", target.position, target.orientation))
     grouping = ", ".join(f"{g} = {o}" for g, o in solution.assignment.items())
     instants = [first, Instant(start + STEP_NS, scene.frame, f"{name}: the grouping "
                                f"{grouping}", tuple(marks), tuple(frames))]
     for target in solution.targets:
-        command = "close" if target.gripper == "closed" else "open"
         hand = _end_effector(target.position, target.orientation, target.gripper == "closed")
         instants.append(Instant(start + len(instants) * STEP_NS, scene.frame,
-                                f"{name}: target {target.group}: {command}",
+                                f"{name}: target {target.group}: {target.gripper}",
                                 tuple(marks + hand), tuple(frames)))
     return instants
 
