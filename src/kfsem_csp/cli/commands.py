@@ -263,7 +263,8 @@ def _show(args: argparse.Namespace) -> int:
     elif args.three_d:
         from ..view3d import write_scene_html  # plotly is an optional extra
         assert scene is not None  # --3d needs --scene (_NEEDS)
-        write_scene_html(model, scene, args.output, grouping=args.grouping)
+        source = {} if args.plotly_js is None else {"plotly_js": args.plotly_js}
+        write_scene_html(model, scene, args.output, grouping=args.grouping, **source)
     else:
         draw(model, args.output, scene=scene, grouping=args.grouping)
     with _reader_may_close():

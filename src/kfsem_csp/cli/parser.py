@@ -61,6 +61,15 @@ def _ros_time(text: str) -> int:
     return int(whole) * 1_000_000_000 + int(fraction.ljust(9, "0") if dot else 0)
 
 
+def _plotly_js(text: str) -> str:
+    from ..view3d import plotly_js_problem  # loads numpy and scipy: only when asked for
+
+    problem = plotly_js_problem(text)
+    if problem is not None:
+        raise argparse.ArgumentTypeError(problem)
+    return text
+
+
 def _positive_seconds(text: str) -> float:
     try:
         value = float(text)
@@ -118,6 +127,7 @@ _NEEDS: dict[str, tuple[tuple[str, str, str], ...]] = {
     "show": (
         ("--3d", "--scene", "the 3-D view shows a scene"),
         ("--grouping", "--scene", "it picks a grouping of the scene"),
+        ("--plotly-js", "--3d", "the 3-D view loads plotly's script"),
     ),
     "import-bag": (
         ("--time", "--scene", "it is the instant of the scene"),
@@ -374,6 +384,12 @@ def _parser() -> argparse.ArgumentParser:
     show.add_argument("--3d", dest="three_d", action="store_true",
                       help="an interactive 3-D view of the scene in one self-contained HTML "
                            "file (needs the view extra: plotly)")
+    show.add_argument("--plotly-js", type=_plotly_js, metavar="inline|cdn|beside|PATH",
+                      help="with --3d, where the page loads plotly's script from: inline "
+                           "(the default: in the file, about 5 MB, opens offline), cdn "
+                           "(plotly's CDN: a file of a few kB that needs the network), beside "
+                           "(a plotly.min.js written next to the HTML file) or the PATH of a "
+                           "local copy of plotly.min.js (referenced relative to the HTML file)")
     show.add_argument("--force", action="store_true", help="replace an existing output")
     show.set_defaults(run=_show)
     validate = commands.add_parser("validate", help="check demonstrations, scene and model "
