@@ -382,8 +382,8 @@ def _parser() -> argparse.ArgumentParser:
     show.add_argument("--grouping", type=_positive_int, metavar="N", help="draw the scene's "
                       "N-th grouping in the documented order (default: the first)")
     show.add_argument("--3d", dest="three_d", action="store_true",
-                      help="an interactive 3-D view of the scene in one self-contained HTML "
-                           "file (needs the view extra: plotly)")
+                      help="an interactive 3-D view of the scene in one HTML file (needs "
+                           "the view extra: plotly)")
     show.add_argument("--plotly-js", type=_plotly_js, metavar="inline|cdn|beside|PATH",
                       help="with --3d, where the page loads plotly's script from: inline "
                            "(the default: in the file, about 5 MB, opens offline), cdn "
