@@ -170,6 +170,17 @@ def test_one_label_per_object_and_per_target(bundled_models, bundled_scene):
     assert "c2: closed" in texts
 
 
+def test_labels_and_hover_texts_show_ids_as_written_not_as_markup(bundled_models):
+    scene = kf.Scene(object_ids=("<b>O1</b>", "O&2"), positions=[[0, 0, 0.02], [0.2, 0, 0.02]],
+                     orientations=[[0, 0, 0, 1.0]] * 2, extents=[[0.04] * 3] * 2,
+                     attributes={"color": ("red", "<i>blue")})
+    solution = Solution(kf.SolveStatus.FEASIBLE, assignment={"c2": "<b>O1</b>", "c3": "O&2"})
+    figure = scene_figure(bundled_models["stacking"], scene, solution)
+    assert sorted(_texts(figure)) == ["&lt;b&gt;O1&lt;/b&gt; [c2]", "O&amp;2 [c3]"]
+    assert _meshes(figure)[1].hovertext == "O&amp;2<br>color: &lt;i&gt;blue"
+    assert [m.color for m in _meshes(figure)] == ["red", "#b0b0b0"]  # no such colour: grey
+
+
 # ----------------------------------------------------------------- rejected candidates
 
 

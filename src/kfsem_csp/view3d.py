@@ -170,16 +170,27 @@ def _placed(scene: Scene, i: int, local: np.ndarray) -> np.ndarray:
 
 
 def _colour(scene: Scene, i: int) -> str:
-    return object_colour(scene, i) or _FALLBACK
+    """The object's own colour when plotly knows it (a CSS name or code), else grey."""
+    from _plotly_utils.basevalidators import ColorValidator  # plotly's own colour test
+
+    name = object_colour(scene, i)
+    return name if name is not None and ColorValidator.perform_validate_coerce(name) else \
+        _FALLBACK
 
 
 # ----------------------------------------------------------------------------- labels
 
 
+def _size(lines: Sequence[str]) -> tuple[float, float]:
+    """An upper bound of the box (width, height; pixels) of a label of these lines."""
+    width = _CHAR * _FONT * max(len(line) for line in lines) + 2 * _PAD
+    return width, _LINE * _FONT * len(lines) + 2 * _PAD
+
+
 @dataclass(frozen=True)
 class _Label:
-    """One label: the point it names, its lines, and who it is for (an object role or
-    targets)."""
+    """One label: the point it names, its lines (as plotly shows text: escaped), and whom
+    it is for (an object's role, or targets)."""
 
     anchor: np.ndarray
     lines: tuple[str, ...]
@@ -187,9 +198,7 @@ class _Label:
 
     @property
     def size(self) -> tuple[float, float]:
-        """An upper bound of the label's box in pixels (width, height)."""
-        width = _CHAR * _FONT * max(len(line) for line in self.lines) + 2 * _PAD
-        return width, _LINE * _FONT * len(self.lines) + 2 * _PAD
+        return _size(self.lines)
 
 
 def _roles(scene: Scene, solution: Solution) -> tuple[dict[str, str], dict[str, list[str]]]:
@@ -225,6 +234,11 @@ def _roles(scene: Scene, solution: Solution) -> tuple[dict[str, str], dict[str, 
     return roles, texts
 
 
+def _escaped(lines: Sequence[str]) -> tuple[str, ...]:
+    """Lines as plotly shows them verbatim: an id or a value with '<' or '&' is no markup."""
+    return tuple(markup.escape(line, quote=False) for line in lines)
+
+
 def _labels(scene: Scene, solution: Solution, roles: dict[str, str],
             texts: dict[str, list[str]]) -> list[_Label]:
     """The objects' labels, anchored on top of them, then the targets', at their origins."""
@@ -233,10 +247,10 @@ def _labels(scene: Scene, solution: Solution, roles: dict[str, str],
         if object_id in texts:
             top = _placed(scene, i, (_BITS * 2 - 1) * scene.extents[i] / 2)[:, 2].max()
             labels.append(_Label(np.array([*scene.positions[i, :2], top]),
-                                 tuple(texts[object_id]), roles[object_id]))
+                                 _escaped(texts[object_id]), roles[object_id]))
     for target in solution.targets:
         labels.append(_Label(np.asarray(target.position, dtype=float),
-                             (f"{target.group}: {target.gripper}",), _TARGETS))
+                             _escaped([f"{target.group}: {target.gripper}"]), _TARGETS))
     return labels
 
 
@@ -359,8 +373,7 @@ def label_boxes(figure) -> list[tuple[str, np.ndarray]]:
     boxes = []
     for note in figure.layout.scene.annotations:
         head = view.project(np.array([note.x, note.y, note.z]))[0]
-        size = _Label(head, tuple(note.text.split("<br>")), "").size
-        boxes.append((note.text, _box(head + [note.ax, note.ay], size)))
+        boxes.append((note.text, _box(head + [note.ax, note.ay], _size(note.text.split("<br>")))))
     return boxes
 
 
@@ -396,7 +409,7 @@ def _legend(go, role: str):
 def _hover(scene: Scene, i: int) -> str:
     values = [f"{name}: {values[i]}" for name, values in scene.attributes.items()
               if values[i] is not None]
-    return "<br>".join([scene.object_ids[i], *values])
+    return "<br>".join(_escaped([scene.object_ids[i], *values]))
 
 
 def scene_figure(model: TaskModel, scene: Scene, solution: Solution | None = None):
