@@ -984,19 +984,22 @@ def _numbers(text: str, kind: type, allowed: Sequence[Any]) -> list[Any]:
 
 
 def parse(argv: Sequence[str] | None) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0],
-                                     formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    parser.add_argument("--seeds", type=int, default=5, help="seeds per task and teacher")
-    parser.add_argument("--scenes", type=int, default=10, help="test scenes per task and seed")
-    parser.add_argument("--tasks", type=lambda t: _listed(t, TASKS, "task"), default=list(TASKS))
-    parser.add_argument("--teachers", type=lambda t: _listed(t, TEACHERS, "teacher"), default=list(TEACHERS))
-    parser.add_argument("--noise", type=lambda t: _numbers(t, float, NOISE_MM), default=[1.0, 5.0, 10.0],
-                        help="position sigmas in mm, from 0, 1, 5, 10")
-    parser.add_argument("--demos", type=lambda t: _numbers(t, int, DEMO_COUNTS), default=list(DEMO_COUNTS),
-                        help="numbers of demonstrations, from 2, 3, 5, 8")
-    parser.add_argument("--jobs", type=int, default=1, help="worker processes")
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=10, help="seeds per task and teacher (default: 10)")
+    parser.add_argument("--scenes", type=int, default=20, help="test scenes per task and seed (default: 20)")
+    parser.add_argument("--tasks", type=lambda t: _listed(t, TASKS, "task"), default=",".join(TASKS),
+                        help="comma-separated tasks (default: %(default)s)")
+    parser.add_argument("--teachers", type=lambda t: _listed(t, TEACHERS, "teacher"),
+                        default=",".join(TEACHERS),
+                        help="comma-separated teachers (default: %(default)s)")
+    parser.add_argument("--noise", type=lambda t: _numbers(t, float, NOISE_MM), default="1,5,10",
+                        help="position sigmas in mm, from 0, 1, 5, 10 (default: %(default)s)")
+    parser.add_argument("--demos", type=lambda t: _numbers(t, int, DEMO_COUNTS), default="2,3,5,8",
+                        help="numbers of demonstrations, from 2, 3, 5, 8 (default: %(default)s)")
+    parser.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1),
+                        help="worker processes; the figures do not depend on it (default: %(default)s)")
     parser.add_argument("--quick", action="store_true",
-                        help="2 seeds, 6 scenes, 3 demonstrations at 5 mm: a smoke run")
+                        help="a smoke run: 2 seeds, 6 scenes, 3 demonstrations at 5 mm")
     parser.add_argument("--json", action="store_true", help="print one JSON document instead of the table")
     args = parser.parse_args(argv)
     if args.seeds < 1 or args.scenes < 1 or args.jobs < 1:
