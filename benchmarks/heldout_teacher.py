@@ -89,7 +89,8 @@ HOME = (0.35, 0.0, 0.40)
 ROW_LENGTH = 0.9
 SIZE_STEP = 0.01
 SIZE_TOLERANCE = 1e-4
-# A held object's resting place is judged on nominal poses; 3 mm covers the tilt.
+# Whether an object rests on or in another is read from centres and extents; scene poses
+# are exact (a tilt turns an object about its centre), so 3 mm only keeps rounding out.
 REST_TOLERANCE = 0.003
 NEGATIVE_ATTEMPTS = 20
 
@@ -105,7 +106,8 @@ ROLES = {
     "serving": ("fruit", "plate"),
     "increasing_tower": ("middle", "largest", "smallest", "middle"),
 }
-# Each toy of a kind of objects writes `held`; the others leave it to the gripper.
+# The tasks whose demonstrations write `held` on every object; the others leave the grasp
+# to be derived from the gripper (docs/formats.md, "Grasp state").
 WRITES_HELD = {"stacking": True, "sorting": False, "serving": False, "increasing_tower": True}
 
 # Streams of the random generator, so that one setting never shifts another's draws.
@@ -206,15 +208,9 @@ def draw_tilt(rng: np.random.Generator) -> Quaternion:
     return (math.cos(axis) * s, math.sin(axis) * s, 0.0, math.cos(angle / 2))
 
 
-def _stands(spec: Spec) -> bool:
-    """Toys and fruits stand, slightly tilted; areas, plates and boxes lie flat."""
-    return spec.category in ("toy", "fruit")
-
-
-def _pose(rng: np.random.Generator, spec: Spec, yaw: float | None = None) -> tuple[float, Quaternion]:
-    yaw = float(rng.uniform(-math.pi, math.pi)) if yaw is None else yaw
-    tilt = draw_tilt(rng) if _stands(spec) else (0.0, 0.0, 0.0, 1.0)
-    return yaw, tilt
+def resting_tilt(rng: np.random.Generator, spec: Spec) -> Quaternion:
+    """Toys and fruits stand slightly tilted; areas, plates and boxes lie flat."""
+    return draw_tilt(rng) if spec.category in ("toy", "fruit") else (0.0, 0.0, 0.0, 1.0)
 
 
 def half_footprint(spec: Spec, orientation: Quaternion) -> tuple[float, float]:
@@ -323,7 +319,10 @@ def lay_out(rng: np.random.Generator, clusters: Sequence[Cluster],
     Neighbours in a row are 4-8 cm apart, and so are the rows; a row of one cluster would
     leave it farther than 8 cm from everything, so a last lone cluster joins the row before.
     """
-    poses = [_pose(rng, clusters[int(i)].spec) + (clusters[int(i)],) for i in rng.permutation(len(clusters))]
+    poses = []
+    for index in rng.permutation(len(clusters)):
+        cluster = clusters[int(index)]
+        poses.append((float(rng.uniform(-math.pi, math.pi)), resting_tilt(rng, cluster.spec), cluster))
     halves = [half_footprint(c.spec, quat_mul(yaw_quat(yaw), tilt)) for yaw, tilt, c in poses]
     rows: list[list[int]] = [[]]
     length = 0.0
@@ -366,7 +365,7 @@ def _contents(rng: np.random.Generator, cluster: Cluster, centre: np.ndarray, ya
     placed = []
     for name, spec, lx, ly in cluster.contents:
         xy = centre + rotation @ np.array([lx, ly])
-        _, tilt = _pose(rng, spec)
+        tilt = resting_tilt(rng, spec)
         body = Body(next(ids), spec, (float(xy[0]), float(xy[1]), floor + spec.extent[2] / 2),
                     yaw + float(rng.uniform(-0.05, 0.05)), tilt)
         placed.append((name, body))
@@ -436,14 +435,14 @@ def on_top(rng: np.random.Generator, mover: str, support: str, jitter: float = 0
     return place
 
 
-def at_local(base_id: str, mover: str, local: np.ndarray, yaw_offset: float = 0.0) -> Placement:
+def at_local(base_id: str, mover: str, local: np.ndarray) -> Placement:
     """Put mover at a point of base's frame, resting on (or in) base."""
 
     def place(world: dict[str, Body]) -> tuple[Vector, float]:
         base = world[base_id]
         xy = np.array(base.position[:2]) + rotation_matrix(yaw_quat(base.yaw))[:2, :2] @ local
         bottom = base.position[2] - base.spec.extent[2] / 2 + support_height(base.spec)
-        return ((float(xy[0]), float(xy[1]), bottom + world[mover].spec.extent[2] / 2), base.yaw + yaw_offset)
+        return ((float(xy[0]), float(xy[1]), bottom + world[mover].spec.extent[2] / 2), base.yaw)
 
     return place
 
@@ -1027,6 +1026,7 @@ def main(argv: Sequence[str] | None = None) -> int:
               f"Python {info['python']}")
         print(f"{args.seeds} seeds x {args.scenes} scenes per task and teacher; {elapsed:.0f} s "
               f"with {args.jobs} job(s)")
+        print("roles in keyframe order: " + "; ".join(f"{t} ({', '.join(ROLES[t])})" for t in args.tasks))
         print_table(rows, args.seeds)
     return 0
 
