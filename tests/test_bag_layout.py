@@ -2,8 +2,8 @@
 
 A :class:`BagLayout` replaces the layout keywords of the bag functions: it checks itself on
 construction (naming the field and its ``kfsem import-bag`` option), gives what the keywords
-give, and the gripper is decoded in one function of ``io/keyframes.py``. The bags are the
-small ones of ``test_bags.py``.
+give, and the gripper is decoded in ``io/gripper.py`` (its fields: issue 27). The bags are
+the small ones of ``test_bags.py``.
 """
 
 from __future__ import annotations
@@ -62,6 +62,11 @@ def test_a_layout_is_frozen_and_keeps_object_frames_as_a_tuple() -> None:
     ({"tool_frame": "tool", "ee_topic": "/ee"}, r"exactly one of tool_frame"),
     ({"gripper_threshold": math.nan}, r"gripper_threshold is nan"),
     ({"gripper_threshold": "0.5"}, r"gripper_threshold is '0.5'"),
+    ({"gripper_threshold": (0.01, 0.02, 0.03)}, r"gripper_threshold is \(0.01, 0.02, 0.03\)"),
+    ({"gripper_threshold": (0.03, 0.01)}, r"close_at <= open_at is needed"),
+    ({"gripper_min_duration": math.inf}, r"gripper_min_duration is inf"),
+    ({"gripper_joints": [""]}, r"gripper_joints holds ''"),
+    ({"gripper_joints": 3}, r"gripper_joints is int"),
     ({"gripper_closed_below": 1}, r"gripper_closed_below is 1"),
     ({"keyframes": "sometimes"}, r"keyframes is 'sometimes'"),
     ({"keyframe_topic": "/k"}, r"keyframe_topic goes with"),
@@ -91,6 +96,9 @@ def test_a_bad_layout_is_refused_on_construction(fields: dict[str, Any], message
     ({"object_frames": ["cube"], "object_topic": "/objects"}, "--object-frame", "object_frames"),
     ({"rest_seconds": 0}, "--rest-seconds", "rest_seconds"),
     ({"tf_max_gap": -1.0}, "--tf-max-gap", "tf_max_gap"),
+    ({"gripper_joints": ("a", "a")}, "--gripper-joint", "gripper_joints"),
+    ({"gripper_threshold": (0.03, 0.01)}, "--gripper-threshold", "gripper_threshold"),
+    ({"gripper_min_duration": -1}, "--gripper-min-duration", "gripper_min_duration"),
 ])
 def test_a_layout_error_names_flags_on_the_command_line_and_parameters_in_python(
         fields: dict[str, Any], flag: str, parameter: str) -> None:
@@ -138,13 +146,16 @@ def test_a_scene_takes_only_its_own_fields_as_keywords(chain: Path) -> None:
         scene_document_from_bag(chain, base_frame="world", tool_frame="tool", attributes=CUBE)
 
 
-def test_the_gripper_is_decoded_against_its_threshold() -> None:
-    from kfsem_csp.io.keyframes import closed_states
+def test_the_gripper_is_decoded_against_the_layouts_thresholds() -> None:
+    from kfsem_csp.io.gripper import Band, closed_states
 
-    positions = [0.0, 0.04, 0.08]
-    assert closed_states(positions, BagLayout(**LAYOUT)) == [True, False, False]
+    positions = [0.0, 0.04, 0.08, 0.04]
+    layout = BagLayout(**LAYOUT)  # one threshold, 0.04: inside it the state is kept
+    assert closed_states(positions, Band(*layout.gripper_band, True)) == [
+        True, True, False, False]
     above = BagLayout(**{**LAYOUT, "gripper_closed_below": False})
-    assert closed_states(positions, above) == [False, False, True]
+    assert closed_states(positions, Band(*above.gripper_band, False)) == [
+        False, False, True, True]
 
 
 def test_kfsem_import_bag_refuses_a_nan_gripper_threshold(chain: Path, tmp_path: Path,

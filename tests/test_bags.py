@@ -117,11 +117,17 @@ class BagWriter:
                    t["tf2_msgs/msg/TFMessage"](transforms=transforms))
 
     def joint(self, when: int, position: float, topic: str = "/gripper") -> None:
+        self.joint_state(when, {"finger": position}, topic)
+
+    def joint_state(self, when: int, positions: dict[str, float],
+                    topic: str = "/joint_states") -> None:
+        """A JointState of named joints (in the dict's order), positions only."""
         import numpy as np
 
         t = self.store.types
         message = t["sensor_msgs/msg/JointState"](
-            header=self.header(when, ""), name=["finger"], position=np.array([position]),
+            header=self.header(when, ""), name=list(positions),
+            position=np.array(list(positions.values()), dtype=float),
             velocity=np.array([], dtype=float), effort=np.array([], dtype=float))
         self.write(topic, "sensor_msgs/msg/JointState", when, message)
 
@@ -313,6 +319,7 @@ def test_pose_array_poses_are_the_sidecar_objects_in_order(tmp_path: Path) -> No
     with BagWriter(tmp_path / "array.mcap", "mcap") as bag:
         bag.pose_stamped(0, "world", pose(0, 0, 0.3))
         bag.joint(0, 0.08)
+        bag.joint(SECOND // 2, 0.0)  # a gripper that never changes is refused
         bag.pose_array(0, "world", [pose(1, 0, 0), pose(2, 0, 0)])
     demo = demonstration_from_bag(tmp_path / "array.mcap", base_frame="world", ee_topic="/ee",
                                   gripper_topic="/gripper", gripper_threshold=0.04,
@@ -329,6 +336,7 @@ def test_pose_array_poses_are_the_sidecar_objects_in_order(tmp_path: Path) -> No
 def test_rest_keyframes(tmp_path: Path) -> None:
     with BagWriter(tmp_path / "rest.mcap", "mcap") as bag:
         bag.joint(0, 0.08)
+        bag.joint(SECOND // 2, 0.0)  # a gripper that never changes is refused
         xs = [0.0] * 16 + [0.1 * k for k in range(1, 6)] + [0.5] * 16  # 10 Hz
         for k, x in enumerate(xs):
             bag.pose_stamped(k * SECOND // 10, "world", pose(x, 0, 0.3))
@@ -365,8 +373,10 @@ def test_missing_topic_lists_the_topics(tmp_path: Path) -> None:
 def test_frame_without_path_lists_the_frames(tmp_path: Path) -> None:
     chain_bag(tmp_path / "chain.mcap")
     with BagWriter(tmp_path / "island.mcap", "mcap") as bag:
-        bag.tf(0, [("world", "tool", pose(0, 0, 0.3)), ("table", "cube", pose(0, 0, 0))])
+        for when in (0, SECOND):
+            bag.tf(when, [("world", "tool", pose(0, 0, 0.3)), ("table", "cube", pose(0, 0, 0))])
         bag.joint(0, 0.08)
+        bag.joint(SECOND // 2, 0.0)  # a gripper that never changes is refused
     with pytest.raises(InputFormatError, match=r"frame 'cube' has no transform path to the base "
                                                r"frame 'world'.*frames seen: cube, table, tool"):
         demonstration_from_bag(tmp_path / "island.mcap", **CHAIN)
@@ -409,6 +419,7 @@ def test_ee_topic_in_another_frame(tmp_path: Path) -> None:
     with BagWriter(tmp_path / "ee.mcap", "mcap") as bag:
         bag.pose_stamped(0, "camera", pose(0, 0, 0.3))
         bag.joint(0, 0.08)
+        bag.joint(SECOND // 2, 0.0)  # a gripper that never changes is refused
     with pytest.raises(InputFormatError, match="in frame 'camera', not the base frame 'world'"):
         demonstration_from_bag(tmp_path / "ee.mcap", base_frame="world", ee_topic="/ee",
                                gripper_topic="/gripper", attributes={})

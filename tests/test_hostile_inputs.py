@@ -352,5 +352,6 @@ def test_nan_or_infinite_gripper_position_in_a_bag_is_refused(tmp_path, position
             bag.joint(k * SECOND, position if k == 1 else 0.08)
     with pytest.raises(InputFormatError, match=rf"bag '{path}', topic '/gripper': the "
                                                r"JointState at 1\.000 s after the bag's start "
-                                               f"has the position {position!r}"):
+                                               f"has the position {position!r} for joint "
+                                               "'finger'"):
         demonstration_from_bag(path, **CHAIN)

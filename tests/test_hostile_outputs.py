@@ -86,6 +86,8 @@ REFUSED = {
        for option, value in (("--tool-frame", ["tool"]), ("--ee-topic", ["/ee"]),
                              ("--gripper-topic", ["/g"]), ("--gripper-threshold", ["0.5"]),
                              ("--gripper-closed-above", []), ("--keyframes", ["gripper"]),
+                             ("--gripper-joint", ["finger"]),
+                             ("--gripper-min-duration", ["0.5"]),
                              ("--keyframe-topic", ["/k"]), ("--rest-seconds", ["1"]),
                              ("--schema", ["color=discrete"]))},
 }

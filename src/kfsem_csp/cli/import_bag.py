@@ -7,6 +7,7 @@ import json
 from typing import Any
 
 from ..errors import KfsemError
+from ..io.bag_layout import GRIPPER_MIN_DURATION
 from ..io.inputs import demonstrations_from_dict, scene_from_dict
 from ..io.outputs import write_bytes_atomically
 from .console import EXIT_OK, _reader_may_close
@@ -61,10 +62,11 @@ def _import(args: argparse.Namespace) -> int:
         schema = _schema_option(args.schema)
         layout = BagLayout(
             base_frame=args.base_frame, tool_frame=args.tool_frame, ee_topic=args.ee_topic,
-            gripper_topic=args.gripper_topic,
-            gripper_threshold=_GRIPPER_THRESHOLD if args.gripper_threshold is None
-            else args.gripper_threshold,
+            gripper_topic=args.gripper_topic, gripper_joints=tuple(args.gripper_joint),
+            gripper_threshold=_gripper_threshold(args.gripper_threshold),
             gripper_closed_below=not args.gripper_closed_above,
+            gripper_min_duration=GRIPPER_MIN_DURATION if args.gripper_min_duration is None
+            else args.gripper_min_duration,
             keyframes=args.keyframes or "gripper", keyframe_topic=args.keyframe_topic,
             rest_seconds=_REST_SECONDS if args.rest_seconds is None else args.rest_seconds,
             object_frames=args.object_frame, object_topic=args.object_topic, clock=args.clock,
@@ -80,4 +82,18 @@ def _import(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-_GRIPPER_THRESHOLD, _REST_SECONDS = 0.5, 1.0
+_REST_SECONDS = 1.0
+
+
+def _gripper_threshold(text: str | None) -> tuple[float, ...] | None:
+    """--gripper-threshold T (both thresholds) or CLOSE,OPEN; BagLayout checks the values."""
+    if text is None:
+        return None
+    try:
+        values = tuple(float(part) for part in text.split(","))
+    except ValueError:
+        values = ()
+    if len(values) not in (1, 2):
+        raise KfsemError(f"--gripper-threshold {text!r}: write one position T, or two "
+                         "CLOSE,OPEN (e.g. 0.03,0.05)")
+    return values

@@ -7,11 +7,11 @@ import argparse
 import sys
 from typing import Any, NoReturn
 
-from ..io.bag_layout import TF_MAX_GAP
+from ..io.bag_layout import GRIPPER_MIN_DURATION, TF_MAX_GAP
 from ..results import APPROACH_AXES
 from .commands import _batch, _demo, _explain, _learn, _show, _solve, _validate
 from .console import EXIT_BAD_INPUT
-from .import_bag import _GRIPPER_THRESHOLD, _REST_SECONDS, _import_bag
+from .import_bag import _REST_SECONDS, _import_bag
 from .options import _ORIGIN
 
 
@@ -112,8 +112,8 @@ _CONFLICTS: dict[str, tuple[tuple[str, str, str], ...]] = {
     ),
     "import-bag": tuple((option, "--scene", _SCENE_ONLY) for option in (
         "--tool-frame", "--ee-topic", "--gripper-topic", "--gripper-threshold",
-        "--gripper-closed-above", "--keyframes", "--keyframe-topic", "--rest-seconds",
-        "--schema", "--bag-attributes")),
+        "--gripper-closed-above", "--gripper-joint", "--gripper-min-duration", "--keyframes",
+        "--keyframe-topic", "--rest-seconds", "--schema", "--bag-attributes")),
 }
 
 
@@ -216,11 +216,19 @@ def _add_import_bag(commands: Any) -> None:
     ee.add_argument("--ee-topic", help="a geometry_msgs/PoseStamped topic in the base frame")
     bag_cmd.add_argument("--gripper-topic", help="a sensor_msgs/JointState or std_msgs/Bool "
                          "topic")
-    bag_cmd.add_argument("--gripper-threshold", type=float,
-                         help=f"a JointState gripper's closing position (default "
-                              f"{_GRIPPER_THRESHOLD})")
+    bag_cmd.add_argument("--gripper-joint", action="append", default=[], metavar="NAME",
+                         help="a JointState finger joint, by name (repeatable; several are "
+                              "summed; default: the JointState's only joint)")
+    bag_cmd.add_argument("--gripper-threshold", metavar="T|CLOSE,OPEN",
+                         help="the JointState position at which the gripper closes and the "
+                              "one at which it opens (T: both; default: inferred from the "
+                              "signal's open and closed plateaus, and printed)")
     bag_cmd.add_argument("--gripper-closed-above", action="store_true",
-                         help="the gripper is closed above the threshold (default: below)")
+                         help="a larger JointState position is more closed (default: "
+                              "smaller is)")
+    bag_cmd.add_argument("--gripper-min-duration", type=float, metavar="SECONDS",
+                         help="how long a new gripper state must last to count (default "
+                              f"{GRIPPER_MIN_DURATION} s)")
     bag_cmd.add_argument("--keyframes", choices=("gripper", "topic", "rest"),
                          help="where the keyframes are (default: gripper)")
     bag_cmd.add_argument("--keyframe-topic", help="with --keyframes topic: one keyframe per "

@@ -18,10 +18,11 @@ from typing import Any
 from ..errors import InputFormatError
 from .document_checks import is_number
 
-__all__ = ["BagLayout", "KEYFRAME_MODES", "CLOCKS", "TF_MAX_GAP", "option",
-           "command_line_names"]
+__all__ = ["BagLayout", "KEYFRAME_MODES", "CLOCKS", "GRIPPER_MIN_DURATION", "TF_MAX_GAP",
+           "option", "command_line_names"]
 
 KEYFRAME_MODES = ("gripper", "topic", "rest")
+GRIPPER_MIN_DURATION = 0.2  # seconds; a real grasp or release lasts longer, noise less
 CLOCKS = ("header", "bag")
 TF_MAX_GAP = 0.5  # seconds: the default of BagLayout.tf_max_gap
 
@@ -29,7 +30,8 @@ TF_MAX_GAP = 0.5  # seconds: the default of BagLayout.tf_max_gap
 _CLI_OPTIONS = {
     "base_frame": "--base-frame", "tool_frame": "--tool-frame", "ee_topic": "--ee-topic",
     "gripper_topic": "--gripper-topic", "gripper_threshold": "--gripper-threshold",
-    "gripper_closed_below": "--gripper-closed-above", "keyframes": "--keyframes",
+    "gripper_closed_below": "--gripper-closed-above", "gripper_joints": "--gripper-joint",
+    "gripper_min_duration": "--gripper-min-duration", "keyframes": "--keyframes",
     "keyframe_topic": "--keyframe-topic", "rest_seconds": "--rest-seconds",
     "object_frames": "--object-frame", "object_topic": "--object-topic", "clock": "--clock",
     "attributes": "--attributes", "bag_attributes": "--bag-attributes", "schema": "--schema",
@@ -73,10 +75,22 @@ class BagLayout:
     tool_frame, ee_topic
         The end effector: the ``/tf`` frame ``tool_frame``, or a ``geometry_msgs/PoseStamped``
         topic in ``base_frame``. A demonstration needs exactly one; a scene neither.
-    gripper_topic, gripper_threshold, gripper_closed_below
-        A ``sensor_msgs/JointState`` topic (its first position; closed when below the
-        threshold, or above it with ``gripper_closed_below=False``) or a ``std_msgs/Bool``
-        topic (``True`` = closed). A demonstration needs the topic; a scene does not read it.
+    gripper_topic
+        A ``sensor_msgs/JointState`` or ``std_msgs/Bool`` (``True`` = closed) topic. A
+        demonstration needs it; a scene does not read it. Decoded by :mod:`.gripper`.
+    gripper_joints
+        The JointState's finger joints, by name; their positions are summed (two prismatic
+        fingers give the opening width). Default: the JointState's only joint.
+    gripper_threshold
+        ``(close_at, open_at)``: the gripper closes below ``close_at`` and opens above
+        ``open_at`` (``close_at <= open_at``; with ``gripper_closed_below=False`` it closes
+        above and opens below, ``close_at >= open_at``). One number is both. Default None:
+        inferred from the signal's plateaus (see :mod:`.gripper`).
+    gripper_closed_below
+        Whether a smaller JointState position is more closed (default True).
+    gripper_min_duration
+        Seconds a new gripper state must last to count (default 0.2); a state that counts
+        starts at its first message.
     keyframes
         ``"gripper"``: at the start (the first instant at which everything is known), at every
         change of the gripper and at the end (the last such instant); ``"topic"``: at every
@@ -108,8 +122,10 @@ class BagLayout:
     tool_frame: str | None = None
     ee_topic: str | None = None
     gripper_topic: str | None = None
-    gripper_threshold: float = 0.5
+    gripper_joints: tuple[str, ...] = ()
+    gripper_threshold: float | tuple[float, ...] | None = None
     gripper_closed_below: bool = True
+    gripper_min_duration: float = GRIPPER_MIN_DURATION
     keyframes: str = "gripper"
     keyframe_topic: str | None = None
     rest_seconds: float = 1.0
@@ -126,11 +142,21 @@ class BagLayout:
         _check_gripper(self)
         _check_keyframes(self)
         object.__setattr__(self, "object_frames", _object_frames(self.object_frames))
+        object.__setattr__(self, "gripper_joints", _gripper_joints(self.gripper_joints))
         _check_together(self)
         if self.clock not in CLOCKS:
             raise InputFormatError(f"{option('clock')} is {self.clock!r}. Use "
                                    "\"header\" or \"bag\"")
         _check_reading(self)
+
+    @property
+    def gripper_band(self) -> tuple[float, float] | None:
+        """``(close_at, open_at)`` of ``gripper_threshold``; None to infer them."""
+        threshold = self.gripper_threshold
+        if threshold is None:
+            return None
+        assert isinstance(threshold, tuple)  # made a pair on construction
+        return threshold[0], threshold[1]
 
     def check_demonstration(self, source: str) -> None:
         """Refuse a layout that cannot give a demonstration of bag ``source``."""
@@ -162,13 +188,50 @@ def _check_names(layout: BagLayout) -> None:
 
 def _check_gripper(layout: BagLayout) -> None:
     threshold = layout.gripper_threshold
-    if not is_number(threshold) or not math.isfinite(threshold):
-        raise InputFormatError(f"{option('gripper_threshold')} is {threshold!r}. Give a "
-                               "finite number: the JointState position at which the gripper "
-                               "changes state")
     if not isinstance(layout.gripper_closed_below, bool):
         raise InputFormatError(f"{option('gripper_closed_below')} is "
                                f"{layout.gripper_closed_below!r}. Give True or False")
+    _check_min_duration(layout)
+    if threshold is None:
+        return
+    pair: tuple[Any, ...] = tuple(threshold) if isinstance(threshold, (tuple, list)) \
+        else (threshold,)
+    if len(pair) not in (1, 2) or not all(is_number(v) and math.isfinite(v) for v in pair):
+        raise InputFormatError(f"{option('gripper_threshold')} is {threshold!r}. Give a "
+                               "finite number, or two (close_at, open_at): the JointState "
+                               "positions at which the gripper closes and opens")
+    close_at, open_at = float(pair[0]), float(pair[-1])
+    if (close_at > open_at) if layout.gripper_closed_below else (close_at < open_at):
+        order = "<=" if layout.gripper_closed_below else ">="
+        raise InputFormatError(f"{option('gripper_threshold')} is {threshold!r}: it closes "
+                               f"at {close_at:g} and opens at {open_at:g}, so close_at "
+                               f"{order} open_at is needed. Swap them (or "
+                               f"{option('gripper_closed_below')})")
+    object.__setattr__(layout, "gripper_threshold", (close_at, open_at))
+
+
+def _check_min_duration(layout: BagLayout) -> None:
+    duration = layout.gripper_min_duration
+    if not is_number(duration) or not 0 <= duration < math.inf:
+        raise InputFormatError(f"{option('gripper_min_duration')} is {duration!r}. Give "
+                               "seconds >= 0 that a new gripper state must last to count")
+
+
+def _gripper_joints(joints: Any) -> tuple[str, ...]:
+    listed = (joints,) if isinstance(joints, str) else joints
+    try:
+        names = tuple(listed)
+    except TypeError:
+        raise InputFormatError(f"{option('gripper_joints')} is {type(joints).__name__}. Pass "
+                               "a list of joint names") from None
+    for name in names:
+        if not isinstance(name, str) or not name:
+            raise InputFormatError(f"{option('gripper_joints')} holds {name!r}. Give "
+                                   "non-empty joint names")
+    if len(set(names)) != len(names):
+        raise InputFormatError(f"{option('gripper_joints')} names a joint twice "
+                               f"({', '.join(names)}). Name each finger joint once")
+    return names
 
 
 def _check_keyframes(layout: BagLayout) -> None:

@@ -15,8 +15,9 @@ What is read from a bag:
 - the **end effector**: the chain of ``/tf`` (and ``/tf_static``) transforms from
   the layout's ``base_frame`` to ``tool_frame``, or a ``geometry_msgs/PoseStamped`` topic whose
   ``header.frame_id`` is ``base_frame``;
-- the **gripper**: a ``sensor_msgs/JointState`` (its first position, against a threshold) or
-  a ``std_msgs/Bool`` (``True`` = closed) topic;
+- the **gripper**: a ``sensor_msgs/JointState`` (its named finger joints, summed, against two
+  thresholds given or inferred; :mod:`.gripper`) or a ``std_msgs/Bool`` (``True`` = closed)
+  topic;
 - the **objects**: ``/tf`` frames (each relative to ``base_frame``), or a
   ``geometry_msgs/PoseArray`` topic whose i-th pose is the i-th object of the *sidecar*;
 - object **attributes** and extents come from the *sidecar*, a mapping
@@ -77,7 +78,8 @@ from .bag_writing import (
     target_frame_id,
     write_targets_bag,
 )
-from .keyframes import GripperStates, gripper_states, keyframe_times, state_at
+from .gripper import GripperStates, gripper_states, state_at
+from .keyframes import keyframe_times
 
 __all__ = [
     "BagLayout",

@@ -1,20 +1,17 @@
-"""Keyframes of a bag: the gripper's states, and the instants a demonstration keeps.
+"""Keyframes of a bag: the instants a demonstration keeps.
 
-:func:`closed_states` is the one place a gripper signal becomes open or closed;
-:func:`keyframe_times` finds the keyframes by the layout's ``keyframes`` mode.
+:func:`keyframe_times` finds the keyframes by the layout's ``keyframes`` mode, from the
+gripper's states decoded in :mod:`.gripper`.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
-from typing import Any
 
 from scipy.spatial.transform import Rotation
 
-from .bag_layout import BagLayout, option
+from .bag_layout import option
 from .bag_reading import (
-    BOOL,
     TF,
     Known,
     RawPose,
@@ -24,55 +21,9 @@ from .bag_reading import (
     known_span,
     raw_pose,
 )
+from .gripper import GripperStates
 
-__all__ = ["GripperStates", "closed_states", "gripper_states", "state_at", "keyframe_times",
-           "rest_times"]
-
-GripperStates = list[tuple[int, bool]]  # (time, closed), in time order
-
-
-def closed_states(positions: Sequence[float], layout: BagLayout) -> list[bool]:
-    """Whether the gripper is closed at each of its (finite) joint positions."""
-    threshold = layout.gripper_threshold
-    if layout.gripper_closed_below:
-        return [value < threshold for value in positions]
-    return [value > threshold for value in positions]
-
-
-def gripper_states(rec: Recording) -> GripperStates:
-    """The gripper's state at every message of the layout's gripper topic."""
-    topic = rec.layout.gripper_topic
-    assert topic is not None  # BagLayout.check_demonstration
-    messages = rec.bag.messages[topic]
-    if not messages:
-        raise rec.bag.fail("has no gripper messages", "Record the gripper state, or name its "
-                           f"topic with {option('gripper_topic')}", topic=topic)
-    times = [when for when, _ in messages]
-    if rec.bag.topics[topic] == BOOL:
-        return list(zip(times, (bool(m.data) for _, m in messages)))
-    positions = [_joint_position(rec, topic, m, when) for when, m in messages]
-    return list(zip(times, closed_states(positions, rec.layout)))
-
-
-def _joint_position(rec: Recording, topic: str, message: Any, when: int) -> float:
-    if len(message.position) == 0:
-        raise rec.bag.fail(f"the JointState at {rec.bag.at(when)} has no position",
-                           "Record the gripper joint's position", topic=topic)
-    value = float(message.position[0])
-    if not math.isfinite(value):  # NaN compares false: it would read as a state
-        raise rec.bag.fail(f"the JointState at {rec.bag.at(when)} has the position {value!r}",
-                           "Record a finite gripper position, or drop that message", topic=topic)
-    return value
-
-
-def state_at(rec: Recording, states: GripperStates, when: int) -> bool:
-    """The gripper's latest state at or before ``when``."""
-    closed = next((c for w, c in reversed(states) if w <= when), None)
-    if closed is None:
-        raise rec.bag.fail(f"has no gripper message at or before the keyframe at "
-                           f"{rec.bag.at(when)}", "Start recording the gripper earlier",
-                           topic=rec.layout.gripper_topic)
-    return closed
+__all__ = ["keyframe_times", "rest_times"]
 
 
 # --------------------------------------------------------------------------- times
