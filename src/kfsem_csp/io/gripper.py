@@ -22,12 +22,13 @@ from typing import Any
 
 import numpy as np
 
-from .bag_layout import option
+from .bag_layout import BagLayout, option
 from .bag_notes import note
 from .bag_reading import BOOL, Bag, Recording
 
 __all__ = ["GripperStates", "Signal", "Levels", "Band", "Decoded", "gripper_signal",
-           "signal_levels", "inferred_band", "closed_states", "decode", "gripper_states",
+           "signal_levels", "inferred_band", "closed_states", "decode", "GripperReading",
+           "read_gripper", "gripper_states",
            "state_at", "SEPARATION", "LEAST_GAP"]
 
 GripperStates = list[tuple[int, bool]]  # (time, closed), in time order
@@ -271,65 +272,87 @@ def decode(times: Sequence[int], closed: Sequence[bool], min_ns: int) -> Decoded
 # --------------------------------------------------------------------- the states
 
 
-def gripper_states(rec: Recording) -> GripperStates:
-    """The gripper's state at every message of the layout's gripper topic, decoded and
-    checked as this module says (inferred levels and ignored short states are noted)."""
-    layout = rec.layout
-    assert layout.gripper_topic is not None  # BagLayout.check_demonstration
-    signal = gripper_signal(rec.bag, layout.gripper_topic, layout.gripper_joints)
+@dataclass(frozen=True)
+class GripperReading:
+    """A gripper topic decoded: the signal, its inferred levels (None: given thresholds or a
+    Bool), its thresholds (None: a Bool) and its states."""
+
+    signal: Signal
+    levels: Levels | None
+    band: Band | None
+    decoded: Decoded
+
+    def events(self) -> list[tuple[int, bool]]:
+        """Every change kept: (time, closed after it)."""
+        states = self.decoded.states
+        return [(w, c) for (w, c), (_, before) in zip(states[1:], states) if c != before]
+
+    def seen(self) -> str:
+        band = self.band.describe() if self.band is not None else "a Bool"
+        return (f"{self.decoded.describe()}; {band}, positions from "
+                f"{self.signal.values.min():.6g} to {self.signal.values.max():.6g}")
+
+
+def read_gripper(bag: Bag, topic: str, layout: BagLayout) -> GripperReading:
+    """Gripper topic ``topic`` decoded by the layout's gripper fields; refused when it has no
+    two clear levels or changes implausibly often."""
+    signal = gripper_signal(bag, topic, layout.gripper_joints)
     min_ns = round(layout.gripper_min_duration * 1e9)
-    band = _band(rec, signal, min_ns)
-    closed = [v > 0.5 for v in signal.values] if band is None else \
-        closed_states(signal.values.tolist(), band)
-    decoded = decode(signal.times, closed, min_ns)
-    _check(rec, signal, band, decoded)
-    return decoded.states
-
-
-def _band(rec: Recording, signal: Signal, min_ns: int) -> Band | None:
-    """The thresholds of a JointState: the layout's, or inferred and noted; None for a Bool."""
-    layout = rec.layout
+    levels = None
     if signal.boolean:
-        return None
-    if layout.gripper_band is not None:
-        return Band(*layout.gripper_band, layout.gripper_closed_below)
-    levels = signal_levels(signal.values, layout.gripper_closed_below,
-                           min_samples(signal.times, min_ns))
-    if not levels.clear:
-        raise rec.bag.fail(f"the gripper ({signal.what}) has no two clear levels: "
+        band = None
+    elif layout.gripper_band is not None:
+        band = Band(*layout.gripper_band, layout.gripper_closed_below)
+    else:
+        levels = signal_levels(signal.values, layout.gripper_closed_below,
+                               min_samples(signal.times, min_ns))
+        if not levels.clear:
+            raise bag.fail(f"the gripper ({signal.what}) has no two clear levels: "
                            f"{levels.describe()}, from {signal.values.min():.6g} to "
                            f"{signal.values.max():.6g}", "Record the gripper opening and "
                            f"closing, or give the thresholds with {option('gripper_threshold')}",
-                           topic=signal.topic)
-    band = inferred_band(levels, layout.gripper_closed_below)
-    note(rec.bag.path, f"topic '{signal.topic}': gripper ({signal.what}) levels inferred: "
-         f"{levels.describe()}; {band.describe()} (set them with "
-         f"{option('gripper_threshold')})")
-    return band
+                           topic=topic)
+        band = inferred_band(levels, layout.gripper_closed_below)
+    closed = [v > 0.5 for v in signal.values] if band is None else \
+        closed_states(signal.values.tolist(), band)
+    reading = GripperReading(signal, levels, band, decode(signal.times, closed, min_ns))
+    if reading.decoded.short > reading.decoded.changes:
+        raise bag.fail(f"the gripper changes implausibly often: more states shorter than "
+                       f"{_minimum(layout)} than changes kept ({reading.seen()})", "Give "
+                       f"thresholds outside the signal's noise with "
+                       f"{option('gripper_threshold')} (or leave it out to infer them), or "
+                       f"raise {option('gripper_min_duration')}", topic=topic)
+    return reading
 
 
-def _check(rec: Recording, signal: Signal, band: Band | None, decoded: Decoded) -> None:
-    """Refuse a decoding that cannot be the real gripper; note what it ignored."""
-    seen = f"{decoded.describe()}; " + (band.describe() if band is not None else "a Bool") + \
-        f", positions from {signal.values.min():.6g} to {signal.values.max():.6g}"
-    minimum = f"{option('gripper_min_duration')} {rec.layout.gripper_min_duration:g} s"
-    if decoded.short > decoded.changes:
-        raise rec.bag.fail(f"the gripper changes implausibly often: more states shorter than "
-                           f"{minimum} than changes kept ({seen})", "Give thresholds outside "
-                           f"the signal's noise with {option('gripper_threshold')} (or leave "
-                           f"it out to infer them), or raise {option('gripper_min_duration')}",
-                           topic=signal.topic)
+def _minimum(layout: BagLayout) -> str:
+    return f"{option('gripper_min_duration')} {layout.gripper_min_duration:g} s"
+
+
+def gripper_states(rec: Recording) -> GripperStates:
+    """The gripper's state at every message of the layout's gripper topic, decoded and
+    checked as this module says (inferred levels and ignored short states are noted)."""
+    layout, path = rec.layout, rec.bag.path
+    topic = layout.gripper_topic
+    assert topic is not None  # BagLayout.check_demonstration
+    reading = read_gripper(rec.bag, topic, layout)
+    if reading.levels is not None and reading.band is not None:
+        note(path, f"topic '{topic}': gripper ({reading.signal.what}) levels inferred: "
+             f"{reading.levels.describe()}; {reading.band.describe()} (set them with "
+             f"{option('gripper_threshold')})")
+    decoded = reading.decoded
     if decoded.changes == 0:
         state = "closed" if decoded.states[0][1] else "open"
-        if rec.layout.keyframes == "gripper":
+        if layout.keyframes == "gripper":
             raise rec.bag.fail(f"the gripper is {state} throughout, so no keyframe is found "
-                               f"({seen})", "Record a demonstration that grasps, or check "
-                               f"{option('gripper_threshold')} and "
-                               f"{option('gripper_closed_below')}", topic=signal.topic)
-        note(rec.bag.path, f"topic '{signal.topic}': the gripper is {state} throughout")
+                               f"({reading.seen()})", "Record a demonstration that grasps, or "
+                               f"check {option('gripper_threshold')} and "
+                               f"{option('gripper_closed_below')}", topic=topic)
+        note(path, f"topic '{topic}': the gripper is {state} throughout")
     if decoded.short:
-        note(rec.bag.path, f"topic '{signal.topic}': {decoded.short} gripper state(s) shorter "
-             f"than {minimum} ignored")
+        note(path, f"topic '{topic}': {decoded.short} gripper state(s) shorter than "
+             f"{_minimum(layout)} ignored")
+    return decoded.states
 
 
 def state_at(rec: Recording, states: GripperStates, when: int) -> bool:
