@@ -9,6 +9,7 @@ from typing import Any, NoReturn
 
 from ..io.bag_layout import GRIPPER_MIN_DURATION, TF_MAX_GAP
 from ..results import APPROACH_AXES
+from .bag_info import _bag_info
 from .commands import _batch, _demo, _explain, _learn, _show, _solve, _validate
 from .console import EXIT_BAD_INPUT
 from .import_bag import _REST_SECONDS, _import_bag
@@ -263,6 +264,25 @@ def _add_import_bag(commands: Any) -> None:
     bag_cmd.set_defaults(run=_import_bag)
 
 
+def _add_bag_info(commands: Any) -> None:
+    info = commands.add_parser("bag-info", help="what a ROS bag holds (topics, rates, /tf "
+                               "frames, gripper levels and events) and the import-bag command "
+                               "line it suggests")
+    info.add_argument("bag", help="a ROS 1 .bag or a ROS 2 bag (directory, .mcap, .db3)")
+    info.add_argument("--gripper-topic", help="the gripper's sensor_msgs/JointState or "
+                      "std_msgs/Bool topic (default: every topic of those types)")
+    info.add_argument("--gripper-joint", action="append", default=[], metavar="NAME",
+                      help="a JointState finger joint, by name (repeatable, summed; default: "
+                           "the only joint, or those named like fingers)")
+    info.add_argument("--gripper-closed-above", action="store_true",
+                      help="a larger JointState position is more closed (default: smaller is)")
+    info.add_argument("--clock", choices=("header", "bag"), default="header",
+                      help="place /tf and gripper messages at their header stamps or when "
+                           "they were recorded (default: %(default)s)")
+    info.add_argument("--json", action="store_true", help="print it as JSON")
+    info.set_defaults(run=_bag_info)
+
+
 def _add_batch(commands: Any) -> None:
     batch_cmd = commands.add_parser("batch", help="solve every scene of a folder against "
                                     "every model, into a resumable JSONL file")
@@ -407,6 +427,7 @@ def _parser() -> argparse.ArgumentParser:
                           "field (- for standard input)")
     validate.set_defaults(run=_validate)
     _add_import_bag(commands)
+    _add_bag_info(commands)
     _add_batch(commands)
     demo = commands.add_parser("demo", help="learn and reproduce every bundled instance")
     demo.add_argument("--instances", default=None,

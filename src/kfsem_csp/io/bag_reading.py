@@ -55,7 +55,7 @@ def rosbags_package() -> Any:
 # ------------------------------------------------------------------------ reading a bag
 
 
-def _canonical_type(msgtype: str) -> str:
+def canonical_type(msgtype: str) -> str:
     """``pkg/msg/Name`` for ``pkg/Name`` or ``pkg/msg/Name``."""
     parts = msgtype.split("/")
     return f"{parts[0]}/msg/{parts[-1]}" if len(parts) == 2 else msgtype
@@ -125,9 +125,9 @@ def read_bag(path: str | os.PathLike, wanted: Wanted, clock: str) -> Bag:
     """
     rosbags = rosbags_package()
     bag_file = checked_bag_path(path)
-    reader = _open_reader(rosbags, bag_file)
+    reader = open_reader(rosbags, bag_file)
     try:
-        bag = Bag(str(bag_file), {name: _canonical_type(info.msgtype or "?")
+        bag = Bag(str(bag_file), {name: canonical_type(info.msgtype or "?")
                                   for name, info in reader.topics.items()}, reader.start_time)
         _check_wanted(bag, wanted)
         connections = [c for c in reader.connections if c.topic in bag.messages]
@@ -142,7 +142,7 @@ def read_bag(path: str | os.PathLike, wanted: Wanted, clock: str) -> Bag:
     return bag
 
 
-def _open_reader(rosbags: Any, path: Path) -> Any:
+def open_reader(rosbags: Any, path: Path) -> Any:
     typestore = rosbags.typesys.get_typestore(rosbags.typesys.Stores.ROS2_HUMBLE)
     try:
         reader = rosbags.highlevel.AnyReader([path], default_typestore=typestore)
