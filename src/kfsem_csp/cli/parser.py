@@ -204,6 +204,16 @@ def _add_objective(command: argparse.ArgumentParser) -> None:
                       help="a cost (metres of travel) for selecting this object (repeatable)")
 
 
+def _add_gripper_reading(command: argparse.ArgumentParser, default_joints: str) -> None:
+    """How a JointState gripper is read, the same for import-bag and bag-info."""
+    command.add_argument("--gripper-joint", action="append", default=[], metavar="NAME",
+                         help="a JointState finger joint, by name (repeatable; several are "
+                              f"summed; default: {default_joints})")
+    command.add_argument("--gripper-closed-above", action="store_true",
+                         help="a larger JointState position is more closed (default: "
+                              "smaller is)")
+
+
 def _add_import_bag(commands: Any) -> None:
     bag_cmd = commands.add_parser("import-bag",
                                   help="demonstrations (or a scene) from ROS bags")
@@ -217,16 +227,11 @@ def _add_import_bag(commands: Any) -> None:
     ee.add_argument("--ee-topic", help="a geometry_msgs/PoseStamped topic in the base frame")
     bag_cmd.add_argument("--gripper-topic", help="a sensor_msgs/JointState or std_msgs/Bool "
                          "topic")
-    bag_cmd.add_argument("--gripper-joint", action="append", default=[], metavar="NAME",
-                         help="a JointState finger joint, by name (repeatable; several are "
-                              "summed; default: the JointState's only joint)")
+    _add_gripper_reading(bag_cmd, "the JointState's only joint")
     bag_cmd.add_argument("--gripper-threshold", metavar="T|CLOSE,OPEN",
                          help="the JointState position at which the gripper closes and the "
                               "one at which it opens (T: both; default: inferred from the "
                               "signal's open and closed plateaus, and printed)")
-    bag_cmd.add_argument("--gripper-closed-above", action="store_true",
-                         help="a larger JointState position is more closed (default: "
-                              "smaller is)")
     bag_cmd.add_argument("--gripper-min-duration", type=float, metavar="SECONDS",
                          help="how long a new gripper state must last to count (default "
                               f"{GRIPPER_MIN_DURATION} s)")
@@ -271,11 +276,7 @@ def _add_bag_info(commands: Any) -> None:
     info.add_argument("bag", help="a ROS 1 .bag or a ROS 2 bag (directory, .mcap, .db3)")
     info.add_argument("--gripper-topic", help="the gripper's sensor_msgs/JointState or "
                       "std_msgs/Bool topic (default: every topic of those types)")
-    info.add_argument("--gripper-joint", action="append", default=[], metavar="NAME",
-                      help="a JointState finger joint, by name (repeatable, summed; default: "
-                           "the only joint, or those named like fingers)")
-    info.add_argument("--gripper-closed-above", action="store_true",
-                      help="a larger JointState position is more closed (default: smaller is)")
+    _add_gripper_reading(info, "the only joint, or those named like fingers")
     info.add_argument("--clock", choices=("header", "bag"), default="header",
                       help="place /tf and gripper messages at their header stamps or when "
                            "they were recorded (default: %(default)s)")

@@ -138,7 +138,7 @@ def bag_info(path: str | os.PathLike, *, gripper_topic: str | None = None,
     finger joints guessed by name)."""
     # Only its gripper fields are read; the base frame is what this finds out.
     layout = BagLayout(base_frame="unknown", gripper_topic=gripper_topic,
-                       gripper_joints=tuple(gripper_joints),
+                       gripper_joints=gripper_joints,
                        gripper_closed_below=gripper_closed_below, clock=clock)
     topics, span = _topics(path)
     types = {t.name: t.type for t in topics}

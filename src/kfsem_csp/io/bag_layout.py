@@ -141,8 +141,10 @@ class BagLayout:
         _check_names(self)
         _check_gripper(self)
         _check_keyframes(self)
-        object.__setattr__(self, "object_frames", _object_frames(self.object_frames))
-        object.__setattr__(self, "gripper_joints", _gripper_joints(self.gripper_joints))
+        object.__setattr__(self, "object_frames",
+                           _names(self.object_frames, "object_frames", "frame"))
+        object.__setattr__(self, "gripper_joints",
+                           _names(self.gripper_joints, "gripper_joints", "joint"))
         _check_together(self)
         if self.clock not in CLOCKS:
             raise InputFormatError(f"{option('clock')} is {self.clock!r}. Use "
@@ -217,23 +219,6 @@ def _check_min_duration(layout: BagLayout) -> None:
                                "seconds >= 0 that a new gripper state must last to count")
 
 
-def _gripper_joints(joints: Any) -> tuple[str, ...]:
-    listed = (joints,) if isinstance(joints, str) else joints
-    try:
-        names = tuple(listed)
-    except TypeError:
-        raise InputFormatError(f"{option('gripper_joints')} is {type(joints).__name__}. Pass "
-                               "a list of joint names") from None
-    for name in names:
-        if not isinstance(name, str) or not name:
-            raise InputFormatError(f"{option('gripper_joints')} holds {name!r}. Give "
-                                   "non-empty joint names")
-    if len(set(names)) != len(names):
-        raise InputFormatError(f"{option('gripper_joints')} names a joint twice "
-                               f"({', '.join(names)}). Name each finger joint once")
-    return names
-
-
 def _check_keyframes(layout: BagLayout) -> None:
     if layout.keyframes not in KEYFRAME_MODES:
         raise InputFormatError(f"{option('keyframes')} is {layout.keyframes!r}. Use one of "
@@ -259,19 +244,23 @@ def _check_reading(layout: BagLayout) -> None:
         raise InputFormatError(f"{option('strict')} is {layout.strict!r}. Give True or False")
 
 
-def _object_frames(frames: Any) -> tuple[str, ...]:
-    if isinstance(frames, str):
-        raise InputFormatError(f"{option('object_frames')} is the string {frames!r}. Pass a "
-                               "list of frame names")
+def _names(value: Any, name: str, what: str) -> tuple[str, ...]:
+    """A list of non-empty names (frames or joints), each once, as field ``name`` holds."""
+    if isinstance(value, str):
+        raise InputFormatError(f"{option(name)} is the string {value!r}. Pass a list of "
+                               f"{what} names")
     try:
-        listed = tuple(frames)
+        listed = tuple(value)
     except TypeError:
-        raise InputFormatError(f"{option('object_frames')} is {type(frames).__name__}. Pass "
-                               "a list of frame names") from None
-    for frame in listed:
-        if not isinstance(frame, str) or not frame:
-            raise InputFormatError(f"{option('object_frames')} holds {frame!r}. Give "
-                                   "non-empty frame names")
+        raise InputFormatError(f"{option(name)} is {type(value).__name__}. Pass a list of "
+                               f"{what} names") from None
+    for item in listed:
+        if not isinstance(item, str) or not item:
+            raise InputFormatError(f"{option(name)} holds {item!r}. Give non-empty {what} "
+                                   "names")
+    if len(set(listed)) != len(listed):
+        raise InputFormatError(f"{option(name)} names a {what} twice ({', '.join(listed)}). "
+                               f"Name each {what} once")
     return listed
 
 
