@@ -14,7 +14,7 @@ def _bag_info(args: argparse.Namespace) -> int:
 
     with command_line_names():  # errors name this command's flags
         info = bag_info(args.bag, gripper_topic=args.gripper_topic,
-                        gripper_joints=args.gripper_joint,
+                        gripper_joints=tuple(args.gripper_joint),
                         gripper_closed_below=not args.gripper_closed_above, clock=args.clock)
     with _reader_may_close():
         if args.json:

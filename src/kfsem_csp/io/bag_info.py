@@ -131,7 +131,7 @@ class BagInfo:
 
 
 def bag_info(path: str | os.PathLike, *, gripper_topic: str | None = None,
-             gripper_joints: Sequence[str] = (), gripper_closed_below: bool = True,
+             gripper_joints: tuple[str, ...] = (), gripper_closed_below: bool = True,
              clock: str = "header") -> BagInfo:
     """What bag ``path`` holds (see the module); ``gripper_topic`` and ``gripper_joints``
     choose the gripper as for the import (default: every JointState and Bool topic, their
