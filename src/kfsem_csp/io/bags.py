@@ -1,9 +1,9 @@
 """ROS bags in and out: keyframe demonstrations and scenes from bags, targets into a bag.
 
-The public face of four modules: :mod:`.bag_layout` (:class:`BagLayout`, the frames, topics
+The public face of five modules: :mod:`.bag_layout` (:class:`BagLayout`, the frames, topics
 and reading options of one recording setup), :mod:`.bag_reading` (messages, the TF tree,
-the sidecar and the objects' poses), :mod:`.keyframes` (the gripper's states and the
-keyframes' instants) and :mod:`.bag_writing` (targets into a bag).
+the sidecar and the objects' poses), :mod:`.gripper` (the gripper's states),
+:mod:`.keyframes` (the keyframes' instants) and :mod:`.bag_writing` (targets into a bag).
 
 Reads ROS 1 ``.bag`` files and ROS 2 bags (a directory with ``metadata.yaml``, or a single
 ``.mcap`` / ``.db3`` file) with `rosbags <https://pypi.org/project/rosbags/>`_, which needs no
