@@ -39,7 +39,13 @@ from kfsem_csp.io.bags import (  # noqa: E402
     demonstration_from_bag,
     demonstrations_document_from_bags,
 )
-from kfsem_csp.io.gripper import Band, closed_states, decode, signal_levels  # noqa: E402
+from kfsem_csp.io.gripper import (  # noqa: E402
+    Band,
+    closed_states,
+    decode,
+    inferred_band,
+    signal_levels,
+)
 
 STEP = SECOND // 50  # the gripper at 50 Hz
 SEGMENT = 2 * SECOND  # each JSON keyframe's pose is held for 2 s
@@ -108,6 +114,15 @@ def equivalent(demonstration: dict[str, Any]) -> dict[str, Any]:
                           for o in k["objects"]]} for k in kept]}
 
 
+@pytest.fixture(scope="module")
+def equivalent_model(stacking: dict[str, Any]) -> dict[str, Any]:
+    """The model the equivalent JSON demonstrations learn."""
+    document = {"format": "kfsem.demonstrations/1", "frame": stacking["frame"],
+                "attributes": stacking["attributes"],
+                "demonstrations": [equivalent(d) for d in stacking["demonstrations"]]}
+    return learn(demonstrations_from_dict(document)).to_dict()
+
+
 VARIANTS: dict[str, dict[str, Any]] = {
     "combined joint states": {"combined": True},
     "two fingers, 0.3 mm noise": {"noise": 0.0003},
@@ -120,7 +135,8 @@ VARIANTS: dict[str, dict[str, Any]] = {
 
 @pytest.mark.parametrize("variant", list(VARIANTS))
 def test_realistic_gripper_signals_give_one_keyframe_per_event_and_the_json_model(
-        variant: str, tmp_path: Path, stacking: dict[str, Any]) -> None:
+        variant: str, tmp_path: Path, stacking: dict[str, Any],
+        equivalent_model: dict[str, Any]) -> None:
     sidecars = {}
     for seed, demonstration in enumerate(stacking["demonstrations"]):
         realistic_replay(demonstration, tmp_path / f"{demonstration['name']}.mcap",
@@ -133,16 +149,12 @@ def test_realistic_gripper_signals_give_one_keyframe_per_event_and_the_json_mode
         document = demonstrations_document_from_bags(tmp_path, layout,
                                                      schema=stacking["attributes"],
                                                      bag_attributes=sidecars)
-    expected = {"format": "kfsem.demonstrations/1", "frame": stacking["frame"],
-                "attributes": stacking["attributes"],
-                "demonstrations": [equivalent(d) for d in stacking["demonstrations"]]}
-    for got, wanted in zip(document["demonstrations"], expected["demonstrations"], strict=True):
+    for got, wanted in zip(document["demonstrations"], stacking["demonstrations"], strict=True):
         assert [k["gripper"] for k in got["keyframes"]] == [
-            k["gripper"] for k in wanted["keyframes"]]
+            k["gripper"] for k in equivalent(wanted)["keyframes"]]
     assert sum("levels inferred" in n.text for n in notes) == len(stacking["demonstrations"])
-    found = differences(learn(demonstrations_from_dict(document)).to_dict(),
-                        learn(demonstrations_from_dict(expected)).to_dict())
-    assert found == []
+    assert differences(learn(demonstrations_from_dict(document)).to_dict(),
+                       equivalent_model) == []
 
 
 # ------------------------------------------------------------------- the decoding
@@ -172,10 +184,13 @@ def test_levels_of_a_gripper_closing_empty_and_on_a_cube() -> None:
     rng = np.random.default_rng(7)
     opening = np.concatenate([np.full(300, 0.08), np.full(100, 0.0), np.full(200, 0.08),
                               np.full(120, 0.04), np.full(200, 0.08)])  # summed fingers
-    levels = signal_levels(opening + rng.normal(0, 0.0006, len(opening)), True, 10)
+    noisy = opening + rng.normal(0, 0.0006, len(opening))
+    levels = signal_levels(noisy, True, 10)
     assert [round(p.level, 3) for p in levels.plateaus] == [0.08, 0.04, 0.0]
-    band = Band(0.04 + 0.04 / 3, 0.08 - 0.04 / 3, True)
-    decoded = closed_states(opening.tolist(), band)
+    band = inferred_band(levels, True)  # the middle third between open and the cube's level
+    assert band.close_at == pytest.approx(0.04 + 0.04 / 3, abs=1e-3)
+    assert band.open_at == pytest.approx(0.08 - 0.04 / 3, abs=1e-3)
+    decoded = closed_states(noisy.tolist(), band)
     assert sum(a != b for a, b in zip(decoded, decoded[1:])) == 4  # two closes, two opens
 
 

@@ -289,7 +289,8 @@ class GripperReading:
 
     def seen(self) -> str:
         band = self.band.describe() if self.band is not None else "a Bool"
-        return (f"{self.decoded.describe()}; {band}, positions from "
+        levels = "" if self.levels is None else f"levels inferred: {self.levels.describe()}; "
+        return (f"{self.decoded.describe()}; {levels}{band}, positions from "
                 f"{self.signal.values.min():.6g} to {self.signal.values.max():.6g}")
 
 
