@@ -22,14 +22,15 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import InputFormatError
 from .bag_layout import BagLayout, option
 from .bag_notes import note
 from .bag_reading import BOOL, Bag, Recording
 
-__all__ = ["GripperStates", "Signal", "Levels", "Band", "Decoded", "gripper_signal",
-           "signal_levels", "inferred_band", "closed_states", "decode", "GripperReading",
-           "read_gripper", "gripper_states",
-           "state_at", "SEPARATION", "LEAST_GAP"]
+__all__ = ["GripperStates", "Signal", "Plateau", "Levels", "Band", "Decoded",
+           "GripperReading", "gripper_signal", "signal_levels", "inferred_band", "min_samples",
+           "closed_states", "decode", "read_gripper", "gripper_states", "state_at",
+           "SEPARATION", "LEAST_GAP"]
 
 GripperStates = list[tuple[int, bool]]  # (time, closed), in time order
 
@@ -132,33 +133,33 @@ def _joint_position(bag: Bag, topic: str, message: Any, when: int,
                     joints: Sequence[str]) -> float:
     """The sum of the named joints' positions (or the one joint's, when none is named)."""
     names = list(message.name)
-    at = f"the JointState at {bag.at(when)}"
+
+    def refused(problem: str, fix: str) -> InputFormatError:  # the time only when said
+        return bag.fail(f"the JointState at {bag.at(when)} {problem}", fix, topic=topic)
+
     if not joints:
         if len(message.position) > 1 or len(names) > 1:
             listed = ", ".join(names) if names else f"{len(message.position)} unnamed"
-            raise bag.fail(f"{at} has several joints ({listed}), so which is the gripper "
-                           "is not known", f"Name the finger joint(s) with "
-                           f"{option('gripper_joints')} (several are summed)", topic=topic)
-        indices = [0]
-        shown = names or ["its position"]
+            raise refused(f"has several joints ({listed}), so which is the gripper is not "
+                          "known", f"Name the finger joint(s) with {option('gripper_joints')} "
+                          "(several are summed)")
+        read = [(0, f"'{names[0]}'" if names else "(unnamed)")]
     else:
         missing = [j for j in joints if j not in names]
         if missing:
-            raise bag.fail(f"{at} has no joint {', '.join(map(repr, missing))} (its joints: "
-                           f"{', '.join(names) or 'none'})", "Name the finger joint(s) it has "
-                           f"with {option('gripper_joints')}", topic=topic)
-        indices = [names.index(j) for j in joints]
-        shown = list(joints)
+            raise refused(f"has no joint {', '.join(map(repr, missing))} (its joints: "
+                          f"{', '.join(names) or 'none'})", "Name the finger joint(s) it has "
+                          f"with {option('gripper_joints')}")
+        read = [(names.index(j), f"'{j}'") for j in joints]
     total = 0.0
-    for index, joint in zip(indices, shown):
+    for index, joint in read:
         if index >= len(message.position):
-            raise bag.fail(f"{at} has no position for joint '{joint}'",
-                           "Record the gripper joints' positions", topic=topic)
+            raise refused(f"has no position for joint {joint}", "Record the gripper joints' "
+                          "positions")
         value = float(message.position[index])
         if not math.isfinite(value):  # NaN compares false: it would read as a state
-            raise bag.fail(f"{at} has the position {value!r} for joint '{joint}'",
-                           "Record a finite gripper position, or drop that message",
-                           topic=topic)
+            raise refused(f"has the position {value!r} for joint {joint}", "Record a finite "
+                          "gripper position, or drop that message")
         total += value
     return total
 
