@@ -78,7 +78,7 @@ from .bag_writing import (
     target_frame_id,
     write_targets_bag,
 )
-from .gripper import GripperStates, gripper_states, state_at
+from .gripper import GripperStates, check_changes, gripper_states, state_at
 from .keyframes import keyframe_times
 
 __all__ = [
@@ -141,8 +141,10 @@ def demonstration_from_bag(path: str | os.PathLike, layout: BagLayout | None = N
     rec = recording(path, layout, sidecar, frames, _demonstration_topics(layout, frames),
                     f"{option('tool_frame')} / {option('object_frames')} (or read poses from "
                     "topics)", "demonstration")
-    states = gripper_states(rec)
+    reading = gripper_states(rec)
+    states = reading.decoded.states
     keyframes = [_keyframe(rec, states, when) for when in keyframe_times(rec, states)]
+    check_changes(rec, reading)
     return {"name": bag_name(path) if name is None else name, "keyframes": keyframes}
 
 

@@ -29,7 +29,7 @@ from .bag_reading import BOOL, Bag, Recording
 
 __all__ = ["GripperStates", "Signal", "Plateau", "Levels", "Band", "Decoded",
            "GripperReading", "gripper_signal", "signal_levels", "inferred_band", "min_samples",
-           "closed_states", "decode", "read_gripper", "gripper_states", "state_at",
+           "closed_states", "decode", "read_gripper", "gripper_states", "check_changes", "state_at",
            "SEPARATION", "LEAST_GAP"]
 
 GripperStates = list[tuple[int, bool]]  # (time, closed), in time order
@@ -331,9 +331,9 @@ def _minimum(layout: BagLayout) -> str:
     return f"{option('gripper_min_duration')} {layout.gripper_min_duration:g} s"
 
 
-def gripper_states(rec: Recording) -> GripperStates:
-    """The gripper's state at every message of the layout's gripper topic, decoded and
-    checked as this module says (inferred levels and ignored short states are noted)."""
+def gripper_states(rec: Recording) -> GripperReading:
+    """The layout's gripper topic decoded (:func:`read_gripper`); the inferred levels and the
+    short states ignored are noted. :func:`check_changes` refuses one that never changes."""
     layout, path = rec.layout, rec.bag.path
     topic = layout.gripper_topic
     assert topic is not None  # BagLayout.check_demonstration
@@ -342,19 +342,25 @@ def gripper_states(rec: Recording) -> GripperStates:
         note(path, f"topic '{topic}': gripper ({reading.signal.what}) levels inferred: "
              f"{reading.levels.describe()}; {reading.band.describe()} (set them with "
              f"{option('gripper_threshold')})")
-    decoded = reading.decoded
-    if decoded.changes == 0:
-        state = "closed" if decoded.states[0][1] else "open"
-        if layout.keyframes == "gripper":
-            raise rec.bag.fail(f"the gripper is {state} throughout, so no keyframe is found "
-                               f"({reading.seen()})", "Record a demonstration that grasps, or "
-                               f"check {option('gripper_threshold')} and "
-                               f"{option('gripper_closed_below')}", topic=topic)
-        note(path, f"topic '{topic}': the gripper is {state} throughout")
-    if decoded.short:
-        note(path, f"topic '{topic}': {decoded.short} gripper state(s) shorter than "
+    if reading.decoded.short:
+        note(path, f"topic '{topic}': {reading.decoded.short} gripper state(s) shorter than "
              f"{_minimum(layout)} ignored")
-    return decoded.states
+    return reading
+
+
+def check_changes(rec: Recording, reading: GripperReading) -> None:
+    """Refuse a gripper that never changes when the keyframes come from it (else note it).
+    Checked once the demonstration is read, so that what else is wrong is said first."""
+    if reading.decoded.changes:
+        return
+    topic = reading.signal.topic
+    state = "closed" if reading.decoded.states[0][1] else "open"
+    if rec.layout.keyframes == "gripper":
+        raise rec.bag.fail(f"the gripper is {state} throughout, so no keyframe is found "
+                           f"({reading.seen()})", "Record a demonstration that grasps, or "
+                           f"check {option('gripper_threshold')} and "
+                           f"{option('gripper_closed_below')}", topic=topic)
+    note(rec.bag.path, f"topic '{topic}': the gripper is {state} throughout")
 
 
 def state_at(rec: Recording, states: GripperStates, when: int) -> bool:
