@@ -116,9 +116,10 @@ def equivalent(demonstration: dict[str, Any]) -> dict[str, Any]:
 
 @pytest.fixture(scope="module")
 def equivalent_model(stacking: dict[str, Any]) -> dict[str, Any]:
-    """The model the equivalent JSON demonstrations learn."""
+    """The model the equivalent JSON demonstrations learn (with the tool frame the bags
+    name, as the import records it)."""
     document = {"format": "kfsem.demonstrations/1", "frame": stacking["frame"],
-                "attributes": stacking["attributes"],
+                "tool_frame": "tool", "attributes": stacking["attributes"],
                 "demonstrations": [equivalent(d) for d in stacking["demonstrations"]]}
     return learn(demonstrations_from_dict(document)).to_dict()
 
