@@ -131,6 +131,8 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "closed on a 4 cm cube, 4 mm noise": {"noise": 0.004, "closed_at": CUBE_GRIP},
     "slow close": {"slow": True, "noise": 0.0003, "closed_at": CUBE_GRIP},
     "jittery open plateau": {"jitter": 0.003, "noise": 0.0003, "closed_at": CUBE_GRIP},
+    "closed empty in one bag, on objects in the others": {
+        "noise": 0.0003, "closed_at": (0.0, CUBE_GRIP, 0.025)},
 }
 
 
@@ -140,8 +142,10 @@ def test_realistic_gripper_signals_give_one_keyframe_per_event_and_the_json_mode
         equivalent_model: dict[str, Any]) -> None:
     sidecars = {}
     for seed, demonstration in enumerate(stacking["demonstrations"]):
+        options = {key: value[seed] if isinstance(value, tuple) else value
+                   for key, value in VARIANTS[variant].items()}  # a tuple: one per bag
         realistic_replay(demonstration, tmp_path / f"{demonstration['name']}.mcap",
-                         seed=seed, **VARIANTS[variant])
+                         seed=seed, **options)
         sidecars[demonstration["name"]] = sidecar_of(demonstration)
     topic = "/joint_states" if VARIANTS[variant].get("combined") else "/gripper/joint_states"
     layout = BagLayout(base_frame="world", tool_frame="tool", gripper_topic=topic,
