@@ -279,10 +279,24 @@ def test_thresholds_inside_the_noise_are_refused_as_changing_implausibly_often(
         tmp_path: Path) -> None:
     # the issue's --gripper-threshold 0.04 (the open value) with 0.3 mm noise: 316 keyframes
     signal_bag(tmp_path / "b.mcap", [{"finger": v} for v in grasp(noise=0.0003)])
-    with pytest.raises(InputFormatError, match=r"changes implausibly often: more states "
-                       r"shorter than gripper_min_duration 0.2 s than changes kept \(\d+ "
-                       r"change\(s\) kept, \d+ shorter state\(s\) ignored"):
+    with pytest.raises(InputFormatError, match=r"changes implausibly often: it spends \d+% "
+                       r"of the recording \(more than 5%\) in states shorter than "
+                       r"gripper_min_duration 0.2 s \(\d+ change\(s\) kept, \d+ shorter "
+                       r"state\(s\) ignored"):
         demonstration_from_bag(tmp_path / "b.mcap", **LAYOUT, gripper_threshold=0.04)
+
+
+def test_a_few_blips_of_heavy_noise_are_ignored_not_refused(tmp_path: Path) -> None:
+    # Found by the held-out bag generator: two fingers with 4 mm noise each, stopped by a 5 cm
+    # cube, 40 s at 50 Hz. The sum's noise (5.7 mm) reaches past an inferred threshold a few
+    # times; those blips are noise the minimum duration is there to ignore, not a reason to
+    # refuse the bag, and the levels come from the signal's running median.
+    n = 2000
+    left, right = (grasp(n, width=0.025, noise=0.004, seed=seed) for seed in (11, 12))
+    signal_bag(tmp_path / "b.mcap", [{FINGERS[0]: a, FINGERS[1]: b}
+                                     for a, b in zip(left, right)])
+    demo = demonstration_from_bag(tmp_path / "b.mcap", **LAYOUT, gripper_joints=FINGERS)
+    assert [k["gripper"] for k in demo["keyframes"]] == ["open", "closed", "open", "open"]
 
 
 def test_a_bool_blip_shorter_than_the_minimum_duration_does_not_count(tmp_path: Path) -> None:

@@ -7,10 +7,14 @@ inferred from the signal's plateaus (:func:`signal_levels`). A state shorter tha
 ``gripper_min_duration`` does not count (the state before it goes on); a state that does
 count starts at the first message of its crossing, so keyframes stay at the real event.
 
+A JointState's positions are first replaced by their running median over the minimum
+duration (:func:`running_median`): single noisy samples are no part of a state that must hold
+that long, and a centred median keeps a step where it is.
+
 Refused, naming the bag, topic and what was seen: a JointState without the named joints, a
-NaN or infinite position, a signal without two clear levels, more ignored short states than
-changes kept (noise, not events, crosses the thresholds) and, with ``keyframes="gripper"``, a
-gripper that never changes.
+NaN or infinite position, a signal without two clear levels, a gripper that spends more than
+:data:`UNSETTLED_SHARE` of its recording in ignored short states (noise, not events, crosses
+the thresholds) and, with ``keyframes="gripper"``, a gripper that never changes.
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from scipy.ndimage import median_filter
 
 from ..errors import InputFormatError
 from .bag_layout import BagLayout, option
@@ -30,7 +35,7 @@ from .bag_reading import BOOL, Bag, Recording
 __all__ = ["GripperStates", "Signal", "Plateau", "Levels", "Band", "Decoded",
            "GripperReading", "gripper_signal", "signal_levels", "inferred_band", "min_samples",
            "closed_states", "decode", "read_gripper", "gripper_states", "check_changes", "state_at",
-           "SEPARATION", "LEAST_GAP"]
+           "SEPARATION", "LEAST_GAP", "UNSETTLED_SHARE", "running_median"]
 
 GripperStates = list[tuple[int, bool]]  # (time, closed), in time order
 
@@ -39,6 +44,10 @@ GripperStates = list[tuple[int, bool]]  # (time, closed), in time order
 #: fraction :data:`LEAST_GAP` of the signal's range (so quantisation steps are no levels).
 SEPARATION = 2.5
 LEAST_GAP = 0.1
+#: A gripper is refused as changing implausibly often when it spends more than this share of
+#: its recording in states shorter than the minimum duration: a few blips of noise are
+#: ignored, a threshold inside a plateau's noise is not a gripper event.
+UNSETTLED_SHARE = 0.05
 
 
 @dataclass(frozen=True)
@@ -105,11 +114,18 @@ class Decoded:
     changes: int  # changes kept
     short: int  # states shorter than the minimum duration, not counted
     shortest_ns: int | None  # the shortest state kept between two changes
+    unsettled_ns: int = 0  # how long the short states ignored last together
 
     def describe(self) -> str:
         shortest = "" if self.shortest_ns is None else \
             f", the shortest state kept lasts {self.shortest_ns / 1e9:.3f} s"
-        return f"{self.changes} change(s) kept, {self.short} shorter state(s) ignored{shortest}"
+        return (f"{self.changes} change(s) kept, {self.short} shorter state(s) ignored "
+                f"lasting {self.unsettled_ns / 1e9:.3f} s together{shortest}")
+
+    def unsettled_share(self) -> float:
+        """The share of the recording spent in short states ignored."""
+        span = self.states[-1][0] - self.states[0][0] if self.states else 0
+        return self.unsettled_ns / span if span > 0 else 0.0
 
 
 # ------------------------------------------------------------------------- reading
@@ -219,6 +235,17 @@ def inferred_band(levels: Levels, closed_below: bool) -> Band:
     return Band(nearest + third, open_level - third, closed_below)
 
 
+def running_median(values: np.ndarray, samples: int) -> np.ndarray:
+    """Each position replaced by the median of the ``samples`` around it (an odd window; the
+    ends repeat): a state must hold for the minimum duration, so the noise of single
+    samples is no part of the signal, and a step stays where it is (a centred median keeps
+    edges, unlike a mean)."""
+    window = samples | 1
+    if window <= 1 or len(values) < 2:
+        return values
+    return median_filter(values, size=window, mode="nearest")
+
+
 def min_samples(times: Sequence[int], min_ns: int) -> int:
     """How many samples a plateau needs: those of the minimum duration (at least 1)."""
     if len(times) < 2:
@@ -254,10 +281,11 @@ def decode(times: Sequence[int], closed: Sequence[bool], min_ns: int) -> Decoded
     starts = [0] + [i for i in range(1, len(closed)) if closed[i] != closed[i - 1]]
     ends = [times[s] for s in starts[1:]] + [times[-1]]
     kept: list[int] = []  # start indices of kept runs
-    short = 0
+    short = unsettled = 0
     for n, (start, end) in enumerate(zip(starts, ends)):
         if 0 < n < len(starts) - 1 and end - times[start] < min_ns:
             short += 1
+            unsettled += end - times[start]
             continue
         if not kept or closed[kept[-1]] != closed[start]:
             kept.append(start)
@@ -267,7 +295,7 @@ def decode(times: Sequence[int], closed: Sequence[bool], min_ns: int) -> Decoded
         values[start:stop] = [closed[start]] * (stop - start)
     middle = [times[b] - times[a] for a, b in zip(kept[1:], kept[2:])]
     return Decoded(list(zip(times, values)), len(kept) - 1, short,
-                   min(middle) if middle else None)
+                   min(middle) if middle else None, unsettled)
 
 
 # --------------------------------------------------------------------- the states
@@ -300,14 +328,15 @@ def read_gripper(bag: Bag, topic: str, layout: BagLayout) -> GripperReading:
     two clear levels or changes implausibly often."""
     signal = gripper_signal(bag, topic, layout.gripper_joints)
     min_ns = round(layout.gripper_min_duration * 1e9)
+    samples = min_samples(signal.times, min_ns)
+    values = signal.values if signal.boolean else running_median(signal.values, samples)
     levels = None
     if signal.boolean:
         band = None
     elif layout.gripper_band is not None:
         band = Band(*layout.gripper_band, layout.gripper_closed_below)
     else:
-        levels = signal_levels(signal.values, layout.gripper_closed_below,
-                               min_samples(signal.times, min_ns))
+        levels = signal_levels(values, layout.gripper_closed_below, samples)
         if not levels.clear:
             raise bag.fail(f"the gripper ({signal.what}) has no two clear levels: "
                            f"{levels.describe()}, from {signal.values.min():.6g} to "
@@ -315,12 +344,14 @@ def read_gripper(bag: Bag, topic: str, layout: BagLayout) -> GripperReading:
                            f"closing, or give the thresholds with {option('gripper_threshold')}",
                            topic=topic)
         band = inferred_band(levels, layout.gripper_closed_below)
-    closed = [v > 0.5 for v in signal.values] if band is None else \
-        closed_states(signal.values.tolist(), band)
+    closed = [v > 0.5 for v in values] if band is None else \
+        closed_states(values.tolist(), band)
     reading = GripperReading(signal, levels, band, decode(signal.times, closed, min_ns))
-    if reading.decoded.short > reading.decoded.changes:
-        raise bag.fail(f"the gripper changes implausibly often: more states shorter than "
-                       f"{_minimum(layout)} than changes kept ({reading.seen()})", "Give "
+    if reading.decoded.unsettled_share() > UNSETTLED_SHARE:
+        raise bag.fail(f"the gripper changes implausibly often: it spends "
+                       f"{reading.decoded.unsettled_share():.0%} of the recording (more than "
+                       f"{UNSETTLED_SHARE:.0%}) in states shorter than {_minimum(layout)} "
+                       f"({reading.seen()})", "Give "
                        f"thresholds outside the signal's noise with "
                        f"{option('gripper_threshold')} (or leave it out to infer them), or "
                        f"raise {option('gripper_min_duration')}", topic=topic)
