@@ -692,7 +692,11 @@ def write_task(folder: str | Path, seed: int, variant: str = "clean",
                            "extent": list(o.extent)} for o in objects},
         "sidecar_only": [o.id for o in sidecar_only],
         "grasped": cube.id, "placed_on": cylinder.id, "grasp_pose": pose_dict(grasp),
-        "refuse": bool(reasons), "refuse_reasons": reasons, "demonstrations": demos}
+        "refuse": bool(reasons), "refuse_reasons": reasons,
+        # A refusal is for the right reason when its message names these (what and where).
+        "refuse_must_mention": (["NaN"] + [d["name"].removesuffix(".bag") for d in demos
+                                           if d["refuse"]]) if reasons else [],
+        "demonstrations": demos}
     (folder / "truth.json").write_text(json.dumps(truth, indent=1) + "\n")
     return truth
 

@@ -211,6 +211,7 @@ def test_the_finger_signal_changes_at_the_true_events_only(tasks, bags, variant,
         if demo["refuse"]:
             assert seconds[nan_rows[0]] == pytest.approx(demo["nan_time"], abs=1e-6)
             assert "NaN" in demo["refuse_reason"]
+            assert truth["refuse_must_mention"] == ["NaN", demo["name"]]
         extra = [ev for ev in demo["events"] if ev["extra"]]
         grasps = [ev for ev in demo["events"] if ev["kind"] == "close" and not ev["extra"]]
         assert [ev["width"] for ev in extra] == ([0.0, 0.08] if extra else [])
