@@ -30,7 +30,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -128,7 +128,7 @@ class SceneObject:
                 f"size: {self.size}}}\n  extent: {{x: {x}, y: {y}, z: {z}}}\n")
 
 
-def _make_object(rng: np.random.Generator, color: str, shape: str, oid: str) -> SceneObject:
+def make_object(rng: np.random.Generator, color: str, shape: str, oid: str) -> SceneObject:
     size = round(float(rng.uniform(0.03, 0.06)), 3)
     height = round(float(rng.uniform(0.03, 0.06)), 3) if shape == "cylinder" else size
     return SceneObject(oid, color, shape, size, (size, size, height))
@@ -146,7 +146,7 @@ def make_objects(rng: np.random.Generator, count: int, taken: set[str]) -> list[
         while oid in taken:
             oid += "_b"
         taken.add(oid)
-        out.append(_make_object(rng, color, shape, oid))
+        out.append(make_object(rng, color, shape, oid))
     return out
 
 
@@ -195,7 +195,6 @@ class _Planner:
     time: float = 0.0
     segments: list[Segment] = field(default_factory=list)
     events: list[GripperEvent] = field(default_factory=list)
-    finger: float = FINGER_OPEN
 
     def move(self, target: Transform, speed: float | None = None) -> None:
         dist = float(np.linalg.norm(target.t - self.pose.t))
@@ -215,7 +214,6 @@ class _Planner:
     def gripper(self, kind: str, finger: float, duration: float, obj: str | None,
                 extra: bool = False) -> None:
         self.events.append(GripperEvent(self.time, self.time + duration, kind, finger, obj, extra))
-        self.finger = finger
         self.hold(duration)
 
 
@@ -277,9 +275,11 @@ def plan_demonstration(rng: np.random.Generator, name: str, objects: Sequence[Sc
     descend = float(rng.uniform(0.03, 0.06))
     plan.hold(float(rng.uniform(1.0, 3.0)))
     if empty_close:
-        # In the air over an empty stretch of table: no object centre within 20 cm.
-        spot = next(p for p in (rng.uniform([0.2, -0.3], [0.8, 0.4]) for _ in range(1000))
-                    if all(np.hypot(*(p - q.t[:2])) > 0.2 for q in rest.values()))
+        # 28 cm above the table (over 25 cm from every object centre), over the emptiest of
+        # 200 spots tried.
+        spots = rng.uniform([0.2, -0.3], [0.8, 0.4], (200, 2))
+        clearance = np.min([np.hypot(*(spots - q.t[:2]).T) for q in rest.values()], axis=0)
+        spot = spots[int(np.argmax(clearance))]
         plan.move(transform([spot[0], spot[1], TABLE_TOP + 0.28], home.r))
         plan.pause(0.5, 1.0)
         plan.gripper("close", 0.0, close_seconds, None, extra=True)
@@ -634,8 +634,8 @@ def write_task(folder: str | Path, seed: int, variant: str = "clean",
     folder.mkdir(parents=True, exist_ok=True)
 
     rng = np.random.default_rng(seed)
-    cube = _make_object(rng, "red", "cube", "red_cube")
-    cylinder = _make_object(rng, "blue", "cylinder", "blue_cylinder")
+    cube = make_object(rng, "red", "cube", "red_cube")
+    cylinder = make_object(rng, "blue", "cylinder", "blue_cylinder")
     objects = [cube, cylinder] + make_objects(rng, int(rng.integers(1, 5)),
                                               {cube.id, cylinder.id})
     rig = Rig(transform([-0.05, -0.45, TABLE_TOP],
@@ -667,14 +667,14 @@ def write_task(folder: str | Path, seed: int, variant: str = "clean",
         write_bag(folder / name, storage, store, records)
         reason = (f"finger_left_joint's position is NaN in /joint_states at "
                   f"{info['nan_time']:.3f} s" if nan else None)
-        place_rel = rig_free_pose(demo.rest[cylinder.id].inv() @ demo.place @ grasp)
+        release = demo.rest[cylinder.id].inv() @ demo.place @ grasp  # tool0 in the cylinder
         demos.append({
             "name": name, "bag": name, "start_time_ns": t0_ns, "duration": demo.duration,
             "events": [{"time": ev.time, "end_time": ev.end, "kind": ev.kind,
                         "width": 2 * ev.finger, "object": ev.object, "extra": ev.extra}
                        for ev in demo.events],
             "keyframes": 2 + len(demo.events), "grasped": cube.id, "placed_on": cylinder.id,
-            "grasp_pose": pose_dict(grasp), "release_pose": place_rel,
+            "grasp_pose": pose_dict(grasp), "release_pose": pose_dict(release),
             "initial_poses": {oid: pose_dict(p) for oid, p in demo.rest.items()},
             "refuse": nan, "refuse_reason": reason, **info})
 
@@ -701,13 +701,7 @@ def write_task(folder: str | Path, seed: int, variant: str = "clean",
     return truth
 
 
-def rig_free_pose(tr: Transform) -> dict[str, list[float]]:
-    """A relative pose as the truth writes it."""
-    return pose_dict(tr)
-
-
-def main(argv: Sequence[str] | None = None,
-         write: Callable[..., dict[str, Any]] = write_task) -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("out", type=Path, help="a new (or empty) folder for the task")
@@ -716,7 +710,7 @@ def main(argv: Sequence[str] | None = None,
     parser.add_argument("--storage", choices=STORAGES, default="mcap", help="default: mcap")
     args = parser.parse_args(argv)
     try:
-        truth = write(args.out, args.seed, args.variant, args.storage)
+        truth = write_task(args.out, args.seed, args.variant, args.storage)
     except FileExistsError as exc:
         print(f"heldout_bags: {exc}", file=sys.stderr)
         return 2

@@ -280,3 +280,23 @@ def test_lab_sidecar_lists_objects_no_bag_holds_and_nothing_is_overwritten(tasks
     with pytest.raises(FileExistsError):
         hb.write_task(folder, SEED, "clean", "mcap")
     assert sorted(p.stat().st_mtime_ns for p in folder.rglob("*")) == before
+
+
+def test_every_plan_lasts_30_to_60_seconds_and_ends_at_rest():
+    """Planning alone (no bag written), over many seeds, with the longest variants' extras."""
+    for seed in range(15):
+        rng = np.random.default_rng(seed)
+        cube = hb.make_object(rng, "red", "cube", "red_cube")
+        cylinder = hb.make_object(rng, "blue", "cylinder", "blue_cylinder")
+        objects = [cube, cylinder] + hb.make_objects(rng, 4, {cube.id, cylinder.id})
+        grasp = hb.transform([0.0, 0.0, 0.004], Rotation.from_euler("x", np.pi))
+        for empty_close, regrasp in ((True, False), (False, True), (False, False)):
+            demo = hb.plan_demonstration(np.random.default_rng([seed, 100]), "d", objects, cube,
+                                         cylinder, grasp, empty_close, regrasp,
+                                         hb.SLOW_CLOSE_SECONDS)
+            assert 30.0 <= demo.duration <= 60.0
+            last = demo.segments[-1]
+            assert last.end == pytest.approx(demo.duration)
+            assert np.allclose(last.a.t, last.b.t)
+            kinds = [ev.kind for ev in demo.events]
+            assert kinds == ["close", "open"] * (2 if empty_close or regrasp else 1)
