@@ -62,12 +62,12 @@ def load_generator(spec: str) -> tuple[Callable[..., dict[str, Any]], Any]:
     """``MODULE:FUNCTION`` (a module on sys.path or beside this script, or a ``.py`` path)."""
     module_name, _, function = spec.rpartition(":")
     if not module_name or not function:
-        raise SystemExit(f"bench_bags: --generator {spec!r}: expected MODULE:FUNCTION")
+        raise ValueError(f"--generator {spec!r}: expected MODULE:FUNCTION")
     if module_name.endswith(".py"):
         path = Path(module_name).resolve()
         loaded = importlib.util.spec_from_file_location(path.stem, path)
         if loaded is None or loaded.loader is None:
-            raise SystemExit(f"bench_bags: --generator: cannot load {path}")
+            raise ValueError(f"--generator: cannot load {path}")
         module = importlib.util.module_from_spec(loaded)
         sys.modules[path.stem] = module
         loaded.loader.exec_module(module)
@@ -75,7 +75,7 @@ def load_generator(spec: str) -> tuple[Callable[..., dict[str, Any]], Any]:
         sys.path.insert(0, str(HERE))
         module = importlib.import_module(module_name)
     if not callable(getattr(module, function, None)):
-        raise SystemExit(f"bench_bags: --generator: {module_name} has no function {function!r}")
+        raise ValueError(f"--generator: {module_name} has no function {function!r}")
     return getattr(module, function), module
 
 
@@ -196,9 +196,9 @@ def bench_one(write: Callable[..., dict[str, Any]], variant: str, storage: str, 
         if message.startswith("usage:") or missing:
             run.exit_ok = False
             run.problems.append("refused, but not for the truth's reason ("
-                                + "; ".join(truth.get("refuse_reasons", [])) + ")"
-                                + (f": the message does not name {', '.join(missing)}"
-                                   if missing else ": a usage error"))
+                                + "; ".join(truth.get("refuse_reasons", [])) + "): "
+                                + ("a usage error" if message.startswith("usage:") else
+                                   f"the message does not name {', '.join(missing)}"))
     if code != 0 or not out.exists():
         return run
     imported = json.loads(out.read_text())
@@ -260,15 +260,20 @@ def table(rows: Sequence[dict[str, Any]]) -> str:
 
 
 def failures(runs: Sequence[Run]) -> str:
-    lines = []
+    """Each failed run's problems, then each distinct message of the commands once, with the
+    runs that got it (a missing option fails every run alike)."""
+    lines, said = [], {}
     for r in runs:
         if r.ok:
             continue
-        lines.append(f"{r.variant}/{r.storage}/seed {r.seed}: " + "; ".join(r.problems))
+        name = f"{r.variant}/{r.storage}/seed {r.seed}"
+        lines.append(f"{name}: " + "; ".join(r.problems))
         if r.import_message and (not r.exit_ok or r.import_exit != 0):
-            lines.append(f"    import said: {r.import_message}")
+            said.setdefault(f"import said: {r.import_message}", []).append(name)
         if r.learn_exit not in (None, 0):
-            lines.append(f"    learn said: {r.learn_message}")
+            said.setdefault(f"learn said: {r.learn_message}", []).append(name)
+    for message, names in said.items():
+        lines.append(f"{message}\n    ({len(names)} run(s): {', '.join(names)})")
     return "\n".join(lines)
 
 
@@ -294,10 +299,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--json", action="store_true", help="print the runs and summary as JSON")
     args = parser.parse_args(argv)
 
-    write, module = load_generator(args.generator)
+    try:
+        write, module = load_generator(args.generator)
+    except (ValueError, ImportError, OSError) as exc:
+        parser.error(str(exc))
     variants = args.variants or list(getattr(module, "VARIANTS", ()))
     if not variants:
         parser.error(f"{args.generator} has no VARIANTS; name them with --variants")
+    known = getattr(module, "VARIANTS", None)
+    if known is not None and set(variants) - set(known):
+        parser.error(f"--variants: {', '.join(sorted(set(variants) - set(known)))} not among "
+                     f"the generator's {', '.join(known)}")
     if args.keep is not None and args.keep.exists():
         parser.error(f"--keep {args.keep}: exists; give a new folder")
 
