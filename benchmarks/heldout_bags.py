@@ -39,6 +39,14 @@ import numpy as np
 from rosbags.rosbag1 import Writer as Ros1Writer
 from rosbags.rosbag2 import StoragePlugin
 from rosbags.rosbag2 import Writer as Ros2Writer
+from rosbags.rosbag2.metadata import (
+    Qos,
+    QosDurability,
+    QosHistory,
+    QosLiveliness,
+    QosReliability,
+    QosTime,
+)
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 from scipy.spatial.transform import Rotation, Slerp
@@ -590,6 +598,18 @@ def demonstration_records(rng: np.random.Generator, maker: _MessageMaker, rig: R
     return records, info
 
 
+def offered_qos(topic: str) -> Qos:
+    """What ROS 2 publishers offer: /tf_static latched (transient local, depth 1), the camera
+    best effort (sensor data), the rest reliable."""
+    latched = topic == "/tf_static"
+    reliability = QosReliability.BEST_EFFORT if topic == "/camera/image_raw" else (
+        QosReliability.RELIABLE)
+    durability = QosDurability.TRANSIENT_LOCAL if latched else QosDurability.VOLATILE
+    default = QosTime(sec=0, nsec=0)
+    return Qos(QosHistory.KEEP_LAST, 1 if latched else 100, reliability, durability, default,
+               default, QosLiveliness.AUTOMATIC, default, False)
+
+
 def write_bag(path: Path, storage: str, store: Typestore, records: Sequence[Record]) -> None:
     """One bag of ``records`` (already in recording order)."""
     topics = {r.topic: TYPES.get(r.topic) or rosout_type(storage) for r in records}
@@ -604,7 +624,9 @@ def write_bag(path: Path, storage: str, store: Typestore, records: Sequence[Reco
         return
     plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
     with Ros2Writer(path, version=9, storage_plugin=plugin) as writer2:
-        conns = {t: writer2.add_connection(t, ty, typestore=store) for t, ty in topics.items()}
+        conns = {t: writer2.add_connection(t, ty, typestore=store,
+                                           offered_qos_profiles=[offered_qos(t)])
+                 for t, ty in topics.items()}
         for r in records:
             writer2.write(conns[r.topic], r.log_ns, store.serialize_cdr(r.message, topics[r.topic]))
 

@@ -65,6 +65,7 @@ class Bag:
     raw (tens of thousands) and deserialized only in the windows a check looks at."""
 
     types: dict[str, str]
+    qos: dict[str, Any]  # ROS 2: the offered QoS profiles per topic
     messages: dict[str, list[tuple[int, Any]]]
     tf_raw: list[tuple[int, bytes]]
     deserialize: Any
@@ -85,13 +86,14 @@ def read_bag(path: Path, stack: ExitStack) -> Bag:
     reader = stack.enter_context(AnyReader([path],
                                            default_typestore=get_typestore(Stores.ROS2_HUMBLE)))
     types = {c.topic: c.msgtype for c in reader.connections}
+    qos = {c.topic: getattr(c.ext, "offered_qos_profiles", None) for c in reader.connections}
     for conn, log_ns, raw in reader.messages():
         if conn.topic == "/tf":
             tf_raw.append((log_ns, bytes(raw)))
         else:
             messages.setdefault(conn.topic, []).append(
                 (log_ns, reader.deserialize(raw, conn.msgtype)))
-    return Bag(types, messages, tf_raw, reader.deserialize)
+    return Bag(types, qos, messages, tf_raw, reader.deserialize)
 
 
 def stamp(header_or_time: Any) -> int:
@@ -144,6 +146,9 @@ def test_bags_hold_the_topics_counts_and_frames_of_the_truth(tasks, bags, varian
         assert set(bag.types) == {"/tf", "/tf_static", "/joint_states", "/rosout",
                                   "/camera/image_raw"}
         assert bag.counts() == demo["message_counts"]
+        if storage != "ros1":  # /tf_static is latched, as tf2's static broadcaster offers it
+            assert [q.durability.name for q in bag.qos["/tf_static"]] == ["TRANSIENT_LOCAL"]
+            assert [q.durability.name for q in bag.qos["/tf"]] == ["VOLATILE"]
 
         start = demo["start_time_ns"]
         logs = [log for msgs in bag.messages.values() for log, _ in msgs]
