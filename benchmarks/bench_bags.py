@@ -89,7 +89,8 @@ class Run:
     must_refuse: bool
     import_exit: int | None = None  # None: timed out
     import_seconds: float = 0.0
-    import_message: str = ""  # what standard error said (first lines)
+    import_message: str = ""  # the gist of what it said (gist())
+    import_stderr: str = ""  # all it said
     exit_ok: bool = False
     keyframes: list[int] | None = None
     true_keyframes: list[int] = field(default_factory=list)
@@ -118,9 +119,14 @@ def run_command(command: Sequence[str], cwd: Path) -> tuple[int | None, str, flo
     return done.returncode, message, time.perf_counter() - start
 
 
-def first_lines(text: str, count: int = 3) -> str:
+def gist(text: str, count: int = 2) -> str:
+    """What a command said, in short: its error lines first (a refusal comes after the notes
+    it printed on the way), with how many notes were left out."""
     lines = [line for line in text.splitlines() if line.strip()]
-    return " | ".join(lines[:count]) + (" | ..." if len(lines) > count else "")
+    notes = [line for line in lines if line.startswith("kfsem: note:")]
+    said = [line for line in lines if not line.startswith("kfsem: note:")] or notes
+    left = len(lines) - min(count, len(said))
+    return " | ".join(said[:count]) + (f" | (+{left} more line(s))" if left else "")
 
 
 def true_grasp(truth: dict[str, Any]) -> tuple[np.ndarray, Rotation] | None:
@@ -184,7 +190,8 @@ def bench_one(write: Callable[..., dict[str, Any]], variant: str, storage: str, 
     code, message, seconds = run_command(
         kfsem_command() + ["import-bag", str(folder), "-o", str(out), "--attributes",
                            str(folder / "objects.yaml"), *IMPORT_OPTIONS], work)
-    run.import_exit, run.import_message, run.import_seconds = code, first_lines(message), seconds
+    run.import_exit, run.import_message, run.import_seconds = code, gist(message), seconds
+    run.import_stderr = message
     run.exit_ok = code == (2 if run.must_refuse else 0)
     if not run.exit_ok:
         wanted = "refused (exit 2)" if run.must_refuse else "accepted (exit 0)"
@@ -208,7 +215,7 @@ def bench_one(write: Callable[..., dict[str, Any]], variant: str, storage: str, 
         run.problems.append(f"keyframes {run.keyframes}, truth {run.true_keyframes}")
     model = work / "model.json"
     code, message, _ = run_command(kfsem_command() + ["learn", str(out), "-o", str(model)], work)
-    run.learn_exit, run.learn_message = code, first_lines(message)
+    run.learn_exit, run.learn_message = code, gist(message)
     if code != 0:
         run.problems.append(f"learn exit {code}")
         return run
