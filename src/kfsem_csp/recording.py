@@ -58,7 +58,7 @@ from .learn.reduction import fumbles, reduce_demonstration
 from .model.task_model import TaskModel
 from .plot import object_colour
 from .records import DemonstrationSet, Scene
-from .results import Explanation, Solution, _object_line
+from .results import Explanation, Solution, object_line
 
 if TYPE_CHECKING:
     from .reproduce.session import Reproduction
@@ -252,7 +252,7 @@ def _object_marks(model: TaskModel, scene: Scene, notes: Sequence[str]) -> list[
         x, y, z = (float(v) for v in scene.extents[i])
         marks.append(Mark("objects", i, _shape(scene, i), position, orientation, (x, y, z),
                           (*_rgb(scene, i), 0.85)))
-        text = _object_line(model, scene, object_id) + (f"\n{notes[i]}" if notes[i] else "")
+        text = object_line(model, scene, object_id) + (f"\n{notes[i]}" if notes[i] else "")
         marks.append(Mark("labels", i, "text", (position[0], position[1],
                                                 position[2] + z / 2 + 2.5 * _TEXT),
                           scale=(_TEXT, _TEXT, _TEXT), text=text))
@@ -546,9 +546,9 @@ def _mcap_bytes(rosbags: Any, instants: Sequence[Instant], bag: Path) -> bytes:
 
 
 def _marker_array(types: Any, instant: Instant) -> Any:
-    from .io.bag_writing import _header
+    from .io.bag_writing import ros_header
 
-    header = _header(types, instant.time_ns, instant.frame)
+    header = ros_header(types, instant.time_ns, instant.frame)
     clear = _marker(types, header, Mark("", 0, "cube", (0.0, 0.0, 0.0)), action=3)
     return types["visualization_msgs/msg/MarkerArray"](
         markers=[clear, *(_marker(types, header, mark) for mark in instant.marks)])
@@ -573,9 +573,9 @@ def _marker(types: Any, header: Any, mark: Mark, action: int = 0) -> Any:
 
 
 def _tf_message(types: Any, instant: Instant) -> Any:
-    from .io.bag_writing import _header
+    from .io.bag_writing import ros_header
 
-    header = _header(types, instant.time_ns, instant.frame)
+    header = ros_header(types, instant.time_ns, instant.frame)
     transforms = [types["geometry_msgs/msg/TransformStamped"](
         header=header, child_frame_id=child,
         transform=types["geometry_msgs/msg/Transform"](

@@ -214,7 +214,7 @@ class Solution(Worded):
         for group, object_id in self.assignment.items():
             node = model.group(group)
             role = node.action or _SITUATIONAL_ROLE[node.relation or ""].format(node.anchor)
-            yield f"  {group} {role:24s} -> {_object_line(model, scene, object_id)}"
+            yield f"  {group} {role:24s} -> {object_line(model, scene, object_id)}"
         tool = "tool frame not recorded" if model.tool_frame is None \
             else f"for tool frame {model.tool_frame}"
         yield (f"  targets ({model.frame} frame, {tool}; gripper state there, then position "
@@ -236,7 +236,9 @@ def _format_value(value: object) -> str:
     return f"{value:.4g}" if isinstance(value, float) else str(value)
 
 
-def _object_line(model: TaskModel, scene: Scene, object_id: str) -> str:
+def object_line(model: TaskModel, scene: Scene, object_id: str) -> str:
+    """A scene object in words: its id and the values of the model's attributes (solution
+    texts and the recording's labels)."""
     i = scene.index_of(object_id)
     values = [f"{a}: {_format_value(scene.attributes[a][i])}" for a in model.attributes
               if a in scene.attributes and scene.attributes[a][i] is not None]

@@ -185,7 +185,7 @@ def _write_targets(writer: Any, store: Any, plan: _Plan, latched: Any) -> None:
     array, single = topic(TARGETS_TOPIC, POSE_ARRAY), topic(TARGET_TOPIC, POSE_STAMPED)
     gripper = topic(GRIPPER_COMMAND_TOPIC, STRING)
     frames = topic(TF_STATIC, TF_TYPE, offered_qos_profiles=[latched])
-    header = _header(types, plan.start, plan.frame)
+    header = ros_header(types, plan.start, plan.frame)
     array(plan.start, types[POSE_ARRAY](header=header, poses=[_pose(types, t)
                                                               for t in plan.targets]))
     if plan.tool_frame is not None:
@@ -196,14 +196,16 @@ def _write_targets(writer: Any, store: Any, plan: _Plan, latched: Any) -> None:
         for child, p in plan.frames()]))
     near = None if plan.approaches is None else topic(APPROACH_TOPIC, POSE_STAMPED)
     for k, (target, when) in enumerate(zip(plan.targets, plan.stamps)):  # in time order
-        stamped = _header(types, when, plan.frame)
+        stamped = ros_header(types, when, plan.frame)
         single(when, types[POSE_STAMPED](header=stamped, pose=_pose(types, target)))
         if near is not None:
             near(when, types[POSE_STAMPED](header=stamped, pose=_pose(types, plan.approach(k))))
         gripper(when, types[STRING](data=target.gripper))
 
 
-def _header(types: Any, ns: int, frame: str) -> Any:
+def ros_header(types: Any, ns: int, frame: str) -> Any:
+    """A ``std_msgs/msg/Header`` of rosbags' ``types`` at ``ns`` in ``frame`` (the target bag
+    and the recording)."""
     time = types["builtin_interfaces/msg/Time"](**_stamp(ns))
     return types["std_msgs/msg/Header"](stamp=time, frame_id=frame)
 
