@@ -103,6 +103,22 @@ def test_learn_takes_settings_inline_or_from_a_file(capsys, tmp_path):
     assert load_model(from_file) == load_model(inline)
 
 
+def test_learn_paper_learns_by_the_papers_rules(capsys, tmp_path):
+    import kfsem_csp as kf
+
+    sorting = ROOT / "instances/sorting/demonstrations.json"
+    paper, default = tmp_path / "paper.json", tmp_path / "default.json"
+    assert run(capsys, "learn", sorting, "-o", paper, "--paper")[0] == 0
+    assert run(capsys, "learn", sorting, "-o", default)[0] == 0
+    expected = kf.learn(kf.load_demonstrations(sorting), config=kf.LearningConfig.paper())
+    assert load_model(paper) == expected and load_model(default) != expected
+    with pytest.raises(SystemExit) as stopped:
+        run(capsys, "learn", sorting, "-o", tmp_path / "both.json", "--paper", "--config",
+            '{"w_max": 0.03}')
+    err = capsys.readouterr().err
+    assert stopped.value.code == 2 and "--config" in err and "--paper" in err
+
+
 @pytest.mark.parametrize("setting, in_file, message", [
     ('{"rangerule": "min_max"}', None, "unknown learning setting(s) ['rangerule']"),
     ('{"range_rule": ', None, "give a JSON object"),

@@ -73,7 +73,8 @@ def _learn(args: argparse.Namespace) -> int:
     from ..learn.report import learning_report  # networkx and scipy.stats: learning only
     _check_output(args.output, [args.demonstrations, args.config], args.force)
     demonstrations = _read(args.demonstrations, load_demonstrations, _demonstrations_text)
-    model = _learned(demonstrations, args.demonstrations, _Progress(), _config(args.config))
+    config = LearningConfig.paper() if args.paper else _config(args.config)
+    model = _learned(demonstrations, args.demonstrations, _Progress(), config)
     save_model(model, args.output)
     with _reader_may_close():
         print(f"learned {args.demonstrations} -> {args.output}")

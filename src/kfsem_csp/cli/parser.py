@@ -334,9 +334,13 @@ def _parser() -> argparse.ArgumentParser:
     learn_cmd.add_argument("demonstrations", help="a kfsem.demonstrations/1 JSON file (- for "
                            "standard input)")
     learn_cmd.add_argument("-o", "--output", required=True, help="the model file to write")
-    learn_cmd.add_argument("--config", help="LearningConfig settings: a JSON object such as "
-                           "'{\"range_rule\": \"min_max\", \"w_max\": 0.03}', or the path of "
-                           "a file holding one")
+    rules = learn_cmd.add_mutually_exclusive_group()
+    rules.add_argument("--config", help="LearningConfig settings: a JSON object such as "
+                       "'{\"range_rule\": \"min_max\", \"w_max\": 0.03}', or the path of a "
+                       "file holding one")
+    rules.add_argument("--paper", action="store_true", help="learn by the paper's rules "
+                       "(LearningConfig.paper(): mean +- 2 sigma ranges, no noise allowance, "
+                       "unanimity), which reproduce its tables; default: the library's rules")
     learn_cmd.add_argument("--force", action="store_true", help="replace an existing output")
     learn_cmd.set_defaults(run=_learn)
     solve_cmd = commands.add_parser("solve", help="choose objects and targets in a scene")
