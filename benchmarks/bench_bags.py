@@ -18,6 +18,11 @@ only its command line runs, in a subprocess of this interpreter.
     python benchmarks/bench_bags.py                     # every variant, storage, seeds 0-2
     python benchmarks/bench_bags.py --variants clean nan --storages mcap --seeds 0 --json
     python benchmarks/bench_bags.py --generator mymodule:write_task   # another generator
+    python benchmarks/bench_bags.py --generator project_bags:write_task --storages mcap
+
+``project_bags`` is the project's own generator (the realistic gripper signals of
+tests/test_gripper_signals.py over the bundled stacking demonstrations); a truth may carry its
+own ``import_options``.
 
 Exit status: 0 when every run matched its truth, 1 otherwise (the table says where).
 """
@@ -187,9 +192,11 @@ def bench_one(write: Callable[..., dict[str, Any]], variant: str, storage: str, 
     run = Run(variant, storage, seed, bool(truth.get("refuse")),
               true_keyframes=[int(d["keyframes"]) for d in demos])
     out = work / "demos.json"
+    # A generator of another layout says how its bags are imported ("{folder}" is its folder).
+    options = [o.replace("{folder}", str(folder)) for o in truth.get("import_options", [
+        "--attributes", "{folder}/objects.yaml", *IMPORT_OPTIONS])]
     code, message, seconds = run_command(
-        kfsem_command() + ["import-bag", str(folder), "-o", str(out), "--attributes",
-                           str(folder / "objects.yaml"), *IMPORT_OPTIONS], work)
+        kfsem_command() + ["import-bag", str(folder), "-o", str(out), *options], work)
     run.import_exit, run.import_message, run.import_seconds = code, gist(message), seconds
     run.import_stderr = message
     run.exit_ok = code == (2 if run.must_refuse else 0)

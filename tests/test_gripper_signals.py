@@ -78,9 +78,9 @@ def finger_track(demonstration: dict[str, Any], closed_at: float, slow: bool) ->
 
 def realistic_replay(demonstration: dict[str, Any], path: Path, *, noise: float = 0.0,
                      closed_at: float = 0.0, slow: bool = False, jitter: float = 0.0,
-                     combined: bool = False, seed: int = 0) -> None:
+                     combined: bool = False, seed: int = 0, kind: str = "mcap") -> None:
     """The demonstration with each keyframe's poses held for 2 s (on /tf every 0.1 s) and
-    the two fingers on a JointState at 50 Hz."""
+    the two fingers on a JointState at 50 Hz, in a bag of storage ``kind``."""
     rng = np.random.default_rng(seed)
     track = finger_track(demonstration, closed_at, slow)
     fingers = [track + rng.normal(0.0, noise, len(track)) if noise else track.copy()
@@ -90,7 +90,7 @@ def realistic_replay(demonstration: dict[str, Any], path: Path, *, noise: float 
             at_open = np.isclose(track, OPEN)
             finger[at_open] += rng.uniform(-jitter, jitter, int(at_open.sum()))
     topic = "/joint_states" if combined else "/gripper/joint_states"
-    with BagWriter(path, "mcap") as bag:
+    with BagWriter(path, kind) as bag:
         for n in range(len(track)):
             when = n * STEP
             if when % (SECOND // 10) == 0:
