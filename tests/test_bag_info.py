@@ -104,6 +104,23 @@ def test_bag_info_json(robot: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert f"--gripper-joint {FINGERS[0]} " in data["command"]
 
 
+def test_bag_info_decodes_with_the_thresholds_and_duration_given_and_suggests_them(
+        robot: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from kfsem_csp.cli import main
+
+    info = bag_info(robot, gripper_threshold=(0.05, 0.07))
+    (gripper,) = info.grippers
+    assert gripper.levels is None and "closes below 0.05, opens above 0.07" in (
+        gripper.thresholds or "")
+    assert "--gripper-threshold 0.05,0.07" in info.command
+    # A minimum duration longer than the 1 s grasp: the grasp no longer counts.
+    assert main(["bag-info", str(robot), "--json", "--gripper-threshold", "0.05,0.07",
+                 "--gripper-min-duration", "1.5"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    (gripper,) = data["grippers"]
+    assert gripper["events"] == [] and "--gripper-min-duration 1.5" in data["command"]
+
+
 def test_a_gripper_it_cannot_decode_is_shown_with_why(tmp_path: Path) -> None:
     robot_bag(tmp_path / "arm.mcap", fingers=False)  # arm joints only, none like a finger
     info = bag_info(tmp_path / "arm.mcap")

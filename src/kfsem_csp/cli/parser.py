@@ -212,6 +212,13 @@ def _add_gripper_reading(command: argparse.ArgumentParser, default_joints: str) 
     command.add_argument("--gripper-closed-above", action="store_true",
                          help="a larger JointState position is more closed (default: "
                               "smaller is)")
+    command.add_argument("--gripper-threshold", metavar="T|CLOSE,OPEN",
+                         help="the JointState position at which the gripper closes and the "
+                              "one at which it opens (T: both; default: inferred from the "
+                              "signal's open and closed plateaus, and printed)")
+    command.add_argument("--gripper-min-duration", type=float, metavar="SECONDS",
+                         help="how long a new gripper state must last to count (default "
+                              f"{GRIPPER_MIN_DURATION} s)")
 
 
 def _add_import_bag(commands: Any) -> None:
@@ -228,13 +235,6 @@ def _add_import_bag(commands: Any) -> None:
     bag_cmd.add_argument("--gripper-topic", help="a sensor_msgs/JointState or std_msgs/Bool "
                          "topic")
     _add_gripper_reading(bag_cmd, "the JointState's only joint")
-    bag_cmd.add_argument("--gripper-threshold", metavar="T|CLOSE,OPEN",
-                         help="the JointState position at which the gripper closes and the "
-                              "one at which it opens (T: both; default: inferred from the "
-                              "signal's open and closed plateaus, and printed)")
-    bag_cmd.add_argument("--gripper-min-duration", type=float, metavar="SECONDS",
-                         help="how long a new gripper state must last to count (default "
-                              f"{GRIPPER_MIN_DURATION} s)")
     bag_cmd.add_argument("--keyframes", choices=("gripper", "topic", "rest"),
                          help="where the keyframes are (default: gripper)")
     bag_cmd.add_argument("--keyframe-topic", help="with --keyframes topic: one keyframe per "

@@ -18,7 +18,7 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 from ..errors import InputFormatError, KfsemError
-from .bag_layout import BagLayout, option
+from .bag_layout import GRIPPER_MIN_DURATION, BagLayout, option
 from .bag_reading import (
     BOOL,
     JOINT_STATE,
@@ -132,14 +132,19 @@ class BagInfo:
 
 def bag_info(path: str | os.PathLike, *, gripper_topic: str | None = None,
              gripper_joints: tuple[str, ...] = (), gripper_closed_below: bool = True,
-             clock: str = "header") -> BagInfo:
+             clock: str = "header",
+             gripper_threshold: float | tuple[float, ...] | None = None,
+             gripper_min_duration: float = GRIPPER_MIN_DURATION) -> BagInfo:
     """What bag ``path`` holds (see the module); ``gripper_topic`` and ``gripper_joints``
     choose the gripper as for the import (default: every JointState and Bool topic, their
-    finger joints guessed by name)."""
+    finger joints guessed by name), and the other gripper fields decode it as
+    :class:`BagLayout`'s do (default: levels inferred)."""
     # Only its gripper fields are read; the base frame is what this finds out.
     layout = BagLayout(base_frame="unknown", gripper_topic=gripper_topic,
                        gripper_joints=gripper_joints,
-                       gripper_closed_below=gripper_closed_below, clock=clock)
+                       gripper_closed_below=gripper_closed_below, clock=clock,
+                       gripper_threshold=gripper_threshold,
+                       gripper_min_duration=gripper_min_duration)
     topics, span = _topics(path)
     types = {t.name: t.type for t in topics}
     candidates = [gripper_topic] if gripper_topic is not None else \
@@ -160,7 +165,7 @@ def bag_info(path: str | os.PathLike, *, gripper_topic: str | None = None,
     grippers = tuple(_gripper(bag, topic, layout) for topic in candidates)
     info = BagInfo(printable_path(path), span, tuple(topics), tuple(frames), tuple(roots),
                    base, tool, grippers, "")
-    return replace(info, command=_command(info, gripper_closed_below))
+    return replace(info, command=_command(info, layout))
 
 
 def _topics(path: str | os.PathLike) -> tuple[list[TopicInfo], float]:
@@ -266,8 +271,9 @@ def _events(bag: Bag, reading: GripperReading) -> tuple[tuple[float, str], ...]:
                  for when, closed in reading.events())
 
 
-def _command(info: BagInfo, closed_below: bool) -> str:
-    """The import it suggests: placeholders in capitals where it cannot tell."""
+def _command(info: BagInfo, layout: BagLayout) -> str:
+    """The import it suggests, with the gripper options it was given: placeholders in
+    capitals where it cannot tell."""
     decoded = [g for g in info.grippers if g.problem is None and g.events]
     gripper = decoded[0] if len(decoded) == 1 else None
     words = ["kfsem", "import-bag", info.path, "-o", "demonstrations.json",
@@ -276,8 +282,12 @@ def _command(info: BagInfo, closed_below: bool) -> str:
              "--gripper-topic", gripper.topic if gripper else "GRIPPER_TOPIC"]
     for joint in gripper.read if gripper else ():
         words += ["--gripper-joint", joint]
-    if not closed_below:
+    if not layout.gripper_closed_below:
         words.append("--gripper-closed-above")
+    if layout.gripper_band is not None:
+        words += ["--gripper-threshold", ",".join(f"{v:g}" for v in layout.gripper_band)]
+    if layout.gripper_min_duration != GRIPPER_MIN_DURATION:
+        words += ["--gripper-min-duration", f"{layout.gripper_min_duration:g}"]
     words += ["--attributes", "SIDECAR.yaml", "--schema", "NAME=discrete"]
     return " ".join(w if w.isupper() or w == "NAME=discrete" else shlex.quote(w)
                     for w in words)
