@@ -10,8 +10,9 @@ on ``/kfsem/markers`` starts with a DELETEALL, so the view at a time is the stat
 time, whichever way the timeline is scrubbed. Its marker namespaces:
 
 ``objects``, ``labels``
-    every object as a CUBE, CYLINDER or SPHERE (by its ``shape`` attribute; a box
-    otherwise) in its own ``color``, and its id, attribute values and groups as text;
+    every object as a CUBE, CYLINDER or SPHERE (by its ``shape`` attribute, else its
+    ``instance``, as the 3-D view draws it: :func:`~kfsem_csp.view3d.shape_of`) in its own
+    ``color``, and its id, attribute values and groups as text;
 ``end_effector``
     the end effector's axes (x red, y green, z blue) and a sphere, green when the gripper is
     open, red when closed;
@@ -59,6 +60,7 @@ from .model.task_model import TaskModel
 from .plot import object_colour
 from .records import DemonstrationSet, Scene
 from .results import Explanation, Solution, object_line
+from .view3d import shape_of
 
 if TYPE_CHECKING:
     from .reproduce.session import Reproduction
@@ -84,9 +86,8 @@ _Colour = tuple[float, float, float, float]  # r, g, b, a in [0, 1]
 
 #: Marker kinds, as visualization_msgs/Marker numbers them.
 MARKER_TYPES = {"arrow": 0, "cube": 1, "sphere": 2, "cylinder": 3, "lines": 5, "text": 9}
-#: A ``shape`` attribute's value -> the marker drawn; any other shape is drawn as a box.
-SHAPES = {"cube": "cube", "box": "cube", "cylinder": "cylinder", "sphere": "sphere",
-          "ball": "sphere"}
+#: The solid the 3-D view draws an object as (:func:`~kfsem_csp.view3d.shape_of`) -> its marker.
+_MARKER_OF_SHAPE = {"box": "cube", "cylinder": "cylinder", "ellipsoid": "sphere"}
 #: CSS colour names (as :func:`~kfsem_csp.plot.object_colour` gives them) -> RGB.
 _RGB = {"red": (0.86, 0.1, 0.1), "green": (0.1, 0.6, 0.2), "blue": (0.1, 0.3, 0.85),
         "yellow": (0.95, 0.85, 0.1), "orange": (1.0, 0.55, 0.0), "purple": (0.5, 0.2, 0.6),
@@ -236,8 +237,8 @@ def _rgb(scene: Scene, i: int) -> tuple[float, float, float]:
 
 
 def _shape(scene: Scene, i: int) -> str:
-    value = scene.attributes.get("shape", (None,) * scene.n_objects)[i]
-    return SHAPES.get(value.lower(), "cube") if isinstance(value, str) else "cube"
+    """The marker of object ``i``: the solid the 3-D view draws it as, by one rule."""
+    return _MARKER_OF_SHAPE[shape_of(scene, i)]
 
 
 def _pose_of(scene: Scene, i: int) -> tuple[_Vector, _Quaternion]:
