@@ -34,7 +34,9 @@ _LAST_SECOND = 2**31 - 1
 _SECOND = 1_000_000_000
 
 
-def _stamp(ns: int) -> dict[str, int]:
+def ros_stamp(ns: int) -> dict[str, int]:
+    """Nanoseconds as a ROS ``builtin_interfaces/Time``'s fields (the target bag, the ROS
+    layout and a scene file's ``stamp``)."""
     return {"sec": ns // _SECOND, "nanosec": ns % _SECOND}
 
 
@@ -100,7 +102,7 @@ def ros_messages(solution: Solution, *, start_time_ns: int, step_ns: int = _SECO
     plan = _Plan(solution, start_time_ns, step_ns, approach, approach_axis)
 
     def header(ns: int) -> dict[str, Any]:
-        return {"stamp": _stamp(ns), "frame_id": plan.frame}
+        return {"stamp": ros_stamp(ns), "frame_id": plan.frame}
 
     def pose(p: Target | Approach) -> dict[str, dict[str, float]]:
         return pose_dict((p.position, p.orientation))
@@ -206,7 +208,7 @@ def _write_targets(writer: Any, store: Any, plan: _Plan, latched: Any) -> None:
 def ros_header(types: Any, ns: int, frame: str) -> Any:
     """A ``std_msgs/msg/Header`` of rosbags' ``types`` at ``ns`` in ``frame`` (the target bag
     and the recording)."""
-    time = types["builtin_interfaces/msg/Time"](**_stamp(ns))
+    time = types["builtin_interfaces/msg/Time"](**ros_stamp(ns))
     return types["std_msgs/msg/Header"](stamp=time, frame_id=frame)
 
 

@@ -75,6 +75,7 @@ from .bag_writing import (
     TARGETS_TOPIC,
     TOOL_FRAME_TOPIC,
     ros_messages,
+    ros_stamp,
     target_frame_id,
     write_targets_bag,
 )
@@ -287,7 +288,7 @@ def scene_document_from_bag(path: str | os.PathLike, layout: BagLayout | None = 
                     "scene")
     when = _scene_time(rec, time, source)
     return {"format": "kfsem.scene/1", "frame": layout.base_frame,
-            "stamp": {"sec": when // 1_000_000_000, "nanosec": when % 1_000_000_000},
+            "stamp": ros_stamp(when),
             "objects": object_poses(rec, when)}
 
 
