@@ -99,8 +99,9 @@ APPROACH_AXES: Mapping[str, tuple[float, float, float]] = MappingProxyType({
     "-y": (0.0, -1.0, 0.0), "+z": (0.0, 0.0, 1.0), "-z": (0.0, 0.0, -1.0)})
 
 
-def _pose_dict(position: Sequence[float], orientation: Sequence[float]) -> dict[str, Any]:
-    """A pose in the input files' layout."""
+def pose_dict(position: Sequence[float], orientation: Sequence[float]) -> dict[str, Any]:
+    """A pose in the input files' layout (and ROS's Pose fields):
+    ``{"position": {"x", "y", "z"}, "orientation": {"x", "y", "z", "w"}}``."""
     return {"position": dict(zip("xyz", position)),
             "orientation": dict(zip("xyzw", orientation))}
 
@@ -117,7 +118,7 @@ class Approach:
 
     def to_dict(self) -> dict[str, Any]:
         return {"distance": self.distance, "axis": self.axis,
-                "pose": _pose_dict(self.position, self.orientation)}
+                "pose": pose_dict(self.position, self.orientation)}
 
 
 @dataclass(frozen=True)
@@ -170,7 +171,7 @@ class Target:
         """JSON-ready; with ``approach`` (metres), also the :meth:`approach` pose."""
         entry = {"group": self.group, "gripper": self.gripper, "reference": self.reference,
                  "frame": self.frame, "tool_frame": self.tool_frame,
-                 "pose": _pose_dict(self.position, self.orientation)}
+                 "pose": pose_dict(self.position, self.orientation)}
         if approach is not None:
             entry["approach"] = self.approach(approach, approach_axis).to_dict()
         return entry
@@ -778,12 +779,8 @@ class AddedObject:
     def to_dict(self) -> dict[str, Any]:
         """As an object of a scene file (``id``, ``pose``, ``extent``, ``attributes``), with
         where it was put (``placed``, ``partner``)."""
-        x, y, z = self.position
-        qx, qy, qz, qw = self.orientation
         ex, ey, ez = self.extent
-        return {"id": self.object_id,
-                "pose": {"position": {"x": x, "y": y, "z": z},
-                         "orientation": {"x": qx, "y": qy, "z": qz, "w": qw}},
+        return {"id": self.object_id, "pose": pose_dict(self.position, self.orientation),
                 "extent": {"x": ex, "y": ey, "z": ez}, "attributes": dict(self.attributes),
                 "placed": self.placed, "partner": self.partner}
 

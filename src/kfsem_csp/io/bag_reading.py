@@ -17,6 +17,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
 
 from ..errors import InputFormatError
+from ..results import pose_dict
 from .bag_layout import BagLayout, option
 from .bag_notes import note
 
@@ -193,12 +194,6 @@ def _add_message(bag: Bag, topic: str, recorded: int, message: Any, clock: str) 
 def raw_pose(pose: Any) -> RawPose:
     p, q = pose.position, pose.orientation
     return (float(p.x), float(p.y), float(p.z)), (float(q.x), float(q.y), float(q.z), float(q.w))
-
-
-def pose_dict(pose: RawPose) -> dict[str, dict[str, float]]:
-    (x, y, z), (qx, qy, qz, qw) = pose
-    return {"position": {"x": x, "y": y, "z": z},
-            "orientation": {"x": qx, "y": qy, "z": qz, "w": qw}}
 
 
 def _compose(a: RawPose, b: RawPose) -> RawPose:
@@ -519,7 +514,7 @@ def object_poses(rec: Recording, when: int) -> list[dict[str, Any]]:
     objects = []
     for object_id, pose in poses.items():
         values, extent = entries[object_id]
-        obj: dict[str, Any] = {"id": object_id, "pose": pose_dict(pose),
+        obj: dict[str, Any] = {"id": object_id, "pose": pose_dict(*pose),
                                "attributes": dict(values)}
         if extent is not None:
             obj["extent"] = dict(extent)

@@ -15,9 +15,9 @@ from collections.abc import Callable
 from typing import Any
 
 from ..errors import KfsemError
-from ..results import Approach, Solution, Target
+from ..results import Approach, Solution, Target, pose_dict
 from .bag_layout import option
-from .bag_reading import POSE_ARRAY, POSE_STAMPED, STRING, TF_STATIC, TF_TYPE, pose_dict, rosbags_package
+from .bag_reading import POSE_ARRAY, POSE_STAMPED, STRING, TF_STATIC, TF_TYPE, rosbags_package
 from .outputs import new_folder_atomically
 
 __all__ = ["write_targets_bag", "ros_messages", "target_frame_id", "TARGETS_TOPIC",
@@ -105,7 +105,7 @@ def ros_messages(solution: Solution, *, start_time_ns: int, step_ns: int = _SECO
         return {"stamp": ros_stamp(ns), "frame_id": plan.frame}
 
     def pose(p: Target | Approach) -> dict[str, dict[str, float]]:
-        return pose_dict((p.position, p.orientation))
+        return pose_dict(p.position, p.orientation)
 
     targets = []
     for k, (target, when) in enumerate(zip(plan.targets, plan.stamps)):

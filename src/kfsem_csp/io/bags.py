@@ -46,6 +46,7 @@ from typing import Any
 
 from ..errors import InputFormatError
 from ..records import DemonstrationSet, Scene
+from ..results import pose_dict
 from .bag_layout import BagLayout, layout_of, option
 from .bag_reading import (
     BOOL,
@@ -63,7 +64,6 @@ from .bag_reading import (
     known_span,
     object_frames_to_read,
     object_poses,
-    pose_dict,
     printable_path,
     read_sidecar,
     recording,
@@ -170,7 +170,7 @@ def _demonstration_topics(layout: BagLayout, frames: Sequence[str]) -> Wanted:
 
 def _keyframe(rec: Recording, states: GripperStates, when: int) -> dict[str, Any]:
     closed = state_at(rec, states, when)  # first: no gripper yet is the likelier fault
-    return {"end_effector": pose_dict(ee_pose(rec, when)),
+    return {"end_effector": pose_dict(*ee_pose(rec, when)),
             "gripper": "closed" if closed else "open", "objects": object_poses(rec, when)}
 
 
