@@ -62,11 +62,7 @@ def _import(args: argparse.Namespace) -> int:
         schema = _schema_option(args.schema)
         layout = BagLayout(
             base_frame=args.base_frame, tool_frame=args.tool_frame, ee_topic=args.ee_topic,
-            gripper_topic=args.gripper_topic, gripper_joints=tuple(args.gripper_joint),
-            gripper_threshold=_gripper_threshold(args.gripper_threshold),
-            gripper_closed_below=not args.gripper_closed_above,
-            gripper_min_duration=GRIPPER_MIN_DURATION if args.gripper_min_duration is None
-            else args.gripper_min_duration,
+            gripper_topic=args.gripper_topic, **gripper_reading(args),
             keyframes=args.keyframes or "gripper", keyframe_topic=args.keyframe_topic,
             rest_seconds=_REST_SECONDS if args.rest_seconds is None else args.rest_seconds,
             object_frames=args.object_frame, object_topic=args.object_topic, clock=args.clock,
@@ -83,6 +79,15 @@ def _import(args: argparse.Namespace) -> int:
 
 
 _REST_SECONDS = 1.0
+
+
+def gripper_reading(args: argparse.Namespace) -> dict[str, Any]:
+    """The layout's gripper fields from the options import-bag and bag-info share."""
+    return {"gripper_joints": tuple(args.gripper_joint),
+            "gripper_threshold": _gripper_threshold(args.gripper_threshold),
+            "gripper_closed_below": not args.gripper_closed_above,
+            "gripper_min_duration": GRIPPER_MIN_DURATION if args.gripper_min_duration is None
+            else args.gripper_min_duration}
 
 
 def _gripper_threshold(text: str | None) -> tuple[float, ...] | None:
