@@ -313,7 +313,9 @@ def test_serving_draws_spheres_and_boxes_and_its_situational_groups(tmp_path):
         assert objects[i].type == (SPHERE if shape == "sphere" else CUBE)
         groups = [g for g in model.object_groups
                   if model.group(g).evidence["objects"][0] == object_id]
-        roles = [model.group(g).action or f"{model.group(g).relation.replace('_', ' ')} "
+        # A situational group's relation is its anchor's object's: "on" X means X holds it.
+        words = {"on": "holds", "next_to": "next to", "has": "on"}
+        roles = [model.group(g).action or f"{words[model.group(g).relation]} "
                  f"{model.group(g).anchor}" for g in groups]
         if groups:
             assert labels[i].text.endswith(

@@ -59,7 +59,7 @@ from .learn.reduction import fumbles, reduce_demonstration
 from .model.task_model import TaskModel
 from .plot import object_colour
 from .records import DemonstrationSet, Scene
-from .results import Explanation, Solution, object_line
+from .results import Explanation, Solution, group_role, object_line
 from .view3d import shape_of
 
 if TYPE_CHECKING:
@@ -320,7 +320,7 @@ def _selected_in(model: TaskModel, index: int) -> dict[str, list[str]]:
     taken: dict[str, list[str]] = {}
     for name in model.object_groups:
         taken.setdefault(model.group(name).evidence["objects"][index], []).append(
-            f"{name}: {_role(model, name)}")
+            f"{name}: {group_role(model, name)}")
     return taken
 
 
@@ -414,7 +414,7 @@ def _scene_instants(session: Reproduction, solution: Solution, start: int) -> li
         return [first, _no_grouping(model, scene, explanation, start + STEP_NS, name, objects)]
     chosen: dict[str, list[str]] = {}
     for group, object_id in solution.assignment.items():
-        chosen.setdefault(object_id, []).append(f"{group}: {_role(model, group)}")
+        chosen.setdefault(object_id, []).append(f"{group}: {group_role(model, group)}")
     notes = [", ".join(chosen.get(o, ())) for o in scene.object_ids]
     marks = _object_marks(model, scene, notes)
     marks += [_highlight(scene, scene.index_of(o), "chosen") for o in chosen]
@@ -433,11 +433,6 @@ def _scene_instants(session: Reproduction, solution: Solution, start: int) -> li
                                 f"{name}: target {target.group}: {target.gripper}",
                                 tuple(marks + hand), tuple(frames)))
     return instants
-
-
-def _role(model: TaskModel, group: str) -> str:
-    node = model.group(group)
-    return node.action or f"{str(node.relation).replace('_', ' ')} {node.anchor}"
 
 
 def _no_grouping(model: TaskModel, scene: Scene, explanation: Explanation, time: int,

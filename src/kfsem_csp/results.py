@@ -213,9 +213,8 @@ class Solution(Worded):
         """Each group's role and object (with the values the model reads), then the targets
         (with ``approach``, each target's approach pose under it)."""
         for group, object_id in self.assignment.items():
-            node = model.group(group)
-            role = node.action or _SITUATIONAL_ROLE[node.relation or ""].format(node.anchor)
-            yield f"  {group} {role:24s} -> {object_line(model, scene, object_id)}"
+            yield (f"  {group} {group_role(model, group):24s} -> "
+                   f"{object_line(model, scene, object_id)}")
         tool = "tool frame not recorded" if model.tool_frame is None \
             else f"for tool frame {model.tool_frame}"
         yield (f"  targets ({model.frame} frame, {tool}; gripper state there, then position "
@@ -235,6 +234,14 @@ def _pose_text(position: Sequence[float], orientation: Sequence[float]) -> str:
 
 def _format_value(value: object) -> str:
     return f"{value:.4g}" if isinstance(value, float) else str(value)
+
+
+def group_role(model: TaskModel, group: str) -> str:
+    """A group's role in words: its action (``grasp``), or a situational group's relation to
+    its anchor from its own side (``holds c2``: c2's object is on it; ``on c2``; ``next to
+    c2``)."""
+    node = model.group(group)
+    return node.action or _SITUATIONAL_ROLE[node.relation or ""].format(node.anchor)
 
 
 def object_line(model: TaskModel, scene: Scene, object_id: str) -> str:
