@@ -10,7 +10,10 @@ and its end-effector targets, :func:`enumerate_groupings` for all of them, and
 :func:`explain` for why there is none, :func:`corrections` for the fewest learned
 constraints to relax so that there is one, :func:`repairs` for the fewest changes to the
 scene, :func:`all_cores` for every independent reason, and :func:`plan_repetitions` for
-the most repetitions of the task in one scene. ``objective=`` (:class:`Travel`,
+the most repetitions of the task in one scene. :func:`questions` asks the teacher about
+what the demonstrations cannot tell from chance (``model.answered(question, yes)`` keeps
+or drops it), and :func:`plausible_groupings` lists the groupings some reading of them
+accepts, with their plausibility. ``objective=`` (:class:`Travel`,
 :class:`BaseDistance`, :class:`NotInGoal`, :class:`Weights`) picks the cheapest grouping;
 ``rules=`` (:class:`Rules`) adds an operator's pins, exclusions, relaxations and
 workspace. Their modules are imported the first time one of these functions is looked up,
@@ -45,6 +48,7 @@ from .errors import (
 from .io.inputs import demonstrations_from_dict, load_demonstrations, load_scene, scene_from_dict
 from .io.model_file import load_model, model_from_dict, save_model
 from .learn.learner import learn
+from .model.answers import Question
 from .model.constraints import Constraint
 from .model.groups import Group, Pose
 from .model.task_model import TaskModel
@@ -55,6 +59,7 @@ from .results import SolveStatus
 from .verify.checker import is_valid, violations
 
 if TYPE_CHECKING:
+    from .asking import plausible_groupings, questions
     from .batch import solve_many
     from .learn.report import learning_report
     from .reproduce.cores import all_cores
@@ -73,7 +78,8 @@ _ON_USE = {"solve": ".reproduce.solving", "enumerate_groupings": ".reproduce.sol
            "repairs": ".reproduce.repairs", "all_cores": ".reproduce.cores",
            "plan_repetitions": ".reproduce.repetitions", "solve_many": ".batch",
            "Reproduction": ".reproduce.session", "cp_model": ".reproduce.export",
-           "export_cp_model": ".reproduce.export", "learning_report": ".learn.report"}
+           "export_cp_model": ".reproduce.export", "learning_report": ".learn.report",
+           "questions": ".asking", "plausible_groupings": ".asking"}
 
 #: The result records once exported here, now in kfsem_csp.results: found here for one
 #: more release, with a DeprecationWarning.
@@ -100,6 +106,7 @@ __all__ = [
     "Weights",
     "Pose",
     "ProblemTooLargeError",
+    "Question",
     "Reproduction",
     "Rules",
     "RulesError",
@@ -124,6 +131,8 @@ __all__ = [
     "load_scene",
     "model_from_dict",
     "plan_repetitions",
+    "plausible_groupings",
+    "questions",
     "save_model",
     "repairs",
     "scene_from_dict",

@@ -257,6 +257,12 @@ class LearningConfig:
         within reach where noise broke the relation. Below 1, a release next to
         several objects also takes the one most like the other demonstrations'
         references. 1: every demonstration must agree (the paper's rule).
+    question_chance
+        A learned constraint that chance alone would show with at least this probability
+        is *doubtful*: the model records it with its chance (``doubtful``), for the
+        teacher to confirm or drop (:func:`~kfsem_csp.questions`). It changes no
+        constraint: few demonstrations cannot tell an intended value from an accidental
+        one, so both are kept and asked about. 1: nothing is doubtful.
     regrasp
         A put-down followed at once by a grasp of the same object, with
         nothing else changing, is a fumble, not part of the task: both
@@ -294,6 +300,7 @@ class LearningConfig:
     situational_evidence: bool = _setting(True, switch=True)
     situational_chance: float = _setting(0.05, share=True)
     agreement: float = _setting(0.6, share=True)
+    question_chance: float = _setting(0.001, share=True)
     regrasp: bool = _setting(True, switch=True)
     attributes: Mapping[str, Mapping[str, Any]] = dataclasses.field(default_factory=dict)
 

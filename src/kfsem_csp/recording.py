@@ -58,7 +58,7 @@ from .io.outputs import write_bytes_atomically
 from .learn.reduction import fumbles, reduce_demonstration
 from .model.task_model import TaskModel
 from .plot import object_colour
-from .records import DemonstrationSet, Scene
+from .records import DemonstrationSet, Scene, keyframe_scene
 from .results import Explanation, Solution, group_role, object_line
 from .view3d import shape_of
 
@@ -304,16 +304,6 @@ def _quaternion(values: Any) -> _Quaternion:
 # ------------------------------------------------------------------------ demonstrations
 
 
-def _keyframe_scene(demonstrations: DemonstrationSet, index: int, keyframe: int) -> Scene:
-    """The objects of one keyframe of one demonstration, as a :class:`Scene`."""
-    demo = demonstrations.demonstrations[index]
-    n = demo.n_objects
-    values = {name: tuple(demo.attribute(name, keyframe, i) for i in range(n))
-              for name in demonstrations.attributes}
-    return Scene(demo.object_ids, demo.positions[keyframe], demo.orientations[keyframe],
-                 demo.extents[keyframe], values, frame=demonstrations.frame)
-
-
 def _selected_in(model: TaskModel, index: int) -> dict[str, list[str]]:
     """Object id -> the object groups that took it in demonstration ``index``, with their
     roles (``c2: grasp``, ``c4: on c2``)."""
@@ -358,7 +348,7 @@ def _demonstration_instants(model: TaskModel, demonstrations: DemonstrationSet,
         taken = _selected_in(model, index)
         for role in roles:
             k = role.keyframe
-            scene = _keyframe_scene(demonstrations, index, k)
+            scene = keyframe_scene(demonstrations, index, k)
             notes = [", ".join(taken.get(o, ())) for o in scene.object_ids]
             hand = (_vector(demo.ee_positions[k]), _quaternion(demo.ee_orientations[k]))
             closed = bool(demo.gripper_closed[k])

@@ -38,6 +38,7 @@ __all__ = [
     "Demonstration",
     "DemonstrationSet",
     "Scene",
+    "keyframe_scene",
     "natural_key",
 ]
 
@@ -710,3 +711,14 @@ class Scene:
 
     def index_of(self, object_id: str) -> int:
         return self.object_ids.index(object_id)
+
+
+def keyframe_scene(demonstrations: DemonstrationSet, index: int, keyframe: int) -> Scene:
+    """The objects of one keyframe of one demonstration, as a :class:`Scene` (the first
+    keyframe's is the scene the teacher chose from)."""
+    demo = demonstrations.demonstrations[index]
+    n = demo.n_objects
+    values = {name: tuple(demo.attribute(name, keyframe, i) for i in range(n))
+              for name in demonstrations.attributes}
+    return Scene(demo.object_ids, demo.positions[keyframe], demo.orientations[keyframe],
+                 demo.extents[keyframe], values, frame=demonstrations.frame)

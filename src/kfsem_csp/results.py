@@ -42,6 +42,7 @@ __all__ = [
     "ObjectLabel",
     "GroupOptions",
     "Partners",
+    "Plausibility",
     "Reason",
     "Candidate",
     "Explanation",
@@ -178,6 +179,37 @@ class Target:
 
 
 @dataclass(frozen=True)
+class Plausibility:
+    """How many readings of the demonstrations accept a grouping (:mod:`kfsem_csp.asking`).
+
+    A reading keeps or drops each doubtful constraint that matters on the scene (one that
+    some grouping there needs dropped); ``readings`` is 2^k for k of them, ``accepting``
+    those of which keep none of the doubts the grouping ``needs`` dropped.
+    """
+
+    accepting: int
+    readings: int
+    needs: tuple[str, ...] = ()
+
+    @property
+    def share(self) -> float:
+        return self.accepting / self.readings
+
+    def text(self) -> str:
+        """``3 of 4 readings of the demonstrations accept this``."""
+        if self.readings == 1:
+            return "the demonstrations leave no doubt that matters here"
+        if self.accepting == self.readings:
+            return f"all {self.readings} readings of the demonstrations accept this"
+        return (f"{self.accepting} of {self.readings} readings of the demonstrations accept "
+                f"this (those where {', '.join(self.needs)} was chance)")
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"accepting": self.accepting, "readings": self.readings, "share": self.share,
+                "needs": list(self.needs)}
+
+
+@dataclass(frozen=True)
 class Solution(Worded):
     """The outcome of reproduction: a grouping and its targets, or why there is none."""
 
@@ -190,6 +222,9 @@ class Solution(Worded):
     #: CP-SAT model built), "cp-sat", or None (not from a search). Not in to_dict: the
     #: answer is the same either way.
     decided_by: str | None = field(default=None, compare=False)
+    #: How many readings of the demonstrations accept the grouping, when asked for
+    #: (:func:`~kfsem_csp.plausible_groupings`, ``solve(..., plausibility=True)``).
+    plausibility: Plausibility | None = None
 
     @property
     def feasible(self) -> bool:
@@ -202,7 +237,9 @@ class Solution(Worded):
                 "assignment": dict(self.assignment),
                 "targets": [t.to_dict(approach, approach_axis) for t in self.targets],
                 "explanation": None if self.explanation is None else self.explanation.to_dict(),
-                "cost": self.cost}
+                "cost": self.cost,
+                **({} if self.plausibility is None
+                   else {"plausibility": self.plausibility.to_dict()})}
 
     def heading(self, what: str) -> str:
         """``what``, with the cost when an objective priced the grouping."""
@@ -212,6 +249,8 @@ class Solution(Worded):
               approach_axis: str = "-z") -> Iterator[str]:
         """Each group's role and object (with the values the model reads), then the targets
         (with ``approach``, each target's approach pose under it)."""
+        if self.plausibility is not None:
+            yield f"  plausibility: {self.plausibility.text()}"
         for group, object_id in self.assignment.items():
             yield (f"  {group} {group_role(model, group):24s} -> "
                    f"{object_line(model, scene, object_id)}")

@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Collection, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -248,7 +248,7 @@ def _check_demonstrations(graph: dict, place: Place) -> None:
 def _check_graph(graph: dict, place: Place) -> dict[str, str]:
     """The graph attributes; returns the attribute schema."""
     place = place.at("the graph attributes")
-    check_keys(graph, place, _GRAPH_KEYS, ("tool_frame",))
+    check_keys(graph, place, _GRAPH_KEYS, ("tool_frame", "doubtful", "answers"))
     version = graph["format_version"]
     if isinstance(version, bool) or version != 1 or not isinstance(version, int):
         raise wrong(place, "format_version", version, "1")
@@ -258,14 +258,75 @@ def _check_graph(graph: dict, place: Place) -> dict[str, str]:
     schema = _check_schema(graph, place)
     _check_config(graph, place)
     _check_demonstrations(graph, place)
+    _check_doubtful(graph, place)
+    _check_answers(graph, place)
     return schema
+
+
+def _check_doubtful(graph: dict, place: Place) -> None:
+    """``doubtful``: what chance could have shown, each named once, with its chance (the
+    names are checked against the groups and constraints once they are read)."""
+    seen: set[str] = set()
+    for i, entry in enumerate(list_field(graph, "doubtful", place) if "doubtful" in graph else ()):
+        where = place.at(f"doubtful #{i + 1}")
+        if not isinstance(entry, dict):
+            raise where.fail(f"it is {show(entry)}, expected a JSON object")
+        check_keys(entry, where, ("about", "chance"))
+        about = text_field(entry, "about", where)
+        if about in seen:
+            raise where.fail(f"{show(about)} is listed twice; list each doubtful constraint once")
+        seen.add(about)
+        number_field(entry, "chance", where, low=0.0, high=1.0)
+
+
+def _check_answers(graph: dict, place: Place) -> None:
+    """``answers``: the teacher's answers, each with what it settled and its provenance."""
+    for i, entry in enumerate(list_field(graph, "answers", place) if "answers" in graph else ()):
+        where = place.at(f"answer #{i + 1}")
+        if not isinstance(entry, dict):
+            raise where.fail(f"it is {show(entry)}, expected a JSON object")
+        check_keys(entry, where, ("about", "question", "answer", "kept", "chance"),
+                   ("grouping", "removed"))
+        text_field(entry, "about", where)
+        text_field(entry, "question", where)
+        choice_field(entry, "answer", where, ("yes", "no"))
+        if not isinstance(entry["kept"], bool):
+            raise wrong(where, "kept", entry["kept"], "true or false")
+        number_field(entry, "chance", where, low=0.0, high=1.0)
+        if "grouping" in entry:
+            grouping = object_field(entry, "grouping", where)
+            if not all(isinstance(v, str) for v in grouping.values()):
+                raise wrong(where, "grouping", grouping, "group -> object id (strings)")
+        if "removed" in entry:
+            object_field(entry, "removed", where)
+        elif not entry["kept"]:
+            raise where.fail("a dropped constraint's answer records what it 'removed'")
+
+
+def _removed_groups(graph: dict) -> set[str]:
+    """The situational groups the teacher's answers removed (gaps allowed in c1, c2, ...)."""
+    return {str(node.get("id")) for entry in graph.get("answers", ())
+            for node in entry.get("removed", {}).get("nodes", ()) if isinstance(node, dict)}
+
+
+def _check_doubtful_names(graph: dict, nodes: Mapping[str, dict], edges: list[dict],
+                          place: Place) -> None:
+    known = set(nodes) | {e["key"] for e in edges} | {
+        f"unary:{name}:{attribute}" for name, node in nodes.items()
+        for attribute in node.get("unary", {})}
+    for i, entry in enumerate(graph.get("doubtful", ())):
+        if entry["about"] not in known:
+            raise place.at(f"the graph attributes, doubtful #{i + 1}").fail(
+                f"it names {show(entry['about'])}, which is no group or constraint of the "
+                "model; remove the entry or learn the model again")
 
 
 # ------------------------------------------------------------ the raw node and edge lists
 
 
-def _index_nodes(nodes: list, place: Place) -> dict[str, dict]:
-    """Group id -> node; ids unique and ``c<order>``, orders 1..n, c1 the initial group."""
+def _index_nodes(nodes: list, place: Place, removed: Collection[str] = ()) -> dict[str, dict]:
+    """Group id -> node; ids unique and ``c<order>``, orders 1..n but for the ``removed``
+    groups (dropped by the teacher's answers), c1 the initial group."""
     index: dict[str, dict] = {}
     for i, node in enumerate(nodes):
         where = place.at(_node_label(node, i))
@@ -287,10 +348,11 @@ def _index_nodes(nodes: list, place: Place) -> dict[str, dict]:
                              "(groups are named c1, c2, ... in order)")
         index[name] = node
     orders = sorted(node["order"] for node in index.values())
-    if orders != list(range(1, len(orders) + 1)):
-        missing = sorted(set(range(1, len(orders) + 1)) - set(orders))
+    missing = [f"c{k}" for k in range(1, orders[-1] + 1 if orders else 1)
+               if k not in set(orders) and f"c{k}" not in removed]
+    if missing:
         raise place.fail(f"the groups are not numbered c1, c2, ... without gaps (no "
-                         f"group 'c{missing[0]}')")
+                         f"group '{missing[0]}', and no answer removed it)")
     initial = [name for name, node in index.items() if node["kind"] == "initial"]
     if initial != ["c1"]:
         raise place.fail("group 'c1', and no other, must be the initial group (kind "
@@ -443,8 +505,9 @@ def _validate(data: Any, place: Place) -> dict:
     _check_document(data, place)
     _check_hygiene(data, place)
     schema = _check_graph(data["graph"], place)
-    nodes = _index_nodes(data["nodes"], place)
+    nodes = _index_nodes(data["nodes"], place, _removed_groups(data["graph"]))
     edges = _index_edges(data["edges"], nodes, place)
+    _check_doubtful_names(data["graph"], nodes, edges, place)
     model = ModelIndex(schema, nodes, edges)
     for name in sorted(nodes, key=model.order):
         NODE_CHECKS[nodes[name]["kind"]](nodes[name], place.at(f"group {show(name)}"), model)

@@ -14,7 +14,7 @@ import numpy as np
 
 from ..config import LearningConfig
 from ..errors import InconsistentDemonstrationsError, KfsemError
-from ..model.constraints import SpatialRelation, StoredEdge
+from ..model.constraints import Constraint, SpatialRelation, StoredEdge
 from ..model.task_model import TaskModel
 from ..precision import rounded_tree
 from ..records import DemonstrationSet
@@ -134,7 +134,12 @@ def _build_graph(demos: DemonstrationSet, config: LearningConfig, groups: list[K
             groups=(found.anchor, found.name), relation=found.relation,
             evidence={"objects": [[objects[found.anchor][i], o]
                                   for i, o in enumerate(found.objects)]}))
-    _add_constraints(graph, demos, config, objects, observations)
+    learned = _add_constraints(graph, demos, config, objects, observations)
+    from .chance import doubtful_constraints  # on learning only, like the constraints
+
+    doubtful = doubtful_constraints(demos, observations, learned, situational, config)
+    if doubtful:  # a model with nothing doubtful is written as before
+        graph.graph["doubtful"] = [{"about": what, "chance": chance} for what, chance in doubtful]
     return _rounded(graph)
 
 
@@ -151,7 +156,10 @@ def _spreads(demos: DemonstrationSet) -> dict[str, float]:
 
 
 def _add_constraints(graph: nx.MultiDiGraph, demos: DemonstrationSet, config: LearningConfig,
-                     objects: dict[str, tuple[str, ...]], observations: Observations) -> None:
+                     objects: dict[str, tuple[str, ...]], observations: Observations
+                     ) -> list[Constraint]:
+    """Write the attribute and identity constraints into the graph; returns them (domains
+    first, then edges, as the model lists them)."""
     from .attribute_constraints import (  # on learning only: it loads scipy.stats and networkx
         equality_constraints,
         identity_constraints,
@@ -171,6 +179,7 @@ def _add_constraints(graph: nx.MultiDiGraph, demos: DemonstrationSet, config: Le
              *identities]
     for pair in pairs:
         _add_edge(graph, pair)
+    return [*unary, *pairs]
 
 
 def _add_edge(graph: nx.MultiDiGraph, constraint: StoredEdge) -> None:

@@ -68,6 +68,9 @@ class SituationalGroup:
     objects: tuple[str, ...]
     alternatives: tuple[tuple[str, ...], ...]
     adopted: tuple[bool, ...] = ()
+    #: For a "next to" group, the chance (Bonferroni-corrected) that objects drawn at random
+    #: would show the value its objects share; None for "on"/"has".
+    chance: float | None = None
 
 
 class _Relations:
@@ -164,11 +167,16 @@ def _by_chance(demos: DemonstrationSet, name: str, value: object, related: list[
     return chance
 
 
+def _corrected(chance: float, demos: DemonstrationSet) -> float:
+    """A chance with every discrete attribute searched for a shared value counted as a test
+    of its own (Bonferroni): one of several attributes often agrees by chance when none
+    would alone."""
+    return min(1.0, chance * max(1, len(demos.discrete_attributes)))
+
+
 def _unlikely(chance: float, demos: DemonstrationSet, limit: float) -> bool:
-    """Whether a chance is below the limit once every discrete attribute searched for a
-    shared value counts as a test of its own (Bonferroni): one of several attributes
-    often agrees by chance when none would alone."""
-    return min(1.0, chance * max(1, len(demos.discrete_attributes))) <= limit
+    """Whether a chance is below the limit once corrected (:func:`_corrected`)."""
+    return _corrected(chance, demos) <= limit
 
 
 def _held_elsewhere(demos: DemonstrationSet, name: str, value: object,
@@ -239,11 +247,11 @@ def find_situational_groups(demos: DemonstrationSet, groups: list[KeyframeGroup]
     references = [{g.references[i] for g in object_groups} for i in range(n)]
     excluded = cast(list[set[str]], references)
     relations = _Relations(demos, excluded, config)
-    # (anchor, relation, matches, doubtful, adopted): doubtful when the shared value that
+    # (anchor, relation, matches, doubtful, adopted, chance): doubtful when the shared value that
     # made it is one that objects standing next to the reference would show by chance;
     # adopted where the other demonstrations' agreement filled the matches in.
     candidates: list[tuple[str, SpatialRelationName, list[list[str]], bool,
-                           tuple[bool, ...]]] = []
+                           tuple[bool, ...], float | None]] = []
     seen: list[tuple[str | None, ...]] = []
     for group in object_groups:
         if group.references in seen:
@@ -257,22 +265,22 @@ def find_situational_groups(demos: DemonstrationSet, groups: list[KeyframeGroup]
             # neighbour are no evidence for a third (measured: it made distractors required)
             if config.agreement < 1 and relation != "next_to":
                 matches, adopted = _by_agreement(relations, group.references, matches, config)
-            doubtful = False
+            doubtful, chance = False, None
             if all(matches) and config.situational_evidence:
                 matches, name, value = _sharing_a_value(demos, matches)
-                doubtful = (relation == "next_to" and name is not None
-                            and _held_elsewhere(demos, name, value, matches, excluded)
-                            and not _unlikely(_by_chance(demos, name, value,
-                                                         [len(m) for m in matches], excluded),
-                                              demos, config.situational_chance))
+                if relation == "next_to" and name is not None:
+                    chance = _corrected(_by_chance(demos, name, value,
+                                                   [len(m) for m in matches], excluded), demos)
+                    doubtful = (_held_elsewhere(demos, name, value, matches, excluded)
+                                and not chance <= config.situational_chance)
             if all(matches):
-                candidates.append((group.name, relation, matches, doubtful, adopted))
+                candidates.append((group.name, relation, matches, doubtful, adopted, chance))
     keyframe_objects = [cast(tuple[str, ...], g.references) for g in object_groups]
-    sure = [tuple(m[0] for m in matches) for _, _, matches, doubtful, _ in candidates
+    sure = [tuple(m[0] for m in matches) for _, _, matches, doubtful, *_ in candidates
             if not doubtful]
     found: list[SituationalGroup] = []
     number = len(groups) + 1
-    for anchor, relation, matches, doubtful, adopted in candidates:
+    for anchor, relation, matches, doubtful, adopted, chance in candidates:
         objects = tuple(m[0] for m in matches)
         if doubtful and not _linked(demos, objects, [len(m) for m in matches],
                                     keyframe_objects + sure, excluded, config.situational_chance):
@@ -280,6 +288,6 @@ def find_situational_groups(demos: DemonstrationSet, groups: list[KeyframeGroup]
         found.append(SituationalGroup(name=f"c{number}", anchor=anchor, relation=relation,
                                       objects=objects,
                                       alternatives=tuple(tuple(m[1:]) for m in matches),
-                                      adopted=adopted))
+                                      adopted=adopted, chance=chance))
         number += 1
     return found

@@ -29,6 +29,8 @@ from .groups import Group
 if TYPE_CHECKING:
     import networkx as nx
 
+    from .answers import Question
+
 __all__ = ["TaskModel", "MODEL_FORMAT"]
 
 K = TypeVar("K", bound=Constraint)
@@ -137,6 +139,26 @@ class TaskModel:
     def demonstration_names(self) -> list[str]:
         """The names of the demonstrations the model was learned from, in file order."""
         return [d["name"] for d in self._meta.get("demonstrations", ())]
+
+    @property
+    def doubtful(self) -> dict[str, float]:
+        """What chance alone could have shown, not yet answered: constraint id or situational
+        group -> its chance (:mod:`kfsem_csp.learn.chance`), in model order."""
+        return {entry["about"]: entry["chance"] for entry in self._meta.get("doubtful", ())}
+
+    @property
+    def answers(self) -> list[dict[str, Any]]:
+        """The teacher's answers so far, oldest first, each with its provenance: what it
+        settled (``about``), the question, the answer, whether the constraint was ``kept``,
+        the grouping shown (a scene's question) and, for a drop, what was ``removed``."""
+        return [thawed(entry) for entry in self._meta.get("answers", ())]
+
+    def answered(self, question: Question, yes: bool) -> TaskModel:
+        """The model with the teacher's answer to ``question``: its constraint kept (no longer
+        doubtful) or dropped, and the answer recorded in the graph (``answers``)."""
+        from .answers import answered
+
+        return answered(self, question, yes)
 
     @functools.cached_property
     def config(self) -> LearningConfig:

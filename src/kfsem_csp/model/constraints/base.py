@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import functools
 import numbers
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import TYPE_CHECKING, Any, ClassVar, Literal, Protocol
@@ -51,6 +51,7 @@ __all__ = [
     "PairConstraint",
     "PairEncoder",
     "PairMasks",
+    "Shown",
     "frozen",
     "thawed",
     "number_text",
@@ -160,6 +161,12 @@ class Constraint:
         after ``demonstrations`` that all showed it (None: no advice)."""
         return None
 
+    def chance(self, shown: Shown) -> float | None:
+        """How likely chance alone would have shown it in the demonstrations (``shown``:
+        what they showed, :mod:`kfsem_csp.learn.chance`); None when it is no coincidence
+        (an identity, an object put on another)."""
+        return None
+
     # ------------------------------------------------------------------ identity
     def equal_values_of(self) -> str | None:
         """The discrete attribute whose value source and target must share (a link of an
@@ -219,6 +226,31 @@ class ObjectConstraint(Constraint):
     def value_range(self) -> tuple[float, float] | None:
         """The (low, high) bounds it puts on a continuous attribute; None when it puts none."""
         return None
+
+
+class Shown(Protocol):
+    """What the demonstrations showed, as :meth:`Constraint.chance` asks it."""
+
+    def shares_holding(self, attribute: str, values: Sequence[Any]) -> list[float]:
+        """Per demonstration, the share of its objects holding ``values[i]``."""
+        ...  # pragma: no cover
+
+    def shares_within(self, attribute: str, low: float, high: float) -> list[float]:
+        """Per demonstration, the share of its objects whose value lies in [low, high]."""
+        ...  # pragma: no cover
+
+    def observed(self, group: str, attribute: str) -> tuple[Any, ...]:
+        """A group's values, one per demonstration."""
+        ...  # pragma: no cover
+
+    def line_chance(self, constraint: Constraint, independent: Sequence[float],
+                    dependent: Sequence[float]) -> float:
+        """Pearson's p-value over the distinct points (1 with fewer than three)."""
+        ...  # pragma: no cover
+
+    def order_chance(self, constraint: Constraint) -> float:
+        """(k!)^(1 - n) for the k groups the orderings on its attribute connect."""
+        ...  # pragma: no cover
 
 
 class PairMasks(Protocol):

@@ -11,6 +11,7 @@ JSON form, under the group's ``unary`` keyed by attribute::
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, ClassVar
@@ -19,7 +20,7 @@ import numpy as np
 
 from ...io.document_checks import Place, number_field, show
 from ...precision import within
-from .base import number_text, raw_value, real_number, same_value
+from .base import Shown, number_text, raw_value, real_number, same_value
 from .registry import register
 from .stored import JsonField, StoredDomain, discrete, discretes, real, reals
 
@@ -62,6 +63,11 @@ class ValueDomain(StoredDomain):
                 f"{self.value!r}: if {self.attribute} does not matter for {self.group}, show "
                 f"one of another {self.attribute}")
 
+    def chance(self, shown: Shown) -> float | None:
+        """Random objects holding the value in every demonstration."""
+        shares = shown.shares_holding(self.attribute, [self.value] * len(self.values))
+        return math.prod(shares)
+
     def object_mask(self, columns: SceneColumns) -> np.ndarray:
         return columns.codes[self.attribute] == columns.code_of(self.attribute, self.value)
 
@@ -100,6 +106,10 @@ class RangeDomain(StoredDomain):
 
     def value_range(self) -> tuple[float, float] | None:
         return self.low, self.high
+
+    def chance(self, shown: Shown) -> float | None:
+        """Random objects' values in the range in every demonstration."""
+        return math.prod(shown.shares_within(self.attribute, self.low, self.high))
 
     def object_mask(self, columns: SceneColumns) -> np.ndarray:
         return within(columns.numbers[self.attribute], self.low, self.high)

@@ -11,6 +11,7 @@ A chain c2-c4-c6 is stored as the edges c2-c4 and c4-c6, each listing the whole 
 from __future__ import annotations
 
 import functools
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from itertools import pairwise
@@ -20,7 +21,7 @@ import numpy as np
 
 from ...io.document_checks import Place, list_field, show, wrong
 from ...pair_sets import KeyIntervals
-from .base import raw_value, same_value
+from .base import Shown, raw_value, same_value
 from .registry import register
 from .stored import JsonField, StoredEdge, declared_attribute
 
@@ -97,6 +98,16 @@ class EqualityChain(StoredEdge):
 
     def shown_attributes(self) -> tuple[str, ...]:
         return (self.attribute,)
+
+    def chance(self, shown: Shown) -> float | None:
+        """Random objects holding the first group's value, for each other group of the
+        chain, in every demonstration; asked at the chain's first link only (a chain is
+        one question)."""
+        if self.source != self.chain[0]:
+            return None
+        first = shown.observed(self.chain[0], self.attribute)
+        shares = shown.shares_holding(self.attribute, first)
+        return math.prod(share ** (len(self.chain) - 1) for share in shares)
 
     def suggestion(self, demonstrations: int) -> str | None:
         return (f"{self.source} and {self.target} had the same {self.attribute} in every "

@@ -21,7 +21,7 @@ import numpy as np
 
 from ...pair_sets import KeyIntervals, first_true, per_object, value_ranks
 from ...precision import at_most
-from .base import number_text, raw_value, real_number
+from .base import Shown, number_text, raw_value, real_number
 from .registry import register
 from .stored import JsonField, StoredEdge, declared_attribute, real
 
@@ -80,6 +80,10 @@ class LinearRelation(StoredEdge):
 
     def shown_attributes(self) -> tuple[str, ...]:
         return (self.attribute,)
+
+    def chance(self, shown: Shown) -> float | None:
+        """The correlation's p-value over the distinct points shown."""
+        return shown.line_chance(self, self.evidence["independent"], self.evidence["dependent"])
 
     def suggestion(self, demonstrations: int) -> str | None:
         return (f"{self.target}'s {self.attribute} followed {self.source}'s in every "

@@ -23,7 +23,7 @@ import numpy as np
 
 from ...pair_sets import KeyIntervals, first_true, per_object, value_ranks
 from ...precision import at_least
-from .base import number_text, raw_value, real_number
+from .base import Shown, number_text, raw_value, real_number
 from .registry import register
 from .stored import JsonField, StoredEdge, declared_attribute, flag, real
 
@@ -74,6 +74,10 @@ class OrderRelation(StoredEdge):
 
     def shown_attributes(self) -> tuple[str, ...]:
         return (self.attribute,)
+
+    def chance(self, shown: Shown) -> float | None:
+        """One order of the groups its orderings connect, in every demonstration."""
+        return shown.order_chance(self)
 
     def suggestion(self, demonstrations: int) -> str | None:
         word, other = ("larger", "smaller") if self.larger else ("smaller", "larger")

@@ -1,0 +1,266 @@
+"""Asking the teacher: questions where the demonstrations cannot tell intent from chance.
+
+A learned model keeps every constraint the demonstrations showed, and records those that
+chance alone could have shown (its ``doubtful`` list, :mod:`kfsem_csp.learn.chance`). Each
+open doubt is one yes/no question; its answer keeps or drops the constraint
+(:meth:`TaskModel.answered <kfsem_csp.TaskModel.answered>`).
+
+The **readings** of the demonstrations are the models with each open doubt kept or
+dropped: 2^k of them for k doubts, the learned model the strictest. A grouping's
+**plausibility** is the share of readings that accept it: a grouping that needs d doubts
+dropped is accepted by 2^(k - d). Only the doubts that matter on a scene (that some
+grouping there needs dropped) count, so that "3 of 4 readings" speaks of this scene.
+
+* :func:`questions` with the demonstrations ranks the doubts by how much each answer
+  changes reproduction on the demonstrations' own first scenes: the groupings dropping it
+  alone would add there. A doubt about a doubtful situational group's own domains waits
+  until the group is confirmed.
+* :func:`questions` with a scene asks about groupings the readings disagree on: each
+  grouping that one doubt alone rejects ("Would this grouping also do?"), one per doubt,
+  ranked by how many of the scene's groupings that doubt alone rejects.
+* :func:`plausible_groupings` lists every grouping some reading accepts, each with its
+  :class:`~kfsem_csp.results.Plausibility`, most plausible first.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Mapping, Sequence
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from .errors import KfsemError
+from .model.answers import Question, without
+from .model.constraints.base import number_text
+from .model.task_model import TaskModel
+from .records import DemonstrationSet, Scene, keyframe_scene
+from .results import Plausibility, Solution
+
+__all__ = ["questions", "plausible_groupings", "with_plausibility", "open_doubts", "Question"]
+
+#: Groupings counted per scene when judging a question (more are no more telling).
+COUNT_LIMIT = 1000
+
+
+def open_doubts(model: TaskModel) -> list[str]:
+    """The doubts a question may be asked about now, in model order: every doubtful
+    constraint or situational group, but a doubtful group's own constraints."""
+    doubtful = model.doubtful
+    groups = {about for about in doubtful if about in model.groups}
+    return [about for about in doubtful
+            if about in groups or not groups & set(model.constraint(about).groups)]
+
+
+# ------------------------------------------------------------------------------ words
+
+
+def _who(model: TaskModel, group: str) -> str:
+    """A group's object in words: ``the object grasped at c2``."""
+    node = model.group(group)
+    if node.role == "situational":
+        relation = {"on": "under", "has": "on", "next_to": "next to"}[node.relation or ""]
+        return f"the object {relation} {_who(model, node.anchor or '')}"
+    if node.action == "release":
+        relations = list(node.evidence.get("relations", ()))
+        placed = max(sorted(set(relations)), key=relations.count) if relations else "on"
+        return f"the object the held one is put {'beside' if placed == 'next_to' else 'on'} at {group}"
+    return f"the object {'grasped' if node.action == 'grasp' else 'changed'} at {group}"
+
+
+def _asked(demand: str) -> str:
+    """``c2 and c3 must have the same color`` -> ``Must c2 and c3 have the same color``."""
+    subject, must, rest = demand.partition(" must ")
+    return f"Must {subject} {rest}" if must else f"Must it be that {demand}"
+
+
+def _sentence(model: TaskModel, about: str) -> str:
+    chance = f"chance {number_text(model.doubtful[about])}"
+    if about in model.groups:
+        node = model.group(about)
+        relation = {"next_to": "next to", "on": "under", "has": "on"}[node.relation or ""]
+        return (f"Must there be an object ({about}) {relation} "
+                f"{_who(model, node.anchor or '')}, or was that chance ({chance})?")
+    constraint = model.constraint(about)
+    legend = "; ".join(f"{g}: {_who(model, g)}" for g in constraint.groups)
+    return f"{_asked(constraint.sentence())} ({legend}), or was that chance ({chance})?"
+
+
+def _grouping_text(assignment: Mapping[str, str]) -> str:
+    return ", ".join(f"{group} -> {obj}" for group, obj in assignment.items())
+
+
+# ------------------------------------------------------------------------- counting
+
+
+def _count(model: TaskModel, scene: Scene) -> int:
+    from .reproduce.solving import enumerate_groupings
+
+    return len(enumerate_groupings(model, scene, limit=COUNT_LIMIT))
+
+
+def _demonstration_scenes(demonstrations: DemonstrationSet) -> list[Scene]:
+    return [keyframe_scene(demonstrations, i, 0)
+            for i in range(len(demonstrations.demonstrations))]
+
+
+def _from_demonstrations(model: TaskModel, demonstrations: DemonstrationSet) -> list[Question]:
+    scenes = _demonstration_scenes(demonstrations)
+    base = [_count(model, scene) for scene in scenes]
+    found = []
+    for about in open_doubts(model):
+        relaxed = without(model, [about])
+        impact = sum(_count(relaxed, scene) - b for scene, b in zip(scenes, base))
+        found.append(Question(about=about, sentence=_sentence(model, about),
+                              chance=model.doubtful[about], impact=impact))
+    order = {about: i for i, about in enumerate(open_doubts(model))}
+    return sorted(found, key=lambda q: (-q.impact, -q.chance, order[q.about]))
+
+
+# --------------------------------------------------------------------- the readings
+
+
+@dataclass(frozen=True)
+class _Judged:
+    """A grouping of the loosest reading and the doubts it needs dropped."""
+
+    assignment: dict[str, str]
+    needs: tuple[str, ...]
+
+
+def _holds_with(model: TaskModel, scene: Scene, assignment: Mapping[str, int],
+                group: str) -> bool:
+    """Whether some scene object, taken by ``group``, meets every constraint on ``group``
+    with the others' objects (a dropped situational group kept again)."""
+    constraints = [c for c in model.constraints() if group in c.groups]
+    for obj in range(scene.n_objects):
+        chosen = {**assignment, group: obj}
+        if all(c.holds(scene, tuple(chosen[g] for g in c.groups), model.config)
+               for c in constraints):
+            return True
+    return False
+
+
+def _needs(model: TaskModel, scene: Scene, assignment: Mapping[str, int],
+           doubts: Sequence[str]) -> tuple[str, ...]:
+    needs = []
+    for about in doubts:
+        if about in model.groups:
+            if not _holds_with(model, scene, assignment, about):
+                needs.append(about)
+            continue
+        constraint = model.constraint(about)
+        objects = tuple(assignment[g] for g in constraint.groups)
+        if not constraint.holds(scene, objects, model.config):
+            needs.append(about)
+    return tuple(needs)
+
+
+def _judged(model: TaskModel, scene: Scene, limit: int) -> tuple[list[_Judged], bool]:
+    """Every grouping of the loosest reading (``limit`` at most), with its needs, and
+    whether they are all of them."""
+    from .reproduce.solving import enumerate_groupings
+
+    doubts = open_doubts(model)
+    loosest = without(model, doubts)
+    found = enumerate_groupings(loosest, scene, limit=limit)
+    groups = loosest.object_groups
+    judged = []
+    for row in found.indices():
+        indices = dict(zip(groups, (int(i) for i in row)))
+        judged.append(_Judged({g: scene.object_ids[i] for g, i in indices.items()},
+                              _needs(model, scene, indices, doubts)))
+    return judged, found.complete
+
+
+def _from_scene(model: TaskModel, scene: Scene) -> list[Question]:
+    judged, _ = _judged(model, scene, COUNT_LIMIT)
+    rejected_by: dict[str, list[_Judged]] = {}
+    for grouping in judged:
+        if len(grouping.needs) == 1:
+            rejected_by.setdefault(grouping.needs[0], []).append(grouping)
+    order = {about: i for i, about in enumerate(open_doubts(model))}
+    found = []
+    for about, groupings in rejected_by.items():
+        shown = groupings[0].assignment
+        constraint = (f"there must be an object {model.group(about).relation} "
+                      f"{model.group(about).anchor}" if about in model.groups
+                      else model.constraint(about).sentence())
+        sentence = (f"Would this grouping also do: {_grouping_text(shown)}? Only one "
+                    f"learned constraint refuses it: {constraint} (chance "
+                    f"{number_text(model.doubtful[about])})")
+        found.append(Question(about=about, sentence=sentence, chance=model.doubtful[about],
+                              impact=len(groupings), grouping=shown))
+    return sorted(found, key=lambda q: (-q.impact, order[q.about]))
+
+
+def questions(model: TaskModel, demonstrations: DemonstrationSet | None = None, *,
+              scene: Scene | None = None) -> list[Question]:
+    """The questions to ask the teacher, most telling first.
+
+    Parameters
+    ----------
+    model
+        A learned model (its ``doubtful`` list says what chance could have shown).
+    demonstrations
+        The demonstrations it was learned from: the questions are then about its doubtful
+        constraints, ranked by ``impact``, the groupings dropping each alone would add on
+        the demonstrations' first scenes (then by chance).
+    scene
+        Instead: a scene, asking "Would this grouping also do?" about groupings one doubt
+        alone rejects there, ranked by how many of the scene's groupings it rejects.
+
+    Returns
+    -------
+    list of Question
+        Answer one with ``model.answered(question, yes)`` and ask again: the ranking
+        depends on what is already settled. Empty when nothing is doubtful (or, for a
+        scene, when every reading accepts the same groupings there).
+    """
+    if (demonstrations is None) == (scene is None):
+        raise KfsemError("questions() asks about the demonstrations or about a scene: give "
+                         "questions(model, demonstrations) or questions(model, scene=scene)")
+    if scene is not None:
+        return _from_scene(model, scene)
+    assert demonstrations is not None
+    return _from_demonstrations(model, demonstrations)
+
+
+def _plausibility(needs: Sequence[str], matter: int) -> Plausibility:
+    return Plausibility(accepting=2 ** (matter - len(needs)), readings=2 ** matter,
+                        needs=tuple(needs))
+
+
+def plausible_groupings(model: TaskModel, scene: Scene, *,
+                        limit: int | None = None) -> list[Solution]:
+    """Every grouping some reading of the demonstrations accepts, with its plausibility,
+    most plausible first (then as :func:`~kfsem_csp.enumerate_groupings` orders them);
+    the learned model's own groupings are those every reading accepts. ``limit``: of the
+    loosest reading's groupings, judge this many at most (default 1,000)."""
+    judged, _ = _judged(model, scene, COUNT_LIMIT if limit is None else limit)
+    matter = len({about for grouping in judged for about in grouping.needs})
+    loosest = without(model, open_doubts(model))
+    solutions = {tuple(s.assignment.items()): s for s in _solutions(loosest, scene, judged)}
+    ranked = sorted(range(len(judged)), key=lambda k: len(judged[k].needs))
+    return [replace(solutions[tuple(judged[k].assignment.items())],
+                    plausibility=_plausibility(judged[k].needs, matter)) for k in ranked]
+
+
+def _solutions(model: TaskModel, scene: Scene, judged: Sequence[_Judged]) -> Iterator[Solution]:
+    from .results import TargetMaker
+
+    maker = TargetMaker(model, scene)
+    rows = np.array([[scene.index_of(g.assignment[name]) for name in model.object_groups]
+                     for g in judged], dtype=np.int64).reshape(len(judged),
+                                                               len(model.object_groups))
+    maker.prepare(rows)
+    yield from maker.solutions_of_rows(rows)
+
+
+def with_plausibility(model: TaskModel, scene: Scene, solution: Solution) -> Solution:
+    """``solution`` (a grouping the learned model accepts, or none) with its plausibility:
+    every reading that matters on this scene accepts a grouping of the learned model."""
+    if not solution.feasible:
+        return solution
+    judged, _ = _judged(model, scene, COUNT_LIMIT)
+    matter = len({about for grouping in judged for about in grouping.needs})
+    return replace(solution, plausibility=_plausibility((), matter))

@@ -1,0 +1,181 @@
+"""The teacher's answers: a model that keeps or drops a doubtful constraint, and says so.
+
+Learning records, in the graph's ``doubtful`` list, every constraint (or situational group)
+that chance alone would have shown with some probability (:mod:`kfsem_csp.learn.chance`).
+A :class:`Question` asks about one of them; :func:`answered` returns the model with it kept
+(no longer doubtful) or dropped, and appends the answer to the graph's ``answers`` list with
+its provenance: the question's words, the answer, the grouping shown (a scene's question)
+and, for a drop, everything removed, so that the learned model can be read back from the
+file. Dropping a situational group removes its node, its domains and its edges; its name is
+then missing from c1, c2, ... (the model file allows that gap for a group an answer removed).
+An equality chain is one question: all its links go together.
+
+:func:`without` gives the same removal unrecorded: the asking stage's plausible readings.
+Nothing here imports networkx or ortools.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Collection, Mapping
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import TYPE_CHECKING, Any
+
+from ..errors import KfsemError
+from .constraints.base import thawed
+
+if TYPE_CHECKING:
+    from .task_model import TaskModel
+
+__all__ = ["Question", "answered", "without", "document_of"]
+
+
+@dataclass(frozen=True)
+class Question:
+    """A yes/no question to the teacher about one doubtful constraint.
+
+    Attributes
+    ----------
+    about
+        What it settles: a constraint id (``unary:c3:color``) or a situational group's name
+        (``c7``), as the model's ``doubtful`` list names it.
+    sentence
+        The question in words, answerable with yes or no.
+    chance
+        How likely chance alone would have shown what the demonstrations showed.
+    impact
+        How many groupings the answer changes: on the demonstrations' own scenes (a
+        question from the demonstrations), or on the scene asked about.
+    grouping
+        A scene's question: the grouping shown (group -> object id), which the learned
+        model rejects only because of ``about``. Answering yes ("it would also do") drops
+        ``about``; no keeps it. Empty for a question about the constraint itself, where yes
+        keeps it ("it must") and no drops it ("it was chance").
+    """
+
+    about: str
+    sentence: str
+    chance: float
+    impact: int = 0
+    grouping: Mapping[str, str] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "grouping", MappingProxyType(dict(self.grouping)))
+
+    def keeps(self, yes: bool) -> bool:
+        """Whether answering ``yes`` keeps the constraint."""
+        return yes if not self.grouping else not yes
+
+    def to_dict(self) -> dict[str, Any]:
+        entry: dict[str, Any] = {"about": self.about, "question": self.sentence,
+                                 "chance": self.chance, "impact": self.impact}
+        if self.grouping:
+            entry["grouping"] = dict(self.grouping)
+        return entry
+
+
+def document_of(model: TaskModel) -> dict[str, Any]:
+    """The model's node-link document (as :meth:`TaskModel.to_dict` gives it, without
+    networkx): what a changed model is rebuilt from."""
+    from .task_model import MODEL_FORMAT
+
+    meta, nodes, edges = model.records
+    return {"format": MODEL_FORMAT, "directed": True, "multigraph": True,
+            "graph": thawed(meta),
+            "nodes": [{"id": name, **thawed(data)} for name, data in nodes.items()],
+            "edges": [{"source": u, "target": v, "key": key, **thawed(data)}
+                      for u, v, key, data in edges]}
+
+
+def _unknown(model: TaskModel, about: str) -> KfsemError:
+    doubtful = ", ".join(model.doubtful) or "none"
+    return KfsemError(f"the model has no constraint or situational group {about!r} to keep or "
+                      f"drop; its doubtful ones are: {doubtful}. Ask kfsem_csp.questions(model) "
+                      "for the questions this model can answer")
+
+
+def _remove(document: dict[str, Any], model: TaskModel, about: str) -> dict[str, list]:
+    """Take ``about`` out of the document; returns what was removed."""
+    removed: dict[str, list] = {}
+    if about in model.groups:
+        if model.group(about).role != "situational":
+            raise KfsemError(f"group {about!r} is a keyframe group: only a situational group "
+                             "(an object no keyframe moves) can be dropped")
+        removed["nodes"] = [n for n in document["nodes"] if n["id"] == about]
+        document["nodes"] = [n for n in document["nodes"] if n["id"] != about]
+        gone = [e for e in document["edges"] if about in (e["source"], e["target"])]
+    else:
+        try:
+            constraint = model.constraint(about)
+        except KeyError:
+            raise _unknown(model, about) from None
+        if constraint.kind == "unary":
+            node = next(n for n in document["nodes"] if n["id"] == constraint.groups[0])
+            attribute = about.split(":", 2)[2]
+            removed["unary"] = [{"group": node["id"], "attribute": attribute,
+                                 "entry": node["unary"].pop(attribute)}]
+            return removed
+        edge = next(e for e in document["edges"] if e["key"] == about)
+        chain = edge.get("chain")
+        gone = [e for e in document["edges"] if e["key"] == about or (
+            chain is not None and e.get("chain") == chain
+            and e.get("attribute") == edge.get("attribute") and e["kind"] == edge["kind"])]
+    removed["edges"] = gone
+    document["edges"] = [e for e in document["edges"] if e not in gone]
+    return removed
+
+
+def _still_there(document: dict[str, Any], about: str) -> bool:
+    if any(n["id"] == about for n in document["nodes"]):
+        return True
+    if any(e["key"] == about for e in document["edges"]):
+        return True
+    return any(f"unary:{n['id']}:{attribute}" == about
+               for n in document["nodes"] for attribute in n.get("unary", {}))
+
+
+def _rebuilt(document: dict[str, Any]) -> TaskModel:
+    from ..io.model_file import model_from_dict  # the whole document checked again
+
+    return model_from_dict(document, source="the answered model")
+
+
+def without(model: TaskModel, abouts: Collection[str]) -> TaskModel:
+    """The model with these doubtful constraints or situational groups dropped, unrecorded
+    (a reading of the demonstrations in which they were chance)."""
+    document = document_of(model)
+    for about in abouts:
+        if _still_there(document, about):
+            _remove(document, model, about)
+    graph = document["graph"]
+    graph["doubtful"] = [d for d in graph.get("doubtful", ())
+                         if _still_there(document, d["about"]) and d["about"] not in abouts]
+    if not graph["doubtful"]:
+        del graph["doubtful"]
+    # not checked again: only whole constraints left a valid model (a reading is never saved)
+    from .task_model import TaskModel
+
+    return TaskModel.from_document(document)
+
+
+def answered(model: TaskModel, question: Question, yes: bool) -> TaskModel:
+    """The model after the teacher answered ``question``: ``about`` kept (and no longer
+    doubtful) or dropped, the answer appended to the graph's ``answers``."""
+    if question.about not in model.doubtful:
+        raise _unknown(model, question.about)
+    document = document_of(model)
+    keep = question.keeps(yes)
+    record: dict[str, Any] = {"about": question.about, "question": question.sentence,
+                              "answer": "yes" if yes else "no", "kept": keep,
+                              "chance": question.chance}
+    if question.grouping:
+        record["grouping"] = dict(question.grouping)
+    if not keep:
+        record["removed"] = _remove(document, model, question.about)
+    graph = document["graph"]
+    graph["doubtful"] = [d for d in graph["doubtful"] if d["about"] != question.about
+                         and _still_there(document, d["about"])]
+    if not graph["doubtful"]:
+        del graph["doubtful"]
+    graph["answers"] = [*graph.get("answers", ()), record]
+    return _rebuilt(document)

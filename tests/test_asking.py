@@ -1,0 +1,188 @@
+"""Asking the teacher: doubtful constraints, questions, answers and plausibility."""
+
+from __future__ import annotations
+
+import copy
+import math
+
+import pytest
+from builders import demonstrations, pick_and_place, scene_of, toy
+
+import kfsem_csp as kf
+from kfsem_csp.asking import open_doubts, with_plausibility
+from kfsem_csp.learn.chance import distinct_points
+from kfsem_csp.model.answers import Question
+
+
+def _objects(i: int) -> list[dict]:
+    """A red cube A picked in every demonstration, cubes of other colours beside it."""
+    return [toy("A", 0.4, -0.2 + 0.02 * i, color="red", shape="cube", size=0.04),
+            toy("C", 0.3, -0.3, color="blue", shape="cube", size=0.04),
+            toy("D", 0.2, -0.4, color="green", shape="cube", size=0.04),
+            toy("B", 0.6, 0.2, color=["blue", "green", "yellow"][i], shape="cylinder",
+                size=0.03)]
+
+
+@pytest.fixture
+def red_cubes() -> tuple[kf.DemonstrationSet, kf.TaskModel]:
+    document = demonstrations(*(pick_and_place(_objects(i), "A", "B") for i in range(3)))
+    demos = kf.demonstrations_from_dict(document)
+    return demos, kf.learn(demos)
+
+
+def _blue_scene() -> kf.Scene:
+    return scene_of(toy("X", 0.4, -0.2, color="blue", shape="cube", size=0.04),
+                    toy("Y", 0.6, 0.2, color="green", shape="cylinder", size=0.03))
+
+
+def test_a_value_every_demonstration_showed_is_doubtful_with_its_chance(red_cubes):
+    _, model = red_cubes
+    # one object of four is red in each of three demonstrations
+    assert model.doubtful["unary:c2:color"] == pytest.approx(0.25 ** 3)
+    assert all(0.0 <= chance <= 1.0 for chance in model.doubtful.values())
+
+
+def test_nothing_is_doubtful_when_the_threshold_asks_for_certainty(red_cubes):
+    demos, _ = red_cubes
+    model = kf.learn(demos, config=kf.LearningConfig(question_chance=1.0))
+    assert all(chance == 1.0 for chance in model.doubtful.values())
+
+
+def test_the_question_whose_answer_changes_most_comes_first(red_cubes):
+    demos, model = red_cubes
+    asked = kf.questions(model, demos)
+    assert [q.about for q in asked][0] == "unary:c2:color"
+    assert asked[0].impact > 0 and asked[0].impact >= max(q.impact for q in asked[1:])
+    assert asked[0].sentence.startswith("Must c2 have color 'red'")
+    assert asked[0].sentence.endswith("or was that chance (chance 0.01562)?")
+    assert {q.about for q in asked} == set(open_doubts(model))
+
+
+def test_no_drops_the_constraint_and_records_what_it_removed(red_cubes):
+    demos, model = red_cubes
+    scene = _blue_scene()
+    assert not kf.solve(model, scene).feasible
+    question = kf.questions(model, demos)[0]
+    answered = model.answered(question, False)
+    assert kf.solve(answered, scene).feasible
+    assert "unary:c2:color" not in answered.doubtful
+    with pytest.raises(KeyError):
+        answered.constraint("unary:c2:color")
+    (record,) = answered.answers
+    assert record["answer"] == "no" and record["kept"] is False
+    assert record["removed"]["unary"][0]["entry"]["value"] == "red"
+    assert record["question"] == question.sentence
+
+
+def test_yes_keeps_the_constraint_and_it_is_asked_no_more(red_cubes):
+    demos, model = red_cubes
+    question = kf.questions(model, demos)[0]
+    kept = model.answered(question, True)
+    assert kept.constraint("unary:c2:color").value == "red"
+    assert "unary:c2:color" not in kept.doubtful
+    assert "unary:c2:color" not in {q.about for q in kf.questions(kept, demos)}
+    assert kept.answers[0]["kept"] is True and "removed" not in kept.answers[0]
+
+
+def test_an_answered_model_saves_and_loads_back_equal(red_cubes, tmp_path):
+    demos, model = red_cubes
+    for yes in (True, False):
+        answered = model.answered(kf.questions(model, demos)[0], yes)
+        path = tmp_path / f"answered-{yes}.json"
+        kf.save_model(answered, path)
+        assert kf.load_model(path) == answered
+
+
+def test_a_question_the_model_cannot_answer_is_refused_with_what_it_can(red_cubes):
+    _, model = red_cubes
+    with pytest.raises(kf.KfsemError, match="no constraint or situational group 'unary:c9:x'"):
+        model.answered(Question(about="unary:c9:x", sentence="?", chance=1.0), True)
+
+
+def test_a_scene_asks_about_the_grouping_one_doubt_alone_refuses(red_cubes):
+    _, model = red_cubes
+    scene = _blue_scene()
+    (question,) = [q for q in kf.questions(model, scene=scene) if q.about == "unary:c2:color"]
+    assert dict(question.grouping) == {"c2": "X", "c3": "Y"}
+    assert question.sentence.startswith("Would this grouping also do: c2 -> X, c3 -> Y?")
+    assert kf.solve(model.answered(question, True), scene).feasible  # "it would do": dropped
+    assert not kf.solve(model.answered(question, False), scene).feasible
+
+
+def test_plausibility_counts_the_readings_that_accept_each_grouping(red_cubes):
+    _, model = red_cubes
+    scene = scene_of(toy("R", 0.4, -0.2, color="red", shape="cube", size=0.04),
+                     toy("X", 0.3, -0.3, color="blue", shape="cube", size=0.04),
+                     toy("Y", 0.6, 0.2, color="green", shape="cylinder", size=0.03))
+    listed = kf.plausible_groupings(model, scene)
+    first = listed[0]
+    assert first.assignment == {"c2": "R", "c3": "Y"}
+    assert first.plausibility.accepting == first.plausibility.readings > 1
+    blue = next(s for s in listed if s.assignment["c2"] == "X")
+    assert "unary:c2:color" in blue.plausibility.needs
+    assert blue.plausibility.share < 1.0
+    assert (f"{blue.plausibility.accepting} of {blue.plausibility.readings} readings"
+            in "\n".join(blue.lines(model, scene)))
+    strict = with_plausibility(model, scene, kf.solve(model, scene))
+    assert strict.plausibility.share == 1.0
+    assert strict.to_dict()["plausibility"]["readings"] == first.plausibility.readings
+
+
+def test_dropping_a_situational_group_leaves_a_gap_the_file_accepts(tmp_path):
+    demos = kf.load_demonstrations("instances/serving/demonstrations.json")
+    model = kf.learn(demos)
+    group = next(about for about in model.doubtful if about in model.groups)
+    question = next(q for q in kf.questions(model, demos) if q.about == group)
+    dropped = model.answered(question, False)
+    assert group not in dropped.groups
+    assert all(group not in c.groups for c in dropped.constraints())
+    path = tmp_path / "dropped.json"
+    kf.save_model(dropped, path)
+    assert kf.load_model(path) == dropped
+    document = copy.deepcopy(dropped.to_dict())
+    document["graph"]["answers"] = []
+    with pytest.raises(kf.ModelFileError, match=f"no group '{group}', and no answer removed it"):
+        kf.model_from_dict(document)
+
+
+def test_the_model_file_refuses_a_doubt_about_nothing(red_cubes):
+    _, model = red_cubes
+    document = model.to_dict()
+    document["graph"]["doubtful"].append({"about": "unary:c2:weight", "chance": 0.5})
+    with pytest.raises(kf.ModelFileError, match="doubtful #.*'unary:c2:weight'"):
+        kf.model_from_dict(document)
+    document = model.to_dict()
+    document["graph"]["doubtful"][0]["chance"] = 1.5
+    with pytest.raises(kf.ModelFileError, match="chance"):
+        kf.model_from_dict(document)
+
+
+def test_the_model_file_refuses_an_answer_without_its_provenance(red_cubes):
+    demos, model = red_cubes
+    document = model.answered(kf.questions(model, demos)[0], False).to_dict()
+    del document["graph"]["answers"][0]["removed"]
+    with pytest.raises(kf.ModelFileError, match="removed"):
+        kf.model_from_dict(document)
+    document["graph"]["answers"][0]["removed"] = {}
+    document["graph"]["answers"][0]["answer"] = "maybe"
+    with pytest.raises(kf.ModelFileError, match="answer"):
+        kf.model_from_dict(document)
+
+
+def test_repeated_points_count_once_so_two_make_a_chance_line():
+    b, a = distinct_points([0.04, 0.04, 0.05], [0.03, 0.0305, 0.045], tolerance=0.001)
+    assert b.tolist() == [0.04, 0.05] and a.tolist() == [0.03, 0.045]
+
+
+def test_a_line_from_two_distinct_sizes_is_doubtful_at_chance_one():
+    sizes = [(0.04, 0.03), (0.04, 0.03), (0.05, 0.045)]
+    demos = []
+    for i, (cube, cylinder) in enumerate(sizes):
+        objects = [toy("A", 0.4, -0.2, color="red", shape="cube", size=cube),
+                   toy("B", 0.6, 0.2, color="blue", shape="cylinder", size=cylinder),
+                   toy("E", 0.1, 0.4, color="green", shape="cone", size=0.02 + 0.03 * i)]
+        demos.append(pick_and_place(objects, "A", "B"))
+    model = kf.learn(kf.demonstrations_from_dict(demonstrations(*demos)))
+    lines = [c.id for c in model.constraints() if c.kind == "linear"]
+    assert lines and all(model.doubtful[line] == 1.0 for line in lines)
+    assert math.isclose(model.doubtful[lines[0]], 1.0)
