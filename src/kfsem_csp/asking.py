@@ -208,6 +208,7 @@ def questions(model: TaskModel, demonstrations: DemonstrationSet | None = None, 
     scene
         Instead: a scene, asking "Would this grouping also do?" about groupings one doubt
         alone rejects there, ranked by how many of the scene's groupings it rejects.
+        With neither: every open doubt, likeliest chance first (``impact`` 0: unknown).
 
     Returns
     -------
@@ -216,13 +217,17 @@ def questions(model: TaskModel, demonstrations: DemonstrationSet | None = None, 
         depends on what is already settled. Empty when nothing is doubtful (or, for a
         scene, when every reading accepts the same groupings there).
     """
-    if (demonstrations is None) == (scene is None):
+    if demonstrations is not None and scene is not None:
         raise KfsemError("questions() asks about the demonstrations or about a scene: give "
                          "questions(model, demonstrations) or questions(model, scene=scene)")
     if scene is not None:
         return _from_scene(model, scene)
-    assert demonstrations is not None
-    return _from_demonstrations(model, demonstrations)
+    if demonstrations is not None:
+        return _from_demonstrations(model, demonstrations)
+    order = {about: i for i, about in enumerate(open_doubts(model))}
+    return sorted((Question(about=about, sentence=_sentence(model, about),
+                            chance=model.doubtful[about]) for about in order),
+                  key=lambda q: (-q.chance, order[q.about]))
 
 
 def _plausibility(needs: Sequence[str], matter: int) -> Plausibility:

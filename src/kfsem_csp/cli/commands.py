@@ -30,7 +30,7 @@ from ..learn.learner import learn
 from ..model.describe import model_summary
 from ..model.task_model import MODEL_FORMAT, TaskModel
 from ..records import DemonstrationSet, Scene
-from ..results import SolveStatus
+from ..results import Solution, SolveStatus
 from .console import (
     _EXIT_OF,
     EXIT_BAD_INPUT,
@@ -158,12 +158,21 @@ def _solve(args: argparse.Namespace) -> int:
     if args.bag is not None and not solution.feasible:
         print(f"kfsem: no bag written to '{args.bag}': there are no targets (exit "
               f"{_EXIT_OF[solution.status]})", file=sys.stderr)
+    alternatives: list[Solution] = []
+    if args.plausibility:
+        from ..asking import plausible_groupings, with_plausibility
+        solution = with_plausibility(model, scene, solution)
+        alternatives = [s for s in plausible_groupings(model, scene)
+                        if s.plausibility is not None and s.plausibility.needs]
     with _reader_may_close():
         if messages is not None:
             print(json.dumps(messages, indent=1))
             return _EXIT_OF[solution.status]
         if args.json:
-            print(json.dumps(solution.to_dict(**approach), indent=1))
+            document = solution.to_dict(**approach)
+            if args.plausibility:
+                document["alternatives"] = [s.to_dict(**approach) for s in alternatives]
+            print(json.dumps(document, indent=1))
         elif solution.feasible:
             print(f"{args.scene}: {solution.heading('a grouping')}")
             _say(solution.lines(model, scene, **approach))
@@ -172,6 +181,11 @@ def _solve(args: argparse.Namespace) -> int:
             _say(solution.explanation.lines())
         else:
             print(f"{args.scene}: time limit reached before a grouping was found or ruled out")
+        if alternatives and not args.json:
+            print("groupings only some readings of the demonstrations accept:")
+            for k, alternative in enumerate(alternatives, start=1):
+                print(f" alternative {k}:")
+                _say(alternative.lines(model, scene, **approach))
     return _EXIT_OF[solution.status]
 
 

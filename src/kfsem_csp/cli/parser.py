@@ -9,6 +9,7 @@ from typing import Any, NoReturn
 
 from ..io.bag_layout import GRIPPER_MIN_DURATION, TF_MAX_GAP
 from ..results import APPROACH_AXES
+from .ask import _ask
 from .bag_info import _bag_info
 from .commands import _batch, _demo, _explain, _learn, _show, _solve, _validate
 from .console import EXIT_BAD_INPUT
@@ -140,7 +141,7 @@ _NEEDS: dict[str, tuple[tuple[str, str, str], ...]] = {
 
 
 #: The option naming each command's output file or folder (never standard output).
-_OUTPUT_OPTION = {"learn": "-o", "show": "-o", "import-bag": "-o", "batch": "-o",
+_OUTPUT_OPTION = {"learn": "-o", "ask": "-o", "show": "-o", "import-bag": "-o", "batch": "-o",
                   "solve": "--bag"}
 
 
@@ -343,6 +344,26 @@ def _parser() -> argparse.ArgumentParser:
                        "unanimity), which reproduce its tables; default: the library's rules")
     learn_cmd.add_argument("--force", action="store_true", help="replace an existing output")
     learn_cmd.set_defaults(run=_learn)
+    ask_cmd = commands.add_parser("ask", help="answer the model's questions (what the "
+                                  "demonstrations cannot tell from chance) and save the "
+                                  "refined model")
+    ask_cmd.add_argument("model", help="a task model written by `kfsem learn` (- for "
+                         "standard input)")
+    ask_cmd.add_argument("-o", "--output", required=True, help="the refined model file to write")
+    about = ask_cmd.add_mutually_exclusive_group()
+    about.add_argument("--demonstrations", metavar="FILE", help="the demonstrations the model "
+                       "was learned from: ask first what changes their scenes' groupings "
+                       "most, and only that (default without --scene: every doubt, likeliest "
+                       "chance first)")
+    about.add_argument("--scene", metavar="FILE", help="ask \"Would this grouping also do?\" "
+                       "about this scene's groupings that one doubt alone refuses")
+    ask_cmd.add_argument("--every-question", action="store_true", help="with --demonstrations, "
+                         "also ask about doubts that change none of their groupings")
+    ask_cmd.add_argument("--answers", metavar="FILE", help="answer from a JSON object "
+                         "{about: \"yes\" | \"no\"} instead of the terminal (about: a "
+                         "doubt as the model's 'doubtful' list names it)")
+    ask_cmd.add_argument("--force", action="store_true", help="replace an existing output")
+    ask_cmd.set_defaults(run=_ask)
     solve_cmd = commands.add_parser("solve", help="choose objects and targets in a scene")
     solve_cmd.add_argument("model", help="a task model written by `kfsem learn` (- for "
                            "standard input)")
@@ -379,6 +400,10 @@ def _parser() -> argparse.ArgumentParser:
                            "scene as a self-contained CP-SAT model (protobuf text, every "
                            "constraint a named assumption) to solve without kfsem; never "
                            "overwrites")
+    solve_cmd.add_argument("--plausibility", action="store_true", help="also say how many "
+                           "readings of the demonstrations (their doubts kept or dropped) "
+                           "accept the grouping, and list the groupings only some accept, "
+                           "most plausible first")
     _add_objective(solve_cmd)
     _add_rules(solve_cmd)
     _add_time_limit(solve_cmd)
