@@ -111,3 +111,11 @@ def test_solve_with_plausibility_lists_what_only_some_readings_accept(files, cap
     assert document["plausibility"]["share"] == 1.0
     assert any(a["assignment"]["c2"] == "X" and "unary:c2:color" in a["plausibility"]["needs"]
                for a in document["alternatives"])
+
+
+def test_plausibility_with_a_list_of_groupings_is_a_usage_error(files, capsys):
+    _, model, blue = files
+    with pytest.raises(SystemExit) as stopped:
+        main(["solve", str(model), str(blue), "--plausibility", "--all"])
+    assert stopped.value.code == 2
+    assert "--plausibility" in capsys.readouterr().err

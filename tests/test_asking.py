@@ -186,3 +186,10 @@ def test_a_line_from_two_distinct_sizes_is_doubtful_at_chance_one():
     lines = [c.id for c in model.constraints() if c.kind == "linear"]
     assert lines and all(model.doubtful[line] == 1.0 for line in lines)
     assert math.isclose(model.doubtful[lines[0]], 1.0)
+
+
+def test_the_learning_report_says_how_many_constraints_could_be_chance(red_cubes):
+    demos, model = red_cubes
+    lines = kf.learning_report(model, demos).lines()
+    assert f"{len(model.doubtful)} learned constraint(s) could be chance: ask the teacher" \
+        in "\n".join(lines)

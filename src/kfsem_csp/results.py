@@ -954,10 +954,17 @@ class LearningReport:
     support: Mapping[str, int] = field(default_factory=dict)
     warnings: tuple[str, ...] = ()
     suggestions: tuple[str, ...] = ()
+    #: how many constraints or situational groups chance alone could have shown (the
+    #: model's doubts, :mod:`kfsem_csp.asking`)
+    doubtful: int = 0
 
     def lines(self) -> list[str]:
         """The report as lines for an operator."""
         lines = [f"warning: {w}" for w in self.warnings]
+        if self.doubtful:
+            lines.append(f"{self.doubtful} learned constraint(s) could be chance: ask the "
+                         "teacher (kfsem ask MODEL --demonstrations DEMOS, or "
+                         "kfsem_csp.questions)")
         partial = {c: k for c, k in self.support.items() if k < self.demonstrations}
         if self.support and not partial:
             lines.append(f"every constraint is supported by {self.demonstrations} of "

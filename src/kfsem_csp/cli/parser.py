@@ -95,6 +95,8 @@ _SCENE_ONLY = "a scene is read from the object poses alone"
 
 
 _ONE_APPROACH = "approach poses are given for the targets of one grouping"
+_ONE_PLAUSIBILITY = ("it judges one grouping and lists the alternatives itself "
+                     "(kfsem_csp.plausible_groupings lists them all)")
 
 
 _CONFLICTS: dict[str, tuple[tuple[str, str, str], ...]] = {
@@ -111,6 +113,10 @@ _CONFLICTS: dict[str, tuple[tuple[str, str, str], ...]] = {
         ("--approach", "--all", _ONE_APPROACH),
         ("--approach", "--limit", _ONE_APPROACH),
         ("--approach", "--repeat", _ONE_APPROACH),
+        ("--plausibility", "--all", _ONE_PLAUSIBILITY),
+        ("--plausibility", "--limit", _ONE_PLAUSIBILITY),
+        ("--plausibility", "--repeat", _ONE_PLAUSIBILITY),
+        ("--plausibility", "--format ros", _ONE_PLAUSIBILITY),
     ),
     "import-bag": tuple((option, "--scene", _SCENE_ONLY) for option in (
         "--tool-frame", "--ee-topic", "--gripper-topic", "--gripper-threshold",

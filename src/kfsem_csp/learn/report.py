@@ -162,4 +162,5 @@ def learning_report(model: TaskModel,
     warnings = _adopted_warnings(model)
     if demonstrations is not None:
         warnings += _fumble_warnings(demonstrations, model.config)
-    return LearningReport(n, support, tuple(warnings), tuple(suggestions))
+    return LearningReport(n, support, tuple(warnings), tuple(suggestions),
+                          doubtful=len(model.doubtful))
