@@ -193,3 +193,15 @@ def test_the_learning_report_says_how_many_constraints_could_be_chance(red_cubes
     lines = kf.learning_report(model, demos).lines()
     assert f"{len(model.doubtful)} learned constraint(s) could be chance: ask the teacher" \
         in "\n".join(lines)
+
+
+def test_a_scene_asks_whether_a_doubtful_situational_group_must_be_there():
+    model = kf.load_model("models/serving.json")
+    scene = kf.load_scene("instances/serving/scenes/scene1.json")
+    (question,) = [q for q in kf.questions(model, scene=scene) if q.about == "c5"]
+    assert "there must be an object (c5) next to c2's object" in question.sentence
+    shown = dict(question.grouping)
+    assert "c5" not in shown
+    assert not kf.violations(model.answered(question, True), scene, shown)
+    strict = [{g: s.assignment[g] for g in shown} for s in kf.enumerate_groupings(model, scene)]
+    assert shown not in strict  # only a reading without c5 accepts it

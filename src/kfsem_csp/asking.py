@@ -58,7 +58,7 @@ def _who(model: TaskModel, group: str) -> str:
     """A group's object in words: ``the object grasped at c2``."""
     node = model.group(group)
     if node.role == "situational":
-        relation = {"on": "under", "has": "on", "next_to": "next to"}[node.relation or ""]
+        relation = _RELATION_WORDS[node.relation or ""]
         return f"the object {relation} {_who(model, node.anchor or '')}"
     if node.action == "release":
         relations = list(node.evidence.get("relations", ()))
@@ -73,11 +73,15 @@ def _asked(demand: str) -> str:
     return f"Must {subject} {rest}" if must else f"Must it be that {demand}"
 
 
+#: A situational group's relation, as where its object stands from the anchor's object.
+_RELATION_WORDS = {"next_to": "next to", "on": "under", "has": "on"}
+
+
 def _sentence(model: TaskModel, about: str) -> str:
     chance = f"chance {number_text(model.doubtful[about])}"
     if about in model.groups:
         node = model.group(about)
-        relation = {"next_to": "next to", "on": "under", "has": "on"}[node.relation or ""]
+        relation = _RELATION_WORDS[node.relation or ""]
         return (f"Must there be an object ({about}) {relation} "
                 f"{_who(model, node.anchor or '')}, or was that chance ({chance})?")
     constraint = model.constraint(about)
@@ -127,12 +131,19 @@ class _Judged:
     needs: tuple[str, ...]
 
 
-def _holds_with(model: TaskModel, scene: Scene, assignment: Mapping[str, int],
-                group: str) -> bool:
-    """Whether some scene object, taken by ``group``, meets every constraint on ``group``
-    with the others' objects (a dropped situational group kept again)."""
-    constraints = [c for c in model.constraints() if group in c.groups]
-    for obj in range(scene.n_objects):
+def _candidates(model: TaskModel, scene: Scene, group: str) -> list[int]:
+    """The objects a dropped situational group could take by its own domains."""
+    domains = [c for c in model.constraints() if c.groups == (group,)]
+    return [obj for obj in range(scene.n_objects)
+            if all(c.holds(scene, (obj,), model.config) for c in domains)]
+
+
+def _holds_with(model: TaskModel, scene: Scene, assignment: Mapping[str, int], group: str,
+                candidates: Sequence[int]) -> bool:
+    """Whether some candidate, taken by ``group``, meets every constraint between ``group``
+    and the others' objects (a dropped situational group kept again)."""
+    constraints = [c for c in model.constraints() if group in c.groups and len(c.groups) > 1]
+    for obj in candidates:
         chosen = {**assignment, group: obj}
         if all(c.holds(scene, tuple(chosen[g] for g in c.groups), model.config)
                for c in constraints):
@@ -141,11 +152,11 @@ def _holds_with(model: TaskModel, scene: Scene, assignment: Mapping[str, int],
 
 
 def _needs(model: TaskModel, scene: Scene, assignment: Mapping[str, int],
-           doubts: Sequence[str]) -> tuple[str, ...]:
+           doubts: Sequence[str], candidates: Mapping[str, Sequence[int]]) -> tuple[str, ...]:
     needs = []
     for about in doubts:
         if about in model.groups:
-            if not _holds_with(model, scene, assignment, about):
+            if not _holds_with(model, scene, assignment, about, candidates[about]):
                 needs.append(about)
             continue
         constraint = model.constraint(about)
@@ -164,11 +175,13 @@ def _judged(model: TaskModel, scene: Scene, limit: int) -> tuple[list[_Judged], 
     loosest = without(model, doubts)
     found = enumerate_groupings(loosest, scene, limit=limit)
     groups = loosest.object_groups
+    candidates = {about: _candidates(model, scene, about) for about in doubts
+                  if about in model.groups}
     judged = []
     for row in found.indices():
         indices = dict(zip(groups, (int(i) for i in row)))
         judged.append(_Judged({g: scene.object_ids[i] for g, i in indices.items()},
-                              _needs(model, scene, indices, doubts)))
+                              _needs(model, scene, indices, doubts, candidates)))
     return judged, found.complete
 
 
@@ -182,8 +195,9 @@ def _from_scene(model: TaskModel, scene: Scene) -> list[Question]:
     found = []
     for about, groupings in rejected_by.items():
         shown = groupings[0].assignment
-        constraint = (f"there must be an object {model.group(about).relation} "
-                      f"{model.group(about).anchor}" if about in model.groups
+        constraint = (f"there must be an object ({about}) "
+                      f"{_RELATION_WORDS[model.group(about).relation or '']} "
+                      f"{model.group(about).anchor}'s object" if about in model.groups
                       else model.constraint(about).sentence())
         sentence = (f"Would this grouping also do: {_grouping_text(shown)}? Only one "
                     f"learned constraint refuses it: {constraint} (chance "
