@@ -507,6 +507,7 @@ def test_a_fixed_target_outside_the_workspace_of_a_model_selecting_nothing_is_re
         if node["id"] == "c2":
             node["frame"], node["unary"] = "base", {}
     document["edges"] = []
+    document["graph"].pop("doubtful", None)  # its doubts were about the constraints removed
     model = model_from_dict(document)
     assert model.object_groups == []
     with pytest.raises(RulesError, match=r"c3's fixed target \(0\.9, 0\.5, 0\.055\) lies outside "

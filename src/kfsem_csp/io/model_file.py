@@ -507,7 +507,6 @@ def _validate(data: Any, place: Place) -> dict:
     schema = _check_graph(data["graph"], place)
     nodes = _index_nodes(data["nodes"], place, _removed_groups(data["graph"]))
     edges = _index_edges(data["edges"], nodes, place)
-    _check_doubtful_names(data["graph"], nodes, edges, place)
     model = ModelIndex(schema, nodes, edges)
     for name in sorted(nodes, key=model.order):
         NODE_CHECKS[nodes[name]["kind"]](nodes[name], place.at(f"group {show(name)}"), model)
@@ -519,6 +518,7 @@ def _validate(data: Any, place: Place) -> dict:
         if built != edge["key"]:  # a kind's own check may not say so: every id must
             raise where.fail(f"its key must be {built!r}: a constraint's id names its kind "
                              "and groups")
+    _check_doubtful_names(data["graph"], nodes, edges, place)
     return data
 
 
