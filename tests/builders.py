@@ -112,3 +112,17 @@ def nested(depth: int) -> list:
     for _ in range(depth):
         value = [value]
     return value
+
+
+def red_cube_document() -> dict:
+    """Three demonstrations picking the red cube A, with a blue and a green cube beside it,
+    onto the cylinder B (blue, green, yellow): the cube's colour was red by chance."""
+    demos = []
+    for i in range(3):
+        objects = [toy("A", 0.4, -0.2 + 0.02 * i, color="red", shape="cube", size=0.04),
+                   toy("C", 0.3, -0.3, color="blue", shape="cube", size=0.04),
+                   toy("D", 0.2, -0.4, color="green", shape="cube", size=0.04),
+                   toy("B", 0.6, 0.2, color=["blue", "green", "yellow"][i], shape="cylinder",
+                       size=0.03)]
+        demos.append(pick_and_place(objects, "A", "B"))
+    return demonstrations(*demos)

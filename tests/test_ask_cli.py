@@ -6,25 +6,16 @@ import io
 import json
 
 import pytest
-from builders import demonstrations, pick_and_place, scene, toy
+from builders import red_cube_document, scene, toy
 
 import kfsem_csp as kf
 from kfsem_csp.cli import main
 
 
-def _objects(i: int) -> list[dict]:
-    return [toy("A", 0.4, -0.2 + 0.02 * i, color="red", shape="cube", size=0.04),
-            toy("C", 0.3, -0.3, color="blue", shape="cube", size=0.04),
-            toy("D", 0.2, -0.4, color="green", shape="cube", size=0.04),
-            toy("B", 0.6, 0.2, color=["blue", "green", "yellow"][i], shape="cylinder",
-                size=0.03)]
-
-
 @pytest.fixture
 def files(tmp_path):
     demos = tmp_path / "demos.json"
-    demos.write_text(json.dumps(demonstrations(*(pick_and_place(_objects(i), "A", "B")
-                                                 for i in range(3)))))
+    demos.write_text(json.dumps(red_cube_document()))
     model = tmp_path / "model.json"
     kf.save_model(kf.learn(kf.load_demonstrations(demos)), model)
     blue = tmp_path / "blue.json"

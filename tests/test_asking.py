@@ -6,7 +6,7 @@ import copy
 import math
 
 import pytest
-from builders import demonstrations, pick_and_place, scene_of, toy
+from builders import demonstrations, pick_and_place, red_cube_document, scene_of, toy
 
 import kfsem_csp as kf
 from kfsem_csp.asking import open_doubts, with_plausibility
@@ -14,19 +14,9 @@ from kfsem_csp.learn.chance import distinct_points
 from kfsem_csp.model.answers import Question
 
 
-def _objects(i: int) -> list[dict]:
-    """A red cube A picked in every demonstration, cubes of other colours beside it."""
-    return [toy("A", 0.4, -0.2 + 0.02 * i, color="red", shape="cube", size=0.04),
-            toy("C", 0.3, -0.3, color="blue", shape="cube", size=0.04),
-            toy("D", 0.2, -0.4, color="green", shape="cube", size=0.04),
-            toy("B", 0.6, 0.2, color=["blue", "green", "yellow"][i], shape="cylinder",
-                size=0.03)]
-
-
 @pytest.fixture
 def red_cubes() -> tuple[kf.DemonstrationSet, kf.TaskModel]:
-    document = demonstrations(*(pick_and_place(_objects(i), "A", "B") for i in range(3)))
-    demos = kf.demonstrations_from_dict(document)
+    demos = kf.demonstrations_from_dict(red_cube_document())
     return demos, kf.learn(demos)
 
 
