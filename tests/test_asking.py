@@ -11,7 +11,7 @@ from builders import demonstrations, pick_and_place, red_cube_document, scene_of
 import kfsem_csp as kf
 from kfsem_csp.asking import open_doubts, with_plausibility
 from kfsem_csp.learn.chance import distinct_points
-from kfsem_csp.model.answers import Question
+from kfsem_csp.model.answers import Question, without
 
 
 @pytest.fixture
@@ -195,3 +195,25 @@ def test_a_scene_asks_whether_a_doubtful_situational_group_must_be_there():
     assert not kf.violations(model.answered(question, True), scene, shown)
     strict = [{g: s.assignment[g] for g in shown} for s in kf.enumerate_groupings(model, scene)]
     assert shown not in strict  # only a reading without c5 accepts it
+
+
+def test_two_doubtful_situational_groups_that_only_fail_together_refuse_only_together():
+    # serving's c5 (next to the picked fruit) and c6 (on the plate) are tied by equalities
+    # and a line; with both doubtful, judging one must not look up the other's object
+    document = kf.load_model("models/serving.json").to_dict()
+    document["graph"]["doubtful"].append({"about": "c6", "chance": 0.5})
+    model = kf.model_from_dict(document)
+    scene = kf.load_scene("instances/serving/scenes/scene1.json")
+    plausible = kf.plausible_groupings(model, scene)
+    shown = list(plausible[0].assignment)  # the groups every reading has
+    assert "c5" not in shown and "c6" not in shown
+    strict = [{g: s.assignment[g] for g in shown} for s in kf.enumerate_groupings(model, scene)]
+    accepted_by_all = [dict(s.assignment) for s in plausible if s.plausibility.share == 1.0]
+    assert strict and accepted_by_all == strict
+    # the second grouping fits c5 alone and c6 alone, but not both with their equalities
+    joint = [s for s in plausible if s.plausibility.together == (("c5", "c6"),)]
+    assert joint and not joint[0].plausibility.needs
+    assert joint[0].plausibility.accepting == joint[0].plausibility.readings * 3 // 4
+    for dropped in ("c5", "c6"):
+        reading = kf.enumerate_groupings(without(model, [dropped]), scene)
+        assert joint[0].assignment in [{g: s.assignment[g] for g in shown} for s in reading]

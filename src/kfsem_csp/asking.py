@@ -26,12 +26,13 @@ from __future__ import annotations
 
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, replace
+from itertools import combinations, product
 
 import numpy as np
 
 from .errors import KfsemError
 from .model.answers import Question, without
-from .model.constraints.base import number_text
+from .model.constraints.base import Constraint, number_text
 from .model.task_model import TaskModel
 from .records import DemonstrationSet, Scene, keyframe_scene
 from .results import Plausibility, Solution
@@ -125,10 +126,12 @@ def _from_demonstrations(model: TaskModel, demonstrations: DemonstrationSet) -> 
 
 @dataclass(frozen=True)
 class _Judged:
-    """A grouping of the loosest reading and the doubts it needs dropped."""
+    """A grouping of the loosest reading, the doubts it needs dropped, and the sets of
+    doubtful groups (none of them needed alone) that refuse it only when all are kept."""
 
     assignment: dict[str, str]
     needs: tuple[str, ...]
+    together: tuple[tuple[str, ...], ...] = ()
 
 
 def _candidates(model: TaskModel, scene: Scene, group: str) -> list[int]:
@@ -138,32 +141,64 @@ def _candidates(model: TaskModel, scene: Scene, group: str) -> list[int]:
             if all(c.holds(scene, (obj,), model.config) for c in domains)]
 
 
-def _holds_with(model: TaskModel, scene: Scene, assignment: Mapping[str, int], group: str,
-                candidates: Sequence[int]) -> bool:
-    """Whether some candidate, taken by ``group``, meets every constraint between ``group``
-    and the others' objects (a dropped situational group kept again)."""
-    constraints = [c for c in model.constraints() if group in c.groups and len(c.groups) > 1]
-    for obj in candidates:
-        chosen = {**assignment, group: obj}
-        if all(c.holds(scene, tuple(chosen[g] for g in c.groups), model.config)
-               for c in constraints):
-            return True
-    return False
+def _meets(model: TaskModel, scene: Scene, chosen: Mapping[str, int],
+           constraints: Sequence[Constraint]) -> bool:
+    return all(c.holds(scene, tuple(chosen[g] for g in c.groups), model.config)
+               for c in constraints)
 
 
-def _needs(model: TaskModel, scene: Scene, assignment: Mapping[str, int],
-           doubts: Sequence[str], candidates: Mapping[str, Sequence[int]]) -> tuple[str, ...]:
+def _fitting(model: TaskModel, scene: Scene, assignment: Mapping[str, int], group: str,
+             candidates: Sequence[int]) -> list[int]:
+    """The candidates that, taken by ``group`` (a dropped situational group kept again),
+    meet every constraint between ``group`` and the grouping's objects (the constraints it
+    shares with other dropped groups are judged in :func:`_together`)."""
+    constraints = [c for c in model.constraints()
+                   if group in c.groups and len(c.groups) > 1
+                   and all(g == group or g in assignment for g in c.groups)]
+    return [obj for obj in candidates if _meets(model, scene, {**assignment, group: obj},
+                                                constraints)]
+
+
+def _together(model: TaskModel, scene: Scene, assignment: Mapping[str, int],
+              fitting: Mapping[str, list[int]]) -> tuple[tuple[str, ...], ...]:
+    """The smallest sets of dropped groups, each possible alone, that no objects can take
+    at once (kept together their constraints on one another fail)."""
+    refused: list[tuple[str, ...]] = []
+    names = sorted(fitting)
+    for size in range(2, len(names) + 1):
+        for kept in combinations(names, size):
+            if any(set(r) <= set(kept) for r in refused):
+                continue
+            constraints = [c for c in model.constraints() if len(c.groups) > 1
+                           and set(c.groups) & set(kept)
+                           and set(c.groups) <= set(kept) | set(assignment)
+                           and len(set(c.groups) & set(kept)) > 1]
+            if not constraints:
+                continue
+            if not any(_meets(model, scene, {**assignment, **dict(zip(kept, objects))},
+                              constraints)
+                       for objects in product(*(fitting[g] for g in kept))):
+                refused.append(kept)
+    return tuple(refused)
+
+
+def _judge(model: TaskModel, scene: Scene, assignment: Mapping[str, int],
+           doubts: Sequence[str], candidates: Mapping[str, Sequence[int]]
+           ) -> tuple[tuple[str, ...], tuple[tuple[str, ...], ...]]:
     needs = []
+    fitting = {}
     for about in doubts:
         if about in model.groups:
-            if not _holds_with(model, scene, assignment, about, candidates[about]):
+            fitting[about] = _fitting(model, scene, assignment, about, candidates[about])
+            if not fitting[about]:
                 needs.append(about)
             continue
         constraint = model.constraint(about)
         objects = tuple(assignment[g] for g in constraint.groups)
         if not constraint.holds(scene, objects, model.config):
             needs.append(about)
-    return tuple(needs)
+    possible = {g: objects for g, objects in fitting.items() if objects}
+    return tuple(needs), _together(model, scene, assignment, possible)
 
 
 def _judged(model: TaskModel, scene: Scene, limit: int) -> tuple[list[_Judged], bool]:
@@ -180,8 +215,9 @@ def _judged(model: TaskModel, scene: Scene, limit: int) -> tuple[list[_Judged], 
     judged = []
     for row in found.indices():
         indices = dict(zip(groups, (int(i) for i in row)))
+        needs, together = _judge(model, scene, indices, doubts, candidates)
         judged.append(_Judged({g: scene.object_ids[i] for g, i in indices.items()},
-                              _needs(model, scene, indices, doubts, candidates)))
+                              needs, together))
     return judged, found.complete
 
 
@@ -189,7 +225,7 @@ def _from_scene(model: TaskModel, scene: Scene) -> list[Question]:
     judged, _ = _judged(model, scene, COUNT_LIMIT)
     rejected_by: dict[str, list[_Judged]] = {}
     for grouping in judged:
-        if len(grouping.needs) == 1:
+        if len(grouping.needs) == 1 and not grouping.together:
             rejected_by.setdefault(grouping.needs[0], []).append(grouping)
     order = {about: i for i, about in enumerate(open_doubts(model))}
     found = []
@@ -244,9 +280,27 @@ def questions(model: TaskModel, demonstrations: DemonstrationSet | None = None, 
                   key=lambda q: (-q.chance, order[q.about]))
 
 
-def _plausibility(needs: Sequence[str], matter: int) -> Plausibility:
-    return Plausibility(accepting=2 ** (matter - len(needs)), readings=2 ** matter,
-                        needs=tuple(needs))
+def _accepting(free: int, together: Sequence[tuple[str, ...]]) -> int:
+    """Of the 2^free readings of the doubts a grouping does not need dropped, those that
+    keep no set in ``together`` whole (inclusion-exclusion over the sets)."""
+    count = 0
+    for size in range(len(together) + 1):
+        for sets in combinations(together, size):
+            kept = set().union(*sets)
+            count += (-1) ** size * 2 ** (free - len(kept))
+    return count
+
+
+def _plausibility(grouping: _Judged, matter: int) -> Plausibility:
+    free = matter - len(grouping.needs)
+    return Plausibility(accepting=_accepting(free, grouping.together), readings=2 ** matter,
+                        needs=grouping.needs, together=grouping.together)
+
+
+def _matter(judged: Sequence[_Judged]) -> int:
+    """How many doubts some grouping on the scene needs dropped, alone or with others."""
+    return len({about for grouping in judged
+                for about in (*grouping.needs, *(g for kept in grouping.together for g in kept))})
 
 
 def plausible_groupings(model: TaskModel, scene: Scene, *,
@@ -256,12 +310,13 @@ def plausible_groupings(model: TaskModel, scene: Scene, *,
     the learned model's own groupings are those every reading accepts. ``limit``: of the
     loosest reading's groupings, judge this many at most (default 1,000)."""
     judged, _ = _judged(model, scene, COUNT_LIMIT if limit is None else limit)
-    matter = len({about for grouping in judged for about in grouping.needs})
+    matter = _matter(judged)
     loosest = without(model, open_doubts(model))
     solutions = {tuple(s.assignment.items()): s for s in _solutions(loosest, scene, judged)}
-    ranked = sorted(range(len(judged)), key=lambda k: len(judged[k].needs))
+    plausibility = [_plausibility(grouping, matter) for grouping in judged]
+    ranked = sorted(range(len(judged)), key=lambda k: -plausibility[k].accepting)
     return [replace(solutions[tuple(judged[k].assignment.items())],
-                    plausibility=_plausibility(judged[k].needs, matter)) for k in ranked]
+                    plausibility=plausibility[k]) for k in ranked]
 
 
 def _solutions(model: TaskModel, scene: Scene, judged: Sequence[_Judged]) -> Iterator[Solution]:
@@ -281,5 +336,4 @@ def with_plausibility(model: TaskModel, scene: Scene, solution: Solution) -> Sol
     if not solution.feasible:
         return solution
     judged, _ = _judged(model, scene, COUNT_LIMIT)
-    matter = len({about for grouping in judged for about in grouping.needs})
-    return replace(solution, plausibility=_plausibility((), matter))
+    return replace(solution, plausibility=_plausibility(_Judged({}, ()), _matter(judged)))

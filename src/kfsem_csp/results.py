@@ -184,12 +184,15 @@ class Plausibility:
 
     A reading keeps or drops each doubtful constraint that matters on the scene (one that
     some grouping there needs dropped); ``readings`` is 2^k for k of them, ``accepting``
-    those of which keep none of the doubts the grouping ``needs`` dropped.
+    those of which keep none of the doubts the grouping ``needs`` dropped and no set in
+    ``together`` whole (doubtful groups each possible alone whose objects cannot meet
+    their constraints on one another).
     """
 
     accepting: int
     readings: int
     needs: tuple[str, ...] = ()
+    together: tuple[tuple[str, ...], ...] = ()
 
     @property
     def share(self) -> float:
@@ -201,12 +204,14 @@ class Plausibility:
             return "the demonstrations leave no doubt that matters here"
         if self.accepting == self.readings:
             return f"all {self.readings} readings of the demonstrations accept this"
+        which = [f"{', '.join(self.needs)} was chance"] if self.needs else []
+        which += [f"not all of {' and '.join(kept)} are kept" for kept in self.together]
         return (f"{self.accepting} of {self.readings} readings of the demonstrations accept "
-                f"this (those where {', '.join(self.needs)} was chance)")
+                f"this (those where {'; and '.join(which)})")
 
     def to_dict(self) -> dict[str, Any]:
         return {"accepting": self.accepting, "readings": self.readings, "share": self.share,
-                "needs": list(self.needs)}
+                "needs": list(self.needs), "together": [list(kept) for kept in self.together]}
 
 
 @dataclass(frozen=True)
