@@ -18,7 +18,15 @@ from typing import Any
 import pytest
 from builders import stacking_document
 
-from kfsem_csp import Scene, TaskModel, demonstrations_from_dict, learn, load_model, load_scene
+from kfsem_csp import (
+    LearningConfig,
+    Scene,
+    TaskModel,
+    demonstrations_from_dict,
+    learn,
+    load_model,
+    load_scene,
+)
 
 ROOT = Path(__file__).resolve().parent.parent
 TASKS = ("figure2", "serving", "sorting", "stacking")
@@ -34,6 +42,14 @@ def root() -> Path:
 def stacking() -> TaskModel:
     """The stacking task learned from the three small demonstrations of ``builders``."""
     return learn(demonstrations_from_dict(stacking_document()))
+
+
+@pytest.fixture(scope="session")
+def stacking_lean() -> TaskModel:
+    """:func:`stacking` without the equalities its domains imply (category, instance): one
+    equality, the colour's, for the tests of how each constraint is encoded."""
+    return learn(demonstrations_from_dict(stacking_document()),
+                 config=LearningConfig(implied_equalities=False))
 
 
 @pytest.fixture(scope="session")

@@ -92,11 +92,36 @@ def test_a_question_the_model_cannot_answer_is_refused_with_what_it_can(red_cube
 def test_a_scene_asks_about_the_grouping_one_doubt_alone_refuses(red_cubes):
     _, model = red_cubes
     scene = _blue_scene()
-    (question,) = [q for q in kf.questions(model, scene=scene) if q.about == "unary:c2:color"]
+    question = kf.questions(model, scene=scene)[0]  # one doubt alone refuses it: asked first
+    assert question.abouts == ("unary:c2:color",)
     assert dict(question.grouping) == {"c2": "X", "c3": "Y"}
     assert question.sentence.startswith("Would this grouping also do: c2 -> X, c3 -> Y?")
     assert kf.solve(model.answered(question, True), scene).feasible  # "it would do": dropped
     assert not kf.solve(model.answered(question, False), scene).feasible
+
+
+def test_a_grouping_several_doubts_refuse_drops_them_all_on_yes_and_none_on_no(red_cubes, tmp_path):
+    _, model = red_cubes
+    scene = _blue_scene()
+    # the roles swapped: the blue cube as the cylinder, the green cylinder as the red cube
+    (swapped,) = [q for q in kf.questions(model, scene=scene) if q.also]
+    assert dict(swapped.grouping) == {"c2": "Y", "c3": "X"}
+    assert set(swapped.abouts) == {"unary:c2:color", "unary:c2:shape", "unary:c2:size",
+                                   "unary:c3:shape", "unary:c3:size"}
+    assert "5 learned constraints refuse it" in swapped.sentence
+    accepted = model.answered(swapped, True)
+    assert not set(swapped.abouts) & set(accepted.doubtful)
+    assert {"c2": "Y", "c3": "X"} in [dict(s.assignment) for s in
+                                      kf.enumerate_groupings(accepted, scene)]
+    removed = accepted.answers[0]["removed"]["unary"]
+    assert {f"unary:{r['group']}:{r['attribute']}" for r in removed} == set(swapped.abouts)
+    refused = model.answered(swapped, False)
+    assert set(swapped.abouts) <= set(refused.doubtful)  # which one matters is not known
+    assert refused.answers[0]["also"] == list(swapped.also)
+    assert not [q for q in kf.questions(refused, scene=scene) if q.also]  # not shown again
+    for answered in (accepted, refused):
+        kf.save_model(answered, tmp_path / "answered.json")
+        assert kf.load_model(tmp_path / "answered.json") == answered
 
 
 def test_plausibility_counts_the_readings_that_accept_each_grouping(red_cubes):
@@ -156,6 +181,10 @@ def test_the_model_file_refuses_an_answer_without_its_provenance(red_cubes):
     document["graph"]["answers"][0]["removed"] = {}
     document["graph"]["answers"][0]["answer"] = "maybe"
     with pytest.raises(kf.ModelFileError, match="answer"):
+        kf.model_from_dict(document)
+    document["graph"]["answers"][0]["answer"] = "no"
+    document["graph"]["answers"][0]["also"] = ["unary:c3:shape"]  # several, but no grouping
+    with pytest.raises(kf.ModelFileError, match="records the 'grouping' they refused"):
         kf.model_from_dict(document)
 
 
@@ -217,3 +246,48 @@ def test_two_doubtful_situational_groups_that_only_fail_together_refuse_only_tog
     for dropped in ("c5", "c6"):
         reading = kf.enumerate_groupings(without(model, [dropped]), scene)
         assert joint[0].assignment in [{g: s.assignment[g] for g in shown} for s in reading]
+
+
+def test_dropping_two_domains_as_chance_keeps_the_equality_they_implied():
+    # a red cube onto a red cylinder three times: the colour domains imply "the same
+    # colour", which is learned too, so a teacher who says a blue cube on a blue cylinder
+    # would do drops both domains and keeps one colour for both
+    demos = []
+    for i in range(3):
+        objects = [toy("A", 0.4, -0.2 + 0.02 * i, color="red", shape="cube", size=0.04),
+                   toy("C", 0.3, -0.3, color=["blue", "green", "yellow"][i], shape="cube",
+                       size=0.04),
+                   toy("B", 0.6, 0.2, color="red", shape="cylinder", size=0.03),
+                   toy("E", 0.7, 0.3, color=["green", "yellow", "blue"][i],
+                       shape="cylinder", size=0.03)]
+        demos.append(pick_and_place(objects, "A", "B"))
+    model = kf.learn(kf.demonstrations_from_dict(demonstrations(*demos)))
+    assert "equal:c2-c3:color" in [c.id for c in model.constraints()]
+    scene = scene_of(toy("X", 0.4, -0.2, color="blue", shape="cube", size=0.04),
+                     toy("Y", 0.6, 0.2, color="blue", shape="cylinder", size=0.03),
+                     toy("Z", 0.7, 0.3, color="green", shape="cylinder", size=0.03))
+    (shown,) = [q for q in kf.questions(model, scene=scene)
+                if set(q.abouts) == {"unary:c2:color", "unary:c3:color"}]
+    assert dict(shown.grouping) == {"c2": "X", "c3": "Y"}
+    refined = model.answered(shown, True)
+    assert [dict(s.assignment) for s in kf.enumerate_groupings(refined, scene)] == [
+        {"c2": "X", "c3": "Y"}]  # not the green cylinder Z
+    looser = without(model, ["unary:c2:color", "unary:c3:color", "equal:c2-c3:color"])
+    assert {"c2": "X", "c3": "Z"} in [dict(s.assignment)
+                                      for s in kf.enumerate_groupings(looser, scene)]
+
+
+def test_dropping_a_group_in_the_middle_of_an_equality_chain_closes_it_up(tmp_path):
+    # serving: the picked fruit (c2), the one next to it (c5) and the plate's (c6) are one
+    # category; without c5 the picked fruit and the plate's are still of one category
+    model = kf.load_model("models/serving.json")
+    assert {"equal:c2-c5:category", "equal:c5-c6:category"} <= {c.id for c in model.constraints()}
+    question = next(q for q in kf.questions(model) if q.about == "c5")
+    dropped = model.answered(question, False)
+    (link,) = [c for c in dropped.constraints() if c.kind == "equal" and c.attribute == "category"]
+    assert link.groups == ("c2", "c6") and link.chain == ("c2", "c6")
+    assert "equal:c2-c6:category" in dropped.doubtful  # the chain's doubt, by its first link
+    assert [e["key"] for e in dropped.answers[0]["removed"]["relinked"]] == ["equal:c2-c6:category"]
+    kf.save_model(dropped, tmp_path / "dropped.json")
+    assert kf.load_model(tmp_path / "dropped.json") == dropped
+    assert without(model, ["c5"]).constraint("equal:c2-c6:category").groups == ("c2", "c6")

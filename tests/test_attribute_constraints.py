@@ -103,7 +103,7 @@ def test_equality_within_demonstrations_merges_into_chains():
                        c5=(("r", "g", "b"), ("cone",) * 3, (0.3, 0.1, 0.2)))
     found = equality_constraints(observations, SCHEMA,
                                  unary_constraints(observations, SCHEMA, LearningConfig()),
-                                 identities=[])
+                                 identities=[], config=LearningConfig())
     pairs = {(c.groups, c.attribute): c.chain for c in found}
     assert pairs == {(("c2", "c4"), "color"): ("c2", "c4", "c5"),
                      (("c4", "c5"), "color"): ("c2", "c4", "c5"),
@@ -111,11 +111,18 @@ def test_equality_within_demonstrations_merges_into_chains():
                      (("c3", "c4"), "shape"): ("c2", "c3", "c4")}
 
 
-def test_fixed_attributes_give_no_equality():
+def test_fixed_attributes_give_an_equality_the_teacher_can_keep_but_not_the_papers():
     observations = obs(c2=(("r",) * 3, ("cube",) * 3, (0.1,) * 3),
                        c3=(("r",) * 3, ("cube",) * 3, (0.1,) * 3))
     unary_found = unary_constraints(observations, SCHEMA, LearningConfig())
-    assert equality_constraints(observations, SCHEMA, unary_found, []) == []
+    # both red in every demonstration: the domains imply the equality, which is learned so
+    # that dropping both domains as chance still asks for one colour
+    found = equality_constraints(observations, SCHEMA, unary_found, [], LearningConfig())
+    assert {(c.groups, c.attribute) for c in found} == {(("c2", "c3"), "color"),
+                                                        (("c2", "c3"), "shape")}
+    paper = LearningConfig.paper()
+    assert equality_constraints(observations, SCHEMA,
+                                unary_constraints(observations, SCHEMA, paper), [], paper) == []
 
 
 def test_linear_chain_keeps_consecutive_pairs_only():
@@ -213,7 +220,7 @@ def test_no_attribute_constraints_between_one_object():
     observations = obs(c3=(("r", "g", "b"), ("s",) * 3, (0.1, 0.2, 0.3)),
                        c5=(("r", "g", "b"), ("s",) * 3, (0.1, 0.2, 0.3)))
     identities = identity_constraints({"c3": ("A", "B", "C"), "c5": ("A", "B", "C")})
-    assert equality_constraints(observations, SCHEMA, [], identities) == []
+    assert equality_constraints(observations, SCHEMA, [], identities, LearningConfig()) == []
     assert linear_constraints(observations, SCHEMA, identities, LearningConfig()) == []
 
 

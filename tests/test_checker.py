@@ -61,7 +61,8 @@ def test_violations_come_in_model_order(stacking):
     assert violations(stacking, case1, {"c2": "O1", "c3": "O2"}) == [
         "unary:c2:shape", "unary:c2:size", "unary:c3:shape", "unary:c3:size",
         "equal:c2-c3:color"]
-    assert [c.id for c in stacking.constraints()][-2:] == ["equal:c2-c3:color", "distinct:c2-c3"]
+    assert [c.id for c in stacking.constraints()][-4:] == [
+        "equal:c2-c3:category", "equal:c2-c3:color", "equal:c2-c3:instance", "distinct:c2-c3"]
 
 
 def test_one_object_for_two_distinct_groups(stacking):
@@ -74,7 +75,7 @@ def test_one_object_for_two_distinct_groups(stacking):
     ("color", ["equal:c2-c3:color"]),
     ("shape", ["unary:c2:shape"]),
     ("size", ["unary:c2:size"]),
-    ("category", ["unary:c2:category"]),
+    ("category", ["unary:c2:category", "equal:c2-c3:category"]),  # the equality the domains imply
 ])
 def test_a_missing_attribute_satisfies_no_constraint_on_it(stacking, attribute, broken):
     incomplete = without(cube("O1", "red", extent=(0.04,) * 3), attribute)
@@ -102,8 +103,10 @@ def test_a_string_size_from_a_scene_file_is_a_violation_not_an_error(stacking):
     assert violations(stacking, pair, {"c2": "O1", "c3": "O2"}) == ["unary:c2:size"]
 
 
-@pytest.mark.parametrize("mark, broken", [(1, []), ("1", ["unary:c2:mark"]),
-                                          (True, ["unary:c2:mark"]), (2, ["unary:c2:mark"])])
+# the mark 1 of both groups in every demonstration also gives the equality it implies
+@pytest.mark.parametrize("mark, broken", [
+    (1, []), ("1", ["unary:c2:mark", "equal:c2-c3:mark"]),
+    (True, ["unary:c2:mark", "equal:c2-c3:mark"]), (2, ["unary:c2:mark", "equal:c2-c3:mark"])])
 def test_discrete_values_match_only_with_the_same_type(marked, mark, broken):
     assert marked.group("c2").domain("mark").value == 1
     pair = scene_of(cube("O1", "red", mark=1), cylinder("O2", "red", mark=1))

@@ -17,9 +17,9 @@ def four_objects():
                     toy("O4", 0.3, 0.3, color="blue", shape="cylinder", size=0.03))
 
 
-def test_every_constraint_is_compiled_over_the_pruned_domains(stacking):
-    problem = compile_problem(stacking, four_objects())
-    assert [g.constraint.id for g in problem.guards] == [c.id for c in stacking.constraints()]
+def test_every_constraint_is_compiled_over_the_pruned_domains(stacking_lean):
+    problem = compile_problem(stacking_lean, four_objects())
+    assert [g.constraint.id for g in problem.guards] == [c.id for c in stacking_lean.constraints()]
     # colour equality leaves only the yellow cube and the yellow cylinder
     assert {g: c.tolist() for g, c in problem.candidates.items()} == {"c2": [0], "c3": [2]}
     assert "equal:c2-c3:color" in problem.pruned_by

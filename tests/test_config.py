@@ -27,7 +27,8 @@ def test_the_defaults_differ_from_the_paper_only_in_the_noise_rules():
     assert {k for k in default if default[k] != paper[k]} == {
         "range_rule", "linear_tolerance_rule", "sensor_noise", "relevance_ratio",
         "correlation_p_value", "order_margin", "order_p_value", "situational_evidence",
-        "situational_chance", "regrasp", "agreement", "range_normality_p_value"}
+        "situational_chance", "regrasp", "agreement", "range_normality_p_value",
+        "implied_equalities"}
 
 
 def test_a_stored_config_lacking_new_settings_takes_the_papers():

@@ -57,5 +57,7 @@ def test_a_model_without_pair_constraints_says_none(stacking):
 
 
 def test_the_stacking_summary_reads_as_written(stacking):
-    assert model_summary(stacking).splitlines()[-2:] == [
-        "  c2 and c3 must have the same color", "  1 pair of groups must be different objects"]
+    assert model_summary(stacking).splitlines()[-5:] == [
+        "Constraints between groups:",
+        "  c2 and c3 must have the same category", "  c2 and c3 must have the same color",
+        "  c2 and c3 must have the same instance", "  1 pair of groups must be different objects"]

@@ -4,7 +4,13 @@ import numpy as np
 import pytest
 from builders import demonstrations, pick_and_place, scene_of, toy
 
-from kfsem_csp import Constraint, ProblemTooLargeError, demonstrations_from_dict, learn
+from kfsem_csp import (
+    Constraint,
+    ProblemTooLargeError,
+    demonstrations_from_dict,
+    enumerate_groupings,
+    learn,
+)
 from kfsem_csp.reproduce import encoding
 from kfsem_csp.reproduce.compiler import selecting_constraints
 from kfsem_csp.reproduce.encoding import encode
@@ -27,12 +33,12 @@ def encoded(model, scene, constraints=None, candidates=None):
     return encode(groups, constraints, candidates, MaskCache(model, scene))
 
 
-def test_one_variable_per_group_one_literal_and_one_constraint_per_learned_constraint(stacking):
-    problem = encoded(stacking, four_objects())
+def test_one_variable_per_group_one_literal_and_one_constraint_per_learned_constraint(stacking_lean):
+    problem = encoded(stacking_lean, four_objects())
     proto = problem.cp_model.proto
     assert problem.groups == ("c2", "c3") and list(problem.variables) == ["c2", "c3"]
     ids = [g.constraint.id for g in problem.guards]
-    assert ids == [c.id for c in stacking.constraints()]
+    assert ids == [c.id for c in stacking_lean.constraints()]
     # 8 domains and 1 equality (few pairs: listed) hand over allowed values through one
     # auxiliary each; distinct:c2-c3 is a plain != with no pair set
     auxiliaries = [v for v in proto.variables if v.name.startswith("allowed:")]
@@ -63,8 +69,8 @@ def test_a_unary_auxiliary_takes_exactly_the_objects_its_mask_allows(stacking):
     assert list(aux.domain) == [0, 1]
 
 
-def test_a_pair_auxiliary_takes_the_flat_indices_of_the_allowed_pairs(stacking):
-    problem = encoded(stacking, four_objects())
+def test_a_pair_auxiliary_takes_the_flat_indices_of_the_allowed_pairs(stacking_lean):
+    problem = encoded(stacking_lean, four_objects())
     (guard,) = [g for g in problem.guards if g.constraint.id == "equal:c2-c3:color"]
     aux = next(v for v in problem.cp_model.proto.variables
                if v.name == "allowed:equal:c2-c3:color")
@@ -124,13 +130,13 @@ def test_three_distinct_groups_of_a_partial_set_make_a_clique_and_two_do_not(fou
     assert all_diffs(path) == []  # c2 != c3 != c4 is no clique: c2 may be c4
 
 
-def test_too_many_allowed_pairs_are_refused(stacking, monkeypatch):
+def test_too_many_allowed_pairs_are_refused(stacking_lean, monkeypatch):
     monkeypatch.setattr(encoding, "MAX_ALLOWED_PAIRS", 5)
     with pytest.raises(ProblemTooLargeError,
                        match=r"'equal:c2-c3:color' allows 6 object pairs \(more than 5\)"):
-        assert not encoded(stacking, four_objects()).guards  # built on first use
+        assert not encoded(stacking_lean, four_objects()).guards  # built on first use
     monkeypatch.setattr(encoding, "MAX_ALLOWED_PAIRS", 6)
-    assert encoded(stacking, four_objects()).guards
+    assert encoded(stacking_lean, four_objects()).guards
 
 
 def test_a_constraint_of_neither_family_is_refused(stacking):
@@ -141,3 +147,12 @@ def test_a_constraint_of_neither_family_is_refused(stacking):
 
     with pytest.raises(TypeError, match="'loose:c2' is neither"):
         encoded(stacking, four_objects(), [Loose(groups=("c2",))])
+
+
+def test_the_equalities_domains_imply_share_one_table_and_change_no_grouping(stacking, stacking_lean):
+    problem = encoded(stacking, four_objects())
+    assert list(problem.pair_sets) == [
+        "equal:c2-c3:category & equal:c2-c3:color & equal:c2-c3:instance"]
+    groupings = [[dict(s.assignment) for s in enumerate_groupings(model, four_objects())]
+                 for model in (stacking, stacking_lean)]
+    assert groupings[0] == groupings[1] == [{"c2": "O1", "c3": "O3"}]

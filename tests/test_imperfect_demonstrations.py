@@ -449,7 +449,7 @@ def test_a_release_beside_what_the_others_put_it_on_takes_their_relation():
     assert report.support["unary:c3:shape"] == report.support["distinct:c2-c3"] == 2
     assert report.support["unary:c2:shape"] == 3  # the cube was grasped as recorded
     assert ("supported by 2 of 3 demonstrations (the others settled by agreement): "
-            "distinct:c2-c3, unary:c3:category") in "\n".join(report.lines())
+            "distinct:c2-c3, equal:c2-c3:category") in "\n".join(report.lines())
     paper = learned(document, PAPER).group("c3").evidence
     assert (paper["relations"], paper["objects"]) == (("on", "on", "next_to"), ("B", "B", "D"))
 

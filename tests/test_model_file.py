@@ -152,7 +152,8 @@ def test_graph_schema(model):
     assert [c.id for c in model.constraints()] == [
         "unary:c2:category", "unary:c2:instance", "unary:c2:shape", "unary:c2:size",
         "unary:c3:category", "unary:c3:instance", "unary:c3:shape", "unary:c3:size",
-        "equal:c2-c3:color", "distinct:c2-c3"]
+        "equal:c2-c3:category", "equal:c2-c3:color",
+        "equal:c2-c3:instance", "distinct:c2-c3"]  # category and instance: implied, kept
     assert model.object_groups == ["c2", "c3"]
 
 

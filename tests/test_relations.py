@@ -133,8 +133,11 @@ def test_one_relation_per_pair_of_groups_and_one_per_identity():
     model = kf.load_model("models/sorting.json")
     relations = relations_of(selecting_constraints(model))
     with_sets = [r.ids for r in relations if r.has_pair_set]
-    assert with_sets == [("equal:c2-c4:shape", "linear:c2-c4:size"),
-                         ("equal:c4-c6:shape", "linear:c4-c6:size")]
+    # the toys' category and instance equalities are implied by their domains, and kept
+    assert with_sets == [("equal:c2-c4:category", "equal:c2-c4:instance", "equal:c2-c4:shape",
+                          "linear:c2-c4:size"),
+                         ("equal:c4-c6:category", "equal:c4-c6:instance", "equal:c4-c6:shape",
+                          "linear:c4-c6:size")]
     identities = [r.ids for r in relations if not r.has_pair_set]
     assert all(len(ids) == 1 for ids in identities)
     assert len(identities) == sum(c.identity is not None for c in selecting_constraints(model))

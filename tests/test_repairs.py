@@ -127,15 +127,20 @@ def test_a_missing_cylinder_or_cube_is_an_object_to_add(bundled_models, bundled_
     assert scene.n_objects == 2  # the scene itself is unchanged
 
 
-def test_a_lemon_on_the_plate_is_the_cheapest_repair_of_the_banana(bundled_models,
-                                                                    bundled_scene):
+def test_a_fruit_like_its_neighbour_on_the_plate_is_the_cheapest_repair_of_the_banana(
+        bundled_models, bundled_scene):
     model, scene = bundled_models["serving"], bundled_scene("serving", "banana_on_plate")
     (first,) = repairs(model, scene).items
     assert first.changes == () and first.cost == 2
-    (lemon,) = first.additions
-    assert dict(lemon.attributes)["instance"] == "lemon" and lemon.placed == "on"
-    assert lemon.partner == first.solution.assignment["c3"]  # put on the plate
-    assert first.solution.assignment["c6"] == lemon.object_id
+    (fruit,) = first.additions
+    # the plate's fruit must be of the kind lying next to the picked one (c5): the lemon
+    # and the orange are next to each other, so either pick gives a repair of cost 2
+    neighbour = first.solution.assignment["c5"]
+    assert dict(fruit.attributes)["instance"] == scene.attributes["instance"][
+        scene.index_of(neighbour)] in ("lemon", "orange")
+    assert fruit.placed == "on"
+    assert fruit.partner == first.solution.assignment["c3"]  # put on the plate
+    assert first.solution.assignment["c6"] == fruit.object_id
     assert "were added on" in first.sentences()[0]
     assert solve(model, first.applied(scene)).assignment == first.solution.assignment
 

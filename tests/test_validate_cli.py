@@ -35,7 +35,7 @@ def written(folder, name, document):
 @pytest.mark.parametrize("path, line", [
     (DEMOS, "valid kfsem.demonstrations/1 (3 demonstrations, 13 keyframes, 5 attributes)"),
     (SCENE, "valid kfsem.scene/1 (4 objects)"),
-    (MODEL, "valid kfsem.model/1 (3 groups, 10 constraints)"),
+    (MODEL, "valid kfsem.model/1 (3 groups, 12 constraints)"),
 ])
 def test_a_valid_file_of_each_kind_gets_one_line(capsys, path, line):
     assert run(capsys, path) == (0, f"{path}: {line}\n", "")
@@ -90,7 +90,7 @@ def test_every_file_is_checked_and_the_invalid_ones_counted(capsys, tmp_path):
     assert code == 2
     assert out.splitlines() == [f"{DEMOS}: valid kfsem.demonstrations/1 (3 demonstrations, "
                                 "13 keyframes, 5 attributes)",
-                                f"{MODEL}: valid kfsem.model/1 (3 groups, 10 constraints)"]
+                                f"{MODEL}: valid kfsem.model/1 (3 groups, 12 constraints)"]
     assert err.splitlines() == [
         f"kfsem: file '{bad}': the file lacks 'objects'. List the scene's objects, or write "
         "\"objects\": [] for an empty scene",
@@ -142,7 +142,7 @@ def test_a_directory_cannot_be_read(capsys, tmp_path):
 
 def test_a_dash_reads_standard_input(capsys, monkeypatch):
     monkeypatch.setattr("sys.stdin", io.StringIO(MODEL.read_text()))
-    assert run(capsys, "-") == (0, "<stdin>: valid kfsem.model/1 (3 groups, 10 constraints)\n",
+    assert run(capsys, "-") == (0, "<stdin>: valid kfsem.model/1 (3 groups, 12 constraints)\n",
                                 "")
     monkeypatch.setattr("sys.stdin", io.StringIO('{"format": "kfsem.scene/1", "objects": 3}'))
     code, out, err = run(capsys, SCENE, "-")

@@ -15,9 +15,13 @@ grouping there needs dropped) count, so that "3 of 4 readings" speaks of this sc
   changes reproduction on the demonstrations' own first scenes: the groupings dropping it
   alone would add there. A doubt about a doubtful situational group's own domains waits
   until the group is confirmed.
-* :func:`questions` with a scene asks about groupings the readings disagree on: each
-  grouping that one doubt alone rejects ("Would this grouping also do?"), one per doubt,
-  ranked by how many of the scene's groupings that doubt alone rejects.
+* :func:`questions` with a scene asks about groupings the readings disagree on ("Would
+  this grouping also do?"), one per set of doubts rejecting some grouping: first the
+  groupings one doubt alone rejects, ranked by how many of the scene's groupings it rejects,
+  then those several doubts reject together, fewest first. A yes drops them all (an
+  intended grouping shows each was chance); a no keeps a lone doubt, and settles none of
+  several: one of them at least matters, so no grouping needing all of them dropped is shown
+  again.
 * :func:`plausible_groupings` lists every grouping some reading accepts, each with its
   :class:`~kfsem_csp.results.Plausibility`, most plausible first.
 """
@@ -221,26 +225,53 @@ def _judged(model: TaskModel, scene: Scene, limit: int) -> tuple[list[_Judged], 
     return judged, found.complete
 
 
+def _refusal(model: TaskModel, about: str) -> str:
+    """What a doubt demands, in words, with its chance."""
+    if about in model.groups:
+        node = model.group(about)
+        demand = (f"there must be an object ({about}) {_RELATION_WORDS[node.relation or '']} "
+                  f"{node.anchor}'s object")
+    else:
+        demand = model.constraint(about).sentence()
+    return f"{demand} (chance {number_text(model.doubtful[about])})"
+
+
+def _refused_together(model: TaskModel) -> list[frozenset[str]]:
+    """The sets of doubts of which, the teacher's no to a grouping they alone refused says,
+    one at least matters. A grouping that needs all of one of them dropped would contradict
+    that no: it is not shown."""
+    return [frozenset((entry["about"], *entry["also"])) for entry in model.answers
+            if entry.get("also") and entry["answer"] == "no"]
+
+
+def _scene_question(model: TaskModel, needs: tuple[str, ...],
+                    groupings: Sequence[_Judged]) -> Question:
+    shown = groupings[0].assignment
+    if len(needs) == 1:
+        why = f"Only one learned constraint refuses it: {_refusal(model, needs[0])}"
+    else:
+        why = (f"{len(needs)} learned constraints refuse it, each of which could be chance: "
+               + "; ".join(_refusal(model, about) for about in needs)
+               + ". Yes drops them all; no keeps them")
+    return Question(about=needs[0], sentence=f"Would this grouping also do: "
+                    f"{_grouping_text(shown)}? {why}", chance=model.doubtful[needs[0]],
+                    impact=len(groupings), grouping=shown, also=needs[1:])
+
+
 def _from_scene(model: TaskModel, scene: Scene) -> list[Question]:
+    """One question per set of doubts that refuses some grouping on the scene (and nothing
+    else refuses), about its first grouping: those one doubt refuses first."""
     judged, _ = _judged(model, scene, COUNT_LIMIT)
-    rejected_by: dict[str, list[_Judged]] = {}
+    refused = _refused_together(model)
+    by_needs: dict[tuple[str, ...], list[_Judged]] = {}
     for grouping in judged:
-        if len(grouping.needs) == 1 and not grouping.together:
-            rejected_by.setdefault(grouping.needs[0], []).append(grouping)
+        # a set of groups refusing only together: a yes could not say which to drop
+        if grouping.needs and not grouping.together \
+                and not any(earlier <= set(grouping.needs) for earlier in refused):
+            by_needs.setdefault(grouping.needs, []).append(grouping)
     order = {about: i for i, about in enumerate(open_doubts(model))}
-    found = []
-    for about, groupings in rejected_by.items():
-        shown = groupings[0].assignment
-        constraint = (f"there must be an object ({about}) "
-                      f"{_RELATION_WORDS[model.group(about).relation or '']} "
-                      f"{model.group(about).anchor}'s object" if about in model.groups
-                      else model.constraint(about).sentence())
-        sentence = (f"Would this grouping also do: {_grouping_text(shown)}? Only one "
-                    f"learned constraint refuses it: {constraint} (chance "
-                    f"{number_text(model.doubtful[about])})")
-        found.append(Question(about=about, sentence=sentence, chance=model.doubtful[about],
-                              impact=len(groupings), grouping=shown))
-    return sorted(found, key=lambda q: (-q.impact, order[q.about]))
+    found = [_scene_question(model, needs, groupings) for needs, groupings in by_needs.items()]
+    return sorted(found, key=lambda q: (len(q.abouts), -q.impact, [order[a] for a in q.abouts]))
 
 
 def questions(model: TaskModel, demonstrations: DemonstrationSet | None = None, *,
@@ -256,8 +287,11 @@ def questions(model: TaskModel, demonstrations: DemonstrationSet | None = None, 
         constraints, ranked by ``impact``, the groupings dropping each alone would add on
         the demonstrations' first scenes (then by chance).
     scene
-        Instead: a scene, asking "Would this grouping also do?" about groupings one doubt
-        alone rejects there, ranked by how many of the scene's groupings it rejects.
+        Instead: a scene, asking "Would this grouping also do?" about groupings that only
+        doubts reject there: first those one doubt alone rejects, ranked by how many of the
+        scene's groupings it rejects, then those several reject together (``also``), fewest
+        first. A grouping that needs dropped all of a set of doubts the teacher refused
+        together before is not shown (one of them at least matters).
         With neither: every open doubt, likeliest chance first (``impact`` 0: unknown).
 
     Returns

@@ -263,6 +263,12 @@ class LearningConfig:
         teacher to confirm or drop (:func:`~kfsem_csp.questions`). It changes no
         constraint: few demonstrations cannot tell an intended value from an accidental
         one, so both are kept and asked about. 1: nothing is doubtful.
+    implied_equalities
+        An equality between two groups that their discrete domains already imply (both
+        red in every demonstration) is learned too: redundant while the domains stand,
+        it keeps what the demonstrations showed (the same colour) when the teacher drops
+        the domains as chance (:mod:`~kfsem_csp.asking`). False: the paper's rule, which
+        leaves it out.
     regrasp
         A put-down followed at once by a grasp of the same object, with
         nothing else changing, is a fumble, not part of the task: both
@@ -301,6 +307,7 @@ class LearningConfig:
     situational_chance: float = _setting(0.05, share=True)
     agreement: float = _setting(0.6, share=True)
     question_chance: float = _setting(0.001, share=True)
+    implied_equalities: bool = _setting(True, switch=True)
     regrasp: bool = _setting(True, switch=True)
     attributes: Mapping[str, Mapping[str, Any]] = dataclasses.field(default_factory=dict)
 
@@ -328,6 +335,7 @@ class LearningConfig:
             "relevance_ratio": math.inf,
             "order_margin": math.inf, "order_p_value": 1.0, "situational_evidence": False,
             "situational_chance": 1.0, "regrasp": False, "agreement": 1.0,
+            "implied_equalities": False,
             "range_normality_p_value": 0.0}
         return cls(**{**rules, **changes})
 

@@ -286,8 +286,15 @@ def _check_answers(graph: dict, place: Place) -> None:
         if not isinstance(entry, dict):
             raise where.fail(f"it is {show(entry)}, expected a JSON object")
         check_keys(entry, where, ("about", "question", "answer", "kept", "chance"),
-                   ("grouping", "removed"))
+                   ("grouping", "removed", "also"))
         text_field(entry, "about", where)
+        if "also" in entry:
+            also = list_field(entry, "also", where)
+            if not also or not all(isinstance(a, str) and a for a in also):
+                raise wrong(where, "also", also, "a non-empty list of constraint or group ids")
+            if "grouping" not in entry:
+                raise where.fail("an answer about several doubts ('also') records the "
+                                 "'grouping' they refused")
         text_field(entry, "question", where)
         choice_field(entry, "answer", where, ("yes", "no"))
         if not isinstance(entry["kept"], bool):

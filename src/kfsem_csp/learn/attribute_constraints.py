@@ -233,13 +233,18 @@ def _one_object(identities: Sequence[PairConstraint]) -> set[frozenset[str]]:
 
 def equality_constraints(observations: Observations, schema: Mapping[str, str],
                          unary: Sequence[ObjectConstraint],
-                         identities: Sequence[PairConstraint]) -> list[EqualityChain]:
-    """Discrete equalities between groups, merged into chains per attribute."""
-    fixed = {(c.group, c.attribute) for c in unary if c.attribute_kind == "discrete"}
+                         identities: Sequence[PairConstraint],
+                         config: LearningConfig) -> list[EqualityChain]:
+    """Discrete equalities between groups, merged into chains per attribute; one that
+    discrete domains imply is kept only with ``config.implied_equalities``."""
+    fixed = (set() if config.implied_equalities else
+             {(c.group, c.attribute) for c in unary if c.attribute_kind == "discrete"})
     one_object = _one_object(identities)
     order = list(observations)
     found = []
-    for name in (n for n, kind in schema.items() if kind == "discrete"):
+    # by name, not by the files' order of keys: a JSON and a YAML file of the same
+    # demonstrations give one model
+    for name in sorted(n for n, kind in schema.items() if kind == "discrete"):
         graph = nx.Graph()
         for a, b in combinations(order, 2):
             va, vb = observations[a][name], observations[b][name]

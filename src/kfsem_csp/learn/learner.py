@@ -173,7 +173,7 @@ def _add_constraints(graph: nx.MultiDiGraph, demos: DemonstrationSet, config: Le
         graph.nodes[domain.group]["unary"][domain.attribute] = domain.to_json()
     identities = identity_constraints(objects)
     linear = linear_constraints(observations, demos.attributes, identities, config)
-    pairs = [*equality_constraints(observations, demos.attributes, unary, identities),
+    pairs = [*equality_constraints(observations, demos.attributes, unary, identities, config),
              *linear, *order_constraints(observations, demos.attributes, identities, linear, config,
                                          unary),
              *identities]

@@ -48,9 +48,16 @@ class Question:
         question from the demonstrations), or on the scene asked about.
     grouping
         A scene's question: the grouping shown (group -> object id), which the learned
-        model rejects only because of ``about``. Answering yes ("it would also do") drops
-        ``about``; no keeps it. Empty for a question about the constraint itself, where yes
-        keeps it ("it must") and no drops it ("it was chance").
+        model rejects only because of ``about`` (and ``also``). Answering yes ("it would
+        also do") drops them; no keeps ``about`` when it alone refuses the grouping. Empty
+        for a question about the constraint itself, where yes keeps it ("it must") and no
+        drops it ("it was chance").
+    also
+        A scene's question about a grouping several doubts refuse: the others. A yes drops
+        them all (an intended grouping shows each was chance); a no settles none of them
+        (one of them at least matters, which one the grouping cannot tell), so they stay
+        doubtful; recorded, it keeps a scene from showing a grouping that needs them all
+        dropped again.
     """
 
     about: str
@@ -58,19 +65,33 @@ class Question:
     chance: float
     impact: int = 0
     grouping: Mapping[str, str] = field(default_factory=dict)
+    also: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "grouping", MappingProxyType(dict(self.grouping)))
+        object.__setattr__(self, "also", tuple(self.also))
+
+    @property
+    def abouts(self) -> tuple[str, ...]:
+        """Everything the question is about: ``about`` and ``also``."""
+        return (self.about, *self.also)
 
     def keeps(self, yes: bool) -> bool:
-        """Whether answering ``yes`` keeps the constraint."""
+        """Whether answering ``yes`` keeps the constraint (all of them, for ``also``)."""
         return yes if not self.grouping else not yes
+
+    def settles(self, yes: bool) -> bool:
+        """Whether answering ``yes`` settles what the question is about (a no to a grouping
+        several doubts refuse settles none of them)."""
+        return not (self.also and not yes)
 
     def to_dict(self) -> dict[str, Any]:
         entry: dict[str, Any] = {"about": self.about, "question": self.sentence,
                                  "chance": self.chance, "impact": self.impact}
         if self.grouping:
             entry["grouping"] = dict(self.grouping)
+        if self.also:
+            entry["also"] = list(self.also)
         return entry
 
 
@@ -104,6 +125,9 @@ def _remove(document: dict[str, Any], model: TaskModel, about: str) -> dict[str,
         removed["nodes"] = [n for n in document["nodes"] if n["id"] == about]
         document["nodes"] = [n for n in document["nodes"] if n["id"] != about]
         gone = [e for e in document["edges"] if about in (e["source"], e["target"])]
+        relinked = _close_chains(document, about, gone)
+        if relinked:
+            removed["relinked"] = relinked
     else:
         try:
             constraint = model.constraint(about)
@@ -121,8 +145,55 @@ def _remove(document: dict[str, Any], model: TaskModel, about: str) -> dict[str,
             chain is not None and e.get("chain") == chain
             and e.get("attribute") == edge.get("attribute") and e["kind"] == edge["kind"])]
     removed["edges"] = gone
-    document["edges"] = [e for e in document["edges"] if e not in gone]
+    at = min((i for i, e in enumerate(document["edges"]) if e in gone), default=0)
+    kept = [e for e in document["edges"] if e not in gone]
+    document["edges"] = [*kept[:at], *removed.get("relinked", ()), *kept[at:]]
     return removed
+
+
+def _close_chains(document: dict[str, Any], group: str, gone: list[dict]) -> list[dict]:
+    """Take every equality chain through ``group`` out with it (adding its links to
+    ``gone``) and close it up around the group: the links of the chain without it, in
+    place of the old ones (c2 = c5 = c6 without c5 is c2 = c6). Returns the new links."""
+    relinked: list[dict] = []
+    chains = {(e["kind"], e["attribute"], tuple(e["chain"])) for e in document["edges"]
+              if group in e.get("chain", ())}
+    for kind, attribute, chain in sorted(chains):
+        links = [e for e in document["edges"] if e["kind"] == kind
+                 and e.get("attribute") == attribute and tuple(e.get("chain", ())) == chain]
+        gone.extend(e for e in links if e not in gone)
+        rest = [g for g in chain if g != group]
+        relinked.extend({**links[0], "source": a, "target": b, "chain": rest,
+                         "key": f"{kind}:{a}-{b}:{attribute}"} for a, b in zip(rest, rest[1:]))
+    return relinked
+
+
+def _first_links(removed: dict[str, list]) -> dict[str, str]:
+    """Old first-link key -> new, for the chains a dropped group closed up (a chain's doubt
+    is named by its first link)."""
+    new_first: dict[tuple[str, Any], dict[tuple[str, ...], dict]] = {}
+    for link in removed.get("relinked", ()):
+        new_first.setdefault((link["kind"], link["attribute"]), {})[tuple(link["chain"])] = link
+    renamed: dict[str, str] = {}
+    for edge in removed.get("edges", ()):
+        chain = edge.get("chain")
+        if chain and edge["source"] == chain[0] and edge["target"] == chain[1]:
+            for rest, link in new_first.get((edge["kind"], edge.get("attribute")), {}).items():
+                if set(rest) < set(chain) and link["source"] == rest[0]:
+                    renamed[edge["key"]] = link["key"]
+    return renamed
+
+
+def _doubts_left(graph: dict[str, Any], document: dict[str, Any], removed: dict[str, list],
+                 settled: Collection[str]) -> None:
+    """The graph's doubtful list after a removal: settled ones and those removed gone, a
+    closed-up chain's doubt named by its new first link."""
+    renamed = _first_links(removed)
+    doubtful = [{**d, "about": renamed.get(d["about"], d["about"])}
+                for d in graph.get("doubtful", ()) if d["about"] not in settled]
+    graph["doubtful"] = [d for d in doubtful if _still_there(document, d["about"])]
+    if not graph["doubtful"]:
+        del graph["doubtful"]
 
 
 def _still_there(document: dict[str, Any], about: str) -> bool:
@@ -144,38 +215,48 @@ def without(model: TaskModel, abouts: Collection[str]) -> TaskModel:
     """The model with these doubtful constraints or situational groups dropped, unrecorded
     (a reading of the demonstrations in which they were chance)."""
     document = document_of(model)
-    for about in abouts:
-        if _still_there(document, about):
-            _remove(document, model, about)
-    graph = document["graph"]
-    graph["doubtful"] = [d for d in graph.get("doubtful", ())
-                         if _still_there(document, d["about"]) and d["about"] not in abouts]
-    if not graph["doubtful"]:
-        del graph["doubtful"]
+    removals = [_remove(document, model, about) for about in abouts
+                if _still_there(document, about)]
+    _doubts_left(document["graph"], document, _merged(removals), abouts)
     # not checked again: only whole constraints left a valid model (a reading is never saved)
     from .task_model import TaskModel
 
     return TaskModel.from_document(document)
 
 
+def _merged(removals: list[dict[str, list]]) -> dict[str, list]:
+    merged: dict[str, list] = {}
+    for removed in removals:
+        for part, entries in removed.items():
+            merged.setdefault(part, []).extend(entries)
+    return merged
+
+
 def answered(model: TaskModel, question: Question, yes: bool) -> TaskModel:
-    """The model after the teacher answered ``question``: ``about`` kept (and no longer
-    doubtful) or dropped, the answer appended to the graph's ``answers``."""
-    if question.about not in model.doubtful:
-        raise _unknown(model, question.about)
+    """The model after the teacher answered ``question``: ``about`` (and ``also``) kept
+    (and no longer doubtful, when the answer settles it) or dropped, the answer appended
+    to the graph's ``answers``."""
+    for about in question.abouts:
+        if about not in model.doubtful:
+            raise _unknown(model, about)
+    if question.also and not question.grouping:
+        raise KfsemError("a question about several doubts must show the grouping they refuse "
+                         "(Question.grouping): only a scene's question asks about several")
     document = document_of(model)
     keep = question.keeps(yes)
     record: dict[str, Any] = {"about": question.about, "question": question.sentence,
                               "answer": "yes" if yes else "no", "kept": keep,
                               "chance": question.chance}
+    if question.also:
+        record["also"] = list(question.also)
     if question.grouping:
         record["grouping"] = dict(question.grouping)
     if not keep:
-        record["removed"] = _remove(document, model, question.about)
+        record["removed"] = _merged([_remove(document, model, about)
+                                     for about in question.abouts
+                                     if _still_there(document, about)])
     graph = document["graph"]
-    graph["doubtful"] = [d for d in graph["doubtful"] if d["about"] != question.about
-                         and _still_there(document, d["about"])]
-    if not graph["doubtful"]:
-        del graph["doubtful"]
+    _doubts_left(graph, document, record.get("removed", {}),
+                 question.abouts if question.settles(yes) else ())
     graph["answers"] = [*graph.get("answers", ()), record]
     return _rebuilt(document)
