@@ -502,28 +502,11 @@ def write_json(path: str, header: str, cells: Sequence[Cell], results: Sequence[
 
 
 def _listed(allowed: Sequence[str], what: str) -> Callable[[str], list[str]]:
-    def parse(text: str) -> list[str]:
-        values = [v.strip() for v in text.split(",") if v.strip()]
-        unknown = [v for v in values if v not in allowed]
-        if unknown or not values:
-            raise argparse.ArgumentTypeError(f"unknown {what} {', '.join(unknown) or '(none)'}; choose "
-                                             f"from {', '.join(allowed)}")
-        return values
-
-    return parse
+    return lambda text: blind._listed(text, allowed, what)  # the blind teacher's parsing
 
 
 def _numbers(kind: type, allowed: Sequence[Any]) -> Callable[[str], list[Any]]:
-    def parse(text: str) -> list[Any]:
-        try:
-            values = [kind(v) for v in text.split(",") if v.strip()]
-        except ValueError as error:
-            raise argparse.ArgumentTypeError(f"{text!r} is not a comma-separated list of numbers") from error
-        if not values or any(v not in allowed for v in values):
-            raise argparse.ArgumentTypeError(f"{text!r}: choose from {', '.join(f'{a:g}' for a in allowed)}")
-        return values
-
-    return parse
+    return lambda text: blind._numbers(text, kind, allowed)
 
 
 def parse(argv: Sequence[str] | None) -> argparse.Namespace:

@@ -362,7 +362,8 @@ def _parser() -> argparse.ArgumentParser:
                        "most, and only that (default without --scene: every doubt, likeliest "
                        "chance first)")
     about.add_argument("--scene", metavar="FILE", help="ask \"Would this grouping also do?\" "
-                       "about this scene's groupings that one doubt alone refuses")
+                       "about this scene's groupings that only doubts refuse: one doubt alone "
+                       "first, then several together")
     ask_cmd.add_argument("--every-question", action="store_true", help="with --demonstrations, "
                          "also ask about doubts that change none of their groupings")
     ask_cmd.add_argument("--answers", metavar="FILE", help="answer from a JSON object "
