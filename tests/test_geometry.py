@@ -343,3 +343,26 @@ def test_next_to_allows_the_noise_margin_beyond_the_distance():
                          upright(0.04 + gap, 0, 0.02, 0.04, 0.04, 0.04))
         assert next_to_matrix(p, q, e, [0], [1], distance=distance, tolerance=tolerance,
                               margin=given)[0, 0] == holds, (gap, given)
+
+
+def test_noise_cannot_turn_a_neighbour_into_a_container():
+    """A banana recorded 14 mm into the apple beside it (within 3 x sensor_noise of its edge),
+    on the same plate: it is next to the apple, not in it. An object resting on another keeps
+    the noise allowance at the edge."""
+    from kfsem_csp import LearningConfig
+    from kfsem_csp.geometry import relation_matrix
+
+    config = LearningConfig()
+    margin = 3 * config.geometry.sensor_noise
+    apple, banana = 0.08, np.array([0.06, 0.03, 0.04])  # the banana's footprint is smaller
+    # Both stand on the table; the banana's centre 1 mm inside the apple's grown footprint.
+    positions = np.array([[0.0, 0.0, apple / 2], [apple / 2 + margin - 0.001, 0.0, 0.02]])
+    orientations = np.array([[0.0, 0.0, 0.0, 1.0]] * 2)
+    extents = np.array([[apple, apple, apple], banana])
+    rows, cols = np.array([1]), np.array([0])
+    assert not relation_matrix("on", positions, orientations, extents, rows, cols, config)[0, 0]
+    assert relation_matrix("next_to", positions, orientations, extents, rows, cols, config)[0, 0]
+    # A cube resting on a box, its centre as far past the box's edge: still on it.
+    on_top = np.array([[0.0, 0.0, 0.02], [0.05 + (margin - 0.001), 0.0, 0.06]])
+    cubes = np.array([[0.1, 0.1, 0.04], [0.04, 0.04, 0.04]])
+    assert relation_matrix("on", on_top, orientations, cubes, rows, cols, config)[0, 0]

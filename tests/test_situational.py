@@ -1,8 +1,9 @@
 """kfsem_csp.learn.situational: situational objects from the first keyframe (section 3.5)."""
 
-from builders import demonstrations, pick_and_place, toy
+import pytest
+from builders import demonstrations, pick_and_place, scene_of, toy
 
-from kfsem_csp import demonstrations_from_dict, learn
+from kfsem_csp import demonstrations_from_dict, enumerate_groupings, learn
 
 
 def demo(i, with_marker=True, marker_gap=0.015, second_marker=False, color="red"):
@@ -69,3 +70,71 @@ def test_agreement_never_fills_in_a_missing_next_to_neighbour():
     model = learned(demo(0), demo(1, marker_gap=0.072), demo(2))
     assert model.groups == ["c1", "c2", "c3"]
     assert learned(demo(0), demo(1), demo(2)).groups == ["c1", "c2", "c3", "c4"]
+
+
+def fruit(oid, x, y, instance, color, extent, z=None):
+    """A fruit of ``extent`` (x, y, z) standing at (x, y), its bottom at z - height / 2."""
+    return toy(oid, x, y, color=color, shape="round", size=extent[1], extent=extent,
+               z=extent[2] / 2 + 0.005 if z is None else z, category="fruit", instance=instance)
+
+
+def container(oid, x, y, instance, color, extent):
+    return toy(oid, x, y, color=color, shape=instance, size=extent[0], extent=extent,
+               z=extent[2] / 2, category="container", instance=instance)
+
+
+APPLE = (0.07, 0.07, 0.07)
+# The plate's kind of fruit, changing between demonstrations (so its neighbour in the box is
+# linked to the plate's fruit by a value no coincidence explains); a banana is narrow.
+KINDS = (("banana", "yellow", (0.03, 0.12, 0.03)), ("pear", "green", (0.05, 0.05, 0.06)),
+         ("plum", "purple", (0.04, 0.04, 0.04)))
+
+
+def serving(kind, gap=0.015):
+    """Serving: the apple in the box next to a fruit of ``kind`` goes onto the plate beside
+    the plate's fruit of that kind. ``gap``: between the apple and its neighbour in the box."""
+    instance, color, extent = kind
+    objects = [container("B", 0.4, -0.2, "box", "light-brown", (0.30, 0.20, 0.06)),
+               fruit("A", 0.4, -0.2, "apple", "red", APPLE),
+               fruit("K", 0.4 - APPLE[0] / 2 - gap - extent[0] / 2, -0.2, instance, color, extent),
+               container("PL", 0.7, 0.2, "plate", "green", (0.22, 0.22, 0.02)),
+               fruit("F", 0.7 - APPLE[0] / 2 - extent[0] / 2, 0.2, instance, color, extent,
+                     z=0.02 + extent[2] / 2)]
+    return pick_and_place(objects, "A", "PL")
+
+
+def serving_scene():
+    """Two boxes with an apple each: only b0's apple stands next to a banana, the plate's."""
+    banana = KINDS[0][2]
+    return scene_of(
+        container("b0", 0.3, -0.2, "box", "light-brown", (0.30, 0.20, 0.06)),
+        fruit("b0-apple", 0.3, -0.2, "apple", "red", APPLE),
+        fruit("b0-banana", 0.3 - 0.035 - 0.015 - 0.015, -0.2, "banana", "yellow", banana),
+        container("b1", 0.3, 0.2, "box", "light-brown", (0.30, 0.20, 0.06)),
+        fruit("b1-apple", 0.3, 0.2, "apple", "red", APPLE),
+        fruit("b1-pear", 0.3 - 0.035 - 0.015 - 0.025, 0.2, "pear", "green", KINDS[1][2]),
+        container("plate", 0.7, 0.3, "plate", "green", (0.22, 0.22, 0.02)),
+        fruit("plate-banana", 0.65, 0.3, "banana", "yellow", banana, z=0.035))
+
+
+CLOSER = serving(KINDS[0], gap=0.015 - 0.016)  # the banana recorded 16 mm closer
+
+
+@pytest.mark.parametrize("demos", [
+    (CLOSER, serving(KINDS[1]), serving(KINDS[2])),
+    (serving(KINDS[0]), serving(KINDS[1]), serving(KINDS[2]), CLOSER),
+], ids=["one-of-three", "three-and-one"])
+def test_a_neighbour_recorded_into_the_picked_fruit_keeps_the_next_to_group(demos):
+    """Issue 28: the banana recorded 16 mm closer to the apple in one demonstration, its
+    centre within the noise allowance (3 x sensor_noise) of the apple's footprint. It is
+    still the apple's neighbour, not in it, so the "next to" group stays and the test
+    scene's only grouping takes the apple beside a banana, the plate's kind; without that
+    group either box's apple was taken."""
+    model = learned(*demos)
+    nodes = {(model.group(g).anchor, model.group(g).relation): model.group(g)
+             for g in model.groups if model.group(g).role == "situational"}
+    assert set(nodes) == {("c2", "on"), ("c2", "next_to"), ("c3", "has")}
+    assert set(nodes["c2", "next_to"].evidence["objects"]) == {"K"}
+    assert [s.assignment for s in enumerate_groupings(model, serving_scene())] == [
+        {"c2": "b0-apple", "c3": "plate", "c4": "b0", "c5": "b0-banana",
+         "c6": "plate-banana"}]

@@ -23,6 +23,10 @@ threshold is an inclusive bound with the one slack of
   and the horizontal gap between their world-aligned bounding rectangles is
   at most ``next_to_distance``.
 
+With ``sensor_noise``, each of these thresholds allows ``NOISE_MARGIN`` standard
+deviations more, except one: an object *in* another keeps its centre inside the
+footprint, so that a neighbour recorded a few mm into the fruit beside it is not in it.
+
 Heights and world-aligned rectangles come from the rotated boxes' axis-aligned
 bounds, so a tilted or yawed object is handled without special cases.
 """
@@ -190,9 +194,10 @@ def centre_over(boxes: Boxes, obj: int, others: np.ndarray, margin: float = 0.0)
 
 
 def _in_shadow(points: np.ndarray, centres: np.ndarray, axes: np.ndarray,
-               extents: np.ndarray, margin: float = 0.0) -> np.ndarray:
+               extents: np.ndarray, margin: float | np.ndarray = 0.0) -> np.ndarray:
     """:func:`footprint_contains` with the boxes' local axes (rows of ``axes``) given,
-    each box grown by ``margin`` along its own axes (room for measurement noise)."""
+    each box grown by ``margin`` along its own axes (room for measurement noise; one per box
+    as a column, or one for all)."""
     offset = points[:, :3] - centres
     offset[:, 2] = 0.0
     along = np.einsum("kij,kj->ki", axes, offset)  # u_i . d
@@ -222,9 +227,15 @@ def _on_pairs(boxes: Boxes, a: np.ndarray, b: np.ndarray, tolerance: float,
     contained = (at_most(bottom[b] - bottom[a], tolerance) & (bottom[a] < top[b])
                  & (area[a] < area[b]))
     on = (resting | contained) & (a != b)
-    # The footprint test is the costly one: only for the pairs the heights allow.
+    # The footprint test is the costly one: only for the pairs the heights allow. Noise may
+    # carry the centre of an object resting on another past its edge, so resting gets the
+    # margin; "in" does not: a neighbour recorded a few mm into a fruit beside it would
+    # otherwise be inside it (and so no longer next to it), while a real container's
+    # contents stand well inside its footprint.
     k = np.flatnonzero(on)
-    on[k] = _in_shadow(positions[a[k]], positions[b[k]], boxes.axes[b[k]], extents[b[k]], margin)
+    grown = np.where(resting[k], margin, 0.0)
+    on[k] = _in_shadow(positions[a[k]], positions[b[k]], boxes.axes[b[k]], extents[b[k]],
+                       grown[:, None])
     return on
 
 
@@ -233,9 +244,11 @@ def on_pairs(positions: np.ndarray, orientations: np.ndarray, extents: np.ndarra
              margin: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """Index pairs (k, l) into rows, cols with object ``rows[k]`` on or in ``cols[l]``.
 
-    ``margin`` allows for measurement noise: the centre may lie that far outside
-    the footprint, and the bottom that much farther than ``tolerance`` from the
-    top. An object is never on itself.
+    ``margin`` allows for measurement noise: the centre of an object resting on
+    another may lie that far outside its footprint, and the bottom that much farther
+    than ``tolerance`` from the top. An object *in* another keeps its centre inside
+    the footprint: a neighbour recorded a few mm into a fruit beside it is not in it.
+    An object is never on itself.
     """
     return _on_in(boxes_of(positions, orientations, extents), rows, cols, tolerance, margin)
 
