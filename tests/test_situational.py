@@ -3,7 +3,10 @@
 import pytest
 from builders import demonstrations, pick_and_place, scene_of, toy
 
-from kfsem_csp import demonstrations_from_dict, enumerate_groupings, learn
+from kfsem_csp import LearningConfig, demonstrations_from_dict, enumerate_groupings, learn
+from kfsem_csp.learn.grouping import group_keyframes
+from kfsem_csp.learn.reduction import reduce_demonstration
+from kfsem_csp.learn.situational import find_situational_groups
 
 
 def demo(i, with_marker=True, marker_gap=0.015, second_marker=False, color="red"):
@@ -90,16 +93,22 @@ KINDS = (("banana", "yellow", (0.03, 0.12, 0.03)), ("pear", "green", (0.05, 0.05
          ("plum", "purple", (0.04, 0.04, 0.04)))
 
 
-def serving(kind, gap=0.015):
+def serving(kind, gap=0.015, toys=0, nearer=None):
     """Serving: the apple in the box next to a fruit of ``kind`` goes onto the plate beside
-    the plate's fruit of that kind. ``gap``: between the apple and its neighbour in the box."""
+    the plate's fruit of that kind. ``gap``: between the apple and its neighbour in the box;
+    ``toys`` stand far from both; ``nearer``: the kind of another fruit in the box, 5 mm from
+    the apple's other side."""
     instance, color, extent = kind
     objects = [container("B", 0.4, -0.2, "box", "light-brown", (0.30, 0.20, 0.06)),
                fruit("A", 0.4, -0.2, "apple", "red", APPLE),
                fruit("K", 0.4 - APPLE[0] / 2 - gap - extent[0] / 2, -0.2, instance, color, extent),
+               *([] if nearer is None else
+                 [fruit("N", 0.4 + APPLE[0] / 2 + 0.005 + nearer[2][0] / 2, -0.2, *nearer)]),
                container("PL", 0.7, 0.2, "plate", "green", (0.22, 0.22, 0.02)),
                fruit("F", 0.7 - APPLE[0] / 2 - extent[0] / 2, 0.2, instance, color, extent,
                      z=0.02 + extent[2] / 2)]
+    objects += [toy(f"T{k}", 0.1 + 0.1 * k, 0.4, color="blue", shape="cube", size=0.04)
+                for k in range(toys)]
     return pick_and_place(objects, "A", "PL")
 
 
@@ -115,6 +124,10 @@ def serving_scene():
         fruit("b1-pear", 0.3 - 0.035 - 0.015 - 0.025, 0.2, "pear", "green", KINDS[1][2]),
         container("plate", 0.7, 0.3, "plate", "green", (0.22, 0.22, 0.02)),
         fruit("plate-banana", 0.65, 0.3, "banana", "yellow", banana, z=0.035))
+
+
+def picked(model, scene):
+    return sorted({s.assignment["c2"] for s in enumerate_groupings(model, scene)})
 
 
 CLOSER = serving(KINDS[0], gap=0.015 - 0.016)  # the banana recorded 16 mm closer
@@ -138,3 +151,37 @@ def test_a_neighbour_recorded_into_the_picked_fruit_keeps_the_next_to_group(demo
     assert [s.assignment for s in enumerate_groupings(model, serving_scene())] == [
         {"c2": "b0-apple", "c3": "plate", "c4": "b0", "c5": "b0-banana",
          "c6": "plate-banana"}]
+
+
+def test_a_doubtful_next_to_group_records_its_chance():
+    """The neighbours share only being fruit, which the plate's fruit is too: in each
+    demonstration 2 of the 5 objects no group refers to (the box, the neighbour, the
+    plate's fruit and two toys) are fruit, and one stood next to the apple, so random
+    objects show it with chance (2/5)^3, times the 4 discrete attributes searched. That is
+    above situational_chance, and the group is kept only because its kind is the plate
+    fruit's, changing between demonstrations. "On" and "has" have no chance test."""
+    demos = demonstrations_from_dict(demonstrations(*(serving(kind, toys=2) for kind in KINDS)))
+    config = LearningConfig()
+    kept = [reduce_demonstration(d, i, config) for i, d in enumerate(demos.demonstrations)]
+    found = find_situational_groups(demos, group_keyframes(demos, kept, config), config)
+    chances = {g.relation: g.chance for g in found}
+    assert chances["on"] is None and chances["has"] is None
+    assert chances["next_to"] == pytest.approx(4 * (2 / 5) ** 3)
+    assert chances["next_to"] > config.situational_chance
+
+
+def test_a_doubtful_neighbour_is_the_one_linked_to_the_plate_fruit_not_the_nearest():
+    """Beside the apple, 5 mm away, a fruit of another kind than the plate's; 15 mm away on
+    the other side, one of the plate's kind. Being a fruit is no evidence (the plate's fruit
+    is one too, and two neighbours drawn from a scene of fruit are fruit by chance), so the
+    group stands only by its link to the plate's fruit: the neighbour of the plate's kind is
+    chosen, though not the nearest, and the test scene's only grouping takes the apple
+    beside a banana. Judged by the nearest neighbour alone, the group was clutter and either
+    box's apple was taken."""
+    others = (KINDS[1], KINDS[2], KINDS[0])  # never the plate's kind
+    model = learned(*(serving(kind, nearer=other) for kind, other in zip(KINDS, others)))
+    [node] = [model.group(g) for g in model.groups if model.group(g).relation == "next_to"]
+    assert node.evidence["objects"] == ("K", "K", "K")
+    assert node.evidence["alternatives"] == (("N",), ("N",), ("N",))
+    assert len(enumerate_groupings(model, serving_scene())) == 1
+    assert picked(model, serving_scene()) == ["b0-apple"]

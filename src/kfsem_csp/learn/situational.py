@@ -25,10 +25,11 @@ is evidence only when random objects would show it with probability below
 ``situational_chance`` (each demonstration's share of objects holding it, as many draws
 as objects stood next to the reference), that chance multiplied by the number of discrete
 attributes searched for a shared value (Bonferroni: with four attributes to agree on, one
-often does by chance); otherwise the group is kept only when its
-objects share a value with another group's objects in every demonstration that is no
-coincidence either (it varies between demonstrations, or is that unlikely). "On" and
-"has" are never judged so: an object on another was put there.
+often does by chance); otherwise the group is kept only when, in every demonstration,
+one of the objects next to the reference shares a value with another group's objects that
+is no coincidence either (it varies between demonstrations, or is that unlikely), and then
+those objects are taken, not the nearest (:func:`_linked`). "On" and "has" are never judged
+so: an object on another was put there.
 
 A group whose reference is the same object as an earlier group's in every
 demonstration adds no situational groups of its own (its relations are that
@@ -217,26 +218,33 @@ def _sharing_a_value(demos: DemonstrationSet, matches: list[list[str]]
     return best[2], best[3], best[4]
 
 
-def _linked(demos: DemonstrationSet, objects: tuple[str, ...], drawn: list[int],
-            others: list[tuple[str, ...]], references: list[set[str]],
-            chance_limit: float) -> bool:
-    """Whether the objects share, in every demonstration, one attribute's value with one
-    other group's objects, through a value that is not a coincidence: it differs between
-    demonstrations, or it is unlikely by chance (``chance_limit``) for objects picked from
-    ``drawn[i]`` candidates in demonstration i (those that stood in the relation)."""
-    n = len(objects)
+def _linked(demos: DemonstrationSet, matches: list[list[str]], shared: tuple[str, object],
+            drawn: list[int], others: list[tuple[str, ...]], references: list[set[str]],
+            chance_limit: float) -> list[list[str]] | None:
+    """The matches reordered so that each demonstration's first is linked to one other
+    group's objects, or None if no choice is: linked when the chosen objects (each holding
+    the ``shared`` value of the matches) share, in every demonstration, one attribute's
+    value with that group's objects, through a value that is not a coincidence: it differs
+    between demonstrations, or it is unlikely by chance (``chance_limit``) for objects
+    picked from ``drawn[i]`` candidates in demonstration i (those that stood in the
+    relation). Of the linked objects, the nearest is chosen, not the nearest neighbour: a
+    fruit of the plate's kind beside the picked one, whichever side."""
+    held = [[oid for oid in found if same_value(_value(demos, i, shared[0], oid), shared[1])]
+            for i, found in enumerate(matches)]
     for name in demos.discrete_attributes:
         for other in others:
-            values = [_value(demos, i, name, objects[i]) for i in range(n)]
-            if not all(same_value(v, _value(demos, i, name, other[i]))
-                       for i, v in enumerate(values)):
+            values = [_value(demos, i, name, other[i]) for i in range(len(matches))]
+            chosen = [next((oid for oid in candidates
+                            if same_value(_value(demos, i, name, oid), values[i])), None)
+                      for i, candidates in enumerate(held)]
+            if None in chosen:
                 continue
-            if len({(type(v).__name__, v) for v in values}) > 1:
-                return True
-            if _unlikely(_by_chance(demos, name, values[0], drawn, references), demos,
-                         chance_limit):
-                return True
-    return False
+            if (len({(type(v).__name__, v) for v in values}) > 1
+                    or _unlikely(_by_chance(demos, name, values[0], drawn, references), demos,
+                                 chance_limit)):
+                return [[c, *(oid for oid in found if oid != c)]
+                        for c, found in zip(cast(list[str], chosen), matches)]
+    return None
 
 
 def find_situational_groups(demos: DemonstrationSet, groups: list[KeyframeGroup],
@@ -247,11 +255,12 @@ def find_situational_groups(demos: DemonstrationSet, groups: list[KeyframeGroup]
     references = [{g.references[i] for g in object_groups} for i in range(n)]
     excluded = cast(list[set[str]], references)
     relations = _Relations(demos, excluded, config)
-    # (anchor, relation, matches, doubtful, adopted, chance): doubtful when the shared value that
-    # made it is one that objects standing next to the reference would show by chance;
-    # adopted where the other demonstrations' agreement filled the matches in.
-    candidates: list[tuple[str, SpatialRelationName, list[list[str]], bool,
-                           tuple[bool, ...], float | None]] = []
+    # (anchor, relation, matches, shared, adopted, chance): shared, the attribute and value
+    # that made a doubtful group, one that objects standing next to the reference would
+    # show by chance (None when not doubtful); adopted where the other demonstrations'
+    # agreement filled the matches in.
+    candidates: list[tuple[str, SpatialRelationName, list[list[str]],
+                           tuple[str, object] | None, tuple[bool, ...], float | None]] = []
     seen: list[tuple[str | None, ...]] = []
     for group in object_groups:
         if group.references in seen:
@@ -265,26 +274,31 @@ def find_situational_groups(demos: DemonstrationSet, groups: list[KeyframeGroup]
             # neighbour are no evidence for a third (measured: it made distractors required)
             if config.agreement < 1 and relation != "next_to":
                 matches, adopted = _by_agreement(relations, group.references, matches, config)
-            doubtful, chance = False, None
+            shared: tuple[str, object] | None = None
+            chance = None
             if all(matches) and config.situational_evidence:
                 matches, name, value = _sharing_a_value(demos, matches)
                 if relation == "next_to" and name is not None:
                     chance = _corrected(_by_chance(demos, name, value,
                                                    [len(m) for m in matches], excluded), demos)
-                    doubtful = (_held_elsewhere(demos, name, value, matches, excluded)
-                                and not chance <= config.situational_chance)
+                    if (_held_elsewhere(demos, name, value, matches, excluded)
+                            and not chance <= config.situational_chance):
+                        shared = (name, value)
             if all(matches):
-                candidates.append((group.name, relation, matches, doubtful, adopted, chance))
+                candidates.append((group.name, relation, matches, shared, adopted, chance))
     keyframe_objects = [cast(tuple[str, ...], g.references) for g in object_groups]
-    sure = [tuple(m[0] for m in matches) for _, _, matches, doubtful, *_ in candidates
-            if not doubtful]
+    sure = [tuple(m[0] for m in matches) for _, _, matches, shared, *_ in candidates
+            if shared is None]
     found: list[SituationalGroup] = []
     number = len(groups) + 1
-    for anchor, relation, matches, doubtful, adopted, chance in candidates:
+    for anchor, relation, matches, shared, adopted, chance in candidates:
+        if shared is not None:
+            linked = _linked(demos, matches, shared, [len(m) for m in matches],
+                             keyframe_objects + sure, excluded, config.situational_chance)
+            if linked is None:
+                continue  # a neighbour of no consequence: clutter
+            matches = linked
         objects = tuple(m[0] for m in matches)
-        if doubtful and not _linked(demos, objects, [len(m) for m in matches],
-                                    keyframe_objects + sure, excluded, config.situational_chance):
-            continue  # a neighbour of no consequence: clutter
         found.append(SituationalGroup(name=f"c{number}", anchor=anchor, relation=relation,
                                       objects=objects,
                                       alternatives=tuple(tuple(m[1:]) for m in matches),
