@@ -65,11 +65,11 @@ def test_has_relation_for_an_object_on_the_reference():
     assert relations == {("c3", "has")}
 
 
-def test_agreement_never_fills_in_a_missing_next_to_neighbour():
-    """In demonstration 2 the marker stands within the agreement's reach (7.2 cm, under
-    8 cm) but not next to the pick (beyond 5 cm plus the 1.5 cm noise margin). "On" and
-    "has" are filled in by the other demonstrations' agreement; "next to" is not, since
-    it is where clutter lands by chance."""
+def test_agreement_never_fills_in_a_next_to_neighbour_beyond_its_noise_allowance():
+    """In demonstration 2 the marker, a triangle toy like the others' markers, stands
+    within the agreement's reach for "on" and "has" (7.2 cm, under 8 cm) but not next to
+    the pick (beyond 5 cm plus the 1.5 cm noise margin): noise does not carry an object
+    that far, and clutter lands there by chance, so no group is made."""
     model = learned(demo(0), demo(1, marker_gap=0.072), demo(2))
     assert model.groups == ["c1", "c2", "c3"]
     assert learned(demo(0), demo(1), demo(2)).groups == ["c1", "c2", "c3", "c4"]
@@ -93,15 +93,17 @@ KINDS = (("banana", "yellow", (0.03, 0.12, 0.03)), ("pear", "green", (0.05, 0.05
          ("plum", "purple", (0.04, 0.04, 0.04)))
 
 
-def serving(kind, gap=0.015, toys=0, nearer=None):
+def serving(kind, gap=0.015, toys=0, neighbour=None, nearer=None, by_plate=False):
     """Serving: the apple in the box next to a fruit of ``kind`` goes onto the plate beside
     the plate's fruit of that kind. ``gap``: between the apple and its neighbour in the box;
-    ``toys`` stand far from both; ``nearer``: the kind of another fruit in the box, 5 mm from
-    the apple's other side."""
+    ``toys`` stand far from both; ``neighbour``: attributes of the neighbour, if not that
+    fruit's; ``nearer``: the kind of another fruit in the box, 5 mm from the apple's other
+    side; ``by_plate``: a fruit of ``kind`` also stands 1 cm beside the plate."""
     instance, color, extent = kind
+    beside = fruit("K", 0.4 - APPLE[0] / 2 - gap - extent[0] / 2, -0.2, instance, color, extent)
+    beside["attributes"].update(neighbour or {})
     objects = [container("B", 0.4, -0.2, "box", "light-brown", (0.30, 0.20, 0.06)),
-               fruit("A", 0.4, -0.2, "apple", "red", APPLE),
-               fruit("K", 0.4 - APPLE[0] / 2 - gap - extent[0] / 2, -0.2, instance, color, extent),
+               fruit("A", 0.4, -0.2, "apple", "red", APPLE), beside,
                *([] if nearer is None else
                  [fruit("N", 0.4 + APPLE[0] / 2 + 0.005 + nearer[2][0] / 2, -0.2, *nearer)]),
                container("PL", 0.7, 0.2, "plate", "green", (0.22, 0.22, 0.02)),
@@ -109,6 +111,8 @@ def serving(kind, gap=0.015, toys=0, nearer=None):
                      z=0.02 + extent[2] / 2)]
     objects += [toy(f"T{k}", 0.1 + 0.1 * k, 0.4, color="blue", shape="cube", size=0.04)
                 for k in range(toys)]
+    if by_plate:
+        objects.append(fruit("G", 0.7 + 0.11 + 0.01 + extent[0] / 2, 0.2, instance, color, extent))
     return pick_and_place(objects, "A", "PL")
 
 
@@ -153,6 +157,25 @@ def test_a_neighbour_recorded_into_the_picked_fruit_keeps_the_next_to_group(demo
          "c6": "plate-banana"}]
 
 
+def test_agreement_fills_in_a_neighbour_noise_recorded_inside_the_reference():
+    """The banana's centre recorded 35 mm nearer, inside the apple's footprint: it is in the
+    apple, not next to it, in that demonstration. The other two show a fruit next to the
+    apple, so the banana, a fruit too and within the relation's noise allowance, is taken
+    by their agreement, and marked adopted. A neighbour there of none of their values (a
+    kitchen tool in the apple's place) is not taken: no "next to" group is made."""
+    inside = 0.015 - 0.035
+    model = learned(serving(KINDS[0], gap=inside), serving(KINDS[1]), serving(KINDS[2]))
+    [node] = [model.group(g) for g in model.groups if model.group(g).relation == "next_to"]
+    assert node.evidence["objects"] == ("K", "K", "K")
+    assert node.evidence["adopted"] == (True, False, False)
+    assert picked(model, serving_scene()) == ["b0-apple"]
+    tool = serving(KINDS[0], gap=inside,
+                   neighbour={"category": "kitchen", "instance": "knife", "color": "grey",
+                              "shape": "blade"})
+    model = learned(tool, serving(KINDS[1]), serving(KINDS[2]))
+    assert "next_to" not in {model.group(g).relation for g in model.groups}
+
+
 def test_a_doubtful_next_to_group_records_its_chance():
     """The neighbours share only being fruit, which the plate's fruit is too: in each
     demonstration 2 of the 5 objects no group refers to (the box, the neighbour, the
@@ -185,3 +208,15 @@ def test_a_doubtful_neighbour_is_the_one_linked_to_the_plate_fruit_not_the_neare
     assert node.evidence["alternatives"] == (("N",), ("N",), ("N",))
     assert len(enumerate_groupings(model, serving_scene())) == 1
     assert picked(model, serving_scene()) == ["b0-apple"]
+
+
+def test_agreement_never_takes_the_plates_fruit_as_its_neighbour():
+    """Two demonstrations of three show a fruit of the plate's kind beside the plate; in
+    the other, the only fruit within the plate's reach is the one on it. That one is in a
+    relation every demonstration shows ("has"), put there, not recorded there by noise, so
+    it is not taken as the plate's neighbour: no "next to" group for the plate."""
+    model = learned(serving(KINDS[0]), serving(KINDS[1], by_plate=True),
+                    serving(KINDS[2], by_plate=True))
+    relations = {(model.group(g).anchor, model.group(g).relation) for g in model.groups
+                 if model.group(g).role == "situational"}
+    assert relations == {("c2", "on"), ("c2", "next_to"), ("c3", "has")}

@@ -254,7 +254,10 @@ class LearningConfig:
         "away from every object" (measurement noise), or in another relation
         than theirs, takes, of the objects within reach, the one most like
         their references; a situational "on"/"has" object they show is taken
-        within reach where noise broke the relation. Below 1, a release next to
+        within reach where noise broke the relation, and a "next to" one within
+        that relation's own noise allowance, only when it holds a value the
+        agreeing demonstrations' neighbours all hold and is not in an "on"/"has"
+        relation to the reference that enough of them show. Below 1, a release next to
         several objects also takes the one most like the other demonstrations'
         references. 1: every demonstration must agree (the paper's rule).
     question_chance

@@ -31,6 +31,12 @@ is no coincidence either (it varies between demonstrations, or is that unlikely)
 those objects are taken, not the nearest (:func:`_linked`). "On" and "has" are never judged
 so: an object on another was put there.
 
+With ``agreement`` below 1, a relation that enough demonstrations show is filled in where
+noise broke it (:func:`_by_agreement`): "on" and "has" with the objects within reach,
+"next to" only with those within its own noise allowance that hold a value all the
+agreeing demonstrations' neighbours hold and that stand on or in the reference by noise,
+not in an "on" or "has" relation enough demonstrations show (the plate's fruit).
+
 A group whose reference is the same object as an earlier group's in every
 demonstration adds no situational groups of its own (its relations are that
 earlier group's).
@@ -44,7 +50,15 @@ from typing import cast
 import numpy as np
 
 from ..config import LearningConfig
-from ..geometry import RELATIONS, Boxes, SpatialRelationName, boxes_of, relation_matrix_in, within_reach
+from ..geometry import (
+    NOISE_MARGIN,
+    RELATIONS,
+    Boxes,
+    SpatialRelationName,
+    boxes_of,
+    relation_matrix_in,
+    within_reach,
+)
 from ..model.constraints.base import same_value
 from ..records import DemonstrationSet
 from .grouping import KeyframeGroup, agreement_reach
@@ -135,19 +149,79 @@ class _Relations:
         return self._cache[key]
 
 
-def _by_agreement(relations: _Relations, references: tuple[str | None, ...],
-                  matches: list[list[str]],
-                  config: LearningConfig) -> tuple[list[list[str]], tuple[bool, ...]]:
-    """Where at least ``agreement`` (and more than half) of the demonstrations found objects
-    in the relation, the others take the objects within reach of their reference (noise
-    broke the relation there), marked as adopted; the matches unchanged otherwise."""
+def _agreed(matches: list[list[str]], config: LearningConfig) -> bool:
+    """Whether at least ``agreement`` (and more than half) of the demonstrations found
+    objects in a relation."""
     n, found = len(matches), sum(1 for m in matches if m)
-    if found == n or found < config.agreement * n or found <= n / 2:
-        return matches, ()
-    reach = agreement_reach(config)
-    filled = [m or relations.within_reach(i, cast(str, references[i]), reach)
-              for i, m in enumerate(matches)]
-    return filled, tuple(not m for m in matches)
+    return found >= config.agreement * n and found > n / 2
+
+
+def _by_agreement(demos: DemonstrationSet, relations: _Relations,
+                  references: tuple[str | None, ...], matches: list[list[str]],
+                  config: LearningConfig, relation: SpatialRelationName
+                  ) -> tuple[list[list[str]], tuple[bool, ...], list[int]]:
+    """Where enough demonstrations found objects in the relation (:func:`_agreed`) but not
+    all, the others take the objects within reach of their reference (noise broke the
+    relation there), marked as adopted; the matches unchanged otherwise.
+
+    "Next to" is where clutter lands by chance, so there the reach is the relation's own
+    (``next_to_distance`` plus the noise margin: what noise can have broken is only that
+    the pair looked stacked, as a neighbour recorded a few mm into the reference does), an
+    object is taken only when it holds a value every agreeing demonstration's matches hold,
+    and never one of an "on" or "has" relation enough demonstrations show (the fruit on the
+    plate is not the plate's neighbour). Also returned, per demonstration, how many objects
+    were looked at (the draws of :func:`_by_chance`): the matches, or every object within
+    reach where they were adopted.
+    """
+    if all(matches) or not _agreed(matches, config):
+        return matches, (), [len(m) for m in matches]
+    geometry = config.geometry
+    reach = (geometry.next_to_distance + NOISE_MARGIN * geometry.sensor_noise
+             if relation == "next_to" else agreement_reach(config))
+    near = [[] if m else relations.within_reach(i, cast(str, references[i]), reach)
+            for i, m in enumerate(matches)]
+    searched = [len(m) or len(objects) for m, objects in zip(matches, near)]
+    if relation == "next_to":
+        common = _common_values(demos, matches)
+        stacked = _stacked(relations, references, config)
+        near = [[oid for oid in objects
+                 if oid not in stacked[i] and _holds_one(demos, i, oid, common)]
+                for i, objects in enumerate(near)]
+    filled = [m or objects for m, objects in zip(matches, near)]
+    return filled, tuple(not m for m in matches), searched
+
+
+def _stacked(relations: _Relations, references: tuple[str | None, ...],
+             config: LearningConfig) -> list[set[str]]:
+    """Per demonstration, the objects on or in which the reference stands, or that stand on
+    or in it, in a relation enough demonstrations show (:func:`_agreed`): put there, not
+    recorded there by noise."""
+    stacked: list[set[str]] = [set() for _ in references]
+    for relation in ("on", "has"):
+        matches = [relations.matches(i, cast(str, r), relation) for i, r in enumerate(references)]
+        if _agreed(matches, config):
+            for objects, found in zip(stacked, matches):
+                objects.update(found)
+    return stacked
+
+
+def _common_values(demos: DemonstrationSet,
+                   matches: list[list[str]]) -> dict[str, set[tuple[str, object]]]:
+    """Per discrete attribute, the values (keyed with their type) that some match of every
+    demonstration with matches holds."""
+    common: dict[str, set[tuple[str, object]]] = {}
+    for name in demos.discrete_attributes:
+        held = [{(type(v).__name__, v) for v in (_value(demos, i, name, oid) for oid in found)
+                 if v is not None} for i, found in enumerate(matches) if found]
+        common[name] = set.intersection(*held) if held else set()
+    return common
+
+
+def _holds_one(demos: DemonstrationSet, i: int, oid: str,
+               common: dict[str, set[tuple[str, object]]]) -> bool:
+    """Whether object ``oid`` of demonstration i holds one of the ``common`` values."""
+    return any((value := _value(demos, i, name, oid)) is not None
+               and (type(value).__name__, value) in values for name, values in common.items())
 
 
 def _value(demos: DemonstrationSet, i: int, name: str, oid: str) -> object:
@@ -255,11 +329,12 @@ def find_situational_groups(demos: DemonstrationSet, groups: list[KeyframeGroup]
     references = [{g.references[i] for g in object_groups} for i in range(n)]
     excluded = cast(list[set[str]], references)
     relations = _Relations(demos, excluded, config)
-    # (anchor, relation, matches, shared, adopted, chance): shared, the attribute and value
+    # (anchor, relation, matches, drawn, shared, adopted, chance): drawn, the objects looked
+    # at per demonstration; shared, the attribute and value
     # that made a doubtful group, one that objects standing next to the reference would
     # show by chance (None when not doubtful); adopted where the other demonstrations'
     # agreement filled the matches in.
-    candidates: list[tuple[str, SpatialRelationName, list[list[str]],
+    candidates: list[tuple[str, SpatialRelationName, list[list[str]], list[int],
                            tuple[str, object] | None, tuple[bool, ...], float | None]] = []
     seen: list[tuple[str | None, ...]] = []
     for group in object_groups:
@@ -270,30 +345,31 @@ def find_situational_groups(demos: DemonstrationSet, groups: list[KeyframeGroup]
             matches = [relations.matches(i, cast(str, group.references[i]), relation)
                        for i in range(n)]
             adopted: tuple[bool, ...] = ()
-            # "next to" is where clutter lands by chance: two demonstrations of three with a
-            # neighbour are no evidence for a third (measured: it made distractors required)
-            if config.agreement < 1 and relation != "next_to":
-                matches, adopted = _by_agreement(relations, group.references, matches, config)
+            drawn = [len(m) for m in matches]
+            if config.agreement < 1:
+                matches, adopted, drawn = _by_agreement(demos, relations, group.references,
+                                                        matches, config, relation)
             shared: tuple[str, object] | None = None
             chance = None
             if all(matches) and config.situational_evidence:
                 matches, name, value = _sharing_a_value(demos, matches)
                 if relation == "next_to" and name is not None:
-                    chance = _corrected(_by_chance(demos, name, value,
-                                                   [len(m) for m in matches], excluded), demos)
+                    chance = _corrected(_by_chance(demos, name, value, drawn, excluded),
+                                        demos)
                     if (_held_elsewhere(demos, name, value, matches, excluded)
                             and not chance <= config.situational_chance):
                         shared = (name, value)
             if all(matches):
-                candidates.append((group.name, relation, matches, shared, adopted, chance))
+                candidates.append((group.name, relation, matches, drawn, shared, adopted,
+                                   chance))
     keyframe_objects = [cast(tuple[str, ...], g.references) for g in object_groups]
-    sure = [tuple(m[0] for m in matches) for _, _, matches, shared, *_ in candidates
+    sure = [tuple(m[0] for m in matches) for _, _, matches, _, shared, *_ in candidates
             if shared is None]
     found: list[SituationalGroup] = []
     number = len(groups) + 1
-    for anchor, relation, matches, shared, adopted, chance in candidates:
+    for anchor, relation, matches, drawn, shared, adopted, chance in candidates:
         if shared is not None:
-            linked = _linked(demos, matches, shared, [len(m) for m in matches],
+            linked = _linked(demos, matches, shared, drawn,
                              keyframe_objects + sure, excluded, config.situational_chance)
             if linked is None:
                 continue  # a neighbour of no consequence: clutter
