@@ -1,8 +1,12 @@
 """kfsem_csp.learn.situational: situational objects from the first keyframe (section 3.5)."""
 
-from builders import demonstrations, pick_and_place, toy
+import pytest
+from builders import demonstrations, pick_and_place, scene_of, toy
 
-from kfsem_csp import demonstrations_from_dict, learn
+from kfsem_csp import LearningConfig, demonstrations_from_dict, enumerate_groupings, learn
+from kfsem_csp.learn.grouping import group_keyframes
+from kfsem_csp.learn.reduction import reduce_demonstration
+from kfsem_csp.learn.situational import find_situational_groups
 
 
 def demo(i, with_marker=True, marker_gap=0.015, second_marker=False, color="red"):
@@ -61,11 +65,158 @@ def test_has_relation_for_an_object_on_the_reference():
     assert relations == {("c3", "has")}
 
 
-def test_agreement_never_fills_in_a_missing_next_to_neighbour():
-    """In demonstration 2 the marker stands within the agreement's reach (7.2 cm, under
-    8 cm) but not next to the pick (beyond 5 cm plus the 1.5 cm noise margin). "On" and
-    "has" are filled in by the other demonstrations' agreement; "next to" is not, since
-    it is where clutter lands by chance."""
+def test_agreement_never_fills_in_a_next_to_neighbour_beyond_its_noise_allowance():
+    """In demonstration 2 the marker, a triangle toy like the others' markers, stands
+    within the agreement's reach for "on" and "has" (7.2 cm, under 8 cm) but not next to
+    the pick (beyond 5 cm plus the 1.5 cm noise margin): noise does not carry an object
+    that far, and clutter lands there by chance, so no group is made."""
     model = learned(demo(0), demo(1, marker_gap=0.072), demo(2))
     assert model.groups == ["c1", "c2", "c3"]
     assert learned(demo(0), demo(1), demo(2)).groups == ["c1", "c2", "c3", "c4"]
+
+
+def fruit(oid, x, y, instance, color, extent, z=None):
+    """A fruit of ``extent`` (x, y, z) standing at (x, y), its bottom at z - height / 2."""
+    return toy(oid, x, y, color=color, shape="round", size=extent[1], extent=extent,
+               z=extent[2] / 2 + 0.005 if z is None else z, category="fruit", instance=instance)
+
+
+def container(oid, x, y, instance, color, extent):
+    return toy(oid, x, y, color=color, shape=instance, size=extent[0], extent=extent,
+               z=extent[2] / 2, category="container", instance=instance)
+
+
+APPLE = (0.07, 0.07, 0.07)
+# The plate's kind of fruit, changing between demonstrations (so its neighbour in the box is
+# linked to the plate's fruit by a value no coincidence explains); a banana is narrow.
+KINDS = (("banana", "yellow", (0.03, 0.12, 0.03)), ("pear", "green", (0.05, 0.05, 0.06)),
+         ("plum", "purple", (0.04, 0.04, 0.04)))
+
+
+def serving(kind, gap=0.015, toys=0, neighbour=None, nearer=None, by_plate=False):
+    """Serving: the apple in the box next to a fruit of ``kind`` goes onto the plate beside
+    the plate's fruit of that kind. ``gap``: between the apple and its neighbour in the box;
+    ``toys`` stand far from both; ``neighbour``: attributes of the neighbour, if not that
+    fruit's; ``nearer``: the kind of another fruit in the box, 5 mm from the apple's other
+    side; ``by_plate``: a fruit of ``kind`` also stands 1 cm beside the plate."""
+    instance, color, extent = kind
+    beside = fruit("K", 0.4 - APPLE[0] / 2 - gap - extent[0] / 2, -0.2, instance, color, extent)
+    beside["attributes"].update(neighbour or {})
+    objects = [container("B", 0.4, -0.2, "box", "light-brown", (0.30, 0.20, 0.06)),
+               fruit("A", 0.4, -0.2, "apple", "red", APPLE), beside,
+               *([] if nearer is None else
+                 [fruit("N", 0.4 + APPLE[0] / 2 + 0.005 + nearer[2][0] / 2, -0.2, *nearer)]),
+               container("PL", 0.7, 0.2, "plate", "green", (0.22, 0.22, 0.02)),
+               fruit("F", 0.7 - APPLE[0] / 2 - extent[0] / 2, 0.2, instance, color, extent,
+                     z=0.02 + extent[2] / 2)]
+    objects += [toy(f"T{k}", 0.1 + 0.1 * k, 0.4, color="blue", shape="cube", size=0.04)
+                for k in range(toys)]
+    if by_plate:
+        objects.append(fruit("G", 0.7 + 0.11 + 0.01 + extent[0] / 2, 0.2, instance, color, extent))
+    return pick_and_place(objects, "A", "PL")
+
+
+def serving_scene():
+    """Two boxes with an apple each: only b0's apple stands next to a banana, the plate's."""
+    banana = KINDS[0][2]
+    return scene_of(
+        container("b0", 0.3, -0.2, "box", "light-brown", (0.30, 0.20, 0.06)),
+        fruit("b0-apple", 0.3, -0.2, "apple", "red", APPLE),
+        fruit("b0-banana", 0.3 - 0.035 - 0.015 - 0.015, -0.2, "banana", "yellow", banana),
+        container("b1", 0.3, 0.2, "box", "light-brown", (0.30, 0.20, 0.06)),
+        fruit("b1-apple", 0.3, 0.2, "apple", "red", APPLE),
+        fruit("b1-pear", 0.3 - 0.035 - 0.015 - 0.025, 0.2, "pear", "green", KINDS[1][2]),
+        container("plate", 0.7, 0.3, "plate", "green", (0.22, 0.22, 0.02)),
+        fruit("plate-banana", 0.65, 0.3, "banana", "yellow", banana, z=0.035))
+
+
+def picked(model, scene):
+    return sorted({s.assignment["c2"] for s in enumerate_groupings(model, scene)})
+
+
+CLOSER = serving(KINDS[0], gap=0.015 - 0.016)  # the banana recorded 16 mm closer
+
+
+@pytest.mark.parametrize("demos", [
+    (CLOSER, serving(KINDS[1]), serving(KINDS[2])),
+    (serving(KINDS[0]), serving(KINDS[1]), serving(KINDS[2]), CLOSER),
+], ids=["one-of-three", "three-and-one"])
+def test_a_neighbour_recorded_into_the_picked_fruit_keeps_the_next_to_group(demos):
+    """Issue 28: the banana recorded 16 mm closer to the apple in one demonstration, its
+    centre within the noise allowance (3 x sensor_noise) of the apple's footprint. It is
+    still the apple's neighbour, not in it, so the "next to" group stays and the test
+    scene's only grouping takes the apple beside a banana, the plate's kind; without that
+    group either box's apple was taken."""
+    model = learned(*demos)
+    nodes = {(model.group(g).anchor, model.group(g).relation): model.group(g)
+             for g in model.groups if model.group(g).role == "situational"}
+    assert set(nodes) == {("c2", "on"), ("c2", "next_to"), ("c3", "has")}
+    assert set(nodes["c2", "next_to"].evidence["objects"]) == {"K"}
+    assert [s.assignment for s in enumerate_groupings(model, serving_scene())] == [
+        {"c2": "b0-apple", "c3": "plate", "c4": "b0", "c5": "b0-banana",
+         "c6": "plate-banana"}]
+
+
+def test_agreement_fills_in_a_neighbour_noise_recorded_inside_the_reference():
+    """The banana's centre recorded 35 mm nearer, inside the apple's footprint: it is in the
+    apple, not next to it, in that demonstration. The other two show a fruit next to the
+    apple, so the banana, a fruit too and within the relation's noise allowance, is taken
+    by their agreement, and marked adopted. A neighbour there of none of their values (a
+    kitchen tool in the apple's place) is not taken: no "next to" group is made."""
+    inside = 0.015 - 0.035
+    model = learned(serving(KINDS[0], gap=inside), serving(KINDS[1]), serving(KINDS[2]))
+    [node] = [model.group(g) for g in model.groups if model.group(g).relation == "next_to"]
+    assert node.evidence["objects"] == ("K", "K", "K")
+    assert node.evidence["adopted"] == (True, False, False)
+    assert picked(model, serving_scene()) == ["b0-apple"]
+    tool = serving(KINDS[0], gap=inside,
+                   neighbour={"category": "kitchen", "instance": "knife", "color": "grey",
+                              "shape": "blade"})
+    model = learned(tool, serving(KINDS[1]), serving(KINDS[2]))
+    assert "next_to" not in {model.group(g).relation for g in model.groups}
+
+
+def test_a_doubtful_next_to_group_records_its_chance():
+    """The neighbours share only being fruit, which the plate's fruit is too: in each
+    demonstration 2 of the 5 objects no group refers to (the box, the neighbour, the
+    plate's fruit and two toys) are fruit, and one stood next to the apple, so random
+    objects show it with chance (2/5)^3, times the 4 discrete attributes searched. That is
+    above situational_chance, and the group is kept only because its kind is the plate
+    fruit's, changing between demonstrations. "On" and "has" have no chance test."""
+    demos = demonstrations_from_dict(demonstrations(*(serving(kind, toys=2) for kind in KINDS)))
+    config = LearningConfig()
+    kept = [reduce_demonstration(d, i, config) for i, d in enumerate(demos.demonstrations)]
+    found = find_situational_groups(demos, group_keyframes(demos, kept, config), config)
+    chances = {g.relation: g.chance for g in found}
+    assert chances["on"] is None and chances["has"] is None
+    assert chances["next_to"] == pytest.approx(4 * (2 / 5) ** 3)
+    assert chances["next_to"] > config.situational_chance
+
+
+def test_a_doubtful_neighbour_is_the_one_linked_to_the_plate_fruit_not_the_nearest():
+    """Beside the apple, 5 mm away, a fruit of another kind than the plate's; 15 mm away on
+    the other side, one of the plate's kind. Being a fruit is no evidence (the plate's fruit
+    is one too, and two neighbours drawn from a scene of fruit are fruit by chance), so the
+    group stands only by its link to the plate's fruit: the neighbour of the plate's kind is
+    chosen, though not the nearest, and the test scene's only grouping takes the apple
+    beside a banana. Judged by the nearest neighbour alone, the group was clutter and either
+    box's apple was taken."""
+    others = (KINDS[1], KINDS[2], KINDS[0])  # never the plate's kind
+    model = learned(*(serving(kind, nearer=other) for kind, other in zip(KINDS, others)))
+    [node] = [model.group(g) for g in model.groups if model.group(g).relation == "next_to"]
+    assert node.evidence["objects"] == ("K", "K", "K")
+    assert node.evidence["alternatives"] == (("N",), ("N",), ("N",))
+    assert len(enumerate_groupings(model, serving_scene())) == 1
+    assert picked(model, serving_scene()) == ["b0-apple"]
+
+
+def test_agreement_never_takes_the_plates_fruit_as_its_neighbour():
+    """Two demonstrations of three show a fruit of the plate's kind beside the plate; in
+    the other, the only fruit within the plate's reach is the one on it. That one is in a
+    relation every demonstration shows ("has"), put there, not recorded there by noise, so
+    it is not taken as the plate's neighbour: no "next to" group for the plate."""
+    model = learned(serving(KINDS[0]), serving(KINDS[1], by_plate=True),
+                    serving(KINDS[2], by_plate=True))
+    relations = {(model.group(g).anchor, model.group(g).relation) for g in model.groups
+                 if model.group(g).role == "situational"}
+    assert relations == {("c2", "on"), ("c2", "next_to"), ("c3", "has")}
