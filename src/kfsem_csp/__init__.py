@@ -47,6 +47,7 @@ from .errors import (
 )
 from .io.inputs import demonstrations_from_dict, load_demonstrations, load_scene, scene_from_dict
 from .io.model_file import load_model, model_from_dict, save_model
+from .io.model_store import ModelStore, StoreError
 from .learn.learner import learn
 from .model.answers import Question
 from .model.constraints import Constraint
@@ -99,6 +100,7 @@ __all__ = [
     "KfsemError",
     "LearningConfig",
     "ModelFileError",
+    "ModelStore",
     "ObjectiveError",
     "Travel",
     "BaseDistance",
@@ -114,6 +116,7 @@ __all__ = [
     "SceneError",
     "SolveStatus",
     "Sphere",
+    "StoreError",
     "TaskModel",
     "all_cores",
     "apply_rules",

@@ -632,6 +632,23 @@ def dumps(value: Any, indent: str = "") -> str:
     return json.dumps(value, ensure_ascii=False, allow_nan=False)
 
 
+def model_text(model: TaskModel, path: str | Path = "<memory>") -> str:
+    """The model file's text for ``model``, validated completely first (exactly as
+    :func:`load_model` will check it); ``path`` names it in a :class:`ModelFileError`."""
+    place = _saving(path)
+    if not isinstance(model, TaskModel):
+        raise place.fail(f"save_model takes a TaskModel, got {type(model).__name__}")
+    try:
+        document = model.to_dict()
+    except (KeyError, TypeError, ValueError) as error:  # a hand-built graph without orders
+        raise place.fail(f"its graph cannot be serialised ({error!r})") from None
+    _validate(document, place)
+    try:
+        return dumps(document) + "\n"
+    except (TypeError, ValueError) as error:  # unreachable after _validate; kept as a guard
+        raise place.fail(f"it cannot be written as JSON ({error})") from None
+
+
 def save_model(model: TaskModel, path: str | Path) -> None:
     """Write a task model as human-readable JSON (``kfsem.model/1``), atomically.
 
@@ -647,18 +664,7 @@ def save_model(model: TaskModel, path: str | Path) -> None:
         broken rule of ``docs/model-schema.md``) or the file cannot be
         written; the existing file is then untouched.
     """
-    place = _saving(path)
-    if not isinstance(model, TaskModel):
-        raise place.fail(f"save_model takes a TaskModel, got {type(model).__name__}")
-    try:
-        document = model.to_dict()
-    except (KeyError, TypeError, ValueError) as error:  # a hand-built graph without orders
-        raise place.fail(f"its graph cannot be serialised ({error!r})") from None
-    _validate(document, place)
-    try:
-        text = dumps(document) + "\n"
-    except (TypeError, ValueError) as error:  # unreachable after _validate; kept as a guard
-        raise place.fail(f"it cannot be written as JSON ({error})") from None
+    text = model_text(model, path)
     try:
         write_text_atomically(path, text)
     except KfsemError as error:

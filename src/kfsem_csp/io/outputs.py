@@ -22,7 +22,7 @@ from pathlib import Path
 from ..errors import KfsemError
 
 __all__ = ["new_folder_atomically", "refuse_existing", "write_bytes_atomically",
-           "write_text_atomically"]
+           "write_bytes_new", "write_text_atomically"]
 
 
 def _temporary_beside(target: Path) -> tuple[Path, int]:
@@ -34,6 +34,52 @@ def _temporary_beside(target: Path) -> tuple[Path, int]:
         except FileExistsError:
             continue
     raise FileExistsError(f"no free temporary name beside '{target}'")
+
+
+def _written_beside(target: Path, data: bytes) -> Path:
+    """A new temporary file beside ``target`` holding ``data``, flushed to disk."""
+    temporary, fd = _temporary_beside(target)
+    try:
+        view = memoryview(data)
+        while view:  # os.write may write less than asked
+            view = view[os.write(fd, view):]
+        os.fsync(fd)
+    except OSError:
+        os.close(fd)
+        os.unlink(temporary)
+        raise
+    os.close(fd)
+    return temporary
+
+
+def write_bytes_new(path: str | Path, data: bytes) -> None:
+    """Create ``path`` holding ``data`` whole, or fail: never over an existing file.
+
+    ``data`` is flushed to a temporary file beside ``path`` first, which is then linked
+    to ``path`` (``os.link`` refuses an existing name, so two writers racing for one name
+    cannot both succeed) and removed.
+
+    Raises
+    ------
+    FileExistsError
+        When ``path`` exists (nothing was written).
+    KfsemError
+        When the file cannot be written otherwise.
+    """
+    target = Path(path)
+    try:
+        temporary = _written_beside(target, data)
+    except OSError as error:
+        raise KfsemError(f"cannot write '{path}': {error.strerror or error}") from None
+    try:
+        os.link(temporary, target)
+    except FileExistsError:
+        raise
+    except OSError as error:
+        raise KfsemError(f"cannot write '{path}': {error.strerror or error}") from None
+    finally:
+        os.unlink(temporary)
+    _sync(target.parent)
 
 
 def _sync(path: str | Path) -> None:
@@ -80,14 +126,7 @@ def write_bytes_atomically(path: str | Path, data: bytes) -> None:
     target = Path(os.path.realpath(path))
     temporary: Path | None = None
     try:
-        temporary, fd = _temporary_beside(target)
-        try:
-            view = memoryview(data)
-            while view:  # os.write may write less than asked
-                view = view[os.write(fd, view):]
-            os.fsync(fd)
-        finally:
-            os.close(fd)
+        temporary = _written_beside(target, data)
         if target.exists():
             os.chmod(temporary, stat.S_IMODE(target.stat().st_mode))
         os.replace(temporary, target)
