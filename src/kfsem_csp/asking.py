@@ -115,13 +115,13 @@ def _demonstration_scenes(demonstrations: DemonstrationSet) -> list[Scene]:
 def _from_demonstrations(model: TaskModel, demonstrations: DemonstrationSet) -> list[Question]:
     scenes = _demonstration_scenes(demonstrations)
     base = [_count(model, scene) for scene in scenes]
+    order = {about: i for i, about in enumerate(open_doubts(model))}
     found = []
-    for about in open_doubts(model):
+    for about in order:
         relaxed = without(model, [about])
         impact = sum(_count(relaxed, scene) - b for scene, b in zip(scenes, base))
         found.append(Question(about=about, sentence=_sentence(model, about),
                               chance=model.doubtful[about], impact=impact))
-    order = {about: i for i, about in enumerate(open_doubts(model))}
     return sorted(found, key=lambda q: (-q.impact, -q.chance, order[q.about]))
 
 
@@ -138,71 +138,81 @@ class _Judged:
     together: tuple[tuple[str, ...], ...] = ()
 
 
-def _candidates(model: TaskModel, scene: Scene, group: str) -> list[int]:
-    """The objects a dropped situational group could take by its own domains."""
-    domains = [c for c in model.constraints() if c.groups == (group,)]
-    return [obj for obj in range(scene.n_objects)
-            if all(c.holds(scene, (obj,), model.config) for c in domains)]
-
-
 def _meets(model: TaskModel, scene: Scene, chosen: Mapping[str, int],
            constraints: Sequence[Constraint]) -> bool:
     return all(c.holds(scene, tuple(chosen[g] for g in c.groups), model.config)
                for c in constraints)
 
 
-def _fitting(model: TaskModel, scene: Scene, assignment: Mapping[str, int], group: str,
-             candidates: Sequence[int]) -> list[int]:
-    """The candidates that, taken by ``group`` (a dropped situational group kept again),
-    meet every constraint between ``group`` and the grouping's objects (the constraints it
-    shares with other dropped groups are judged in :func:`_together`)."""
-    constraints = [c for c in model.constraints()
-                   if group in c.groups and len(c.groups) > 1
-                   and all(g == group or g in assignment for g in c.groups)]
-    return [obj for obj in candidates if _meets(model, scene, {**assignment, group: obj},
-                                                constraints)]
+@dataclass(frozen=True)
+class _Doubts:
+    """The open doubts of a model on one scene, with what judging a grouping of the loosest
+    reading by them needs, gathered once: the objects each dropped situational group could
+    take by its own domains, its constraints to the grouping's groups, and the constraints
+    between dropped groups (judged in :meth:`_together`)."""
 
+    model: TaskModel
+    scene: Scene
+    order: tuple[str, ...]
+    candidates: Mapping[str, list[int]]
+    ties: Mapping[str, list[Constraint]]
+    joint: tuple[Constraint, ...]
 
-def _together(model: TaskModel, scene: Scene, assignment: Mapping[str, int],
-              fitting: Mapping[str, list[int]]) -> tuple[tuple[str, ...], ...]:
-    """The smallest sets of dropped groups, each possible alone, that no objects can take
-    at once (kept together their constraints on one another fail)."""
-    refused: list[tuple[str, ...]] = []
-    names = sorted(fitting)
-    for size in range(2, len(names) + 1):
-        for kept in combinations(names, size):
-            if any(set(r) <= set(kept) for r in refused):
+    @classmethod
+    def of(cls, model: TaskModel, scene: Scene, groups: Sequence[str]) -> _Doubts:
+        order = tuple(open_doubts(model))
+        dropped = {about for about in order if about in model.groups}
+        constraints = list(model.constraints())
+        candidates = {g: [obj for obj in range(scene.n_objects)
+                          if all(c.holds(scene, (obj,), model.config)
+                                 for c in constraints if c.groups == (g,))]
+                      for g in sorted(dropped)}
+        ties = {g: [c for c in constraints if g in c.groups and len(c.groups) > 1
+                    and all(other == g or other in groups for other in c.groups)]
+                for g in sorted(dropped)}
+        joint = tuple(c for c in constraints if len(set(c.groups) & dropped) > 1
+                      and set(c.groups) <= dropped | set(groups))
+        return cls(model, scene, order, candidates, ties, joint)
+
+    def judge(self, assignment: Mapping[str, int]
+              ) -> tuple[tuple[str, ...], tuple[tuple[str, ...], ...]]:
+        """The doubts the grouping needs dropped, and the sets of dropped groups, each
+        possible alone, that refuse it together."""
+        model, scene = self.model, self.scene
+        needs, possible = [], {}
+        for about in self.order:
+            if about in self.candidates:
+                fitting = [obj for obj in self.candidates[about]
+                           if _meets(model, scene, {**assignment, about: obj}, self.ties[about])]
+                if fitting:
+                    possible[about] = fitting
+                else:
+                    needs.append(about)
                 continue
-            constraints = [c for c in model.constraints() if len(c.groups) > 1
-                           and set(c.groups) & set(kept)
-                           and set(c.groups) <= set(kept) | set(assignment)
-                           and len(set(c.groups) & set(kept)) > 1]
-            if not constraints:
-                continue
-            if not any(_meets(model, scene, {**assignment, **dict(zip(kept, objects))},
-                              constraints)
-                       for objects in product(*(fitting[g] for g in kept))):
-                refused.append(kept)
-    return tuple(refused)
-
-
-def _judge(model: TaskModel, scene: Scene, assignment: Mapping[str, int],
-           doubts: Sequence[str], candidates: Mapping[str, Sequence[int]]
-           ) -> tuple[tuple[str, ...], tuple[tuple[str, ...], ...]]:
-    needs = []
-    fitting = {}
-    for about in doubts:
-        if about in model.groups:
-            fitting[about] = _fitting(model, scene, assignment, about, candidates[about])
-            if not fitting[about]:
+            constraint = model.constraint(about)
+            if not constraint.holds(scene, tuple(assignment[g] for g in constraint.groups),
+                                    model.config):
                 needs.append(about)
-            continue
-        constraint = model.constraint(about)
-        objects = tuple(assignment[g] for g in constraint.groups)
-        if not constraint.holds(scene, objects, model.config):
-            needs.append(about)
-    possible = {g: objects for g, objects in fitting.items() if objects}
-    return tuple(needs), _together(model, scene, assignment, possible)
+        return tuple(needs), self._together(assignment, possible)
+
+    def _together(self, assignment: Mapping[str, int],
+                  fitting: Mapping[str, list[int]]) -> tuple[tuple[str, ...], ...]:
+        """The smallest sets of dropped groups, each possible alone, that no objects can
+        take at once (kept together their constraints on one another fail)."""
+        refused: list[tuple[str, ...]] = []
+        names = sorted(fitting)
+        for size in range(2, len(names) + 1):
+            for kept in combinations(names, size):
+                if any(set(r) <= set(kept) for r in refused):
+                    continue
+                constraints = [c for c in self.joint if len(set(c.groups) & set(kept)) > 1
+                               and set(c.groups) <= set(kept) | set(assignment)]
+                if constraints and not any(
+                        _meets(self.model, self.scene,
+                               {**assignment, **dict(zip(kept, objects))}, constraints)
+                        for objects in product(*(fitting[g] for g in kept))):
+                    refused.append(kept)
+        return tuple(refused)
 
 
 def _judged(model: TaskModel, scene: Scene, limit: int) -> tuple[list[_Judged], bool]:
@@ -210,16 +220,14 @@ def _judged(model: TaskModel, scene: Scene, limit: int) -> tuple[list[_Judged], 
     whether they are all of them."""
     from .reproduce.solving import enumerate_groupings
 
-    doubts = open_doubts(model)
-    loosest = without(model, doubts)
+    loosest = without(model, open_doubts(model))
     found = enumerate_groupings(loosest, scene, limit=limit)
     groups = loosest.object_groups
-    candidates = {about: _candidates(model, scene, about) for about in doubts
-                  if about in model.groups}
+    doubts = _Doubts.of(model, scene, groups)
     judged = []
     for row in found.indices():
         indices = dict(zip(groups, (int(i) for i in row)))
-        needs, together = _judge(model, scene, indices, doubts, candidates)
+        needs, together = doubts.judge(indices)
         judged.append(_Judged({g: scene.object_ids[i] for g, i in indices.items()},
                               needs, together))
     return judged, found.complete
