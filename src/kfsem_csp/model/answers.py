@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING, Any
 
 from ..errors import KfsemError
 from .constraints.base import thawed
+from .constraints.registry import edge_kind
 
 if TYPE_CHECKING:
     from .task_model import TaskModel
@@ -164,23 +165,27 @@ def _close_chains(document: dict[str, Any], group: str, gone: list[dict]) -> lis
         gone.extend(e for e in links if e not in gone)
         rest = [g for g in chain if g != group]
         relinked.extend({**links[0], "source": a, "target": b, "chain": rest,
-                         "key": f"{kind}:{a}-{b}:{attribute}"} for a, b in zip(rest, rest[1:]))
+                         "key": _link_key(links[0], a, b)} for a, b in zip(rest, rest[1:]))
     return relinked
 
 
-def _first_links(removed: dict[str, list]) -> dict[str, str]:
+def _link_key(edge: Mapping[str, Any], source: str, target: str) -> str:
+    """The key of ``edge``'s kind between other groups (as the model file demands it)."""
+    return edge_kind(edge["kind"]).json_key(source, target, edge)
+
+
+def _first_links(removed: Mapping[str, list], document: Mapping[str, Any]) -> dict[str, str]:
     """Old first-link key -> new, for the chains a dropped group closed up (a chain's doubt
     is named by its first link)."""
-    new_first: dict[tuple[str, Any], dict[tuple[str, ...], dict]] = {}
-    for link in removed.get("relinked", ()):
-        new_first.setdefault((link["kind"], link["attribute"]), {})[tuple(link["chain"])] = link
-    renamed: dict[str, str] = {}
+    present = {n["id"] for n in document["nodes"]}
+    renamed = {}
     for edge in removed.get("edges", ()):
         chain = edge.get("chain")
-        if chain and edge["source"] == chain[0] and edge["target"] == chain[1]:
-            for rest, link in new_first.get((edge["kind"], edge.get("attribute")), {}).items():
-                if set(rest) < set(chain) and link["source"] == rest[0]:
-                    renamed[edge["key"]] = link["key"]
+        if not chain or [edge["source"], edge["target"]] != list(chain[:2]):
+            continue
+        rest = [g for g in chain if g in present]
+        if 2 <= len(rest) < len(chain):
+            renamed[edge["key"]] = _link_key(edge, rest[0], rest[1])
     return renamed
 
 
@@ -188,7 +193,7 @@ def _doubts_left(graph: dict[str, Any], document: dict[str, Any], removed: dict[
                  settled: Collection[str]) -> None:
     """The graph's doubtful list after a removal: settled ones and those removed gone, a
     closed-up chain's doubt named by its new first link."""
-    renamed = _first_links(removed)
+    renamed = _first_links(removed, document)
     doubtful = [{**d, "about": renamed.get(d["about"], d["about"])}
                 for d in graph.get("doubtful", ()) if d["about"] not in settled]
     graph["doubtful"] = [d for d in doubtful if _still_there(document, d["about"])]
