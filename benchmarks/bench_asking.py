@@ -233,15 +233,15 @@ def ask_scenes(session: Session, probes: Sequence[Scored], judge: Judge) -> None
     it (``kfsem ask``'s "skip") and takes the scene's next question.
     """
     for probe in probes:
-        skipped: set[tuple[str, ...]] = set()
+        skipped: set[tuple] = set()
         while session.budget_left and (groups := role_groups(session.model, session.spec)):
             asked = [q for q in kf.questions(session.model, scene=probe.scene)
-                     if (*q.abouts, *q.grouping.values()) not in skipped]
+                     if q.identity not in skipped]
             if not asked:
                 break
             shown = tuple(asked[0].grouping[g] for g in groups)
             if shown in judge(session.model, probe.scene):
-                skipped.add((*asked[0].abouts, *asked[0].grouping.values()))
+                skipped.add(asked[0].identity)
                 continue
             session.answer(asked[0], shown in probe.intended, "scene")
 

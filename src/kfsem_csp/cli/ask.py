@@ -61,11 +61,6 @@ def _file_answers(path: str, model: TaskModel) -> dict[str, bool]:
     return found
 
 
-def _asked_as(question: Question) -> tuple:
-    """What makes a question the same one again: its doubts and the grouping it shows."""
-    return question.abouts, tuple(question.grouping.items())
-
-
 def _reply(question: Question, number: int) -> bool | None | str:
     """The teacher's reply from standard input: True, False, None (skip) or "stop"."""
     print(f"[{number}] {question.sentence}")
@@ -91,17 +86,17 @@ def _ask(args: argparse.Namespace) -> int:
     model = _read(args.model, load_model, _model_text)
     asked = _asker(args, model)
     scripted = None if args.answers is None else _file_answers(args.answers, model)
-    settled: set[tuple] = set()  # answered or skipped: not asked again
+    settled: set[tuple] = set()  # identities answered or skipped: not asked again
     kept = dropped = skipped = 0
     with _reader_may_close():
         while True:
-            pending = [q for q in asked(model) if _asked_as(q) not in settled]
+            pending = [q for q in asked(model) if q.identity not in settled]
             if scripted is not None:
                 pending = [q for q in pending if q.about in scripted]
             if not pending:
                 break
             question = pending[0]
-            settled.add(_asked_as(question))
+            settled.add(question.identity)
             reply = (scripted[question.about] if scripted is not None
                      else _reply(question, len(settled)))
             if reply == "stop":

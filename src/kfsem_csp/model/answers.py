@@ -77,6 +77,12 @@ class Question:
         """Everything the question is about: ``about`` and ``also``."""
         return (self.about, *self.also)
 
+    @property
+    def identity(self) -> tuple[tuple[str, ...], tuple[tuple[str, str], ...]]:
+        """What makes a question the same one when asked again: its doubts and the grouping
+        it shows (its words and ranking may change as others are answered)."""
+        return self.abouts, tuple(self.grouping.items())
+
     def keeps(self, yes: bool) -> bool:
         """Whether answering ``yes`` keeps the constraint (all of them, for ``also``)."""
         return yes if not self.grouping else not yes
