@@ -228,7 +228,8 @@ class Solution(Worded):
     #: answer is the same either way.
     decided_by: str | None = field(default=None, compare=False)
     #: How many readings of the demonstrations accept the grouping, when asked for
-    #: (:func:`~kfsem_csp.plausible_groupings`, ``solve(..., plausibility=True)``).
+    #: (:func:`~kfsem_csp.plausible_groupings`, :func:`kfsem_csp.asking.with_plausibility`,
+    #: ``kfsem solve --plausibility``).
     plausibility: Plausibility | None = None
 
     @property
