@@ -141,6 +141,8 @@ def test_plausibility_counts_the_readings_that_accept_each_grouping(red_cubes):
     strict = with_plausibility(model, scene, kf.solve(model, scene))
     assert strict.plausibility.share == 1.0
     assert strict.to_dict()["plausibility"]["readings"] == first.plausibility.readings
+    # the readings counted once, by the listed groupings, give the same
+    assert with_plausibility(model, scene, kf.solve(model, scene), plausible=listed) == strict
 
 
 def test_dropping_a_situational_group_leaves_a_gap_the_file_accepts(tmp_path):

@@ -372,10 +372,16 @@ def _solutions(model: TaskModel, scene: Scene, judged: Sequence[_Judged]) -> Ite
     yield from maker.solutions_of_rows(rows)
 
 
-def with_plausibility(model: TaskModel, scene: Scene, solution: Solution) -> Solution:
+def with_plausibility(model: TaskModel, scene: Scene, solution: Solution, *,
+                      plausible: Sequence[Solution] | None = None) -> Solution:
     """``solution`` (a grouping the learned model accepts, or none) with its plausibility:
-    every reading that matters on this scene accepts a grouping of the learned model."""
+    every reading that matters on this scene accepts a grouping of the learned model.
+    ``plausible``: the scene's :func:`plausible_groupings`, when at hand (they count the
+    readings already)."""
     if not solution.feasible:
         return solution
+    if plausible and plausible[0].plausibility is not None:
+        readings = plausible[0].plausibility.readings
+        return replace(solution, plausibility=Plausibility(readings, readings))
     judged, _ = _judged(model, scene, COUNT_LIMIT)
     return replace(solution, plausibility=_plausibility(_Judged({}, ()), _matter(judged)))

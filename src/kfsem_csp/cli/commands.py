@@ -161,8 +161,9 @@ def _solve(args: argparse.Namespace) -> int:
     alternatives: list[Solution] = []
     if args.plausibility:
         from ..asking import plausible_groupings, with_plausibility
-        solution = with_plausibility(model, scene, solution)
-        alternatives = [s for s in plausible_groupings(model, scene)
+        plausible = plausible_groupings(model, scene)
+        solution = with_plausibility(model, scene, solution, plausible=plausible)
+        alternatives = [s for s in plausible
                         if s.plausibility is not None and s.plausibility.needs]
     with _reader_may_close():
         if messages is not None:
