@@ -110,3 +110,19 @@ def test_plausibility_with_a_list_of_groupings_is_a_usage_error(files, capsys):
         main(["solve", str(model), str(blue), "--plausibility", "--all"])
     assert stopped.value.code == 2
     assert "--plausibility" in capsys.readouterr().err
+
+
+def test_a_grouping_two_doubtful_groups_refuse_only_together_is_an_alternative(tmp_path, capsys):
+    # serving's c5 and c6 both doubtful: on scene1 one grouping needs no doubt dropped, yet
+    # the readings that keep both groups refuse it (their objects cannot agree in colour)
+    document = kf.load_model("models/serving.json").to_dict()
+    document["graph"]["doubtful"].append({"about": "c6", "chance": 0.5})
+    model = tmp_path / "serving.json"
+    kf.save_model(kf.model_from_dict(document), model)
+    code, text, _ = run(capsys, "solve", model, "instances/serving/scenes/scene1.json",
+                        "--plausibility", "--json")
+    assert code == 0
+    alternatives = json.loads(text)["alternatives"]
+    joint = [a for a in alternatives if a["plausibility"]["together"] == [["c5", "c6"]]]
+    assert joint and not joint[0]["plausibility"]["needs"]
+    assert all(a["plausibility"]["share"] < 1 for a in alternatives)

@@ -164,7 +164,7 @@ def _solve(args: argparse.Namespace) -> int:
         plausible = plausible_groupings(model, scene)
         solution = with_plausibility(model, scene, solution, plausible=plausible)
         alternatives = [s for s in plausible
-                        if s.plausibility is not None and s.plausibility.needs]
+                        if s.plausibility is not None and s.plausibility.share < 1]
     with _reader_may_close():
         if messages is not None:
             print(json.dumps(messages, indent=1))
