@@ -53,6 +53,18 @@ def test_demonstrations_that_change_nothing_are_refused():
         learn(demonstrations_from_dict(json.loads(json.dumps(document))))
 
 
+def test_demonstrations_that_cannot_be_grouped_are_refused_naming_their_file(tmp_path):
+    """Found by tests/test_fuzz_cli.py: a 'held' flag lost from one keyframe drops the grasp,
+    and the message named the demonstrations but not the file they are in."""
+    document = json.loads((ROOT / "instances" / "stacking" / "demonstrations.json").read_text())
+    del document["demonstrations"][1]["keyframes"][2]["objects"][0]["held"]
+    path = tmp_path / "demos.json"
+    path.write_text(json.dumps(document))
+    with pytest.raises(InconsistentDemonstrationsError,
+                       match=f"^file '{path}': The demonstrations keep different numbers"):
+        learn(load_demonstrations(path))
+
+
 def test_learn_takes_a_demonstration_set_and_says_how_to_get_one():
     with pytest.raises(KfsemError, match=r"learn\(\) takes a DemonstrationSet, got dict; read a "
                                          r"file with kfsem_csp.load_demonstrations"):

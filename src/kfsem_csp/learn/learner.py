@@ -214,14 +214,21 @@ def learn(demonstrations: DemonstrationSet, *, config: LearningConfig | None = N
             f"learn() takes a DemonstrationSet, got {type(demonstrations).__name__}; "
             "read a file with kfsem_csp.load_demonstrations(path) first")
     config = config or LearningConfig()
-    kept = [reduce_demonstration(demo, i, config)
-            for i, demo in enumerate(demonstrations.demonstrations)]
-    if all(len(frames) == 1 for frames in kept):
-        raise InconsistentDemonstrationsError(
-            "no demonstration changes anything: in every one, each keyframe after the first "
-            "grasps, releases and changes no object, so there is no task to learn. Record "
-            "the keyframes where the robot grasps or releases an object (gripper closed or "
-            "open, or objects marked held) or where an attribute changes.")
-    groups = group_keyframes(demonstrations, kept, config)
+    try:
+        kept = [reduce_demonstration(demo, i, config)
+                for i, demo in enumerate(demonstrations.demonstrations)]
+        if all(len(frames) == 1 for frames in kept):
+            raise InconsistentDemonstrationsError(
+                "no demonstration changes anything: in every one, each keyframe after the "
+                "first grasps, releases and changes no object, so there is no task to learn. "
+                "Record the keyframes where the robot grasps or releases an object (gripper "
+                "closed or open, or objects marked held) or where an attribute changes.")
+        groups = group_keyframes(demonstrations, kept, config)
+    except InconsistentDemonstrationsError as error:
+        if demonstrations.source is None:
+            raise
+        # The reasons name demonstrations and keyframes; the file they are in comes first.
+        raise InconsistentDemonstrationsError(f"file '{demonstrations.source}': {error}",
+                                              place=error.place) from None
     situational = find_situational_groups(demonstrations, groups, config)
     return TaskModel(_build_graph(demonstrations, config, groups, situational))
