@@ -705,6 +705,9 @@ class Explanation(Worded):
     def lines(self) -> Iterator[str]:
         """That no grouping exists (and how sure that is), each reason, the closest
         candidates."""
+        if self.status is SolveStatus.FEASIBLE:
+            yield "  a grouping exists; nothing to explain"
+            return
         if self.status is SolveStatus.UNKNOWN:
             yield "  no grouping exists, but the time limit came before an explanation:"
         elif not self.minimal:
@@ -963,6 +966,12 @@ class LearningReport:
     #: how many constraints or situational groups chance alone could have shown (the
     #: model's doubts, :mod:`kfsem_csp.asking`)
     doubtful: int = 0
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready (``kfsem serve``'s learning responses)."""
+        return {"demonstrations": self.demonstrations, "support": dict(self.support),
+                "warnings": list(self.warnings), "suggestions": list(self.suggestions),
+                "doubtful": self.doubtful}
 
     def lines(self) -> list[str]:
         """The report as lines for an operator."""

@@ -12,23 +12,14 @@ from pathlib import Path
 from typing import Any
 
 from ..config import LearningConfig
-from ..errors import InputFormatError, KfsemError
-from ..io.document_checks import show as _shown
-from ..io.inputs import (
-    DEMONSTRATIONS_FORMAT,
-    SCENE_FORMAT,
-    _read_json,
-    demonstrations_from_dict,
-    load_demonstrations,
-    load_scene,
-    parse_document,
-    scene_from_dict,
-)
-from ..io.model_file import load_model, model_from_dict, save_model
+from ..errors import KfsemError
+from ..io.inputs import _read_json, load_demonstrations, load_scene, parse_document
+from ..io.model_file import load_model, save_model
 from ..io.outputs import refuse_existing
+from ..io.validation import document_summary
 from ..learn.learner import learn
 from ..model.describe import model_summary
-from ..model.task_model import MODEL_FORMAT, TaskModel
+from ..model.task_model import TaskModel
 from ..records import DemonstrationSet, Scene
 from ..results import Solution, SolveStatus
 from .console import (
@@ -312,13 +303,6 @@ def _demo(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-_KNOWN_FORMATS = (DEMONSTRATIONS_FORMAT, SCENE_FORMAT, MODEL_FORMAT)
-
-
-def _counted(n: int, what: str) -> str:
-    return f"{n} {what}{'' if n == 1 else 's'}"
-
-
 def _validated(path: str) -> str:
     """The report line of one valid file; the loader's KfsemError when it is not valid.
 
@@ -327,29 +311,7 @@ def _validated(path: str) -> str:
     """
     data, source = _read(path, _read_json, lambda text: (parse_document(text, _STDIN), _STDIN))
     shown = source.encode("utf-8", "backslashreplace").decode("utf-8")  # a name from any bytes
-    fmt = data.get("format") if isinstance(data, dict) else None
-    if fmt == DEMONSTRATIONS_FORMAT:
-        demos = demonstrations_from_dict(data, source=source)
-        keyframes = sum(d.n_keyframes for d in demos.demonstrations)
-        detail = (f"{_counted(len(demos.demonstrations), 'demonstration')}, "
-                  f"{_counted(keyframes, 'keyframe')}, "
-                  f"{_counted(len(demos.attributes), 'attribute')}")
-    elif fmt == SCENE_FORMAT:
-        detail = _counted(scene_from_dict(data, source=source).n_objects, "object")
-    elif fmt == MODEL_FORMAT:
-        model = model_from_dict(data, source=source)
-        detail = (f"{_counted(len(model.groups), 'group')}, "
-                  f"{_counted(len(tuple(model.constraints())), 'constraint')}")
-    else:
-        known = ", ".join(_KNOWN_FORMATS)
-        if not isinstance(data, dict):
-            problem = f"is {_shown(data)}, not a JSON object, so it is no kfsem file"
-        elif "format" not in data:
-            problem = "has no 'format' field"
-        else:
-            problem = f"has the format {_shown(fmt)}, which this version of kfsem-csp does not read"
-        raise InputFormatError(f"file '{shown}' {problem}. kfsem validate reads the formats "
-                               f"{known}: give the file's kind in its 'format' field")
+    fmt, detail = document_summary(data, source, shown)
     return f"{shown}: valid {fmt} ({detail})"
 
 
