@@ -34,13 +34,13 @@ def modules_of(package: str) -> set[str]:
     found = {p.stem for p in folder.glob("*.py") if p.stem != "__init__"}
     found |= {p.parent.name for p in folder.glob("*/__init__.py")
               if package or p.parent.name not in ("io", "learn", "model", "reproduce",
-                                                 "schemas", "verify")}
+                                                 "schemas", "service", "verify")}
     return found
 
 
 def test_the_module_table_lists_every_module():
     table = module_table()
-    assert set(table) == {"", "io", "learn", "model", "reproduce", "verify"}
+    assert set(table) == {"", "io", "learn", "model", "reproduce", "service", "verify"}
     for package, (modules, _) in table.items():
         assert named(modules) == modules_of(package), package or "top level"
 

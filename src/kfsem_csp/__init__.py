@@ -47,7 +47,7 @@ from .errors import (
 )
 from .io.inputs import demonstrations_from_dict, load_demonstrations, load_scene, scene_from_dict
 from .io.model_file import load_model, model_from_dict, save_model
-from .io.model_store import ModelStore, StoreError
+from .io.model_store import MissingModelError, ModelStore, StoreError
 from .learn.learner import learn
 from .model.answers import Question
 from .model.constraints import Constraint
@@ -99,6 +99,7 @@ __all__ = [
     "InputFormatError",
     "KfsemError",
     "LearningConfig",
+    "MissingModelError",
     "ModelFileError",
     "ModelStore",
     "ObjectiveError",

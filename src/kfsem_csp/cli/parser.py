@@ -15,6 +15,7 @@ from .commands import _batch, _demo, _explain, _learn, _show, _solve, _validate
 from .console import EXIT_BAD_INPUT
 from .import_bag import _REST_SECONDS, _import_bag
 from .options import _ORIGIN
+from .serve import add_serve
 
 
 class _Parser(argparse.ArgumentParser):
@@ -466,6 +467,7 @@ def _parser() -> argparse.ArgumentParser:
     _add_import_bag(commands)
     _add_bag_info(commands)
     _add_batch(commands)
+    add_serve(commands, _positive_int, _positive_seconds)
     demo = commands.add_parser("demo", help="learn and reproduce every bundled instance")
     demo.add_argument("--instances", default=None,
                       help="folder of task folders (default: the bundled instances)")

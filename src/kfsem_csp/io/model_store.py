@@ -23,7 +23,7 @@ from ..model.task_model import TaskModel
 from .model_file import load_model, model_text
 from .outputs import write_bytes_new
 
-__all__ = ["ModelStore", "StoreError", "StoredVersion"]
+__all__ = ["MissingModelError", "ModelStore", "StoreError", "StoredVersion"]
 
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]{0,63}")
 _VERSION = re.compile(r"v(\d{4,})\.json")
@@ -31,6 +31,14 @@ _VERSION = re.compile(r"v(\d{4,})\.json")
 
 class StoreError(KfsemError):
     """A model name the store refuses, or a version it does not hold."""
+
+
+class MissingModelError(StoreError):
+    """The store holds no model ``name``, or not its version ``version`` (None: none at all)."""
+
+    def __init__(self, message: str, name: str, version: int | None = None) -> None:
+        super().__init__(message)
+        self.name, self.version = name, version
 
 
 @dataclass(frozen=True)
@@ -107,12 +115,12 @@ class ModelStore:
         """Where version ``version`` of ``name`` is (the newest when None)."""
         saved = self.versions(name)
         if not saved:
-            raise StoreError(f"the store '{self.root}' holds no model named {name!r}; it holds: "
-                             f"{', '.join(self.names()) or 'none'}")
+            raise MissingModelError(f"the store '{self.root}' holds no model named {name!r}; it "
+                                    f"holds: {', '.join(self.names()) or 'none'}", name)
         chosen = saved[-1] if version is None else version
         if chosen not in saved:
-            raise StoreError(f"model {name!r} has no version {version!r}; its versions are "
-                             f"{', '.join(map(str, saved))}")
+            raise MissingModelError(f"model {name!r} has no version {version!r}; its versions "
+                                    f"are {', '.join(map(str, saved))}", name, version)
         return StoredVersion(name, chosen, self._folder(name) / _file_name(chosen))
 
     def _folder(self, name: str) -> Path:

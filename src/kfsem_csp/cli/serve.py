@@ -1,0 +1,105 @@
+"""``kfsem serve``: the JSON API and the operator's console over a model store
+(the ``serve`` extra: Starlette and uvicorn; docs/service.md).
+
+Binds 127.0.0.1 unless told otherwise, and refuses any other address without a token
+(``--token`` or the environment variable ``KFSEM_TOKEN``). Once the workers are warm and
+the socket is listening it prints ``listening on http://HOST:PORT`` (the port the system
+gave for ``--port 0``) and serves until interrupted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ipaddress
+import os
+import socket
+from typing import Any
+
+from ..errors import KfsemError
+from .console import EXIT_OK
+
+__all__ = ["TOKEN_VARIABLE", "_serve"]
+
+TOKEN_VARIABLE = "KFSEM_TOKEN"
+
+
+def _loopback(host: str) -> bool:
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+def _listening(host: str, port: int) -> socket.socket:
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    sock = socket.socket(family, socket.SOCK_STREAM)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    try:
+        sock.bind((host, port))
+    except OSError as error:
+        sock.close()
+        raise KfsemError(f"cannot listen on {host}:{port}: {error.strerror or error}; "
+                         "choose another --port (0: any free one) or --host") from None
+    sock.listen(128)
+    return sock
+
+
+def _serve(args: argparse.Namespace) -> int:
+    try:
+        import uvicorn
+
+        from ..service.app import Settings, create_app
+    except ImportError as error:
+        raise KfsemError(f"kfsem serve needs the serve extra ({error.name} is missing): "
+                         "pip install 'kfsem-csp[serve]'") from None
+    token = args.token or os.environ.get(TOKEN_VARIABLE) or None
+    if not _loopback(args.host) and token is None:
+        raise KfsemError(f"--host {args.host} lets other machines in: give a token (--token "
+                         f"or the environment variable {TOKEN_VARIABLE}) that every request "
+                         "must carry, or keep the default --host 127.0.0.1")
+    settings = Settings(store=args.store, token=token, workers=args.workers,
+                        time_limit=args.time_limit, max_body=args.max_body)
+    sock = _listening(args.host, args.port)
+    host, port = sock.getsockname()[:2]
+    shown = f"[{host}]" if ":" in host else host
+    config = uvicorn.Config(create_app(settings), log_level=args.log_level, access_log=False,
+                            timeout_graceful_shutdown=5)
+    server = uvicorn.Server(config)
+
+    original_startup = server.startup
+
+    async def startup(sockets: list[socket.socket] | None = None) -> None:
+        await original_startup(sockets=sockets)  # runs the lifespan: the workers are warm
+        print(f"listening on http://{shown}:{port} (store {args.store}, {args.workers} "
+              f"worker{'s' if args.workers != 1 else ''}"
+              f"{', token required' if token else ''})", flush=True)
+
+    server.startup = startup  # type: ignore[method-assign]
+    server.run(sockets=[sock])
+    return EXIT_OK if server.started else 1
+
+
+def add_serve(commands: Any, positive_int: Any, seconds: Any) -> None:
+    """Add ``kfsem serve`` and its options to the subcommands."""
+    serve = commands.add_parser("serve", help="the JSON API and the operator's console in a "
+                                "browser (needs the serve extra)")
+    serve.add_argument("--store", default="kfsem-store", help="the folder of stored models, "
+                       "one version per file, never overwritten (default: ./kfsem-store)")
+    serve.add_argument("--host", default="127.0.0.1", help="the address to listen on "
+                       "(default 127.0.0.1: this machine only; any other needs a token)")
+    serve.add_argument("--port", type=int, default=8000, help="the port (default 8000; 0: "
+                       "any free one, printed)")
+    serve.add_argument("--token", default=None, help="require 'Authorization: Bearer TOKEN' "
+                       f"on every /api request (default: the environment's {TOKEN_VARIABLE})")
+    serve.add_argument("--workers", type=positive_int, default=2, help="worker processes "
+                       "(default 2); more requests wait for a free one")
+    serve.add_argument("--time-limit", type=seconds, default=30.0, metavar="SECONDS",
+                       help="the most a request may take (default 30); one cut there answers "
+                            "status unknown")
+    serve.add_argument("--max-body", type=positive_int, default=64 * 2**20, metavar="BYTES",
+                       help="the largest request body (default 64 MiB)")
+    serve.add_argument("--log-level", default="warning",
+                       choices=["critical", "error", "warning", "info", "debug"])
+    serve.set_defaults(run=_serve)

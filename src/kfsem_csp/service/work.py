@@ -1,0 +1,413 @@
+"""What one request of ``kfsem serve`` does, in a worker process: from its body and
+parameters to its response, with nothing shared between requests but the model store.
+
+Every body is read as the library reads a file: the strict JSON reader, then the shipped
+JSON Schema of the format it must be (:mod:`kfsem_csp.schemas`, compiled by
+``fastjsonschema``), then
+the loader of that format, which stays the reference (it checks what a schema cannot say).
+A bad body raises a :class:`~kfsem_csp.KfsemError` naming the place; :func:`perform` turns
+it into a 4xx response. Models are read from the store by name and version; a version never
+changes once written, so each worker keeps the last ones it read.
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Callable, Mapping
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+from ..config import LearningConfig
+from ..errors import KfsemError, Place
+from ..io.inputs import demonstrations_from_dict, parse_document, scene_from_dict
+from ..io.json_text import JsonTextProblem, decode_utf8
+from ..io.model_file import model_from_dict
+from ..io.model_store import MissingModelError, ModelStore
+from ..io.validation import KNOWN_FORMATS, document_summary
+from ..model.answers import Question
+from ..model.task_model import TaskModel
+from ..records import DemonstrationSet, Scene
+from ..results import Solution, SolveStatus
+
+__all__ = ["BadRequest", "Request", "Response", "perform"]
+
+#: The operations a request may ask for, each a function of a :class:`Request`.
+OPERATIONS: dict[str, Callable[[Request], Response]] = {}
+
+
+class BadRequest(KfsemError):
+    """A request the service refuses: a parameter out of range, a body of the wrong kind."""
+
+
+@dataclass(frozen=True)
+class Request:
+    """One request, as the worker is sent it (picklable): which operation, on which model,
+    with the body's bytes and the query's parameters (already checked by the app)."""
+
+    operation: str
+    store: str
+    name: str | None = None
+    version: int | None = None
+    body: bytes = b""
+    params: Mapping[str, Any] = field(default_factory=dict)
+    time_limit: float | None = None
+
+
+@dataclass(frozen=True)
+class Response:
+    """The HTTP status and the JSON document of a response."""
+
+    status: int
+    document: dict[str, Any]
+
+
+def operation(name: str) -> Callable[[Callable[[Request], Response]], Callable[[Request], Response]]:
+    def register(function: Callable[[Request], Response]) -> Callable[[Request], Response]:
+        OPERATIONS[name] = function
+        return function
+    return register
+
+
+def error_document(error: KfsemError) -> dict[str, Any]:
+    """``{"error": {"type", "message", "place"}}``: the error's class, its message and
+    where in the input it is (the fields of :class:`~kfsem_csp.errors.Place` that are set)."""
+    place = getattr(error, "place", None)
+    where: dict[str, Any] = {}
+    if isinstance(place, Place):
+        where = {key: (list(value) if isinstance(value, tuple) else str(value)
+                       if key == "file" else value)
+                 for key, value in asdict(place).items()
+                 if key in ("file", "demonstration", "keyframe", "object_id", "field", "parts")
+                 and value not in (None, ())}
+    return {"error": {"type": type(error).__name__, "message": str(error), "place": where}}
+
+
+def refusal(error: KfsemError) -> Response:
+    """The 4xx of a KfsemError: 404 for a model or version the store does not hold (worded
+    without the store's folder or its other models: a client needs neither), else 400."""
+    if isinstance(error, MissingModelError):
+        missing = f"no model named {error.name!r}" if error.version is None else \
+            f"model {error.name!r} has no version {error.version}"
+        reworded = MissingModelError(f"there is {missing}; GET /api/models lists the models and "
+                                     "their versions", error.name, error.version)
+        return Response(404, error_document(reworded))
+    return Response(400, error_document(error))
+
+
+def internal(error: Exception) -> Response:
+    """A 500 for a bug: its class and message, and what to do (the worker goes on)."""
+    return Response(500, {"error": {"type": "InternalError", "message": (
+        f"internal error ({type(error).__name__}: {error}); please report it with the "
+        "request that caused it"), "place": {}}})
+
+
+def perform(request: Request) -> Response:
+    """The response to ``request``: its operation's, or a 4xx carrying the KfsemError."""
+    try:
+        return OPERATIONS[request.operation](request)
+    except KfsemError as error:
+        return refusal(error)
+
+
+# ------------------------------------------------------------------------------ bodies
+
+@functools.cache
+def _validator(name: str) -> Callable[[Any], Any]:
+    """The shipped schema ``name`` compiled to Python (fastjsonschema): 30 times faster than
+    jsonschema on a 10,000-object scene (0.3 s against 8.5 s), and on every mutated and valid
+    file of the schema tests its verdict is jsonschema's (tests/test_service.py)."""
+    import fastjsonschema
+
+    from .. import schemas
+
+    validate: Callable[[Any], Any] = fastjsonschema.compile(schemas.schema(name))
+    return validate
+
+
+def _document(body: bytes, what: str) -> Any:
+    """The JSON document of a request body, read as strictly as a file."""
+    try:
+        text = decode_utf8(body)
+    except JsonTextProblem:
+        raise BadRequest(f"the request body is not UTF-8 text; send {what} as UTF-8 JSON") \
+            from None
+    return parse_document(text, "request body")
+
+
+def _parts(path: Any) -> tuple[str, ...]:
+    """fastjsonschema's path (``["data", "objects", "3"]``) as the document's parts."""
+    return tuple(str(p) for p in list(path)[1:])
+
+
+def checked(document: Any, schema_name: str) -> None:
+    """Raise a :class:`BadRequest` naming the place where ``document`` breaks the shipped
+    JSON Schema ``schema_name``."""
+    import fastjsonschema
+
+    try:
+        _validator(schema_name)(document)
+    except fastjsonschema.JsonSchemaValueException as error:
+        parts = _parts(error.path)
+        words = error.message.removeprefix(error.name or "").strip() or error.message
+        raise BadRequest(f"request body: at {'/'.join(parts) or '(the document)'}: {words} "
+                         f"(the {schema_name} JSON Schema, docs/formats.md)",
+                         place=Place(header="request body", parts=parts)) from None
+
+
+def _body(request: Request, schema_name: str, what: str) -> Any:
+    document = _document(request.body, what)
+    checked(document, schema_name)
+    return document
+
+
+def scene_of(request: Request) -> Scene:
+    return scene_from_dict(_body(request, "scene", "a kfsem.scene/1 document"),
+                           source="request body")
+
+
+def demonstrations_of(request: Request) -> DemonstrationSet:
+    return demonstrations_from_dict(_body(request, "demonstrations",
+                                          "a kfsem.demonstrations/1 document"),
+                                    source="request body")
+
+
+# ------------------------------------------------------------------------------ models
+
+@functools.lru_cache(maxsize=32)
+def _stored_model(path: str) -> TaskModel:
+    from ..io.model_file import load_model
+
+    return load_model(path)
+
+
+def model_of(request: Request) -> tuple[TaskModel, int]:
+    """The requested version of the model (the newest when none) and its number."""
+    assert request.name is not None
+    stored = ModelStore(request.store).version(request.name, request.version)
+    return _stored_model(str(stored.path)), stored.version
+
+
+def _saved(request: Request, model: TaskModel, **more: Any) -> Response:
+    assert request.name is not None
+    stored = ModelStore(request.store).save(request.name, model)
+    return Response(201, {"name": stored.name, "version": stored.version,
+                          "doubtful": list(model.doubtful), **more})
+
+
+@operation("put_model")
+def _put_model(request: Request) -> Response:
+    model = model_from_dict(_body(request, "model", "a kfsem.model/1 document"),
+                            source="request body")
+    return _saved(request, model)
+
+
+@operation("learn")
+def _learn(request: Request) -> Response:
+    from ..learn.learner import learn
+    from ..learn.report import learning_report
+
+    demonstrations = demonstrations_of(request)
+    config = LearningConfig.paper() if request.params.get("paper") else None
+    model = learn(demonstrations, config=config)
+    report = learning_report(model, demonstrations)
+    return _saved(request, model, report=report.to_dict(),
+                  report_text=list(report.lines()))
+
+
+@operation("report")
+def _report(request: Request) -> Response:
+    from ..learn.report import learning_report
+
+    model, version = model_of(request)
+    report = learning_report(model)
+    return Response(200, {"name": request.name, "version": version, "report": report.to_dict(),
+                          "report_text": list(report.lines())})
+
+
+# ------------------------------------------------------------------------------ scenes
+
+def _reply(request: Request, version: int, **parts: Any) -> Response:
+    return Response(200, {"name": request.name, "version": version, **parts})
+
+
+def _ros(solution: Solution, scene: Scene, approach: float | None) -> dict[str, Any] | None:
+    """The targets in ROS field layout, stamped with the scene's time (0 without one:
+    ROS reads a zero stamp as "the latest", which is what a robot acting now wants)."""
+    from ..io.bag_writing import ros_messages
+
+    if not solution.feasible or not solution.targets:
+        return None
+    return ros_messages(solution, start_time_ns=scene.stamp_ns or 0, approach=approach)
+
+
+@operation("solve")
+def _solve(request: Request) -> Response:
+    from ..reproduce.solving import solve
+
+    model, version = model_of(request)
+    scene = scene_of(request)
+    solution = solve(model, scene, time_limit=request.time_limit)
+    if request.params.get("plausibility") and solution.feasible:
+        from ..asking import with_plausibility
+
+        solution = with_plausibility(model, scene, solution)
+    approach = request.params.get("approach")
+    return _reply(request, version, solution=solution.to_dict(approach),
+                  ros=_ros(solution, scene, approach), text=_solution_text(solution, model, scene,
+                                                                           approach))
+
+
+def _solution_text(solution: Solution, model: TaskModel, scene: Scene,
+                   approach: float | None) -> list[str]:
+    if solution.feasible:
+        return list(solution.lines(model, scene, approach))
+    if solution.explanation is not None:
+        return list(solution.explanation.lines())
+    return ["  no answer: the time limit came before a grouping was found or ruled out"]
+
+
+@operation("groupings")
+def _groupings(request: Request) -> Response:
+    offset, limit = int(request.params.get("offset", 0)), int(request.params.get("limit", 20))
+    model, version = model_of(request)
+    scene = scene_of(request)
+    if request.params.get("plausible"):
+        from ..asking import plausible_groupings
+
+        found = plausible_groupings(model, scene)
+        page, complete, status = found[offset:offset + limit], offset + limit >= len(found), \
+            SolveStatus.FEASIBLE if found else SolveStatus.INFEASIBLE
+    else:
+        from ..reproduce.solving import enumerate_groupings
+
+        groupings = enumerate_groupings(model, scene, limit=offset + limit + 1,
+                                        time_limit=request.time_limit)
+        every = list(groupings)
+        page = every[offset:offset + limit]
+        complete = groupings.complete and len(every) <= offset + limit
+        status = groupings.status
+    return _reply(request, version, status=status.value, offset=offset, limit=limit,
+                  groupings=[s.to_dict() for s in page], complete=complete,
+                  next=None if complete else offset + limit)
+
+
+@operation("explain")
+def _explain(request: Request) -> Response:
+    from ..reproduce.explanation import explain
+
+    model, version = model_of(request)
+    scene = scene_of(request)
+    explanation = explain(model, scene, time_limit=request.time_limit)
+    return _reply(request, version, explanation=explanation.to_dict(),
+                  text=list(explanation.lines()))
+
+
+@operation("corrections")
+def _corrections(request: Request) -> Response:
+    from ..reproduce.corrections import corrections
+
+    model, version = model_of(request)
+    scene = scene_of(request)
+    found = corrections(model, scene, limit=int(request.params.get("limit", 1)),
+                        time_limit=request.time_limit)
+    return _reply(request, version, corrections=found.to_dict(),
+                  text=list(found.lines()))
+
+
+@operation("repairs")
+def _repairs(request: Request) -> Response:
+    from ..reproduce.repairs import repairs
+
+    model, version = model_of(request)
+    scene = scene_of(request)
+    found = repairs(model, scene, limit=int(request.params.get("limit", 1)),
+                    additions=bool(request.params.get("additions", True)),
+                    time_limit=request.time_limit)
+    return _reply(request, version, repairs=found.to_dict(), text=list(found.lines()))
+
+
+@operation("repetitions")
+def _repetitions(request: Request) -> Response:
+    from ..reproduce.repetitions import plan_repetitions
+
+    model, version = model_of(request)
+    scene = scene_of(request)
+    plan = plan_repetitions(model, scene, max_repetitions=request.params.get("max_repetitions"),
+                            time_limit=request.time_limit)
+    return _reply(request, version, plan=plan.to_dict(), text=list(plan.lines(model, scene)))
+
+
+# --------------------------------------------------------------------------- questions
+
+@operation("questions")
+def _questions(request: Request) -> Response:
+    from ..asking import questions
+
+    model, version = model_of(request)
+    if not request.body:
+        asked = questions(model)
+    else:
+        document = _document(request.body, "a scene or the demonstrations")
+        kind = document.get("format") if isinstance(document, dict) else None
+        if kind == "kfsem.scene/1":
+            checked(document, "scene")
+            asked = questions(model, scene=scene_from_dict(document, source="request body"))
+        elif kind == "kfsem.demonstrations/1":
+            checked(document, "demonstrations")
+            asked = questions(model, demonstrations_from_dict(document, source="request body"))
+        else:
+            raise BadRequest(f"request body: format is {kind!r}; send a kfsem.scene/1 document "
+                             "(questions about its groupings), a kfsem.demonstrations/1 "
+                             "document (about what they leave to chance), or no body")
+    return _reply(request, version, questions=[q.to_dict() for q in asked])
+
+
+def question_from(entry: Any, model: TaskModel) -> Question:
+    """The question a client sends back (as the service listed it), checked against the
+    model's open doubts."""
+    if not isinstance(entry, dict) or not isinstance(entry.get("about"), str):
+        raise BadRequest("request body: 'question' must be a question as /questions lists "
+                         "it (an object with 'about', 'question', 'chance', ...)")
+    asked = entry.get("also", [])
+    grouping = entry.get("grouping", {})
+    if not isinstance(asked, list) or not all(isinstance(a, str) for a in asked) \
+            or not isinstance(grouping, dict) \
+            or not all(isinstance(k, str) and isinstance(v, str) for k, v in grouping.items()):
+        raise BadRequest("request body: question: 'also' must be a list of doubts and "
+                         "'grouping' an object of group -> object id, as /questions lists them")
+    unknown = [a for a in (entry["about"], *asked) if a not in model.doubtful]
+    if unknown:
+        raise BadRequest(f"request body: question: the model has no open doubt "
+                         f"{', '.join(map(repr, unknown))}; its doubts are "
+                         f"{', '.join(model.doubtful) or 'none'}. List the questions again "
+                         "(the model may have been answered since)")
+    chance = entry.get("chance", 0.0)
+    return Question(about=entry["about"], sentence=str(entry.get("question", "")),
+                    chance=float(chance) if isinstance(chance, (int, float)) else 0.0,
+                    grouping=grouping, also=tuple(asked))
+
+
+@operation("answers")
+def _answers(request: Request) -> Response:
+    model, version = model_of(request)
+    document = _document(request.body, "an answer")
+    if not isinstance(document, dict) or document.get("answer") not in ("yes", "no"):
+        raise BadRequest("request body: send {\"question\": <a question as /questions lists "
+                         "it>, \"answer\": \"yes\" | \"no\"}")
+    question = question_from(document.get("question"), model)
+    yes = document["answer"] == "yes"
+    return _saved(request, model.answered(question, yes), kept=question.keeps(yes),
+                  answered_version=version)
+
+
+@operation("validate")
+def _validate(request: Request) -> Response:
+    document = _document(request.body, "a kfsem document")
+    kind = document.get("format") if isinstance(document, dict) else None
+    from .. import schemas
+
+    if kind in schemas.FORMATS:
+        checked(document, schemas.FORMATS[kind])
+    fmt, detail = document_summary(document, "request body")
+    return Response(200, {"valid": True, "format": fmt, "summary": detail,
+                          "formats": list(KNOWN_FORMATS)})
