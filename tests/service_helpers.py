@@ -18,10 +18,13 @@ KFSEM = [sys.executable, "-m", "kfsem_csp.cli"]
 def running_server(store: str | Path, *args: str, timeout: float = 120.0) -> Iterator[str]:
     """``kfsem serve --store STORE --port 0 ARGS`` started, yielding its base URL
     (``http://127.0.0.1:PORT``) once it listens; stopped (and its workers with it) after."""
+    # KFSEM_TOKEN left out: a developer's own token would make every test here a 401.
+    environment = {k: v for k, v in os.environ.items() if k != "KFSEM_TOKEN"}
     process = subprocess.Popen([*KFSEM, "serve", "--store", str(store), "--port", "0", *args],
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                               env={**os.environ, "PYTHONUNBUFFERED": "1"})
+                               env={**environment, "PYTHONUNBUFFERED": "1"})
     found: list[str] = []
+    errors: list[str] = []
     ready = threading.Event()
 
     def read() -> None:
@@ -33,14 +36,20 @@ def running_server(store: str | Path, *args: str, timeout: float = 120.0) -> Ite
                 ready.set()
         ready.set()
 
-    reader = threading.Thread(target=read, daemon=True)
-    reader.start()
+    def drain() -> None:  # read standard error all along, so that it never fills up
+        assert process.stderr is not None
+        errors.extend(process.stderr)
+
+    readers = [threading.Thread(target=read, daemon=True), threading.Thread(target=drain, daemon=True)]
+    for reader in readers:
+        reader.start()
     try:
         ready.wait(timeout)
         if not found:
             process.kill()
-            _, errors = process.communicate(timeout=10)
-            raise RuntimeError(f"kfsem serve did not start: {errors}")
+            process.wait(timeout=10)
+            readers[1].join(timeout=10)
+            raise RuntimeError(f"kfsem serve did not start: {''.join(errors)}")
         yield found[0]
     finally:
         process.terminate()
@@ -49,3 +58,8 @@ def running_server(store: str | Path, *args: str, timeout: float = 120.0) -> Ite
         except subprocess.TimeoutExpired:
             process.kill()
             process.wait()
+        for reader in readers:
+            reader.join(timeout=10)
+        for stream in (process.stdout, process.stderr):
+            if stream is not None:
+                stream.close()

@@ -5,9 +5,11 @@ at the end run the kfsem serve command."""
 
 from __future__ import annotations
 
+import asyncio
 import json
 import os
 import signal
+import socket
 import subprocess
 import sys
 import threading
@@ -25,11 +27,13 @@ from starlette.testclient import TestClient
 
 import kfsem_csp as kf
 from kfsem_csp import schemas
+from kfsem_csp.cli.serve import _listening
 from kfsem_csp.errors import KfsemError
 from kfsem_csp.io.model_file import model_text
 from kfsem_csp.service.api import ROUTES
 from kfsem_csp.service.app import Settings, create_app
-from kfsem_csp.service.work import _solution_text, checked
+from kfsem_csp.service.pool import Cut, WorkerPool
+from kfsem_csp.service.work import Request, Response, _solution_text, checked
 
 ROOT = Path(__file__).resolve().parent.parent
 STACKING = ROOT / "instances" / "stacking"
@@ -81,6 +85,16 @@ def test_a_stored_version_is_the_model_file_and_a_new_one_never_overwrites(clien
         "name": "sorting-copy", "versions": [1, 2], "newest": 2}
     # a restart (a new app on the same folder) finds every version
     assert kf.ModelStore(store).versions("sorting-copy") == [1, 2]
+
+
+def test_a_restarted_service_finds_every_version(tmp_path: Path) -> None:
+    body = _bytes(ROOT / "models" / "stacking.json")
+    with TestClient(create_app(Settings(store=tmp_path, workers=1))) as first:
+        assert [first.post("/api/models/kept", content=body).json()["version"]
+                for _ in range(3)] == [1, 2, 3]
+    with TestClient(create_app(Settings(store=tmp_path, workers=1))) as second:
+        assert second.get("/api/models/kept").json()["versions"] == [1, 2, 3]
+        assert second.post("/api/models/kept", content=body).json()["version"] == 4
 
 
 def test_learn_stores_what_the_library_learns_with_its_report(client: Any) -> None:
@@ -285,6 +299,20 @@ def test_an_unknown_solution_is_said_in_words_not_as_an_empty_target_list() -> N
         "  no answer: the time limit came before a grouping was found or ruled out"]
 
 
+def test_a_method_a_route_does_not_take_is_a_405_naming_those_it_does(client: Any) -> None:
+    answer = client.delete("/api/models/stacking/solve")
+    assert answer.status_code == 405 and answer.headers["allow"] == "POST"
+    assert answer.json()["error"]["type"] == "MethodNotAllowed"
+    both = client.delete("/api/models/stacking/questions")
+    assert both.status_code == 405 and both.headers["allow"] == "GET, HEAD, POST"
+
+
+def test_a_format_that_is_no_string_is_refused_not_a_crash(client: Any) -> None:
+    """Found by schemathesis: {"format": {}} made validate look a dict up in a dict (500)."""
+    answer = client.post("/api/validate", json={"format": {}, "nodes": []})
+    assert answer.status_code == 400 and "does not read" in answer.json()["error"]["message"]
+
+
 def test_validate_says_what_a_document_holds(client: Any) -> None:
     document = client.post("/api/validate", content=_bytes(STACKING / "demonstrations.json")).json()
     assert document["valid"] and document["format"] == "kfsem.demonstrations/1"
@@ -347,6 +375,43 @@ def test_a_request_cut_at_its_time_limit_answers_unknown_and_the_next_one_is_ser
         cut = client.post("/api/models/stacking/solve?time_limit=0.001",
                           content=_bytes(STACKING / "scenes" / "case2.json")).json()
         assert cut["solution"]["status"] == "unknown" and cut["ros"] is None
+        assert cut["version"] == 1  # the version it was for, though it named none
+
+
+def test_waiting_for_a_worker_counts_against_the_time_limit_and_the_queue_is_bounded(
+        tmp_path: Path) -> None:
+    document = _bytes(STACKING / "scenes" / "case2.json")
+
+    async def scenario() -> tuple[bool, Any, Any]:
+        pool = WorkerPool(1, waiting=1)
+        await pool.start()
+        try:
+            held = await pool._acquire(1.0)  # the only worker, busy elsewhere
+            assert held is not None
+            waiting = asyncio.ensure_future(pool.run(Request("validate", str(tmp_path),
+                                                             body=document), 0.5, 0.0))
+            await asyncio.sleep(0.1)
+            full = pool.full
+            cut = await waiting  # no worker came free within its 0.5 s
+            pool._release(held)
+            served = await pool.run(Request("validate", str(tmp_path), body=document), 30, 0)
+            return full, cut, served
+        finally:
+            pool.close()
+
+    full, cut, served = asyncio.run(scenario())
+    assert full and cut == Cut("time limit")
+    assert isinstance(served, Response) and served.status == 200
+
+
+def test_the_listening_socket_is_tcp_by_name_so_answers_are_not_delayed() -> None:
+    """asyncio sets TCP_NODELAY only on sockets made with IPPROTO_TCP: with protocol 0
+    every answer on a kept-alive connection waited about 40 ms (Nagle, delayed ACK)."""
+    sock = _listening("127.0.0.1", 0)
+    try:
+        assert sock.proto == socket.IPPROTO_TCP
+    finally:
+        sock.close()
 
 
 # ---------------------------------------------------------------------------- OpenAPI

@@ -34,7 +34,9 @@ def _loopback(host: str) -> bool:
 
 def _listening(host: str, port: int) -> socket.socket:
     family = socket.AF_INET6 if ":" in host else socket.AF_INET
-    sock = socket.socket(family, socket.SOCK_STREAM)
+    # IPPROTO_TCP named, not 0: asyncio sets TCP_NODELAY only on sockets that say so, and
+    # without it every answer on a kept-alive connection waited ~40 ms for Nagle's delayed ACK.
+    sock = socket.socket(family, socket.SOCK_STREAM, socket.IPPROTO_TCP)
     sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
     try:
         sock.bind((host, port))
@@ -60,7 +62,7 @@ def _serve(args: argparse.Namespace) -> int:
                          f"or the environment variable {TOKEN_VARIABLE}) that every request "
                          "must carry, or keep the default --host 127.0.0.1")
     settings = Settings(store=args.store, token=token, workers=args.workers,
-                        time_limit=args.time_limit, max_body=args.max_body)
+                        time_limit=args.time_limit, max_body=args.max_body, queue=args.queue)
     sock = _listening(args.host, args.port)
     host, port = sock.getsockname()[:2]
     shown = f"[{host}]" if ":" in host else host
@@ -95,9 +97,11 @@ def add_serve(commands: Any, positive_int: Any, seconds: Any) -> None:
                        f"on every /api request (default: the environment's {TOKEN_VARIABLE})")
     serve.add_argument("--workers", type=positive_int, default=2, help="worker processes "
                        "(default 2); more requests wait for a free one")
+    serve.add_argument("--queue", type=positive_int, default=64, metavar="N", help="how many "
+                       "requests may wait for a worker (default 64); more get 503 at once")
     serve.add_argument("--time-limit", type=seconds, default=30.0, metavar="SECONDS",
-                       help="the most a request may take (default 30); one cut there answers "
-                            "status unknown")
+                       help="the most a request may take from its arrival, waiting for a "
+                            "worker included (default 30); one cut there answers status unknown")
     serve.add_argument("--max-body", type=positive_int, default=64 * 2**20, metavar="BYTES",
                        help="the largest request body (default 64 MiB)")
     serve.add_argument("--log-level", default="warning",

@@ -13,8 +13,9 @@ refused it.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import hmac
-from collections.abc import AsyncIterator, Awaitable, Callable
+from collections.abc import AsyncIterator, Awaitable, Callable, Mapping
 from dataclasses import dataclass
 from importlib.resources import files
 from pathlib import Path
@@ -57,10 +58,14 @@ class Settings:
     workers
         Worker processes: requests beyond this many wait for one.
     time_limit
-        Seconds a request may take at most (its ``time_limit`` may ask for less); a request
-        still running ``grace`` seconds after it is cut off and answered ``unknown``.
+        Seconds a request may take at most (its ``time_limit`` may ask for less), from its
+        arrival: waiting for a worker counts. A request still running ``grace`` seconds
+        after it is cut off and answered ``unknown``.
     max_body
         The largest request body, in bytes.
+    queue
+        How many requests may wait for a worker; more are refused at once (503, with
+        ``Retry-After``) rather than held, their bodies in memory, past any use.
     grace
         Seconds a request may run past its time limit before its worker is killed and the
         request answered ``unknown``: the library stops at the limit itself, then builds
@@ -73,11 +78,13 @@ class Settings:
     time_limit: float = 30.0
     max_body: int = 64 * 2**20
     grace: float = 2.0
+    queue: int = 64
 
 
-def _error(status: int, message: str, kind: str = "BadRequest") -> JSONResponse:
+def _error(status: int, message: str, kind: str = "BadRequest",
+           headers: Mapping[str, str] | None = None) -> JSONResponse:
     return JSONResponse({"error": {"type": kind, "message": message, "place": {}}},
-                        status_code=status)
+                        status_code=status, headers=headers)
 
 
 class _Guard:
@@ -151,6 +158,18 @@ def _cut_answer(route: Route, request: Request, limit: float) -> dict[str, Any]:
     return answer
 
 
+def _resolved(request: Request) -> Request:
+    """``request`` naming the version it was for (the newest when it named none), when the
+    store holds it: what a cut request answers."""
+    if request.name is None or request.version is not None:
+        return request
+    try:
+        newest = ModelStore(request.store).version(request.name).version
+    except KfsemError:
+        return request
+    return dataclasses.replace(request, version=newest)
+
+
 def _handler(route: Route, settings: Settings, pool: WorkerPool, seen: dict[str, bytes]
              ) -> Callable[[HttpRequest], Awaitable[Response]]:
     store = str(settings.store)
@@ -166,10 +185,14 @@ def _handler(route: Route, settings: Settings, pool: WorkerPool, seen: dict[str,
         request = Request(route.operation, store, http.path_params.get("name"),
                           params.pop("version", None), body, params,
                           limit if route.timed else None)
-        result = await pool.run(request, limit + settings.grace)
+        if pool.full:
+            return _error(503, f"the service is busy: {pool.waiting} requests are waiting for "
+                          "a worker already; ask again shortly (kfsem serve --workers, --queue)",
+                          "Busy", {"Retry-After": "1"})
+        result = await pool.run(request, limit, settings.grace)
         if isinstance(result, Cut):
             if result.why == "time limit":
-                return JSONResponse(_cut_answer(route, request, limit))
+                return JSONResponse(_cut_answer(route, _resolved(request), limit))
             return _error(500, "the worker performing this request stopped (killed, or out of "
                           "memory); the service goes on with a new one", "WorkerDied")
         if route.operation == "solve" and result.status == 200 and request.name is not None:
@@ -232,18 +255,28 @@ def _safely(call: Callable[[HttpRequest], Awaitable[Response]]
     return guarded
 
 
+def _by_method(endpoints: Mapping[str, Callable[[HttpRequest], Awaitable[Response]]]
+               ) -> Callable[[HttpRequest], Awaitable[Response]]:
+    async def dispatch(http: HttpRequest) -> Response:
+        method = "GET" if http.method == "HEAD" else http.method
+        return await endpoints[method](http)
+    return dispatch
+
+
 def create_app(settings: Settings) -> Starlette:
     """The service's ASGI application; its workers start with the app (lifespan) and stop
     with it."""
-    pool = WorkerPool(settings.workers)
+    pool = WorkerPool(settings.workers, settings.queue)
     seen: dict[str, bytes] = {}  # model name -> the last scene solved against it
     own = _store_routes(settings, pool, seen)
-    routes = []
+    by_path: dict[str, dict[str, Callable[[HttpRequest], Awaitable[Response]]]] = {}
     for route in ROUTES:
         endpoint = own[route.path] if route.operation is None \
             else _handler(route, settings, pool, seen)
-        routes.append(StarletteRoute(route.path, _safely(endpoint), methods=[route.method],
-                                     name=route.operation_id))
+        by_path.setdefault(route.path, {})[route.method] = _safely(endpoint)
+    # One Starlette route per path, so that a 405 lists every method the path takes.
+    routes = [StarletteRoute(path, _by_method(methods), methods=list(methods))
+              for path, methods in by_path.items()]
     document = openapi_document()
 
     async def openapi(_: HttpRequest) -> Response:
@@ -272,7 +305,9 @@ def create_app(settings: Settings) -> Starlette:
         kinds = {404: "NotFound", 405: "MethodNotAllowed", 413: "PayloadTooLarge"}
         detail = error.detail if error.status_code != 404 else \
             "no such route; GET /api/openapi.json lists them"
-        return _error(error.status_code, str(detail), kinds.get(error.status_code, "HTTPError"))
+        # error.headers: a 405's Allow, which HTTP requires
+        return _error(error.status_code, str(detail), kinds.get(error.status_code, "HTTPError"),
+                      error.headers)
 
     app = Starlette(routes=routes, lifespan=lifespan,
                     exception_handlers={HTTPException: http_error})

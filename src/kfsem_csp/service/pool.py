@@ -12,8 +12,11 @@ dies (out of memory, say) is replaced the same way.
 from __future__ import annotations
 
 import asyncio
+import collections
+import dataclasses
 import multiprocessing
 import threading
+import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from multiprocessing.connection import Connection
@@ -92,10 +95,11 @@ class _Worker:
 class WorkerPool:
     """``size`` warm worker processes; :meth:`run` performs a request in the first free one.
 
-    Requests beyond ``size`` wait for a worker, in arrival order.
+    Requests beyond ``size`` wait for a worker, in arrival order, at most ``waiting`` of them
+    (more are refused at once: :data:`BUSY`); the wait counts against each one's time limit.
     """
 
-    def __init__(self, size: int) -> None:
+    def __init__(self, size: int, waiting: int = 64) -> None:
         if size < 1:
             raise ValueError("a pool needs at least one worker")
         # spawn: the service runs threads (uvicorn's, CP-SAT's), which a fork would copy
@@ -105,18 +109,18 @@ class WorkerPool:
         self._threads = ThreadPoolExecutor(max_workers=2 * size, thread_name_prefix="kfsem-call")
         self._lock = threading.Lock()
         self._all: list[_Worker] = []
-        self._idle: asyncio.Queue[_Worker] | None = None
+        self._free: list[_Worker] = []
+        self._waiters: collections.deque[asyncio.Future[_Worker]] = collections.deque()
         self._replacing: set[asyncio.Future[None]] = set()
-        self.size = size
+        self.size, self.waiting = size, waiting
 
     async def start(self) -> None:
         """Start every worker (in parallel) and wait until each is warm."""
         loop = asyncio.get_running_loop()
-        self._idle = asyncio.Queue()
         workers = await asyncio.gather(*(loop.run_in_executor(self._threads, self._new)
                                           for _ in range(self.size)))
         for worker in workers:
-            self._idle.put_nowait(worker)
+            self._release(worker)
 
     def _new(self) -> _Worker:
         worker = _Worker(self._context)
@@ -124,15 +128,54 @@ class WorkerPool:
             self._all.append(worker)
         return worker
 
-    async def run(self, request: Request, cut_off: float) -> Response | Cut:
-        """Perform ``request`` in a free worker within ``cut_off`` seconds of its start."""
-        assert self._idle is not None, "WorkerPool.start() first"
-        worker = await self._idle.get()
+    def _release(self, worker: _Worker) -> None:
+        """Hand ``worker`` to the longest waiting request, else keep it free."""
+        while self._waiters:
+            waiter = self._waiters.popleft()
+            if not waiter.done():
+                waiter.set_result(worker)
+                return
+        self._free.append(worker)
+
+    async def _acquire(self, timeout: float) -> _Worker | None:
+        """A free worker within ``timeout`` seconds (None: none came free in time)."""
+        if self._free and not self._waiters:
+            return self._free.pop()
+        waiter: asyncio.Future[_Worker] = asyncio.get_running_loop().create_future()
+        self._waiters.append(waiter)
+        try:
+            return await asyncio.wait_for(asyncio.shield(waiter), timeout)
+        except (asyncio.TimeoutError, asyncio.CancelledError) as gave_up:
+            if waiter.done():  # handed over just as this request gave up: pass it on
+                self._release(waiter.result())
+            else:
+                waiter.cancel()
+            if isinstance(gave_up, asyncio.CancelledError):
+                raise
+            return None
+
+    @property
+    def full(self) -> bool:
+        """Whether another request would have to wait beyond ``waiting`` others."""
+        return not self._free and len(self._waiters) >= self.waiting
+
+    async def run(self, request: Request, limit: float, grace: float) -> Response | Cut:
+        """Perform ``request`` within ``limit`` seconds of now, waiting for a worker included:
+        the library call gets what is left of it, and the worker is killed ``grace``
+        seconds after it runs out."""
+        started = time.monotonic()
+        worker = await self._acquire(limit)
+        if worker is None:
+            return Cut("time limit")
+        left = max(0.0, limit - (time.monotonic() - started))
+        if request.time_limit is not None:
+            request = dataclasses.replace(request, time_limit=max(1e-3, min(request.time_limit,
+                                                                             left)))
         loop = asyncio.get_running_loop()
         try:
-            result = await loop.run_in_executor(self._threads, worker.call, request, cut_off)
+            result = await loop.run_in_executor(self._threads, worker.call, request, left + grace)
         except BaseException:
-            self._idle.put_nowait(worker)
+            self._release(worker)
             raise
         if isinstance(result, Cut) or not worker.alive:
             with self._lock:
@@ -142,13 +185,12 @@ class WorkerPool:
             self._replacing.add(replacing)
             replacing.add_done_callback(self._replacing.discard)
         else:
-            self._idle.put_nowait(worker)
+            self._release(worker)
         return result
 
     async def _replace(self) -> None:
-        assert self._idle is not None
         worker = await asyncio.get_running_loop().run_in_executor(self._threads, self._new)
-        self._idle.put_nowait(worker)
+        self._release(worker)
 
     def close(self) -> None:
         """Stop every worker."""

@@ -406,7 +406,7 @@ def _validate(request: Request) -> Response:
     kind = document.get("format") if isinstance(document, dict) else None
     from .. import schemas
 
-    if kind in schemas.FORMATS:
+    if isinstance(kind, str) and kind in schemas.FORMATS:
         checked(document, schemas.FORMATS[kind])
     fmt, detail = document_summary(document, "request body")
     return Response(200, {"valid": True, "format": fmt, "summary": detail,
