@@ -404,6 +404,24 @@ def test_waiting_for_a_worker_counts_against_the_time_limit_and_the_queue_is_bou
     assert isinstance(served, Response) and served.status == 200
 
 
+def test_a_bug_in_a_worker_is_a_500_saying_so_and_the_worker_goes_on(tmp_path: Path) -> None:
+    async def scenario() -> tuple[Any, Any]:
+        pool = WorkerPool(1)
+        await pool.start()
+        try:
+            broken = await pool.run(Request("no such operation", str(tmp_path)), 30, 0)
+            served = await pool.run(Request("validate", str(tmp_path),
+                                            body=_bytes(STACKING / "scenes" / "case2.json")), 30, 0)
+            return broken, served
+        finally:
+            pool.close()
+
+    broken, served = asyncio.run(scenario())
+    assert isinstance(broken, Response) and broken.status == 500
+    assert broken.document["error"]["message"].startswith("internal error (KeyError")
+    assert isinstance(served, Response) and served.status == 200
+
+
 def test_the_listening_socket_is_tcp_by_name_so_answers_are_not_delayed() -> None:
     """asyncio sets TCP_NODELAY only on sockets made with IPPROTO_TCP: with protocol 0
     every answer on a kept-alive connection waited about 40 ms (Nagle, delayed ACK)."""
