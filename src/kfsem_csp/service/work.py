@@ -291,50 +291,48 @@ def _groupings(request: Request) -> Response:
                   next=None if complete else offset + limit)
 
 
+def _answered(request: Request, key: str, call: Callable[[TaskModel, Scene], Any]) -> Response:
+    """The answer of a library call on the requested model and the body's scene, under
+    ``key``, with its lines."""
+    model, version = model_of(request)
+    scene = scene_of(request)
+    found = call(model, scene)
+    lines = found.lines(model, scene) if key == "plan" else found.lines()
+    return _reply(request, version, **{key: found.to_dict()}, text=list(lines))
+
+
 @operation("explain")
 def _explain(request: Request) -> Response:
     from ..reproduce.explanation import explain
 
-    model, version = model_of(request)
-    scene = scene_of(request)
-    explanation = explain(model, scene, time_limit=request.time_limit)
-    return _reply(request, version, explanation=explanation.to_dict(),
-                  text=list(explanation.lines()))
+    return _answered(request, "explanation",
+                     lambda model, scene: explain(model, scene, time_limit=request.time_limit))
 
 
 @operation("corrections")
 def _corrections(request: Request) -> Response:
     from ..reproduce.corrections import corrections
 
-    model, version = model_of(request)
-    scene = scene_of(request)
-    found = corrections(model, scene, limit=int(request.params.get("limit", 1)),
-                        time_limit=request.time_limit)
-    return _reply(request, version, corrections=found.to_dict(),
-                  text=list(found.lines()))
+    return _answered(request, "corrections", lambda model, scene: corrections(
+        model, scene, limit=request.params.get("limit", 1), time_limit=request.time_limit))
 
 
 @operation("repairs")
 def _repairs(request: Request) -> Response:
     from ..reproduce.repairs import repairs
 
-    model, version = model_of(request)
-    scene = scene_of(request)
-    found = repairs(model, scene, limit=int(request.params.get("limit", 1)),
-                    additions=bool(request.params.get("additions", True)),
-                    time_limit=request.time_limit)
-    return _reply(request, version, repairs=found.to_dict(), text=list(found.lines()))
+    return _answered(request, "repairs", lambda model, scene: repairs(
+        model, scene, limit=request.params.get("limit", 1),
+        additions=request.params.get("additions", True), time_limit=request.time_limit))
 
 
 @operation("repetitions")
 def _repetitions(request: Request) -> Response:
     from ..reproduce.repetitions import plan_repetitions
 
-    model, version = model_of(request)
-    scene = scene_of(request)
-    plan = plan_repetitions(model, scene, max_repetitions=request.params.get("max_repetitions"),
-                            time_limit=request.time_limit)
-    return _reply(request, version, plan=plan.to_dict(), text=list(plan.lines(model, scene)))
+    return _answered(request, "plan", lambda model, scene: plan_repetitions(
+        model, scene, max_repetitions=request.params.get("max_repetitions"),
+        time_limit=request.time_limit))
 
 
 # --------------------------------------------------------------------------- questions
