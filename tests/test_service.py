@@ -346,7 +346,11 @@ def test_the_body_size_limit_and_the_token(tmp_path: Path) -> None:
         assert client.get("/api/health", headers={"Authorization": "Bearer wrong"}).status_code == 401
         good = {"Authorization": "Bearer s3cret"}
         assert client.get("/api/health", headers=good).status_code == 200
-        assert client.get("/").status_code == 200  # the console's page holds no data
+        page = client.get("/")
+        assert page.status_code == 200  # the console's page holds no data
+        assert "script-src 'self'" in page.headers["content-security-policy"]
+        assert client.get("/console/console.js").headers["x-content-type-options"] == "nosniff"
+        assert client.get("/console/../app.py").status_code == 404
         big = client.post("/api/validate", content=b" " * 2000, headers=good)
         assert big.status_code == 413 and "at most 1000 bytes" in big.json()["error"]["message"]
 

@@ -109,7 +109,11 @@ class _Guard:
                 return
         length = headers.get("content-length")
         limit = self.settings.max_body
-        if length is not None and (not length.isdigit() or int(length) > limit):
+        if length is not None and not length.isdigit():
+            await _error(400, f"the Content-Length header is {length!r}, not a number of "
+                         "bytes")(scope, receive, send)
+            return
+        if length is not None and int(length) > limit:
             await _error(413, f"the request body is {length} bytes; this service takes at most "
                          f"{limit} bytes (kfsem serve --max-body)", "PayloadTooLarge")(
                              scope, receive, send)
@@ -237,10 +241,20 @@ def _store_routes(settings: Settings, pool: WorkerPool, seen: dict[str, bytes]
             "/api/models/{name}/versions/{version}": version, "/api/models/{name}/scene": scene}
 
 
+#: The console's page may load only its own script and style and talk only to this service:
+#: a name or attribute in a scene file can never become a script (the page sets text, never
+#: HTML, and this forbids inline scripts besides), nor can another site frame the page.
+_CONSOLE_HEADERS = {
+    "Cache-Control": "no-store", "X-Content-Type-Options": "nosniff",
+    "Content-Security-Policy": "default-src 'none'; script-src 'self'; style-src 'self'; "
+                               "connect-src 'self'; img-src 'self'; frame-ancestors 'none'; "
+                               "base-uri 'none'; form-action 'none'"}
+
+
 def _console(name: str) -> Response:
     path = files("kfsem_csp.service").joinpath("console").joinpath(name)
     return Response(path.read_bytes(), media_type=_TYPES[Path(name).suffix],
-                    headers={"Cache-Control": "no-store"})
+                    headers=_CONSOLE_HEADERS)
 
 
 def _safely(call: Callable[[HttpRequest], Awaitable[Response]]
