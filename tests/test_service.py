@@ -220,6 +220,9 @@ def test_questions_and_an_answer_make_a_new_version(client: Any) -> None:
     assert question["about"] not in document["doubtful"]
     stored = kf.model_from_dict(client.get(f"/api/models/serving/versions/{document['version']}").json())
     assert model_text(stored) == model_text(model.answered(kf.questions(model)[0], False))
+    broken = client.post("/api/models/serving/answers",
+                         json={"question": {"about": question["about"]}, "answer": "no"})
+    assert broken.status_code == 400 and "question" in broken.json()["error"]["place"]["parts"]
     again = client.post("/api/models/serving/answers", json={"question": question, "answer": "no"})
     assert again.status_code == 400 and "no open doubt" in again.json()["error"]["message"]
 

@@ -17,7 +17,7 @@ from typing import Any
 from .. import __version__, schemas
 from .api import PARAMETERS, ROUTES, Route
 
-__all__ = ["openapi_document"]
+__all__ = ["ANSWER", "openapi_document"]
 
 
 def _moved(value: Any, prefix: str) -> Any:
@@ -45,6 +45,11 @@ _QUESTION = {
                    "grouping": {"type": "object", "additionalProperties": {"type": "string"}},
                    "also": {"type": "array", "items": {"type": "string"}}},
     "description": "A yes/no question for the teacher (kfsem_csp.Question.to_dict())."}
+
+
+#: An answer to a question (``POST .../answers``); the service checks bodies against it.
+ANSWER = {"type": "object", "required": ["question", "answer"], "additionalProperties": False,
+          "properties": {"question": _QUESTION, "answer": {"enum": ["yes", "no"]}}}
 
 
 def _envelope(required: list[str], **properties: Any) -> dict[str, Any]:
@@ -81,8 +86,7 @@ def _service_schemas() -> dict[str, Any]:
                    "description": "One of explanation, corrections, repairs, plan or report, "
                                   "and its text."},
         "Questions": _envelope(["questions"], questions={"type": "array", "items": _QUESTION}),
-        "Answer": {"type": "object", "required": ["question", "answer"],
-                   "properties": {"question": _QUESTION, "answer": {"enum": ["yes", "no"]}}},
+        "Answer": ANSWER,
         "Cut": {**_envelope(["status", "message"], status={"const": "unknown"},
                             message={"type": "string"}),
                 "description": "A request cut at its time limit: nothing was decided."},

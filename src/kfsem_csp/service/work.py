@@ -113,14 +113,17 @@ def perform(request: Request) -> Response:
 
 @functools.cache
 def _validator(name: str) -> Callable[[Any], Any]:
-    """The shipped schema ``name`` compiled to Python (fastjsonschema): 30 times faster than
+    """The shipped schema ``name`` (or ``"answer"``, the OpenAPI document's schema of an
+    answer) compiled to Python (fastjsonschema): 30 times faster than
     jsonschema on a 10,000-object scene (0.3 s against 8.5 s), and on every mutated and valid
     file of the schema tests its verdict is jsonschema's (tests/test_service.py)."""
     import fastjsonschema
 
     from .. import schemas
+    from .openapi import ANSWER
 
-    validate: Callable[[Any], Any] = fastjsonschema.compile(schemas.schema(name))
+    validate: Callable[[Any], Any] = fastjsonschema.compile(
+        ANSWER if name == "answer" else schemas.schema(name))
     return validate
 
 
@@ -149,8 +152,9 @@ def checked(document: Any, schema_name: str) -> None:
     except fastjsonschema.JsonSchemaValueException as error:
         parts = _parts(error.path)
         words = error.message.removeprefix(error.name or "").strip() or error.message
+        where = "docs/service.md" if schema_name == "answer" else "docs/formats.md"
         raise BadRequest(f"request body: at {'/'.join(parts) or '(the document)'}: {words} "
-                         f"(the {schema_name} JSON Schema, docs/formats.md)",
+                         f"(the {schema_name} JSON Schema, {where})",
                          place=Place(header="request body", parts=parts)) from None
 
 
@@ -392,7 +396,8 @@ def _answers(request: Request) -> Response:
     if not isinstance(document, dict) or document.get("answer") not in ("yes", "no"):
         raise BadRequest("request body: send {\"question\": <a question as /questions lists "
                          "it>, \"answer\": \"yes\" | \"no\"}")
-    question = question_from(document.get("question"), model)
+    checked(document, "answer")
+    question = question_from(document["question"], model)
     yes = document["answer"] == "yes"
     return _saved(request, model.answered(question, yes), kept=question.keeps(yes),
                   answered_version=version)
