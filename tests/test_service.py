@@ -270,6 +270,7 @@ def test_what_only_the_loader_checks_is_refused_with_its_message(client: Any) ->
     ("/api/models/stacking/solve?time_limit=-1", b"{}", 400, "time_limit"),
     ("/api/models/stacking/solve?colour=red", b"{}", 400, "no query parameter colour"),
     ("/api/models/stacking/groupings?limit=0", b"{}", 400, "limit"),
+    ("/api/models/stacking/groupings?limit=1&limit=2", b"{}", 400, "limit given more than once"),
     ("/api/models/stacking/solve?version=7", None, 404, "model 'stacking' has no version 7"),
     ("/api/models/absent/solve", None, 404, "there is no model named 'absent'"),
     ("/api/models/.hidden/solve", None, 400, "no model name the store takes"),

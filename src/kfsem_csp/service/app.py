@@ -15,6 +15,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import hmac
+import time
 from collections.abc import AsyncIterator, Awaitable, Callable, Mapping
 from dataclasses import dataclass
 from importlib.resources import files
@@ -148,6 +149,16 @@ async def _body(request: HttpRequest, limit: int) -> bytes:
                             "this service takes (kfsem serve --max-body)") from None
 
 
+def _query(http: HttpRequest) -> dict[str, str]:
+    """The query's parameters; one given twice is refused rather than one of them dropped."""
+    given = http.query_params.multi_items()
+    twice = sorted({name for name, _ in given if sum(n == name for n, _ in given) > 1})
+    if twice:
+        raise BadRequest(f"query parameter {', '.join(twice)} given more than once; give "
+                         "each once")
+    return dict(given)
+
+
 def _cut_answer(route: Route, request: Request, limit: float) -> dict[str, Any]:
     """What a request cut at its time limit answers: status unknown, as the library's own
     calls answer when their time limit runs out."""
@@ -179,7 +190,8 @@ def _handler(route: Route, settings: Settings, pool: WorkerPool, seen: dict[str,
     store = str(settings.store)
 
     async def handle(http: HttpRequest) -> Response:
-        params = parse_parameters(route, dict(http.query_params))
+        arrived = time.monotonic()
+        params = parse_parameters(route, _query(http))
         limit = min(params.pop("time_limit", settings.time_limit), settings.time_limit)
         body = b"" if route.body is None else await _body(http, settings.max_body)
         if route.body not in (None, "scene_or_demonstrations") and not body:
@@ -193,7 +205,8 @@ def _handler(route: Route, settings: Settings, pool: WorkerPool, seen: dict[str,
             return _error(503, f"the service is busy: {pool.waiting} requests are waiting for "
                           "a worker already; ask again shortly (kfsem serve --workers, --queue)",
                           "Busy", {"Retry-After": "1"})
-        result = await pool.run(request, limit, settings.grace)
+        # From arrival: reading the body counts, as waiting for a worker does.
+        result = await pool.run(request, limit - (time.monotonic() - arrived), settings.grace)
         if isinstance(result, Cut):
             if result.why == "time limit":
                 return JSONResponse(_cut_answer(route, _resolved(request), limit))
