@@ -12,6 +12,8 @@
 
 (function () {
   const TOKEN_KEY = "kfsem-console-token";
+  // Above this many objects the 3-D view names only the chosen ones.
+  const MAX_ID_LABELS = 60;
 
   // ------------------------------------------------------------------ state
 
@@ -1138,11 +1140,13 @@
 
       for (const target of shown.targets) drawTarget(cam, near, target, px);
 
-      // Labels last: object ids for every object, group tags for the chosen ones. Tags of
+      // Labels last: group tags for the chosen objects, and the other objects' ids when
+      // there are few enough to read (a robot's scene of thousands would be all ids). Tags of
       // objects close together would overlap: each is lifted above the ones already placed.
       ctx.textAlign = "center";
       ctx.textBaseline = "middle";
       const tags = [];
+      const idsReadable = objects.length <= MAX_ID_LABELS;
       for (const object of objects) {
         const topZ = Math.max(...object.corners.map((c) => c[2]));
         const [x, y, z] = cam.project([object.centre[0], object.centre[1], topZ]);
@@ -1150,7 +1154,7 @@
         const groups = chosen.get(object.id);
         if (groups) {
           tags.push({ x, y, text: `${groups.join(" + ")} → ${object.id}` });
-        } else {
+        } else if (idsReadable) {
           ctx.font = `${12 * px}px system-ui, sans-serif`;
           haloText(object.id, x, y - 9 * px, px, "rgba(30, 35, 40, 0.85)");
         }
