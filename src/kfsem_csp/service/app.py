@@ -36,7 +36,7 @@ from ..results import Solution, SolveStatus
 from .api import PARAMETERS, ROUTES, Route, parse_parameters
 from .openapi import openapi_document
 from .pool import Cut, WorkerPool
-from .work import BadRequest, Request, refusal
+from .work import BadRequest, Request, error_body, refusal
 
 __all__ = ["Settings", "create_app"]
 
@@ -84,8 +84,7 @@ class Settings:
 
 def _error(status: int, message: str, kind: str = "BadRequest",
            headers: Mapping[str, str] | None = None) -> JSONResponse:
-    return JSONResponse({"error": {"type": kind, "message": message, "place": {}}},
-                        status_code=status, headers=headers)
+    return JSONResponse(error_body(kind, message), status_code=status, headers=headers)
 
 
 class _Guard:
@@ -264,10 +263,10 @@ _CONSOLE_HEADERS = {
                                "base-uri 'none'; form-action 'none'"}
 
 
-def _console(name: str) -> Response:
-    path = files("kfsem_csp.service").joinpath("console").joinpath(name)
-    return Response(path.read_bytes(), media_type=_TYPES[Path(name).suffix],
-                    headers=_CONSOLE_HEADERS)
+def _console_files() -> dict[str, bytes]:
+    """The console's files, read once when the app is made (not on every request)."""
+    folder = files("kfsem_csp.service").joinpath("console")
+    return {name: folder.joinpath(name).read_bytes() for name in _CONSOLE}
 
 
 def _safely(call: Callable[[HttpRequest], Awaitable[Response]]
@@ -305,15 +304,17 @@ def create_app(settings: Settings) -> Starlette:
     routes = [StarletteRoute(path, _by_method(methods), methods=list(methods))
               for path, methods in by_path.items()]
     document = openapi_document()
+    page = _console_files()
 
     async def openapi(_: HttpRequest) -> Response:
         return JSONResponse(document)
 
     async def console(http: HttpRequest) -> Response:
         name = http.path_params.get("file", "index.html")
-        if name not in _CONSOLE:
+        if name not in page:
             return _error(404, f"the console has no file {name!r}", "NotFound")
-        return _console(name)
+        return Response(page[name], media_type=_TYPES[Path(name).suffix],
+                        headers=_CONSOLE_HEADERS)
 
     routes += [StarletteRoute("/api/openapi.json", openapi, methods=["GET"]),
                StarletteRoute("/", console, methods=["GET"]),

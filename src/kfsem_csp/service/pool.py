@@ -13,12 +13,11 @@ from __future__ import annotations
 
 import asyncio
 import collections
-import dataclasses
 import multiprocessing
 import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from multiprocessing.connection import Connection
 from typing import Any
 
@@ -169,8 +168,7 @@ class WorkerPool:
             return Cut("time limit")
         left = max(0.0, limit - (time.monotonic() - started))
         if request.time_limit is not None:
-            request = dataclasses.replace(request, time_limit=max(1e-3, min(request.time_limit,
-                                                                             left)))
+            request = replace(request, time_limit=max(1e-3, min(request.time_limit, left)))
         loop = asyncio.get_running_loop()
         try:
             result = await loop.run_in_executor(self._threads, worker.call, request, left + grace)

@@ -14,12 +14,19 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Callable, Mapping
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from typing import Any
 
+from .. import schemas
 from ..config import LearningConfig
 from ..errors import KfsemError, Place
-from ..io.inputs import demonstrations_from_dict, parse_document, scene_from_dict
+from ..io.inputs import (
+    DEMONSTRATIONS_FORMAT,
+    SCENE_FORMAT,
+    demonstrations_from_dict,
+    parse_document,
+    scene_from_dict,
+)
 from ..io.json_text import JsonTextProblem, decode_utf8
 from ..io.model_file import model_from_dict
 from ..io.model_store import MissingModelError, ModelStore
@@ -27,7 +34,7 @@ from ..io.validation import KNOWN_FORMATS, document_summary
 from ..model.answers import Question
 from ..model.task_model import TaskModel
 from ..records import DemonstrationSet, Scene
-from ..results import Solution, SolveStatus
+from ..results import LearningReport, Solution, SolveStatus
 
 __all__ = ["BadRequest", "Request", "Response", "perform"]
 
@@ -68,18 +75,25 @@ def operation(name: str) -> Callable[[Callable[[Request], Response]], Callable[[
     return register
 
 
+#: The fields of a :class:`~kfsem_csp.errors.Place` an error's answer tells a client.
+_PLACE_FIELDS = ("file", "demonstration", "keyframe", "object_id", "field", "parts")
+
+
+def error_body(kind: str, message: str, place: Mapping[str, Any] | None = None
+               ) -> dict[str, Any]:
+    """Every refusal's body: ``{"error": {"type", "message", "place"}}``."""
+    return {"error": {"type": kind, "message": message, "place": dict(place or {})}}
+
+
 def error_document(error: KfsemError) -> dict[str, Any]:
-    """``{"error": {"type", "message", "place"}}``: the error's class, its message and
-    where in the input it is (the fields of :class:`~kfsem_csp.errors.Place` that are set)."""
-    place = getattr(error, "place", None)
+    """The body of a KfsemError's answer: its class, its message and where in the input it
+    is (the fields of its place that are set)."""
     where: dict[str, Any] = {}
-    if isinstance(place, Place):
-        where = {key: (list(value) if isinstance(value, tuple) else str(value)
-                       if key == "file" else value)
-                 for key, value in asdict(place).items()
-                 if key in ("file", "demonstration", "keyframe", "object_id", "field", "parts")
-                 and value not in (None, ())}
-    return {"error": {"type": type(error).__name__, "message": str(error), "place": where}}
+    for key in _PLACE_FIELDS:
+        value = getattr(error.place, key)
+        if value not in (None, ()):
+            where[key] = list(value) if key == "parts" else str(value) if key == "file" else value
+    return error_body(type(error).__name__, str(error), where)
 
 
 def refusal(error: KfsemError) -> Response:
@@ -96,9 +110,9 @@ def refusal(error: KfsemError) -> Response:
 
 def internal(error: Exception) -> Response:
     """A 500 for a bug: its class and message, and what to do (the worker goes on)."""
-    return Response(500, {"error": {"type": "InternalError", "message": (
+    return Response(500, error_body("InternalError", (
         f"internal error ({type(error).__name__}: {error}); please report it with the "
-        "request that caused it"), "place": {}}})
+        "request that caused it")))
 
 
 def perform(request: Request) -> Response:
@@ -119,7 +133,6 @@ def _validator(name: str) -> Callable[[Any], Any]:
     file of the schema tests its verdict is jsonschema's (tests/test_service.py)."""
     import fastjsonschema
 
-    from .. import schemas
     from .openapi import ANSWER
 
     validate: Callable[[Any], Any] = fastjsonschema.compile(
@@ -135,6 +148,12 @@ def _document(body: bytes, what: str) -> Any:
         raise BadRequest(f"the request body is not UTF-8 text; send {what} as UTF-8 JSON") \
             from None
     return parse_document(text, "request body")
+
+
+def _format(document: Any) -> str | None:
+    """The ``format`` a document names (None unless it names one as a string)."""
+    kind = document.get("format") if isinstance(document, dict) else None
+    return kind if isinstance(kind, str) else None
 
 
 def _parts(path: Any) -> tuple[str, ...]:
@@ -184,16 +203,22 @@ def _stored_model(path: str) -> TaskModel:
     return load_model(path)
 
 
+@functools.cache
+def _store(root: str) -> ModelStore:
+    """The store of ``root``, made once per worker (it creates its folder when missing)."""
+    return ModelStore(root)
+
+
 def model_of(request: Request) -> tuple[TaskModel, int]:
     """The requested version of the model (the newest when none) and its number."""
     assert request.name is not None
-    stored = ModelStore(request.store).version(request.name, request.version)
+    stored = _store(request.store).version(request.name, request.version)
     return _stored_model(str(stored.path)), stored.version
 
 
 def _saved(request: Request, model: TaskModel, **more: Any) -> Response:
     assert request.name is not None
-    stored = ModelStore(request.store).save(request.name, model)
+    stored = _store(request.store).save(request.name, model)
     return Response(201, {"name": stored.name, "version": stored.version,
                           "doubtful": list(model.doubtful), **more})
 
@@ -213,9 +238,7 @@ def _learn(request: Request) -> Response:
     demonstrations = demonstrations_of(request)
     config = LearningConfig.paper() if request.params.get("paper") else None
     model = learn(demonstrations, config=config)
-    report = learning_report(model, demonstrations)
-    return _saved(request, model, report=report.to_dict(),
-                  report_text=list(report.lines()))
+    return _saved(request, model, **_report_parts(learning_report(model, demonstrations)))
 
 
 @operation("report")
@@ -223,9 +246,11 @@ def _report(request: Request) -> Response:
     from ..learn.report import learning_report
 
     model, version = model_of(request)
-    report = learning_report(model)
-    return Response(200, {"name": request.name, "version": version, "report": report.to_dict(),
-                          "report_text": list(report.lines())})
+    return _reply(request, version, **_report_parts(learning_report(model)))
+
+
+def _report_parts(report: LearningReport) -> dict[str, Any]:
+    return {"report": report.to_dict(), "report_text": list(report.lines())}
 
 
 # ------------------------------------------------------------------------------ scenes
@@ -350,43 +375,31 @@ def _questions(request: Request) -> Response:
         asked = questions(model)
     else:
         document = _document(request.body, "a scene or the demonstrations")
-        kind = document.get("format") if isinstance(document, dict) else None
-        if kind == "kfsem.scene/1":
-            checked(document, "scene")
-            asked = questions(model, scene=scene_from_dict(document, source="request body"))
-        elif kind == "kfsem.demonstrations/1":
-            checked(document, "demonstrations")
-            asked = questions(model, demonstrations_from_dict(document, source="request body"))
-        else:
+        kind = _format(document)
+        if kind not in (SCENE_FORMAT, DEMONSTRATIONS_FORMAT):
             raise BadRequest(f"request body: format is {kind!r}; send a kfsem.scene/1 document "
                              "(questions about its groupings), a kfsem.demonstrations/1 "
                              "document (about what they leave to chance), or no body")
+        checked(document, schemas.FORMATS[kind])
+        asked = (questions(model, scene=scene_from_dict(document, source="request body"))
+                 if kind == SCENE_FORMAT else
+                 questions(model, demonstrations_from_dict(document, source="request body")))
     return _reply(request, version, questions=[q.to_dict() for q in asked])
 
 
-def question_from(entry: Any, model: TaskModel) -> Question:
-    """The question a client sends back (as the service listed it), checked against the
-    model's open doubts."""
-    if not isinstance(entry, dict) or not isinstance(entry.get("about"), str):
-        raise BadRequest("request body: 'question' must be a question as /questions lists "
-                         "it (an object with 'about', 'question', 'chance', ...)")
+def question_from(entry: Mapping[str, Any], model: TaskModel) -> Question:
+    """The question a client sends back (as the service listed it; its shape checked by the
+    Answer schema already), checked against the model's open doubts."""
     asked = entry.get("also", [])
     grouping = entry.get("grouping", {})
-    if not isinstance(asked, list) or not all(isinstance(a, str) for a in asked) \
-            or not isinstance(grouping, dict) \
-            or not all(isinstance(k, str) and isinstance(v, str) for k, v in grouping.items()):
-        raise BadRequest("request body: question: 'also' must be a list of doubts and "
-                         "'grouping' an object of group -> object id, as /questions lists them")
     unknown = [a for a in (entry["about"], *asked) if a not in model.doubtful]
     if unknown:
         raise BadRequest(f"request body: question: the model has no open doubt "
                          f"{', '.join(map(repr, unknown))}; its doubts are "
                          f"{', '.join(model.doubtful) or 'none'}. List the questions again "
                          "(the model may have been answered since)")
-    chance = entry.get("chance", 0.0)
-    return Question(about=entry["about"], sentence=str(entry.get("question", "")),
-                    chance=float(chance) if isinstance(chance, (int, float)) else 0.0,
-                    grouping=grouping, also=tuple(asked))
+    return Question(about=entry["about"], sentence=entry["question"],
+                    chance=float(entry["chance"]), grouping=grouping, also=tuple(asked))
 
 
 @operation("answers")
@@ -406,10 +419,8 @@ def _answers(request: Request) -> Response:
 @operation("validate")
 def _validate(request: Request) -> Response:
     document = _document(request.body, "a kfsem document")
-    kind = document.get("format") if isinstance(document, dict) else None
-    from .. import schemas
-
-    if isinstance(kind, str) and kind in schemas.FORMATS:
+    kind = _format(document)
+    if kind in schemas.FORMATS:
         checked(document, schemas.FORMATS[kind])
     fmt, detail = document_summary(document, "request body")
     return Response(200, {"valid": True, "format": fmt, "summary": detail,
