@@ -15,7 +15,7 @@ from .commands import _batch, _demo, _explain, _learn, _show, _solve, _validate
 from .console import EXIT_BAD_INPUT
 from .import_bag import _REST_SECONDS, _import_bag
 from .options import _ORIGIN
-from .serve import add_serve
+from .serve import TOKEN_VARIABLE, _serve
 
 
 class _Parser(argparse.ArgumentParser):
@@ -317,6 +317,31 @@ def _add_batch(commands: Any) -> None:
     batch_cmd.set_defaults(run=_batch)
 
 
+def _add_serve(commands: Any) -> None:
+    serve = commands.add_parser("serve", help="the JSON API and the operator's console in a "
+                                "browser (needs the serve extra)")
+    serve.add_argument("--store", default="kfsem-store", help="the folder of stored models, "
+                       "one version per file, never overwritten (default: ./kfsem-store)")
+    serve.add_argument("--host", default="127.0.0.1", help="the address to listen on "
+                       "(default 127.0.0.1: this machine only; any other needs a token)")
+    serve.add_argument("--port", type=int, default=8000, help="the port (default 8000; 0: "
+                       "any free one, printed)")
+    serve.add_argument("--token", default=None, help="require 'Authorization: Bearer TOKEN' "
+                       f"on every /api request (default: the environment's {TOKEN_VARIABLE})")
+    serve.add_argument("--workers", type=_positive_int, default=2, help="worker processes "
+                       "(default 2); more requests wait for a free one")
+    serve.add_argument("--queue", type=_positive_int, default=64, metavar="N", help="how many "
+                       "requests may wait for a worker (default 64); more get 503 at once")
+    serve.add_argument("--time-limit", type=_positive_seconds, default=30.0, metavar="SECONDS",
+                       help="the most a request may take from its arrival, waiting for a "
+                            "worker included (default 30); one cut there answers status unknown")
+    serve.add_argument("--max-body", type=_positive_int, default=64 * 2**20, metavar="BYTES",
+                       help="the largest request body (default 64 MiB)")
+    serve.add_argument("--log-level", default="warning",
+                       choices=["critical", "error", "warning", "info", "debug"])
+    serve.set_defaults(run=_serve)
+
+
 def _add_engine(command: argparse.ArgumentParser) -> None:
     command.add_argument("--engine", choices=("auto", "cp-sat", "search"), default="auto",
                          help="how groupings are searched for: auto (numpy propagation "
@@ -467,7 +492,7 @@ def _parser() -> argparse.ArgumentParser:
     _add_import_bag(commands)
     _add_bag_info(commands)
     _add_batch(commands)
-    add_serve(commands, _positive_int, _positive_seconds)
+    _add_serve(commands)
     demo = commands.add_parser("demo", help="learn and reproduce every bundled instance")
     demo.add_argument("--instances", default=None,
                       help="folder of task folders (default: the bundled instances)")

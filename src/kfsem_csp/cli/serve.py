@@ -13,7 +13,6 @@ import argparse
 import ipaddress
 import os
 import socket
-from typing import Any
 
 from ..errors import KfsemError
 from .console import EXIT_OK
@@ -81,29 +80,3 @@ def _serve(args: argparse.Namespace) -> int:
     server.startup = startup  # type: ignore[method-assign]
     server.run(sockets=[sock])
     return EXIT_OK if server.started else 1
-
-
-def add_serve(commands: Any, positive_int: Any, seconds: Any) -> None:
-    """Add ``kfsem serve`` and its options to the subcommands."""
-    serve = commands.add_parser("serve", help="the JSON API and the operator's console in a "
-                                "browser (needs the serve extra)")
-    serve.add_argument("--store", default="kfsem-store", help="the folder of stored models, "
-                       "one version per file, never overwritten (default: ./kfsem-store)")
-    serve.add_argument("--host", default="127.0.0.1", help="the address to listen on "
-                       "(default 127.0.0.1: this machine only; any other needs a token)")
-    serve.add_argument("--port", type=int, default=8000, help="the port (default 8000; 0: "
-                       "any free one, printed)")
-    serve.add_argument("--token", default=None, help="require 'Authorization: Bearer TOKEN' "
-                       f"on every /api request (default: the environment's {TOKEN_VARIABLE})")
-    serve.add_argument("--workers", type=positive_int, default=2, help="worker processes "
-                       "(default 2); more requests wait for a free one")
-    serve.add_argument("--queue", type=positive_int, default=64, metavar="N", help="how many "
-                       "requests may wait for a worker (default 64); more get 503 at once")
-    serve.add_argument("--time-limit", type=seconds, default=30.0, metavar="SECONDS",
-                       help="the most a request may take from its arrival, waiting for a "
-                            "worker included (default 30); one cut there answers status unknown")
-    serve.add_argument("--max-body", type=positive_int, default=64 * 2**20, metavar="BYTES",
-                       help="the largest request body (default 64 MiB)")
-    serve.add_argument("--log-level", default="warning",
-                       choices=["critical", "error", "warning", "info", "debug"])
-    serve.set_defaults(run=_serve)
