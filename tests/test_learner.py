@@ -61,8 +61,9 @@ def test_demonstrations_that_cannot_be_grouped_are_refused_naming_their_file(tmp
     path = tmp_path / "demos.json"
     path.write_text(json.dumps(document))
     with pytest.raises(InconsistentDemonstrationsError,
-                       match=f"^file '{path}': The demonstrations keep different numbers"):
+                       match=f"^file '{path}': The demonstrations keep different numbers") as refused:
         learn(load_demonstrations(path))
+    assert refused.value.place.file == str(path)  # what the service's error answer reports
 
 
 def test_learn_takes_a_demonstration_set_and_says_how_to_get_one():

@@ -228,7 +228,8 @@ def learn(demonstrations: DemonstrationSet, *, config: LearningConfig | None = N
         if demonstrations.source is None:
             raise
         # The reasons name demonstrations and keyframes; the file they are in comes first.
-        raise InconsistentDemonstrationsError(f"file '{demonstrations.source}': {error}",
-                                              place=error.place) from None
+        raise InconsistentDemonstrationsError(
+            f"file '{demonstrations.source}': {error}",
+            place=error.place.at(file=demonstrations.source)) from None
     situational = find_situational_groups(demonstrations, groups, config)
     return TaskModel(_build_graph(demonstrations, config, groups, situational))
