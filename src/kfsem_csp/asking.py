@@ -59,6 +59,11 @@ def open_doubts(model: TaskModel) -> list[str]:
 # ------------------------------------------------------------------------------ words
 
 
+def _ranks(model: TaskModel) -> dict[str, int]:
+    """Each open doubt's place in :func:`open_doubts`: how ties between questions break."""
+    return {about: i for i, about in enumerate(open_doubts(model))}
+
+
 def _who(model: TaskModel, group: str) -> str:
     """A group's object in words: ``the object grasped at c2``."""
     node = model.group(group)
@@ -115,7 +120,7 @@ def _demonstration_scenes(demonstrations: DemonstrationSet) -> list[Scene]:
 def _from_demonstrations(model: TaskModel, demonstrations: DemonstrationSet) -> list[Question]:
     scenes = _demonstration_scenes(demonstrations)
     base = [_count(model, scene) for scene in scenes]
-    order = {about: i for i, about in enumerate(open_doubts(model))}
+    order = _ranks(model)
     found = []
     for about in order:
         relaxed = without(model, [about])
@@ -277,7 +282,7 @@ def _from_scene(model: TaskModel, scene: Scene) -> list[Question]:
         if grouping.needs and not grouping.together \
                 and not any(earlier <= set(grouping.needs) for earlier in refused):
             by_needs.setdefault(grouping.needs, []).append(grouping)
-    order = {about: i for i, about in enumerate(open_doubts(model))}
+    order = _ranks(model)
     found = [_scene_question(model, needs, groupings) for needs, groupings in by_needs.items()]
     return sorted(found, key=lambda q: (len(q.abouts), -q.impact, [order[a] for a in q.abouts]))
 
@@ -316,7 +321,7 @@ def questions(model: TaskModel, demonstrations: DemonstrationSet | None = None, 
         return _from_scene(model, scene)
     if demonstrations is not None:
         return _from_demonstrations(model, demonstrations)
-    order = {about: i for i, about in enumerate(open_doubts(model))}
+    order = _ranks(model)
     return sorted((Question(about=about, sentence=_sentence(model, about),
                             chance=model.doubtful[about]) for about in order),
                   key=lambda q: (-q.chance, order[q.about]))
