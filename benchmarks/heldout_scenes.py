@@ -18,9 +18,11 @@ The models, in short:
   ``linear:c4-c6:size``, slope 1, intercept -0.01, tolerance 0.003), and one red table
   (furniture, table, red, rectangle, size 0.295-0.305) that c3, c5 and c7 share. No spatial
   relation.
-- **serving**: a fruit c2 on or in a light brown box c4, a sphere fruit c5 next to c2, a
-  sphere fruit c6 on a green plate c3; c5 and c6 of the same instance and colour and sizes
-  within 3 mm; all five objects different.
+- **serving**: a fruit c2 on or in a light brown box c4, a sphere fruit c5 on or in c4
+  too, a sphere fruit c6 on a green plate c3; c5 and c6 of the same instance and colour and
+  sizes within 3 mm; all five objects different. (When this generator was written c5 stood
+  *next to* c2 instead; the model now learns the box's other fruit, its container mate.
+  Every count below is for the model as it is: only ``crowded`` changed, from 5 to 3.)
 - **stacking**: a cube c2 (toy, geometric, size 0.035-0.045) and a cylinder c3 (toy,
   geometric, size 0.025-0.035) of the same colour.
 
@@ -78,8 +80,9 @@ constraint):
     ids: 27 groupings. Serving: boxes side by side in rows 1 cm apart, so fruits in
     neighbouring boxes are next to each other too, all of joint-failure kinds, except one
     lemon in the second box of the first row (against the first box) matched by one plate
-    lemon: c2 is one of the lemon's 5 neighbours (3 in its box, 2 across the gap), so 5
-    groupings, placed at the highest ids. Stacking: cubes stacked on cylinders (towers),
+    lemon: c2 is one of the 3 other fruits in the lemon's box (the 2 of the first box across
+    the gap are its neighbours, but not in its box), so 3 groupings, placed at the highest
+    ids. Stacking: cubes stacked on cylinders (towers),
     4 colours drawn at random, sugar cubes and wooden cylinders as clutter: every pair of
     an in-range cube and an in-range cylinder of one colour is a grouping, counted per
     colour.
@@ -88,9 +91,9 @@ Also ``repetitions_scene(n, seed)``, a stacking scene of many colours whose larg
 of disjoint repetitions, ``expected_repetitions(n, seed)``, is the sum over colours of the
 fewer of its in-range cubes and cylinders (every same-colour pair is a grouping, so that
 per-colour bound is reached); and ``spatial_failure_scene(n, seed)``, a serving scene with
-no grouping because no sphere is next to any box fruit: each box holds one fruit of a plate
-fruit's kind, and a matching fruit lies outside the box wall, 8 cm from it (the reach of
-"next to" is 5 cm plus 3 x 5 mm of sensor noise).
+no grouping because no box holds a second fruit: each box holds one fruit of a plate
+fruit's kind, and a matching fruit lies outside the box wall, 8 cm from it (not in the box,
+and beyond the reach of "next to", 5 cm plus 3 x 5 mm of sensor noise).
 
 Poses: metres on a table top at z = 0, every object resting on the table or on or in the
 object the layout puts it on or in; bounding boxes never overlap otherwise. Run as a script
@@ -557,14 +560,14 @@ def _crowded_serving(n: int, rng: np.random.Generator) -> tuple[_Objects, _Objec
     _set_fruit(box_fruits, lemon, ("lemon", "yellow", 0.065))
     _set_fruit(plate_fruits, plate_lemon, ("lemon", "yellow", 0.065))
     everything = _concat(boxes, box_fruits, plates, plate_fruits, _standing(_CUP, cup_cells))
-    # The objects the 5 groupings use, or stand beside them, take the highest ids.
+    # The objects the 3 groupings use, or stand beside them, take the highest ids.
     plate_of_lemon = plate_lemon // 4
     tail = np.concatenate([
         [0, 1], boxes_n + np.arange(8), [5 * boxes_n + plate_of_lemon],
         5 * boxes_n + plates_n + 4 * plate_of_lemon + np.arange(4),
     ])
     rest = np.setdiff1d(np.arange(len(everything)), tail)
-    return everything.take(rest), everything.take(tail), 5
+    return everything.take(rest), everything.take(tail), 3
 
 
 # ---------------------------------------------------------------- public
@@ -663,7 +666,7 @@ def expected_repetitions(n_objects: int, seed: int = 0) -> int:
 
 
 def spatial_failure_scene(n_objects: int, seed: int = 0) -> dict:
-    """A serving scene with no grouping: no sphere is next to a fruit in a box."""
+    """A serving scene with no grouping: no box holds a second fruit."""
     if n_objects < MIN_OBJECTS:
         raise ValueError(f"n_objects is {n_objects}; the held-out scenes need at least {MIN_OBJECTS}")
     rng = np.random.default_rng([seed, 98])

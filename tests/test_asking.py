@@ -220,7 +220,7 @@ def test_a_scene_asks_whether_a_doubtful_situational_group_must_be_there():
     model = kf.load_model("models/serving.json")
     scene = kf.load_scene("instances/serving/scenes/scene1.json")
     (question,) = [q for q in kf.questions(model, scene=scene) if q.about == "c5"]
-    assert "there must be an object (c5) next to c2's object" in question.sentence
+    assert "there must be an object (c5) on c4's object" in question.sentence
     shown = dict(question.grouping)
     assert "c5" not in shown
     assert not kf.violations(model.answered(question, True), scene, shown)
@@ -229,7 +229,7 @@ def test_a_scene_asks_whether_a_doubtful_situational_group_must_be_there():
 
 
 def test_two_doubtful_situational_groups_that_only_fail_together_refuse_only_together():
-    # serving's c5 (next to the picked fruit) and c6 (on the plate) are tied by equalities
+    # serving's c5 (the other fruit in the picked one's box) and c6 (on the plate) are tied by equalities
     # and a line; with both doubtful, judging one must not look up the other's object
     document = kf.load_model("models/serving.json").to_dict()
     document["graph"]["doubtful"].append({"about": "c6", "chance": 0.5})

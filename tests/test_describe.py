@@ -14,7 +14,7 @@ def test_a_line_for_each_kind_of_group(bundled_models):
     assert describe_group(serving, "c2") == (
         "c2: grasp (gripper closed) {category = fruit, size in [0, 0.1646]}")
     assert describe_group(serving, "c4").startswith("c4: situational, what c2 stands on or in {")
-    assert describe_group(serving, "c5").startswith("c5: situational, what stands next to c2 {")
+    assert describe_group(serving, "c5").startswith("c5: situational, what stands on or in c4 {")
     assert describe_group(serving, "c6").startswith("c6: situational, what stands on or in c3 {")
 
 

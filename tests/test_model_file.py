@@ -310,8 +310,9 @@ RULES = [
     (S, lambda d: drop(C4(d), "anchor"), ["group 'c4'", "'anchor' is missing"]),
     (S, lambda d: put(C4(d), "anchor", "c99"),
      ["group 'c4'", "'anchor' is 'c99', expected the id of a group in 'nodes'"]),
-    (S, lambda d: put(node(d, "c5"), "anchor", "c4"), ["group 'c5'",
-                                                       "its anchor 'c4' is not a keyframe group"]),
+    (S, lambda d: put(node(d, "c5"), "anchor", "c1"),
+     ["group 'c5'", "its anchor 'c1' is neither a keyframe group with frame 'object' nor a "
+      "situational group"]),
     (S, lambda d: put(C4(d), "relation", "under"), ["'relation' is 'under', expected one of"]),
     (S, lambda d: put(C4(d), "relation", "has"),
      ["group 'c4'", "needs exactly one relation constraint, 'relation:c2-has-c4'"]),

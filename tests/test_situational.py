@@ -93,17 +93,19 @@ KINDS = (("banana", "yellow", (0.03, 0.12, 0.03)), ("pear", "green", (0.05, 0.05
          ("plum", "purple", (0.04, 0.04, 0.04)))
 
 
-def serving(kind, gap=0.015, toys=0, neighbour=None, nearer=None, by_plate=False):
+def serving(kind, gap=0.015, toys=0, neighbour=None, nearer=None, by_plate=False, boxed=True):
     """Serving: the apple in the box next to a fruit of ``kind`` goes onto the plate beside
     the plate's fruit of that kind. ``gap``: between the apple and its neighbour in the box;
     ``toys`` stand far from both; ``neighbour``: attributes of the neighbour, if not that
     fruit's; ``nearer``: the kind of another fruit in the box, 5 mm from the apple's other
-    side; ``by_plate``: a fruit of ``kind`` also stands 1 cm beside the plate."""
+    side; ``by_plate``: a fruit of ``kind`` also stands 1 cm beside the plate; ``boxed``
+    false: the box's fruits lie loose on the table, no box (so "next to" alone links the
+    apple's neighbour to the plate's fruit, with no container mate to give way to)."""
     instance, color, extent = kind
     beside = fruit("K", 0.4 - APPLE[0] / 2 - gap - extent[0] / 2, -0.2, instance, color, extent)
     beside["attributes"].update(neighbour or {})
-    objects = [container("B", 0.4, -0.2, "box", "light-brown", (0.30, 0.20, 0.06)),
-               fruit("A", 0.4, -0.2, "apple", "red", APPLE), beside,
+    box = [container("B", 0.4, -0.2, "box", "light-brown", (0.30, 0.20, 0.06))] if boxed else []
+    objects = [*box, fruit("A", 0.4, -0.2, "apple", "red", APPLE), beside,
                *([] if nearer is None else
                  [fruit("N", 0.4 + APPLE[0] / 2 + 0.005 + nearer[2][0] / 2, -0.2, *nearer)]),
                container("PL", 0.7, 0.2, "plate", "green", (0.22, 0.22, 0.02)),
@@ -134,12 +136,17 @@ def picked(model, scene):
     return sorted({s.assignment["c2"] for s in enumerate_groupings(model, scene)})
 
 
-CLOSER = serving(KINDS[0], gap=0.015 - 0.016)  # the banana recorded 16 mm closer
+def loose(*args, **kwargs):
+    """:func:`serving` with the box's fruits loose on the table: "next to" on its own."""
+    return serving(*args, boxed=False, **kwargs)
+
+
+CLOSER = loose(KINDS[0], gap=0.015 - 0.016)  # the banana recorded 16 mm closer
 
 
 @pytest.mark.parametrize("demos", [
-    (CLOSER, serving(KINDS[1]), serving(KINDS[2])),
-    (serving(KINDS[0]), serving(KINDS[1]), serving(KINDS[2]), CLOSER),
+    (CLOSER, loose(KINDS[1]), loose(KINDS[2])),
+    (loose(KINDS[0]), loose(KINDS[1]), loose(KINDS[2]), CLOSER),
 ], ids=["one-of-three", "three-and-one"])
 def test_a_neighbour_recorded_into_the_picked_fruit_keeps_the_next_to_group(demos):
     """Issue 28: the banana recorded 16 mm closer to the apple in one demonstration, its
@@ -150,11 +157,10 @@ def test_a_neighbour_recorded_into_the_picked_fruit_keeps_the_next_to_group(demo
     model = learned(*demos)
     nodes = {(model.group(g).anchor, model.group(g).relation): model.group(g)
              for g in model.groups if model.group(g).role == "situational"}
-    assert set(nodes) == {("c2", "on"), ("c2", "next_to"), ("c3", "has")}
+    assert set(nodes) == {("c2", "next_to"), ("c3", "has")}
     assert set(nodes["c2", "next_to"].evidence["objects"]) == {"K"}
     assert [s.assignment for s in enumerate_groupings(model, serving_scene())] == [
-        {"c2": "b0-apple", "c3": "plate", "c4": "b0", "c5": "b0-banana",
-         "c6": "plate-banana"}]
+        {"c2": "b0-apple", "c3": "plate", "c4": "b0-banana", "c5": "plate-banana"}]
 
 
 def test_agreement_fills_in_a_neighbour_noise_recorded_inside_the_reference():
@@ -164,32 +170,32 @@ def test_agreement_fills_in_a_neighbour_noise_recorded_inside_the_reference():
     by their agreement, and marked adopted. A neighbour there of none of their values (a
     kitchen tool in the apple's place) is not taken: no "next to" group is made."""
     inside = 0.015 - 0.035
-    model = learned(serving(KINDS[0], gap=inside), serving(KINDS[1]), serving(KINDS[2]))
+    model = learned(loose(KINDS[0], gap=inside), loose(KINDS[1]), loose(KINDS[2]))
     [node] = [model.group(g) for g in model.groups if model.group(g).relation == "next_to"]
     assert node.evidence["objects"] == ("K", "K", "K")
     assert node.evidence["adopted"] == (True, False, False)
     assert picked(model, serving_scene()) == ["b0-apple"]
-    tool = serving(KINDS[0], gap=inside,
+    tool = loose(KINDS[0], gap=inside,
                    neighbour={"category": "kitchen", "instance": "knife", "color": "grey",
                               "shape": "blade"})
-    model = learned(tool, serving(KINDS[1]), serving(KINDS[2]))
+    model = learned(tool, loose(KINDS[1]), loose(KINDS[2]))
     assert "next_to" not in {model.group(g).relation for g in model.groups}
 
 
 def test_a_doubtful_next_to_group_records_its_chance():
     """The neighbours share only being fruit, which the plate's fruit is too: in each
-    demonstration 2 of the 5 objects no group refers to (the box, the neighbour, the
-    plate's fruit and two toys) are fruit, and one stood next to the apple, so random
-    objects show it with chance (2/5)^3, times the 4 discrete attributes searched. That is
+    demonstration 2 of the 4 objects no group refers to (the neighbour, the plate's fruit
+    and two toys) are fruit, and one stood next to the apple, so random objects show it
+    with chance (2/4)^3, times the 4 discrete attributes searched. That is
     above situational_chance, and the group is kept only because its kind is the plate
     fruit's, changing between demonstrations. "On" and "has" have no chance test."""
-    demos = demonstrations_from_dict(demonstrations(*(serving(kind, toys=2) for kind in KINDS)))
+    demos = demonstrations_from_dict(demonstrations(*(loose(kind, toys=2) for kind in KINDS)))
     config = LearningConfig()
     kept = [reduce_demonstration(d, i, config) for i, d in enumerate(demos.demonstrations)]
     found = find_situational_groups(demos, group_keyframes(demos, kept, config), config)
     chances = {g.relation: g.chance for g in found}
-    assert chances["on"] is None and chances["has"] is None
-    assert chances["next_to"] == pytest.approx(4 * (2 / 5) ** 3)
+    assert set(chances) == {"next_to", "has"} and chances["has"] is None
+    assert chances["next_to"] == pytest.approx(4 * (2 / 4) ** 3)
     assert chances["next_to"] > config.situational_chance
 
 
@@ -202,7 +208,7 @@ def test_a_doubtful_neighbour_is_the_one_linked_to_the_plate_fruit_not_the_neare
     beside a banana. Judged by the nearest neighbour alone, the group was clutter and either
     box's apple was taken."""
     others = (KINDS[1], KINDS[2], KINDS[0])  # never the plate's kind
-    model = learned(*(serving(kind, nearer=other) for kind, other in zip(KINDS, others)))
+    model = learned(*(loose(kind, nearer=other) for kind, other in zip(KINDS, others)))
     [node] = [model.group(g) for g in model.groups if model.group(g).relation == "next_to"]
     assert node.evidence["objects"] == ("K", "K", "K")
     assert node.evidence["alternatives"] == (("N",), ("N",), ("N",))
@@ -215,8 +221,75 @@ def test_agreement_never_takes_the_plates_fruit_as_its_neighbour():
     the other, the only fruit within the plate's reach is the one on it. That one is in a
     relation every demonstration shows ("has"), put there, not recorded there by noise, so
     it is not taken as the plate's neighbour: no "next to" group for the plate."""
-    model = learned(serving(KINDS[0]), serving(KINDS[1], by_plate=True),
-                    serving(KINDS[2], by_plate=True))
+    model = learned(loose(KINDS[0]), loose(KINDS[1], by_plate=True),
+                    loose(KINDS[2], by_plate=True))
     relations = {(model.group(g).anchor, model.group(g).relation) for g in model.groups
                  if model.group(g).role == "situational"}
-    assert relations == {("c2", "on"), ("c2", "next_to"), ("c3", "has")}
+    assert relations == {("c2", "next_to"), ("c3", "has")}
+
+
+def situational(model):
+    """The model's situational groups by (anchor, relation)."""
+    return {(model.group(g).anchor, model.group(g).relation): g for g in model.groups
+            if model.group(g).role == "situational"}
+
+
+def apart_scene():
+    """Box b0's banana, the plate's kind, lies at the far end from its apple, 8 cm off; box
+    b1 holds an apple beside a pear."""
+    banana = KINDS[0][2]
+    return scene_of(
+        container("b0", 0.3, -0.2, "box", "light-brown", (0.30, 0.20, 0.06)),
+        fruit("b0-apple", 0.3, -0.2, "apple", "red", APPLE),
+        fruit("b0-banana", 0.3 + 0.035 + 0.08 + 0.015, -0.2, "banana", "yellow", banana),
+        container("b1", 0.3, 0.2, "box", "light-brown", (0.30, 0.20, 0.06)),
+        fruit("b1-apple", 0.3, 0.2, "apple", "red", APPLE),
+        fruit("b1-pear", 0.3 - 0.035 - 0.015 - 0.025, 0.2, "pear", "green", KINDS[1][2]),
+        container("plate", 0.7, 0.3, "plate", "green", (0.22, 0.22, 0.02)),
+        fruit("plate-banana", 0.65, 0.3, "banana", "yellow", banana, z=0.035))
+
+
+def test_the_other_fruit_in_the_picked_ones_box_is_its_container_mate_not_its_neighbour():
+    """The box's other fruit, of the plate's kind, stands beside the apple in every
+    demonstration: it is the apple's neighbour and its container mate. The mate (in c4's
+    box, linked to the plate's fruit by their kind) is kept and the neighbour gives way,
+    since serving needs a box holding the plate's kind wherever in it: the apple of a box
+    whose banana lies at its far end is taken, not the apple beside a pear. Learned from
+    the same fruits loose on the table, "next to" is all there is and takes neither."""
+    model = learned(*(serving(kind) for kind in KINDS))
+    groups = situational(model)
+    assert set(groups) == {("c2", "on"), ("c4", "has"), ("c3", "has")}
+    assert groups["c4", "has"] == "c5"
+    assert model.group("c5").evidence["objects"] == ("K", "K", "K")
+    assert ("c4", "c5", "relation:c4-has-c5") in model.graph.edges(keys=True)
+    assert picked(model, serving_scene()) == ["b0-apple"]
+    assert picked(model, apart_scene()) == ["b0-apple"]
+    assert picked(learned(*(loose(kind) for kind in KINDS)), apart_scene()) == []
+
+
+def test_the_container_mate_is_the_one_linked_to_the_plate_fruit_not_the_nearest():
+    """The plate's kind lies 8 cm from the apple at the box's end, and a fruit of another
+    kind 5 mm beside it. Being a fruit is chance (three of the four objects no group
+    refers to are), so no "next to" group stands (the neighbour's kind is never the plate
+    fruit's), and the container mate stands only by its link: the fruit of the plate's
+    kind is taken, not the nearest."""
+    others = (KINDS[1], KINDS[2], KINDS[0])  # never the plate's kind
+    model = learned(*(serving(kind, gap=0.08, nearer=other) for kind, other in zip(KINDS, others)))
+    groups = situational(model)
+    assert set(groups) == {("c2", "on"), ("c4", "has"), ("c3", "has")}
+    mate = model.group(groups["c4", "has"])
+    assert mate.evidence["objects"] == ("K", "K", "K")
+    assert mate.evidence["alternatives"] == (("N",), ("N",), ("N",))
+    assert groups["c4", "has"] in model.doubtful  # a shared value chance explains
+    assert picked(model, apart_scene()) == ["b0-apple"]
+    assert picked(model, serving_scene()) == ["b0-apple"]
+
+
+def test_a_container_holding_nothing_of_the_plates_kind_adds_no_mate():
+    """The box's other fruit is never of the plate's kind, and nothing else links it: the
+    box's contents are clutter, no mate is learned, and either box's apple will do."""
+    others = (KINDS[1], KINDS[2], KINDS[0])
+    model = learned(*(serving(kind, neighbour={"instance": other[0], "color": other[1]})
+                      for kind, other in zip(KINDS, others)))
+    assert set(situational(model)) == {("c2", "on"), ("c3", "has")}
+    assert picked(model, serving_scene()) == ["b0-apple", "b1-apple"]

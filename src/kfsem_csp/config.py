@@ -238,7 +238,9 @@ class LearningConfig:
         A situational object is learned only when the related objects share
         a discrete attribute value in every demonstration (true), not merely
         because some object stood near the reference each time (false, the
-        paper's rule).
+        paper's rule). True also learns container mates: what else stands in
+        the object a reference stands in (the box's other fruit), judged as
+        objects next to the reference are.
     situational_chance
         With ``situational_evidence``: objects standing *next to* the reference
         whose shared value they would show by chance with at least this

@@ -41,7 +41,8 @@ def _pyplot():
 
 
 def _layout(model: TaskModel) -> dict[str, tuple[float, float]]:
-    """Keyframe groups in a row; each anchor's situational groups side by side below it."""
+    """Keyframe groups in a row; each anchor's situational groups side by side below it
+    (a container's mate below its container)."""
     positions: dict[str, tuple[float, float]] = {}
     column = 0
     for name in model.groups:
@@ -53,10 +54,10 @@ def _layout(model: TaskModel) -> dict[str, tuple[float, float]]:
         group = model.group(name)
         if group.role == "situational" and group.anchor is not None:
             by_anchor.setdefault(group.anchor, []).append(name)
-    for anchor, names in by_anchor.items():
-        x, _ = positions[anchor]
+    for anchor, names in by_anchor.items():  # an anchor comes before its groups
+        x, y = positions[anchor]
         for k, name in enumerate(names):
-            positions[name] = (x + 2.8 * (k - (len(names) - 1) / 2), -2.8)
+            positions[name] = (x + 2.8 * (k - (len(names) - 1) / 2), y - 2.8)
     return positions
 
 

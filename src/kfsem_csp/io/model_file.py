@@ -479,9 +479,10 @@ def _situational_node(node: dict, place: Place, model: ModelIndex) -> None:
     anchor = node["anchor"]
     if not isinstance(anchor, str) or anchor not in model.nodes:
         raise wrong(place, "anchor", anchor, "the id of a group in 'nodes'")
-    if model.nodes[anchor]["kind"] != "keyframe" or not model.selects_object(anchor):
-        raise place.fail(f"its anchor {show(anchor)} is not a keyframe group with frame "
-                         "'object'")
+    if (model.nodes[anchor]["kind"] not in ("keyframe", "situational")
+            or not model.selects_object(anchor)):
+        raise place.fail(f"its anchor {show(anchor)} is neither a keyframe group with frame "
+                         "'object' nor a situational group")
     if model.order(anchor) >= node["order"]:
         raise place.fail(f"its anchor {show(anchor)} must come before it")
     relation = choice_field(node, "relation", place, RELATIONS)

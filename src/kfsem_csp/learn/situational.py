@@ -40,10 +40,15 @@ not in an "on" or "has" relation enough demonstrations show (the plate's fruit).
 A group whose reference is the same object as an earlier group's in every
 demonstration adds no situational groups of its own (its relations are that
 earlier group's).
+
+With ``situational_evidence``, each "on" group (the box the picked fruit lies in) may
+add a container mate: what else stands in its object, anchored at it with relation
+"has", judged as "next to" is (:func:`_with_container_mates`).
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import cast
 
@@ -83,8 +88,8 @@ class SituationalGroup:
     objects: tuple[str, ...]
     alternatives: tuple[tuple[str, ...], ...]
     adopted: tuple[bool, ...] = ()
-    #: For a "next to" group, the chance (Bonferroni-corrected) that objects drawn at random
-    #: would show the value its objects share; None for "on"/"has".
+    #: For a "next to" group or a container mate, the chance (Bonferroni-corrected) that
+    #: objects drawn at random would show the value its objects share; None for the others.
     chance: float | None = None
 
 
@@ -122,6 +127,23 @@ class _Relations:
         boxes, others = self._scene(i)
         near = within_reach(boxes, demo.object_ids.index(reference), others, reach)
         return [demo.object_ids[k] for k, _ in near]
+
+    def contents(self, i: int, container: str, near: str) -> list[str]:
+        """The objects no group refers to that stand on or in ``container`` in demonstration
+        i's first keyframe, nearest ``near``'s centre first."""
+        demo = self._demos.demonstrations[i]
+        boxes, others = self._scene(i)
+        k = demo.object_ids.index(container)
+        cols = others[others != k]
+        if cols.size == 0:
+            return []
+        hits = relation_matrix_in("has", boxes, np.array([k]), cols, self._config)[0]
+        found = cols[hits]
+        positions = demo.positions[0]
+        distance = np.linalg.norm(positions[found] - positions[demo.object_ids.index(near)],
+                                  axis=1)
+        order = sorted(range(found.size), key=lambda j: (distance[j], j))
+        return [demo.object_ids[int(found[j])] for j in order]
 
     def matches(self, i: int, reference: str, relation: SpatialRelationName) -> list[str]:
         """The objects in ``relation`` to ``reference`` in demonstration i, nearest first."""
@@ -266,6 +288,20 @@ def _held_elsewhere(demos: DemonstrationSet, name: str, value: object,
     return False
 
 
+def _judged(demos: DemonstrationSet, shared: tuple[str, object], matches: list[list[str]],
+            drawn: list[int], excluded: list[set[str]], config: LearningConfig
+            ) -> tuple[tuple[str, object] | None, float]:
+    """Whether the ``shared`` (attribute, value) of objects found where clutter lands
+    (next to a reference, in its container) is a doubt, and its chance (corrected) for
+    ``drawn`` objects: the shared value back when objects in no relation hold it too and
+    chance explains it (the group then stands only by a link, :func:`_linked`), else None."""
+    name, value = shared
+    chance = _corrected(_by_chance(demos, name, value, drawn, excluded), demos)
+    doubtful = (_held_elsewhere(demos, name, value, matches, excluded)
+                and not chance <= config.situational_chance)
+    return (shared if doubtful else None), chance
+
+
 def _sharing_a_value(demos: DemonstrationSet, matches: list[list[str]]
                      ) -> tuple[list[list[str]], str | None, object]:
     """The matches reordered so that each demonstration's first shares a value with the
@@ -354,11 +390,8 @@ def find_situational_groups(demos: DemonstrationSet, groups: list[KeyframeGroup]
             if all(matches) and config.situational_evidence:
                 matches, name, value = _sharing_a_value(demos, matches)
                 if relation == "next_to" and name is not None:
-                    chance = _corrected(_by_chance(demos, name, value, drawn, excluded),
-                                        demos)
-                    if (_held_elsewhere(demos, name, value, matches, excluded)
-                            and not chance <= config.situational_chance):
-                        shared = (name, value)
+                    shared, chance = _judged(demos, (name, value), matches, drawn, excluded,
+                                             config)
             if all(matches):
                 candidates.append((group.name, relation, matches, drawn, shared, adopted,
                                    chance))
@@ -380,4 +413,70 @@ def find_situational_groups(demos: DemonstrationSet, groups: list[KeyframeGroup]
                                       alternatives=tuple(tuple(m[1:]) for m in matches),
                                       adopted=adopted, chance=chance))
         number += 1
+    if config.situational_evidence:
+        found = _with_container_mates(demos, relations, object_groups, found,
+                                      keyframe_objects + sure, excluded, config,
+                                      len(groups) + 1)
     return found
+
+
+def _with_container_mates(demos: DemonstrationSet, relations: _Relations,
+                          object_groups: list[KeyframeGroup], found: list[SituationalGroup],
+                          links: list[tuple[str, ...]], excluded: list[set[str]],
+                          config: LearningConfig, first: int) -> list[SituationalGroup]:
+    """``found`` with a group for each reference's container mate: what else stands in the
+    object an "on" group takes (the other fruits in the box the picked one came from),
+    anchored at that group with relation "has".
+
+    A container holds what was put there, task or not, so its contents are judged as "next
+    to" neighbours are: a value they share that chance explains makes the group stand only
+    by a link to another group's objects (``links``: the keyframe groups' and the sure
+    situational groups' objects), and then the linked mate is taken, not the nearest. That
+    is the serving task's "a box holding a fruit of the plate's kind" wherever the fruit
+    lies in it. A "next to" group of the same anchor taking the same objects in every
+    demonstration gives way to it: beside the reference is what the demonstrations happen
+    to show, in the same container is what they need.
+    """
+    anchors = {g.name: cast(tuple[str, ...], g.references) for g in object_groups}
+    n = len(demos.demonstrations)
+    mates: list[SituationalGroup] = []
+    for container in [g for g in found if g.relation == "on" and g.anchor in anchors]:
+        matches = [relations.contents(i, container.objects[i], anchors[container.anchor][i])
+                   for i in range(n)]
+        if not all(matches):
+            continue
+        drawn = [len(m) for m in matches]
+        matches, name, value = _sharing_a_value(demos, matches)
+        if name is None:
+            continue
+        shared, chance = _judged(demos, (name, value), matches, drawn, excluded, config)
+        if shared is not None:
+            # a link to an object in the container (or to the container) is no evidence
+            outside = [objects for objects in links if not any(
+                obj in found_i or obj == container.objects[i]
+                for i, (obj, found_i) in enumerate(zip(objects, matches)))]
+            linked = _linked(demos, matches, shared, drawn, outside, excluded,
+                             config.situational_chance)
+            if linked is None:
+                continue
+            matches = linked
+        objects = tuple(m[0] for m in matches)
+        found = [g for g in found if not (g.relation == "next_to" and g.objects == objects
+                                          and g.anchor == container.anchor)]
+        mates.append(SituationalGroup(name=f"{container.name} mate", anchor=container.name,
+                                      relation="has", objects=objects,
+                                      alternatives=tuple(tuple(m[1:]) for m in matches),
+                                      chance=chance))
+    return _numbered(found, mates, first) if mates else found
+
+
+def _numbered(found: list[SituationalGroup], mates: list[SituationalGroup],
+              first: int) -> list[SituationalGroup]:
+    """The groups with each mate right after its container, named c<first>, c<first + 1>,
+    ... in that order, the mates' anchors renamed with the groups they name."""
+    after = {mate.anchor: mate for mate in mates}
+    ordered = [g for container in found
+               for g in (container, *([after[container.name]] if container.name in after else []))]
+    names = {g.name: f"c{first + k}" for k, g in enumerate(ordered)}
+    return [dataclasses.replace(g, name=names[g.name], anchor=names.get(g.anchor, g.anchor))
+            for g in ordered]
