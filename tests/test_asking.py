@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import copy
+import json
 import math
+from pathlib import Path
 
 import pytest
 from builders import demonstrations, pick_and_place, red_cube_document, scene_of, toy
@@ -293,3 +295,26 @@ def test_dropping_a_group_in_the_middle_of_an_equality_chain_closes_it_up(tmp_pa
     kf.save_model(dropped, tmp_path / "dropped.json")
     assert kf.load_model(tmp_path / "dropped.json") == dropped
     assert without(model, ["c5"]).constraint("equal:c2-c6:category").groups == ("c2", "c6")
+
+
+def test_a_scene_question_names_the_mates_own_doubt_when_one_alone_refuses():
+    """The box's lemon is green here and the plate's yellow. The grouping that picks the
+    orange has its mate in the box (the lemon, of the plate fruit's kind) but for one of
+    the mate's own doubts, their equal colour: the question is about that doubt, not the
+    whole mate c5, which a yes would drop with its tie to the plate's fruit (any box would
+    then do). Picking the lemon leaves the orange as the mate, refused by two of its doubts
+    at once: that grouping still needs c5 dropped."""
+    model = kf.load_model("models/serving.json")
+    document = json.loads(Path("instances/serving/scenes/scene1.json").read_text())
+    next(o for o in document["objects"] if o["id"] == "O4")["attributes"]["color"] = "green"
+    scene = kf.scene_from_dict(document)
+    assert not kf.solve(model, scene).feasible
+    asked = {q.abouts: q for q in kf.questions(model, scene=scene)}
+    question = asked["equal:c5-c6:color",]
+    assert question.grouping["c2"] == "O5" and "c5" not in question.grouping
+    assert ("c5",) in asked
+    refined = model.answered(question, True)
+    assert "c5" in refined.groups
+    assert "equal:c5-c6:color" not in {c.id for c in refined.constraints()}
+    assert [dict(s.assignment) for s in kf.enumerate_groupings(refined, scene)] == [
+        {"c2": "O5", "c3": "O1", "c4": "O2", "c5": "O4", "c6": "O3"}]

@@ -60,8 +60,10 @@ def open_doubts(model: TaskModel) -> list[str]:
 
 
 def _ranks(model: TaskModel) -> dict[str, int]:
-    """Each open doubt's place in :func:`open_doubts`: how ties between questions break."""
-    return {about: i for i, about in enumerate(open_doubts(model))}
+    """Each doubt's place in the model's order (the open doubts' order in
+    :func:`open_doubts`, a doubtful group's own doubts among them): how ties between
+    questions break."""
+    return {about: i for i, about in enumerate(model.doubtful)}
 
 
 def _who(model: TaskModel, group: str) -> str:
@@ -153,7 +155,8 @@ def _meets(model: TaskModel, scene: Scene, chosen: Mapping[str, int],
 class _Doubts:
     """The open doubts of a model on one scene, with what judging a grouping of the loosest
     reading by them needs, gathered once: the objects each dropped situational group could
-    take by its own domains, its constraints to the grouping's groups, and the constraints
+    take by its own sure domains, its constraints to the grouping's groups (sure, and
+    doubtful: its own doubts, askable once the group is settled), and the constraints
     between dropped groups (judged in :meth:`_together`)."""
 
     model: TaskModel
@@ -161,6 +164,7 @@ class _Doubts:
     order: tuple[str, ...]
     candidates: Mapping[str, list[int]]
     ties: Mapping[str, list[Constraint]]
+    own: Mapping[str, list[Constraint]]
     joint: tuple[Constraint, ...]
 
     @classmethod
@@ -168,29 +172,52 @@ class _Doubts:
         order = tuple(open_doubts(model))
         dropped = {about for about in order if about in model.groups}
         constraints = list(model.constraints())
+        doubtful = model.doubtful
         candidates = {g: [obj for obj in range(scene.n_objects)
                           if all(c.holds(scene, (obj,), model.config)
-                                 for c in constraints if c.groups == (g,))]
+                                 for c in constraints if c.groups == (g,)
+                                 and c.id not in doubtful)]
                       for g in sorted(dropped)}
-        ties = {g: [c for c in constraints if g in c.groups and len(c.groups) > 1
-                    and all(other == g or other in groups for other in c.groups)]
-                for g in sorted(dropped)}
+        touching = {g: [c for c in constraints if g in c.groups
+                        and all(other == g or other in groups for other in c.groups)]
+                    for g in sorted(dropped)}
+        ties = {g: [c for c in found if len(c.groups) > 1 and c.id not in doubtful]
+                for g, found in touching.items()}
+        own = {g: [c for c in found if c.id in doubtful] for g, found in touching.items()}
         joint = tuple(c for c in constraints if len(set(c.groups) & dropped) > 1
                       and set(c.groups) <= dropped | set(groups))
-        return cls(model, scene, order, candidates, ties, joint)
+        return cls(model, scene, order, candidates, ties, own, joint)
+
+    def _fewest_own(self, group: str, assignment: Mapping[str, int],
+                    fitting: list[int]) -> tuple[tuple[str, ...], list[int]]:
+        """Of the objects ``fitting`` a doubtful group by its sure constraints, those its
+        own doubts refuse fewest, with those doubts (model order): the grouping needs them
+        dropped, not the group, when the group's object is there but one of its domains
+        or edges was chance (a mate in the box of another shape than the demonstrations')."""
+        rank = _ranks(self.model)
+        refusing = {obj: tuple(sorted((c.id for c in self.own[group]
+                                       if not _meets(self.model, self.scene,
+                                                     {**assignment, group: obj}, [c])),
+                                      key=rank.__getitem__))
+                    for obj in fitting}
+        fewest = min(refusing.values(), key=lambda ids: (len(ids), [rank[i] for i in ids]))
+        return fewest, [obj for obj in fitting if set(refusing[obj]) <= set(fewest)]
 
     def judge(self, assignment: Mapping[str, int]
               ) -> tuple[tuple[str, ...], tuple[tuple[str, ...], ...]]:
         """The doubts the grouping needs dropped, and the sets of dropped groups, each
         possible alone, that refuse it together."""
         model, scene = self.model, self.scene
-        needs, possible = [], {}
+        needs: list[str] = []
+        possible: dict[str, list[int]] = {}
         for about in self.order:
             if about in self.candidates:
                 fitting = [obj for obj in self.candidates[about]
                            if _meets(model, scene, {**assignment, about: obj}, self.ties[about])]
-                if fitting:
-                    possible[about] = fitting
+                own, kept = self._fewest_own(about, assignment, fitting) if fitting else ((), [])
+                if fitting and len(own) <= 1:
+                    possible[about] = kept
+                    needs.extend(own)
                 else:
                     needs.append(about)
                 continue
