@@ -56,8 +56,11 @@ def _layout(model: TaskModel) -> dict[str, tuple[float, float]]:
             by_anchor.setdefault(group.anchor, []).append(name)
     for anchor, names in by_anchor.items():  # an anchor comes before its groups
         x, y = positions[anchor]
+        # a mate's box to the left of its container's, so that the edges from the keyframe
+        # groups to it bow past the container instead of through it
+        aside = -2.2 if model.group(anchor).role == "situational" else 0.0
         for k, name in enumerate(names):
-            positions[name] = (x + 2.8 * (k - (len(names) - 1) / 2), y - 2.8)
+            positions[name] = (x + aside + 2.8 * (k - (len(names) - 1) / 2), y - 2.8)
     return positions
 
 
