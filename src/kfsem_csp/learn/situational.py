@@ -138,24 +138,24 @@ class _Relations:
         if cols.size == 0:
             return []
         hits = relation_matrix_in("has", boxes, np.array([k]), cols, self._config)[0]
-        found = cols[hits]
-        positions = demo.positions[0]
-        distance = np.linalg.norm(positions[found] - positions[demo.object_ids.index(near)],
-                                  axis=1)
-        order = sorted(range(found.size), key=lambda j: (distance[j], j))
-        return [demo.object_ids[int(found[j])] for j in order]
+        return self._nearest_first(i, cols[hits], near)
 
     def matches(self, i: int, reference: str, relation: SpatialRelationName) -> list[str]:
         """The objects in ``relation`` to ``reference`` in demonstration i, nearest first."""
         rows, others, hits = self._matrix(i, relation)
         found = others[hits[rows[reference]]] if others.size else others
+        return self._nearest_first(i, found, reference)
+
+    def _nearest_first(self, i: int, found: np.ndarray, near: str) -> list[str]:
+        """The ids of objects ``found`` (indices, in id order) in demonstration i, their
+        centres nearest ``near``'s first (ties in id order)."""
         if found.size == 0:  # most objects stand in no relation: nothing to sort
             return []
         demo = self._demos.demonstrations[i]
         positions = demo.positions[0]
-        ref = demo.object_ids.index(reference)
-        distance = np.linalg.norm(positions[found] - positions[ref], axis=1)
-        order = sorted(range(found.size), key=lambda k: (distance[k], k))  # ids sorted already
+        distance = np.linalg.norm(positions[found] - positions[demo.object_ids.index(near)],
+                                  axis=1)
+        order = sorted(range(found.size), key=lambda k: (distance[k], k))
         return [demo.object_ids[int(found[k])] for k in order]
 
     def _matrix(self, i: int, relation: str) -> tuple[dict[str, int], np.ndarray, np.ndarray]:
