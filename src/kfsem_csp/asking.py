@@ -166,6 +166,7 @@ class _Doubts:
     ties: Mapping[str, list[Constraint]]
     own: Mapping[str, list[Constraint]]
     joint: tuple[Constraint, ...]
+    rank: Mapping[str, int]
 
     @classmethod
     def of(cls, model: TaskModel, scene: Scene, groups: Sequence[str]) -> _Doubts:
@@ -186,7 +187,7 @@ class _Doubts:
         own = {g: [c for c in found if c.id in doubtful] for g, found in touching.items()}
         joint = tuple(c for c in constraints if len(set(c.groups) & dropped) > 1
                       and set(c.groups) <= dropped | set(groups))
-        return cls(model, scene, order, candidates, ties, own, joint)
+        return cls(model, scene, order, candidates, ties, own, joint, _ranks(model))
 
     def _fewest_own(self, group: str, assignment: Mapping[str, int],
                     fitting: list[int]) -> tuple[tuple[str, ...], list[int]]:
@@ -194,7 +195,7 @@ class _Doubts:
         own doubts refuse fewest, with those doubts (model order): the grouping needs them
         dropped, not the group, when the group's object is there but one of its domains
         or edges was chance (a mate in the box of another shape than the demonstrations')."""
-        rank = _ranks(self.model)
+        rank = self.rank
         refusing = {obj: tuple(sorted((c.id for c in self.own[group]
                                        if not _meets(self.model, self.scene,
                                                      {**assignment, group: obj}, [c])),
@@ -215,11 +216,11 @@ class _Doubts:
                 fitting = [obj for obj in self.candidates[about]
                            if _meets(model, scene, {**assignment, about: obj}, self.ties[about])]
                 own, kept = self._fewest_own(about, assignment, fitting) if fitting else ((), [])
-                if fitting and len(own) <= 1:
+                if not fitting or len(own) > 1:
+                    needs.append(about)  # no object, or only by two of its own doubts
+                else:
                     possible[about] = kept
                     needs.extend(own)
-                else:
-                    needs.append(about)
                 continue
             constraint = model.constraint(about)
             if not constraint.holds(scene, tuple(assignment[g] for g in constraint.groups),
