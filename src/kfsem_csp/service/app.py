@@ -172,21 +172,20 @@ def _cut_answer(route: Route, request: Request, limit: float) -> dict[str, Any]:
     return answer
 
 
-def _resolved(request: Request) -> Request:
+def _resolved(request: Request, store: ModelStore) -> Request:
     """``request`` naming the version it was for (the newest when it named none), when the
     store holds it: what a cut request answers."""
     if request.name is None or request.version is not None:
         return request
     try:
-        newest = ModelStore(request.store).version(request.name).version
+        newest = store.version(request.name).version
     except KfsemError:
         return request
     return dataclasses.replace(request, version=newest)
 
 
-def _handler(route: Route, settings: Settings, pool: WorkerPool, seen: dict[str, bytes]
-             ) -> Callable[[HttpRequest], Awaitable[Response]]:
-    store = str(settings.store)
+def _handler(route: Route, settings: Settings, pool: WorkerPool, store: ModelStore,
+             seen: dict[str, bytes]) -> Callable[[HttpRequest], Awaitable[Response]]:
 
     async def handle(http: HttpRequest) -> Response:
         arrived = time.monotonic()
@@ -197,7 +196,7 @@ def _handler(route: Route, settings: Settings, pool: WorkerPool, seen: dict[str,
             raise BadRequest(f"{route.method} {route.path} needs a request body "
                              f"({route.body}); it was empty")
         assert route.operation is not None
-        request = Request(route.operation, store, http.path_params.get("name"),
+        request = Request(route.operation, str(settings.store), http.path_params.get("name"),
                           params.pop("version", None), body, params,
                           limit if route.timed else None)
         if pool.full:
@@ -208,7 +207,7 @@ def _handler(route: Route, settings: Settings, pool: WorkerPool, seen: dict[str,
         result = await pool.run(request, limit - (time.monotonic() - arrived), settings.grace)
         if isinstance(result, Cut):
             if result.why == "time limit":
-                return JSONResponse(_cut_answer(route, _resolved(request), limit))
+                return JSONResponse(_cut_answer(route, _resolved(request, store), limit))
             return _error(500, "the worker performing this request stopped (killed, or out of "
                           "memory); the service goes on with a new one", "WorkerDied")
         if route.operation == "solve" and result.status == 200 and request.name is not None:
@@ -217,11 +216,10 @@ def _handler(route: Route, settings: Settings, pool: WorkerPool, seen: dict[str,
     return handle
 
 
-def _store_routes(settings: Settings, pool: WorkerPool, seen: dict[str, bytes]
+def _store_routes(store: ModelStore, pool: WorkerPool, seen: dict[str, bytes]
                   ) -> dict[str, Callable[..., Any]]:
     """The routes the service answers itself, from the store's folder (and the last scene
     solved against each model, kept in memory only)."""
-    store = ModelStore(settings.store)
 
     async def health(_: HttpRequest) -> Response:
         return JSONResponse({"status": "ok", "version": __version__, "workers": pool.size})
@@ -294,11 +292,12 @@ def create_app(settings: Settings) -> Starlette:
     with it."""
     pool = WorkerPool(settings.workers, settings.queue)
     seen: dict[str, bytes] = {}  # model name -> the last scene solved against it
-    own = _store_routes(settings, pool, seen)
+    store = ModelStore(settings.store)  # the app's own reads; workers make their own
+    own = _store_routes(store, pool, seen)
     by_path: dict[str, dict[str, Callable[[HttpRequest], Awaitable[Response]]]] = {}
     for route in ROUTES:
         endpoint = own[route.path] if route.operation is None \
-            else _handler(route, settings, pool, seen)
+            else _handler(route, settings, pool, store, seen)
         by_path.setdefault(route.path, {})[route.method] = _safely(endpoint)
     # One Starlette route per path, so that a 405 lists every method the path takes.
     routes = [StarletteRoute(path, _by_method(methods), methods=list(methods))
