@@ -95,7 +95,7 @@ class WorkerPool:
     """``size`` warm worker processes; :meth:`run` performs a request in the first free one.
 
     Requests beyond ``size`` wait for a worker, in arrival order, at most ``waiting`` of them
-    (more are refused at once: :data:`BUSY`); the wait counts against each one's time limit.
+    (more are refused at once: :attr:`full`); the wait counts against each one's time limit.
     """
 
     def __init__(self, size: int, waiting: int = 64) -> None:
