@@ -42,7 +42,7 @@ def _pyplot():
 
 def _layout(model: TaskModel) -> dict[str, tuple[float, float]]:
     """Keyframe groups in a row; each anchor's situational groups side by side below it
-    (a container's mate below its container)."""
+    (a container's mate below its container, to the left)."""
     positions: dict[str, tuple[float, float]] = {}
     column = 0
     for name in model.groups:
