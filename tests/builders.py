@@ -126,3 +126,20 @@ def red_cube_document() -> dict:
                        size=0.03)]
         demos.append(pick_and_place(objects, "A", "B"))
     return demonstrations(*demos)
+
+
+def sorting_objects() -> list[dict]:
+    """A red area with a 4 cm toy M on it, and a 3 cm toy S on the table to put beside M."""
+    return [toy("R", 0.5, 0.0, color="red", shape="rectangle", size=0.27, z=0.0025,
+                extent=(0.27, 0.12, 0.005), category="area", instance="table_area"),
+            toy("M", 0.45, 0.0, color="blue", shape="cube", size=0.04, z=0.025),
+            toy("S", 0.3, -0.3, color="green", shape="cube", size=0.03)]
+
+
+def put_beside(objects: list[dict], gap: float, lift: float) -> list[dict]:
+    """S grasped and released on the area, ``gap`` m beside M, recorded ``lift`` m too high."""
+    x, z = 0.45 + 0.02 + gap + 0.015, 0.005 + 0.015 + lift
+    return [keyframe((0.3, 0, 0.4), "open", objects),
+            keyframe((0.3, -0.3, 0.03), "closed", objects),
+            keyframe((x, 0.0, z + 0.02), "open", moved(objects, "S", x, 0.0, z))]
+

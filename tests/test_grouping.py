@@ -2,7 +2,16 @@
 
 import numpy as np
 import pytest
-from builders import demonstrations, keyframe, moved, pick_and_place, stacking_document, toy
+from builders import (
+    demonstrations,
+    keyframe,
+    moved,
+    pick_and_place,
+    put_beside,
+    sorting_objects,
+    stacking_document,
+    toy,
+)
 from scipy.spatial.transform import Rotation
 
 from kfsem_csp import InconsistentDemonstrationsError, LearningConfig, demonstrations_from_dict, learn
@@ -80,3 +89,18 @@ def test_base_frame_group_keeps_the_absolute_pose():
     assert node.frame == "base"
     assert node.pose.position == pytest.approx([0.0, 0.6, 0.03])
     assert "c3" not in model.object_groups
+
+
+def test_the_others_agreement_overrules_a_support_below_that_noise_made_the_neighbour():
+    """Three releases beside M on the area R; noise lifts the third 3 cm, so that M, 1 cm
+    away, is the nearest top under it: the two contacts seen put it on the area."""
+    document = demonstrations(put_beside(sorting_objects(), 0.01, 0.0),
+                              put_beside(sorting_objects(), 0.01, 0.0),
+                              put_beside(sorting_objects(), 0.01, 0.03))
+    demos = demonstrations_from_dict(document)
+    third = reduce_demonstration(demos.demonstrations[2], 2, LearningConfig())
+    assert (third[2].reference, third[2].below) == ("M", True)
+    model = learn(demos)
+    release = model.group("c3")
+    assert release.evidence["objects"] == ("R", "R", "R")
+    assert release.evidence["overruled"] == (None, None, ("on", "M"))

@@ -3,7 +3,7 @@
 import copy
 
 import numpy as np
-from builders import demonstrations, keyframe, moved, pick_and_place, toy
+from builders import demonstrations, keyframe, moved, pick_and_place, put_beside, sorting_objects, toy
 
 from kfsem_csp import LearningConfig, demonstrations_from_dict
 from kfsem_csp.learn.reduction import grasp_states, reduce_demonstration
@@ -135,3 +135,26 @@ def test_reference_does_not_depend_on_object_order_in_the_file():
         frame["objects"].reverse()
     assert (reduce_demonstration(load_one(frames), 0, CONFIG)
             == reduce_demonstration(load_one(reversed_frames), 0, CONFIG))
+
+
+def test_a_release_whose_contact_noise_hid_is_on_the_area_below_not_next_to_its_neighbour():
+    # 3 cm too high: beyond "on"'s allowance (1 cm + 3 x 5 mm), still over the area
+    kept = reduce_demonstration(load_one(put_beside(sorting_objects(), 0.02, 0.03)), 0, CONFIG)
+    assert (kept[2].reference, kept[2].relation, kept[2].below) == ("R", "on", True)
+    paper = reduce_demonstration(load_one(put_beside(sorting_objects(), 0.02, 0.03)), 0,
+                                 LearningConfig.paper())
+    assert (paper[2].reference, paper[2].relation, paper[2].below) == ("M", "next_to", False)
+    seen = reduce_demonstration(load_one(put_beside(sorting_objects(), 0.02, 0.0)), 0, CONFIG)
+    assert (seen[2].reference, seen[2].relation, seen[2].below) == ("R", "on", False)
+
+
+def test_a_cube_recorded_off_the_tower_lands_on_the_cube_nearest_below_it():
+    tower = [toy("O3", 0.5, 0.0, color="red", shape="cube", size=0.06),
+             toy("O1", 0.5, 0.0, color="red", shape="cube", size=0.04, z=0.08),
+             toy("O2", 0.3, -0.3, color="red", shape="cube", size=0.03)]
+    # 4 cm off O1's centre (its edge is 2 cm out, "on" allows 1.5 cm more), 8 mm too high
+    frames = [keyframe((0.3, 0, 0.4), "open", tower),
+              keyframe((0.3, -0.3, 0.03), "closed", tower),
+              keyframe((0.5, 0.04, 0.14), "open", moved(tower, "O2", 0.5, 0.04, 0.123))]
+    kept = reduce_demonstration(load_one(frames), 0, CONFIG)
+    assert (kept[2].reference, kept[2].relation, kept[2].below) == ("O1", "on", True)

@@ -20,7 +20,9 @@ A release whose relation differs from the one most demonstrations show (at least
 ``agreement`` of them, and more than half), as when noise leaves a toy "next to" the toy
 before it instead of on the area below, takes that relation and the object within reach
 most like the agreeing references, if that object is more like them than its own reference;
-it is marked as overruled, with what was recorded, and the learning report names it.
+it is marked as overruled, with what was recorded, and the learning report names it. So is
+a release "on" the object below it that reduction only guessed (``KeptKeyframe.below``:
+its contact was not seen), when another object within reach is more like the others'.
 
 A release next to several objects (a distractor put down beside the box) refers to
 the neighbour most like the other demonstrations' references, not merely the nearest
@@ -157,9 +159,10 @@ def _by_agreement(demos: DemonstrationSet, members: tuple[KeptKeyframe, ...],
 def _by_majority_relation(demos: DemonstrationSet, members: tuple[KeptKeyframe, ...],
                           config: LearningConfig) -> tuple[KeptKeyframe, ...]:
     """Releases whose relation differs from the one at least ``agreement`` (and more than
-    half) of the demonstrations show: each takes that relation and the object within reach
-    most like the agreeing references, when that object is more like them than its own
-    reference is (noise left a toy "next to" the toy before it, not on the area below)."""
+    half) of the demonstrations show, or whose support below was a guess: each takes that
+    relation and the object within reach most like the agreeing references, when that
+    object is more like them than its own reference is (noise left a toy "next to" the toy
+    before it, or over it, not on the area below)."""
     if any(m.action != "release" or m.reference is None for m in members):
         return members
     relation, support = Counter(m.relation for m in members).most_common(1)[0]
@@ -169,7 +172,7 @@ def _by_majority_relation(demos: DemonstrationSet, members: tuple[KeptKeyframe, 
     reach = agreement_reach(config)
     settled = []
     for member in members:
-        if member.relation != relation:
+        if member.relation != relation or member.below:
             ids = demos.demonstrations[member.demonstration].object_ids
             likeness = _likeness(demos, member, agreeing)
             best = _likeliest(_within_reach(demos, member, reach), likeness)

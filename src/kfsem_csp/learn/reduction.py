@@ -9,10 +9,18 @@ The reference object of a kept keyframe is, in this order of priority:
 1. the object that became grasped (action ``grasp``);
 2. the object whose attributes changed (action ``change``);
 3. for an object released (action ``release``): the object it now rests on
-   or in, else the object it is next to, else (when ``sensor_noise`` is set)
-   the object directly below it, else none (the robot base frame). When it
-   rests on several, the one whose top is nearest its bottom wins; when it is
-   next to several, the one with the smallest gap wins.
+   or in, else (when ``sensor_noise`` is set) the object below it, else the
+   object it is next to, else none (the robot base frame). When it rests on
+   several, the one whose top is nearest its bottom wins; when it is next to
+   several, the one with the smallest gap wins. "Below" is for a contact noise
+   hid (a release recorded too high, too low or off-centre): among the objects
+   under its centre, each footprint grown by twice the noise margin (both
+   objects' positions are noisy), with its top below the released object's
+   centre and within ``on_top_tolerance`` plus twice the margin of its bottom,
+   the one whose top is nearest its bottom. It comes before "next to", so
+   that such a toy is on the area under it, not next to the toy beside it; it is
+   marked as ``below``, a guess the other demonstrations' agreement may overrule
+   (:mod:`kfsem_csp.learn.grouping`).
 
 When several objects change in one keyframe (a bottle pours into a glass), the
 reference is the changed object the robot does not hold, nearest the hand: the
@@ -66,6 +74,9 @@ class KeptKeyframe:
     overruled: tuple[str, str] | None = None
     #: a release next to several objects: the others it was next to, nearest first
     neighbours: tuple[str, ...] = ()
+    #: released "on" the object under it, the contact not seen (noise hid it): a guess the
+    #: other demonstrations' agreement may overrule
+    below: bool = False
 
     def describe(self) -> str:
         """What this keyframe changed, in words."""
@@ -122,46 +133,53 @@ def _attribute_changes(demo: Demonstration, config: LearningConfig) -> dict[str,
 
 
 def _release_reference(demo: Demonstration, k: int, actor: int, config: LearningConfig
-                       ) -> tuple[str | None, Relation, tuple[str, ...]]:
-    """The object a release refers to, the relation, and (next to several objects) the
-    other neighbours, nearest first."""
+                       ) -> tuple[str | None, Relation, tuple[str, ...], bool]:
+    """The object a release refers to, the relation, (next to several objects) the other
+    neighbours, nearest first, and whether it is the object below, the contact not seen."""
     others = np.delete(np.arange(demo.n_objects), actor)
     if others.size == 0:
-        return None, "base", ()
+        return None, "base", (), False
     # once for every relation asked
     boxes = boxes_of(demo.positions[k], demo.orientations[k], demo.extents[k])
     on = relation_matrix_in("on", boxes, np.array([actor]), others, config)[0]
     if on.any():
         gap = np.abs(boxes.bottom[actor] - boxes.top[others])
         candidates = others[on]
-        return demo.object_ids[int(candidates[np.argmin(gap[on])])], "on", ()
+        return demo.object_ids[int(candidates[np.argmin(gap[on])])], "on", (), False
+    # Before "next to": noise that hides a toy's contact with the area under it must not
+    # make it "next to" the toy beside it.
+    if config.geometry.sensor_noise > 0:
+        below = _support_below(boxes, actor, others, config)
+        if below is not None:
+            return demo.object_ids[below], "on", (), True
     near = relation_matrix_in("next_to", boxes, np.array([actor]), others, config)[0]
     if near.any():
         gaps = footprint_gaps(boxes.positions, boxes.half, np.full(others.size, actor), others)
         candidates = others[near]
         ranked = [demo.object_ids[int(i)] for i in candidates[np.lexsort((candidates, gaps[near]))]]
-        return ranked[0], "next_to", tuple(ranked[1:])  # the first (lowest id) of a tie
-    if config.geometry.sensor_noise > 0:
-        below = _support_below(boxes, actor, others, config)
-        if below is not None:
-            return demo.object_ids[below], "on", ()
-    return None, "base", ()
+        return ranked[0], "next_to", tuple(ranked[1:]), False  # the first (lowest id) of a tie
+    return None, "base", (), False
 
 
 def _support_below(boxes: Boxes, actor: int, others: np.ndarray,
                    config: LearningConfig) -> int | None:
-    """The object right under a released one (the nearest top below its bottom).
+    """The object under a released one whose contact noise hid: of those under its centre
+    (footprints grown by twice the noise margin, as both positions are noisy) whose top lies
+    below its centre and within ``on_top_tolerance`` plus that much of its bottom, the one
+    whose top is nearest its bottom.
 
-    A release recorded a little too high, or a little off-centre, still lands on
-    what is under it: a recording's noise must not turn "on" into "nowhere".
+    A release recorded too high, too low or off-centre still lands on what is under it: a
+    recording's noise must not turn "on" into "nowhere", nor into "next to" a neighbour.
     """
-    margin = NOISE_MARGIN * config.geometry.sensor_noise
-    under = centre_over(boxes, actor, others, margin)
+    reach = 2 * NOISE_MARGIN * config.geometry.sensor_noise
+    under = centre_over(boxes, actor, others, reach)
     bottom, tops = boxes.bottom[actor], boxes.top[others]
-    under &= tops <= bottom + config.geometry.on_top_tolerance + margin
+    gaps = np.abs(bottom - tops)
+    # a top nearer its bottom than its top: under it, not a neighbour standing level with it
+    under &= (tops < boxes.positions[actor, 2]) & (gaps <= config.geometry.on_top_tolerance + reach)
     if not under.any():
         return None
-    return int(others[under][np.argmin(bottom - tops[under])])
+    return int(others[under][np.argmin(gaps[under])])
 
 
 def _grasped(demo: Demonstration, k: int, config: LearningConfig) -> int | None:
@@ -209,10 +227,11 @@ def reduce_demonstration(demo: Demonstration, index: int,
                                      "changed", names))
         elif fell.size:
             actor_index = int(fell[0])
-            reference, relation, neighbours = _release_reference(demo, k, actor_index, config)
+            reference, relation, neighbours, below = _release_reference(demo, k, actor_index,
+                                                                        config)
             kept.append(KeptKeyframe(index, k, "release", gripper[k],
                                      demo.object_ids[actor_index], reference, relation,
-                                     neighbours=neighbours))
+                                     neighbours=neighbours, below=below))
     return tuple(_without_regrasps(kept)) if config.regrasp else tuple(kept)
 
 
