@@ -104,3 +104,42 @@ def test_the_others_agreement_overrules_a_support_below_that_noise_made_the_neig
     release = model.group("c3")
     assert release.evidence["objects"] == ("R", "R", "R")
     assert release.evidence["overruled"] == (None, None, ("on", "M"))
+
+
+def test_a_release_on_its_neighbour_only_within_the_noise_margin_goes_on_what_the_others_were_put_on():
+    """Two toys put on the area R beside M; the third recorded on M, 3 cm off M's centre
+    (its edge is 2 cm out): on it only within the noise margin, and M is unlike the areas."""
+    objects = sorting_objects()
+    on_m = [keyframe((0.3, 0, 0.4), "open", objects),
+            keyframe((0.3, -0.3, 0.03), "closed", objects),
+            keyframe((0.48, 0.0, 0.08), "open", moved(objects, "S", 0.48, 0.0, 0.06))]
+    document = demonstrations(put_beside(objects, 0.01, 0.0), put_beside(objects, 0.01, 0.0), on_m)
+    demos = demonstrations_from_dict(document)
+    third = reduce_demonstration(demos.demonstrations[2], 2, LearningConfig())
+    assert (third[2].reference, third[2].relation, third[2].by_margin) == ("M", "on", True)
+    release = learn(demos).group("c3")
+    assert release.evidence["objects"] == ("R", "R", "R")
+    assert release.evidence["overruled"] == (None, None, ("on", "M"))
+
+
+def test_a_release_within_the_noise_margin_keeps_a_support_unlike_the_others_in_one_value():
+    """A cube put on a cube, the third time recorded 2.5 cm off its centre; the others'
+    supports were both foam, the third's is wooden, and a foam cube stands beside it: one
+    value in three the others happen to share does not overrule it."""
+    demos = []
+    for k, (instance, color) in enumerate((("foam", "red"), ("foam", "blue"), ("wooden", "green"))):
+        objects = [toy("A", 0.3, -0.3, color="yellow", shape="cube", size=0.03),
+                   toy("B", 0.5, 0.0, color=color, shape="cube", size=0.04, instance=instance),
+                   toy("D", 0.5, 0.07, color="white", shape="cube", size=0.04, instance="foam")]
+        if k < 2:
+            demos.append(pick_and_place(objects, "A", "B"))
+            continue
+        demos.append([keyframe((0.3, 0, 0.4), "open", objects),
+                      keyframe((0.3, -0.3, 0.03), "closed", objects),
+                      keyframe((0.5, 0.025, 0.08), "open", moved(objects, "A", 0.5, 0.025, 0.055))])
+    parsed = demonstrations_from_dict(demonstrations(*demos))
+    third = reduce_demonstration(parsed.demonstrations[2], 2, LearningConfig())
+    assert (third[2].reference, third[2].by_margin) == ("B", True)
+    release = learn(parsed).group("c3")
+    assert release.evidence["objects"] == ("B", "B", "B")
+    assert "overruled" not in release.evidence

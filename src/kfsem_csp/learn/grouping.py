@@ -22,7 +22,11 @@ before it instead of on the area below, takes that relation and the object withi
 most like the agreeing references, if that object is more like them than its own reference;
 it is marked as overruled, with what was recorded, and the learning report names it. So is
 a release "on" the object below it that reduction only guessed (``KeptKeyframe.below``:
-its contact was not seen), when another object within reach is more like the others'.
+its contact was not seen), when another object within reach is more like the others'; and
+a release on its support only within the noise margin (``KeptKeyframe.by_margin``: a toy
+recorded on the toy beside it) whose support holds at most half of the discrete values all
+the others' supports share, taking an object that holds more than half (a value or two the
+others share by chance, a tower's cubes all foam, do not overrule it).
 
 A release next to several objects (a distractor put down beside the box) refers to
 the neighbour most like the other demonstrations' references, not merely the nearest
@@ -159,10 +163,11 @@ def _by_agreement(demos: DemonstrationSet, members: tuple[KeptKeyframe, ...],
 def _by_majority_relation(demos: DemonstrationSet, members: tuple[KeptKeyframe, ...],
                           config: LearningConfig) -> tuple[KeptKeyframe, ...]:
     """Releases whose relation differs from the one at least ``agreement`` (and more than
-    half) of the demonstrations show, or whose support below was a guess: each takes that
-    relation and the object within reach most like the agreeing references, when that
-    object is more like them than its own reference is (noise left a toy "next to" the toy
-    before it, or over it, not on the area below)."""
+    half) of the demonstrations show, or whose support below was a guess, or which rests on
+    a support unlike the others' only within the noise margin: each takes that relation and
+    the object within reach most like the agreeing references, when that object is more
+    like them than its own reference is (noise left a toy "next to" the toy before it, over
+    it or on it, not on the area below)."""
     if any(m.action != "release" or m.reference is None for m in members):
         return members
     relation, support = Counter(m.relation for m in members).most_common(1)[0]
@@ -172,10 +177,16 @@ def _by_majority_relation(demos: DemonstrationSet, members: tuple[KeptKeyframe, 
     reach = agreement_reach(config)
     settled = []
     for member in members:
-        if member.relation != relation or member.below:
+        marginal = member.by_margin and member.relation == relation
+        if member.relation != relation or member.below or marginal:
             ids = demos.demonstrations[member.demonstration].object_ids
             likeness = _likeness(demos, member, agreeing)
-            best = _likeliest(_within_reach(demos, member, reach), likeness)
+            near = _within_reach(demos, member, reach)
+            if marginal:  # only for an object unlike what every other one was put on
+                held = _shared_held(demos, member, [m for m in agreeing if m is not member])
+                near = [] if held(ids.index(str(member.reference))) > 0.5 else [
+                    item for item in near if held(item[0]) > 0.5]
+            best = _likeliest(near, likeness)
             if best is not None and likeness(best) > likeness(ids.index(str(member.reference))):
                 member = dataclasses.replace(member, reference=ids[best], relation=relation,
                                              overruled=(member.relation, str(member.reference)))
@@ -229,6 +240,27 @@ def _likeness(demos: DemonstrationSet, member: KeptKeyframe, placed: list[KeptKe
                    for name in demos.discrete_attributes for other, ok, ref in references)
 
     return likeness
+
+
+def _shared_held(demos: DemonstrationSet, member: KeptKeyframe, placed: list[KeptKeyframe]
+                 ) -> Callable[[int], float]:
+    """The share of the discrete values all the references of the ``placed`` releases share
+    that an object of ``member``'s keyframe holds (1 when they share none). A reference
+    unlike them in most (a toy where they were all red areas) is not chance alone, as one
+    value the others happen to share would be."""
+    demo, k = demos.demonstrations[member.demonstration], member.keyframe
+    shared: dict[str, object] | None = None
+    for m in placed:
+        other = demos.demonstrations[m.demonstration]
+        ref = other.object_ids.index(str(m.reference))
+        values = {name: other.attribute(name, m.keyframe, ref) for name in demos.discrete_attributes}
+        shared = values if shared is None else {
+            name: v for name, v in shared.items() if same_value(v, values[name])}
+    if not shared:
+        return lambda obj: 1.0
+    values = shared
+    return lambda obj: sum(same_value(demo.attribute(name, k, obj), v)
+                           for name, v in values.items()) / len(values)
 
 
 def _likeliest_object(demos: DemonstrationSet, member: KeptKeyframe,

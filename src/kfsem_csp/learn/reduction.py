@@ -20,7 +20,8 @@ The reference object of a kept keyframe is, in this order of priority:
    the one whose top is nearest its bottom. It comes before "next to", so
    that such a toy is on the area under it, not next to the toy beside it; it is
    marked as ``below``, a guess the other demonstrations' agreement may overrule
-   (:mod:`kfsem_csp.learn.grouping`).
+   (:mod:`kfsem_csp.learn.grouping`). A release on an object only within the
+   noise margin is marked ``by_margin``, for the same reason.
 
 When several objects change in one keyframe (a bottle pours into a glass), the
 reference is the changed object the robot does not hold, nearest the hand: the
@@ -34,7 +35,7 @@ order of the file's list.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Literal
 
 import numpy as np
@@ -77,6 +78,8 @@ class KeptKeyframe:
     #: released "on" the object under it, the contact not seen (noise hid it): a guess the
     #: other demonstrations' agreement may overrule
     below: bool = False
+    #: released on its support only within the noise margin: noise may have put it there
+    by_margin: bool = False
 
     def describe(self) -> str:
         """What this keyframe changed, in words."""
@@ -133,32 +136,42 @@ def _attribute_changes(demo: Demonstration, config: LearningConfig) -> dict[str,
 
 
 def _release_reference(demo: Demonstration, k: int, actor: int, config: LearningConfig
-                       ) -> tuple[str | None, Relation, tuple[str, ...], bool]:
+                       ) -> tuple[str | None, Relation, tuple[str, ...], str]:
     """The object a release refers to, the relation, (next to several objects) the other
-    neighbours, nearest first, and whether it is the object below, the contact not seen."""
+    neighbours, nearest first, and what makes the relation a guess: ``"below"`` (the
+    object below, the contact not seen), ``"margin"`` (on it only within the noise margin)
+    or ``""``."""
     others = np.delete(np.arange(demo.n_objects), actor)
     if others.size == 0:
-        return None, "base", (), False
+        return None, "base", (), ""
     # once for every relation asked
     boxes = boxes_of(demo.positions[k], demo.orientations[k], demo.extents[k])
     on = relation_matrix_in("on", boxes, np.array([actor]), others, config)[0]
     if on.any():
         gap = np.abs(boxes.bottom[actor] - boxes.top[others])
-        candidates = others[on]
-        return demo.object_ids[int(candidates[np.argmin(gap[on])])], "on", (), False
+        support = int(others[on][np.argmin(gap[on])])
+        return (demo.object_ids[support], "on", (),
+                "" if _seen_on(boxes, actor, support, config) else "margin")
     # Before "next to": noise that hides a toy's contact with the area under it must not
     # make it "next to" the toy beside it.
     if config.geometry.sensor_noise > 0:
         below = _support_below(boxes, actor, others, config)
         if below is not None:
-            return demo.object_ids[below], "on", (), True
+            return demo.object_ids[below], "on", (), "below"
     near = relation_matrix_in("next_to", boxes, np.array([actor]), others, config)[0]
     if near.any():
         gaps = footprint_gaps(boxes.positions, boxes.half, np.full(others.size, actor), others)
         candidates = others[near]
         ranked = [demo.object_ids[int(i)] for i in candidates[np.lexsort((candidates, gaps[near]))]]
-        return ranked[0], "next_to", tuple(ranked[1:]), False  # the first (lowest id) of a tie
-    return None, "base", (), False
+        return ranked[0], "next_to", tuple(ranked[1:]), ""  # the first (lowest id) of a tie
+    return None, "base", (), ""
+
+
+def _seen_on(boxes: Boxes, actor: int, support: int, config: LearningConfig) -> bool:
+    """Whether a release is on its support without the noise margin: else noise may as well
+    have put it there, and the other demonstrations' agreement may overrule it."""
+    exact = replace(config, geometry=replace(config.geometry, sensor_noise=0.0))
+    return bool(relation_matrix_in("on", boxes, np.array([actor]), np.array([support]), exact)[0, 0])
 
 
 def _support_below(boxes: Boxes, actor: int, others: np.ndarray,
@@ -227,11 +240,12 @@ def reduce_demonstration(demo: Demonstration, index: int,
                                      "changed", names))
         elif fell.size:
             actor_index = int(fell[0])
-            reference, relation, neighbours, below = _release_reference(demo, k, actor_index,
+            reference, relation, neighbours, guess = _release_reference(demo, k, actor_index,
                                                                         config)
             kept.append(KeptKeyframe(index, k, "release", gripper[k],
                                      demo.object_ids[actor_index], reference, relation,
-                                     neighbours=neighbours, below=below))
+                                     neighbours=neighbours, below=guess == "below",
+                                     by_margin=guess == "margin"))
     return tuple(_without_regrasps(kept)) if config.regrasp else tuple(kept)
 
 
