@@ -143,3 +143,20 @@ def test_a_release_within_the_noise_margin_keeps_a_support_unlike_the_others_in_
     release = learn(parsed).group("c3")
     assert release.evidence["objects"] == ("B", "B", "B")
     assert "overruled" not in release.evidence
+
+
+def test_a_value_the_others_support_lacks_is_not_one_they_share():
+    """The share of the others' shared values an object holds counts only values they have:
+    an area recorded without an instance does not make every area miss one."""
+    from kfsem_csp.learn.grouping import _shared_held
+
+    bare = sorting_objects()
+    del bare[0]["attributes"]["instance"]
+    demos = demonstrations_from_dict(demonstrations(put_beside(bare, 0.01, 0.0),
+                                                    put_beside(sorting_objects(), 0.01, 0.0)))
+    first, second = (reduce_demonstration(d, i, LearningConfig())[2]
+                     for i, d in enumerate(demos.demonstrations))
+    held = _shared_held(demos, second, [first])
+    ids = demos.demonstrations[1].object_ids
+    assert held(ids.index("R")) == 1.0  # category, colour, shape: all three
+    assert held(ids.index("M")) == 0.0

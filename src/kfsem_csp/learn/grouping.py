@@ -253,9 +253,10 @@ def _shared_held(demos: DemonstrationSet, member: KeptKeyframe, placed: list[Kep
     for m in placed:
         other = demos.demonstrations[m.demonstration]
         ref = other.object_ids.index(str(m.reference))
-        values = {name: other.attribute(name, m.keyframe, ref) for name in demos.discrete_attributes}
+        values = {name: value for name in demos.discrete_attributes
+                  if (value := other.attribute(name, m.keyframe, ref)) is not None}  # missing: no value
         shared = values if shared is None else {
-            name: v for name, v in shared.items() if same_value(v, values[name])}
+            name: v for name, v in shared.items() if same_value(v, values.get(name))}
     if not shared:
         return lambda obj: 1.0
     values = shared
