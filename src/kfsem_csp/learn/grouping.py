@@ -180,6 +180,8 @@ def _by_majority_relation(demos: DemonstrationSet, members: tuple[KeptKeyframe, 
         marginal = member.by_margin and member.relation == relation
         if member.relation != relation or member.below or marginal:
             ids = demos.demonstrations[member.demonstration].object_ids
+            # a guess's own reference counts among the agreeing: a tie keeps it, and fewer
+            # guesses move (measured: without it, towers and stacking at 10 mm lose)
             likeness = _likeness(demos, member, agreeing)
             near = _within_reach(demos, member, reach)
             if marginal:  # only for an object unlike what every other one was put on
