@@ -140,12 +140,12 @@ def test_reference_does_not_depend_on_object_order_in_the_file():
 def test_a_release_whose_contact_noise_hid_is_on_the_area_below_not_next_to_its_neighbour():
     # 3 cm too high: beyond "on"'s allowance (1 cm + 3 x 5 mm), still over the area
     kept = reduce_demonstration(load_one(put_beside(sorting_objects(), 0.02, 0.03)), 0, CONFIG)
-    assert (kept[2].reference, kept[2].relation, kept[2].below) == ("R", "on", True)
+    assert (kept[2].reference, kept[2].relation, kept[2].guess) == ("R", "on", "below")
     paper = reduce_demonstration(load_one(put_beside(sorting_objects(), 0.02, 0.03)), 0,
                                  LearningConfig.paper())
-    assert (paper[2].reference, paper[2].relation, paper[2].below) == ("M", "next_to", False)
+    assert (paper[2].reference, paper[2].relation, paper[2].guess) == ("M", "next_to", "")
     seen = reduce_demonstration(load_one(put_beside(sorting_objects(), 0.02, 0.0)), 0, CONFIG)
-    assert (seen[2].reference, seen[2].relation, seen[2].below) == ("R", "on", False)
+    assert (seen[2].reference, seen[2].relation, seen[2].guess) == ("R", "on", "")
 
 
 def test_a_cube_recorded_off_the_tower_lands_on_the_cube_nearest_below_it():
@@ -157,4 +157,4 @@ def test_a_cube_recorded_off_the_tower_lands_on_the_cube_nearest_below_it():
               keyframe((0.3, -0.3, 0.03), "closed", tower),
               keyframe((0.5, 0.04, 0.14), "open", moved(tower, "O2", 0.5, 0.04, 0.123))]
     kept = reduce_demonstration(load_one(frames), 0, CONFIG)
-    assert (kept[2].reference, kept[2].relation, kept[2].below) == ("O1", "on", True)
+    assert (kept[2].reference, kept[2].relation, kept[2].guess) == ("O1", "on", "below")

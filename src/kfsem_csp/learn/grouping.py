@@ -21,9 +21,9 @@ A release whose relation differs from the one most demonstrations show (at least
 before it instead of on the area below, takes that relation and the object within reach
 most like the agreeing references, if that object is more like them than its own reference;
 it is marked as overruled, with what was recorded, and the learning report names it. So is
-a release "on" the object below it that reduction only guessed (``KeptKeyframe.below``:
-its contact was not seen), when another object within reach is more like the others'; and
-a release on its support only within the noise margin (``KeptKeyframe.by_margin``: a toy
+a release "on" the object below it that reduction only guessed (``KeptKeyframe.guess``
+``"below"``: its contact was not seen), when another object within reach is more like the
+others'; and a release on its support only within the noise margin (``"margin"``: a toy
 recorded on the toy beside it) whose support holds at most half of the discrete values all
 the others' supports share, taking an object that holds more than half (a value or two the
 others share by chance, a tower's cubes all foam, do not overrule it).
@@ -48,7 +48,7 @@ from ..config import LearningConfig
 from ..errors import InconsistentDemonstrationsError
 from ..geometry import NOISE_MARGIN, boxes_of, mean_pose, relative_pose, within_reach
 from ..model.constraints.base import same_value
-from ..records import DemonstrationSet
+from ..records import Demonstration, DemonstrationSet
 from .reduction import KeptKeyframe
 
 __all__ = ["KeyframeGroup", "group_keyframes", "agreement_reach"]
@@ -177,19 +177,19 @@ def _by_majority_relation(demos: DemonstrationSet, members: tuple[KeptKeyframe, 
     reach = agreement_reach(config)
     settled = []
     for member in members:
-        marginal = member.by_margin and member.relation == relation
-        if member.relation != relation or member.below or marginal:
+        marginal = member.guess == "margin" and member.relation == relation
+        if member.relation != relation or member.guess == "below" or marginal:
             ids = demos.demonstrations[member.demonstration].object_ids
+            own = ids.index(str(member.reference))
             # a guess's own reference counts among the agreeing: a tie keeps it, and fewer
             # guesses move (measured: without it, towers and stacking at 10 mm lose)
             likeness = _likeness(demos, member, agreeing)
             near = _within_reach(demos, member, reach)
             if marginal:  # only for an object unlike what every other one was put on
                 held = _shared_held(demos, member, [m for m in agreeing if m is not member])
-                near = [] if held(ids.index(str(member.reference))) > 0.5 else [
-                    item for item in near if held(item[0]) > 0.5]
+                near = [] if held(own) > 0.5 else [item for item in near if held(item[0]) > 0.5]
             best = _likeliest(near, likeness)
-            if best is not None and likeness(best) > likeness(ids.index(str(member.reference))):
+            if best is not None and likeness(best) > likeness(own):
                 member = dataclasses.replace(member, reference=ids[best], relation=relation,
                                              overruled=(member.relation, str(member.reference)))
         settled.append(member)
@@ -233,15 +233,21 @@ def _likeness(demos: DemonstrationSet, member: KeptKeyframe, placed: list[KeptKe
     """How many discrete values an object of ``member``'s keyframe shares with the
     references of the ``placed`` releases, summed over them."""
     demo, k = demos.demonstrations[member.demonstration], member.keyframe
-    references = [(demos.demonstrations[m.demonstration], m.keyframe,
-                   demos.demonstrations[m.demonstration].object_ids.index(str(m.reference)))
-                  for m in placed]
+    references = _references(demos, placed)
 
     def likeness(obj: int) -> int:
         return sum(same_value(demo.attribute(name, k, obj), other.attribute(name, ok, ref))
                    for name in demos.discrete_attributes for other, ok, ref in references)
 
     return likeness
+
+
+def _references(demos: DemonstrationSet, placed: list[KeptKeyframe]
+                ) -> list[tuple[Demonstration, int, int]]:
+    """Each placed release's demonstration, keyframe and reference object (its index)."""
+    return [(demos.demonstrations[m.demonstration], m.keyframe,
+             demos.demonstrations[m.demonstration].object_ids.index(str(m.reference)))
+            for m in placed]
 
 
 def _shared_held(demos: DemonstrationSet, member: KeptKeyframe, placed: list[KeptKeyframe]
@@ -252,11 +258,9 @@ def _shared_held(demos: DemonstrationSet, member: KeptKeyframe, placed: list[Kep
     value the others happen to share would be."""
     demo, k = demos.demonstrations[member.demonstration], member.keyframe
     shared: dict[str, object] | None = None
-    for m in placed:
-        other = demos.demonstrations[m.demonstration]
-        ref = other.object_ids.index(str(m.reference))
+    for other, ok, ref in _references(demos, placed):
         values = {name: value for name in demos.discrete_attributes
-                  if (value := other.attribute(name, m.keyframe, ref)) is not None}  # missing: no value
+                  if (value := other.attribute(name, ok, ref)) is not None}  # missing: no value
         shared = values if shared is None else {
             name: v for name, v in shared.items() if same_value(v, values.get(name))}
     if not shared:

@@ -19,9 +19,9 @@ The reference object of a kept keyframe is, in this order of priority:
    centre and within ``on_top_tolerance`` plus twice the margin of its bottom,
    the one whose top is nearest its bottom. It comes before "next to", so
    that such a toy is on the area under it, not next to the toy beside it; it is
-   marked as ``below``, a guess the other demonstrations' agreement may overrule
-   (:mod:`kfsem_csp.learn.grouping`). A release on an object only within the
-   noise margin is marked ``by_margin``, for the same reason.
+   marked as a ``"below"`` guess, which the other demonstrations' agreement may
+   overrule (:mod:`kfsem_csp.learn.grouping`). A release on an object only
+   within the noise margin is a ``"margin"`` guess, for the same reason.
 
 When several objects change in one keyframe (a bottle pours into a glass), the
 reference is the changed object the robot does not hold, nearest the hand: the
@@ -47,6 +47,9 @@ from ..records import Demonstration
 __all__ = ["KeptKeyframe", "grasp_states", "reduce_demonstration", "fumbles"]
 
 Action = Literal["initial", "grasp", "change", "release"]
+#: What makes a release's relation a guess: "below" (the object under it, the contact not
+#: seen), "margin" (on it only within the noise margin), "" (seen, or no guess).
+Guess = Literal["", "below", "margin"]
 Relation = Literal["grasped", "changed", "on", "next_to", "base"]
 
 
@@ -75,11 +78,9 @@ class KeptKeyframe:
     overruled: tuple[str, str] | None = None
     #: a release next to several objects: the others it was next to, nearest first
     neighbours: tuple[str, ...] = ()
-    #: released "on" the object under it, the contact not seen (noise hid it): a guess the
-    #: other demonstrations' agreement may overrule
-    below: bool = False
-    #: released on its support only within the noise margin: noise may have put it there
-    by_margin: bool = False
+    #: a release whose relation noise may have made (:data:`Guess`): the other
+    #: demonstrations' agreement may overrule it
+    guess: Guess = ""
 
     def describe(self) -> str:
         """What this keyframe changed, in words."""
@@ -136,11 +137,9 @@ def _attribute_changes(demo: Demonstration, config: LearningConfig) -> dict[str,
 
 
 def _release_reference(demo: Demonstration, k: int, actor: int, config: LearningConfig
-                       ) -> tuple[str | None, Relation, tuple[str, ...], str]:
+                       ) -> tuple[str | None, Relation, tuple[str, ...], Guess]:
     """The object a release refers to, the relation, (next to several objects) the other
-    neighbours, nearest first, and what makes the relation a guess: ``"below"`` (the
-    object below, the contact not seen), ``"margin"`` (on it only within the noise margin)
-    or ``""``."""
+    neighbours, nearest first, and what makes the relation a guess (:data:`Guess`)."""
     others = np.delete(np.arange(demo.n_objects), actor)
     if others.size == 0:
         return None, "base", (), ""
@@ -244,8 +243,7 @@ def reduce_demonstration(demo: Demonstration, index: int,
                                                                         config)
             kept.append(KeptKeyframe(index, k, "release", gripper[k],
                                      demo.object_ids[actor_index], reference, relation,
-                                     neighbours=neighbours, below=guess == "below",
-                                     by_margin=guess == "margin"))
+                                     neighbours=neighbours, guess=guess))
     return tuple(_without_regrasps(kept)) if config.regrasp else tuple(kept)
 
 
